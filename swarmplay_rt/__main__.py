@@ -1,0 +1,3 @@
+from swarmplay_rt.cli import main
+
+raise SystemExit(main())
