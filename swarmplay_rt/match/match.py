@@ -1,0 +1,614 @@
+"""One game of tic-tac-toe as a state machine stepped once per tick (DESIGN.md section 5).
+
+    attract -> human_turn | drone_turn -> ... -> game_over -> returning -> clearing -> done
+                      \\-> paused (illegal board) -/            (out_of_service from anywhere)
+
+The match is pure logic: `tick(t_ns)` is one loop stage and returns at once. It touches ports only at
+turn boundaries: while it waits on the board it asks the camera for a frame at most every
+`camera_interval_ns` and reads it; on a confirmed human move it does exactly one strategy lookup,
+picks a drone, cues the intention and commands the take-off in the same tick (the flight stage,
+which runs after the match in every tick, sends the first take-off setpoint then). While a drone
+flies the match only asks the flight stack for the drone's phase: no frames, no lookups.
+
+What the match believes of the board comes only from what it commanded (drones) and what the
+camera read (human cards), never from the simulation's truth.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from enum import StrEnum
+from typing import Any, Protocol
+
+from swarmplay_rt.game import board as rules
+from swarmplay_rt.match.cues import cue_text, result_text
+from swarmplay_rt.ports import CameraPort, Cue, CuePort
+
+NS_PER_S = 1_000_000_000
+
+
+class Phase(StrEnum):
+    ATTRACT = "attract"
+    HUMAN_TURN = "human_turn"
+    DRONE_TURN = "drone_turn"
+    PAUSED = "paused"
+    GAME_OVER = "game_over"
+    RETURNING = "returning"
+    CLEARING = "clearing"
+    DONE = "done"
+    STOPPING = "stopping"
+    OUT_OF_SERVICE = "out_of_service"
+
+
+PHASE_CODES = {phase: i for i, phase in enumerate(Phase)}
+"""A small integer per phase, for the telemetry ring."""
+
+FINAL_PHASES = (Phase.DONE, Phase.OUT_OF_SERVICE)
+
+
+# ---------------------------------------------------------------------------------------------
+# What the match needs of its collaborators (implemented by vision, strategy and flight).
+
+
+class BoardReaderLike(Protocol):
+    def read(self, image: Any) -> Any: ...
+
+
+class DebouncerLike(Protocol):
+    def update(self, t_ns: int, reading: Any, believed: Any) -> Any: ...
+
+
+class StrategyLike(Protocol):
+    def choose(self, code: int, player: int) -> int: ...
+
+    def observe_game(self, outcome: str) -> None: ...
+
+
+class FlightLike(Protocol):
+    def fly_to_cell(self, drone: int, cell: int) -> Any: ...
+
+    def return_all_to_pads(self) -> Any: ...
+
+    def land_in_place(self, drone: int) -> Any: ...
+
+    def choose_drone_for_cell(self, cell: int) -> int | None: ...
+
+    def phase(self, drone: int) -> Any: ...
+
+    def all_on_pads(self) -> bool: ...
+
+
+# ---------------------------------------------------------------------------------------------
+# Adapters for the vision results (kept tolerant: plain strings, enums or small dataclasses).
+
+_CELL_WORDS = {"empty": 0, "drone": 1, "x": 1, "human": -1, "o": -1}
+
+
+def reading_cells(reading: Any) -> tuple[int | None, ...]:
+    """The nine cells of a board reading as 0 / +1 / -1, None where the reader is unsure."""
+    out: list[int | None] = []
+    for value in reading.cells:
+        if isinstance(value, str):
+            out.append(_CELL_WORDS.get(value.lower()))
+        elif hasattr(value, "value") and not isinstance(value, int):
+            inner = value.value
+            out.append(_CELL_WORDS.get(inner.lower()) if isinstance(inner, str) else int(inner))
+        elif value in (0, 1, -1):
+            out.append(int(value))
+        else:
+            out.append(None)
+    return tuple(out)
+
+
+def reading_is_empty(reading: Any) -> bool:
+    """The reading shows a clear board: nine empty cells and no hand."""
+    return not bool(reading.hand_over_board) and all(v == 0 for v in reading_cells(reading))
+
+
+def debounce_kind(result: Any) -> tuple[str, int | None, str]:
+    """(kind, cell, reason) of a Debouncer result; kind in move, illegal, waiting, hand, consistent."""
+    kind = getattr(result, "kind", None)
+    if kind is None:
+        kind = type(result).__name__
+    kind = str(getattr(kind, "value", kind)).lower()
+    for word in ("move", "illegal", "waiting", "hand", "consistent"):
+        if word in kind:
+            kind = word
+            break
+    cell = getattr(result, "cell", None)
+    reason = getattr(result, "reason", None) or ""
+    return kind, (int(cell) if cell is not None else None), str(reason)
+
+
+def phase_name(drone_phase: Any) -> str:
+    """A flight phase as a lower-case name ("on_pad", "takeoff", "on_cell", "fault", ...)."""
+    name = getattr(drone_phase, "name", None) or getattr(drone_phase, "value", None) or drone_phase
+    return str(name).lower()
+
+
+LANDED_ON_CELL = ("on_cell", "landed_on_cell", "landed")
+FLIGHT_FAULTS = ("fault", "crashed", "lost", "emergency", "landed_in_place", "motors_off_fault")
+AIRBORNE_WORDS = ("takeoff", "take_off", "transit", "descent", "descend", "landing", "hold", "climb", "fly")
+
+
+def is_airborne(drone_phase: Any) -> bool:
+    name = phase_name(drone_phase)
+    return any(word in name for word in AIRBORNE_WORDS)
+
+
+# ---------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, slots=True)
+class MatchConfig:
+    """Timing of one game. Times in integer nanoseconds of the loop's clock."""
+
+    camera_interval_ns: int = 100_000_000  # at most one frame every 100 ms while the board is watched
+    clear_frames: int = 3  # consecutive readings that must agree before the board counts as clear
+    no_hand_frames: int = 2  # consecutive hand-free readings before the drones go back to their pads
+    drone_move_timeout_ns: int = 30 * NS_PER_S
+    return_timeout_ns: int = 60 * NS_PER_S
+    human_turn_timeout_ns: int | None = None  # None: wait for the person forever (exhibition)
+
+
+@dataclass(slots=True)
+class MoveRecord:
+    player: str  # "human" or "drones"
+    cell: int
+    t_ns: int  # when the move was confirmed (human) or the drone's landing confirmed (drones)
+    drone: int | None = None  # 1-based drone number for drone moves
+    decided_ns: int | None = None  # when the lookup was made (drone moves)
+
+
+@dataclass(slots=True)
+class MatchFault:
+    t_ns: int
+    kind: str
+    detail: str
+
+
+@dataclass(slots=True)
+class MatchCounters:
+    """What the timing analysis checks: work done at turn boundaries, per game."""
+
+    frames_requested: int = 0
+    frames_read: int = 0
+    frames_while_flying: int = 0
+    lookups: int = 0
+    drone_moves: int = 0
+
+
+class Match:
+    """The state machine of one game. Construct, then call `tick(t_ns)` once per tick until `finished`."""
+
+    def __init__(
+        self,
+        *,
+        game: int,
+        first_mover: str,
+        strategy_name: str,
+        strategy: StrategyLike,
+        camera: CameraPort,
+        reader: BoardReaderLike,
+        debouncer: DebouncerLike,
+        flight: FlightLike,
+        cues: CuePort,
+        config: MatchConfig | None = None,
+        on_event: Callable[[str, Match], None] | None = None,
+    ) -> None:
+        if first_mover not in rules.FIRST_MOVERS:
+            raise ValueError(f"first mover must be 'drones' or 'human', not {first_mover!r}")
+        self.game = game
+        self.first_mover = first_mover
+        self.strategy_name = strategy_name
+        self._strategy = strategy
+        self._camera = camera
+        self._reader = reader
+        self._debouncer = debouncer
+        self._flight = flight
+        self._cues = cues
+        self.config = config or MatchConfig()
+        self._on_event = on_event
+
+        self.phase = Phase.ATTRACT
+        self.code = 0  # the believed board
+        self.moves: list[MoveRecord] = []
+        self.faults: list[MatchFault] = []
+        self.counters = MatchCounters()
+        self.outcome: str | None = None
+        self.hand_over_board = False
+        self.last_reading: Any = None
+        self.last_cue: Cue | None = None
+        self.heading: tuple[int, int] | None = None  # (drone 0-based, cell) while a drone moves
+
+        self.started_ns: int | None = None
+        self.result_ns: int | None = None
+        self.returned_ns: int | None = None
+        self.finished_ns: int | None = None
+        self.human_turn_started_ns: int | None = None
+        self.human_ns = 0
+        self.drones_ns = 0
+
+        self._entered_ns = 0
+        self._next_frame_ns = 0
+        self._frame_pending = False
+        self._last_seq: int | None = None
+        self._streak = 0
+        self._paused_reason = ""
+        self._resume_phase = Phase.HUMAN_TURN
+        self._drone: int | None = None
+        self._cell: int | None = None
+        self._decided_ns = 0
+        self._result_announced = False
+
+    # -- public ------------------------------------------------------------------------------
+
+    @property
+    def finished(self) -> bool:
+        return self.phase in FINAL_PHASES
+
+    @property
+    def board(self) -> tuple[int, ...]:
+        return tuple(int(v) for v in rules.VALUES[self.code])
+
+    @property
+    def turn(self) -> str:
+        if self.phase in (Phase.HUMAN_TURN, Phase.PAUSED) or (
+            self.phase == Phase.ATTRACT and self.first_mover == "human"
+        ):
+            return "human"
+        if self.phase == Phase.DRONE_TURN:
+            return "drones"
+        return "none"
+
+    def tick(self, t_ns: int) -> None:
+        """Advance the game by one tick at loop time t_ns. Bounded work; never blocks."""
+        if self.started_ns is None:
+            self._start(t_ns)
+        phase = self.phase
+        if phase == Phase.DRONE_TURN:
+            self._tick_drone_turn(t_ns)
+        elif phase in (Phase.ATTRACT, Phase.HUMAN_TURN, Phase.PAUSED):
+            self._tick_board_watch(t_ns)
+        elif phase == Phase.GAME_OVER:
+            self._tick_game_over(t_ns)
+        elif phase == Phase.RETURNING:
+            self._tick_returning(t_ns)
+        elif phase == Phase.CLEARING:
+            self._tick_clearing(t_ns)
+        elif phase == Phase.STOPPING:
+            self._tick_stopping(t_ns)
+
+    def stop(self, t_ns: int) -> None:
+        """Shutdown: land every flying drone where it is; the match ends once none is airborne."""
+        if self.finished or self.phase == Phase.STOPPING:
+            return
+        self._fault(t_ns, "interrupted", "stopped by the operator")
+        self.outcome = "interrupted"
+        self._land_airborne()
+        self._enter(Phase.STOPPING, t_ns)
+
+    def out_of_service(self, t_ns: int, reason: str) -> None:
+        """A fault the game cannot go on with: land what flies, cue, and end the game."""
+        if self.finished:
+            return
+        self._fault(t_ns, "out_of_service", reason)
+        self._land_airborne()
+        self.outcome = "out_of_service"
+        self._cue(t_ns, "out_of_service", detail=reason)
+        self.finished_ns = t_ns
+        self._enter(Phase.OUT_OF_SERVICE, t_ns)
+
+    def record(self) -> dict[str, Any]:
+        """The game record (times in seconds from the start cue on the loop's clock)."""
+        t0 = self.started_ns or 0
+
+        def rel(t: int | None) -> float | None:
+            return None if t is None else (t - t0) / NS_PER_S
+
+        moves = []
+        for m in self.moves:
+            entry: dict[str, Any] = {"player": m.player, "cell": m.cell, "t_s": rel(m.t_ns)}
+            if m.drone is not None:
+                entry["drone"] = m.drone
+                entry["decided_s"] = rel(m.decided_ns)
+            moves.append(entry)
+        durations: dict[str, Any] = {
+            "game_s": rel(self.result_ns),
+            "human_s": self.human_ns / NS_PER_S,
+            "drones_s": self.drones_ns / NS_PER_S,
+            "total_s": rel(self.finished_ns),
+        }
+        if self.result_ns is not None and self.returned_ns is not None:
+            durations["return_s"] = (self.returned_ns - self.result_ns) / NS_PER_S
+        if self.returned_ns is not None and self.finished_ns is not None:
+            durations["clear_s"] = (self.finished_ns - self.returned_ns) / NS_PER_S
+        return {
+            "game": self.game,
+            "first_mover": self.first_mover,
+            "strategy": self.strategy_name,
+            "outcome": self.outcome,
+            "board": rules.format_board(self.code),
+            "moves": moves,
+            "durations": durations,
+            "faults": [{"t_s": rel(f.t_ns), "kind": f.kind, "detail": f.detail} for f in self.faults],
+            "counters": {
+                "frames_read": self.counters.frames_read,
+                "lookups": self.counters.lookups,
+                "drone_moves": self.counters.drone_moves,
+            },
+        }
+
+    # -- phases ------------------------------------------------------------------------------
+
+    def _start(self, t_ns: int) -> None:
+        self.started_ns = t_ns
+        self._entered_ns = t_ns
+        if self.first_mover == "drones":
+            text = "The drones start this game: please wait"
+        else:
+            text = cue_text("start")
+        self._cue_text(t_ns, "start", text)
+        self._event("start")
+
+    def _enter(self, phase: Phase, t_ns: int) -> None:
+        self.phase = phase
+        self._entered_ns = t_ns
+        self._streak = 0
+        self._event(phase.value)
+
+    def _tick_board_watch(self, t_ns: int) -> None:
+        if (
+            self.phase == Phase.HUMAN_TURN
+            and self.config.human_turn_timeout_ns is not None
+            and t_ns - self._entered_ns > self.config.human_turn_timeout_ns
+        ):
+            self.out_of_service(t_ns, "nobody played for too long")
+            return
+        if self.phase == Phase.ATTRACT and self._check_pads_timeout(t_ns):
+            return
+        reading = self._poll_camera(t_ns)
+        if reading is None:
+            return
+        if self.phase == Phase.ATTRACT and self.first_mover == "drones":
+            self._attract_drones_first(t_ns, reading)
+            return
+        result = self._debouncer.update(t_ns, reading, self.board)
+        kind, cell, reason = debounce_kind(result)
+        if kind == "hand":
+            self._set_hand(True)
+            return
+        if kind == "move" and cell is not None:
+            self._set_hand(False)
+            if self.phase == Phase.ATTRACT and not self._flight.all_on_pads():
+                self._pause(t_ns, "wait until the drones are back on their pads")
+                return
+            self._human_moved(t_ns, cell)
+        elif kind == "illegal":
+            self._pause(t_ns, reason or "the board does not match the game")
+        elif kind == "consistent":
+            self._set_hand(False)
+            if self.phase == Phase.PAUSED:
+                self._resume(t_ns)
+            elif self.phase == Phase.ATTRACT:
+                self._begin_human_turn(t_ns)
+
+    def _check_pads_timeout(self, t_ns: int) -> bool:
+        if t_ns - self._entered_ns > self.config.return_timeout_ns and not self._flight.all_on_pads():
+            self.out_of_service(t_ns, "the drones are not on their pads")
+            return True
+        return False
+
+    def _attract_drones_first(self, t_ns: int, reading: Any) -> None:
+        self._set_hand(bool(reading.hand_over_board))
+        if reading_is_empty(reading) and self._flight.all_on_pads():
+            self._streak += 1
+            if self._streak >= self.config.clear_frames:
+                self._begin_drone_turn(t_ns)
+        else:
+            self._streak = 0
+
+    def _begin_human_turn(self, t_ns: int) -> None:
+        self._enter(Phase.HUMAN_TURN, t_ns)
+        self.human_turn_started_ns = t_ns
+        self._cue(t_ns, "your_turn")
+
+    def _human_moved(self, t_ns: int, cell: int) -> None:
+        if cell not in rules.legal_cells(self.code):
+            self._pause(t_ns, f"cell {cell} is taken: please move that card to a free cell")
+            return
+        self.code = rules.play(self.code, cell, rules.HUMAN)
+        self.moves.append(MoveRecord("human", cell, t_ns))
+        if self.human_turn_started_ns is not None:
+            self.human_ns += t_ns - self.human_turn_started_ns
+        self.human_turn_started_ns = None
+        self._event("human_move")
+        if not self._maybe_game_over(t_ns):
+            self._begin_drone_turn(t_ns)
+
+    def _begin_drone_turn(self, t_ns: int) -> None:
+        """One lookup, one assignment, the cue of intention and the take-off command, all now."""
+        self.counters.lookups += 1
+        cell = int(self._strategy.choose(self.code, rules.DRONE))
+        legal = rules.legal_cells(self.code)
+        if cell not in legal:
+            self._fault(t_ns, "strategy", f"strategy chose cell {cell}, not legal; played {legal[0]}")
+            cell = legal[0]
+        drone = self._flight.choose_drone_for_cell(cell)
+        if drone is None:
+            self.out_of_service(t_ns, "no drone is ready to fly")
+            return
+        self._drone, self._cell, self._decided_ns = int(drone), cell, t_ns
+        self.heading = (int(drone), cell)
+        self._enter(Phase.DRONE_TURN, t_ns)
+        self._cue(t_ns, "drone_coming", drone=int(drone) + 1, cell=cell)
+        self._flight.fly_to_cell(int(drone), cell)
+
+    def _tick_drone_turn(self, t_ns: int) -> None:
+        assert self._drone is not None and self._cell is not None
+        name = phase_name(self._flight.phase(self._drone))
+        if name in LANDED_ON_CELL:
+            self.code = rules.play(self.code, self._cell, rules.DRONE)
+            self.counters.drone_moves += 1
+            self.moves.append(MoveRecord("drones", self._cell, t_ns, self._drone + 1, self._decided_ns))
+            self.drones_ns += t_ns - self._decided_ns
+            self.heading = None
+            self._event("drone_move")
+            if not self._maybe_game_over(t_ns):
+                self._begin_human_turn(t_ns)
+        elif any(word in name for word in FLIGHT_FAULTS):
+            self.out_of_service(t_ns, f"drone {self._drone + 1} could not land on cell {self._cell} ({name})")
+        elif t_ns - self._decided_ns > self.config.drone_move_timeout_ns:
+            self.out_of_service(t_ns, f"drone {self._drone + 1} did not land on cell {self._cell} in time")
+
+    def _maybe_game_over(self, t_ns: int) -> bool:
+        outcome = rules.outcome(self.code)
+        if outcome is None:
+            return False
+        self.outcome = outcome
+        self.result_ns = t_ns
+        self._enter(Phase.GAME_OVER, t_ns)
+        self._cue_text(t_ns, "result", result_text(outcome))
+        self._strategy.observe_game(outcome)
+        return True
+
+    def _tick_game_over(self, t_ns: int) -> None:
+        """Drones leave the board only once no hand is over it."""
+        reading = self._poll_camera(t_ns)
+        if reading is None:
+            return
+        hand = bool(reading.hand_over_board)
+        self._set_hand(hand)
+        self._streak = 0 if hand else self._streak + 1
+        if self._streak >= self.config.no_hand_frames:
+            self._flight.return_all_to_pads()
+            self._enter(Phase.RETURNING, t_ns)
+
+    def _tick_returning(self, t_ns: int) -> None:
+        if self._flight.all_on_pads():
+            self.returned_ns = t_ns
+            self._enter(Phase.CLEARING, t_ns)
+            if self.code != 0 and rules.COUNT_HUMAN[self.code] > 0:
+                self._cue(t_ns, "clear_board")
+        elif t_ns - self._entered_ns > self.config.return_timeout_ns:
+            self.out_of_service(t_ns, "the drones did not get back to their pads in time")
+
+    def _tick_clearing(self, t_ns: int) -> None:
+        reading = self._poll_camera(t_ns)
+        if reading is None:
+            return
+        self._set_hand(bool(reading.hand_over_board))
+        self._streak = self._streak + 1 if reading_is_empty(reading) else 0
+        if self._streak >= self.config.clear_frames:
+            self.finished_ns = t_ns
+            self._enter(Phase.DONE, t_ns)
+
+    def _tick_stopping(self, t_ns: int) -> None:
+        if self._drone is None or not is_airborne(self._flight.phase(self._drone)):
+            self.finished_ns = t_ns
+            self._enter(Phase.DONE, t_ns)
+
+    def _pause(self, t_ns: int, reason: str) -> None:
+        if self.phase != Phase.PAUSED:
+            self._resume_phase = self.phase
+            self._enter(Phase.PAUSED, t_ns)
+        if reason != self._paused_reason:
+            self._paused_reason = reason
+            self._fault(t_ns, "illegal_board", reason)
+            self._cue(t_ns, "fix_board", detail=reason)
+
+    def _resume(self, t_ns: int) -> None:
+        self._paused_reason = ""
+        if self._resume_phase == Phase.ATTRACT:
+            self._enter(Phase.ATTRACT, t_ns)
+            if self.first_mover == "human":
+                self._begin_human_turn(t_ns)
+        else:
+            self._enter(Phase.HUMAN_TURN, t_ns)
+            self._cue(t_ns, "your_turn")
+
+    # -- helpers -----------------------------------------------------------------------------
+
+    def _poll_camera(self, t_ns: int) -> Any:
+        """Ask for a frame at most every camera_interval_ns; read it once it is delivered."""
+        camera = self._camera
+        if not self._frame_pending and t_ns >= self._next_frame_ns:
+            camera.request()
+            self.counters.frames_requested += 1
+            self._frame_pending = True
+            self._next_frame_ns = t_ns + self.config.camera_interval_ns
+        if not self._frame_pending:
+            return None
+        frame = camera.latest()
+        if frame is None or frame.seq == self._last_seq:
+            return None
+        self._frame_pending = False
+        self._last_seq = frame.seq
+        self.counters.frames_read += 1
+        if self._drone is not None and is_airborne(self._flight.phase(self._drone)):
+            self.counters.frames_while_flying += 1
+        reading = self._reader.read(frame.image)
+        self.last_reading = reading
+        return reading
+
+    def _set_hand(self, hand: bool) -> None:
+        if hand != self.hand_over_board:
+            self.hand_over_board = hand
+            setter = getattr(self._flight, "set_hand_over_board", None)
+            if setter is not None:
+                setter(hand)
+
+    def _land_airborne(self) -> None:
+        if self._drone is not None and is_airborne(self._flight.phase(self._drone)):
+            self._flight.land_in_place(self._drone)
+
+    def _fault(self, t_ns: int, kind: str, detail: str) -> None:
+        self.faults.append(MatchFault(t_ns, kind, detail))
+
+    def _cue(
+        self, t_ns: int, kind: str, *, drone: int | None = None, cell: int | None = None, detail: str = ""
+    ) -> None:
+        self._cue_text(
+            t_ns, kind, cue_text(kind, drone=drone, cell=cell, detail=detail), drone=drone, cell=cell
+        )
+
+    def _cue_text(
+        self, t_ns: int, kind: str, text: str, *, drone: int | None = None, cell: int | None = None
+    ) -> None:
+        cue = Cue(t_ns=t_ns, kind=kind, text=text, drone=drone, cell=cell)
+        self.last_cue = cue
+        self._cues.cue(cue)
+
+    def _event(self, name: str) -> None:
+        if self._on_event is not None:
+            self._on_event(name, self)
+
+
+def first_mover_for(schedule: str, game_index: int) -> str:
+    """Who starts game `game_index` (0-based): "alternate" starts with the drones."""
+    if schedule == "alternate":
+        return "drones" if game_index % 2 == 0 else "human"
+    if schedule in rules.FIRST_MOVERS:
+        return schedule
+    raise ValueError(f"first mover must be alternate, human or drones, not {schedule!r}")
+
+
+@dataclass(slots=True)
+class StrategySchedule:
+    """Which strategy plays game i. "alternate" switches between RL and IB every two games, so each
+    strategy meets both first movers when the first mover alternates (the paper's study design)."""
+
+    names: Sequence[str] = field(default_factory=lambda: ("rl",))
+    games_per_block: int = 1
+
+    @classmethod
+    def parse(cls, schedule: str) -> StrategySchedule:
+        if schedule == "alternate":
+            return cls(("rl", "ib"), 2)
+        if "," in schedule:
+            return cls(tuple(s.strip() for s in schedule.split(",") if s.strip()), 1)
+        return cls((schedule,), 1)
+
+    def name_for(self, game_index: int) -> str:
+        return self.names[(game_index // self.games_per_block) % len(self.names)]

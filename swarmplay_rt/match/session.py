@@ -1,0 +1,176 @@
+"""Game after game: the kiosk session around the match.
+
+The session is one loop stage (`tick`). It starts a match, steps it, and when a game ends it writes
+the game record (one JSON line, flushed), updates the tally, collects the young garbage (a turn
+boundary, nothing flies) and starts the next game, until `max_games` or a stop request.
+
+Shutdown: `request_stop()` only sets a flag (it is what a signal handler calls). On the next tick
+the match in play lands every flying drone where it is; once none is airborne the interrupted game
+is recorded and `done` becomes True, which is what the loop's `should_stop` looks at.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+from swarmplay_rt.match.match import (
+    FlightLike,
+    Match,
+    MatchConfig,
+    StrategyLike,
+    StrategySchedule,
+    first_mover_for,
+)
+from swarmplay_rt.ports import CameraPort, CuePort, RecordsPort
+from swarmplay_rt.rt.gc_policy import collect_at_turn_boundary
+
+OUTCOME_KEYS = ("drones", "human", "draw")
+
+
+@dataclass(frozen=True, slots=True)
+class SessionConfig:
+    first_mover: str = "alternate"  # alternate (drones first in game 1), human, drones
+    strategy: str = "rl"  # a strategy name, "alternate" (rl, rl, ib, ib, ...) or a comma list
+    max_games: int | None = None
+    match: MatchConfig = field(default_factory=MatchConfig)
+    collect_garbage: bool = False  # young-generation collection after each game
+    record_extra: Mapping[str, Any] = field(default_factory=dict)  # copied into every record
+
+    def __post_init__(self) -> None:
+        first_mover_for(self.first_mover, 0)  # raises on a bad name
+
+
+class Session:
+    """Plays games one after the other inside the loop."""
+
+    def __init__(
+        self,
+        *,
+        config: SessionConfig,
+        strategy_factory: Callable[[str], StrategyLike],
+        camera: CameraPort,
+        reader: Any,
+        debouncer_factory: Callable[[], Any],
+        flight: FlightLike,
+        cues: CuePort,
+        records: RecordsPort,
+        on_event: Callable[[str, Session, Match], None] | None = None,
+    ) -> None:
+        self.config = config
+        self._schedule = StrategySchedule.parse(config.strategy)
+        self._strategy_factory = strategy_factory
+        self._strategies: dict[str, StrategyLike] = {}
+        self._camera = camera
+        self._reader = reader
+        self._debouncer_factory = debouncer_factory
+        self.flight = flight
+        self._cues = cues
+        self._records = records
+        self._on_event = on_event
+
+        self.match: Match | None = None
+        self.games_started = 0
+        self.games_finished = 0
+        self.tally = {"drones": 0, "human": 0, "draw": 0, "games": 0}
+        self.counters_per_game: list[dict[str, int]] = []
+        self.out_of_service = False
+        self.done = False
+        self._stop_requested = False
+
+    # -- control -----------------------------------------------------------------------------
+
+    def request_stop(self) -> None:
+        """Ask for an orderly stop. Safe to call from a signal handler: it only sets a flag."""
+        self._stop_requested = True
+
+    @property
+    def stop_requested(self) -> bool:
+        return self._stop_requested
+
+    def should_stop(self) -> bool:
+        return self.done
+
+    def strategy(self, name: str) -> StrategyLike:
+        """One strategy object per name for the whole session (the adaptive one learns across games)."""
+        if name not in self._strategies:
+            self._strategies[name] = self._strategy_factory(name)
+        return self._strategies[name]
+
+    # -- the stage ---------------------------------------------------------------------------
+
+    def tick(self, tick: Any) -> None:
+        self.step(tick.start_ns)
+
+    def step(self, t_ns: int) -> None:
+        if self.done:
+            return
+        match = self.match
+        if match is None:
+            if self._stop_requested or (
+                self.config.max_games is not None and self.games_started >= self.config.max_games
+            ):
+                self.done = True
+                return
+            match = self._new_match()
+        if self._stop_requested:
+            match.stop(t_ns)
+        match.tick(t_ns)
+        if match.finished:
+            self._finish(match)
+
+    # -- internals ---------------------------------------------------------------------------
+
+    def _new_match(self) -> Match:
+        index = self.games_started
+        name = self._schedule.name_for(index)
+        self.match = Match(
+            game=index + 1,
+            first_mover=first_mover_for(self.config.first_mover, index),
+            strategy_name=name,
+            strategy=self.strategy(name),
+            camera=self._camera,
+            reader=self._reader,
+            debouncer=self._debouncer_factory(),
+            flight=self.flight,
+            cues=self._cues,
+            config=self.config.match,
+            on_event=self._match_event,
+        )
+        self.games_started += 1
+        return self.match
+
+    def _finish(self, match: Match) -> None:
+        record = dict(self.config.record_extra)
+        record.update(match.record())
+        self._records.append(record)
+        self.games_finished += 1
+        if match.outcome in OUTCOME_KEYS:
+            self.tally[match.outcome] += 1
+            self.tally["games"] += 1
+        self.counters_per_game.append(
+            {
+                "frames_requested": match.counters.frames_requested,
+                "frames_read": match.counters.frames_read,
+                "frames_while_flying": match.counters.frames_while_flying,
+                "lookups": match.counters.lookups,
+                "drone_moves": match.counters.drone_moves,
+            }
+        )
+        self.match = None
+        self._event("game_recorded", match)
+        if match.outcome == "out_of_service":
+            self.out_of_service = True
+            self.done = True
+        elif match.outcome == "interrupted":
+            self.done = True
+        if self.config.collect_garbage:
+            collect_at_turn_boundary()
+
+    def _match_event(self, name: str, match: Match) -> None:
+        self._event(name, match)
+
+    def _event(self, name: str, match: Match) -> None:
+        if self._on_event is not None:
+            self._on_event(name, self, match)

@@ -1,0 +1,389 @@
+"""The match state machine against tiny fakes of the camera, reader, debouncer, flight and strategy."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from types import SimpleNamespace
+
+import pytest
+
+from swarmplay_rt.game import board as rules
+from swarmplay_rt.match.cues import RecordedCues
+from swarmplay_rt.match.match import Match, MatchConfig, Phase, StrategySchedule, first_mover_for
+from swarmplay_rt.ports import CameraFrame
+
+TICK_NS = 10_000_000
+
+
+@dataclass
+class World:
+    """The physical board: values per cell (0, +1, -1) and whether a hand is over it."""
+
+    cells: list[int] = field(default_factory=lambda: [0] * 9)
+    hand: bool = False
+    log: list[tuple[int, str]] = field(default_factory=list)
+    t_ns: int = 0
+
+
+class FakeCamera:
+    def __init__(self, world: World) -> None:
+        self.world = world
+        self.requests: list[int] = []
+        self._frame: CameraFrame | None = None
+        self._seq = 0
+
+    def request(self) -> None:
+        self.requests.append(self.world.t_ns)
+        self._seq += 1
+        self._frame = CameraFrame(self.world.t_ns, self._seq, (tuple(self.world.cells), self.world.hand))
+
+    def latest(self) -> CameraFrame | None:
+        return self._frame
+
+    def close(self) -> None:
+        pass
+
+
+class FakeReader:
+    def read(self, image):
+        cells, hand = image
+        words = {0: "empty", 1: "drone", -1: "human"}
+        return SimpleNamespace(cells=tuple(words[c] for c in cells), confidence=1.0, hand_over_board=hand)
+
+
+class FakeDebouncer:
+    """Two equal readings in a row confirm; one new O is a move, anything else different is illegal."""
+
+    def __init__(self) -> None:
+        self._last = None
+
+    def update(self, t_ns, reading, believed):
+        if reading.hand_over_board:
+            self._last = None
+            return SimpleNamespace(kind="hand")
+        values = tuple({"empty": 0, "drone": 1, "human": -1}[c] for c in reading.cells)
+        stable = values == self._last
+        self._last = values
+        diff = [i + 1 for i in range(9) if values[i] != believed[i]]
+        if not diff:
+            return SimpleNamespace(kind="consistent")
+        if not stable:
+            return SimpleNamespace(kind="waiting")
+        if len(diff) == 1 and believed[diff[0] - 1] == 0 and values[diff[0] - 1] == -1:
+            return SimpleNamespace(kind="move", cell=diff[0])
+        return SimpleNamespace(kind="illegal", reason=f"cells {diff} do not match the game")
+
+
+class FakeFlight:
+    """A drone takes `flight_ticks` ticks from take-off to landing; the return takes as long."""
+
+    def __init__(self, world: World, n_drones: int = 5, flight_ticks: int = 30) -> None:
+        self.world = world
+        self.n = n_drones
+        self.flight_ticks = flight_ticks
+        self.phases = ["on_pad"] * n_drones
+        self._until = [0] * n_drones
+        self._target: list[int | None] = [None] * n_drones
+        self.commands: list[tuple[int, str, int, int]] = []  # (t, what, drone, cell)
+
+    def fly_to_cell(self, drone: int, cell: int) -> None:
+        self.commands.append((self.world.t_ns, "fly", drone, cell))
+        self.world.log.append((self.world.t_ns, f"fly {drone} {cell}"))
+        self.phases[drone] = "takeoff"
+        self._until[drone] = self.world.t_ns + self.flight_ticks * TICK_NS
+        self._target[drone] = cell
+
+    def return_all_to_pads(self) -> None:
+        self.commands.append((self.world.t_ns, "return", -1, -1))
+        for d in range(self.n):
+            if self.phases[d] == "on_cell":
+                self.phases[d] = "transit"
+                self._until[d] = self.world.t_ns + self.flight_ticks * TICK_NS
+                self._target[d] = None
+
+    def land_in_place(self, drone: int) -> None:
+        self.commands.append((self.world.t_ns, "land", drone, -1))
+        self.phases[drone] = "landing"
+        self._until[drone] = self.world.t_ns + 5 * TICK_NS
+        self._target[drone] = 0
+
+    def choose_drone_for_cell(self, cell: int) -> int | None:
+        free = [d for d in range(self.n) if self.phases[d] == "on_pad"]
+        return free[0] if free else None
+
+    def phase(self, drone: int) -> str:
+        return self.phases[drone]
+
+    def all_on_pads(self) -> bool:
+        return all(p == "on_pad" for p in self.phases)
+
+    def airborne(self) -> bool:
+        return any(p in ("takeoff", "transit", "landing") for p in self.phases)
+
+    def step(self, t_ns: int) -> None:
+        for d in range(self.n):
+            if self.phases[d] in ("takeoff", "transit", "landing") and t_ns >= self._until[d]:
+                target = self._target[d]
+                if target is None:
+                    self.phases[d] = "on_pad"
+                elif target == 0:
+                    self.phases[d] = "landed_in_place"
+                else:
+                    self.phases[d] = "on_cell"
+                    self.world.cells[target - 1] = 1
+        if self.all_on_pads():
+            self.world.cells = [c if c != 1 else 0 for c in self.world.cells]
+
+
+class LowestCell:
+    def __init__(self) -> None:
+        self.lookups = 0
+        self.observed: list[str] = []
+
+    def choose(self, code: int, player: int) -> int:
+        self.lookups += 1
+        return rules.legal_cells(code)[0]
+
+    def observe_game(self, outcome: str) -> None:
+        self.observed.append(outcome)
+
+
+class ScriptedHuman:
+    """Plays the given cells in order, each `think_ticks` after the your_turn cue, with the hand over the
+    board for two ticks around the drop; takes the cards off after the clear-board cue."""
+
+    def __init__(self, world: World, cells: list[int], think_ticks: int = 20) -> None:
+        self.world = world
+        self.cells = list(cells)
+        self.think_ticks = think_ticks
+        self.plan: list[tuple[int, str, int]] = []
+
+    def cue(self, cue) -> None:
+        t = cue.t_ns
+        if cue.kind == "your_turn" and self.cells:
+            cell = self.cells.pop(0)
+            base = t + self.think_ticks * TICK_NS
+            self.plan += [
+                (base, "hand", 0),
+                (base + 2 * TICK_NS, "place", cell),
+                (base + 4 * TICK_NS, "away", 0),
+            ]
+        elif cue.kind == "clear_board":
+            base = t + 5 * TICK_NS
+            self.plan += [
+                (base, "hand", 0),
+                (base + 3 * TICK_NS, "clear", 0),
+                (base + 6 * TICK_NS, "away", 0),
+            ]
+
+    def step(self, t_ns: int) -> None:
+        while self.plan and self.plan[0][0] <= t_ns:
+            _, what, cell = self.plan.pop(0)
+            if what == "hand":
+                self.world.hand = True
+            elif what == "away":
+                self.world.hand = False
+            elif what == "place":
+                self.world.cells[cell - 1] = -1
+            elif what == "clear":
+                self.world.cells = [c if c != -1 else 0 for c in self.world.cells]
+
+
+class Cues(RecordedCues):
+    def __init__(self, world: World, human: ScriptedHuman | None = None) -> None:
+        super().__init__()
+        self.world = world
+        self.human = human
+
+    def cue(self, cue) -> None:
+        super().cue(cue)
+        self.world.log.append((cue.t_ns, f"cue {cue.kind}"))
+        if self.human is not None:
+            self.human.cue(cue)
+
+
+def make_match(first_mover: str, human_cells: list[int], **config) -> SimpleNamespace:
+    world = World()
+    human = ScriptedHuman(world, human_cells)
+    cues = Cues(world, human)
+    flight = FakeFlight(world)
+    camera = FakeCamera(world)
+    strategy = LowestCell()
+    match = Match(
+        game=1,
+        first_mover=first_mover,
+        strategy_name="lowest",
+        strategy=strategy,
+        camera=camera,
+        reader=FakeReader(),
+        debouncer=FakeDebouncer(),
+        flight=flight,
+        cues=cues,
+        config=MatchConfig(**config),
+    )
+    return SimpleNamespace(
+        world=world, human=human, cues=cues, flight=flight, camera=camera, strategy=strategy, match=match
+    )
+
+
+def run(env: SimpleNamespace, max_ticks: int = 20_000, until=None) -> None:
+    """Tick order as in the loop: the world (human), the match, then the flight stage."""
+    for k in range(max_ticks):
+        t = k * TICK_NS
+        env.world.t_ns = t
+        env.human.step(t)
+        env.match.tick(t)
+        env.flight.step(t)
+        if env.match.finished or (until is not None and until(env)):
+            return
+    raise AssertionError(f"the match did not finish; it is in {env.match.phase}")
+
+
+def test_human_first_game_plays_to_a_recorded_result():
+    # Drones (lowest cell) answer 1, 2, 3: the human plays 5, 9, 7 -> drones complete 1-2-3.
+    env = make_match("human", [5, 9, 7, 4])
+    run(env)
+    m = env.match
+    assert m.phase == Phase.DONE
+    assert m.outcome == rules.outcome(m.code) == "drones"
+    assert [(mv.player, mv.cell) for mv in m.moves] == [
+        ("human", 5),
+        ("drones", 1),
+        ("human", 9),
+        ("drones", 2),
+        ("human", 7),
+        ("drones", 3),
+    ]
+    kinds = env.cues.kinds()
+    assert kinds[0] == "start"
+    assert kinds.count("drone_coming") == 3
+    assert kinds.index("result") > kinds.index("drone_coming")
+    assert kinds[-1] == "clear_board"
+    record = m.record()
+    assert record["outcome"] == "drones" and record["first_mover"] == "human"
+    assert [mv["cell"] for mv in record["moves"]] == [5, 1, 9, 2, 7, 3]
+    assert (
+        record["durations"]["game_s"] > 0 and record["durations"]["total_s"] >= record["durations"]["game_s"]
+    )
+    assert env.strategy.observed == ["drones"]
+
+
+def test_drones_first_game_starts_with_a_flight_and_ends_in_a_draw():
+    # drones 1, human 2, drones 3, human 5, drones 4, human 7, drones 6, human 9, drones 8: a draw
+    env = make_match("drones", [2, 5, 7, 9])
+    run(env)
+    m = env.match
+    assert m.moves[0].player == "drones"
+    assert m.outcome == "draw"
+    assert len(m.moves) == 9
+
+
+def test_one_lookup_per_drone_move_and_no_frame_while_a_drone_flies():
+    env = make_match("human", [5, 9, 7, 4])
+    flying_requests = []
+    orig_request = env.camera.request
+
+    def request():
+        if env.flight.airborne():
+            flying_requests.append(env.world.t_ns)
+        orig_request()
+
+    env.camera.request = request
+    run(env)
+    assert env.strategy.lookups == env.match.counters.drone_moves == 3
+    assert flying_requests == []
+
+
+def test_takeoff_is_commanded_in_the_tick_that_confirms_the_human_move():
+    env = make_match("human", [5, 9, 7, 4])
+    run(env)
+    human_moves = [mv.t_ns for mv in env.match.moves if mv.player == "human"]
+    fly_times = [t for t, what, _, _ in env.flight.commands if what == "fly"]
+    assert fly_times == human_moves
+    # the cue of intention comes before the command, in the same tick
+    for t in fly_times:
+        entries = [what for when, what in env.world.log if when == t]
+        assert entries.index("cue drone_coming") < next(
+            i for i, e in enumerate(entries) if e.startswith("fly")
+        )
+
+
+def test_camera_is_rate_limited_while_waiting():
+    env = make_match("human", [5, 9, 7, 4], camera_interval_ns=100_000_000)
+    run(env)
+    gaps = [b - a for a, b in zip(env.camera.requests, env.camera.requests[1:], strict=False)]
+    assert min(gaps) >= 100_000_000
+
+
+def test_illegal_board_pauses_with_a_cue_and_resumes_when_fixed():
+    env = make_match("human", [5, 9, 7, 4])
+
+    # After the first drone lands, a second card appears on cell 8 together with the real move.
+    def second_card(e):
+        return len(e.match.moves) == 2 and e.match.phase == Phase.HUMAN_TURN
+
+    run(env, until=second_card)
+    env.world.cells[8 - 1] = -1
+    env.world.cells[9 - 1] = -1
+    env.human.cells.pop(0)  # the scripted human already "played" 9
+    env.human.plan.clear()
+    run(env, until=lambda e: e.match.phase == Phase.PAUSED)
+    fix = [c for c in env.cues.cues if c.kind == "fix_board"]
+    assert fix and "8" in fix[-1].text
+    assert env.match.faults[-1].kind == "illegal_board"
+    env.world.cells[8 - 1] = 0  # the person takes the extra card back
+    run(env, until=lambda e: len(e.match.moves) == 3)
+    assert env.match.moves[2].player == "human" and env.match.moves[2].cell == 9
+    run(env)
+    assert env.match.outcome == "drones"
+
+
+def test_drones_go_back_only_once_no_hand_is_over_the_board():
+    env = make_match("human", [5, 9, 7, 4])
+    run(env, until=lambda e: e.match.phase == Phase.GAME_OVER)
+    env.world.hand = True
+    for _ in range(100):
+        env.world.t_ns += TICK_NS
+        env.match.tick(env.world.t_ns)
+        env.flight.step(env.world.t_ns)
+    assert env.match.phase == Phase.GAME_OVER
+    assert all(what != "return" for _, what, _, _ in env.flight.commands)
+    env.world.hand = False
+    run(env, until=lambda e: e.match.phase == Phase.RETURNING)
+    assert env.flight.commands[-1][1] == "return"
+
+
+def test_stop_lands_the_flying_drone_in_place():
+    env = make_match("human", [5, 9, 7, 4])
+    run(env, until=lambda e: e.match.phase == Phase.DRONE_TURN)
+    env.match.stop(env.world.t_ns)
+    assert env.flight.commands[-1][1] == "land"
+    run(env)
+    assert env.match.outcome == "interrupted"
+    assert not env.flight.airborne()
+
+
+def test_no_free_drone_is_out_of_service():
+    env = make_match("drones", [5])
+    env.flight.choose_drone_for_cell = lambda cell: None
+    run(env)
+    assert env.match.outcome == "out_of_service"
+    assert env.cues.kinds()[-1] == "out_of_service"
+
+
+def test_drones_missing_from_their_pads_is_out_of_service():
+    env = make_match("drones", [5], return_timeout_ns=2_000_000_000)
+    env.flight.phases = ["fault"] * env.flight.n
+    run(env)
+    assert env.match.outcome == "out_of_service"
+    assert "pads" in env.match.faults[-1].detail
+
+
+def test_schedules():
+    assert [first_mover_for("alternate", i) for i in range(4)] == ["drones", "human", "drones", "human"]
+    assert first_mover_for("human", 3) == "human"
+    with pytest.raises(ValueError):
+        first_mover_for("robot", 0)
+    alternate = StrategySchedule.parse("alternate")
+    assert [alternate.name_for(i) for i in range(6)] == ["rl", "rl", "ib", "ib", "rl", "rl"]
+    assert StrategySchedule.parse("minimax").name_for(7) == "minimax"
