@@ -70,34 +70,26 @@ def format_table_ii(table: Mapping[str, Any]) -> str:
         return f"No finished games in the records ({table['skipped']} skipped).\n"
     width = 7
     label_width = 14
-    group_width = width * len(strategies)
+    titles = ("Drones first", "Human first", "Average time (s)")
+    group_width = max(width * len(strategies), max(len(t) for t in titles) + 2)
 
-    def group(title: str) -> str:
-        return f"{title:^{group_width}}"
+    def row(label: str, groups: list[list[str]]) -> str:
+        cells = ["".join(f"{v:>{width}}" for v in values).rjust(group_width) for values in groups]
+        return f"{label:<{label_width}}|" + "|".join(cells) + "|"
 
-    lines = [
-        f"{CORNER_LABEL:<{label_width}}|"
-        + "|".join(group(t) for t in ("Drones first", "Human first", "Average time (s)"))
-        + "|",
-        f"{'':<{label_width}}|"
-        + "|".join("".join(f"{s.upper():>{width}}" for s in strategies) for _ in range(3))
-        + "|",
-    ]
-    rule = "-" * len(lines[0])
-    lines.insert(1, rule)
-    lines.append(rule)
+    header = f"{CORNER_LABEL:<{label_width}}|" + "|".join(f"{t:^{group_width}}" for t in titles) + "|"
+    rule = "-" * len(header)
+    lines = [header, rule, row("", [[s.upper() for s in strategies]] * 3), rule]
     counts = table["counts"]
     avg = table["avg_time_s"]
     for outcome in OUTCOMES:
-        cells = ["".join(f"{counts[fm][s][outcome]:>{width}}" for s in strategies) for fm in FIRST_MOVERS]
-        cells.append("".join(f"{_fmt_time(avg['by_outcome'][s][outcome]):>{width}}" for s in strategies))
-        lines.append(f"{OUTCOME_LABELS[outcome]:<{label_width}}|" + "|".join(cells) + "|")
+        groups = [[str(counts[fm][s][outcome]) for s in strategies] for fm in FIRST_MOVERS]
+        groups.append([_fmt_time(avg["by_outcome"][s][outcome]) for s in strategies])
+        lines.append(row(OUTCOME_LABELS[outcome], groups))
     lines.append(rule)
-    time_cells = [
-        "".join(f"{_fmt_time(avg['by_start'][fm][s]):>{width}}" for s in strategies) for fm in FIRST_MOVERS
-    ]
-    time_cells.append("".join(f"{_fmt_time(avg['by_strategy'][s]):>{width}}" for s in strategies))
-    lines.append(f"{'Time (s)':<{label_width}}|" + "|".join(time_cells) + "|")
+    groups = [[_fmt_time(avg["by_start"][fm][s]) for s in strategies] for fm in FIRST_MOVERS]
+    groups.append([_fmt_time(avg["by_strategy"][s]) for s in strategies])
+    lines.append(row("Time (s)", groups))
     skipped = f", {table['skipped']} skipped" if table["skipped"] else ""
     lines.append(f"{table['games']} finished games{skipped}")
     return "\n".join(lines) + "\n"
