@@ -1,0 +1,499 @@
+"""The cflib radio adapter, tested at cflib's boundary with the real cflib in the loop.
+
+A fake Crazyflie firmware sits behind a CRTP link driver registered for "fake://" URIs, so the
+adapter runs exactly its production path: `Crazyflie.open_link(uri)` -> `cflib.crtp.get_link_driver`
+-> the driver's connect/send_packet/receive_packet, and cflib's own threads (incoming packet
+handler, parameter updater, ping) do the real connection setup (protocol version, log and parameter
+tables, memories, parameter values). Packets are checked as cflib encodes them, byte for byte.
+"""
+
+from __future__ import annotations
+
+import queue
+import struct
+import threading
+import time
+from collections.abc import Callable, Iterator
+
+import cflib.crtp
+import numpy as np
+import pytest
+from cflib.crazyflie import Crazyflie
+from cflib.crtp.crtpdriver import CRTPDriver
+from cflib.crtp.crtpstack import CRTPPacket
+from cflib.crtp.exceptions import WrongUriType
+
+from swarmplay_rt.adapters.cflib_radio import CflibRadio
+from swarmplay_rt.ports import SetpointBatch, SetpointMode
+from swarmplay_rt.rt.clock import SimClock
+
+WAIT_S = 10.0  # liveness bound for conditions that happen on cflib's threads (never a timing claim)
+
+PORT_PARAM, PORT_COMMANDER, PORT_MEM, PORT_LOG = 2, 3, 4, 5
+PORT_LOCALIZATION, PORT_GENERIC, PORT_SUPERVISOR, PORT_PLATFORM, PORT_LINK = 6, 7, 9, 13, 15
+
+LOG_FLOAT, LOG_UINT16 = 0x07, 0x02
+PARAM_UINT8, PARAM_UINT16, PARAM_FLOAT = 0x08, 0x09, 0x06
+PARAM_PACK = {PARAM_UINT8: "<B", PARAM_UINT16: "<H", PARAM_FLOAT: "<f"}
+LOG_PACK = {LOG_FLOAT: "<f", LOG_UINT16: "<H"}
+
+
+def wait_for(condition: Callable[[], object], what: str, timeout_s: float = WAIT_S) -> None:
+    end = time.monotonic() + timeout_s
+    while not condition():
+        if time.monotonic() > end:
+            raise AssertionError(f"gave up waiting for {what}")
+        time.sleep(0.002)
+
+
+class FakeFirmware:
+    """Answers the CRTP requests cflib 0.1.34 makes while connecting, logging and setting parameters."""
+
+    def __init__(self, protocol_version: int = 12, vbat: float = 4.05) -> None:
+        self.protocol_version = protocol_version
+        self.log_vars: list[tuple[str, str, int, float]] = [
+            ("pm", "vbat", LOG_FLOAT, vbat),
+            ("pm", "state", LOG_UINT16, 0),
+        ]
+        self.params: list[list] = [
+            ["ring", "effect", PARAM_UINT8, 0],
+            ["ring", "solidRed", PARAM_UINT8, 0],
+            ["ring", "solidGreen", PARAM_UINT8, 0],
+            ["ring", "solidBlue", PARAM_UINT8, 0],
+            ["sound", "effect", PARAM_UINT8, 0],
+            ["sound", "freq", PARAM_UINT16, 0],
+            ["stabilizer", "estimator", PARAM_UINT8, 2],
+        ]
+        self.lock = threading.Lock()
+        self.sent: list[tuple[int, bytes]] = []  # (header byte, payload) as cflib handed them to the link
+        self.in_queue: queue.Queue[CRTPPacket] = queue.Queue()
+        self.silent = False
+        self.log_blocks: dict[int, list[tuple[int, int]]] = {}  # id -> [(toc id, fetch type)]
+        self.started_blocks: set[int] = set()
+        self.link_stats_cb: Callable[[dict], None] | None = None
+        self.link_error_cb: Callable[[str], None] | None = None
+        # Blocking sends: packets on `block_port` wait at the gate while it is closed.
+        self.block_port: int | None = None
+        self.gate = threading.Event()
+        self.gate.set()
+        self.blocked_in_send = threading.Event()
+        self.idle_receives = 0  # receive waits that found nothing while silent
+
+    # --- what the tests read ---
+
+    def packets(self, header: int | None = None) -> list[bytes]:
+        with self.lock:
+            return [data for h, data in self.sent if header is None or h == header]
+
+    def param_value(self, group: str, name: str) -> float:
+        with self.lock:
+            return next(p[3] for p in self.params if p[0] == group and p[1] == name)
+
+    # --- what the tests do ---
+
+    def emit_log(self) -> None:
+        """Send one log-data packet for every started block (the firmware does this each period)."""
+        for block_id in sorted(self.started_blocks):
+            payload = bytes([block_id, 1, 0, 0])
+            for toc_id, fetch in self.log_blocks[block_id]:
+                payload += struct.pack(LOG_PACK[fetch], self.log_vars[toc_id][3])
+            self._reply(PORT_LOG, 2, payload)
+
+    def report_link_quality(self, percent: float) -> None:
+        with self.lock:
+            if self.link_stats_cb is not None and not self.silent:
+                self.link_stats_cb({"link_quality": percent})
+
+    def go_silent(self) -> None:
+        with self.lock:
+            self.silent = True
+            self.idle_receives = 0
+
+    def fail_link(self) -> None:
+        """What cflib's radio driver does after 100 lost packets."""
+        callback = self.link_error_cb
+        assert callback is not None
+        callback("Too many packets lost")
+
+    # --- the link side ---
+
+    def attach(self, stats_cb: Callable[[dict], None] | None, error_cb: Callable[[str], None] | None) -> None:
+        with self.lock:
+            self.link_stats_cb = stats_cb
+            self.link_error_cb = error_cb
+            self.silent = False
+
+    def receive(self, wait: float, link_closed: Callable[[], bool]) -> CRTPPacket | None:
+        # Waits in short slices so that a closed link lets cflib's incoming thread go at once.
+        end = time.monotonic() + (wait if wait >= 0 else 3600.0)
+        try:
+            while True:
+                try:
+                    return self.in_queue.get(wait != 0, 0.01)
+                except queue.Empty:
+                    with self.lock:
+                        if self.silent:
+                            self.idle_receives += 1
+                    if wait == 0 or link_closed() or time.monotonic() >= end:
+                        raise
+        except queue.Empty:
+            return None
+
+    def handle(self, pk: CRTPPacket) -> None:
+        data = bytes(pk.data)
+        with self.lock:
+            self.sent.append((pk.header, data))
+        if self.block_port is not None and pk.port == self.block_port and not self.gate.is_set():
+            self.blocked_in_send.set()
+            self.gate.wait()
+            self.blocked_in_send.clear()
+        with self.lock:
+            if self.silent:
+                return
+            if self.link_stats_cb is not None:
+                self.link_stats_cb({"link_quality": 100.0})
+        self._answer(pk.port, pk.channel, data)
+
+    def _reply(self, port: int, channel: int, payload: bytes) -> None:
+        with self.lock:
+            if self.silent:
+                return
+        self.in_queue.put(CRTPPacket((port << 4) | channel, payload))
+
+    def _answer(self, port: int, channel: int, data: bytes) -> None:
+        if port == PORT_LINK and channel == 1 and data[:1] == b"\x00":
+            self._reply(PORT_LINK, 1, b"Bitcraze Crazyflie")
+        elif port == PORT_LINK and channel == 0:
+            self._reply(PORT_LINK, 0, data)  # ping echo
+        elif port == PORT_PLATFORM and channel == 1 and data[:1] == b"\x00":
+            self._reply(PORT_PLATFORM, 1, bytes([0, self.protocol_version]))
+        elif port in (PORT_LOG, PORT_PARAM) and channel == 0:
+            self._answer_toc(port, data)
+        elif port == PORT_LOG and channel == 1:
+            self._answer_log_settings(data)
+        elif port == PORT_PARAM and channel == 1:
+            toc_id = struct.unpack("<H", data[:2])[0]
+            _, _, kind, value = self.params[toc_id]
+            self._reply(PORT_PARAM, 1, data[:2] + b"\x00" + struct.pack(PARAM_PACK[kind], value))
+        elif port == PORT_PARAM and channel == 2:
+            toc_id = struct.unpack("<H", data[:2])[0]
+            kind = self.params[toc_id][2]
+            with self.lock:
+                self.params[toc_id][3] = struct.unpack(PARAM_PACK[kind], data[2:])[0]
+            self._reply(PORT_PARAM, 2, data)
+        elif port == PORT_MEM and channel == 0 and data[:1] == b"\x01":
+            self._reply(PORT_MEM, 0, bytes([1, 0]))  # no memories
+
+    def _answer_toc(self, port: int, data: bytes) -> None:
+        entries = (
+            [(g, n, kind) for g, n, kind, _ in self.log_vars]
+            if port == PORT_LOG
+            else [(g, n, kind) for g, n, kind, _ in self.params]
+        )
+        if data[0] == 3:  # TOC info, version 2
+            crc = 0x5A5A0000 + port
+            self._reply(port, 0, bytes([3]) + struct.pack("<HI", len(entries), crc) + bytes([16, 128]))
+        elif data[0] == 2:  # TOC item, version 2
+            index = data[1] | data[2] << 8
+            group, name, kind = entries[index]
+            item = bytes([kind]) + group.encode() + b"\x00" + name.encode() + b"\x00"
+            self._reply(port, 0, bytes([2]) + struct.pack("<H", index) + item)
+
+    def _answer_log_settings(self, data: bytes) -> None:
+        command = data[0]
+        if command == 5:  # reset
+            self.log_blocks.clear()
+            self.started_blocks.clear()
+            self._reply(PORT_LOG, 1, bytes([5, 0, 0]))
+        elif command == 6:  # create block, version 2: (type, id lo, id hi) per variable
+            block_id = data[1]
+            items = data[2:]
+            self.log_blocks[block_id] = [
+                (items[i + 1] | items[i + 2] << 8, items[i] & 0x0F) for i in range(0, len(items), 3)
+            ]
+            self._reply(PORT_LOG, 1, bytes([6, block_id, 0]))
+        elif command == 3:  # start
+            self.started_blocks.add(data[1])
+            self._reply(PORT_LOG, 1, bytes([3, data[1], 0]))
+        elif command in (2, 4):  # delete, stop
+            self.started_blocks.discard(data[1])
+            self._reply(PORT_LOG, 1, bytes([command, data[1], 0]))
+
+
+FIRMWARES: dict[str, FakeFirmware] = {}
+
+
+class FakeLink(CRTPDriver):
+    """A CRTP link to a FakeFirmware: what cflib calls on a link (see cflib/crtp/crtpdriver.py)."""
+
+    def __init__(self, firmware: FakeFirmware | None = None) -> None:
+        super().__init__()
+        self.needs_resending = False  # like a safelink radio: cflib arms no resend timers
+        self.firmware = firmware
+        self.closed = False
+
+    def connect(self, uri: str, radio_link_statistics_callback, link_error_callback) -> None:
+        if not uri.startswith("fake://"):
+            raise WrongUriType("not a fake URI")
+        self.firmware = FIRMWARES[uri]
+        self.firmware.attach(radio_link_statistics_callback, link_error_callback)
+
+    def send_packet(self, pk: CRTPPacket) -> bool:
+        assert self.firmware is not None
+        if not self.closed:
+            self.firmware.handle(pk)
+        return True
+
+    def receive_packet(self, wait: float = 0) -> CRTPPacket | None:
+        if self.closed or self.firmware is None:
+            if wait:
+                time.sleep(min(abs(wait), 0.01))
+            return None
+        return self.firmware.receive(wait, lambda: self.closed)
+
+    def get_name(self) -> str:
+        return "fake"
+
+    def close(self) -> None:
+        self.closed = True
+
+
+@pytest.fixture
+def fake_driver() -> Iterator[None]:
+    cflib.crtp.CLASSES.insert(0, FakeLink)
+    try:
+        yield
+    finally:
+        cflib.crtp.CLASSES.remove(FakeLink)
+        FIRMWARES.clear()
+
+
+def make_radio(
+    n: int = 1, protocol_version: int = 12, **kwargs
+) -> tuple[CflibRadio, list[FakeFirmware], SimClock]:
+    clock = SimClock(start_ns=1_000_000_000)
+    firmwares = []
+    for i in range(n):
+        fw = FakeFirmware(protocol_version=protocol_version)
+        FIRMWARES[f"fake://cf{i + 1}"] = fw
+        firmwares.append(fw)
+    kwargs.setdefault("reconnect_interval_s", 0.05)
+    radio = CflibRadio([f"fake://cf{i + 1}" for i in range(n)], clock, **kwargs)
+    return radio, firmwares, clock
+
+
+@pytest.fixture
+def radio_one(fake_driver) -> Iterator[tuple[CflibRadio, FakeFirmware, SimClock]]:
+    radio, (fw,), clock = make_radio(1)
+    try:
+        wait_for(lambda: radio.is_ready(0), "the connection setup")
+        yield radio, fw, clock
+    finally:
+        fw.gate.set()
+        radio.close()
+
+
+def batch(mode: SetpointMode, *, roll=0.0, pitch=0.0, yaw=0.0, thrust=0, n: int = 1) -> SetpointBatch:
+    b = SetpointBatch.zeros(n)
+    b.mode[:] = int(mode)
+    b.roll_deg[:] = roll
+    b.pitch_deg[:] = pitch
+    b.yaw_rate_dps[:] = yaw
+    b.thrust[:] = thrust
+    return b
+
+
+SETPOINT_HEADER = 0x3C  # port 3 (commander), channel 0, with the two legacy bits set
+NOTIFY_STOP_HEADER = (PORT_GENERIC << 4) | 0x0C | 1
+SUPERVISOR_COMMAND_HEADER = (PORT_SUPERVISOR << 4) | 0x0C | 1
+LOCALIZATION_GENERIC_HEADER = (PORT_LOCALIZATION << 4) | 0x0C | 1
+PARAM_WRITE_HEADER = (PORT_PARAM << 4) | 0x0C | 2
+
+
+def setpoint_bytes(roll: float, pitch: float, yaw: float, thrust: int) -> bytes:
+    # cflib negates pitch on the wire, so a pitch of 0 goes out as -0.0 (sign bit set).
+    return struct.pack("<fffH", float(roll), -float(pitch), float(yaw), thrust)
+
+
+# ---------------------------------------------------------------------------------------------
+
+
+def test_crazyflie_with_a_link_object_encodes_setpoints_as_documented() -> None:
+    """Crazyflie(link=...) takes any link object; cflib's own encodings, byte for byte."""
+    fw = FakeFirmware()
+    cf = Crazyflie(link=FakeLink(fw))
+    try:
+        cf.commander.send_setpoint(1.5, 2.5, -30.0, 40000)
+        cf.commander.send_notify_setpoint_stop()
+        with pytest.warns(UserWarning, match="protocol version 12"):
+            cf.supervisor.send_emergency_stop()  # not connected: protocol unknown, legacy packet
+    finally:
+        cf.close_link()
+    sent = fw.sent
+    assert sent[0] == (0x3C, struct.pack("<fffH", 1.5, -2.5, -30.0, 40000))
+    assert sent[1] == (NOTIFY_STOP_HEADER, struct.pack("<BI", 0, 0))
+    assert sent[2] == (LOCALIZATION_GENERIC_HEADER, b"\x03")
+    # close_link's last setpoint: cflib passes integer zeros, so its pitch is +0.0.
+    assert sent[3] == (0x3C, struct.pack("<fffH", 0.0, 0.0, 0.0, 0))
+
+
+def test_connects_through_cflib_and_streams_fly_setpoints(radio_one) -> None:
+    radio, fw, _ = radio_one
+    assert radio.stats()[0].state == "ready"
+    radio.submit(0, batch(SetpointMode.FLY, roll=2.0, pitch=3.0, yaw=10.0, thrust=30000))
+    fly = setpoint_bytes(2.0, 3.0, 10.0, 30000)
+    wait_for(lambda: fly in fw.packets(SETPOINT_HEADER), "a FLY setpoint on the link")
+    setpoints = fw.packets(SETPOINT_HEADER)
+    # The firmware ignores thrust until it has seen a zero-thrust setpoint: one goes first.
+    assert setpoints[: setpoints.index(fly)] == [setpoint_bytes(0, 0, 0, 0)]
+    wait_for(lambda: fw.packets(SETPOINT_HEADER).count(fly) >= 3, "a stream of FLY setpoints")
+
+
+def test_motors_off_streams_zero_thrust_and_silent_hands_back_once(radio_one) -> None:
+    radio, fw, _ = radio_one
+    zero = setpoint_bytes(0, 0, 0, 0)
+    radio.submit(0, batch(SetpointMode.MOTORS_OFF))
+    wait_for(lambda: fw.packets(SETPOINT_HEADER).count(zero) >= 3, "zero-thrust setpoints")
+    radio.submit(0, batch(SetpointMode.FLY, thrust=20000))
+    wait_for(lambda: setpoint_bytes(0, 0, 0, 20000) in fw.packets(SETPOINT_HEADER), "FLY")
+    radio.submit(0, batch(SetpointMode.SILENT))
+    wait_for(lambda: fw.packets(NOTIFY_STOP_HEADER), "the notify-setpoint-stop")
+    assert fw.packets(NOTIFY_STOP_HEADER) == [struct.pack("<BI", 0, 0)]
+    n_setpoints = len(fw.packets(SETPOINT_HEADER))
+    cycles = radio.stats()[0].cycles
+    wait_for(lambda: radio.stats()[0].cycles >= cycles + 5, "five more sender periods")
+    assert len(fw.packets(SETPOINT_HEADER)) == n_setpoints  # SILENT sends nothing
+    assert len(fw.packets(NOTIFY_STOP_HEADER)) == 1  # and hands back only once
+
+
+def test_submit_returns_while_the_link_is_blocked_in_a_send(radio_one) -> None:
+    radio, fw, _ = radio_one
+    fw.gate.clear()
+    fw.block_port = PORT_COMMANDER
+    radio.submit(0, batch(SetpointMode.FLY, roll=1.0, thrust=11111))
+    assert fw.blocked_in_send.wait(WAIT_S), "the sender thread never reached the link"
+    # The sender thread is now stuck inside send_packet; the tick thread's calls still return.
+    radio.submit(0, batch(SetpointMode.FLY, roll=2.0, thrust=22222))
+    radio.submit(0, batch(SetpointMode.FLY, roll=3.0, thrust=33333))
+    status = radio.link_status()
+    radio.set_params(0, {"ring.effect": 7})
+    assert fw.blocked_in_send.is_set() and not fw.gate.is_set(), "the link was released early"
+    assert status.link_ok.shape == (1,)
+    fw.gate.set()
+    latest = setpoint_bytes(3.0, 0.0, 0.0, 33333)
+    wait_for(lambda: latest in fw.packets(SETPOINT_HEADER), "the latest setpoint")
+    assert setpoint_bytes(2.0, 0.0, 0.0, 22222) not in fw.packets(SETPOINT_HEADER)  # latest value won
+
+
+def test_link_loss_is_reported_within_the_link_timeout(radio_one) -> None:
+    radio, fw, clock = radio_one
+    t0 = clock.now_ns() + 5_000_000_000
+    clock.sleep_until(t0)  # every answer from now on is stamped t0
+    fw.emit_log()
+    wait_for(lambda: radio.link_status().battery_v[0] == np.float32(4.05), "the battery log")
+    fw.go_silent()
+    wait_for(lambda: fw.idle_receives >= 2, "cflib's incoming thread to find the link quiet")
+    assert radio.link_status().link_ok[0]
+    clock.sleep_until(t0 + 90_000_000)
+    assert radio.link_status().link_ok[0]
+    clock.sleep_until(t0 + 100_000_001)
+    status = radio.link_status()
+    assert not status.link_ok[0]
+    assert status.link_quality[0] == 0.0
+
+
+def test_link_error_is_a_fault_at_once_and_the_adapter_reconnects(radio_one) -> None:
+    radio, fw, _ = radio_one
+    fw.fail_link()
+    assert not radio.link_status().link_ok[0]
+    assert radio.stats()[0].connection_losses == 1
+    wait_for(lambda: radio.stats()[0].connects == 2 and radio.is_ready(0), "the reconnection")
+    fw.report_link_quality(100.0)
+    assert radio.link_status().link_ok[0]
+    messages = radio.drain_messages()
+    assert any("link lost" in m for m in messages)
+
+
+def test_battery_and_link_quality_come_from_log_and_link_statistics(radio_one) -> None:
+    radio, fw, _ = radio_one
+    assert np.isnan(radio.link_status().battery_v[0]) or radio.link_status().battery_v[0] > 0
+    wait_for(lambda: fw.started_blocks, "the battery log block")
+    fw.log_vars[0] = ("pm", "vbat", LOG_FLOAT, 3.71)
+    fw.emit_log()
+    wait_for(lambda: radio.link_status().battery_v[0] == np.float32(3.71), "pm.vbat")
+    fw.report_link_quality(87.0)
+    assert radio.link_status().link_quality[0] == pytest.approx(0.87)
+
+
+def test_led_ring_and_buzzer_parameters_are_written_asynchronously(radio_one) -> None:
+    radio, fw, _ = radio_one
+    radio.set_params(0, {"ring.effect": 7, "ring.solidRed": 255, "sound.freq": 3000, "nope.missing": 1})
+    wait_for(lambda: fw.param_value("sound", "freq") == 3000, "the buzzer frequency")
+    assert fw.param_value("ring", "effect") == 7
+    assert fw.param_value("ring", "solidRed") == 255
+    writes = fw.packets(PARAM_WRITE_HEADER)
+    assert struct.pack("<H", 0) + struct.pack("<B", 7) in writes  # ring.effect is TOC id 0, uint8
+    assert struct.pack("<H", 5) + struct.pack("<H", 3000) in writes  # sound.freq is TOC id 5, uint16
+    wait_for(lambda: any("nope.missing" in m for m in radio._messages), "the unknown-parameter message")
+
+
+def test_emergency_stop_goes_through_the_supervisor_and_latches(radio_one) -> None:
+    radio, fw, _ = radio_one
+    radio.submit(0, batch(SetpointMode.FLY, thrust=30000))
+    wait_for(lambda: setpoint_bytes(0, 0, 0, 30000) in fw.packets(SETPOINT_HEADER), "FLY")
+    radio.emergency_stop(0)
+    wait_for(lambda: fw.packets(SUPERVISOR_COMMAND_HEADER), "the emergency stop")
+    assert set(fw.packets(SUPERVISOR_COMMAND_HEADER)) == {b"\x03"}  # CMD_EMERGENCY_STOP
+    wait_for(lambda: radio.stats()[0].estops_sent >= 3, "the repeated emergency stops")
+    n_setpoints = len(fw.packets(SETPOINT_HEADER))
+    radio.submit(0, batch(SetpointMode.FLY, thrust=30000))
+    cycles = radio.stats()[0].cycles
+    wait_for(lambda: radio.stats()[0].cycles >= cycles + 5, "five more sender periods")
+    assert len(fw.packets(SETPOINT_HEADER)) == n_setpoints  # latched: no more setpoints
+
+
+def test_emergency_stop_on_old_firmware_uses_the_localization_packet(fake_driver) -> None:
+    radio, (fw,), _ = make_radio(1, protocol_version=7)
+    try:
+        wait_for(lambda: radio.is_ready(0), "the connection setup")
+        with pytest.warns(UserWarning, match="protocol version 12"):
+            radio.emergency_stop(0)
+            wait_for(lambda: fw.packets(LOCALIZATION_GENERIC_HEADER), "the legacy emergency stop")
+        assert fw.packets(LOCALIZATION_GENERIC_HEADER)[0] == b"\x03"
+        assert not fw.packets(SUPERVISOR_COMMAND_HEADER)
+    finally:
+        radio.close()
+
+
+def test_each_drone_streams_its_own_setpoint(fake_driver) -> None:
+    radio, fws, _ = make_radio(3)
+    try:
+        wait_for(lambda: all(radio.is_ready(i) for i in range(3)), "three connections")
+        b = batch(SetpointMode.FLY, n=3)
+        b.thrust[:] = [10000, 20000, 30000]
+        b.roll_deg[:] = [np.nan, 1.0, 2.0]  # a non-finite attitude is flown level
+        radio.submit(0, b)
+        expected = [
+            setpoint_bytes(0, 0, 0, 10000),
+            setpoint_bytes(1, 0, 0, 20000),
+            setpoint_bytes(2, 0, 0, 30000),
+        ]
+        for fw, packet in zip(fws, expected, strict=True):
+            wait_for(
+                lambda fw=fw, packet=packet: packet in fw.packets(SETPOINT_HEADER), "per-drone setpoints"
+            )
+        assert all(expected[0] != p for fw in fws[1:] for p in fw.packets(SETPOINT_HEADER))
+        assert radio.stats()[0].non_finite_setpoints == 1
+    finally:
+        radio.close()
+
+
+def test_unreachable_drone_is_reported_not_raised(fake_driver) -> None:
+    clock = SimClock()
+    radio = CflibRadio(["fake://nobody"], clock, reconnect_interval_s=0.05)
+    try:
+        wait_for(lambda: radio.stats()[0].connect_failures >= 1, "a failed connection")
+        assert not radio.link_status().link_ok[0]
+        assert any("cannot connect" in m for m in radio.drain_messages())
+    finally:
+        radio.close()
