@@ -26,6 +26,7 @@ import ipaddress
 import json
 import logging
 import secrets
+import select
 import socket
 import threading
 import time
@@ -264,6 +265,9 @@ class _Handler(BaseHTTPRequestHandler):
 
     # --- server-sent events ---------------------------------------------------------------
 
+    def _client_went_away(self, wait_s: float) -> bool:
+        return _peer_closed(self.connection, wait_s)
+
     def _serve_events(self) -> None:
         display = self.display
         if not display.acquire_event_slot():
@@ -291,10 +295,23 @@ class _Handler(BaseHTTPRequestHandler):
                     self.wfile.write(b"event: ping\ndata: {}\n\n")
                     self.wfile.flush()
                     last_write = now
-                time.sleep(SSE_POLL_S)
+                if self._client_went_away(SSE_POLL_S):
+                    break
         finally:
             display.release_event_slot()
             self.close_connection = True
+
+
+def _peer_closed(sock: socket.socket, wait_s: float) -> bool:
+    """Wait up to wait_s; True if the peer closed its side (a closed tab frees its stream slot now)."""
+    readable, _, _ = select.select([sock], [], [], wait_s)
+    if not readable:
+        return False
+    try:
+        # A stream client sends nothing after its request: readable means EOF, or junk to drop.
+        return sock.recv(1024) == b""
+    except OSError:
+        return True
 
 
 class _Server(ThreadingHTTPServer):
@@ -395,7 +412,7 @@ class DisplayServer:
         self._httpd = httpd
         self.bound_port = int(httpd.server_address[1])
         self._thread = threading.Thread(
-            target=httpd.serve_forever, kwargs={"poll_interval": 0.2}, name="display-http", daemon=True
+            target=httpd.serve_forever, kwargs={"poll_interval": 0.05}, name="display-http", daemon=True
         )
         self._thread.start()
         _log.info("display at %s", self.url())
