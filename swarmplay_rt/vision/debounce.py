@@ -1,0 +1,140 @@
+"""Debounce board readings across frames into one verdict the match can act on.
+
+A reading counts only after the same nine cells have been read for `min_frames` frames spanning
+at least `min_stable_ns`, with no hand over the board and no unknown cell. Then it is compared
+with the board the match believes in (never changed here):
+- the same board: consistent;
+- exactly one new O card on a cell the match believes empty: a move on that cell;
+- anything else (an O on a drone's cell, two new cards, a card removed, a drone seen where none
+  is or missing): illegal, with the reason in words an operator can act on.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from enum import StrEnum
+
+from swarmplay_rt.errors import InputError
+from swarmplay_rt.vision.reader import BoardReading, CellState
+
+
+class Verdict(StrEnum):
+    WAITING = "waiting"  # not stable long enough yet, or cells unknown
+    HAND_OVER_BOARD = "hand_over_board"
+    CONSISTENT = "consistent"  # the stable reading matches the believed board
+    MOVE = "move"  # exactly one new O card on an empty cell: `cell`
+    ILLEGAL = "illegal"  # a stable change that is not one legal move: `reason`
+
+
+@dataclass(frozen=True)
+class DebounceResult:
+    verdict: Verdict
+    cell: int | None = None  # 1..9 for MOVE
+    reason: str | None = None  # for ILLEGAL (and why WAITING, when a cell is unknown)
+    stable_frames: int = 0
+    stable_ns: int = 0
+
+    @property
+    def is_move(self) -> bool:
+        return self.verdict is Verdict.MOVE
+
+
+_VALUE = {CellState.EMPTY: 0, CellState.DRONE: 1, CellState.HUMAN: -1}
+_WORD = {0: "empty", 1: "a drone", -1: "an O card"}
+
+
+def describe_change(believed: Sequence[int], seen: Sequence[int]) -> tuple[int | None, str | None]:
+    """(cell, None) for one legal human move, (None, reason) for anything else, (None, None) if equal."""
+    changed = [i for i in range(9) if believed[i] != seen[i]]
+    if not changed:
+        return None, None
+    new_cards = [i + 1 for i in changed if seen[i] == -1 and believed[i] == 0]
+    if len(changed) == 1 and len(new_cards) == 1:
+        return new_cards[0], None
+    reasons: list[str] = []
+    on_drone = [i + 1 for i in changed if seen[i] == -1 and believed[i] == 1]
+    removed = [i + 1 for i in changed if believed[i] == -1 and seen[i] == 0]
+    drone_missing = [i + 1 for i in changed if believed[i] == 1 and seen[i] == 0]
+    drone_new = [i + 1 for i in changed if seen[i] == 1 and believed[i] != 1]
+    for cell in on_drone:
+        reasons.append(f"an O card was placed on cell {cell}, where a drone stands")
+    if len(new_cards) > 1:
+        reasons.append(
+            f"{len(new_cards)} new O cards appeared, on cells {_cells(new_cards)}; place one card per turn"
+        )
+    for cell in removed:
+        reasons.append(f"the O card on cell {cell} was removed or moved")
+    for cell in drone_missing:
+        reasons.append(f"the drone on cell {cell} is not seen there")
+    for cell in drone_new:
+        was = _WORD[believed[cell - 1]]
+        reasons.append(
+            f"a drone is seen on cell {cell}, which should be {was}"
+            if was != "empty"
+            else f"a drone is seen on cell {cell}, where none has landed"
+        )
+    if not reasons:
+        reasons.append(
+            "the board changed in a way that is not one move: cells " + _cells([i + 1 for i in changed])
+        )
+    return None, "; ".join(reasons)
+
+
+def _cells(cells: Sequence[int]) -> str:
+    return ", ".join(str(c) for c in cells[:-1]) + (" and " if len(cells) > 1 else "") + str(cells[-1])
+
+
+class Debouncer:
+    """Turns a stream of readings into waiting / hand / consistent / move / illegal verdicts.
+
+    min_frames: frames with the identical reading needed; min_stable_ns: time they must span
+    (nanoseconds on the loop's clock, measured from the first frame of the run to the current one).
+    A hand over the board, an unknown cell or a change of reading starts the count again.
+    """
+
+    def __init__(self, min_frames: int = 3, min_stable_ns: int = 500_000_000) -> None:
+        if min_frames < 1 or min_stable_ns < 0:
+            raise InputError(
+                f"debounce needs min_frames >= 1 and min_stable_ns >= 0, got {min_frames}, {min_stable_ns}"
+            )
+        self.min_frames = int(min_frames)
+        self.min_stable_ns = int(min_stable_ns)
+        self.reset()
+
+    def reset(self) -> None:
+        self._candidate: tuple[CellState, ...] | None = None
+        self._since_ns = 0
+        self._frames = 0
+
+    def update(self, t_ns: int, reading: BoardReading, believed: Sequence[int]) -> DebounceResult:
+        believed = tuple(int(v) for v in believed)
+        if len(believed) != 9 or any(v not in (-1, 0, 1) for v in believed):
+            raise InputError(f"the believed board must be 9 values of 0, +1 or -1, got {believed}")
+        if reading.hand_over_board:
+            self.reset()
+            return DebounceResult(Verdict.HAND_OVER_BOARD)
+        if reading.problem is not None or CellState.UNKNOWN in reading.cells:
+            self.reset()
+            unknown = [i + 1 for i, c in enumerate(reading.cells) if c is CellState.UNKNOWN]
+            why = reading.problem or f"cells {_cells(unknown)} cannot be read"
+            return DebounceResult(Verdict.WAITING, reason=why)
+        if reading.cells != self._candidate or t_ns < self._since_ns:
+            self._candidate = reading.cells
+            self._since_ns = int(t_ns)
+            self._frames = 0
+        self._frames += 1
+        stable_ns = int(t_ns) - self._since_ns
+        if self._frames < self.min_frames or stable_ns < self.min_stable_ns:
+            return DebounceResult(Verdict.WAITING, stable_frames=self._frames, stable_ns=stable_ns)
+        seen = tuple(_VALUE[c] for c in reading.cells)
+        cell, reason = describe_change(believed, seen)
+        if cell is not None:
+            verdict = Verdict.MOVE
+        elif reason is not None:
+            verdict = Verdict.ILLEGAL
+        else:
+            verdict = Verdict.CONSISTENT
+        return DebounceResult(
+            verdict, cell=cell, reason=reason, stable_frames=self._frames, stable_ns=stable_ns
+        )

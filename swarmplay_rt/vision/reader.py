@@ -1,0 +1,345 @@
+"""The board reader: one camera image in, a reading of the nine cells out (pure, never raises).
+
+Pipeline (all per-cell work happens on a small top-down image, so a 1080p frame costs little more
+than a 480p one):
+1. warp: one `cv2.remap` through the calibration (lens distortion and homography) to a canonical
+   top-down image of the grid, 300 px per metre plus a thin margin;
+2. illumination: divide by a background estimate (a max filter of a quarter-size copy, blurred),
+   so light gradients and soft shadows leave white board at about 1.0 and ink near 0.1;
+3. grid lines: every one of the 24 cell-edge segments must show the dark-line-between-bright
+   profile; a segment that does not is covered (a hand or an arm: they always come in over an
+   edge), which makes its cells unknown and sets `hand_over_board`;
+4. per cell, inside the lines: dark blobs (contours filled, as in the paper) classified by shape:
+   an O card is one round blob of the printed circle's size (filled or a ring: the filled
+   contour counts), a drone a small non-round blob with four arms around its centre, empty has
+   no ink; anything else is unknown.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from enum import StrEnum
+
+import cv2
+import numpy as np
+
+from swarmplay_rt.vision.calibration import CameraCalibration
+from swarmplay_rt.vision.render import CIRCLE_DIAMETER_M, MOTOR_TO_MOTOR_M
+
+CANONICAL_PX_PER_M = 300.0
+MARGIN_PX = 12
+CELL_INSET_PX = 10  # from a line's centre to the cell crop (line half width, blur, calibration error)
+DARK_RATIO = 0.5  # ink: darker than half the local white
+LINE_RATIO = 0.6  # a visible line is darker than this fraction of the bright side(s)
+SEGMENT_VISIBLE = 0.9  # share of a segment's length that must show the line profile
+MIN_BOARD_GREY = 30.0
+
+
+class CellState(StrEnum):
+    EMPTY = "empty"
+    HUMAN = "human"
+    DRONE = "drone"
+    UNKNOWN = "unknown"
+
+
+@dataclass(frozen=True)
+class BoardReading:
+    """One frame's reading: a state and a confidence (0..1) per cell 1..9.
+
+    hand_over_board: a hand, an arm or something else covers part of the grid.
+    problem: why the frame could not be read at all (too dark, no grid in view, not an image), else None.
+    """
+
+    cells: tuple[CellState, ...]
+    confidence: tuple[float, ...]
+    hand_over_board: bool
+    problem: str | None = None
+
+    def as_values(self) -> tuple[int | None, ...]:
+        """Board values (0 empty, +1 drone, -1 human; None unknown) for cells 1..9."""
+        return tuple(_VALUE[c] for c in self.cells)
+
+    def to_json(self) -> dict:
+        return {
+            "cells": [c.value for c in self.cells],
+            "confidence": [round(float(c), 3) for c in self.confidence],
+            "hand_over_board": bool(self.hand_over_board),
+            "problem": self.problem,
+        }
+
+
+_VALUE = {CellState.EMPTY: 0, CellState.DRONE: 1, CellState.HUMAN: -1, CellState.UNKNOWN: None}
+
+
+def unreadable(problem: str) -> BoardReading:
+    return BoardReading((CellState.UNKNOWN,) * 9, (0.0,) * 9, False, problem)
+
+
+def as_bgr_or_grey(image: object) -> tuple[np.ndarray | None, str | None]:
+    """The frame as uint8 (h, w) or (h, w, 3); or None and why it cannot be read."""
+    if not isinstance(image, np.ndarray):
+        return None, f"the frame is not an image array ({type(image).__name__})"
+    if image.dtype != np.uint8:
+        return None, f"the frame must be 8-bit (uint8), got {image.dtype}"
+    if image.ndim == 3 and image.shape[2] == 1:
+        image = image[:, :, 0]
+    if image.ndim == 3 and image.shape[2] == 4:
+        image = cv2.cvtColor(image, cv2.COLOR_BGRA2BGR)
+    if not (image.ndim == 2 or (image.ndim == 3 and image.shape[2] == 3)):
+        return None, f"the frame must be grey (h, w) or colour (h, w, 3), got shape {image.shape}"
+    if image.shape[0] < 16 or image.shape[1] < 16:
+        return None, f"the frame is too small ({image.shape[1]}x{image.shape[0]})"
+    return image, None
+
+
+@dataclass(frozen=True)
+class CanonicalGeometry:
+    """Where the grid lines and cells are in the canonical top-down image."""
+
+    width: int
+    height: int
+    cell_w: float
+    cell_h: float
+
+    def line_x(self, k: int) -> float:
+        return MARGIN_PX + k * self.cell_w - 0.5
+
+    def line_y(self, k: int) -> float:
+        return MARGIN_PX + k * self.cell_h - 0.5
+
+
+def canonical_geometry(cal: CameraCalibration) -> CanonicalGeometry:
+    gw, gh = cal.grid_size_m
+    s = CANONICAL_PX_PER_M
+    return CanonicalGeometry(
+        width=round(gw * s) + 2 * MARGIN_PX,
+        height=round(gh * s) + 2 * MARGIN_PX,
+        cell_w=gw * s / 3,
+        cell_h=gh * s / 3,
+    )
+
+
+def canonical_maps(cal: CameraCalibration, geo: CanonicalGeometry) -> tuple[np.ndarray, np.ndarray]:
+    """Fixed-point remap tables: canonical pixel -> raw image pixel (through lens and homography)."""
+    s = CANONICAL_PX_PER_M
+    u = (np.arange(geo.width, dtype=np.float64) + 0.5 - MARGIN_PX) / s
+    v = (np.arange(geo.height, dtype=np.float64) + 0.5 - MARGIN_PX) / s
+    gx, gy = np.meshgrid(u, v)
+    raw = cal.project(np.stack([gx, gy], axis=-1)).astype(np.float32)
+    return cv2.convertMaps(np.ascontiguousarray(raw[..., 0]), np.ascontiguousarray(raw[..., 1]), cv2.CV_16SC2)
+
+
+class BoardReader:
+    """Reads boards seen through one calibration. Frames of another size are read through the
+    calibration scaled to that size (same field of view)."""
+
+    def __init__(self, calibration: CameraCalibration) -> None:
+        self.calibration = calibration
+        self.geometry = canonical_geometry(calibration)
+        self._maps: dict[tuple[int, int], tuple[np.ndarray, np.ndarray]] = {}
+        s = CANONICAL_PX_PER_M
+        self._o_area_px = math.pi * (CIRCLE_DIAMETER_M / 2 * s) ** 2
+        self._drone_arm_px = MOTOR_TO_MOTOR_M / 2 * s
+        # the dark parts of a Crazyflie seen from above: body, four arms, four motors (about 280 px)
+        self._drone_area_px = (
+            (0.036 * 0.028 + 4 * MOTOR_TO_MOTOR_M / 2 * 0.007 + 4 * math.pi * 0.008**2) * s * s
+        )
+        self._segments = _segment_windows(self.geometry)
+        self._arm_probe = _ring_offsets(0.55 * self._drone_arm_px, 48)
+
+    def _maps_for(self, size: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
+        maps = self._maps.get(size)
+        if maps is None:
+            cal = (
+                self.calibration
+                if size == tuple(self.calibration.image_size)
+                else self.calibration.scaled_to(size)
+            )
+            maps = canonical_maps(cal, self.geometry)
+            self._maps[size] = maps
+        return maps
+
+    def canonical(self, image: np.ndarray) -> np.ndarray:
+        """The grey top-down image of the grid (uint8), for inspection and tools."""
+        frame, problem = as_bgr_or_grey(image)
+        if frame is None:
+            raise ValueError(problem)
+        maps = self._maps_for((frame.shape[1], frame.shape[0]))
+        top = cv2.remap(frame, maps[0], maps[1], cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT)
+        return cv2.cvtColor(top, cv2.COLOR_BGR2GRAY) if top.ndim == 3 else top
+
+    def read(self, image: np.ndarray) -> BoardReading:
+        try:
+            return self._read(image)
+        except Exception as exc:  # a garbage frame must never stop the match
+            return unreadable(f"the frame could not be read ({type(exc).__name__}: {exc})")
+
+    def _read(self, image: np.ndarray) -> BoardReading:
+        frame, problem = as_bgr_or_grey(image)
+        if frame is None:
+            return unreadable(problem or "not an image")
+        grey = self.canonical(frame)
+        geo = self.geometry
+        inner = grey[MARGIN_PX : geo.height - MARGIN_PX, MARGIN_PX : geo.width - MARGIN_PX]
+        level = float(np.percentile(inner[::4, ::4], 90))
+        if level < MIN_BOARD_GREY:
+            return unreadable("the image is too dark to see the board")
+        norm = _normalise(grey)
+        visible = self._visible_segments(norm)
+        if int(visible.sum()) < 12:
+            return unreadable(
+                "the grid is not in view (camera moved or covered?), or the calibration is wrong"
+            )
+        covered = _covered_cells(~visible)
+        states: list[CellState] = []
+        confidence: list[float] = []
+        intruded = False
+        for cell in range(9):
+            state, conf, foreign = self._classify_cell(norm, cell)
+            intruded |= foreign
+            if cell in covered or foreign:
+                state, conf = CellState.UNKNOWN, 0.0
+            states.append(state)
+            confidence.append(conf)
+        hand = bool(covered) or intruded
+        return BoardReading(tuple(states), tuple(confidence), hand)
+
+    # -- grid lines ---------------------------------------------------------------------------
+
+    def _visible_segments(self, norm: np.ndarray) -> np.ndarray:
+        """(24,) bool: segments 0..11 horizontal (line k, column j at 3k+j), 12..23 vertical."""
+        out = np.zeros(24, bool)
+        views = (norm, norm.T)
+        for index, (transposed, centre, side_a, side_b) in enumerate(self._segments):
+            view = views[transposed]
+            c = view[centre].min(axis=0)
+            sides = [view[s].mean(axis=0) for s in (side_a, side_b) if s is not None]
+            bright = np.minimum.reduce(sides)
+            ok = (c < LINE_RATIO * bright) & (bright > 0.55)
+            out[index] = ok.mean() >= SEGMENT_VISIBLE
+        return out
+
+    # -- cells ------------------------------------------------------------------------------
+
+    def _cell_crop(self, norm: np.ndarray, cell: int) -> np.ndarray:
+        geo = self.geometry
+        r, c = divmod(cell, 3)
+        x0 = round(geo.line_x(c) + CELL_INSET_PX)
+        x1 = round(geo.line_x(c + 1) - CELL_INSET_PX)
+        y0 = round(geo.line_y(r) + CELL_INSET_PX)
+        y1 = round(geo.line_y(r + 1) - CELL_INSET_PX)
+        return norm[y0:y1, x0:x1]
+
+    def _classify_cell(self, norm: np.ndarray, cell: int) -> tuple[CellState, float, bool]:
+        """(state, confidence, foreign): foreign means ink enters from the cell's edge."""
+        crop = self._cell_crop(norm, cell)
+        dark = (crop < DARK_RATIO).astype(np.uint8)
+        h, w = dark.shape
+        ink = int(dark.sum())
+        if ink < 20:
+            return CellState.EMPTY, float(1.0 - ink / 20.0), False
+        contours, _ = cv2.findContours(dark, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
+        blobs = [c for c in contours if cv2.contourArea(c) >= 12.0 or len(c) >= 12]
+        if not blobs:
+            return CellState.EMPTY, 0.6, False
+        biggest = max(blobs, key=cv2.contourArea)
+        x, y, bw, bh = cv2.boundingRect(biggest)
+        touches = x <= 0 or y <= 0 or x + bw >= w or y + bh >= h
+        if touches and cv2.contourArea(biggest) > 30:
+            return CellState.UNKNOWN, 0.0, True
+        area = cv2.contourArea(biggest)
+        perimeter = cv2.arcLength(biggest, True)
+        circularity = 4.0 * math.pi * area / max(perimeter * perimeter, 1e-9)
+        other_ink = sum(cv2.contourArea(c) for c in blobs if c is not biggest)
+        size_fit = area / self._o_area_px
+        if 0.55 <= size_fit <= 1.6 and circularity >= 0.72 and other_ink < 0.15 * area:
+            conf = min(1.0, (circularity - 0.72) / 0.15 + 0.5) * min(1.0, 1.0 - abs(size_fit - 1.0) / 0.6)
+            return CellState.HUMAN, float(max(0.05, conf)), False
+        arm = self._drone_arm_px
+        drone_area = self._drone_area_px
+        if 0.3 * drone_area <= area <= 2.5 * drone_area and circularity < 0.7 and other_ink < 0.5 * area:
+            m = cv2.moments(biggest)
+            if m["m00"] <= 0:
+                return CellState.UNKNOWN, 0.0, False
+            cx, cy = m["m10"] / m["m00"], m["m01"] / m["m00"]
+            arms = _dark_runs(dark, cx, cy, self._arm_probe)
+            reach = float(np.max(np.hypot(biggest[:, 0, 0] - cx, biggest[:, 0, 1] - cy)))
+            if 3 <= arms <= 5 and 0.6 * arm <= reach <= 1.5 * arm:
+                conf = 1.0 if arms == 4 else 0.6
+                return CellState.DRONE, conf, False
+        return CellState.UNKNOWN, 0.0, False
+
+
+def _normalise(grey: np.ndarray) -> np.ndarray:
+    """Grey / local white: a max filter on a quarter-size copy (wider than an O card), blurred."""
+    h, w = grey.shape
+    small = cv2.resize(grey, (w // 4, h // 4), interpolation=cv2.INTER_AREA)
+    small = cv2.dilate(small, cv2.getStructuringElement(cv2.MORPH_RECT, (15, 15)))
+    small = cv2.blur(small, (7, 7))
+    background = cv2.resize(small, (w, h), interpolation=cv2.INTER_LINEAR).astype(np.float32)
+    np.maximum(background, 8.0, out=background)
+    return grey.astype(np.float32) / background
+
+
+Window = tuple[slice, slice]
+
+
+def _segment_windows(geo: CanonicalGeometry) -> list[tuple[bool, Window, Window | None, Window | None]]:
+    """(transposed, centre band, side A, side B) windows for the 24 cell-edge segments.
+
+    Windows are (rows, cols) slices across the line, on the image for horizontal lines and on its
+    transpose for vertical ones, so `.min(axis=0)` / `.mean(axis=0)` always run across the line.
+    Outer frame lines are checked against their inner (cell) side only: the white margin outside
+    them may be narrow.
+    """
+    windows: list[tuple[bool, Window, Window | None, Window | None]] = []
+    end_gap = 6  # skip where the crossing line passes through the side samples
+    for transposed in (False, True):
+        for k in range(4):
+            across = round(geo.line_x(k) if transposed else geo.line_y(k))
+            for j in range(3):
+                lo = round((geo.line_y(j) if transposed else geo.line_x(j)) + end_gap)
+                hi = round((geo.line_y(j + 1) if transposed else geo.line_x(j + 1)) - end_gap)
+                along = slice(lo, hi)
+                centre = (slice(across - 3, across + 4), along)
+                side_a = (slice(across - 9, across - 6), along) if k > 0 else None
+                side_b = (slice(across + 7, across + 10), along) if k < 3 else None
+                windows.append((transposed, centre, side_a, side_b))
+    return windows
+
+
+def _covered_cells(covered_segments: np.ndarray) -> set[int]:
+    """0-based cells beside any covered segment."""
+    cells: set[int] = set()
+    for index in np.flatnonzero(covered_segments):
+        if index < 12:
+            k, j = divmod(int(index), 3)  # horizontal line k, column j
+            if k > 0:
+                cells.add((k - 1) * 3 + j)
+            if k < 3:
+                cells.add(k * 3 + j)
+        else:
+            k, j = divmod(int(index) - 12, 3)  # vertical line k, row j
+            if k > 0:
+                cells.add(j * 3 + k - 1)
+            if k < 3:
+                cells.add(j * 3 + k)
+    return cells
+
+
+def _ring_offsets(radius: float, n: int) -> np.ndarray:
+    t = np.linspace(0.0, 2.0 * math.pi, n, endpoint=False)
+    return np.column_stack([radius * np.cos(t), radius * np.sin(t)])
+
+
+def _dark_runs(dark: np.ndarray, cx: float, cy: float, offsets: np.ndarray) -> int:
+    """How many separate dark arcs a circle around (cx, cy) crosses (a drone's X gives 4)."""
+    h, w = dark.shape
+    xs = np.clip(np.round(cx + offsets[:, 0]).astype(int), 0, w - 1)
+    ys = np.clip(np.round(cy + offsets[:, 1]).astype(int), 0, h - 1)
+    samples = dark[ys, xs].astype(bool)
+    if samples.all() or not samples.any():
+        return 0
+    starts = samples & ~np.roll(samples, 1)
+    return int(starts.sum())
