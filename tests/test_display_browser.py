@@ -276,7 +276,7 @@ def test_operator_page_shows_rig_health_and_offers_no_controls(
     assert faults == [hostile, "drone 2: mocap stale 150 ms"]  # newest first, shown as text
     assert browser.evaluate("document.querySelectorAll('#op-faults img').length") == 0
     assert browser.evaluate("window.__pwned === undefined")
-    assert json.loads(_text(browser, "op-records")) == {"game": 1, "winner": "drones", "moves": 7}
+    assert _text(browser, "op-records") == "game 1 · winner drones · moves 7"
     controls = browser.evaluate(
         "document.querySelectorAll('button, input, select, textarea, form, a[href]').length"
     )

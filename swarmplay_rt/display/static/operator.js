@@ -101,6 +101,13 @@
     setText("op-camera-age", camera.cells === null ? "no reading" : num(camera.frame_age_ms, 0, " ms"));
   }
 
+  function formatRecord(record) {
+    return Object.keys(record).map(function (key) {
+      const value = record[key];
+      return key + " " + (value !== null && typeof value === "object" ? JSON.stringify(value) : String(value));
+    }).join(" \u00b7 ");
+  }
+
   function render(snap) {
     setText("op-phase", snap.phase);
     setText("op-turn", snap.turn);
@@ -127,7 +134,7 @@
     renderDrones(snap.drones);
     renderCamera(snap.camera);
     renderLog("op-faults", snap.faults, function (f) { return f; });
-    renderLog("op-records", snap.last_records, function (r) { return JSON.stringify(r); });
+    renderLog("op-records", snap.last_records, formatRecord);
   }
 
   function showStatus(status) {
