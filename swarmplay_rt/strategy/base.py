@@ -1,0 +1,97 @@
+"""The strategy interface the match uses, and the registry that builds strategies by name.
+
+A strategy picks a cell for the player to move. Cells are 1..9, players +1 (drones) / -1 (human),
+boards are codes of `swarmplay_rt.game.board`. `choose` is called only on boards where the game is
+not over and always returns a legal cell; for "rl" and "minimax" it is one list lookup.
+
+Names (`STRATEGY_NAMES`):
+- "rl": greedy play of the shipped Q table (`policy.npz`, or `policy=` a path). For the human side
+  the board is looked up with roles swapped (the table is trained for both first movers).
+- "ib": Improved Basic, the paper's Algorithm 1 (seeded).
+- "minimax": perfect play, tie-break documented in `swarmplay_rt.strategy.minimax`.
+- "adaptive": the Q table made weaker on purpose, steered game by game toward a target human win
+  rate (options: see `AdaptiveStrategy`).
+- "random": a uniformly random legal cell (seeded).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Protocol, runtime_checkable
+
+from swarmplay_rt.errors import InputError
+from swarmplay_rt.strategy.policy import Policy, default_policy_path, load_policy
+
+STRATEGY_NAMES: tuple[str, ...] = ("rl", "ib", "minimax", "adaptive", "random")
+OUTCOMES: tuple[str, ...] = ("drones", "human", "draw")
+
+__all__ = [
+    "OUTCOMES",
+    "STRATEGY_NAMES",
+    "Policy",
+    "Strategy",
+    "default_policy_path",
+    "load_policy",
+    "make_strategy",
+]
+
+
+@runtime_checkable
+class Strategy(Protocol):
+    """A player of tic-tac-toe for either side."""
+
+    name: str
+
+    def choose(self, code: int, player: int) -> int:
+        """A legal cell 1..9 for `player` (+1 drones, -1 human) to play on board `code`."""
+        ...
+
+    def observe_game(self, outcome: str) -> None:
+        """Told at the end of each game: "drones", "human" or "draw". Adaptive strategies learn."""
+        ...
+
+
+_POLICY_CACHE: dict[Path, tuple[float, Policy]] = {}
+
+
+def _cached_policy(path: str | Path | None) -> Policy:
+    resolved = (default_policy_path() if path is None else Path(path)).resolve()
+    try:
+        mtime = resolved.stat().st_mtime
+    except OSError:
+        return load_policy(resolved)  # raises InputError with the reason
+    cached = _POLICY_CACHE.get(resolved)
+    if cached is not None and cached[0] == mtime:
+        return cached[1]
+    policy = load_policy(resolved)
+    _POLICY_CACHE[resolved] = (mtime, policy)
+    return policy
+
+
+def make_strategy(
+    name: str, *, seed: int, policy: str | Path | Policy | None = None, **options: object
+) -> Strategy:
+    """Build the strategy called `name` (one of STRATEGY_NAMES), seeded.
+
+    `policy` (for "rl" and "adaptive"): a path to a policy file, an already loaded Policy, or None
+    for the shipped `policy.npz`. Extra `options` go to the strategy's constructor (adaptive only).
+    """
+    from swarmplay_rt.strategy.adaptive import AdaptiveStrategy
+    from swarmplay_rt.strategy.improved_basic import ImprovedBasic
+    from swarmplay_rt.strategy.minimax import MinimaxStrategy
+    from swarmplay_rt.strategy.simple import PolicyStrategy, RandomStrategy
+
+    if name not in STRATEGY_NAMES:
+        raise InputError(f"unknown strategy '{name}'; choose one of {', '.join(STRATEGY_NAMES)}")
+    if options and name != "adaptive":
+        raise InputError(f"strategy '{name}' takes no options (got {', '.join(sorted(options))})")
+    if name == "ib":
+        return ImprovedBasic(seed=seed)
+    if name == "minimax":
+        return MinimaxStrategy(seed=seed)
+    if name == "random":
+        return RandomStrategy(seed=seed)
+    loaded = policy if isinstance(policy, Policy) else _cached_policy(policy)
+    if name == "rl":
+        return PolicyStrategy(loaded, seed=seed)
+    return AdaptiveStrategy(loaded, seed=seed, **options)  # type: ignore[arg-type]

@@ -1,0 +1,59 @@
+"""The guarantees report of a policy: exhaustive adversary and exact expectations (`swarmplay eval`)."""
+
+from __future__ import annotations
+
+from swarmplay_rt.strategy.evaluate import exhaustive_adversary, outcome_probabilities, uniform_random
+from swarmplay_rt.strategy.improved_basic import ImprovedBasic
+from swarmplay_rt.strategy.minimax import MinimaxStrategy
+from swarmplay_rt.strategy.policy import Policy
+from swarmplay_rt.strategy.simple import PolicyStrategy
+
+FIRST_MOVERS = ("drones", "human")
+
+
+def policy_report(policy: Policy) -> dict[str, object]:
+    """Exhaustive adversary and exact outcome probabilities of the policy's greedy play as the drones,
+    against a uniformly random human, Improved Basic and minimax, for both first movers."""
+    drones = PolicyStrategy(policy)
+    ib = ImprovedBasic(seed=0)
+    perfect = MinimaxStrategy()
+    report: dict[str, object] = {"source": policy.source, "metadata": dict(policy.metadata)}
+    adversary = {}
+    for opponent_name, opponent in (
+        ("random", uniform_random),
+        ("ib", ib.distribution),
+        ("minimax", perfect.distribution),
+    ):
+        report[f"vs_{opponent_name}"] = {
+            fm: outcome_probabilities(drones.distribution, opponent, fm).as_dict() for fm in FIRST_MOVERS
+        }
+    for fm in FIRST_MOVERS:
+        adversary[fm] = exhaustive_adversary(drones.choose, fm).as_dict()
+    report["adversary"] = adversary
+    report["never_loses"] = not any(a["human_can_force_win"] for a in adversary.values())
+    reference = {
+        fm: outcome_probabilities(perfect.distribution, uniform_random, fm).as_dict() for fm in FIRST_MOVERS
+    }
+    report["minimax_vs_random"] = reference
+    return report
+
+
+def format_report(report: dict[str, object]) -> str:
+    meta: dict = report["metadata"]  # type: ignore[assignment]
+    lines = [f"policy {report['source']} ({meta['algorithm']}, {meta['episodes']} episodes)"]
+    adversary = report["adversary"]
+    for fm in FIRST_MOVERS:
+        a = adversary[fm]  # type: ignore[index]
+        lines.append(
+            f"  {fm} first: human can force a win: {'YES' if a['human_can_force_win'] else 'no'}; "
+            f"losing lines {a['losing_lines']} of {a['total_lines']}"
+        )
+    for opponent in ("random", "ib", "minimax"):
+        for fm in FIRST_MOVERS:
+            p = report[f"vs_{opponent}"][fm]  # type: ignore[index]
+            lines.append(
+                f"  vs {opponent:7s} {fm:6s} first: win {p['drones']:.2%}  draw {p['draw']:.2%}  "
+                f"loss {p['human']:.2%}"
+            )
+    lines.append(f"  never loses: {report['never_loses']}")
+    return "\n".join(lines) + "\n"

@@ -1,0 +1,579 @@
+"""Temporal-difference learners of the paper: Q-learning, SARSA and state values over afterstates.
+
+Faithful sequential semantics: one episode (game) after another, every update applied at once, one
+seeded `random.Random` stream for exploration and the random opponents, so a seed gives the same
+table bit for bit.
+
+Tables are kept in the learner's view: the learner's pieces are digit 1 ("the drones" of the
+table), the opponent's digit 2. A table learned for the human side is therefore read with roles
+swapped, exactly as the "rl" strategy reads it. Rewards: win `reward_win`, loss `reward_loss`, draw
+`reward_draw_first` when the learner moved first and `reward_draw_second` when it moved second.
+
+Updates (alpha = learning rate, gamma = discount, s' = the learner's next board after the reply):
+- Q-learning: Q(s,a) += alpha (r + gamma max_a' Q(s',a') - Q(s,a)) (off-policy);
+- SARSA: Q(s,a) += alpha (r + gamma Q(s',a') - Q(s,a)) with a' the epsilon-greedy move taken;
+- SV: V(A) += alpha (r + gamma V(A') - V(A)) over afterstates A (the board right after the
+  learner's move); the value of a finished afterstate is its reward. Moves are chosen by the
+  largest V of the resulting afterstate. Exported as q[s, a] = V(afterstate of a on s).
+r is 0 until the game ends; a terminal transition uses its reward as the whole target.
+
+Speed comes from tables over codes (legal moves, winner, terminal) as plain lists, integer code
+arithmetic and one tight loop per algorithm; no numpy inside the loop.
+"""
+
+from __future__ import annotations
+
+import random
+import time
+from array import array
+from collections.abc import Callable, Sequence
+from dataclasses import asdict, dataclass, field, replace
+from typing import Literal
+
+import numpy as np
+
+from swarmplay_rt.errors import InputError
+from swarmplay_rt.game import board as b
+from swarmplay_rt.strategy.opponents import OpponentMix, make_move_function, parse_opponent
+from swarmplay_rt.strategy.policy import FORMAT_VERSION
+
+Algorithm = Literal["ql", "sarsa", "sv"]
+ALGORITHMS: tuple[str, ...] = ("ql", "sarsa", "sv")
+FIRST_MOVER_MODES = ("alternate", "learner", "opponent", "random")
+Progress = Callable[[int, int], None]
+
+_P1 = tuple(b.POW3)
+_P2 = tuple(2 * p for p in b.POW3)
+_SWAP: list[int] = b.SWAP_ROLES.tolist()
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """Hyper-parameters; the defaults are the paper's (Table "Parameters for the RL learning")."""
+
+    algo: str = "ql"
+    episodes: int = 50_000
+    seed: int = 0
+    alpha: float = 0.2
+    gamma: float = 0.9
+    epsilon: float = 0.3
+    reward_win: float = 1.0
+    reward_loss: float = -1.0
+    reward_draw_first: float = 0.1
+    reward_draw_second: float = 0.5
+    opponent: str = "random"
+    first_mover: str = "alternate"  # who opens each episode: alternate | learner | opponent | random
+    # "constant": every update uses alpha (the paper). "visits": the k-th update of a pair (s, a)
+    # in this run uses max(alpha, 1/k), a sample average floored at alpha (QL and SARSA only).
+    alpha_mode: str = "constant"
+
+    def check(self) -> None:
+        if self.algo not in ALGORITHMS:
+            raise InputError(f"algorithm '{self.algo}' is not one of {', '.join(ALGORITHMS)}")
+        if self.episodes < 0:
+            raise InputError(f"episodes must be >= 0, got {self.episodes}")
+        if not 0.0 < self.alpha <= 1.0:
+            raise InputError(f"learning rate alpha must be in (0, 1], got {self.alpha}")
+        if not 0.0 <= self.gamma <= 1.0:
+            raise InputError(f"discount gamma must be in [0, 1], got {self.gamma}")
+        if not 0.0 <= self.epsilon <= 1.0:
+            raise InputError(f"epsilon must be in [0, 1], got {self.epsilon}")
+        if self.first_mover not in FIRST_MOVER_MODES:
+            raise InputError(f"first mover '{self.first_mover}' is not one of {', '.join(FIRST_MOVER_MODES)}")
+        if self.alpha_mode not in ("constant", "visits"):
+            raise InputError(f"alpha mode '{self.alpha_mode}' is not 'constant' or 'visits'")
+        parse_opponent(self.opponent)
+
+
+@dataclass
+class TrainResult:
+    """A trained table and what happened while learning (rewards are the learner's, per episode)."""
+
+    config: TrainConfig
+    table: list[list[float]] | list[float]  # Q rows, or V over afterstate codes for "sv"
+    rewards: array  # learner's reward of each episode (for self-play: the side that opened)
+    outcomes: array  # +1 learner won, 0 draw, -1 learner lost (same side as rewards)
+    train_seconds: float
+    phases: list[dict[str, object]] = field(default_factory=list)
+
+    def q_array(self) -> np.ndarray:
+        """The table in the policy-file layout (19683, 9), float64; illegal entries 0."""
+        if self.config.algo != "sv":
+            return np.array(self.table, dtype=np.float64)
+        return afterstate_to_q(self.table)  # type: ignore[arg-type]
+
+    def summary(self, points: int = 50) -> dict[str, object]:
+        return reward_summary(self.rewards, self.outcomes, points=points)
+
+    def metadata(self, opponent: str | None = None) -> dict[str, object]:
+        c = self.config
+        return {
+            "format_version": FORMAT_VERSION,
+            "algorithm": c.algo,
+            "episodes": len(self.rewards),
+            "alpha": c.alpha,
+            "gamma": c.gamma,
+            "epsilon": c.epsilon,
+            "reward_win": c.reward_win,
+            "reward_loss": c.reward_loss,
+            "reward_draw_first": c.reward_draw_first,
+            "reward_draw_second": c.reward_draw_second,
+            "seed": c.seed,
+            "opponent": opponent if opponent is not None else c.opponent,
+        }
+
+
+def reward_summary(rewards: Sequence[float], outcomes: Sequence[int], points: int = 50) -> dict[str, object]:
+    """Accumulated-reward curve summary: totals, rates, and the curve sampled at `points` episodes."""
+    n = len(rewards)
+    if n == 0:
+        return {"episodes": 0, "accumulated_reward": 0.0, "reward_per_episode": 0.0, "curve": []}
+    acc = np.cumsum(np.asarray(rewards, dtype=np.float64))
+    out = np.asarray(outcomes, dtype=np.int8)
+    marks = sorted({max(1, round(n * k / points)) for k in range(1, points + 1)})
+    last_tenth = out[-max(1, n // 10) :]
+    return {
+        "episodes": n,
+        "accumulated_reward": float(acc[-1]),
+        "reward_per_episode": float(acc[-1] / n),
+        "win_rate": float(np.mean(out == 1)),
+        "draw_rate": float(np.mean(out == 0)),
+        "loss_rate": float(np.mean(out == -1)),
+        "last_tenth_win_rate": float(np.mean(last_tenth == 1)),
+        "last_tenth_loss_rate": float(np.mean(last_tenth == -1)),
+        "curve": [[int(m), float(acc[m - 1])] for m in marks],
+    }
+
+
+def afterstate_to_q(values: Sequence[float]) -> np.ndarray:
+    """q[s, a] = V(s + a), the afterstate value, on legal moves; 0 elsewhere."""
+    v = np.asarray(values, dtype=np.float64)
+    child = np.arange(b.N_CODES)[:, None] + np.array(_P1)[None, :]
+    child = np.where(b.LEGAL_MASK, child, 0)
+    return np.where(b.LEGAL_MASK, v[child], 0.0)
+
+
+def new_q_table(initial: float = 0.0) -> list[list[float]]:
+    return [[initial] * b.N_CELLS for _ in range(b.N_CODES)]
+
+
+def new_v_table(config: TrainConfig, initial: float = 0.0) -> list[float]:
+    """Afterstate values; finished afterstates of the learner hold their fixed reward."""
+    values = [initial] * b.N_CODES
+    for code in np.flatnonzero(b.TERMINAL).tolist():
+        if b.WINNER_LIST[code] == b.DRONE:
+            values[code] = config.reward_win
+        elif b.WINNER_LIST[code] == b.HUMAN:
+            values[code] = config.reward_loss
+        elif b.COUNT_DRONE[code] > b.COUNT_HUMAN[code]:
+            values[code] = config.reward_draw_first  # the learner filled the board: it opened
+        else:
+            values[code] = config.reward_draw_second
+    return values
+
+
+def _first_flags(mode: str, episodes: int, rng: random.Random, offset: int) -> list[bool]:
+    if mode == "alternate":
+        return [(offset + k) % 2 == 0 for k in range(episodes)]
+    if mode == "learner":
+        return [True] * episodes
+    if mode == "opponent":
+        return [False] * episodes
+    return [rng.random() < 0.5 for _ in range(episodes)]
+
+
+def _opponent_schedule(
+    mix: OpponentMix, episodes: int, rng: random.Random, seed: int
+) -> list[Callable[[int], int] | None]:
+    movers = [make_move_function(t, rng, seed + 1 + k) for k, t in enumerate(mix.terms)]
+    if len(movers) == 1:
+        return movers * episodes
+    weights = [t.weight for t in mix.terms]
+    return rng.choices(movers, weights=weights, k=episodes)
+
+
+def train(
+    config: TrainConfig,
+    *,
+    table: list[list[float]] | list[float] | None = None,
+    progress: Progress | None = None,
+    episode_offset: int = 0,
+) -> TrainResult:
+    """Run `config.episodes` episodes; continue from `table` if given (it is updated in place)."""
+    config.check()
+    rng = random.Random(config.seed)
+    mix = parse_opponent(config.opponent)
+    if table is None:
+        table = new_v_table(config) if config.algo == "sv" else new_q_table()
+    firsts = _first_flags(config.first_mover, config.episodes, rng, episode_offset)
+    schedule = _opponent_schedule(mix, config.episodes, rng, config.seed)
+    rewards = array("d", bytes(8 * config.episodes))
+    outcomes = array("b", bytes(config.episodes))
+    counts = [[0] * b.N_CELLS for _ in range(b.N_CODES)] if config.alpha_mode == "visits" else []
+    start = time.perf_counter()
+    chunk = max(1, min(config.episodes, 1000))
+    done = 0
+    while done < config.episodes:
+        n = min(chunk, config.episodes - done)
+        sl = slice(done, done + n)
+        common = {"rng": rng, "firsts": firsts[sl], "rewards": rewards, "outcomes": outcomes, "offset": done}
+        if mix.is_self_play:
+            _run_self_play(config, table, **common)
+        elif config.alpha_mode == "visits" and config.algo != "sv":
+            _run_q_visits(config, table, opponents=schedule[sl], counts=counts, **common)  # type: ignore[arg-type]
+        elif config.algo == "ql":
+            _run_q(config, table, opponents=schedule[sl], sarsa=False, **common)  # type: ignore[arg-type]
+        elif config.algo == "sarsa":
+            _run_q(config, table, opponents=schedule[sl], sarsa=True, **common)  # type: ignore[arg-type]
+        else:
+            _run_sv(config, table, opponents=schedule[sl], **common)  # type: ignore[arg-type]
+        done += n
+        if progress is not None:
+            progress(done, config.episodes)
+    seconds = time.perf_counter() - start
+    return TrainResult(config=config, table=table, rewards=rewards, outcomes=outcomes, train_seconds=seconds)
+
+
+def _run_q(
+    config: TrainConfig,
+    Q: list[list[float]],
+    *,
+    rng: random.Random,
+    firsts: list[bool],
+    opponents: list[Callable[[int], int]],
+    rewards: array,
+    outcomes: array,
+    offset: int,
+    sarsa: bool,
+) -> None:
+    legal = b.LEGAL_INDICES
+    terminal = b.TERMINAL_LIST
+    winner = b.WINNER_LIST
+    p1, p2 = _P1, _P2
+    rnd = rng.random
+    alpha, gamma, eps = config.alpha, config.gamma, config.epsilon
+    r_win, r_loss = config.reward_win, config.reward_loss
+    for k, first in enumerate(firsts):
+        opp = opponents[k]
+        r_draw = config.reward_draw_first if first else config.reward_draw_second
+        code = 0 if first else p2[opp(0)]
+        prev_row: list[float] | None = None
+        prev_a = 0
+        while True:
+            acts = legal[code]
+            row = Q[code]
+            greedy = max(acts, key=row.__getitem__)
+            a = acts[int(rnd() * len(acts))] if rnd() < eps else greedy
+            if prev_row is not None:
+                nxt = row[a] if sarsa else row[greedy]
+                prev_row[prev_a] += alpha * (gamma * nxt - prev_row[prev_a])
+            code += p1[a]
+            if terminal[code]:
+                r = r_win if winner[code] == 1 else r_draw
+                row[a] += alpha * (r - row[a])
+                outcome = 1 if winner[code] == 1 else 0
+                break
+            code += p2[opp(code)]
+            if terminal[code]:
+                r = r_loss if winner[code] == -1 else r_draw
+                row[a] += alpha * (r - row[a])
+                outcome = -1 if winner[code] == -1 else 0
+                break
+            prev_row = row
+            prev_a = a
+        rewards[offset + k] = r
+        outcomes[offset + k] = outcome
+
+
+def _run_q_visits(
+    config: TrainConfig,
+    Q: list[list[float]],
+    *,
+    rng: random.Random,
+    firsts: list[bool],
+    opponents: list[Callable[[int], int]],
+    rewards: array,
+    outcomes: array,
+    offset: int,
+    counts: list[list[int]],
+) -> None:
+    """Q-learning / SARSA with the visit-count learning rate max(alpha, 1/k)."""
+    legal = b.LEGAL_INDICES
+    terminal = b.TERMINAL_LIST
+    winner = b.WINNER_LIST
+    p1, p2 = _P1, _P2
+    rnd = rng.random
+    floor, gamma, eps = config.alpha, config.gamma, config.epsilon
+    r_win, r_loss = config.reward_win, config.reward_loss
+    sarsa = config.algo == "sarsa"
+    for k, first in enumerate(firsts):
+        opp = opponents[k]
+        r_draw = config.reward_draw_first if first else config.reward_draw_second
+        code = 0 if first else p2[opp(0)]
+        prev_row: list[float] | None = None
+        prev_n: list[int] = []
+        prev_a = 0
+        while True:
+            acts = legal[code]
+            row = Q[code]
+            n_row = counts[code]
+            greedy = max(acts, key=row.__getitem__)
+            a = acts[int(rnd() * len(acts))] if rnd() < eps else greedy
+            if prev_row is not None:
+                nxt = row[a] if sarsa else row[greedy]
+                n = prev_n[prev_a] + 1
+                prev_n[prev_a] = n
+                alpha = 1.0 / n if n * floor < 1.0 else floor
+                prev_row[prev_a] += alpha * (gamma * nxt - prev_row[prev_a])
+            code += p1[a]
+            done = terminal[code]
+            if done:
+                r = r_win if winner[code] == 1 else r_draw
+                outcome = 1 if winner[code] == 1 else 0
+            else:
+                code += p2[opp(code)]
+                done = terminal[code]
+                if done:
+                    r = r_loss if winner[code] == -1 else r_draw
+                    outcome = -1 if winner[code] == -1 else 0
+            if done:
+                n = n_row[a] + 1
+                n_row[a] = n
+                alpha = 1.0 / n if n * floor < 1.0 else floor
+                row[a] += alpha * (r - row[a])
+                break
+            prev_row = row
+            prev_n = n_row
+            prev_a = a
+        rewards[offset + k] = r
+        outcomes[offset + k] = outcome
+
+
+def _run_sv(
+    config: TrainConfig,
+    V: list[float],
+    *,
+    rng: random.Random,
+    firsts: list[bool],
+    opponents: list[Callable[[int], int]],
+    rewards: array,
+    outcomes: array,
+    offset: int,
+) -> None:
+    legal = b.LEGAL_INDICES
+    terminal = b.TERMINAL_LIST
+    winner = b.WINNER_LIST
+    p1, p2 = _P1, _P2
+    rnd = rng.random
+    alpha, gamma, eps = config.alpha, config.gamma, config.epsilon
+    r_win, r_loss = config.reward_win, config.reward_loss
+    for k, first in enumerate(firsts):
+        opp = opponents[k]
+        r_draw = config.reward_draw_first if first else config.reward_draw_second
+        code = 0 if first else p2[opp(0)]
+        prev = -1
+        while True:
+            acts = legal[code]
+            if rnd() < eps:
+                after = code + p1[acts[int(rnd() * len(acts))]]
+            else:
+                # evaluate every afterstate; ties go to the lowest cell
+                best_v = -1e300
+                after = -1
+                for a in acts:
+                    c = code + p1[a]
+                    v = V[c]
+                    if v > best_v:
+                        best_v = v
+                        after = c
+            if prev >= 0:
+                V[prev] += alpha * (gamma * V[after] - V[prev])
+            code = after
+            if terminal[code]:
+                r = r_win if winner[code] == 1 else r_draw
+                outcome = 1 if winner[code] == 1 else 0
+                break
+            code += p2[opp(code)]
+            if terminal[code]:
+                r = r_loss if winner[code] == -1 else r_draw
+                V[after] += alpha * (r - V[after])
+                outcome = -1 if winner[code] == -1 else 0
+                break
+            prev = after
+        rewards[offset + k] = r
+        outcomes[offset + k] = outcome
+
+
+def _run_self_play(
+    config: TrainConfig,
+    table: list[list[float]] | list[float],
+    *,
+    rng: random.Random,
+    firsts: list[bool],
+    rewards: array,
+    outcomes: array,
+    offset: int,
+) -> None:
+    """Both sides are the learner with one shared table (each looks at the board as digit 1)."""
+    legal = b.LEGAL_INDICES
+    terminal = b.TERMINAL_LIST
+    winner = b.WINNER_LIST
+    swap = _SWAP
+    p1 = _P1
+    rnd = rng.random
+    alpha, gamma, eps = config.alpha, config.gamma, config.epsilon
+    r_win, r_loss = config.reward_win, config.reward_loss
+    r_first, r_second = config.reward_draw_first, config.reward_draw_second
+    algo = config.algo
+    for k in range(len(firsts)):
+        # view = the board as the mover sees it (mover = digit 1); swapping hands the turn over
+        view = 0
+        prev: list[tuple[object, int]] = [(None, -1), (None, -1)]  # per side: (row or afterstate, a)
+        side = 0  # 0 = the side that opened
+        while True:
+            acts = legal[view]
+            if algo == "sv":
+                V = table
+                if rnd() < eps:
+                    after = view + p1[acts[int(rnd() * len(acts))]]
+                else:
+                    after = max((view + p1[a] for a in acts), key=V.__getitem__)  # type: ignore[attr-defined]
+                last, _ = prev[side]
+                if last is not None:
+                    V[last] += alpha * (gamma * V[after] - V[last])  # type: ignore[index,operator]
+                prev[side] = (after, 0)
+                new_view = after
+            else:
+                row = table[view]
+                greedy = max(acts, key=row.__getitem__)  # type: ignore[union-attr]
+                a = acts[int(rnd() * len(acts))] if rnd() < eps else greedy
+                last, last_a = prev[side]
+                if last is not None:
+                    nxt = row[a] if algo == "sarsa" else row[greedy]  # type: ignore[index]
+                    last[last_a] += alpha * (gamma * nxt - last[last_a])  # type: ignore[index]
+                prev[side] = (row, a)
+                new_view = view + p1[a]
+            if terminal[new_view]:
+                won = winner[new_view] == 1
+                mover_r = r_win if won else (r_first if side == 0 else r_second)
+                other_r = r_loss if won else (r_second if side == 0 else r_first)
+                for who, r in ((side, mover_r), (1 - side, other_r)):
+                    last, last_a = prev[who]
+                    if last is None:
+                        continue
+                    if algo == "sv":
+                        if who != side:  # the mover's afterstate is terminal and holds its reward
+                            table[last] += alpha * (r - table[last])  # type: ignore[index,operator]
+                    else:
+                        last[last_a] += alpha * (r - last[last_a])  # type: ignore[index]
+                opener_r = mover_r if side == 0 else other_r
+                rewards[offset + k] = opener_r
+                outcomes[offset + k] = (1 if side == 0 else -1) if won else 0
+                break
+            view = swap[new_view]
+            side = 1 - side
+
+
+@dataclass(frozen=True)
+class TrainPhase:
+    """One stage of a curriculum: an opponent mixture for some episodes, optional epsilon/alpha overrides."""
+
+    opponent: str
+    episodes: int
+    epsilon: float | None = None
+    alpha: float | None = None
+    alpha_mode: str | None = None
+
+    def spec(self) -> str:
+        fields = [
+            self.opponent,
+            str(self.episodes),
+            "" if self.epsilon is None else f"{self.epsilon:g}",
+            "" if self.alpha is None else f"{self.alpha:g}",
+            self.alpha_mode or "",
+        ]
+        while fields[-1] == "":
+            fields.pop()
+        return ":".join(fields)
+
+
+def parse_curriculum(text: str) -> list[TrainPhase]:
+    """Phases `OPPONENT:EPISODES[:EPSILON[:ALPHA[:ALPHA_MODE]]]` separated by commas; an empty field
+    keeps the base value. Example: `random:100000,minimax@0.5:400000::0.0005:visits`."""
+    phases = []
+    for item in text.split(","):
+        parts = item.strip().split(":")
+        if not 2 <= len(parts) <= 5:
+            raise InputError(
+                f"curriculum item '{item}' is not OPPONENT:EPISODES[:EPSILON[:ALPHA[:ALPHA_MODE]]]"
+            )
+        parts += [""] * (5 - len(parts))
+        try:
+            episodes = int(parts[1])
+            epsilon = float(parts[2]) if parts[2] else None
+            alpha = float(parts[3]) if parts[3] else None
+        except ValueError as exc:
+            raise InputError(f"curriculum item '{item}': episodes, epsilon or alpha is not a number") from exc
+        mode = parts[4].strip() or None
+        if mode not in (None, "constant", "visits"):
+            raise InputError(f"curriculum item '{item}': alpha mode must be 'constant' or 'visits'")
+        parse_opponent(parts[0])
+        phases.append(
+            TrainPhase(
+                opponent=parts[0].strip(), episodes=episodes, epsilon=epsilon, alpha=alpha, alpha_mode=mode
+            )
+        )
+    return phases
+
+
+def train_curriculum(
+    base: TrainConfig, phases: Sequence[TrainPhase], *, progress: Progress | None = None
+) -> TrainResult:
+    """Train phase after phase on one table; phase k uses seed `base.seed + 1000 * k`."""
+    if not phases:
+        raise InputError("a curriculum needs at least one phase")
+    table = None
+    all_rewards = array("d")
+    all_outcomes = array("b")
+    seconds = 0.0
+    info = []
+    total = sum(p.episodes for p in phases)
+    done = 0
+    for k, phase in enumerate(phases):
+        config = replace(
+            base,
+            opponent=phase.opponent,
+            episodes=phase.episodes,
+            seed=base.seed + 1000 * k,
+            epsilon=base.epsilon if phase.epsilon is None else phase.epsilon,
+            alpha=base.alpha if phase.alpha is None else phase.alpha,
+            alpha_mode=base.alpha_mode if phase.alpha_mode is None else phase.alpha_mode,
+        )
+
+        def phase_progress(n: int, _total: int, _done: int = done) -> None:
+            if progress is not None:
+                progress(_done + n, total)
+
+        result = train(config, table=table, progress=phase_progress, episode_offset=done)
+        table = result.table
+        all_rewards.extend(result.rewards)
+        all_outcomes.extend(result.outcomes)
+        seconds += result.train_seconds
+        info.append({**asdict(phase), "train_seconds": result.train_seconds, **_rates(result.outcomes)})
+        done += phase.episodes
+    spec = ",".join(p.spec() for p in phases)
+    return TrainResult(
+        config=replace(base, opponent=spec, episodes=total),
+        table=table,  # type: ignore[arg-type]
+        rewards=all_rewards,
+        outcomes=all_outcomes,
+        train_seconds=seconds,
+        phases=info,
+    )
+
+
+def _rates(outcomes: Sequence[int]) -> dict[str, float]:
+    out = np.asarray(outcomes, dtype=np.int8)
+    if out.size == 0:
+        return {"win_rate": 0.0, "loss_rate": 0.0}
+    return {"win_rate": float(np.mean(out == 1)), "loss_rate": float(np.mean(out == -1))}
