@@ -45,6 +45,7 @@ logger = logging.getLogger(__name__)
 
 MESSAGE_CAPACITY = 64  # operator messages kept; older ones are dropped (counted)
 PARAM_CAPACITY = 32  # distinct pending parameter names per drone; latest value wins per name
+CLOSE_TIMEOUT_S = 3.0  # a send blocks 2 s at most in cflib's radio driver
 ESTOP_REPEATS = 3  # the emergency stop is sent this many periods in a row, in case one is lost
 
 CrazyflieFactory = Callable[[str | None], Any]
@@ -181,6 +182,14 @@ class _DroneLink:
     # --- the sender thread ---
 
     def _run(self) -> None:
+        try:
+            self._stream()
+        finally:
+            # Each drone closes its own link, so a slow link does not delay the others' closing.
+            self._close_link()
+            self.stats.state = "closed"
+
+    def _stream(self) -> None:
         period_s = 1.0 / self.radio.send_rate_hz
         next_s = time.monotonic()
         while not self.radio.closing.is_set():
@@ -427,9 +436,9 @@ class CflibRadio:
             drone.wake.set()
         for drone in self._drones:
             if drone.thread.is_alive():
-                drone.thread.join(timeout=3.0)
-            drone._close_link()
-            drone.stats.state = "closed"
+                drone.thread.join(timeout=CLOSE_TIMEOUT_S)
+            elif drone.thread.ident is None:  # never started
+                drone._close_link()
 
     # --- beyond the port: what the preflight check and the operator read ---
 

@@ -20,6 +20,7 @@ from __future__ import annotations
 import logging
 import math
 import threading
+import time
 from collections import deque
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -68,6 +69,9 @@ class MocapStats:
     nan_poses: np.ndarray  # (n,) frames in which the body's pose was not finite
     unknown_bodies: tuple[str, ...] = field(default_factory=tuple)
     last_error: str = ""
+    # Wall seconds since the last frame (or since the connection if none came yet), None if not
+    # connected: some SDKs "connect" to an absent host at once and then wait for frames forever.
+    silent_s: float | None = None
 
 
 class MotionCaptureMocap:
@@ -118,6 +122,8 @@ class MotionCaptureMocap:
         self._messages: deque[str] = deque(maxlen=MESSAGE_CAPACITY)
         self.messages_dropped = 0
         self._connected = False
+        self._connected_at_s = 0.0
+        self._last_frame_s = 0.0
         self._attempts = 0
         self._last_error = ""
         self._closing = threading.Event()
@@ -157,6 +163,9 @@ class MotionCaptureMocap:
         if len(recent) >= 2 and recent[-1][0] > recent[0][0]:
             rate = (len(recent) - 1) * 1e9 / (recent[-1][0] - recent[0][0])
         seen = np.mean([s for _, s in recent], axis=0) if recent else np.zeros(n)
+        silent_s = None
+        if self._connected:
+            silent_s = time.monotonic() - max(self._connected_at_s, self._last_frame_s)
         return MocapStats(
             connected=self._connected,
             connect_attempts=self._attempts,
@@ -167,6 +176,7 @@ class MotionCaptureMocap:
             nan_poses=nan,
             unknown_bodies=unknown,
             last_error=self._last_error,
+            silent_s=silent_s,
         )
 
     def drain_messages(self) -> list[str]:
@@ -190,6 +200,7 @@ class MotionCaptureMocap:
             if mocap is None:
                 self._closing.wait(self.retry_interval_s)
                 continue
+            self._connected_at_s = time.monotonic()
             self._connected = True
             self._message(f"mocap: connected to {self.where}")
             try:
@@ -263,6 +274,7 @@ class MotionCaptureMocap:
             seen=seen,
         )
         self._latest = frame
+        self._last_frame_s = time.monotonic()
         with self._stats_lock:
             self._missing += ~seen & ~bad
             self._nan += bad
