@@ -1,0 +1,170 @@
+"""Per-drone state estimation: one filterpy KalmanFilter per drone (position + velocity).
+
+State x = [px, py, pz, vx, vy, vz] (metres, metres per second), constant-velocity model driven by
+white acceleration noise, tuned for 100 Hz mocap. Each tick:
+- all filters are predicted to the newest frame's capture time (F and Q are shared, preallocated
+  arrays, rewritten only when the step length changes);
+- a drone seen in a new frame with a finite pose is updated; an innovation whose Mahalanobis
+  distance exceeds the gate is an outlier and the update is undone (the filter keeps its prior);
+- NaN poses count as missing; through dropouts the filter only predicts and its covariance grows.
+Health: FRESH while the last accepted fix is at most `coast_after_ns` old, then COASTING, and LOST
+after `lost_after_ns` (or before the first fix). A drone rejecting `reset_after_rejects` fixes in a
+row is re-initialised on the measurement (the filter, not the world, was wrong).
+`pos_m` / `vel_m_s` are the estimates extrapolated to the tick time (compensating the mocap latency).
+"""
+
+from __future__ import annotations
+
+from enum import IntEnum
+
+import numpy as np
+from filterpy.kalman import KalmanFilter
+
+from swarmplay_rt.ports import MocapFrame
+
+
+class Health(IntEnum):
+    FRESH = 0
+    COASTING = 1
+    LOST = 2
+
+
+class SwarmEstimator:
+    def __init__(
+        self,
+        n_drones: int,
+        *,
+        period_ns: int = 10_000_000,
+        accel_noise_m_s2: float = 4.0,
+        meas_noise_m: float = 0.001,
+        gate_sigma: float = 6.0,
+        coast_after_ns: int = 100_000_000,
+        lost_after_ns: int = 300_000_000,
+        reset_after_rejects: int = 10,
+        max_extrapolation_ns: int = 30_000_000,
+    ) -> None:
+        self.n = n = int(n_drones)
+        self.period_ns = int(period_ns)
+        self.accel_var = accel_noise_m_s2**2
+        self.meas_var = meas_noise_m**2
+        self.gate_sigma = gate_sigma
+        self.coast_after_ns = coast_after_ns
+        self.lost_after_ns = lost_after_ns
+        self.reset_after_rejects = reset_after_rejects
+        self.max_extrapolation_ns = max_extrapolation_ns
+        self._F = np.eye(6)
+        self._Q = np.zeros((6, 6))
+        self._dt_s = -1.0
+        self._set_dt(period_ns * 1e-9)
+        H = np.zeros((3, 6))
+        H[:, :3] = np.eye(3)
+        R = np.eye(3) * self.meas_var
+        self.filters: list[KalmanFilter] = []
+        for _ in range(n):
+            kf = KalmanFilter(dim_x=6, dim_z=3)
+            kf.F = self._F
+            kf.Q = self._Q
+            kf.H = H
+            kf.R = R
+            self.filters.append(kf)
+        self.initialised = np.zeros(n, dtype=bool)
+        self.filter_t_ns = 0
+        self._have_time = False
+        self.last_fix_ns = np.zeros(n, dtype=np.int64)
+        self.rejects_in_row = np.zeros(n, dtype=np.int64)
+        self.outliers_rejected = 0
+        self.health = np.full(n, Health.LOST, dtype=np.int8)
+        self._fpos = np.zeros((n, 3))
+        self._fvel = np.zeros((n, 3))
+        self.pos_m = np.zeros((n, 3))
+        self.vel_m_s = np.zeros((n, 3))
+        self.pos_sigma_m = np.full(n, np.inf)
+        self._last_seq = -1
+        self._z = [np.zeros((3, 1)) for _ in range(n)]
+
+    def _set_dt(self, dt_s: float) -> None:
+        if dt_s == self._dt_s:
+            return
+        self._dt_s = dt_s
+        F = self._F
+        for k in range(3):
+            F[k, k + 3] = dt_s
+        q = self.accel_var
+        Q = self._Q
+        for k in range(3):
+            Q[k, k] = q * dt_s**4 / 4.0
+            Q[k, k + 3] = Q[k + 3, k] = q * dt_s**3 / 2.0
+            Q[k + 3, k + 3] = q * dt_s**2
+
+    def reset(self, drone: int, pos_m: np.ndarray, t_ns: int) -> None:
+        kf = self.filters[drone]
+        kf.x = np.zeros((6, 1))
+        kf.x[:3, 0] = pos_m
+        kf.P = np.diag([1e-4, 1e-4, 1e-4, 0.05, 0.05, 0.05])
+        self.initialised[drone] = True
+        self.last_fix_ns[drone] = t_ns
+        self.rejects_in_row[drone] = 0
+
+    def step(self, t_ns: int, frame: MocapFrame | None) -> None:
+        """Fold in the newest frame (if it is new) and refresh the estimates and health at t_ns."""
+        new = frame is not None and frame.seq != self._last_seq
+        if new:
+            self._last_seq = frame.seq
+            target_ns = int(frame.timestamp_ns)
+        else:
+            target_ns = self.filter_t_ns + self.period_ns
+            if target_ns > t_ns:
+                target_ns = t_ns
+        if not self._have_time:
+            self.filter_t_ns = target_ns
+            self._have_time = new
+        dt_ns = target_ns - self.filter_t_ns
+        do_predict = dt_ns > 0
+        if do_predict:
+            self._set_dt(dt_ns * 1e-9)
+            self.filter_t_ns = target_ns
+        fpos, fvel = self._fpos, self._fvel
+        if new:
+            seen = frame.seen & np.isfinite(frame.positions_m).all(axis=1)
+            meas = frame.positions_m
+        gate = self.gate_sigma
+        for i, kf in enumerate(self.filters):
+            if not self.initialised[i]:
+                if new and seen[i]:
+                    self.reset(i, meas[i], target_ns)
+                    fpos[i] = meas[i]
+                    fvel[i] = 0.0
+                continue
+            if do_predict:
+                kf.predict()
+            if new and seen[i]:
+                z = self._z[i]
+                z[:, 0] = meas[i]
+                kf.update(z)
+                if kf.mahalanobis > gate:
+                    kf.x = kf.x_prior
+                    kf.P = kf.P_prior
+                    self.outliers_rejected += 1
+                    self.rejects_in_row[i] += 1
+                    if self.rejects_in_row[i] >= self.reset_after_rejects:
+                        self.reset(i, meas[i], target_ns)
+                else:
+                    self.rejects_in_row[i] = 0
+                    self.last_fix_ns[i] = target_ns
+            x = kf.x
+            fpos[i, 0] = x[0, 0]
+            fpos[i, 1] = x[1, 0]
+            fpos[i, 2] = x[2, 0]
+            fvel[i, 0] = x[3, 0]
+            fvel[i, 1] = x[4, 0]
+            fvel[i, 2] = x[5, 0]
+            self.pos_sigma_m[i] = np.sqrt(kf.P[0, 0] + kf.P[1, 1] + kf.P[2, 2])
+        ahead_s = min(max(t_ns - self.filter_t_ns, 0), self.max_extrapolation_ns) * 1e-9
+        np.multiply(fvel, ahead_s, out=self.pos_m)
+        self.pos_m += fpos
+        np.copyto(self.vel_m_s, fvel)
+        age = t_ns - self.last_fix_ns
+        h = self.health
+        h[:] = Health.FRESH
+        h[age > self.coast_after_ns] = Health.COASTING
+        h[(age > self.lost_after_ns) | ~self.initialised] = Health.LOST

@@ -1,0 +1,105 @@
+"""Separation of planned flights: the check that runs before any take-off.
+
+Every scheduled flight is kept as positions sampled every `dt_s` from its planned start (a
+`PlannedFlight`). A candidate flight is clear when, at every sample time, it keeps either the
+horizontal or the vertical separation from every other planned flight and from every drone that is
+not flying, and when its level transit does not cross another transit at the same altitude while
+both could be in the air. `first_clear_start` tries start delays and transit layers in order and
+returns the first clear combination.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass
+class PlannedFlight:
+    drone: int
+    t0_s: float  # planned start of the first sample (loop time, seconds)
+    samples_m: np.ndarray  # (K, 3) positions every dt_s
+    layer_z_m: float
+    transit_xy: np.ndarray  # (2, 2) start and end of the level transit
+
+    @property
+    def t_end_s(self) -> float:
+        return self.t0_s + (len(self.samples_m) - 1) * DT_S
+
+
+DT_S = 0.05
+
+
+def _segment_distance(a0: np.ndarray, a1: np.ndarray, b0: np.ndarray, b1: np.ndarray) -> float:
+    """Smallest distance between two 2-D segments."""
+
+    def point_seg(p: np.ndarray, s0: np.ndarray, s1: np.ndarray) -> float:
+        d = s1 - s0
+        L = float(d @ d)
+        t = 0.0 if L == 0.0 else min(max(float((p - s0) @ d) / L, 0.0), 1.0)
+        return float(np.hypot(*(p - (s0 + t * d))))
+
+    def cross(o: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
+        return float((a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0]))
+
+    d1, d2 = cross(b0, b1, a0), cross(b0, b1, a1)
+    d3, d4 = cross(a0, a1, b0), cross(a0, a1, b1)
+    if d1 * d2 < 0 and d3 * d4 < 0:
+        return 0.0
+    return min(point_seg(a0, b0, b1), point_seg(a1, b0, b1), point_seg(b0, a0, a1), point_seg(b1, a0, a1))
+
+
+def conflicts(
+    cand: PlannedFlight,
+    others: list[PlannedFlight],
+    statics_m: np.ndarray,
+    h_sep_m: float,
+    v_sep_m: float,
+) -> bool:
+    """True if the candidate comes inside both separations of another flight or a resting drone,
+    or crosses another transit at its altitude while both may be flying."""
+    k = len(cand.samples_m)
+    t = cand.t0_s + np.arange(k) * DT_S
+    c = cand.samples_m
+    if statics_m.size:
+        d = c[:, None, :] - statics_m[None, :, :]
+        if np.any((np.hypot(d[..., 0], d[..., 1]) < h_sep_m) & (np.abs(d[..., 2]) < v_sep_m)):
+            return True
+    for o in others:
+        if o.drone == cand.drone:
+            continue
+        idx = np.clip(np.rint((t - o.t0_s) / DT_S).astype(np.int64), 0, len(o.samples_m) - 1)
+        d = c - o.samples_m[idx]
+        if np.any((np.hypot(d[:, 0], d[:, 1]) < h_sep_m) & (np.abs(d[:, 2]) < v_sep_m)):
+            return True
+        same_layer = abs(o.layer_z_m - cand.layer_z_m) < v_sep_m
+        overlap = cand.t0_s <= o.t_end_s and o.t0_s <= cand.t_end_s
+        if same_layer and overlap:
+            gap = _segment_distance(cand.transit_xy[0], cand.transit_xy[1], o.transit_xy[0], o.transit_xy[1])
+            if gap < h_sep_m:
+                return True
+    return False
+
+
+def first_clear_start(
+    candidates: list[PlannedFlight],
+    others: list[PlannedFlight],
+    statics_m: np.ndarray,
+    h_sep_m: float,
+    v_sep_m: float,
+    *,
+    now_s: float,
+    delay_step_s: float = 0.25,
+    max_delay_s: float = 40.0,
+) -> tuple[int, float] | None:
+    """(index of the candidate, start time) of the earliest clear start, lower layers first at
+    equal delay; None if nothing is clear within max_delay_s. Candidates' t0_s are overwritten."""
+    n_steps = int(max_delay_s / delay_step_s) + 1
+    for s in range(n_steps):
+        t0 = now_s + s * delay_step_s
+        for ci, cand in enumerate(candidates):
+            cand.t0_s = t0
+            if not conflicts(cand, others, statics_m, h_sep_m, v_sep_m):
+                return ci, t0
+    return None

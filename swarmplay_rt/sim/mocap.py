@@ -1,0 +1,84 @@
+"""Simulated motion capture: noisy, one frame late, with dropouts and occasional outliers (seeded)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from swarmplay_rt.ports import MocapFrame
+
+
+class SimMocap:
+    """Implements MocapPort. The world calls `capture` at every mocap period; `latest` returns the
+    frame captured one period earlier (one frame of latency), stamped with its capture time.
+
+    noise_m: standard deviation per axis. dropout_prob: chance per body per frame of not being
+    seen; a dropout lasts a geometric number of frames (mean 1 / (1 - burst_prob)).
+    outlier_prob: chance per body per frame of a wrong position 5-30 cm off.
+    """
+
+    def __init__(
+        self,
+        n_drones: int,
+        rng: np.random.Generator,
+        *,
+        noise_m: float = 0.0005,
+        dropout_prob: float = 0.003,
+        burst_prob: float = 0.5,
+        outlier_prob: float = 0.001,
+    ) -> None:
+        self.n = n_drones
+        self.rng = rng
+        self.noise_m = noise_m
+        self.dropout_prob = dropout_prob
+        self.burst_prob = burst_prob
+        self.outlier_prob = outlier_prob
+        self._dropped = np.zeros(n_drones, dtype=bool)
+        # Fault injection: bodies forced unseen (occlusion, a marker lost).
+        self.blocked = np.zeros(n_drones, dtype=bool)
+        self._pending: MocapFrame | None = None
+        self._latest: MocapFrame | None = None
+        self._seq = 0
+
+    def capture(self, t_ns: int, pos_m: np.ndarray, att_rad: np.ndarray) -> None:
+        """Take a frame of the true state at t_ns; deliver the previous one."""
+        n = self.n
+        rng = self.rng
+        pos = pos_m + rng.normal(0.0, self.noise_m, size=(n, 3))
+        stay = self._dropped & (rng.random(n) < self.burst_prob)
+        start = rng.random(n) < self.dropout_prob
+        self._dropped = stay | start
+        outlier = rng.random(n) < self.outlier_prob
+        if outlier.any():
+            offs = rng.uniform(0.05, 0.3, size=(n, 3)) * rng.choice([-1.0, 1.0], size=(n, 3))
+            pos[outlier] += offs[outlier]
+        seen = ~(self._dropped | self.blocked)
+        pos[~seen] = np.nan
+        quat = _quat_xyzw(att_rad)
+        quat[~seen] = np.nan
+        self._seq += 1
+        self._latest = self._pending
+        self._pending = MocapFrame(
+            timestamp_ns=t_ns, seq=self._seq, positions_m=pos, quaternions_xyzw=quat, seen=seen
+        )
+
+    def latest(self) -> MocapFrame | None:
+        return self._latest
+
+    def close(self) -> None:
+        pass
+
+
+def _quat_xyzw(att_rad: np.ndarray) -> np.ndarray:
+    """Quaternion (x, y, z, w) of R = Rz(yaw) Ry(-pitch_nose_up) Rx(roll)."""
+    r = att_rad[:, 0] / 2.0
+    p = -att_rad[:, 1] / 2.0
+    y = att_rad[:, 2] / 2.0
+    cr, sr = np.cos(r), np.sin(r)
+    cp, sp = np.cos(p), np.sin(p)
+    cy, sy = np.cos(y), np.sin(y)
+    q = np.empty((att_rad.shape[0], 4))
+    q[:, 0] = sr * cp * cy - cr * sp * sy
+    q[:, 1] = cr * sp * cy + sr * cp * sy
+    q[:, 2] = cr * cp * sy - sr * sp * cy
+    q[:, 3] = cr * cp * cy + sr * sp * sy
+    return q

@@ -1,0 +1,71 @@
+"""Simulated radio: delivers the latest setpoints to the simulated firmware (implements RadioPort)."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+
+import numpy as np
+
+from swarmplay_rt.ports import LinkStatus, SetpointBatch, SetpointMode
+from swarmplay_rt.sim.physics import QuadrotorPhysics
+
+
+class SimRadio:
+    """submit() hands this tick's setpoints to the drones (latest value wins).
+
+    `link_up[i] = False` simulates a lost link: drone i receives nothing, and link_status says so.
+    `params[i]` holds the firmware parameters set on drone i (LED ring, buzzer); `param_log` every
+    set_params call as (t_ns, drone, params) so tests can read the cues.
+    """
+
+    def __init__(self, physics: QuadrotorPhysics, battery_v: np.ndarray) -> None:
+        self.physics = physics
+        n = physics.n
+        self.link_up = np.ones(n, dtype=bool)
+        self.battery_v = battery_v
+        self.params: list[dict[str, float | int]] = [{} for _ in range(n)]
+        self.param_log: list[tuple[int, int, dict[str, float | int]]] = []
+        self.last_t_ns = 0
+        self.submitted = 0
+        self._status = LinkStatus(
+            link_ok=np.ones(n, dtype=bool), link_quality=np.ones(n), battery_v=np.full(n, np.nan)
+        )
+
+    def submit(self, t_ns: int, setpoints: SetpointBatch) -> None:
+        self.last_t_ns = t_ns
+        self.submitted += 1
+        phys = self.physics
+        for i in range(phys.n):
+            if not self.link_up[i]:
+                continue
+            mode = setpoints.mode[i]
+            if mode == SetpointMode.SILENT:
+                continue
+            if mode == SetpointMode.MOTORS_OFF:
+                phys.receive(t_ns, i, roll_deg=0.0, pitch_deg=0.0, yaw_rate_dps=0.0, thrust=0)
+            else:
+                phys.receive(
+                    t_ns,
+                    i,
+                    roll_deg=float(setpoints.roll_deg[i]),
+                    pitch_deg=float(setpoints.pitch_deg[i]),
+                    yaw_rate_dps=float(setpoints.yaw_rate_dps[i]),
+                    thrust=int(setpoints.thrust[i]),
+                )
+
+    def link_status(self) -> LinkStatus:
+        s = self._status
+        np.copyto(s.link_ok, self.link_up)
+        np.copyto(s.link_quality, self.link_up.astype(float))
+        np.copyto(s.battery_v, self.battery_v)
+        return s
+
+    def emergency_stop(self, drone: int) -> None:
+        self.physics.estopped[drone] = True
+
+    def set_params(self, drone: int, params: Mapping[str, float | int]) -> None:
+        self.params[drone].update(params)
+        self.param_log.append((self.last_t_ns, drone, dict(params)))
+
+    def close(self) -> None:
+        pass

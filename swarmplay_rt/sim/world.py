@@ -1,0 +1,150 @@
+"""The simulated world: physics, mocap and radio of a swarm, stepped by the simulated clock.
+
+    sim = SwarmSim(arena, n_drones, np.random.default_rng(seed))
+    clock.add_listener(sim.advance_to)     # simulated time drives the physics
+    mocap, radio = sim.mocap, sim.radio    # the MocapPort and RadioPort adapters
+
+Truth for tests and the camera renderer: `positions_m`, `velocities_m_s`, `motors_on`, `airborne`,
+`collisions` (pairs whose centres came closer than the arena's collision radius, counted once per
+approach), `min_separation_m` (smallest centre distance seen with at least one drone airborne),
+`separation_violations` (ticks with a pair inside both separation distances, one airborne),
+`geofence_violations` (a drone leaving the geofence, counted once per exit).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from swarmplay_rt.arena import Arena
+from swarmplay_rt.sim.mocap import SimMocap
+from swarmplay_rt.sim.physics import GRAVITY_M_S2, QuadrotorPhysics
+from swarmplay_rt.sim.radio import SimRadio
+
+BATTERY_FULL_V = 4.15
+BATTERY_EMPTY_V = 3.0
+
+
+class SwarmSim:
+    """N simulated Crazyflies in the arena; drone k starts at rest on pad k (0-based)."""
+
+    def __init__(
+        self,
+        arena: Arena,
+        n_drones: int,
+        rng: np.random.Generator,
+        *,
+        start_ns: int = 0,
+        physics_dt_ns: int = 1_000_000,
+        mocap_period_ns: int = 10_000_000,
+        battery_v: np.ndarray | float = BATTERY_FULL_V,
+        drain_v_per_s_at_hover: float = 0.0025,
+        mocap_options: dict | None = None,
+    ) -> None:
+        if n_drones > arena.n_pads:
+            raise ValueError(f"{n_drones} drones but only {arena.n_pads} pads in the arena")
+        self.arena = arena
+        self.n = n_drones
+        self.t_ns = int(start_ns)
+        self.physics_dt_ns = int(physics_dt_ns)
+        self.mocap_period_ns = int(mocap_period_ns)
+        self.physics = QuadrotorPhysics(arena, n_drones, rng)
+        self.battery_v = np.broadcast_to(np.asarray(battery_v, dtype=float), (n_drones,)).copy()
+        self.drain_v_per_s_at_hover = drain_v_per_s_at_hover
+        self.mocap = SimMocap(n_drones, rng, **(mocap_options or {}))
+        self.radio = SimRadio(self.physics, self.battery_v)
+        for i in range(n_drones):
+            self.physics.place_at_rest(i, arena.pads_m[i])
+        self.physics.update_floor()
+        self._next_frame_ns = self.t_ns
+        self.collisions = 0
+        self.geofence_violations = 0
+        self.separation_violations = 0
+        self.min_separation_m = np.inf
+        self._close_pairs = np.zeros((n_drones, n_drones), dtype=bool)
+        self._outside = np.zeros(n_drones, dtype=bool)
+        self._iu = np.triu_indices(n_drones, 1)
+        self.max_speed_m_s = 0.0
+        self._capture_due()
+
+    # -- truth ---------------------------------------------------------------------------------
+    @property
+    def positions_m(self) -> np.ndarray:
+        return self.physics.pos_m
+
+    @property
+    def velocities_m_s(self) -> np.ndarray:
+        return self.physics.vel_m_s
+
+    @property
+    def attitudes_rad(self) -> np.ndarray:
+        return self.physics.att_rad
+
+    @property
+    def motors_on(self) -> np.ndarray:
+        return self.physics.motors_on()
+
+    @property
+    def airborne(self) -> np.ndarray:
+        return ~self.physics.in_contact
+
+    def place_drone(self, drone: int, xy: np.ndarray) -> None:
+        """Put a drone at rest somewhere else (start-up recovery scenarios)."""
+        self.physics.place_at_rest(drone, np.asarray((xy[0], xy[1], 0.0)))
+        self.physics.update_floor()
+
+    # -- time ----------------------------------------------------------------------------------
+    def advance_to(self, t_ns: int) -> None:
+        """Integrate from the current time to t_ns with the latest setpoints (a clock listener)."""
+        phys = self.physics
+        dt_ns = self.physics_dt_ns
+        dt_s = dt_ns * 1e-9
+        while self.t_ns + dt_ns <= t_ns:
+            self.t_ns += dt_ns
+            phys.step(self.t_ns, dt_s)
+            if self.t_ns >= self._next_frame_ns:
+                self._after_frame_period()
+
+    def _after_frame_period(self) -> None:
+        phys = self.physics
+        phys.update_floor()
+        period_s = self.mocap_period_ns * 1e-9
+        # Battery: drains with the thrust used; less voltage, less thrust.
+        self.battery_v -= self.drain_v_per_s_at_hover * period_s * phys.thrust_frac * 2.2
+        np.maximum(self.battery_v, BATTERY_EMPTY_V - 0.2, out=self.battery_v)
+        frac = np.clip((self.battery_v - BATTERY_EMPTY_V) / (BATTERY_FULL_V - BATTERY_EMPTY_V), 0.0, 1.0)
+        phys.thrust_scale[:] = 0.85 + 0.15 * frac
+        self._account()
+        self._capture_due()
+
+    def _capture_due(self) -> None:
+        self.mocap.capture(self.t_ns, self.physics.pos_m, self.physics.att_rad)
+        self._next_frame_ns = self.t_ns + self.mocap_period_ns
+
+    def _account(self) -> None:
+        p = self.physics.pos_m
+        outside = ~self.arena.inside_geofence(p)
+        self.geofence_violations += int(np.count_nonzero(outside & ~self._outside))
+        self._outside = outside
+        self.max_speed_m_s = max(self.max_speed_m_s, float(np.sqrt((self.physics.vel_m_s**2).sum(1)).max()))
+        if self.n < 2:
+            return
+        i, j = self._iu
+        d = p[i] - p[j]
+        dh = np.hypot(d[:, 0], d[:, 1])
+        dz = np.abs(d[:, 2])
+        dist = np.sqrt(dh * dh + dz * dz)
+        air = ~self.physics.in_contact
+        either = air[i] | air[j]
+        if either.any():
+            self.min_separation_m = min(self.min_separation_m, float(dist[either].min()))
+            too_close = (
+                either & (dh < self.arena.separation_horizontal_m) & (dz < self.arena.separation_vertical_m)
+            )
+            self.separation_violations += int(np.count_nonzero(too_close))
+        close = dist < self.arena.collision_radius_m
+        was = self._close_pairs[i, j]
+        self.collisions += int(np.count_nonzero(close & ~was))
+        self._close_pairs[i, j] = close
+
+
+__all__ = ["GRAVITY_M_S2", "SwarmSim"]

@@ -1,0 +1,74 @@
+"""The flight pipeline in the simulated loop: one flight out and back, phases and setpoints."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from swarmplay_rt.arena import load_arena
+from swarmplay_rt.errors import InputError
+from swarmplay_rt.flight import DronePhase, FlightStack, Health
+from swarmplay_rt.ports import SetpointMode
+from swarmplay_rt.sim.runner import FlightRun
+
+
+@pytest.fixture(scope="module")
+def arena():
+    return load_arena()
+
+
+def test_one_flight_to_a_cell_and_home(arena):
+    run = FlightRun(arena, 5, seed=3)
+    run.run_s(0.2)
+    s = run.stack
+    assert s.all_on_pads()
+    assert s.health(0) is Health.FRESH
+    assert s.choose_drone_for_cell(9) is not None
+    assert s.fly_to_cell(1, 9)
+    seen = set()
+    modes_ok = True
+
+    def landed() -> bool:
+        nonlocal modes_ok
+        seen.add(s.phase(1))
+        if s.flying(1) and run.out.mode[1] != SetpointMode.FLY:
+            modes_ok = False
+        return s.phase(1) is DronePhase.LANDED
+
+    assert run.until(landed, timeout_s=15)
+    assert {DronePhase.TAKING_OFF, DronePhase.TRANSIT, DronePhase.DESCENDING} <= seen
+    assert modes_ok
+    err = np.hypot(*(run.sim.positions_m[1, :2] - arena.cell_center(9)[:2]))
+    assert err < 0.03
+    run.run_s(0.1)
+    assert not run.sim.motors_on[1]
+    assert run.out.mode[1] == SetpointMode.MOTORS_OFF
+    assert not s.all_on_pads()
+    assert s.fly_to_cell(2, 9) is False  # taken
+    s.return_all_to_pads()
+    assert run.until(s.all_on_pads, timeout_s=15)
+    home = np.hypot(*(run.sim.positions_m[1, :2] - arena.pads_m[1, :2]))
+    assert home < 0.03
+    assert run.sim.collisions == 0
+    assert run.sim.geofence_violations == 0
+    assert run.rms_tracking_error_m() < 0.05
+
+
+def test_bad_commands_raise_input_error(arena):
+    s = FlightStack(arena, 3)
+    with pytest.raises(InputError):
+        s.fly_to_cell(0, 10)
+    with pytest.raises(InputError):
+        s.phase(3)
+    with pytest.raises(InputError):
+        FlightStack(arena, arena.n_pads + 1)
+
+
+def test_step_never_raises_on_garbage(arena):
+    s = FlightStack(arena, 2)
+    from swarmplay_rt.ports import SetpointBatch
+
+    out = SetpointBatch.zeros(2)
+    s.step(10_000_000, object(), None, out)  # type: ignore[arg-type]
+    assert s.internal_errors == 1
+    assert list(out.mode) == [SetpointMode.MOTORS_OFF] * 2
