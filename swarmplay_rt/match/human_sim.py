@@ -17,6 +17,7 @@ mistakes.
 
 from __future__ import annotations
 
+import bisect
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -64,7 +65,7 @@ class PhysicalBoard:
 @dataclass(slots=True)
 class _Action:
     t_ns: int
-    kind: str  # "hand", "place", "remove", "withdraw", "clear_one"
+    kind: str  # "reach" (decide, then hand over the cell), "hand", "place", "remove", "withdraw"
     cell: int | None = None
 
 
@@ -133,10 +134,14 @@ class SimHuman:
         return rules.encode(cells)
 
     def _plan_move(self, t_ns: int) -> None:
-        if any(a.kind == "place" for a in self._plan):
+        if any(a.kind in ("reach", "place") for a in self._plan):
             return  # a card is already on its way
         if self._plan:  # still busy (a correction in progress): the cue is heard, play afterwards
             t_ns = self._plan[-1].t_ns
+        self._schedule(_Action(t_ns + self._seconds(self.config.think_s), "reach"))
+
+    def _reach(self, t_ns: int) -> None:
+        """Decide on what is on the board now (after thinking), then reach over that cell."""
         code = self._physical_code()
         legal = rules.legal_cells(code)
         if not legal:
@@ -146,14 +151,14 @@ class SimHuman:
         if occupied and self.config.mistake_rate > 0 and self.rng.random() < self.config.mistake_rate:
             cell = int(occupied[int(self.rng.integers(len(occupied)))])
             self.mistakes_made += 1
-        t_hand = t_ns + self._seconds(self.config.think_s)
-        t_place = t_hand + int(self.config.reach_s * NS_PER_S)
+        self.board.hand_cell = cell
+        t_place = t_ns + int(self.config.reach_s * NS_PER_S)
         t_gone = t_place + int(self.config.withdraw_s * NS_PER_S)
-        self._plan += [
-            _Action(t_hand, "hand", cell),
-            _Action(t_place, "place", cell),
-            _Action(t_gone, "withdraw"),
-        ]
+        self._schedule(_Action(t_place, "place", cell))
+        self._schedule(_Action(t_gone, "withdraw"))
+
+    def _schedule(self, action: _Action) -> None:
+        bisect.insort_right(self._plan, action, key=lambda a: a.t_ns)
 
     def _pick(self, code: int, legal: tuple[int, ...]) -> int:
         skill = self.config.skill
@@ -172,24 +177,27 @@ class SimHuman:
         t_take = t_hand + int(self.config.reach_s * NS_PER_S)
         t_gone = t_take + int(self.config.withdraw_s * NS_PER_S)
         cell = self._misplaced
-        self._plan += [
+        for action in (
             _Action(t_hand, "hand", cell),
             _Action(t_take, "remove", cell),
             _Action(t_gone, "withdraw"),
-        ]
+        ):
+            self._schedule(action)
 
     def _plan_clear(self, t_ns: int) -> None:
         t = t_ns + self._seconds(self.config.react_s)
         step = int(self.config.clear_card_s * NS_PER_S)
         for cell in sorted(self.board.cards):
-            self._plan.append(_Action(t, "hand", cell))
+            self._schedule(_Action(t, "hand", cell))
             t += step
-            self._plan.append(_Action(t, "remove", cell))
-        self._plan.append(_Action(t + int(self.config.withdraw_s * NS_PER_S), "withdraw"))
+            self._schedule(_Action(t, "remove", cell))
+        self._schedule(_Action(t + int(self.config.withdraw_s * NS_PER_S), "withdraw"))
 
     def _do(self, action: _Action) -> None:
         board = self.board
-        if action.kind == "hand":
+        if action.kind == "reach":
+            self._reach(action.t_ns)
+        elif action.kind == "hand":
             board.hand_cell = action.cell
         elif action.kind == "withdraw":
             board.hand_cell = None

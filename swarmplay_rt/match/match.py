@@ -108,7 +108,7 @@ def reading_is_empty(reading: Any) -> bool:
 
 def debounce_kind(result: Any) -> tuple[str, int | None, str]:
     """(kind, cell, reason) of a Debouncer result; kind in move, illegal, waiting, hand, consistent."""
-    kind = getattr(result, "kind", None)
+    kind = getattr(result, "kind", None) or getattr(result, "verdict", None)
     if kind is None:
         kind = type(result).__name__
     kind = str(getattr(kind, "value", kind)).lower()
@@ -128,8 +128,8 @@ def phase_name(drone_phase: Any) -> str:
 
 
 LANDED_ON_CELL = ("on_cell", "landed_on_cell", "landed")
-FLIGHT_FAULTS = ("fault", "crashed", "lost", "emergency", "landed_in_place", "motors_off_fault")
-AIRBORNE_WORDS = ("takeoff", "take_off", "transit", "descent", "descend", "landing", "hold", "climb", "fly")
+FLIGHT_FAULTS = ("fault", "down", "crashed", "lost")
+AIRBORNE_WORDS = ("takeoff", "taking", "transit", "descend", "landing", "hold", "return", "climb", "fly")
 
 
 def is_airborne(drone_phase: Any) -> bool:
@@ -148,6 +148,7 @@ class MatchConfig:
     clear_frames: int = 3  # consecutive readings that must agree before the board counts as clear
     no_hand_frames: int = 2  # consecutive hand-free readings before the drones go back to their pads
     drone_move_timeout_ns: int = 30 * NS_PER_S
+    assign_timeout_ns: int = 5 * NS_PER_S  # a drone must become ready to fly within this
     return_timeout_ns: int = 60 * NS_PER_S
     human_turn_timeout_ns: int | None = None  # None: wait for the person forever (exhibition)
 
@@ -428,25 +429,39 @@ class Match:
             self._begin_drone_turn(t_ns)
 
     def _begin_drone_turn(self, t_ns: int) -> None:
-        """One lookup, one assignment, the cue of intention and the take-off command, all now."""
+        """One lookup, then the assignment, the cue of intention and the take-off command, all now
+        when a drone is ready (otherwise retried every tick for `assign_timeout_ns`)."""
         self.counters.lookups += 1
         cell = int(self._strategy.choose(self.code, rules.DRONE))
         legal = rules.legal_cells(self.code)
         if cell not in legal:
             self._fault(t_ns, "strategy", f"strategy chose cell {cell}, not legal; played {legal[0]}")
             cell = legal[0]
-        drone = self._flight.choose_drone_for_cell(cell)
-        if drone is None:
-            self.out_of_service(t_ns, "no drone is ready to fly")
-            return
-        self._drone, self._cell, self._decided_ns = int(drone), cell, t_ns
-        self.heading = (int(drone), cell)
+        self._drone, self._cell, self._decided_ns = None, cell, t_ns
         self._enter(Phase.DRONE_TURN, t_ns)
-        self._cue(t_ns, "drone_coming", drone=int(drone) + 1, cell=cell)
-        self._flight.fly_to_cell(int(drone), cell)
+        self._try_assign(t_ns)
+
+    def _try_assign(self, t_ns: int) -> None:
+        cell = self._cell
+        assert cell is not None
+        drone = self._flight.choose_drone_for_cell(cell)
+        if drone is not None:
+            drone = int(drone)
+            self._cue(t_ns, "drone_coming", drone=drone + 1, cell=cell)
+            accepted = self._flight.fly_to_cell(drone, cell)
+            if accepted is not False:
+                self._drone = drone
+                self.heading = (drone, cell)
+                return
+            self._fault(t_ns, "flight", f"drone {drone + 1} could not start for cell {cell}")
+        if t_ns - self._decided_ns > self.config.assign_timeout_ns:
+            self.out_of_service(t_ns, "no drone is ready to fly")
 
     def _tick_drone_turn(self, t_ns: int) -> None:
-        assert self._drone is not None and self._cell is not None
+        if self._drone is None:
+            self._try_assign(t_ns)
+            return
+        assert self._cell is not None
         name = phase_name(self._flight.phase(self._drone))
         if name in LANDED_ON_CELL:
             self.code = rules.play(self.code, self._cell, rules.DRONE)
@@ -505,7 +520,7 @@ class Match:
             self._enter(Phase.DONE, t_ns)
 
     def _tick_stopping(self, t_ns: int) -> None:
-        if self._drone is None or not is_airborne(self._flight.phase(self._drone)):
+        if not self._any_airborne():
             self.finished_ns = t_ns
             self._enter(Phase.DONE, t_ns)
 
@@ -546,7 +561,7 @@ class Match:
         self._frame_pending = False
         self._last_seq = frame.seq
         self.counters.frames_read += 1
-        if self._drone is not None and is_airborne(self._flight.phase(self._drone)):
+        if self._drone is not None and self._airborne(self._drone):
             self.counters.frames_while_flying += 1
         reading = self._reader.read(frame.image)
         self.last_reading = reading
@@ -555,13 +570,32 @@ class Match:
     def _set_hand(self, hand: bool) -> None:
         if hand != self.hand_over_board:
             self.hand_over_board = hand
-            setter = getattr(self._flight, "set_hand_over_board", None)
-            if setter is not None:
-                setter(hand)
+            if hasattr(self._flight, "hold_takeoffs"):
+                self._flight.hold_takeoffs = hand  # nothing takes off or descends under a hand
+
+    def _airborne(self, drone: int) -> bool:
+        flying = getattr(self._flight, "flying", None)
+        if flying is not None:
+            return bool(flying(drone))
+        return is_airborne(self._flight.phase(drone))
+
+    def _drones(self) -> range:
+        n = getattr(self._flight, "n", None)
+        return range(n) if isinstance(n, int) else range(0)
+
+    def _any_airborne(self) -> bool:
+        if self._drone is not None and self._airborne(self._drone):
+            return True
+        return any(self._airborne(d) for d in self._drones())
 
     def _land_airborne(self) -> None:
-        if self._drone is not None and is_airborne(self._flight.phase(self._drone)):
-            self._flight.land_in_place(self._drone)
+        """Land every flying drone where it is, and cancel a take-off still waiting to start."""
+        drones = set(self._drones())
+        if self._drone is not None:
+            drones.add(self._drone)
+        for d in sorted(drones):
+            if self._airborne(d) or phase_name(self._flight.phase(d)) == "waiting":
+                self._flight.land_in_place(d)
 
     def _fault(self, t_ns: int, kind: str, detail: str) -> None:
         self.faults.append(MatchFault(t_ns, kind, detail))

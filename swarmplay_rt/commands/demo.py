@@ -1,0 +1,144 @@
+"""`swarmplay demo`: simulated games, headless, faster than real time (DESIGN.md section 6).
+
+The last line of standard output is one JSON object with `--json`; without it, a short summary.
+Same seed, same records (`--records FILE`), byte for byte.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+from swarmplay_rt.errors import InputError
+
+NAME = "demo"
+HELP = "play simulated games headless, faster than real time, and report safety and timing figures"
+ORDER = 10
+
+STRATEGIES = ("rl", "ib", "adaptive", "minimax", "random", "alternate")
+FIRST_MOVERS = ("alternate", "human", "drones")
+SKILLS = ("random", "ib", "perfect", "learning")
+FAULT_NAMES: tuple[str, ...] = ()  # fault injection is not built yet: no name is known
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--games", type=int, default=3, metavar="N", help="games to play (default 3)")
+    parser.add_argument("--seed", type=int, default=0, metavar="S", help="seed of the whole run (default 0)")
+    parser.add_argument(
+        "--json", action="store_true", help="print the figures as one JSON object (last line)"
+    )
+    parser.add_argument("--records", type=Path, metavar="FILE", help="write the game records (JSONL) to FILE")
+    parser.add_argument(
+        "--telemetry", type=Path, metavar="FILE", help="write the telemetry ring (.npz) to FILE"
+    )
+    parser.add_argument(
+        "--strategy",
+        default="rl",
+        help="drone strategy: rl, ib, adaptive, minimax, random, or alternate (rl/ib every two games)",
+    )
+    parser.add_argument("--first-mover", default="alternate", help="alternate (default), human or drones")
+    parser.add_argument("--drones", type=int, default=5, metavar="N", help="number of drones (default 5)")
+    parser.add_argument(
+        "--human-skill", default="ib", help="simulated person: random, ib (default), perfect, learning"
+    )
+    parser.add_argument(
+        "--think", type=float, default=1.0, metavar="S", help="mean thinking time of the person, seconds"
+    )
+    parser.add_argument(
+        "--mistakes", type=float, default=0.0, metavar="P", help="chance a card goes onto an occupied cell"
+    )
+    parser.add_argument("--realtime", action="store_true", help="pace the simulation to the wall clock")
+    parser.add_argument("--cues", action="store_true", help="print every cue on standard error")
+    parser.add_argument("--faults", metavar="NAME[,NAME...]|all", help="inject faults at seeded times")
+
+
+def _check(args: argparse.Namespace) -> None:
+    if args.games < 1:
+        raise InputError(f"--games must be at least 1, got {args.games}")
+    if args.strategy not in STRATEGIES:
+        raise InputError(f"--strategy must be one of {', '.join(STRATEGIES)}, got {args.strategy!r}")
+    if args.first_mover not in FIRST_MOVERS:
+        raise InputError(f"--first-mover must be one of {', '.join(FIRST_MOVERS)}, got {args.first_mover!r}")
+    if args.human_skill not in SKILLS:
+        raise InputError(f"--human-skill must be one of {', '.join(SKILLS)}, got {args.human_skill!r}")
+    needed = 4 if args.first_mover == "human" else 5
+    if args.drones < needed:
+        raise InputError(f"--drones must be at least {needed} to finish a game ({args.drones} given)")
+    if not 0.0 <= args.mistakes <= 1.0:
+        raise InputError(f"--mistakes is a probability 0..1, got {args.mistakes}")
+    if args.think < 0:
+        raise InputError(f"--think must not be negative, got {args.think}")
+    if args.faults:
+        names = [n.strip() for n in args.faults.split(",") if n.strip()]
+        unknown = [n for n in names if n != "all" and n not in FAULT_NAMES]
+        if unknown:
+            known = ", ".join(FAULT_NAMES) or "none yet"
+            raise InputError(f"unknown fault {unknown[0]!r} (known: {known}, or all)")
+
+
+def run(args: argparse.Namespace) -> int:
+    _check(args)
+    from swarmplay_rt.match.cues import TerminalCues
+    from swarmplay_rt.match.human_sim import HumanConfig
+    from swarmplay_rt.match.records import JsonlRecords, MemoryRecords
+    from swarmplay_rt.match.wiring import SimOptions, build_sim_world
+    from swarmplay_rt.rt.gc_policy import freeze_after_startup, restore
+
+    think = max(0.0, args.think)
+    options = SimOptions(
+        seed=args.seed,
+        games=args.games,
+        n_drones=args.drones,
+        first_mover=args.first_mover,
+        strategy=args.strategy,
+        human=HumanConfig(
+            skill=args.human_skill, think_s=(0.5 * think, 1.5 * think), mistake_rate=args.mistakes
+        ),
+    )
+    records = JsonlRecords(args.records, truncate=True) if args.records else MemoryRecords()
+    extra_cues = [TerminalCues(sys.stderr)] if args.cues else []
+    world = build_sim_world(options, records=records, extra_cues=extra_cues, realtime=args.realtime)
+    freeze_after_startup()
+    wall_start = time.perf_counter()
+    try:
+        world.run()
+    finally:
+        wall_s = time.perf_counter() - wall_start
+        restore()
+        records.close()
+    summary = world.summary()
+    summary["wall_time_s"] = round(wall_s, 3)
+    summary["speedup"] = round(summary["sim_time_s"] / wall_s, 1) if wall_s > 0 else None
+    summary["seed"] = args.seed
+    if args.faults:
+        summary["faults_injected"] = 0
+        summary["faults_survived"] = 0
+    if args.telemetry:
+        world.telemetry.save(args.telemetry)
+    if args.json:
+        print(json.dumps(summary, sort_keys=True))
+    else:
+        print(_human_summary(summary))
+    return 1 if summary["out_of_service"] else 0
+
+
+def _human_summary(s: dict) -> str:
+    o = s["outcomes"]
+    sep = "n/a" if s["min_separation_m"] is None else f"{s['min_separation_m']:.3f} m"
+    land = "n/a" if s["max_landing_error_m"] is None else f"{s['max_landing_error_m'] * 1000:.0f} mm"
+    lines = [
+        f"Played {s['games']} game(s): drones won {o['drones']}, the person won {o['human']}, "
+        f"draws {o['draw']}.",
+        f"Simulated {s['sim_time_s']:.1f} s in {s['wall_time_s']:.1f} s of wall time "
+        f"({s['speedup']}x real time).",
+        f"Collisions {s['collisions']}, geofence violations {s['geofence_violations']}, "
+        f"closest approach {sep}, worst landing {land}.",
+        f"Tick compute p99 {s['p99_tick_compute_ms']:.2f} ms, max {s['max_tick_compute_ms']:.2f} ms; "
+        f"deadline misses {s['deadline_misses']}.",
+    ]
+    if s["out_of_service"]:
+        lines.append("The session went out of service (see the records).")
+    return "\n".join(lines)

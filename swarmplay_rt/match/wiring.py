@@ -1,0 +1,329 @@
+"""Builds the simulated rig and its loop for `swarmplay demo` and `swarmplay kiosk --sim`.
+
+    world = build_sim_world(SimOptions(seed=1, games=3))
+    world.run()                  # ticks until the session is done
+    world.summary()              # the figures of the demo's JSON contract
+
+Stages of one tick, in order (DESIGN.md section 4):
+  inputs    latest mocap frame and link status (non-blocking)
+  human     the simulated person acts on the physical board (simulation only)
+  match     the session / match state machine (turn-boundary work happens here, when due)
+  flight    estimation, trajectories, control and safety for every drone -> setpoints
+  radio     hand the setpoints over (latest value wins)
+  telemetry one row into the preallocated ring
+The physics integrates on the simulated clock's listener, between ticks.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from swarmplay_rt.match.cues import CueFanOut, RadioCues, RecordedCues
+from swarmplay_rt.match.human_sim import HumanConfig, PhysicalBoard, SimHuman
+from swarmplay_rt.match.match import PHASE_CODES, Match, MatchConfig, Phase
+from swarmplay_rt.match.records import MemoryRecords
+from swarmplay_rt.match.session import Session, SessionConfig
+from swarmplay_rt.match.telemetry import TelemetryRing
+from swarmplay_rt.ports import CuePort, MocapFrame, RecordsPort, SetpointBatch
+from swarmplay_rt.rt.loop import Stage, TickLoop
+
+NS_PER_S = 1_000_000_000
+DRONE_ON_CELL_RADIUS_M = 0.12  # a resting drone this close to a cell centre sits on that cell
+SEED_STRIDE = 1_000_003
+
+
+@dataclass(frozen=True, slots=True)
+class SimOptions:
+    """Everything a simulated session needs. Times in seconds of simulated time."""
+
+    seed: int = 0
+    games: int | None = 1
+    n_drones: int = 5
+    first_mover: str = "alternate"
+    strategy: str = "rl"
+    human: HumanConfig = field(default_factory=HumanConfig)
+    camera_size: tuple[int, int] = (320, 240)
+    camera_difficulty: str = "clean"
+    match: MatchConfig = field(default_factory=MatchConfig)
+    policy_path: str | None = None
+    telemetry_capacity: int = 1 << 14
+    physics_dt_ns: int = 1_000_000
+
+
+class LoopContext:
+    """The per-tick values stages hand to each other (mocap frame, link status, setpoints)."""
+
+    def __init__(self, n_drones: int) -> None:
+        self.frame: MocapFrame | None = None
+        self.link: Any = None
+        self.setpoints = SetpointBatch.zeros(n_drones)
+
+
+@dataclass
+class SimWorld:
+    options: SimOptions
+    clock: Any
+    sim: Any
+    arena: Any
+    camera: Any
+    flight: Any
+    session: Session
+    human: SimHuman
+    board: PhysicalBoard
+    loop: TickLoop
+    telemetry: TelemetryRing
+    context: LoopContext
+    cues: CueFanOut
+    records: RecordsPort
+    landing_errors_m: list[float] = field(default_factory=list)
+    stage_faults: list[tuple[int, str, str]] = field(default_factory=list)
+
+    def run(self, max_ticks: int | None = None) -> Any:
+        return self.loop.run(max_ticks=max_ticks, should_stop=self.session.should_stop)
+
+    def summary(self) -> dict[str, Any]:
+        """The figures of `swarmplay demo --json` that come from the simulation (no wall-clock ones)."""
+        stats = self.loop.stats
+        tick = stats.tick()
+        tally = self.session.tally
+        sep = float(self.sim.min_separation_m)
+        return {
+            "games": self.session.games_finished,
+            "outcomes": {k: tally[k] for k in ("drones", "human", "draw")},
+            "collisions": int(self.sim.collisions),
+            "min_separation_m": round(sep, 4) if math.isfinite(sep) else None,
+            "max_landing_error_m": round(max(self.landing_errors_m), 4) if self.landing_errors_m else None,
+            "geofence_violations": int(self.sim.geofence_violations),
+            "deadline_misses": int(stats.overruns),
+            "skipped_ticks": int(stats.skipped_ticks),
+            "ticks": int(stats.ticks),
+            "stage_faults": int(stats.stage_faults),
+            "p99_tick_compute_ms": round(tick.p99_ns / 1e6, 4),
+            "max_tick_compute_ms": round(tick.max_ns / 1e6, 4),
+            "sim_time_s": round(self.clock.now_ns() / NS_PER_S, 3),
+            "out_of_service": self.session.out_of_service,
+        }
+
+
+def drone_cells(sim: Any, arena: Any) -> dict[int, tuple[float, float, float]]:
+    """Cells a resting drone sits on (truth), with its offset from the cell centre and its yaw."""
+    out: dict[int, tuple[float, float, float]] = {}
+    pos = sim.positions_m
+    airborne = sim.airborne
+    cells = arena.cells_m
+    for d in range(pos.shape[0]):
+        if airborne[d]:
+            continue
+        delta = cells[:, :2] - pos[d, :2]
+        dist = np.hypot(delta[:, 0], delta[:, 1])
+        c = int(np.argmin(dist))
+        if dist[c] <= DRONE_ON_CELL_RADIUS_M:
+            yaw = float(sim.attitudes_rad[d, 2]) if sim.attitudes_rad.shape[1] > 2 else 0.0
+            out[c + 1] = (float(-delta[c, 0]), float(-delta[c, 1]), yaw)
+    return out
+
+
+def scene_source(sim: Any, arena: Any, board: PhysicalBoard) -> Callable[[], Any]:
+    """The BoardScene the simulated camera renders: the person's cards and hand, the resting drones."""
+    from swarmplay_rt.vision.render import BoardScene
+
+    def scene() -> Any:
+        values = [0] * 9
+        offsets = [(0.0, 0.0, 0.0)] * 9
+        for cell, offset in drone_cells(sim, arena).items():
+            values[cell - 1] = 1
+            offsets[cell - 1] = offset
+        for cell, offset in board.cards.items():  # a card put on a drone's cell hides that drone
+            values[cell - 1] = -1
+            offsets[cell - 1] = offset
+        return BoardScene(cells=tuple(values), hand_cell=board.hand_cell, card_offsets=tuple(offsets))
+
+    return scene
+
+
+def strategy_factory(seed: int, policy_path: str | None) -> Callable[[str], Any]:
+    """Seeded strategies by name; "rl" and "adaptive" read the policy file (None: policy.npz)."""
+    from swarmplay_rt.strategy import make_strategy
+
+    def factory(name: str) -> Any:
+        policy = policy_path if name in ("rl", "adaptive") else None
+        return make_strategy(name, seed=seed * 7919 + sum(map(ord, name)), policy=policy)
+
+    return factory
+
+
+def human_choosers(seed: int) -> dict[str, Callable[[int, int], int]]:
+    from swarmplay_rt.strategy import make_strategy
+
+    ib = make_strategy("ib", seed=seed + 11)
+    perfect = make_strategy("minimax", seed=seed + 13)
+    return {"ib": ib.choose, "perfect": perfect.choose}
+
+
+def paced_sim_clock() -> Any:
+    """A simulated clock that also waits on the wall clock, so simulated time runs at real speed."""
+    from swarmplay_rt.rt.clock import SimClock, WallClock
+
+    class PacedSimClock(SimClock):
+        def __init__(self) -> None:
+            super().__init__()
+            self._wall = WallClock()
+            self._wall_origin_ns = self._wall.now_ns()
+
+        def sleep_until(self, deadline_ns: int) -> None:
+            self._wall.sleep_until(self._wall_origin_ns + deadline_ns)
+            super().sleep_until(deadline_ns)
+
+    return PacedSimClock()
+
+
+def build_sim_world(
+    options: SimOptions,
+    *,
+    records: RecordsPort | None = None,
+    extra_cues: Sequence[CuePort] = (),
+    on_event: Callable[[str, Session, Match], None] | None = None,
+    extra_stages: Sequence[Stage] = (),
+    realtime: bool = False,
+) -> SimWorld:
+    """The simulated rig wired to the session and the loop, ready to `run()`."""
+    from swarmplay_rt.adapters.camera_sim import SimCamera
+    from swarmplay_rt.arena import load_arena
+    from swarmplay_rt.flight import FlightStack
+    from swarmplay_rt.rt.clock import SimClock
+    from swarmplay_rt.sim import SwarmSim
+    from swarmplay_rt.vision.camera_model import default_sim_calibration
+    from swarmplay_rt.vision.debounce import Debouncer
+    from swarmplay_rt.vision.reader import BoardReader
+
+    seed = int(options.seed)
+    root = np.random.SeedSequence(seed)
+    sim_seed, camera_seed, human_seed = root.spawn(3)
+
+    clock = paced_sim_clock() if realtime else SimClock()
+    arena = load_arena()
+    sim = SwarmSim(
+        arena, options.n_drones, np.random.default_rng(sim_seed), physics_dt_ns=options.physics_dt_ns
+    )
+    clock.add_listener(sim.advance_to)
+    flight = FlightStack(arena, options.n_drones)
+
+    board = PhysicalBoard()
+    calibration = default_sim_calibration(options.camera_size)
+    camera = SimCamera(
+        scene_source(sim, arena, board),
+        clock,
+        np.random.default_rng(camera_seed),
+        calibration=calibration,
+        size=options.camera_size,
+        difficulty=options.camera_difficulty,
+    )
+    reader = BoardReader(calibration)
+
+    cues = CueFanOut([RadioCues(sim.radio, options.n_drones)])
+    human = SimHuman(
+        np.random.default_rng(human_seed),
+        options.human,
+        board,
+        lambda: set(drone_cells(sim, arena)),
+        human_choosers(seed),
+    )
+    cues.add(human)
+    for extra in extra_cues:
+        cues.add(extra)
+    records = records if records is not None else MemoryRecords()
+
+    context = LoopContext(options.n_drones)
+    world_ref: list[SimWorld] = []
+
+    def session_event(name: str, session: Session, match: Match) -> None:
+        if name == "drone_move" and match.moves:
+            move = match.moves[-1]
+            assert move.drone is not None
+            rest = sim.positions_m[move.drone - 1, :2]
+            centre = arena.cell_center(move.cell)[:2]
+            world_ref[0].landing_errors_m.append(float(np.hypot(*(rest - centre))))
+        if on_event is not None:
+            on_event(name, session, match)
+
+    session = Session(
+        config=SessionConfig(
+            first_mover=options.first_mover,
+            strategy=options.strategy,
+            max_games=options.games,
+            match=options.match,
+            record_extra={"clock": "sim", "seed": seed, "human_skill": options.human.skill},
+        ),
+        strategy_factory=strategy_factory(seed, options.policy_path),
+        camera=camera,
+        reader=reader,
+        debouncer_factory=Debouncer,
+        flight=flight,
+        cues=cues,
+        records=records,
+        on_event=session_event,
+    )
+    telemetry = TelemetryRing(options.n_drones, options.telemetry_capacity)
+    mocap, radio = sim.mocap, sim.radio
+    setpoints = context.setpoints
+
+    def inputs(tick: Any) -> None:
+        context.frame = mocap.latest()
+        context.link = radio.link_status()
+
+    def human_stage(tick: Any) -> None:
+        human.step(tick.start_ns)
+
+    def flight_stage(tick: Any) -> None:
+        flight.step(tick.start_ns, context.frame, context.link, setpoints)
+
+    def radio_stage(tick: Any) -> None:
+        radio.submit(tick.start_ns, setpoints)
+
+    def telemetry_stage(tick: Any) -> None:
+        match = session.match
+        phase = PHASE_CODES[match.phase] if match is not None else PHASE_CODES[Phase.DONE]
+        telemetry.record(tick.start_ns, tick.index, phase, setpoints, context.frame)
+
+    stages: list[Stage] = [
+        ("inputs", inputs),
+        ("human", human_stage),
+        ("match", session.tick),
+        ("flight", flight_stage),
+        ("radio", radio_stage),
+        ("telemetry", telemetry_stage),
+        *extra_stages,
+    ]
+
+    def on_fault(stage: str, exc: BaseException) -> None:
+        world_ref[0].stage_faults.append((clock.now_ns(), stage, f"{type(exc).__name__}: {exc}"))
+        if stage == "match" and session.match is not None:
+            session.match.out_of_service(clock.now_ns(), f"internal error in the game logic ({exc})")
+
+    loop = TickLoop(clock, stages, on_fault=on_fault)
+    world = SimWorld(
+        options=options,
+        clock=clock,
+        sim=sim,
+        arena=arena,
+        camera=camera,
+        flight=flight,
+        session=session,
+        human=human,
+        board=board,
+        loop=loop,
+        telemetry=telemetry,
+        context=context,
+        cues=cues,
+        records=records,
+    )
+    world_ref.append(world)
+    return world
+
+
+__all__ = ["LoopContext", "RecordedCues", "SimOptions", "SimWorld", "build_sim_world", "drone_cells"]
