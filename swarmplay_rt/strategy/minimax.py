@@ -10,7 +10,9 @@ Tie-break among moves of equal minimax value (documented contract of the "minima
 1. the best minimax value for the mover;
 2. then the best expected score (P(win) - P(loss), the mover's view) against an opponent that
    plays uniformly at random from then on while the mover keeps this same rule;
-3. then the lowest cell number.
+3. then the quickest end: the fewest plies to the end of the game when the mover wins or draws,
+   the most when it loses (so a win on the board is taken at once);
+4. then the lowest cell number.
 Rule 2 makes perfect play also as strong as possible against weak players: against a uniformly
 random human it wins 99.5% of games moving first and 91.6% moving second, and it never loses.
 """
@@ -42,6 +44,7 @@ def _solve() -> tuple[dict[int, np.ndarray], dict[int, np.ndarray], dict[int, np
     score_best = {p: np.where(terminal, winner, 0.0) for p in (b.DRONE, b.HUMAN)}
     score_rand = {p: np.where(terminal, winner, 0.0) for p in (b.DRONE, b.HUMAN)}
     best = {p: np.full(b.N_CODES, -1, dtype=np.int8) for p in (b.DRONE, b.HUMAN)}
+    plies = {p: np.zeros(b.N_CODES, dtype=np.float64) for p in (b.DRONE, b.HUMAN)}
     for level in _LEVELS[1:]:
         codes = level[~terminal[level]]
         if codes.size == 0:
@@ -54,8 +57,14 @@ def _solve() -> tuple[dict[int, np.ndarray], dict[int, np.ndarray], dict[int, np
             mover_value = p * child_value
             mover_score = p * child_best
             key = np.where(legal, np.round(4.0 * mover_value + mover_score, 12), -np.inf)
-            choice = np.argmax(key, axis=1)  # first maximum: ties go to the lowest cell
+            top = key >= key.max(axis=1, keepdims=True)
+            length = 1.0 + plies[-p][children]
+            losing = mover_value < 0
+            # among the best keys: quickest end (longest when losing); argmin's first hit = lowest cell
+            third = np.where(top, np.where(losing, -length, length), np.inf)
+            choice = np.argmin(third, axis=1)
             rows = np.arange(codes.size)
+            plies[p][codes] = length[rows, choice]
             value[p][codes] = child_value[rows, choice]
             score_best[p][codes] = child_best[rows, choice]
             best[p][codes] = choice.astype(np.int8)
