@@ -198,11 +198,11 @@ def quad_problem(corners: np.ndarray, what: str) -> str | None:
         turns.append(float((b[0] - a[0]) * (c[1] - b[1]) - (b[1] - a[1]) * (c[0] - b[0])))
     x, y = corners[:, 0], corners[:, 1]
     area = 0.5 * float(np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y))
-    if abs(area) < 100.0:
-        return f"{what} enclose almost no area ({abs(area):.0f} px^2): {corners.round(1).tolist()}"
     if not (all(t > 0 for t in turns) or all(t < 0 for t in turns)):
         where = corners.round(1).tolist()
         return f"{what} do not form a convex quadrilateral (crossed or out of order): {where}"
+    if abs(area) < 100.0:
+        return f"{what} enclose almost no area ({abs(area):.0f} px^2): {corners.round(1).tolist()}"
     if area < 0:
         return (
             f"{what} go anticlockwise in the image; give them clockwise from cell 1's corner "

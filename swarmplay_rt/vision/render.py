@@ -41,6 +41,7 @@ PROP_BGR = (182, 182, 186)
 SKIN_BGR = ((120, 150, 205), (95, 125, 175), (70, 95, 140), (150, 175, 220))
 SLEEVE_BGR = ((120, 70, 40), (60, 60, 60), (40, 40, 150), (170, 170, 170))
 
+_NOISE_PAD = 64
 _SHIFT = 4  # fixed-point bits for cv2 drawing: sub-pixel positions
 _ONE = 1 << _SHIFT
 
@@ -99,7 +100,7 @@ class Difficulty:
 
 DIFFICULTIES: dict[str, Difficulty] = {
     "clean": Difficulty(0.05, 0, 0.0, 1.5, 0.0, 0, None),
-    "moderate": Difficulty(0.2, 1, 0.3, 4.0, 0.6, 0, (80, 92)),
+    "moderate": Difficulty(0.2, 1, 0.3, 4.0, 0.6, 0, None),
     "hard": Difficulty(0.35, 2, 0.45, 8.0, 0.8, 7, (35, 70)),
 }
 
@@ -235,6 +236,19 @@ class BoardRenderer:
         if camera.lens is not None and camera.lens.distorts:
             self._maps = self._distorted_maps()
         self._static = self._draw_static()
+        # unit sensor noise, drawn once from a fixed seed; each frame takes a random window of it
+        pad = _NOISE_PAD
+        self._noise_bank = np.random.default_rng(0x5EED).standard_normal((h + pad, w + pad), dtype=np.float32)
+
+    def _noise(self, rng: np.random.Generator, sigma: float) -> np.ndarray:
+        w, h = self.size
+        dx, dy = (int(v) for v in rng.integers(0, _NOISE_PAD, 2))
+        window = self._noise_bank[dy : dy + h, dx : dx + w]
+        if rng.random() < 0.5:
+            window = window[::-1]
+        if rng.random() < 0.5:
+            window = window[:, ::-1]
+        return window * np.float32(sigma)
 
     # -- geometry ---------------------------------------------------------------------------
 
@@ -458,10 +472,8 @@ class BoardRenderer:
         work = image.astype(np.float32)
         work *= self._light_field(level, rng)[..., None]
         if level.noise_sigma > 0:
-            noise = rng.standard_normal((h, w), dtype=np.float32) * np.float32(level.noise_sigma)
-            work += noise[..., None]
-        np.clip(work, 0, 255, out=work)
-        image = work.astype(np.uint8)
+            work += self._noise(rng, level.noise_sigma)[..., None]
+        image = cv2.convertScaleAbs(work)  # saturating; ink stays far above the noise, so no sign flips
         if level.jpeg_quality is not None:
             q = int(rng.integers(level.jpeg_quality[0], level.jpeg_quality[1] + 1))
             ok, data = cv2.imencode(".jpg", image, [cv2.IMWRITE_JPEG_QUALITY, q])
