@@ -82,6 +82,7 @@ class DroneRadioStats:
     connect_failures: int = 0
     non_finite_setpoints: int = 0  # FLY setpoints with NaN/inf attitude, sent as level instead
     cycles: int = 0  # sender periods run
+    last_error: str = ""  # the latest reason a connection failed or was lost, in cflib's words
     state: str = "idle"  # idle, connecting, connected, ready (tables loaded), lost, closed
 
 
@@ -155,6 +156,7 @@ class _DroneLink:
         with self.lock:
             self._down("idle")
             self.stats.connect_failures += 1
+            self.stats.last_error = first_line
         self.radio.message(
             f"{self.label}: cannot connect ({first_line}); check that it is switched on, that a "
             "Crazyradio is plugged in and that the URI matches the drone's channel and address"
@@ -164,6 +166,7 @@ class _DroneLink:
         with self.lock:
             self._down("lost")
             self.stats.connection_losses += 1
+            self.stats.last_error = str(errmsg).strip()[:120]
         self.radio.message(f"{self.label}: link lost ({str(errmsg).strip()[:120]}); reconnecting")
 
     def on_battery(self, _timestamp: int, data: Mapping[str, float], _config: Any) -> None:
@@ -219,6 +222,7 @@ class _DroneLink:
             )
             with self.lock:
                 self.stats.connect_failures += 1
+                self.stats.last_error = f"no complete answer within {self.radio.connect_timeout_s:g} s"
             self._close_link()
             with self.lock:
                 self._down("idle")

@@ -1,0 +1,562 @@
+"""`swarmplay check`: the preflight before an exhibition, one row per thing that must be ready.
+
+Rows: every drone's radio link answers; every drone's battery (pm.vbat, resting) is at least the
+`[battery] ready_v` of calib/drones.toml; the mocap delivers frames at its expected rate and sees
+every drone's rigid body; the camera delivers a frame; the board reader finds the grid through the
+camera calibration, with the board clear; the policy loads. A failing row says what to fix.
+
+`--sim` runs the same checks against the simulated rig (SimRadio, SimMocap, SimCamera) on a
+simulated clock. Every check has a timeout (on the rig's clock, and a wall-clock guard), so the
+command always ends. Exit codes: 0 all ready, 1 something is not ready, 2 a bad input file (a
+broken calib file stops before any check; a broken policy file is reported in its row).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+NAME = "check"
+HELP = "preflight: radio links, batteries, mocap bodies, camera and board, policy (--sim: the simulated rig)"
+ORDER = 90
+
+DEFAULT_CALIB_DIR = Path(__file__).resolve().parent.parent.parent / "calib"
+NS_PER_S = 1_000_000_000
+POLL_NS = 10_000_000
+MOCAP_WINDOW_S = 1.0  # frames are counted over this long once the first has come
+MIN_RATE_SHARE = 0.9  # of the expected mocap rate
+MIN_SEEN_SHARE = 0.9  # of the frames in the window, per rigid body
+CAMERA_RETRY_S = 0.5
+
+
+@dataclass
+class CheckRow:
+    """One line of the report. fix: what to do when ok is False. bad_input: the failure is a broken file."""
+
+    check: str
+    item: str
+    ok: bool
+    detail: str
+    fix: str = ""
+    bad_input: bool = False
+
+
+@dataclass(frozen=True)
+class CheckTimeouts:
+    """Seconds on the rig's clock each check may take (wall_guard_s bounds the whole run on the wall)."""
+
+    radio_s: float = 12.0
+    battery_s: float = 3.0
+    mocap_s: float = 8.0
+    camera_s: float = 5.0
+    wall_guard_s: float = 60.0
+
+
+@dataclass
+class Rig:
+    """What the checks look at: the ports (real or simulated), the roster and the board reader."""
+
+    clock: Any
+    radio: Any
+    mocap: Any
+    camera: Any
+    drones: Any  # swarmplay_rt.drones.DronesConfig
+    reader: Any  # swarmplay_rt.vision.reader.BoardReader, or None when the calibration failed
+    reader_problem: str = ""  # why there is no reader
+    camera_problem: str = ""  # why there is no camera (camera is None then)
+    uris: tuple[str, ...] = ()
+    simulated: bool = False
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--sim", action="store_true", help="check the simulated rig instead of the hardware")
+    parser.add_argument(
+        "--calib",
+        metavar="DIR",
+        type=Path,
+        default=DEFAULT_CALIB_DIR,
+        help="calibration folder (default: calib/)",
+    )
+    parser.add_argument(
+        "--policy", metavar="FILE", help="policy file to load (default: the shipped policy.npz)"
+    )
+    parser.add_argument(
+        "--camera", metavar="SOURCE", help="camera device index or path instead of camera.toml's"
+    )
+    parser.add_argument(
+        "--timeout", metavar="S", type=float, help="seconds each check may take (default: per check)"
+    )
+    parser.add_argument("--seed", type=int, default=0, help="seed of the simulated rig (--sim)")
+    parser.add_argument("--json", action="store_true", help="print the result as one JSON object")
+
+
+def run(args: argparse.Namespace) -> int:
+    from swarmplay_rt.errors import InputError
+
+    if args.timeout is not None and not 0 < args.timeout <= 600:
+        raise InputError(f"--timeout must be between 0 and 600 seconds, not {args.timeout}")
+    calib_dir = Path(args.calib)
+    if not calib_dir.is_dir():
+        raise InputError("calibration folder not found", source=str(calib_dir))
+    rig, close = (
+        build_sim_rig(calib_dir, seed=args.seed) if args.sim else build_hardware_rig(calib_dir, args.camera)
+    )
+    try:
+        timeouts = timeouts_for(rig, args.timeout)
+        rows = run_checks(rig, policy_path=args.policy, timeouts=timeouts)
+    finally:
+        close()
+    code = exit_code(rows)
+    if args.json:
+        print(json.dumps(report_dict(rows, mode="sim" if args.sim else "hardware", code=code)))
+    else:
+        sys.stdout.write(format_table(rows))
+    return code
+
+
+# ---------------------------------------------------------------------------------------------
+# The rigs
+
+
+def build_sim_rig(calib_dir: Path, *, seed: int = 0) -> tuple[Rig, Callable[[], None]]:
+    """The simulated rig of `swarmplay demo`, one drone per roster entry, on a simulated clock."""
+    import numpy as np
+
+    from swarmplay_rt.adapters.camera_sim import SimCamera
+    from swarmplay_rt.adapters.hardware import load_rig_files
+    from swarmplay_rt.rt.clock import SimClock
+    from swarmplay_rt.sim import SwarmSim
+    from swarmplay_rt.vision.render import BoardScene
+
+    drones, arena = load_rig_files(calib_dir)
+    calibration = _camera_calibration(calib_dir, sim=True)
+    sim_rng, camera_rng = (np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(2))
+    clock = SimClock()
+    sim = SwarmSim(arena, len(drones), sim_rng)
+    clock.add_listener(sim.advance_to)
+    camera = SimCamera(lambda: BoardScene(cells=(0,) * 9), clock, camera_rng, calibration=calibration)
+    rig = Rig(
+        clock=clock,
+        radio=sim.radio,
+        mocap=sim.mocap,
+        camera=camera,
+        drones=drones,
+        reader=_reader(calibration),
+        uris=drones.uris,
+        simulated=True,
+    )
+    return rig, camera.close
+
+
+def build_hardware_rig(calib_dir: Path, camera_source: str | None) -> tuple[Rig, Callable[[], None]]:
+    """The real adapters (hardware.py's builders), with a camera that fails to open kept as a failing row."""
+    from swarmplay_rt.adapters.hardware import (
+        HardwarePorts,
+        build_camera,
+        build_mocap,
+        build_radio,
+        load_rig_files,
+    )
+    from swarmplay_rt.errors import InputError
+    from swarmplay_rt.rt.clock import WallClock
+
+    drones, arena = load_rig_files(calib_dir)
+    source: str | int | None = camera_source
+    if isinstance(source, str) and source.isdigit():
+        source = int(source)
+    reader, problem = None, ""
+    try:
+        reader = _reader(_camera_calibration(calib_dir, sim=False))
+    except InputError as exc:
+        problem = str(exc)
+    clock = WallClock()
+    camera, camera_problem = None, ""
+    try:
+        camera = build_camera(calib_dir, clock, source)
+    except InputError as exc:  # no camera attached is a finding of the check, not a bad file
+        if "camera.toml" in str(exc):
+            raise
+        camera_problem = str(exc)
+    except Exception as exc:
+        camera_problem = f"{type(exc).__name__}: {exc}"
+    ports = HardwarePorts(radio=None, mocap=None, camera=camera, drones=drones, arena=arena)
+    try:
+        ports.mocap = build_mocap(drones, arena, clock)
+        ports.radio = build_radio(drones, clock)
+    except BaseException:
+        ports.close()
+        raise
+    rig = Rig(
+        clock=clock,
+        radio=ports.radio,
+        mocap=ports.mocap,
+        camera=camera,
+        drones=drones,
+        reader=reader,
+        reader_problem=problem,
+        camera_problem=camera_problem,
+        uris=drones.uris,
+    )
+    return rig, ports.close
+
+
+def _camera_calibration(calib_dir: Path, *, sim: bool) -> Any:
+    from swarmplay_rt.vision.calibration import load_calibration
+
+    path = calib_dir / "camera.toml"
+    if sim and not path.is_file():
+        from swarmplay_rt.vision.camera_model import default_sim_calibration
+
+        return default_sim_calibration()
+    return load_calibration(path)
+
+
+def _reader(calibration: Any) -> Any:
+    from swarmplay_rt.vision.reader import BoardReader
+
+    return BoardReader(calibration)
+
+
+def timeouts_for(rig: Rig, override_s: float | None) -> CheckTimeouts:
+    if override_s is not None:
+        return CheckTimeouts(
+            radio_s=override_s,
+            battery_s=override_s,
+            mocap_s=override_s,
+            camera_s=override_s,
+            wall_guard_s=max(60.0, 4 * override_s),
+        )
+    radio = rig.drones.radio
+    mocap = rig.drones.mocap
+    return CheckTimeouts(
+        radio_s=radio.connect_timeout_s + 2.0,
+        mocap_s=mocap.connect_timeout_s + MOCAP_WINDOW_S + 2.0,
+    )
+
+
+# ---------------------------------------------------------------------------------------------
+# The checks
+
+
+def run_checks(rig: Rig, *, policy_path: str | None, timeouts: CheckTimeouts) -> list[CheckRow]:
+    """Watch the rig until every check has decided or timed out; one row per check."""
+    clock = rig.clock
+    n = len(rig.drones)
+    start_ns = clock.now_ns()
+    wall_end = time.monotonic() + timeouts.wall_guard_s
+    radio_deadline = start_ns + _ns(timeouts.radio_s)
+    mocap_deadline = start_ns + _ns(timeouts.mocap_s)
+    camera_deadline = start_ns + _ns(timeouts.camera_s)
+
+    link_seen_ns: list[int | None] = [None] * n
+    battery_v: list[float | None] = [None] * n
+    quality = [0.0] * n
+    frames: dict[int, tuple[int, Any]] = {}  # seq -> (timestamp_ns, seen)
+    first_frame_ns: int | None = None
+    camera_frame = None
+    last_request_ns = start_ns
+    if rig.camera is not None:
+        rig.camera.request()
+
+    while True:
+        now = clock.now_ns()
+        status = rig.radio.link_status()
+        for i in range(n):
+            if link_seen_ns[i] is None and bool(status.link_ok[i]):
+                link_seen_ns[i] = now
+            if link_seen_ns[i] is not None and bool(status.link_ok[i]):
+                quality[i] = float(status.link_quality[i])
+                v = float(status.battery_v[i])
+                if math.isfinite(v):
+                    battery_v[i] = v
+        frame = rig.mocap.latest()
+        if (
+            frame is not None
+            and frame.seq not in frames
+            and (first_frame_ns is None or now - first_frame_ns <= _ns(MOCAP_WINDOW_S))
+        ):
+            if first_frame_ns is None:
+                first_frame_ns = now
+            frames[frame.seq] = (int(frame.timestamp_ns), frame.seen.copy())
+        if camera_frame is None and rig.camera is not None:
+            camera_frame = rig.camera.latest()
+            if camera_frame is None and now - last_request_ns >= _ns(CAMERA_RETRY_S):
+                rig.camera.request()
+                last_request_ns = now
+
+        radio_done = all(
+            battery_v[i] is not None
+            or (link_seen_ns[i] is None and now >= radio_deadline)
+            or (link_seen_ns[i] is not None and now >= link_seen_ns[i] + _ns(timeouts.battery_s))
+            for i in range(n)
+        )
+        mocap_done = (
+            first_frame_ns is not None and now >= first_frame_ns + _ns(MOCAP_WINDOW_S)
+        ) or now >= mocap_deadline
+        camera_done = camera_frame is not None or rig.camera is None or now >= camera_deadline
+        if (radio_done and mocap_done and camera_done) or time.monotonic() > wall_end:
+            break
+        clock.sleep_until(now + POLL_NS)
+
+    rows = _radio_rows(rig, link_seen_ns, battery_v, quality)
+    rows += _mocap_rows(rig, frames)
+    rows += _camera_rows(rig, camera_frame)
+    rows.append(_policy_row(policy_path))
+    return rows
+
+
+def _radio_rows(
+    rig: Rig, link_seen_ns: list[int | None], battery_v: list[float | None], quality: list[float]
+) -> list[CheckRow]:
+    stats = rig.radio.stats() if hasattr(rig.radio, "stats") else None
+    ready_v = rig.drones.battery.ready_v
+    links, batteries = [], []
+    for spec in rig.drones.drones:
+        i = spec.index
+        item = f"drone {spec.number}"
+        if link_seen_ns[i] is not None:
+            links.append(CheckRow("radio", item, True, f"{spec.uri} answers, link quality {quality[i]:.0%}"))
+        else:
+            why = stats[i].last_error if stats is not None else ""
+            detail = f"{spec.uri}: no answer" + (f" ({why})" if why else "")
+            links.append(
+                CheckRow(
+                    "radio",
+                    item,
+                    False,
+                    detail,
+                    f"switch drone {spec.number} on; check that a Crazyradio is plugged in "
+                    "(lsusb: 1915:7777) with the udev rule installed, and that the URI in "
+                    "calib/drones.toml matches the drone's channel and address (docs/HARDWARE.md, step 1)",
+                )
+            )
+        v = battery_v[i]
+        if v is None:
+            batteries.append(
+                CheckRow(
+                    "battery",
+                    item,
+                    False,
+                    "no reading" + ("" if link_seen_ns[i] is not None else " (no link)"),
+                    "fix the radio link first"
+                    if link_seen_ns[i] is None
+                    else "the pm.vbat log did not arrive: update the drone's firmware",
+                )
+            )
+        elif v < ready_v:
+            batteries.append(
+                CheckRow(
+                    "battery",
+                    item,
+                    False,
+                    f"{v:.2f} V, needs {ready_v:.2f} V",
+                    f"put a charged battery in drone {spec.number} (or swap in a spare)",
+                )
+            )
+        else:
+            batteries.append(CheckRow("battery", item, True, f"{v:.2f} V (ready from {ready_v:.2f} V)"))
+    return links + batteries
+
+
+def _mocap_rows(rig: Rig, frames: dict[int, tuple[int, Any]]) -> list[CheckRow]:
+    import numpy as np
+
+    config = rig.drones.mocap
+    where = "simulated" if rig.simulated else config.type
+    if not rig.simulated and config.type != "mock":
+        where += f" at {config.host}"
+    stats = rig.mocap.stats() if hasattr(rig.mocap, "stats") else None
+    rows: list[CheckRow] = []
+    stamps = sorted(t for t, _ in frames.values())
+    rate = (
+        (len(stamps) - 1) * 1e9 / (stamps[-1] - stamps[0])
+        if len(stamps) >= 2 and stamps[-1] > stamps[0]
+        else 0.0
+    )
+    expected = config.expected_rate_hz
+    if not frames:
+        why = "no frames"
+        if stats is not None and not stats.connected:
+            why += f" (not connected{': ' + stats.last_error if stats.last_error else ''})"
+        elif stats is not None:
+            why += " (connected, but nothing streams)"
+        rows.append(
+            CheckRow(
+                "mocap",
+                where,
+                False,
+                why,
+                "start the mocap software and enable its data stream; check the host in calib/drones.toml "
+                "[mocap] and that this PC is on the mocap network (docs/HARDWARE.md, step 2)",
+            )
+        )
+    elif rate < MIN_RATE_SHARE * expected:
+        rows.append(
+            CheckRow(
+                "mocap",
+                where,
+                False,
+                f"{rate:.0f} frames/s, expected {expected:.0f}",
+                "set the mocap system's frame rate (or expected_rate_hz in calib/drones.toml) and check the "
+                "network is not saturated",
+            )
+        )
+    else:
+        rows.append(CheckRow("mocap", where, True, f"{rate:.0f} frames/s ({len(frames)} frames)"))
+
+    seen = np.mean([s for _, s in frames.values()], axis=0) if frames else np.zeros(len(rig.drones))
+    unknown = tuple(stats.unknown_bodies) if stats is not None else ()
+    for spec in rig.drones.drones:
+        share = float(seen[spec.index])
+        item = f"{spec.rigid_body} (drone {spec.number})"
+        if frames and share >= MIN_SEEN_SHARE:
+            rows.append(CheckRow("rigid body", item, True, f"seen in {share:.0%} of frames"))
+        else:
+            hint = f"; the system streams {', '.join(unknown)}" if unknown else ""
+            rows.append(
+                CheckRow(
+                    "rigid body",
+                    item,
+                    False,
+                    f"seen in {share:.0%} of frames" if frames else "no frames",
+                    f"put drone {spec.number} on its pad in view, clean its markers, enable the object "
+                    f"{spec.rigid_body!r} in the mocap software (the name must match calib/drones.toml)"
+                    f"{hint}",
+                )
+            )
+    return rows
+
+
+def _camera_rows(rig: Rig, frame: Any) -> list[CheckRow]:
+    if frame is None:
+        return [
+            CheckRow(
+                "camera",
+                "frame",
+                False,
+                f"cannot open: {rig.camera_problem}" if rig.camera is None else "no frame",
+                "check the camera's USB cable and `v4l2-ctl --list-devices`, and the device in "
+                "calib/camera.toml (docs/HARDWARE.md, step 3)",
+            ),
+            CheckRow("board", "grid", False, "no frame to look at", "fix the camera first"),
+        ]
+    image = frame.image
+    size = f"{image.shape[1]}x{image.shape[0]}"
+    rows = [CheckRow("camera", "frame", True, f"{size} frame")]
+    if rig.reader is None:
+        rows.append(
+            CheckRow(
+                "board",
+                "grid",
+                False,
+                rig.reader_problem or "no camera calibration",
+                "photograph the empty board and run "
+                "`swarmplay calibrate-camera IMAGE --out calib/camera.toml`",
+                bad_input=True,
+            )
+        )
+        return rows
+    reading = rig.reader.read(image)
+    if reading.problem is not None:
+        rows.append(
+            CheckRow(
+                "board",
+                "grid",
+                False,
+                f"not found: {reading.problem}",
+                "check the camera has not moved and the board is lit and in view; if it moved, re-run "
+                "`swarmplay calibrate-camera` (docs/HARDWARE.md, step 4)",
+            )
+        )
+        return rows
+    cells = [c.value for c in reading.cells]
+    if reading.hand_over_board:
+        rows.append(
+            CheckRow("board", "grid", False, "something covers the board", "clear the board and step back")
+        )
+    elif any(c != "empty" for c in cells):
+        listing = ", ".join(f"{k + 1} {c}" for k, c in enumerate(cells) if c != "empty")
+        rows.append(
+            CheckRow(
+                "board",
+                "grid",
+                False,
+                f"grid found, but not clear: cell {listing}",
+                "remove the O cards and drones from the board before the first game",
+            )
+        )
+    else:
+        rows.append(CheckRow("board", "grid", True, "grid found, all nine cells empty"))
+    return rows
+
+
+def _policy_row(policy_path: str | None) -> CheckRow:
+    from swarmplay_rt.errors import InputError
+    from swarmplay_rt.strategy.policy import load_policy
+
+    try:
+        policy = load_policy(policy_path)
+    except InputError as exc:
+        return CheckRow(
+            "policy",
+            str(policy_path or "policy.npz"),
+            False,
+            str(exc),
+            "train one: `swarmplay train --algo ql --episodes 200000 --seed 1 --out policy.npz`",
+            bad_input=True,
+        )
+    meta = policy.metadata
+    return CheckRow(
+        "policy",
+        Path(policy.source).name,
+        True,
+        f"{meta.get('algorithm', '?')}, {int(meta.get('episodes', 0))} episodes",
+    )
+
+
+# ---------------------------------------------------------------------------------------------
+# Reporting
+
+
+def exit_code(rows: list[CheckRow]) -> int:
+    if any(r.bad_input for r in rows):
+        return 2
+    return 0 if all(r.ok for r in rows) else 1
+
+
+def report_dict(rows: list[CheckRow], *, mode: str, code: int) -> dict[str, Any]:
+    return {
+        "ready": all(r.ok for r in rows),
+        "mode": mode,
+        "exit_code": code,
+        "passed": sum(r.ok for r in rows),
+        "failed": sum(not r.ok for r in rows),
+        "checks": [asdict(r) for r in rows],
+    }
+
+
+def format_table(rows: list[CheckRow]) -> str:
+    widths = [max(len(getattr(r, f)) for r in rows) for f in ("check", "item")]
+    lines = [f"{'':4}  {'CHECK':<{widths[0]}}  {'ITEM':<{widths[1]}}  DETAIL"]
+    for r in rows:
+        mark = " ok " if r.ok else "FAIL"
+        lines.append(f"{mark}  {r.check:<{widths[0]}}  {r.item:<{widths[1]}}  {r.detail}")
+        if not r.ok and r.fix:
+            lines.append(f"{'':4}  {'':<{widths[0]}}  fix: {r.fix}")
+    failed = sum(not r.ok for r in rows)
+    if failed:
+        lines.append(f"NOT READY: {failed} of {len(rows)} checks fail")
+    else:
+        lines.append(f"READY: all {len(rows)} checks pass")
+    return "\n".join(lines) + "\n"
+
+
+def _ns(seconds: float) -> int:
+    return round(seconds * NS_PER_S)
