@@ -244,3 +244,21 @@ def test_camera_device_table(tmp_path: Path) -> None:
     camera.write_text(base + "\n[device]\nzoom = 2\n")
     with pytest.raises(InputError, match="unknown setting zoom"):
         camera_device_settings(tmp_path)
+
+
+def test_a_moved_camera_is_told_with_how_far(tmp_path: Path) -> None:
+    from swarmplay_rt.vision.calibration import CameraCalibration
+
+    calibration = default_sim_calibration()
+    moved = CameraCalibration(
+        calibration.image_size,
+        tuple((x + 25.0, y + 12.0) for x, y in calibration.corners_px),
+        grid_size_m=calibration.grid_size_m,
+    )
+    image = render_board(BoardScene(cells=(0,) * 9), moved, np.random.default_rng(2), difficulty="moderate")
+    rows = run_checks(
+        fake_rig(image), policy_path=None, timeouts=CheckTimeouts(radio_s=0.5, battery_s=0.5, mocap_s=1.5)
+    )
+    board = next(r for r in rows if r.check == "board")
+    assert not board.ok
+    assert "px from its calibrated place" in board.detail and "calibrate-camera" in board.fix

@@ -34,6 +34,7 @@ MOCAP_WINDOW_S = 1.0  # frames are counted over this long once the first has com
 MIN_RATE_SHARE = 0.9  # of the expected mocap rate
 MIN_SEEN_SHARE = 0.9  # of the frames in the window, per rigid body
 CAMERA_RETRY_S = 0.5
+MAX_DRIFT_SHARE = 0.015  # of the image width: the grid may sit this far from its calibrated place
 
 
 @dataclass
@@ -465,12 +466,14 @@ def _camera_rows(rig: Rig, frame: Any) -> list[CheckRow]:
         return rows
     reading = rig.reader.read(image)
     if reading.problem is not None:
+        drift = camera_drift_px(rig.reader.calibration, image)
+        moved = f"; the grid is {drift:.0f} px from its calibrated place" if drift is not None else ""
         rows.append(
             CheckRow(
                 "board",
                 "grid",
                 False,
-                f"not found: {reading.problem}",
+                f"not found: {reading.problem}{moved}",
                 "check the camera has not moved and the board is lit and in view; if it moved, re-run "
                 "`swarmplay calibrate-camera` (docs/HARDWARE.md, step 4)",
             )
@@ -493,8 +496,43 @@ def _camera_rows(rig: Rig, frame: Any) -> list[CheckRow]:
             )
         )
     else:
-        rows.append(CheckRow("board", "grid", True, "grid found, all nine cells empty"))
+        drift = camera_drift_px(rig.reader.calibration, image)
+        limit = MAX_DRIFT_SHARE * image.shape[1]
+        if drift is not None and drift > limit:
+            rows.append(
+                CheckRow(
+                    "board",
+                    "grid",
+                    False,
+                    f"grid found {drift:.0f} px away from where calib/camera.toml puts it",
+                    "the camera (or the board) has moved: put it back, or photograph the empty board and "
+                    "re-run `swarmplay calibrate-camera` (docs/HARDWARE.md, step 4)",
+                )
+            )
+        else:
+            where = f", within {drift:.1f} px of the calibration" if drift is not None else ""
+            rows.append(CheckRow("board", "grid", True, f"grid found, all nine cells empty{where}"))
     return rows
+
+
+def camera_drift_px(calibration: Any, image: Any) -> float | None:
+    """How far (pixels, worst corner) the grid found in `image` lies from the calibrated grid; None
+    when the grid finder cannot find it on its own."""
+    import numpy as np
+
+    from swarmplay_rt.errors import InputError
+    from swarmplay_rt.vision.find_board import find_board
+
+    size = (int(image.shape[1]), int(image.shape[0]))
+    expected = calibration if tuple(calibration.image_size) == size else calibration.scaled_to(size)
+    try:
+        found = find_board(image, grid_size_m=tuple(expected.grid_size_m), lens=expected.lens)
+    except InputError:
+        return None
+    corners = np.asarray(found.calibration.corners_px, dtype=float)
+    reference = np.asarray(expected.corners_px, dtype=float)
+    # The finder numbers the corners from the image's top-left; compare under every rotation.
+    return float(min(np.linalg.norm(np.roll(corners, k, axis=0) - reference, axis=1).max() for k in range(4)))
 
 
 def _policy_row(policy_path: str | None) -> CheckRow:
