@@ -42,6 +42,8 @@ class SwarmEstimator:
         lost_after_ns: int = 300_000_000,
         reset_after_rejects: int = 10,
         max_extrapolation_ns: int = 30_000_000,
+        use_steady_state: bool = True,
+        converge_updates: int = 40,
     ) -> None:
         self.n = n = int(n_drones)
         self.period_ns = int(period_ns)
@@ -78,9 +80,17 @@ class SwarmEstimator:
         self._fvel = np.zeros((n, 3))
         self.pos_m = np.zeros((n, 3))
         self.vel_m_s = np.zeros((n, 3))
-        self.pos_sigma_m = np.full(n, np.inf)
         self._last_seq = -1
-        self._z = [np.zeros((3, 1)) for _ in range(n)]
+        self._xs = [np.zeros((6, 1)) for _ in range(n)]
+        # Steady state: after `converge_updates` regular full updates the gain has converged and a
+        # drone is filtered with filterpy's predict_steadystate / update_steadystate until its next
+        # dropout, outlier or change of step length.
+        self.use_steady_state = use_steady_state
+        self.converge_updates = converge_updates
+        self.steady = [False] * n
+        self.regular_updates = [0] * n
+        self._steady_dt_s = self._dt_s
+        self._fixed = np.zeros(n, dtype=bool)
 
     def _set_dt(self, dt_s: float) -> None:
         if dt_s == self._dt_s:
@@ -104,6 +114,31 @@ class SwarmEstimator:
         self.initialised[drone] = True
         self.last_fix_ns[drone] = t_ns
         self.rejects_in_row[drone] = 0
+        self.steady[drone] = False
+        self.regular_updates[drone] = 0
+
+    def _count_regular(self, i: int) -> None:
+        """Count full updates at one step length; once the gain has converged, switch the drone to
+        filterpy's steady-state predict/update (the same gain, a third of the cost)."""
+        self.regular_updates[i] += 1
+        if self.use_steady_state and self.regular_updates[i] >= self.converge_updates:
+            self.steady[i] = True
+
+    def _leave_steady(self, i: int, *, predict_p: bool = False) -> bool:
+        """Back to full filtering; with predict_p, the covariance takes this step's prediction."""
+        self.steady[i] = False
+        self.regular_updates[i] = 0
+        if predict_p:
+            kf = self.filters[i]
+            kf.P = self._F @ kf.P @ self._F.T + self._Q
+        return False
+
+    def position_sigma_m(self, drone: int) -> float:
+        """Standard deviation of the position estimate (metres, all axes together); inf before a fix."""
+        if not self.initialised[drone]:
+            return float("inf")
+        P = self.filters[drone].P
+        return float(np.sqrt(P[0, 0] + P[1, 1] + P[2, 2]))
 
     def step(self, t_ns: int, frame: MocapFrame | None) -> None:
         """Fold in the newest frame (if it is new) and refresh the estimates and health at t_ns."""
@@ -125,40 +160,66 @@ class SwarmEstimator:
             self.filter_t_ns = target_ns
         fpos, fvel = self._fpos, self._fvel
         if new:
-            seen = frame.seen & np.isfinite(frame.positions_m).all(axis=1)
-            meas = frame.positions_m
+            seen = (frame.seen[: self.n] & np.isfinite(frame.positions_m[: self.n]).all(axis=1)).tolist()
+            zs = np.asarray(frame.positions_m[: self.n], dtype=float)[
+                :, :, None
+            ]  # (n, 3, 1) views for filterpy
         gate = self.gate_sigma
+        init = self.initialised.tolist()
+        fixed = self._fixed
+        fixed[:] = False
+        xs = self._xs
+        steady = self.steady
+        if do_predict and self._dt_s != self._steady_dt_s:
+            # A new step length: converged gains no longer apply.
+            self._steady_dt_s = self._dt_s
+            for j in range(self.n):
+                if steady[j]:
+                    self._leave_steady(j)
+                self.regular_updates[j] = 0
         for i, kf in enumerate(self.filters):
-            if not self.initialised[i]:
+            if not init[i]:
                 if new and seen[i]:
-                    self.reset(i, meas[i], target_ns)
-                    fpos[i] = meas[i]
-                    fvel[i] = 0.0
+                    self.reset(i, zs[i, :, 0], target_ns)
+                    xs[i] = kf.x
                 continue
+            st = steady[i]
             if do_predict:
-                kf.predict()
+                if st:
+                    kf.predict_steadystate()
+                else:
+                    kf.predict()
             if new and seen[i]:
-                z = self._z[i]
-                z[:, 0] = meas[i]
-                kf.update(z)
+                if st:
+                    kf.update_steadystate(zs[i])
+                else:
+                    kf.update(zs[i])
                 if kf.mahalanobis > gate:
                     kf.x = kf.x_prior
-                    kf.P = kf.P_prior
+                    if st:
+                        st = self._leave_steady(i, predict_p=do_predict)
+                    else:
+                        kf.P = kf.P_prior
                     self.outliers_rejected += 1
                     self.rejects_in_row[i] += 1
+                    self.regular_updates[i] = 0
                     if self.rejects_in_row[i] >= self.reset_after_rejects:
-                        self.reset(i, meas[i], target_ns)
+                        self.reset(i, zs[i, :, 0], target_ns)
                 else:
                     self.rejects_in_row[i] = 0
-                    self.last_fix_ns[i] = target_ns
-            x = kf.x
-            fpos[i, 0] = x[0, 0]
-            fpos[i, 1] = x[1, 0]
-            fpos[i, 2] = x[2, 0]
-            fvel[i, 0] = x[3, 0]
-            fvel[i, 1] = x[4, 0]
-            fvel[i, 2] = x[5, 0]
-            self.pos_sigma_m[i] = np.sqrt(kf.P[0, 0] + kf.P[1, 1] + kf.P[2, 2])
+                    fixed[i] = True
+                    if not st and do_predict:
+                        self._count_regular(i)
+            elif st and do_predict:
+                # A dropout: the covariance must grow from here on.
+                self._leave_steady(i, predict_p=True)
+            elif do_predict:
+                self.regular_updates[i] = 0
+            xs[i] = kf.x
+        self.last_fix_ns[fixed] = target_ns
+        X = np.concatenate(xs, axis=1)
+        fpos[:] = X[:3].T
+        fvel[:] = X[3:].T
         ahead_s = min(max(t_ns - self.filter_t_ns, 0), self.max_extrapolation_ns) * 1e-9
         np.multiply(fvel, ahead_s, out=self.pos_m)
         self.pos_m += fpos

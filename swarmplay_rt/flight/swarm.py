@@ -60,6 +60,8 @@ HOLD_HAND = 1
 HOLD_POSE = 2
 HOLD_SEPARATION = 4
 
+# A take-off this much later than planned (a hand held it) is checked against the plans again.
+RECHECK_SLIP_S = 0.2
 # Planned flights keep this much more than the configured separation (tracking error).
 PLAN_MARGIN_H_M = 0.04
 PLAN_MARGIN_V_M = 0.1
@@ -67,6 +69,7 @@ PLAN_MARGIN_V_M = 0.1
 MISSION_CELL = "cell"
 MISSION_PAD = "pad"
 MISSION_HERE = "here"
+MISSION_POINT = "point"
 
 
 class FlightStack:
@@ -124,7 +127,7 @@ class FlightStack:
         self.final_segs: list[list[Segment]] = [[] for _ in range(n)]
         self.plans: list[PlannedFlight | None] = [None] * n
         self.start_after_ns = np.zeros(n, dtype=np.int64)
-        self.hold = np.zeros(n, dtype=np.int64)
+        self.hold: list[int] = [0] * n  # hold reasons (bit flags) per drone
         self.blind = np.zeros(n, dtype=bool)
         self.blind_until_ns = np.zeros(n, dtype=np.int64)
         self.confirm = np.zeros(n, dtype=np.int64)
@@ -219,6 +222,22 @@ class FlightStack:
             self.goal_cell[i] = cell
         return ok
 
+    def fly_to(self, drone: int, target_xy_m: tuple[float, float]) -> bool:
+        """Schedule drone (idle on its pad) to fly to (x, y) and land on whatever surface is there
+        (benchmarks, calibration flights). False if refused."""
+        i = self._check_drone(drone)
+        if self._phase[i] is not DronePhase.ON_PAD:
+            return False
+        xy = np.asarray(target_xy_m, dtype=float)
+        goal = np.array([xy[0], xy[1], float(self.arena.surface_z(xy[None, :])[0])])
+        if not self.arena.inside_geofence(np.array([goal[0], goal[1], goal[2] + self.arena.rest_offset_m])):
+            raise InputError(f"target {xy.tolist()} lies outside the geofence")
+        start = self.est.pos_m[i].copy() if self._seen_once[i] else self.ref_pos[i].copy()
+        on_board = self._on_board(goal)
+        return self._schedule(
+            i, start, goal, goal_on_board=on_board, start_on_board=False, mission=MISSION_POINT
+        )
+
     def return_to_pad(self, drone: int) -> bool:
         """Send a drone home to its pad: from a cell, from where it was found or landed, or from
         the air (replanned from its current state). False if it cannot go now."""
@@ -306,7 +325,15 @@ class FlightStack:
         if link is not None:
             np.copyto(self.link_ok, link.link_ok[: self.n])
             np.copyto(self.battery_v, link.battery_v[: self.n])
-        health = est.health
+        health = est.health.tolist()
+        # Safety conditions, vectorised; the per-drone logic looks closer only where one is raised.
+        p = est.pos_m
+        issue = (
+            (self.tilt_rad > self.max_tilt_fault_rad)
+            | ~self.arena.inside_geofence(p)
+            | ~self.link_ok
+            | (self.battery_v < self.critical_battery_v)
+        ).tolist()
         for i in range(self.n):
             ph = self._phase[i]
             if ph in GROUNDED:
@@ -315,11 +342,10 @@ class FlightStack:
                 elif ph is DronePhase.ON_PAD and not self._seen_once[i] and health[i] != Health.LOST:
                     self._first_fix(i)
                 continue
-            self._fly_logic(i, t_ns, int(health[i]))
+            self._fly_logic(i, t_ns, health[i], issue[i])
 
         flying = self.flying_mask
-        for i in range(self.n):
-            flying[i] = self._phase[i] not in GROUNDED
+        flying[:] = [ph not in GROUNDED for ph in self._phase]
         closed = flying & ~self.blind
         np.copyto(self.integrate_mask, closed & (est.pos_m[:, 2] > self.ref_z_floor() + 0.03))
         self.ctrl.compute(
@@ -339,7 +365,7 @@ class FlightStack:
         )
         if self.blind.any():
             self._blind_setpoints()
-        self._separation_guard(t_ns)
+        self._separation_guard()
         np.copyto(out.roll_deg, self._roll)
         np.copyto(out.pitch_deg, self._pitch)
         np.copyto(out.yaw_rate_dps, self._yaw_rate)
@@ -358,7 +384,7 @@ class FlightStack:
     # ------------------------------------------------------------------------------------------
     # Per-drone logic
 
-    def _fly_logic(self, i: int, t_ns: int, health: int) -> None:
+    def _fly_logic(self, i: int, t_ns: int, health: int, issue: bool) -> None:
         est = self.est
         if self.blind[i]:
             if health == Health.FRESH:
@@ -372,29 +398,39 @@ class FlightStack:
                 self._set_down(i, "landed blind (no pose)")
             return
         # Safety checks in order of severity.
-        if self.tilt_rad[i] > self.max_tilt_fault_rad:
-            self._fault(i, "tumble")
-            return
-        p = est.pos_m[i]
         if health == Health.LOST:
             self._start_blind(i, t_ns)
             return
+        if issue and self._safety_action(i):
+            return
+        self._follow(i, t_ns, health)
+
+    def _safety_action(self, i: int) -> bool:
+        """Act on a raised safety condition; True if the drone's flight was changed."""
+        if self.tilt_rad[i] > self.max_tilt_fault_rad:
+            self._fault(i, "tumble")
+            return True
+        p = self.est.pos_m[i]
         if not self.arena.inside_geofence(p, -self.geofence_hard_margin_m):
             self._fault(i, "geofence breach")
-            return
+            return True
         if self.mission[i] != MISSION_HERE:
             if not self.arena.inside_geofence(p):
                 self._event(i, "outside the geofence: landing in place")
                 self.land_in_place(i)
-                return
+                return True
             if not self.link_ok[i]:
                 self._event(i, "link lost: landing in place")
                 self.land_in_place(i)
-                return
+                return True
             if np.isfinite(self.battery_v[i]) and self.battery_v[i] < self.critical_battery_v:
                 self._event(i, "battery critical: landing in place")
                 self.land_in_place(i)
-                return
+                return True
+        return False
+
+    def _follow(self, i: int, t_ns: int, health: int) -> None:
+        """Holds, one trajectory step, and the move to the next segment or the landing."""
         # Holds.
         if health == Health.COASTING:
             if not self.hold[i] & HOLD_POSE:
@@ -528,29 +564,28 @@ class FlightStack:
         self._phase[i] = DronePhase.HOLDING
         self._event(i, "holding at altitude: hand over the board")
 
-    def _separation_guard(self, t_ns: int) -> None:
+    def _separation_guard(self) -> None:
         """Last line behind the planned separation: if two airborne references (looked 0.3 s ahead)
         come inside both separations, the later-scheduled drone stops until they are clear."""
         idx = np.flatnonzero(self.flying_mask & ~self.blind)
         held = self.hold
-        if len(idx) < 2:
-            for i in idx:
-                if held[i] & HOLD_SEPARATION:
-                    held[i] &= ~HOLD_SEPARATION
-            return
-        ahead = self.ref_pos[idx] + 0.3 * self.ref_vel[idx]
-        d = ahead[:, None, :] - ahead[None, :, :]
-        bad = (np.hypot(d[..., 0], d[..., 1]) < self.arena.separation_horizontal_m) & (
-            np.abs(d[..., 2]) < self.arena.separation_vertical_m
-        )
-        np.fill_diagonal(bad, False)
-        start = self.mission_start_ns[idx]
-        for a_k, i in enumerate(idx):
-            later_than = bad[a_k] & ((start[a_k] > start) | ((start[a_k] == start) & (i > idx)))
-            if later_than.any():
-                if not held[i] & HOLD_SEPARATION:
-                    self._hold(int(i), HOLD_SEPARATION)
-            elif held[i] & HOLD_SEPARATION:
+        want = np.zeros(len(idx), dtype=bool)
+        if len(idx) >= 2:
+            ahead = self.ref_pos[idx] + 0.3 * self.ref_vel[idx]
+            d = ahead[:, None, :] - ahead[None, :, :]
+            bad = (np.hypot(d[..., 0], d[..., 1]) < self.arena.separation_horizontal_m) & (
+                np.abs(d[..., 2]) < self.arena.separation_vertical_m
+            )
+            start = self.mission_start_ns[idx]
+            later = (start[:, None] > start[None, :]) | (
+                (start[:, None] == start[None, :]) & (idx[:, None] > idx[None, :])
+            )
+            want = (bad & later).any(axis=1)
+        for k, i in enumerate(idx.tolist()):
+            has = bool(held[i] & HOLD_SEPARATION)
+            if want[k] and not has:
+                self._hold(i, HOLD_SEPARATION)
+            elif has and not want[k]:
                 held[i] &= ~HOLD_SEPARATION
 
     # ------------------------------------------------------------------------------------------
@@ -637,7 +672,7 @@ class FlightStack:
             return
         plan = self.plans[i]
         now_s = t_ns * 1e-9
-        if plan is not None and abs(plan.t0_s - now_s) > 1e-3:
+        if plan is not None and now_s - plan.t0_s > RECHECK_SLIP_S:
             others = [p for j, p in enumerate(self.plans) if p is not None and j != i]
             found = first_clear_start(
                 [plan],

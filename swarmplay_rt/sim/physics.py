@@ -95,6 +95,30 @@ class QuadrotorPhysics:
         self.sp_thrust[drone] = thrust
         self.sp_time_ns[drone] = t_ns
 
+    def receive_batch(
+        self,
+        t_ns: int,
+        *,
+        delivered: np.ndarray,
+        motors_off: np.ndarray,
+        roll_deg: np.ndarray,
+        pitch_deg: np.ndarray,
+        yaw_rate_dps: np.ndarray,
+        thrust: np.ndarray,
+    ) -> None:
+        """One setpoint packet for each drone where `delivered`; zero-thrust where `motors_off`."""
+        if not delivered.any():
+            return
+        on = delivered & ~motors_off
+        off = delivered & motors_off
+        th = np.where(off, 0.0, thrust.astype(float))
+        self.thrust_locked[delivered & (th == 0.0)] = False
+        self.sp_roll_deg[delivered] = np.where(on, roll_deg, 0.0)[delivered]
+        self.sp_pitch_deg[delivered] = np.where(on, pitch_deg, 0.0)[delivered]
+        self.sp_yaw_rate_dps[delivered] = np.where(on, yaw_rate_dps, 0.0)[delivered]
+        self.sp_thrust[delivered] = th[delivered]
+        self.sp_time_ns[delivered] = t_ns
+
     def motors_on(self) -> np.ndarray:
         return self.thrust_frac > 1e-3
 

@@ -34,24 +34,17 @@ class SimRadio:
     def submit(self, t_ns: int, setpoints: SetpointBatch) -> None:
         self.last_t_ns = t_ns
         self.submitted += 1
-        phys = self.physics
-        for i in range(phys.n):
-            if not self.link_up[i]:
-                continue
-            mode = setpoints.mode[i]
-            if mode == SetpointMode.SILENT:
-                continue
-            if mode == SetpointMode.MOTORS_OFF:
-                phys.receive(t_ns, i, roll_deg=0.0, pitch_deg=0.0, yaw_rate_dps=0.0, thrust=0)
-            else:
-                phys.receive(
-                    t_ns,
-                    i,
-                    roll_deg=float(setpoints.roll_deg[i]),
-                    pitch_deg=float(setpoints.pitch_deg[i]),
-                    yaw_rate_dps=float(setpoints.yaw_rate_dps[i]),
-                    thrust=int(setpoints.thrust[i]),
-                )
+        n = self.physics.n
+        mode = setpoints.mode[:n]
+        self.physics.receive_batch(
+            t_ns,
+            delivered=self.link_up & (mode != SetpointMode.SILENT),
+            motors_off=mode == SetpointMode.MOTORS_OFF,
+            roll_deg=setpoints.roll_deg[:n],
+            pitch_deg=setpoints.pitch_deg[:n],
+            yaw_rate_dps=setpoints.yaw_rate_dps[:n],
+            thrust=setpoints.thrust[:n],
+        )
 
     def link_status(self) -> LinkStatus:
         s = self._status
