@@ -150,6 +150,10 @@ class MatchConfig:
     drone_move_timeout_ns: int = 30 * NS_PER_S
     assign_timeout_ns: int = 5 * NS_PER_S  # a drone must become ready to fly within this
     return_timeout_ns: int = 60 * NS_PER_S
+    # Turn-boundary work that has used more than this much of its tick (on the loop's clock) defers
+    # the flight command it leads to by one tick, so a take-off never starts in an overrunning tick
+    # and the setpoint stream from take-off on has no gap.
+    late_work_ns: int = 5_000_000
     human_turn_timeout_ns: int | None = None  # None: wait for the person forever (exhibition)
 
 
@@ -197,6 +201,8 @@ class Match:
         cues: CuePort,
         config: MatchConfig | None = None,
         on_event: Callable[[str, Match], None] | None = None,
+        camera_not_before_ns: int = 0,
+        now_ns: Callable[[], int] | None = None,
     ) -> None:
         if first_mover not in rules.FIRST_MOVERS:
             raise ValueError(f"first mover must be 'drones' or 'human', not {first_mover!r}")
@@ -232,7 +238,9 @@ class Match:
         self.drones_ns = 0
 
         self._entered_ns = 0
-        self._next_frame_ns = 0
+        self._now_ns = now_ns
+        self._return_pending = False
+        self._next_frame_ns = camera_not_before_ns  # the rate limit carries over from the last game
         self._frame_pending = False
         self._last_seq: int | None = None
         self._streak = 0
@@ -244,6 +252,11 @@ class Match:
         self._result_announced = False
 
     # -- public ------------------------------------------------------------------------------
+
+    @property
+    def next_frame_ns(self) -> int:
+        """The earliest loop time of the next camera request (the rate limit)."""
+        return self._next_frame_ns
 
     @property
     def finished(self) -> bool:
@@ -329,6 +342,7 @@ class Match:
             "game": self.game,
             "first_mover": self.first_mover,
             "strategy": self.strategy_name,
+            "start_s": t0 / NS_PER_S,  # loop time of the start cue
             "outcome": self.outcome,
             "board": rules.format_board(self.code),
             "moves": moves,
@@ -441,7 +455,12 @@ class Match:
         self._enter(Phase.DRONE_TURN, t_ns)
         self._try_assign(t_ns)
 
+    def _late(self, t_ns: int) -> bool:
+        return self._now_ns is not None and self._now_ns() - t_ns > self.config.late_work_ns
+
     def _try_assign(self, t_ns: int) -> None:
+        if self._late(t_ns):
+            return  # the next tick commands it, on time
         cell = self._cell
         assert cell is not None
         drone = self._flight.choose_drone_for_cell(cell)
@@ -490,6 +509,11 @@ class Match:
 
     def _tick_game_over(self, t_ns: int) -> None:
         """Drones leave the board only once no hand is over it."""
+        if self._return_pending:
+            self._return_pending = False
+            self._flight.return_all_to_pads()
+            self._enter(Phase.RETURNING, t_ns)
+            return
         reading = self._poll_camera(t_ns)
         if reading is None:
             return
@@ -497,6 +521,9 @@ class Match:
         self._set_hand(hand)
         self._streak = 0 if hand else self._streak + 1
         if self._streak >= self.config.no_hand_frames:
+            if self._late(t_ns):
+                self._return_pending = True
+                return
             self._flight.return_all_to_pads()
             self._enter(Phase.RETURNING, t_ns)
 

@@ -36,6 +36,9 @@ class SessionConfig:
     max_games: int | None = None
     match: MatchConfig = field(default_factory=MatchConfig)
     collect_garbage: bool = False  # young-generation collection after each game
+    # After a stop, keep streaming (motors-off) setpoints this long once nothing flies, so every
+    # motor has spun down and the thrust lock is re-armed before the process exits.
+    stop_drain_ns: int = 500_000_000
     record_extra: Mapping[str, Any] = field(default_factory=dict)  # copied into every record
 
     def __post_init__(self) -> None:
@@ -57,6 +60,7 @@ class Session:
         cues: CuePort,
         records: RecordsPort,
         on_event: Callable[[str, Session, Match], None] | None = None,
+        now_ns: Callable[[], int] | None = None,
     ) -> None:
         self.config = config
         self._schedule = StrategySchedule.parse(config.strategy)
@@ -69,6 +73,7 @@ class Session:
         self._cues = cues
         self._records = records
         self._on_event = on_event
+        self._now_ns = now_ns
 
         self.match: Match | None = None
         self.games_started = 0
@@ -78,6 +83,9 @@ class Session:
         self.out_of_service = False
         self.done = False
         self._stop_requested = False
+        self._camera_not_before_ns = 0
+        self._settling = False
+        self._drain_until_ns: int | None = None
 
     # -- control -----------------------------------------------------------------------------
 
@@ -105,6 +113,9 @@ class Session:
 
     def step(self, t_ns: int) -> None:
         if self.done:
+            return
+        if self._settling:
+            self._settle(t_ns)
             return
         match = self.match
         if match is None:
@@ -137,6 +148,8 @@ class Session:
             cues=self._cues,
             config=self.config.match,
             on_event=self._match_event,
+            camera_not_before_ns=self._camera_not_before_ns,
+            now_ns=self._now_ns,
         )
         self.games_started += 1
         return self.match
@@ -159,14 +172,25 @@ class Session:
             }
         )
         self.match = None
+        self._camera_not_before_ns = match.next_frame_ns
         self._event("game_recorded", match)
         if match.outcome == "out_of_service":
             self.out_of_service = True
-            self.done = True
+            self._settling = True
         elif match.outcome == "interrupted":
-            self.done = True
+            self._settling = True
         if self.config.collect_garbage:
             collect_at_turn_boundary()
+
+    def _settle(self, t_ns: int) -> None:
+        """Before the session ends: wait until nothing flies, then stream motors-off a little longer."""
+        any_flying = getattr(self.flight, "any_flying", None)
+        if any_flying is not None and any_flying():
+            self._drain_until_ns = None
+            return
+        if self._drain_until_ns is None:
+            self._drain_until_ns = t_ns + self.config.stop_drain_ns
+        self.done = t_ns >= self._drain_until_ns
 
     def _match_event(self, name: str, match: Match) -> None:
         self._event(name, match)

@@ -52,7 +52,7 @@ class SimOptions:
     match: MatchConfig = field(default_factory=MatchConfig)
     policy_path: str | None = None
     telemetry_capacity: int = 1 << 14
-    physics_dt_ns: int = 1_000_000
+    physics_dt_ns: int = 2_500_000  # 4 physics steps per tick: 6 per motor time constant
 
 
 class LoopContext:
@@ -267,6 +267,7 @@ def build_sim_world(
         cues=cues,
         records=records,
         on_event=session_event,
+        now_ns=clock.now_ns,
     )
     telemetry = TelemetryRing(options.n_drones, options.telemetry_capacity)
     mocap, radio = sim.mocap, sim.radio
