@@ -51,16 +51,22 @@ ESTOP_REPEATS = 3  # the emergency stop is sent this many periods in a row, in c
 CrazyflieFactory = Callable[[str | None], Any]
 
 _drivers_lock = threading.Lock()
+_drivers_registered = False
 
 
 def ensure_cflib_drivers() -> None:
-    """Register cflib's link drivers once (radio, usb, udp, ...); links opened before stay valid."""
+    """Register cflib's link drivers (radio, usb, udp, ...) once per process.
+
+    `cflib.crtp.init_drivers()` appends to a module-level list on every call, so it must run once;
+    a driver registered before it (a test's fake link) stays first and keeps its URIs.
+    """
+    global _drivers_registered  # noqa: PLW0603 (cflib's registry is process-wide too)
     import cflib.crtp
-    from cflib.crtp.radiodriver import RadioDriver
 
     with _drivers_lock:
-        if not any(cls is RadioDriver for cls in cflib.crtp.CLASSES):
+        if not _drivers_registered:
             cflib.crtp.init_drivers()
+            _drivers_registered = True
 
 
 def _default_crazyflie(rw_cache: str | None) -> Any:
