@@ -281,3 +281,87 @@ def test_operator_page_shows_rig_health_and_offers_no_controls(
         "document.querySelectorAll('button, input, select, textarea, form, a[href]').length"
     )
     assert controls == 0
+
+
+class _WatchedDisplay(DisplayServer):
+    """A display that, on each new cue, waits until the page shows that very snapshot.
+
+    The simulated game runs on simulated time, so holding the loop here changes nothing in the
+    game; it makes every turn boundary observable in the browser, deterministically.
+    """
+
+    def __init__(self, browser: HeadlessChromium) -> None:
+        super().__init__(port=0)
+        self.browser = browser
+        self.seen: list[tuple[DisplaySnapshot, list[str], str, str]] = []
+        self.failures: list[str] = []
+        self._cue_seq = -1
+
+    def publish(self, snapshot: DisplaySnapshot) -> None:
+        super().publish(snapshot)
+        if snapshot.cue_seq == self._cue_seq:
+            return
+        self._cue_seq = snapshot.cue_seq
+        try:
+            _wait_seq(self.browser, snapshot.seq)
+            self.seen.append(
+                (snapshot, _board(self.browser), _text(self.browser, "cue-text"), _text(self.browser, "turn"))
+            )
+        except Exception as exc:  # the feed swallows errors: keep them for the test to see
+            self.failures.append(f"seq {snapshot.seq}: {exc}")
+
+
+def test_a_simulated_game_plays_out_on_the_visitor_page(browser: HeadlessChromium) -> None:
+    from swarmplay_rt.display.feed import DisplayFeed
+    from swarmplay_rt.display.session_view import SessionView
+    from swarmplay_rt.match.human_sim import HumanConfig
+    from swarmplay_rt.match.wiring import SimOptions, build_sim_world
+
+    display = _WatchedDisplay(browser)
+    display.start()
+    try:
+        browser.open(display.url())
+        _wait_seq(browser, -1)
+        browser.evaluate("window.__sameDocument = true")
+        feed = DisplayFeed(display)
+        quick_person = HumanConfig(think_s=(0.2, 0.5), react_s=(0.1, 0.3))  # a shorter game, same rules
+        world = build_sim_world(
+            SimOptions(seed=6, games=1, human=quick_person),
+            extra_cues=[feed],
+            extra_stages=[("display", feed.stage)],
+        )
+        view = SessionView(world.session, world.flight, link=lambda: world.context.link)
+        feed.bind(view.fields, view.change_key)
+        world.run()
+        _wait_seq(browser, feed.seq)  # the last snapshot (the tally after the game) reaches the page
+    finally:
+        display.stop()
+
+    assert display.failures == []
+    assert feed.errors == 0
+    assert world.session.games_finished == 1
+    marks = {0: "empty:", 1: "drone:X", -1: "human:O"}
+    for snap, board, cue_text, turn in display.seen:
+        expected = [marks[v] for v in snap.board]
+        if snap.heading_cell is not None:
+            expected[snap.heading_cell - 1] = expected[snap.heading_cell - 1].replace(":", "*:", 1)
+        assert board == expected, f"seq {snap.seq}"
+        assert cue_text == snap.cue_text
+        assert turn == {"human": "Your turn", "drones": "Drones' turn", "none": ""}[snap.turn]
+
+    kinds = [snap.cue_kind for snap, *_ in display.seen]
+    assert kinds[0] == "start" and "result" in kinds and kinds[-1] == "clear_board"
+    comings = [(snap, board) for snap, board, *_ in display.seen if snap.cue_kind == "drone_coming"]
+    assert len(comings) >= 2
+    for snap, board in comings:  # the target is highlighted before take-off, and still empty
+        assert board[snap.heading_cell - 1] == "empty*:"
+        assert snap.cue_text == f"Drone {snap.heading_drone} is coming to cell {snap.heading_cell}"
+    filled = [sum(cell != "empty:" for cell in board) for _, board, *_ in display.seen]
+    assert filled == sorted(filled) and filled[-1] >= 5  # moves accumulate until the board is cleared
+    (record,) = world.records.records  # the game record agrees with what the page showed last
+    assert sum(v == 1 for v in display.seen[-1][0].board) == sum(
+        m["player"] == "drones" for m in record["moves"]
+    )
+    assert _text(browser, "tally-games") == "1"
+    assert browser.evaluate("window.swarmplayDisplay.cuesPlayed") == len(display.seen)
+    assert _still_same_document(browser)

@@ -105,7 +105,7 @@ def test_a_bad_period_is_refused() -> None:
         DisplayFeed(_Sink(), build=lambda t_ns: {}, telemetry_period_ns=0)
 
 
-def test_session_view_follows_a_simulated_game() -> None:
+def test_session_view_follows_the_start_of_a_simulated_game() -> None:
     from swarmplay_rt.display.session_view import SessionView
     from swarmplay_rt.match.wiring import SimOptions, build_sim_world
 
@@ -118,29 +118,79 @@ def test_session_view_follows_a_simulated_game() -> None:
         world.session, world.flight, link=lambda: world.context.link, loop_stats=lambda: world.loop.stats
     )
     feed.bind(view.fields, view.change_key)
-    world.run()
+    world.run(max_ticks=1400)  # 14 s: the drones' first two moves and the person's first
     assert feed.errors == 0
     snaps = sink.published
     assert [s.seq for s in snaps] == list(range(1, len(snaps) + 1))
-    kinds = [s.cue_kind for s in snaps]
-    assert "drone_coming" in kinds and "result" in kinds
+    assert snaps[0].cue_kind == "start"
+    assert {"drone_turn", "human_turn"} <= {s.phase for s in snaps}
 
-    # Every drone move was announced with the heading highlighted, then its X appeared there.
-    for coming in (s for s in snaps if s.cue_kind == "drone_coming" and s.heading_cell is not None):
+    # Each drone move is announced with the heading highlighted, then its X appears there.
+    comings = [s for s in snaps if s.cue_kind == "drone_coming" and s.phase == "drone_turn"]
+    first_of_each = [s for i, s in enumerate(comings) if i == 0 or comings[i - 1].cue_seq != s.cue_seq]
+    assert len(first_of_each) == 2
+    for coming in first_of_each:
         assert coming.board[coming.heading_cell - 1] == 0
+        assert coming.turn == "drones"
         assert coming.cue_text == f"Drone {coming.heading_drone} is coming to cell {coming.heading_cell}"
-        later = [
-            s for s in snaps if s.seq > coming.seq and s.heading_cell is None and s.phase != "drone_turn"
-        ]
-        assert later and later[0].board[coming.heading_cell - 1] == 1
+        landed = next(s for s in snaps if s.seq > coming.seq and s.heading_cell is None)
+        assert landed.board[coming.heading_cell - 1] == 1
+        assert landed.cue_kind == "your_turn" and landed.turn == "human"
 
     last = snaps[-1]
-    assert last.tally["games"] == 1
-    assert [r["game"] for r in last.last_records] == [1]
-    assert last.last_records[0]["outcome"] in ("drones", "human", "draw")
     assert len(last.drones) == world.options.n_drones
-    assert all(math.isfinite(d.battery_v) and d.link_ok for d in last.drones)
+    assert all(math.isfinite(d.battery_v) and d.link_ok and d.position_m is not None for d in last.drones)
     assert all(d.mocap_age_ms < 100 for d in last.drones)
     assert last.loop.ticks > 0 and last.loop.max_ms >= last.loop.p99_ms >= last.loop.p50_ms > 0
-    assert any(s.camera.cells is not None for s in snaps)
-    assert {"drone_turn", "game_over"} <= {s.phase for s in snaps}
+    assert last.camera.cells is not None and len(last.camera.cells) == 9
+    assert last.strategy and last.first_mover in ("human", "drones")
+
+
+@dataclass
+class _Fault:
+    t_ns: int
+    kind: str
+    detail: str
+
+
+class _Match:
+    def __init__(self, game: int) -> None:
+        self.game, self.first_mover, self.strategy_name = game, "human", "rl"
+        self.board, self.heading, self.turn, self.phase = (0,) * 9, None, "human", "human_turn"
+        self.code, self.hand_over_board, self.last_reading = 0, False, None
+        self.faults: list[_Fault] = []
+        self.moves = [object()] * 5
+        self.finished, self.outcome, self.started_ns, self.result_ns = False, None, 0, None
+
+
+class _Session:
+    def __init__(self) -> None:
+        self.match: _Match | None = _Match(1)
+        self.tally = {"drones": 0, "human": 0, "draw": 0, "games": 0}
+        self.games_finished = 0
+
+
+class _Flight:
+    n = 0
+
+
+def test_session_view_keeps_the_last_faults_and_finished_games() -> None:
+    from swarmplay_rt.display.session_view import SessionView
+
+    session = _Session()
+    view = SessionView(session, _Flight(), max_faults=2)
+    first = session.match
+    assert first is not None
+    first.faults.append(_Fault(1_500_000_000, "hand", "a hand stayed over the board"))
+    assert view.fields(0)["faults"] == ("game 1, 1.5 s: hand: a hand stayed over the board",)
+    first.faults.append(_Fault(2_000_000_000, "illegal", "a card on cell 4, taken"))
+    first.finished, first.outcome, first.result_ns = True, "human", 31_000_000_000
+    session.match, session.games_finished = _Match(2), 1
+    session.tally.update(human=1, games=1)
+    fields = view.fields(0)
+    assert fields["last_records"] == (
+        {"game": 1, "outcome": "human", "first": "human", "strategy": "rl", "moves": 5, "game_s": 31.0},
+    )
+    assert fields["tally"]["games"] == 1
+    assert len(fields["faults"]) == 2 and fields["faults"][-1].endswith("a card on cell 4, taken")
+    assert view.fields(0)["faults"] == fields["faults"]  # each fault is listed once
