@@ -131,3 +131,22 @@ def test_the_shipped_recipe_is_the_documented_one() -> None:
     assert shipped.metadata["episodes"] == sum(
         p.episodes for p in td.parse_curriculum(recipe.SHIPPED_CURRICULUM)
     )
+
+
+def test_fast_q_learning_matches_the_plain_dict_learner_exactly() -> None:
+    from swarmplay_rt.bench.strategy import plain_dict_q_learning
+
+    plain_q, plain_rewards = plain_dict_q_learning(3000, seed=8)
+    fast = td.train(td.TrainConfig(algo="ql", episodes=3000, seed=8))
+    assert list(fast.rewards) == plain_rewards
+    q = fast.q_array()
+    for (state, action), value in plain_q.items():
+        assert q[b.encode(list(state)), action] == value
+
+
+def test_self_play_records_the_drones_side_alternating() -> None:
+    result = td.train(td.TrainConfig(algo="ql", episodes=4000, seed=0, opponent="self"))
+    wins = sum(1 for o in result.outcomes if o == 1)
+    losses = sum(1 for o in result.outcomes if o == -1)
+    # the tracked side opens every other game, so its wins and losses roughly balance
+    assert abs(wins - losses) < 0.1 * len(result.outcomes)

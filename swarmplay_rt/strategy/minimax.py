@@ -122,9 +122,11 @@ class MinimaxStrategy:
 
     def __init__(self, seed: int = 0) -> None:
         self.seed = seed  # deterministic; kept for a uniform constructor
+        self._drone_cells = BEST_CELL_LIST[b.DRONE]
+        self._human_cells = BEST_CELL_LIST[b.HUMAN]
 
     def choose(self, code: int, player: int) -> int:
-        return BEST_CELL_LIST[player][code]
+        return self._drone_cells[code] if player == b.DRONE else self._human_cells[code]
 
     def distribution(self, code: int, player: int) -> list[tuple[int, float]]:
         return [(BEST_CELL_LIST[player][code], 1.0)]

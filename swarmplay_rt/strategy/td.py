@@ -91,7 +91,8 @@ class TrainResult:
 
     config: TrainConfig
     table: list[list[float]] | list[float]  # Q rows, or V over afterstate codes for "sv"
-    rewards: array  # learner's reward of each episode (for self-play: the side that opened)
+    rewards: array  # learner's reward of each episode (self-play: the side that opens when first_mover
+    # says the learner opens, i.e. "the drones" alternate between opening and answering)
     outcomes: array  # +1 learner won, 0 draw, -1 learner lost (same side as rewards)
     train_seconds: float
     phases: list[dict[str, object]] = field(default_factory=list)
@@ -425,7 +426,8 @@ def _run_self_play(
     r_win, r_loss = config.reward_win, config.reward_loss
     r_first, r_second = config.reward_draw_first, config.reward_draw_second
     algo = config.algo
-    for k in range(len(firsts)):
+    for k, drones_open in enumerate(firsts):
+        tracked = 0 if drones_open else 1  # the side whose rewards are recorded ("the drones")
         # view = the board as the mover sees it (mover = digit 1); swapping hands the turn over
         view = 0
         prev: list[tuple[object, int]] = [(None, -1), (None, -1)]  # per side: (row or afterstate, a)
@@ -466,9 +468,8 @@ def _run_self_play(
                             table[last] += alpha * (r - table[last])  # type: ignore[index,operator]
                     else:
                         last[last_a] += alpha * (r - last[last_a])  # type: ignore[index]
-                opener_r = mover_r if side == 0 else other_r
-                rewards[offset + k] = opener_r
-                outcomes[offset + k] = (1 if side == 0 else -1) if won else 0
+                rewards[offset + k] = mover_r if side == tracked else other_r
+                outcomes[offset + k] = (1 if side == tracked else -1) if won else 0
                 break
             view = swap[new_view]
             side = 1 - side
