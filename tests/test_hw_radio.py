@@ -51,6 +51,7 @@ class FakeFirmware:
 
     def __init__(self, protocol_version: int = 12, vbat: float = 4.05) -> None:
         self.protocol_version = protocol_version
+        self.answer_tables = True  # False: a drone that answers pings but never sends its tables
         self.log_vars: list[tuple[str, str, int, float]] = [
             ("pm", "vbat", LOG_FLOAT, vbat),
             ("pm", "state", LOG_UINT16, 0),
@@ -168,7 +169,8 @@ class FakeFirmware:
         elif port == PORT_PLATFORM and channel == 1 and data[:1] == b"\x00":
             self._reply(PORT_PLATFORM, 1, bytes([0, self.protocol_version]))
         elif port in (PORT_LOG, PORT_PARAM) and channel == 0:
-            self._answer_toc(port, data)
+            if self.answer_tables:
+                self._answer_toc(port, data)
         elif port == PORT_LOG and channel == 1:
             self._answer_log_settings(data)
         elif port == PORT_PARAM and channel == 1:
@@ -435,6 +437,9 @@ def test_led_ring_and_buzzer_parameters_are_written_asynchronously(radio_one) ->
     assert struct.pack("<H", 0) + struct.pack("<B", 7) in writes  # ring.effect is TOC id 0, uint8
     assert struct.pack("<H", 5) + struct.pack("<H", 3000) in writes  # sound.freq is TOC id 5, uint16
     wait_for(lambda: any("nope.missing" in m for m in radio._messages), "the unknown-parameter message")
+    radio.set_params(0, {"nope.missing": 2, "ring.effect": 3})
+    wait_for(lambda: fw.param_value("ring", "effect") == 3, "the second ring effect")
+    assert sum("nope.missing" in m for m in radio.drain_messages()) == 1  # told once, then ignored
 
 
 def test_emergency_stop_goes_through_the_supervisor_and_latches(radio_one) -> None:
@@ -495,5 +500,21 @@ def test_unreachable_drone_is_reported_not_raised(fake_driver) -> None:
         wait_for(lambda: radio.stats()[0].connect_failures >= 1, "a failed connection")
         assert not radio.link_status().link_ok[0]
         assert any("cannot connect" in m for m in radio.drain_messages())
+    finally:
+        radio.close()
+
+
+def test_a_connection_that_never_completes_is_closed_and_retried(fake_driver) -> None:
+    clock = SimClock()
+    fw = FakeFirmware()
+    fw.answer_tables = False
+    FIRMWARES["fake://slow"] = fw
+    radio = CflibRadio(["fake://slow"], clock, connect_timeout_s=0.2, reconnect_interval_s=0.05)
+    try:
+        wait_for(lambda: radio.stats()[0].connect_failures >= 1, "the connection timeout")
+        assert not radio.is_ready(0)
+        assert "no complete answer within 0.2 s" in radio.stats()[0].last_error
+        fw.answer_tables = True
+        wait_for(lambda: radio.is_ready(0), "the connection on a later attempt")
     finally:
         radio.close()

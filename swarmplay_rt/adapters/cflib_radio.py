@@ -123,6 +123,7 @@ class _DroneLink:
         self.last_sent_mode = int(SetpointMode.SILENT)
         self.zero_thrust_sent = False
         self.log_config: Any = None
+        self.missing_params: set[str] = set()
         self.wake = threading.Event()
         self.thread = threading.Thread(target=self._run, name=f"radio-{index + 1}", daemon=True)
 
@@ -315,11 +316,15 @@ class _DroneLink:
             pending = self.pending_params
             self.pending_params = {}
         for name, value in pending.items():
+            if name in self.missing_params:
+                continue
             try:
                 cf.param.set_value(name, value)
                 self.stats.params_sent += 1
             except (KeyError, AttributeError) as exc:
-                self.radio.message(f"{self.label}: cannot set parameter {name} ({exc})")
+                # Told once: cues set the same parameters again and again (a drone without a deck).
+                self.missing_params.add(name)
+                self.radio.message(f"{self.label}: cannot set parameter {name} ({exc}); ignored from now on")
 
     def _close_link(self) -> None:
         cf = self.cf
