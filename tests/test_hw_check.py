@@ -199,6 +199,8 @@ def test_hardware_ports_from_the_calib_files(tmp_path: Path) -> None:
         )  # mock bodies on the pads
         assert ports.camera.latest().image.shape[:2] == (480, 640)
         assert not ports.radio.link_status().link_ok.any()  # no Crazyradio here
+        assert not ports.ready()
+        assert any("mocap: connected to mock" in m for m in ports.drain_messages())
     finally:
         ports.close()
 

@@ -47,6 +47,19 @@ class HardwarePorts:
     def n_drones(self) -> int:
         return len(self.drones)
 
+    def ready(self) -> bool:
+        """Every drone's link is set up (tables loaded) and the mocap is connected. Never blocks."""
+        radio_ready = self.radio is not None and all(self.radio.is_ready(i) for i in range(self.n_drones))
+        return radio_ready and self.mocap is not None and bool(self.mocap.connected)
+
+    def drain_messages(self) -> list[str]:
+        """The radio's and the mocap's operator messages since the last call (bounded queues)."""
+        out: list[str] = []
+        for port in (self.radio, self.mocap):
+            if port is not None:
+                out.extend(port.drain_messages())
+        return out
+
     def close(self) -> None:
         if self._closed:
             return

@@ -177,6 +177,10 @@ def build_hardware_rig(calib_dir: Path, camera_source: str | None) -> tuple[Rig,
         reader = _reader(_camera_calibration(calib_dir, sim=False))
     except InputError as exc:
         problem = str(exc)
+    import cv2
+
+    # OpenCV prints its backends' warnings while probing a missing camera; the row says why instead.
+    cv2.utils.logging.setLogLevel(cv2.utils.logging.LOG_LEVEL_ERROR)
     clock = WallClock()
     camera, camera_problem = None, ""
     try:
