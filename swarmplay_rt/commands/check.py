@@ -299,7 +299,12 @@ def run_checks(rig: Rig, *, policy_path: str | None, timeouts: CheckTimeouts) ->
         radio_done = all(
             battery_v[i] is not None
             or (link_seen_ns[i] is None and now >= radio_deadline)
-            or (link_seen_ns[i] is not None and now >= link_seen_ns[i] + _ns(timeouts.battery_s))
+            # The battery log starts only once the drone's tables are loaded (seconds on a first
+            # connection without a cache): wait for it as long as for the link itself.
+            or (
+                link_seen_ns[i] is not None
+                and now >= max(radio_deadline, link_seen_ns[i] + _ns(timeouts.battery_s))
+            )
             for i in range(n)
         )
         mocap_done = (
