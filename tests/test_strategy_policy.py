@@ -148,3 +148,16 @@ def test_eval_command_reports_the_guarantees(capsys) -> None:
         assert report["vs_ib"][fm]["human"] == 0.0
     assert report["vs_random"]["drones"]["drones"] >= 0.99
     assert report["vs_random"]["human"]["drones"] >= 0.90
+
+
+@pytest.mark.slow
+def test_the_recipe_regenerates_the_shipped_file_bit_for_bit(tmp_path: Path) -> None:
+    from swarmplay_rt.strategy import td
+    from swarmplay_rt.strategy.recipe import SHIPPED_ALGORITHM, SHIPPED_CURRICULUM, SHIPPED_SEED
+
+    out = tmp_path / "policy.npz"
+    args = ["train", "--algo", SHIPPED_ALGORITHM, "--curriculum", SHIPPED_CURRICULUM]
+    code = main([*args, "--seed", str(SHIPPED_SEED), "--out", str(out), "--json"])
+    assert code == 0
+    assert out.read_bytes() == SHIPPED.read_bytes()
+    assert td.parse_curriculum(SHIPPED_CURRICULUM)[0].episodes == 100_000

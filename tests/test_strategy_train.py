@@ -150,3 +150,15 @@ def test_self_play_records_the_drones_side_alternating() -> None:
     losses = sum(1 for o in result.outcomes if o == -1)
     # the tracked side opens every other game, so its wins and losses roughly balance
     assert abs(wins - losses) < 0.1 * len(result.outcomes)
+
+
+def test_side_both_is_self_play_and_side_human_is_the_same_learner() -> None:
+    both = td.train(td.TrainConfig(algo="ql", episodes=1500, seed=4, side="both"))
+    selfplay = td.train(td.TrainConfig(algo="ql", episodes=1500, seed=4, opponent="self"))
+    assert np.array_equal(both.q_array(), selfplay.q_array())
+    assert both.metadata()["opponent"] == "self"
+    human = td.train(td.TrainConfig(algo="ql", episodes=1500, seed=4, side="human"))
+    drones = td.train(td.TrainConfig(algo="ql", episodes=1500, seed=4))
+    assert np.array_equal(human.q_array(), drones.q_array())
+    with pytest.raises(InputError, match="side"):
+        td.TrainConfig(side="left").check()

@@ -44,6 +44,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="who opens each episode (default alternate)",
     )
     parser.add_argument(
+        "--side",
+        choices=("drones", "human", "both"),
+        default="drones",
+        help="which side learns; both = self-play (default drones)",
+    )
+    parser.add_argument(
         "--curriculum",
         metavar="PHASES",
         help="OPPONENT:EPISODES[:EPSILON[:ALPHA[:ALPHA_MODE]]],... (replaces --opponent/--episodes)",
@@ -71,6 +77,7 @@ def run(args: argparse.Namespace) -> int:
         opponent=args.opponent,
         first_mover=args.first_mover,
         alpha_mode=args.alpha_mode,
+        side=args.side,
     )
     config.check()
     show = not args.json and sys.stderr.isatty()

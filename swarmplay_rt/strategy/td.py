@@ -40,6 +40,7 @@ from swarmplay_rt.strategy.policy import FORMAT_VERSION
 Algorithm = Literal["ql", "sarsa", "sv"]
 ALGORITHMS: tuple[str, ...] = ("ql", "sarsa", "sv")
 FIRST_MOVER_MODES = ("alternate", "learner", "opponent", "random")
+SIDES = ("drones", "human", "both")
 Progress = Callable[[int, int], None]
 
 _P1 = tuple(b.POW3)
@@ -66,6 +67,11 @@ class TrainConfig:
     # "constant": every update uses alpha (the paper). "visits": the k-th update of a pair (s, a)
     # in this run uses max(alpha, 1/k), a sample average floored at alpha (QL and SARSA only).
     alpha_mode: str = "constant"
+    # Which side learns: "drones" or "human" (one learner against `opponent`), or "both" (self-play,
+    # the same as opponent "self"). The game is symmetric apart from who opens, so a learner of the
+    # human side is the same computation with its pieces as digit 1; its table is read with roles
+    # swapped, which is how the "rl" strategy plays the human side.
+    side: str = "drones"
 
     def check(self) -> None:
         if self.algo not in ALGORITHMS:
@@ -80,6 +86,8 @@ class TrainConfig:
             raise InputError(f"epsilon must be in [0, 1], got {self.epsilon}")
         if self.first_mover not in FIRST_MOVER_MODES:
             raise InputError(f"first mover '{self.first_mover}' is not one of {', '.join(FIRST_MOVER_MODES)}")
+        if self.side not in SIDES:
+            raise InputError(f"side '{self.side}' is not one of {', '.join(SIDES)}")
         if self.alpha_mode not in ("constant", "visits"):
             raise InputError(f"alpha mode '{self.alpha_mode}' is not 'constant' or 'visits'")
         parse_opponent(self.opponent)
@@ -120,7 +128,7 @@ class TrainResult:
             "reward_draw_first": c.reward_draw_first,
             "reward_draw_second": c.reward_draw_second,
             "seed": c.seed,
-            "opponent": opponent if opponent is not None else c.opponent,
+            "opponent": opponent if opponent is not None else ("self" if c.side == "both" else c.opponent),
         }
 
 
@@ -203,7 +211,7 @@ def train(
     """Run `config.episodes` episodes; continue from `table` if given (it is updated in place)."""
     config.check()
     rng = random.Random(config.seed)
-    mix = parse_opponent(config.opponent)
+    mix = parse_opponent("self" if config.side == "both" else config.opponent)
     if table is None:
         table = new_v_table(config) if config.algo == "sv" else new_q_table()
     firsts = _first_flags(config.first_mover, config.episodes, rng, episode_offset)
