@@ -34,6 +34,7 @@ DARK_RATIO = 0.5  # ink: darker than half the local white
 LINE_RATIO = 0.6  # a visible line is darker than this fraction of the bright side(s)
 SEGMENT_VISIBLE = 0.9  # share of a segment's length that must show the line profile
 MIN_BOARD_GREY = 30.0
+COLOUR_SATURATION = 64  # of 255: skin and sleeves are above, white board and black ink far below
 
 
 class CellState(StrEnum):
@@ -162,12 +163,16 @@ class BoardReader:
 
     def canonical(self, image: np.ndarray) -> np.ndarray:
         """The grey top-down image of the grid (uint8), for inspection and tools."""
+        return self._warp(image)[1]
+
+    def _warp(self, image: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(top-down frame as given, grey or BGR; its grey version)."""
         frame, problem = as_bgr_or_grey(image)
         if frame is None:
             raise ValueError(problem)
         maps = self._maps_for((frame.shape[1], frame.shape[0]))
         top = cv2.remap(frame, maps[0], maps[1], cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT)
-        return cv2.cvtColor(top, cv2.COLOR_BGR2GRAY) if top.ndim == 3 else top
+        return top, (cv2.cvtColor(top, cv2.COLOR_BGR2GRAY) if top.ndim == 3 else top)
 
     def read(self, image: np.ndarray) -> BoardReading:
         try:
@@ -179,14 +184,14 @@ class BoardReader:
         frame, problem = as_bgr_or_grey(image)
         if frame is None:
             return unreadable(problem or "not an image")
-        grey = self.canonical(frame)
+        top, grey = self._warp(frame)
         geo = self.geometry
         inner = grey[MARGIN_PX : geo.height - MARGIN_PX, MARGIN_PX : geo.width - MARGIN_PX]
         level = float(np.percentile(inner[::4, ::4], 90))
         if level < MIN_BOARD_GREY:
             return unreadable("the image is too dark to see the board")
         norm = _normalise(grey)
-        visible = self._visible_segments(norm)
+        visible = self._visible_segments(norm, _colourful(top) if top.ndim == 3 else None)
         if int(visible.sum()) < 12:
             return unreadable(
                 "the grid is not in view (camera moved or covered?), or the calibration is wrong"
@@ -207,16 +212,28 @@ class BoardReader:
 
     # -- grid lines ---------------------------------------------------------------------------
 
-    def _visible_segments(self, norm: np.ndarray) -> np.ndarray:
-        """(24,) bool: segments 0..11 horizontal (line k, column j at 3k+j), 12..23 vertical."""
+    def _visible_segments(self, norm: np.ndarray, colourful: np.ndarray | None = None) -> np.ndarray:
+        """(24,) bool: segments 0..11 horizontal (line k, column j at 3k+j), 12..23 vertical.
+
+        Along a visible segment every position shows a dark centre between bright sides, and no
+        coloured pixel lies on the line or its sides: board, lines and ink are grey, skin and
+        most sleeves are not (a dark sleeve's edge on a line would look like a line; the skin
+        beside it gives it away).
+        """
         out = np.zeros(24, bool)
         views = (norm, norm.T)
+        colour_views = (colourful, colourful.T) if colourful is not None else None
         for index, (transposed, centre, side_a, side_b) in enumerate(self._segments):
             view = views[transposed]
             c = view[centre].min(axis=0)
             sides = [view[s].mean(axis=0) for s in (side_a, side_b) if s is not None]
             bright = np.minimum.reduce(sides)
             ok = (c < LINE_RATIO * bright) & (bright > 0.55)
+            if colour_views is not None:
+                cview = colour_views[transposed]
+                lo = min(w[0].start for w in (centre, side_a, side_b) if w is not None)
+                hi = max(w[0].stop for w in (centre, side_a, side_b) if w is not None)
+                ok &= ~cview[lo:hi, centre[1]].any(axis=0)
             out[index] = ok.mean() >= SEGMENT_VISIBLE
         return out
 
@@ -269,6 +286,12 @@ class BoardReader:
                 conf = 1.0 if arms == 4 else 0.6
                 return CellState.DRONE, conf, False
         return CellState.UNKNOWN, 0.0, False
+
+
+def _colourful(top_bgr: np.ndarray) -> np.ndarray:
+    """Pixels clearly coloured and not dark (skin, sleeves); the board, its lines and the ink are grey."""
+    hsv = cv2.cvtColor(top_bgr, cv2.COLOR_BGR2HSV)
+    return (hsv[..., 1] > COLOUR_SATURATION) & (hsv[..., 2] > 80)
 
 
 def _normalise(grey: np.ndarray) -> np.ndarray:
