@@ -212,6 +212,10 @@ def train(
     config.check()
     rng = random.Random(config.seed)
     mix = parse_opponent("self" if config.side == "both" else config.opponent)
+    if config.alpha_mode == "visits" and (config.algo == "sv" or mix.is_self_play):
+        raise InputError(
+            "the visit-count learning rate is for QL and SARSA against an opponent, not sv or self-play"
+        )
     if table is None:
         table = new_v_table(config) if config.algo == "sv" else new_q_table()
     firsts = _first_flags(config.first_mover, config.episodes, rng, episode_offset)
