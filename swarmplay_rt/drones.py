@@ -49,6 +49,7 @@ class RadioSettings:
     link_timeout_ms: float = 100.0
     connect_timeout_s: float = 10.0
     reconnect_interval_s: float = 1.0
+    submit_timeout_ms: float = 250.0
     battery_log_period_ms: int = 100
     toc_cache_dir: str | None = None
 
@@ -182,6 +183,7 @@ def _parse_radio(table: Mapping[str, Any], source: str) -> RadioSettings:
             "link_timeout_ms",
             "connect_timeout_s",
             "reconnect_interval_s",
+            "submit_timeout_ms",
             "battery_log_period_ms",
             "toc_cache_dir",
         },
@@ -223,6 +225,15 @@ def _parse_radio(table: Mapping[str, Any], source: str) -> RadioSettings:
             defaults.reconnect_interval_s,
             low=0.1,
             high=60,
+            where=where,
+            source=source,
+        ),
+        submit_timeout_ms=_number(
+            table,
+            "submit_timeout_ms",
+            defaults.submit_timeout_ms,
+            low=20,
+            high=450,
             where=where,
             source=source,
         ),

@@ -280,6 +280,7 @@ def make_radio(
         FIRMWARES[f"fake://cf{i + 1}"] = fw
         firmwares.append(fw)
     kwargs.setdefault("reconnect_interval_s", 0.05)
+    kwargs.setdefault("submit_timeout_s", 3600.0)  # tests submit once and watch the stream
     radio = CflibRadio([f"fake://cf{i + 1}" for i in range(n)], clock, **kwargs)
     return radio, firmwares, clock
 
@@ -516,5 +517,22 @@ def test_a_connection_that_never_completes_is_closed_and_retried(fake_driver) ->
         assert "no complete answer within 0.2 s" in radio.stats()[0].last_error
         fw.answer_tables = True
         wait_for(lambda: radio.is_ready(0), "the connection on a later attempt")
+    finally:
+        radio.close()
+
+
+def test_fly_streaming_stops_when_the_loop_stops_submitting(fake_driver) -> None:
+    radio, (fw,), _ = make_radio(1, submit_timeout_s=0.05)
+    try:
+        wait_for(lambda: radio.is_ready(0), "the connection setup")
+        radio.submit(0, batch(SetpointMode.FLY, thrust=25000))
+        wait_for(lambda: radio.stats()[0].stale_stops == 1, "the stale-setpoint stop")
+        n_setpoints = len(fw.packets(SETPOINT_HEADER))
+        cycles = radio.stats()[0].cycles
+        wait_for(lambda: radio.stats()[0].cycles >= cycles + 5, "five more sender periods")
+        assert len(fw.packets(SETPOINT_HEADER)) == n_setpoints  # nothing repeated blind
+        assert any("no setpoints from the loop" in m for m in radio.drain_messages())
+        radio.submit(0, batch(SetpointMode.FLY, thrust=26000))  # the loop is back
+        wait_for(lambda: setpoint_bytes(0, 0, 0, 26000) in fw.packets(SETPOINT_HEADER), "streaming again")
     finally:
         radio.close()

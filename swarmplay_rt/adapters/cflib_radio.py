@@ -14,6 +14,8 @@ What each SetpointMode sends (cflib's encodings, checked byte for byte in tests/
   firmware's setpoint watchdog fed.
 - SILENT: nothing; on the way from a streaming mode, one `send_notify_setpoint_stop()` hands
   control back to the firmware so its watchdog does not treat the silence as a lost link.
+- A FLY setpoint the loop has not renewed for `submit_timeout_s` (the loop hung or died) is not
+  repeated: the drone is left to the firmware's setpoint watchdog instead of flying on blind.
 
 Link health: the link "answers" when cflib delivers a packet (log data, ping echo) or a
 link-quality update (the radio driver makes one per acknowledged radio packet). `link_status()`
@@ -87,6 +89,7 @@ class DroneRadioStats:
     connection_losses: int = 0
     connect_failures: int = 0
     non_finite_setpoints: int = 0  # FLY setpoints with NaN/inf attitude, sent as level instead
+    stale_stops: int = 0  # times FLY streaming stopped because the loop stopped submitting
     cycles: int = 0  # sender periods run
     last_error: str = ""  # the latest reason a connection failed or was lost, in cflib's words
     state: str = "idle"  # idle, connecting, connected, ready (tables loaded), lost, closed
@@ -105,6 +108,8 @@ class _DroneLink:
         # The slot: written by submit() on the tick thread, read by the sender thread.
         self.slot_mode = int(SetpointMode.SILENT)
         self.slot_values = (0.0, 0.0, 0.0, 0)
+        self.slot_time_s = time.monotonic()  # when the loop last submitted (adapter's own clock)
+        self.stale = False
         self.pending_params: dict[str, float | int] = {}
         self.estop_requested = False
         self.estop_latched = False
@@ -273,6 +278,7 @@ class _DroneLink:
             latched = self.estop_latched
             mode = self.slot_mode
             roll, pitch, yaw_rate, thrust = self.slot_values
+            age_s = time.monotonic() - self.slot_time_s
         if estop_left:
             cf.supervisor.send_emergency_stop()
             self.stats.estops_sent += 1
@@ -280,6 +286,20 @@ class _DroneLink:
             return
         if latched:
             return
+        if mode == SetpointMode.FLY and age_s > self.radio.submit_timeout_s:
+            # The loop has stopped submitting: repeating its last attitude would fly on blind.
+            # Sending nothing hands the drone to the firmware's own setpoint watchdog (level
+            # after 0.5 s, motors off after 2 s), which is what it is there for.
+            if not self.stale:
+                self.stale = True
+                self.stats.stale_stops += 1
+                self.radio.message(
+                    f"{self.label}: no setpoints from the loop for {age_s:.2f} s; streaming stopped, "
+                    "the firmware's watchdog takes over"
+                )
+            self.last_sent_mode = int(SetpointMode.SILENT)
+            return
+        self.stale = False
         if mode == SetpointMode.FLY:
             if not self.zero_thrust_sent:
                 cf.commander.send_setpoint(0.0, 0.0, 0.0, 0)
@@ -338,7 +358,8 @@ class _DroneLink:
 class CflibRadio:
     """RadioPort over cflib for `len(uris)` drones; drone i is `uris[i]`.
 
-    clock: the loop's clock (link answers are timed on it). crazyflie_factory(rw_cache) builds a
+    clock: the loop's clock (link answers are timed on it). submit_timeout_s: a FLY setpoint older
+    than this (wall time since the last submit) is no longer streamed. crazyflie_factory(rw_cache) builds a
     Crazyflie (tests pass one whose link is a fake; the default is cflib's Crazyflie).
     Construction never blocks: every connection is opened on the drone's own thread.
     """
@@ -352,6 +373,7 @@ class CflibRadio:
         link_timeout_ns: int = 100_000_000,
         connect_timeout_s: float = 10.0,
         reconnect_interval_s: float = 1.0,
+        submit_timeout_s: float = 0.25,
         battery_log_period_ms: int = 100,
         toc_cache_dir: str | Path | None = None,
         crazyflie_factory: CrazyflieFactory | None = None,
@@ -365,6 +387,7 @@ class CflibRadio:
         self.link_timeout_ns = int(link_timeout_ns)
         self.connect_timeout_s = float(connect_timeout_s)
         self.reconnect_interval_s = float(reconnect_interval_s)
+        self.submit_timeout_s = float(submit_timeout_s)
         self.battery_log_period_ms = int(battery_log_period_ms)
         if toc_cache_dir is not None:
             cache = Path(toc_cache_dir).expanduser()
@@ -404,6 +427,7 @@ class CflibRadio:
         pitch = setpoints.pitch_deg
         yaw = setpoints.yaw_rate_dps
         thrust = setpoints.thrust
+        now_s = time.monotonic()
         for i, drone in enumerate(self._drones):
             values = (float(roll[i]), float(pitch[i]), float(yaw[i]), int(thrust[i]))
             if not (math.isfinite(values[0]) and math.isfinite(values[1]) and math.isfinite(values[2])):
@@ -413,6 +437,7 @@ class CflibRadio:
             with drone.lock:
                 drone.slot_mode = int(modes[i])
                 drone.slot_values = values
+                drone.slot_time_s = now_s
 
     def link_status(self) -> LinkStatus:
         now_ns = self.clock.now_ns()

@@ -105,6 +105,7 @@ def build_radio(drones: DronesConfig, clock: Clock) -> Any:
         link_timeout_ns=int(r.link_timeout_ms * 1_000_000),
         connect_timeout_s=r.connect_timeout_s,
         reconnect_interval_s=r.reconnect_interval_s,
+        submit_timeout_s=r.submit_timeout_ms / 1000.0,
         battery_log_period_ms=r.battery_log_period_ms,
         toc_cache_dir=r.toc_cache_dir,
     )
