@@ -132,6 +132,8 @@ def test_visitor_page_follows_a_scripted_game_live(browser: HeadlessChromium, se
     assert _text(browser, "cue-text") == "Drone 3 is coming to cell 1"
     assert _text(browser, "turn") == "Drones' turn"
     assert browser.evaluate("window.swarmplayDisplay.lastSound") == "drone_coming"
+    # three beeps through the Web Audio API (the page has no audio files)
+    assert browser.evaluate("window.SwarmplaySounds.counts.notesScheduled") == 3
 
     # Drone 3 has landed on cell 1: an X, no highlight, the person's turn again.
     game.board[0] = 1

@@ -81,3 +81,26 @@ def test_defaults_make_an_empty_attract_snapshot() -> None:
 def test_bad_shapes_are_refused_where_built(changes: dict[str, object]) -> None:
     with pytest.raises(ValueError):
         _snapshot(**changes)
+
+
+def test_live_objects_passed_in_are_copied_and_frozen() -> None:
+    tally = {"drones": 1, "human": 0, "draw": 0, "games": 1}
+    faults = ["drone 1: battery low"]
+    record = {"game": 1}
+    snap = DisplaySnapshot(seq=1, t_ns=0, tally=tally, faults=faults, last_records=(record,))  # type: ignore[arg-type]
+    tally["games"] = 2
+    faults.append("later")
+    record["game"] = 99
+    assert snap.tally["games"] == 1
+    assert snap.faults == ("drone 1: battery low",)
+    assert snap.last_records[0]["game"] == 1
+    with pytest.raises(TypeError):
+        snap.tally["games"] = 5  # type: ignore[index]
+    assert dataclasses.replace(snap, seq=2).tally == {"drones": 1, "human": 0, "draw": 0, "games": 1}
+
+
+def test_numpy_board_values_become_plain_ints() -> None:
+    np = pytest.importorskip("numpy")
+    snap = DisplaySnapshot(seq=1, t_ns=0, board=tuple(np.array([1, 0, -1, 0, 0, 0, 0, 0, 0], dtype=np.int8)))
+    assert all(type(v) is int for v in snap.board)
+    assert json.loads(json.dumps(snap.to_json_dict()))["board"][2] == -1

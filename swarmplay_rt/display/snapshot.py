@@ -14,7 +14,9 @@ index used inside the loop.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field
+from types import MappingProxyType
 from typing import Any
 
 TURNS = ("human", "drones", "none")
@@ -123,6 +125,8 @@ class DisplaySnapshot:
     cue_kind / cue_text: the latest cue (`Cue.kind`, `Cue.text`); cue_seq increases once per cue so
     each page plays its sound exactly once.
     tally: the session's results so far: drones, human, draw, games.
+    Mutable arguments are copied when the snapshot is made (tally and records become read-only
+    mappings, sequences tuples), so a publisher may pass its live objects.
     first_mover: who starts the current game. strategy: the strategy's name.
     faults: the last few fault messages. last_records: short summaries of the last game records.
     """
@@ -137,14 +141,14 @@ class DisplaySnapshot:
     cue_kind: str | None = None
     cue_text: str | None = None
     cue_seq: int = 0
-    tally: dict[str, int] = field(default_factory=_default_tally)
+    tally: Mapping[str, int] = field(default_factory=_default_tally)
     first_mover: str = ""
     strategy: str = ""
     drones: tuple[DroneStatus, ...] = ()
     loop: LoopStatus = field(default_factory=LoopStatus)
     camera: CameraStatus = field(default_factory=CameraStatus)
     faults: tuple[str, ...] = ()
-    last_records: tuple[dict[str, Any], ...] = ()
+    last_records: tuple[Mapping[str, Any], ...] = ()
 
     def __post_init__(self) -> None:
         # Cheap shape checks only: a wrong snapshot is a programming error in the publisher and
@@ -155,6 +159,14 @@ class DisplaySnapshot:
             raise ValueError(f"turn must be one of {TURNS}, got {self.turn!r}")
         if self.heading_cell is not None and not 1 <= self.heading_cell <= BOARD_CELLS:
             raise ValueError(f"heading_cell must be 1..9 or None, got {self.heading_cell!r}")
+        # Server threads read a snapshot while the loop goes on: copy what a caller could still
+        # mutate (a live tally dict, a list of faults) and make the mappings read-only.
+        freeze = object.__setattr__
+        freeze(self, "board", tuple(int(v) for v in self.board))
+        freeze(self, "tally", MappingProxyType(dict(self.tally)))
+        freeze(self, "drones", tuple(self.drones))
+        freeze(self, "faults", tuple(self.faults))
+        freeze(self, "last_records", tuple(MappingProxyType(dict(r)) for r in self.last_records))
 
     def to_json_dict(self) -> dict[str, Any]:
         """A dict of plain JSON values (no NaN: unknown numbers are null)."""
@@ -186,7 +198,7 @@ def _plain(value: Any) -> Any:
         return value
     if isinstance(value, float):
         return _finite_or_none(value)
-    if isinstance(value, dict):
+    if isinstance(value, Mapping):
         return {str(k): _plain(v) for k, v in value.items()}
     if isinstance(value, list | tuple):
         return [_plain(v) for v in value]

@@ -16,6 +16,7 @@ window.SwarmplaySounds = (function () {
     other: [[660, 0.15]],
   };
   let context = null;
+  const counts = { notesScheduled: 0 };
 
   function audio() {
     if (context === null) {
@@ -70,6 +71,7 @@ window.SwarmplaySounds = (function () {
           osc.connect(gain).connect(ctx.destination);
           osc.start(t);
           osc.stop(t + duration + 0.02);
+          counts.notesScheduled += 1;
         }
         t += duration;
       });
@@ -77,5 +79,5 @@ window.SwarmplaySounds = (function () {
     return name;
   }
 
-  return { play: play, patternFor: patternFor };
+  return { play: play, patternFor: patternFor, counts: counts };
 })();
