@@ -20,6 +20,7 @@ exact evaluation in `evaluate`).
 from __future__ import annotations
 
 import random
+from functools import lru_cache
 
 from swarmplay_rt.game import board as b
 
@@ -65,22 +66,23 @@ def strategic_cells(code: int) -> tuple[int, ...]:
     return corners or free
 
 
-def rule_distribution(code: int, player: int) -> tuple[str, list[tuple[tuple[int, ...], float]]]:
-    """(rule name, [(candidate cells drawn uniformly, probability of that branch), ...])."""
+@lru_cache(maxsize=2 * b.N_CODES)
+def rule_distribution(code: int, player: int) -> tuple[str, tuple[tuple[tuple[int, ...], float], ...]]:
+    """(rule name, ((candidate cells drawn uniformly, probability of that branch), ...)), memoised."""
     free = b.legal_cells(code)
     if not free:
         raise ValueError(f"no move on a finished board ({b.format_board(code)})")
     own_pieces = int(b.COUNT_DRONE[code] if player == b.DRONE else b.COUNT_HUMAN[code])
     if own_pieces == 0 and len(free) == b.N_CELLS:
-        return "opening", [((STRATEGIC_OPENING,), 0.5), (free, 0.5)]
+        return "opening", (((STRATEGIC_OPENING,), 0.5), (free, 0.5))
     win = completing_cells(code, player)
     if win:
-        return "win", [(win, 1.0)]
+        return "win", ((win, 1.0),)
     block = completing_cells(code, -player)
     if block:
-        return "block", [(block, 1.0)]
+        return "block", ((block, 1.0),)
     two = two_in_a_row_cells(code, player) or strategic_cells(code)
-    return "develop", [(two, 0.5), (free, 0.5)]
+    return "develop", ((two, 0.5), (free, 0.5))
 
 
 class ImprovedBasic:
