@@ -536,3 +536,20 @@ def test_fly_streaming_stops_when_the_loop_stops_submitting(fake_driver) -> None
         wait_for(lambda: setpoint_bytes(0, 0, 0, 26000) in fw.packets(SETPOINT_HEADER), "streaming again")
     finally:
         radio.close()
+
+
+def test_close_returns_while_a_link_is_stuck_in_a_send(fake_driver) -> None:
+    radio, (fw,), _ = make_radio(1, close_timeout_s=0.05)
+    try:
+        wait_for(lambda: radio.is_ready(0), "the connection setup")
+        fw.gate.clear()
+        fw.block_port = PORT_COMMANDER
+        radio.submit(0, batch(SetpointMode.MOTORS_OFF))
+        assert fw.blocked_in_send.wait(WAIT_S)
+        radio.close()  # returns although the drone's thread is stuck in send_packet
+        assert fw.blocked_in_send.is_set()
+        assert any("did not close" in m for m in radio.drain_messages())
+    finally:
+        fw.gate.set()
+    # Once the link frees, nothing of cflib's is left running (its ping thread is not a daemon).
+    wait_for(lambda: not any(t.name == "ping_thread" and t.is_alive() for t in threading.enumerate()), "ping")

@@ -374,6 +374,7 @@ class CflibRadio:
         connect_timeout_s: float = 10.0,
         reconnect_interval_s: float = 1.0,
         submit_timeout_s: float = 0.25,
+        close_timeout_s: float = CLOSE_TIMEOUT_S,
         battery_log_period_ms: int = 100,
         toc_cache_dir: str | Path | None = None,
         crazyflie_factory: CrazyflieFactory | None = None,
@@ -388,6 +389,7 @@ class CflibRadio:
         self.connect_timeout_s = float(connect_timeout_s)
         self.reconnect_interval_s = float(reconnect_interval_s)
         self.submit_timeout_s = float(submit_timeout_s)
+        self.close_timeout_s = float(close_timeout_s)
         self.battery_log_period_ms = int(battery_log_period_ms)
         if toc_cache_dir is not None:
             cache = Path(toc_cache_dir).expanduser()
@@ -476,9 +478,15 @@ class CflibRadio:
             drone.wake.set()
         for drone in self._drones:
             if drone.thread.is_alive():
-                drone.thread.join(timeout=CLOSE_TIMEOUT_S)
+                drone.thread.join(timeout=self.close_timeout_s)
             elif drone.thread.ident is None:  # never started
                 drone._close_link()
+        for drone in self._drones:
+            if drone.thread.is_alive() and drone.cf is not None:
+                # Still stuck in a send: at least stop cflib's ping thread, which is not a daemon
+                # thread and would keep the process from exiting. Its stop() joins, so off this thread.
+                threading.Thread(target=drone.cf.link_statistics.stop, name="radio-stop", daemon=True).start()
+                self.message(f"{drone.label}: its link did not close within {self.close_timeout_s:g} s")
 
     # --- beyond the port: what the preflight check and the operator read ---
 
