@@ -135,6 +135,7 @@ class FlightStack:
         self.fault_reason: list[str | None] = [None] * n
         self.mission_start_ns = np.zeros(n, dtype=np.int64)
         self.mission_end_ns = np.zeros(n, dtype=np.int64)
+        self.takeoff_ns = np.zeros(n, dtype=np.int64)
         self.planned_duration_s = np.zeros(n)
         self.yaw_rad = np.zeros(n)
         self.tilt_rad = np.zeros(n)
@@ -692,6 +693,7 @@ class FlightStack:
         self.cell_of[i] = None
         self._phase[i] = self._phase_for(i, seg)
         self.confirm[i] = 0
+        self.takeoff_ns[i] = t_ns
         self._event(i, "take-off")
 
     def _begin_in_air(self, i: int, segs: list[Segment], mission: str) -> None:

@@ -72,6 +72,10 @@ class QuadrotorPhysics:
         self.in_contact = np.ones(n, dtype=bool)
         self._floor_z = np.zeros(n)
         self._dir = np.zeros((n, 3))
+        self._cmd_att = np.zeros((n, 3))
+        self._cmd_yaw_rate = np.zeros(n)
+        self._cmd_thrust = np.zeros(n)
+        self._thrust_to_acc = self.max_thrust_n / self.mass_kg
         self._acc = np.zeros((n, 3))
 
     def place_at_rest(self, drone: int, xyz: np.ndarray) -> None:
@@ -122,41 +126,42 @@ class QuadrotorPhysics:
     def motors_on(self) -> np.ndarray:
         return self.thrust_frac > 1e-3
 
-    def step(self, t_ns: int, dt_s: float) -> None:
-        """Integrate one physics step of dt_s ending at t_ns (semi-implicit Euler)."""
+    def latch_commands(self, t_ns: int) -> None:
+        """What the firmware flies on from t_ns: the latest setpoint, or what its watchdogs make of
+        it. Evaluated once per mocap period (10 ms against watchdog times of 0.5 s and 2 s)."""
         age = t_ns - self.sp_time_ns
-        shutdown = age > WATCHDOG_SHUTDOWN_NS
-        self.thrust_locked |= shutdown | self.estopped
-        level = age > WATCHDOG_LEVEL_NS
-        cmd_thrust = np.where(self.thrust_locked, 0.0, self.sp_thrust / THRUST_MAX_RAW)
-        cmd_roll = np.where(level, 0.0, np.radians(self.sp_roll_deg))
-        cmd_pitch = np.where(level, 0.0, np.radians(self.sp_pitch_deg))
-        cmd_yaw_rate = np.where(level, 0.0, np.radians(self.sp_yaw_rate_dps))
+        self.thrust_locked |= (age > WATCHDOG_SHUTDOWN_NS) | self.estopped
+        fly = age <= WATCHDOG_LEVEL_NS
+        np.multiply(np.radians(self.sp_roll_deg), fly, out=self._cmd_att[:, 0])
+        np.multiply(np.radians(self.sp_pitch_deg), fly, out=self._cmd_att[:, 1])
+        np.multiply(np.radians(self.sp_yaw_rate_dps), fly, out=self._cmd_yaw_rate)
+        np.multiply(self.sp_thrust / THRUST_MAX_RAW, ~self.thrust_locked, out=self._cmd_thrust)
+        self._thrust_to_acc = self.thrust_scale * self.max_thrust_n / self.mass_kg
 
-        a_att = dt_s / self.attitude_tau_s
+    def step(self, dt_s: float) -> None:
+        """Integrate one physics step of dt_s (semi-implicit Euler) on the latched commands."""
         att = self.att_rad
-        att[:, 0] += (cmd_roll - att[:, 0]) * a_att
-        att[:, 1] += (cmd_pitch - att[:, 1]) * a_att
-        att[:, 2] += cmd_yaw_rate * dt_s
-        self.thrust_frac += (cmd_thrust - self.thrust_frac) * (dt_s / self.motor_tau_s)
-        np.maximum(self.thrust_frac, 0.0, out=self.thrust_frac)
-        self.thrust_frac[self.estopped] = 0.0
-
-        cr, sr = np.cos(att[:, 0]), np.sin(att[:, 0])
-        cp, sp = np.cos(att[:, 1]), np.sin(att[:, 1])
-        cy, sy = np.cos(att[:, 2]), np.sin(att[:, 2])
-        bx = -sp * cr
-        by = -sr
+        att[:, :2] += (self._cmd_att[:, :2] - att[:, :2]) * (dt_s / self.attitude_tau_s)
+        att[:, 2] += self._cmd_yaw_rate * dt_s
+        tf = self.thrust_frac
+        tf += (self._cmd_thrust - tf) * (dt_s / self.motor_tau_s)
+        if self.estopped.any():
+            tf[self.estopped] = 0.0
+        c = np.cos(att)
+        sn = np.sin(att)
+        bx = -sn[:, 1] * c[:, 0]
+        by = -sn[:, 0]
         d = self._dir
-        d[:, 0] = cy * bx - sy * by
-        d[:, 1] = sy * bx + cy * by
-        d[:, 2] = cp * cr
-        thrust_acc = self.thrust_frac * self.thrust_scale * self.max_thrust_n / self.mass_kg
+        d[:, 0] = c[:, 2] * bx - sn[:, 2] * by
+        d[:, 1] = sn[:, 2] * bx + c[:, 2] * by
+        d[:, 2] = c[:, 1] * c[:, 0]
+        thrust_acc = tf * self._thrust_to_acc
         acc = self._acc
         np.multiply(d, thrust_acc[:, None], out=acc)
         acc[:, 2] -= GRAVITY_M_S2
         acc -= self.drag_per_s * self.vel_m_s
-        self.vel_m_s += acc * dt_s
+        acc *= dt_s
+        self.vel_m_s += acc
         self.pos_m += self.vel_m_s * dt_s
         self._ground(thrust_acc * d[:, 2])
 
@@ -166,14 +171,13 @@ class QuadrotorPhysics:
         self._floor_z = self.arena.surface_z(self.pos_m[:, :2]) + self.arena.rest_offset_m
 
     def _ground(self, lift_acc: np.ndarray) -> None:
-        below = self.pos_m[:, 2] <= self._floor_z
+        """No sinking into the surface below; static friction while the thrust cannot lift."""
+        z = self.pos_m[:, 2]
+        below = z <= self._floor_z
         self.in_contact = below
-        if not below.any():
-            return
-        self.pos_m[below, 2] = self._floor_z[below]
+        np.maximum(z, self._floor_z, out=z)
+        free = ~(below & (lift_acc <= GRAVITY_M_S2))  # resting drones stop and settle level
         vz = self.vel_m_s[:, 2]
-        vz[below & (vz < 0.0)] = 0.0
-        resting = below & (lift_acc <= GRAVITY_M_S2)
-        if resting.any():
-            self.vel_m_s[resting] = 0.0
-            self.att_rad[resting, :2] *= 0.9
+        np.maximum(vz, 0.0, out=vz, where=below)
+        self.vel_m_s *= free[:, None]
+        self.att_rad[:, :2] *= np.where(free, 1.0, 0.9)[:, None]

@@ -56,6 +56,7 @@ class SwarmSim:
             self.physics.place_at_rest(i, arena.pads_m[i])
         self.physics.update_floor()
         self._next_frame_ns = self.t_ns
+        self._latched_ns = -1
         self.collisions = 0
         self.geofence_violations = 0
         self.separation_violations = 0
@@ -99,8 +100,11 @@ class SwarmSim:
         dt_ns = self.physics_dt_ns
         dt_s = dt_ns * 1e-9
         while self.t_ns + dt_ns <= t_ns:
+            if self._latched_ns != self._next_frame_ns:
+                phys.latch_commands(self.t_ns)
+                self._latched_ns = self._next_frame_ns
             self.t_ns += dt_ns
-            phys.step(self.t_ns, dt_s)
+            phys.step(dt_s)
             if self.t_ns >= self._next_frame_ns:
                 self._after_frame_period()
 
