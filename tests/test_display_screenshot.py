@@ -1,4 +1,4 @@
-"""tools/screenshot_display.py saves a PNG of each page."""
+"""tools/screenshot_display.py saves a PNG of each page; the headless-browser driver under it."""
 
 from __future__ import annotations
 
@@ -43,3 +43,15 @@ def test_the_sample_snapshot_is_a_plausible_mid_game() -> None:
     assert snap.board[snap.heading_cell - 1] == 0  # the drone heads to an empty cell
     assert snap.turn == "drones"
     assert snap.tally["games"] == sum(snap.tally[k] for k in ("drones", "human", "draw"))
+
+
+def test_a_browser_that_cannot_start_says_so_and_leaves_nothing_behind(tmp_path: Path) -> None:
+    from swarmplay_rt.display.browser import BrowserError, HeadlessChromium
+
+    fake = tmp_path / "not-a-browser"
+    fake.write_text("#!/bin/sh\nexit 3\n")
+    fake.chmod(0o755)
+    browser = HeadlessChromium(str(fake), timeout_s=5.0)
+    with pytest.raises(BrowserError, match="closed the DevTools pipe"):
+        browser.start()
+    assert browser._process is None and browser._profile is None

@@ -123,6 +123,14 @@ class HeadlessChromium:
             os.close(child_in)
             os.close(child_out)
         self._to_browser, self._from_browser = cmd_write, res_read
+        try:
+            self._open_page()
+        except BaseException:
+            self.close()  # no stray browser or profile folder when the start fails
+            raise
+        return self
+
+    def _open_page(self) -> None:
         target = self.send("Target.createTarget", {"url": "about:blank"})["targetId"]
         self._session = self.send("Target.attachToTarget", {"targetId": target, "flatten": True})["sessionId"]
         self.send("Page.enable")
@@ -131,7 +139,6 @@ class HeadlessChromium:
             "Emulation.setDeviceMetricsOverride",
             {"width": self.width, "height": self.height, "deviceScaleFactor": 1, "mobile": False},
         )
-        return self
 
     def close(self) -> None:
         process, self._process = self._process, None
