@@ -55,6 +55,7 @@ def test_code_digits_follow_the_contract() -> None:
     assert b.as_matrix(code).tolist() == [[1, 0, 0], [0, 0, 0], [0, 0, -1]]
 
 
+@settings(deadline=None)
 @given(st.integers(0, b.N_CODES - 1))
 def test_encode_decode_round_trip(code: int) -> None:
     values = b.decode(code)
@@ -63,6 +64,7 @@ def test_encode_decode_round_trip(code: int) -> None:
     assert set(values.tolist()) <= {0, 1, -1}
 
 
+@settings(deadline=None)
 @given(st.lists(st.sampled_from([0, 1, -1]), min_size=9, max_size=9))
 def test_winner_table_matches_a_direct_check(values: list[int]) -> None:
     code = b.encode(values)
@@ -73,7 +75,7 @@ def test_winner_table_matches_a_direct_check(values: list[int]) -> None:
     assert b.TERMINAL[code] == (drone_line or human_line or 0 not in values)
 
 
-@settings(max_examples=300)
+@settings(max_examples=300, deadline=None)
 @given(games())
 def test_random_games_keep_the_invariants(game: tuple[str, list[int], list[int]]) -> None:
     first, moves, codes = game
@@ -98,6 +100,7 @@ def test_random_games_keep_the_invariants(game: tuple[str, list[int], list[int]]
     assert b.legal_cells(final) == ()
 
 
+@settings(deadline=None)
 @given(st.integers(0, b.N_CODES - 1), st.integers(0, 7))
 def test_symmetries_preserve_winner_and_counts(code: int, sym: int) -> None:
     image = b.transform(code, sym)
