@@ -392,6 +392,7 @@ def test_link_loss_is_reported_within_the_link_timeout(radio_one) -> None:
     radio, fw, clock = radio_one
     t0 = clock.now_ns() + 5_000_000_000
     clock.sleep_until(t0)  # every answer from now on is stamped t0
+    wait_for(lambda: fw.started_blocks, "the battery log block")
     fw.emit_log()
     wait_for(lambda: radio.link_status().battery_v[0] == np.float32(4.05), "the battery log")
     fw.go_silent()
@@ -407,8 +408,12 @@ def test_link_loss_is_reported_within_the_link_timeout(radio_one) -> None:
 
 def test_link_error_is_a_fault_at_once_and_the_adapter_reconnects(radio_one) -> None:
     radio, fw, _ = radio_one
+    wait_for(lambda: fw.started_blocks, "the battery log block")
+    fw.emit_log()
+    wait_for(lambda: radio.link_status().battery_v[0] > 0, "a battery reading")
     fw.fail_link()
     assert not radio.link_status().link_ok[0]
+    assert np.isnan(radio.link_status().battery_v[0])  # not known again until the new link says
     assert radio.stats()[0].connection_losses == 1
     wait_for(lambda: radio.stats()[0].connects == 2 and radio.is_ready(0), "the reconnection")
     fw.report_link_quality(100.0)
@@ -419,9 +424,9 @@ def test_link_error_is_a_fault_at_once_and_the_adapter_reconnects(radio_one) -> 
 
 def test_battery_and_link_quality_come_from_log_and_link_statistics(radio_one) -> None:
     radio, fw, _ = radio_one
-    assert np.isnan(radio.link_status().battery_v[0]) or radio.link_status().battery_v[0] > 0
-    wait_for(lambda: fw.started_blocks, "the battery log block")
+    assert np.isnan(radio.link_status().battery_v[0])  # nothing logged yet
     fw.log_vars[0] = ("pm", "vbat", LOG_FLOAT, 3.71)
+    wait_for(lambda: fw.started_blocks, "the battery log block")
     fw.emit_log()
     wait_for(lambda: radio.link_status().battery_v[0] == np.float32(3.71), "pm.vbat")
     fw.report_link_quality(87.0)

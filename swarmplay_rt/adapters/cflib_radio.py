@@ -189,6 +189,7 @@ class _DroneLink:
     def _down(self, state: str) -> None:
         self.link_up = False
         self.ready = False
+        self.battery_v = float("nan")  # unknown again until the new connection's log says
         self.stats.state = state
         self.zero_thrust_sent = False
         self.last_sent_mode = int(SetpointMode.SILENT)
