@@ -144,7 +144,9 @@ def is_airborne(drone_phase: Any) -> bool:
 class MatchConfig:
     """Timing of one game. Times in integer nanoseconds of the loop's clock."""
 
-    camera_interval_ns: int = 100_000_000  # at most one frame every 100 ms while the board is watched
+    # At most one frame every 200 ms while the board is watched: five readings a second are plenty
+    # when a move counts only after half a second of identical readings.
+    camera_interval_ns: int = 200_000_000
     clear_frames: int = 3  # consecutive readings that must agree before the board counts as clear
     no_hand_frames: int = 2  # consecutive hand-free readings before the drones go back to their pads
     drone_move_timeout_ns: int = 30 * NS_PER_S
@@ -242,6 +244,7 @@ class Match:
         self._return_pending = False
         self._next_frame_ns = camera_not_before_ns  # the rate limit carries over from the last game
         self._frame_pending = False
+        self._requested_ns = 0
         self._last_seq: int | None = None
         self._streak = 0
         self._paused_reason = ""
@@ -573,17 +576,23 @@ class Match:
     # -- helpers -----------------------------------------------------------------------------
 
     def _poll_camera(self, t_ns: int) -> Any:
-        """Ask for a frame at most every camera_interval_ns; read it once it is delivered."""
+        """Ask for a frame at most every camera_interval_ns; read it in a later tick, once delivered.
+
+        Requesting and reading in different ticks keeps each tick's share of the turn-boundary work
+        small (a simulated camera renders inside `request`). Only a frame taken after the request
+        counts, so a stale frame from an earlier turn or game is never read as the board now.
+        """
         camera = self._camera
-        if not self._frame_pending and t_ns >= self._next_frame_ns:
-            camera.request()
-            self.counters.frames_requested += 1
-            self._frame_pending = True
-            self._next_frame_ns = t_ns + self.config.camera_interval_ns
         if not self._frame_pending:
+            if t_ns >= self._next_frame_ns:
+                camera.request()
+                self.counters.frames_requested += 1
+                self._frame_pending = True
+                self._requested_ns = t_ns
+                self._next_frame_ns = t_ns + self.config.camera_interval_ns
             return None
         frame = camera.latest()
-        if frame is None or frame.seq == self._last_seq:
+        if frame is None or frame.seq == self._last_seq or frame.timestamp_ns < self._requested_ns:
             return None
         self._frame_pending = False
         self._last_seq = frame.seq

@@ -18,7 +18,8 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -65,21 +66,24 @@ class LoopContext:
 
 
 @dataclass
-class SimWorld:
+class Rig:
+    """The loop and everything it drives: simulated (sim, human, board set) or the real rig (hardware)."""
+
     options: SimOptions
     clock: Any
-    sim: Any
     arena: Any
     camera: Any
     flight: Any
     session: Session
-    human: SimHuman
-    board: PhysicalBoard
     loop: TickLoop
     telemetry: TelemetryRing
     context: LoopContext
     cues: CueFanOut
     records: RecordsPort
+    sim: Any = None
+    human: SimHuman | None = None
+    board: PhysicalBoard | None = None
+    hardware: Any = None
     landing_errors_m: list[float] = field(default_factory=list)
     stage_faults: list[tuple[int, str, str]] = field(default_factory=list)
 
@@ -87,27 +91,35 @@ class SimWorld:
         return self.loop.run(max_ticks=max_ticks, should_stop=self.session.should_stop)
 
     def summary(self) -> dict[str, Any]:
-        """The figures of `swarmplay demo --json` that come from the simulation (no wall-clock ones)."""
+        """The figures of `swarmplay demo --json` that the loop knows (no wall-clock ones).
+
+        Safety figures (collisions, separation, geofence) are the simulation's truth; on the real
+        rig they are None (the safety pass acts on them, but nothing here can count a collision).
+        """
         stats = self.loop.stats
         tick = stats.tick()
         tally = self.session.tally
-        sep = float(self.sim.min_separation_m)
+        sim = self.sim
+        sep = float(sim.min_separation_m) if sim is not None else math.nan
         return {
             "games": self.session.games_finished,
             "outcomes": {k: tally[k] for k in ("drones", "human", "draw")},
-            "collisions": int(self.sim.collisions),
+            "collisions": int(sim.collisions) if sim is not None else None,
             "min_separation_m": round(sep, 4) if math.isfinite(sep) else None,
             "max_landing_error_m": round(max(self.landing_errors_m), 4) if self.landing_errors_m else None,
-            "geofence_violations": int(self.sim.geofence_violations),
+            "geofence_violations": int(sim.geofence_violations) if sim is not None else None,
             "deadline_misses": int(stats.overruns),
             "skipped_ticks": int(stats.skipped_ticks),
             "ticks": int(stats.ticks),
             "stage_faults": int(stats.stage_faults),
             "p99_tick_compute_ms": round(tick.p99_ns / 1e6, 4),
             "max_tick_compute_ms": round(tick.max_ns / 1e6, 4),
-            "sim_time_s": round(self.clock.now_ns() / NS_PER_S, 3),
+            "sim_time_s": round(self.clock.now_ns() / NS_PER_S, 3) if sim is not None else None,
             "out_of_service": self.session.out_of_service,
         }
+
+
+SimWorld = Rig
 
 
 def drone_cells(sim: Any, arena: Any) -> dict[int, tuple[float, float, float]]:
@@ -182,72 +194,40 @@ def paced_sim_clock() -> Any:
     return PacedSimClock()
 
 
-def build_sim_world(
+def _assemble(
     options: SimOptions,
     *,
-    records: RecordsPort | None = None,
-    extra_cues: Sequence[CuePort] = (),
-    on_event: Callable[[str, Session, Match], None] | None = None,
-    extra_stages: Sequence[Stage] = (),
-    realtime: bool = False,
-) -> SimWorld:
-    """The simulated rig wired to the session and the loop, ready to `run()`."""
-    from swarmplay_rt.adapters.camera_sim import SimCamera
-    from swarmplay_rt.arena import load_arena
+    clock: Any,
+    arena: Any,
+    mocap: Any,
+    radio: Any,
+    camera: Any,
+    reader: Any,
+    records: RecordsPort | None,
+    extra_cues: Sequence[CuePort],
+    on_event: Callable[[str, Session, Match], None] | None,
+    extra_stages: Sequence[Stage],
+    record_extra: dict[str, Any],
+    resting_xy: Callable[[int], np.ndarray],
+    human: SimHuman | None = None,
+    first_cues: Sequence[CuePort] = (),
+) -> Rig:
+    """Wire ports, flight, session, telemetry and the loop (the same for the simulation and the rig)."""
     from swarmplay_rt.flight import FlightStack
-    from swarmplay_rt.rt.clock import SimClock
-    from swarmplay_rt.sim import SwarmSim
-    from swarmplay_rt.vision.camera_model import default_sim_calibration
     from swarmplay_rt.vision.debounce import Debouncer
-    from swarmplay_rt.vision.reader import BoardReader
 
-    seed = int(options.seed)
-    root = np.random.SeedSequence(seed)
-    sim_seed, camera_seed, human_seed = root.spawn(3)
-
-    clock = paced_sim_clock() if realtime else SimClock()
-    arena = load_arena()
-    sim = SwarmSim(
-        arena, options.n_drones, np.random.default_rng(sim_seed), physics_dt_ns=options.physics_dt_ns
-    )
-    clock.add_listener(sim.advance_to)
     flight = FlightStack(arena, options.n_drones)
-
-    board = PhysicalBoard()
-    calibration = default_sim_calibration(options.camera_size)
-    camera = SimCamera(
-        scene_source(sim, arena, board),
-        clock,
-        np.random.default_rng(camera_seed),
-        calibration=calibration,
-        size=options.camera_size,
-        difficulty=options.camera_difficulty,
-    )
-    reader = BoardReader(calibration)
-
-    cues = CueFanOut([RadioCues(sim.radio, options.n_drones)])
-    human = SimHuman(
-        np.random.default_rng(human_seed),
-        options.human,
-        board,
-        lambda: set(drone_cells(sim, arena)),
-        human_choosers(seed),
-    )
-    cues.add(human)
-    for extra in extra_cues:
-        cues.add(extra)
+    cues = CueFanOut([RadioCues(radio, options.n_drones), *first_cues, *extra_cues])
     records = records if records is not None else MemoryRecords()
-
     context = LoopContext(options.n_drones)
-    world_ref: list[SimWorld] = []
+    rig_ref: list[Rig] = []
 
     def session_event(name: str, session: Session, match: Match) -> None:
         if name == "drone_move" and match.moves:
             move = match.moves[-1]
             assert move.drone is not None
-            rest = sim.positions_m[move.drone - 1, :2]
             centre = arena.cell_center(move.cell)[:2]
-            world_ref[0].landing_errors_m.append(float(np.hypot(*(rest - centre))))
+            rig_ref[0].landing_errors_m.append(float(np.hypot(*(resting_xy(move.drone - 1) - centre))))
         if on_event is not None:
             on_event(name, session, match)
 
@@ -257,9 +237,10 @@ def build_sim_world(
             strategy=options.strategy,
             max_games=options.games,
             match=options.match,
-            record_extra={"clock": "sim", "seed": seed, "human_skill": options.human.skill},
+            collect_garbage=True,
+            record_extra=record_extra,
         ),
-        strategy_factory=strategy_factory(seed, options.policy_path),
+        strategy_factory=strategy_factory(int(options.seed), options.policy_path),
         camera=camera,
         reader=reader,
         debouncer_factory=Debouncer,
@@ -270,15 +251,11 @@ def build_sim_world(
         now_ns=clock.now_ns,
     )
     telemetry = TelemetryRing(options.n_drones, options.telemetry_capacity)
-    mocap, radio = sim.mocap, sim.radio
     setpoints = context.setpoints
 
     def inputs(tick: Any) -> None:
         context.frame = mocap.latest()
         context.link = radio.link_status()
-
-    def human_stage(tick: Any) -> None:
-        human.step(tick.start_ns)
 
     def flight_stage(tick: Any) -> None:
         flight.step(tick.start_ns, context.frame, context.link, setpoints)
@@ -291,9 +268,15 @@ def build_sim_world(
         phase = PHASE_CODES[match.phase] if match is not None else PHASE_CODES[Phase.DONE]
         telemetry.record(tick.start_ns, tick.index, phase, setpoints, context.frame)
 
-    stages: list[Stage] = [
-        ("inputs", inputs),
-        ("human", human_stage),
+    stages: list[Stage] = [("inputs", inputs)]
+    if human is not None:
+        person = human
+
+        def human_stage(tick: Any) -> None:
+            person.step(tick.start_ns)
+
+        stages.append(("human", human_stage))
+    stages += [
         ("match", session.tick),
         ("flight", flight_stage),
         ("radio", radio_stage),
@@ -302,29 +285,146 @@ def build_sim_world(
     ]
 
     def on_fault(stage: str, exc: BaseException) -> None:
-        world_ref[0].stage_faults.append((clock.now_ns(), stage, f"{type(exc).__name__}: {exc}"))
+        rig_ref[0].stage_faults.append((clock.now_ns(), stage, f"{type(exc).__name__}: {exc}"))
         if stage == "match" and session.match is not None:
             session.match.out_of_service(clock.now_ns(), f"internal error in the game logic ({exc})")
 
-    loop = TickLoop(clock, stages, on_fault=on_fault)
-    world = SimWorld(
+    rig = Rig(
         options=options,
         clock=clock,
-        sim=sim,
         arena=arena,
         camera=camera,
         flight=flight,
         session=session,
-        human=human,
-        board=board,
-        loop=loop,
+        loop=TickLoop(clock, stages, on_fault=on_fault),
         telemetry=telemetry,
         context=context,
         cues=cues,
         records=records,
+        human=human,
     )
-    world_ref.append(world)
-    return world
+    rig_ref.append(rig)
+    return rig
 
 
-__all__ = ["LoopContext", "RecordedCues", "SimOptions", "SimWorld", "build_sim_world", "drone_cells"]
+def build_sim_world(
+    options: SimOptions,
+    *,
+    records: RecordsPort | None = None,
+    extra_cues: Sequence[CuePort] = (),
+    on_event: Callable[[str, Session, Match], None] | None = None,
+    extra_stages: Sequence[Stage] = (),
+    realtime: bool = False,
+) -> Rig:
+    """The simulated rig wired to the session and the loop, ready to `run()`."""
+    from swarmplay_rt.adapters.camera_sim import SimCamera
+    from swarmplay_rt.arena import load_arena
+    from swarmplay_rt.rt.clock import SimClock
+    from swarmplay_rt.sim import SwarmSim
+    from swarmplay_rt.vision.camera_model import default_sim_calibration
+    from swarmplay_rt.vision.reader import BoardReader
+
+    seed = int(options.seed)
+    sim_seed, camera_seed, human_seed = np.random.SeedSequence(seed).spawn(3)
+    clock = paced_sim_clock() if realtime else SimClock()
+    arena = load_arena()
+    sim = SwarmSim(
+        arena, options.n_drones, np.random.default_rng(sim_seed), physics_dt_ns=options.physics_dt_ns
+    )
+    clock.add_listener(sim.advance_to)
+    board = PhysicalBoard()
+    calibration = default_sim_calibration(options.camera_size)
+    camera = SimCamera(
+        scene_source(sim, arena, board),
+        clock,
+        np.random.default_rng(camera_seed),
+        calibration=calibration,
+        size=options.camera_size,
+        difficulty=options.camera_difficulty,
+    )
+    human = SimHuman(
+        np.random.default_rng(human_seed),
+        options.human,
+        board,
+        lambda: set(drone_cells(sim, arena)),
+        human_choosers(seed),
+    )
+    rig = _assemble(
+        options,
+        clock=clock,
+        arena=arena,
+        mocap=sim.mocap,
+        radio=sim.radio,
+        camera=camera,
+        reader=BoardReader(calibration),
+        records=records,
+        extra_cues=extra_cues,
+        on_event=on_event,
+        extra_stages=extra_stages,
+        record_extra={"clock": "sim", "seed": seed, "human_skill": options.human.skill},
+        resting_xy=lambda d: sim.positions_m[d, :2],
+        human=human,
+        first_cues=(human,),
+    )
+    rig.sim = sim
+    rig.board = board
+    return rig
+
+
+def build_hardware_rig(
+    options: SimOptions,
+    calib_dir: Path,
+    *,
+    camera_source: str | int | None = None,
+    records: RecordsPort | None = None,
+    extra_cues: Sequence[CuePort] = (),
+    on_event: Callable[[str, Session, Match], None] | None = None,
+    extra_stages: Sequence[Stage] = (),
+) -> Rig:
+    """The real rig (cflib radio, motion capture, webcam) on the wall clock. `rig.hardware.close()`
+    must be called at the end (the kiosk does)."""
+    from swarmplay_rt.adapters.hardware import build_hardware_ports
+    from swarmplay_rt.rt.clock import WallClock
+    from swarmplay_rt.vision.calibration import load_calibration
+    from swarmplay_rt.vision.reader import BoardReader
+
+    clock = WallClock()
+    calibration = load_calibration(Path(calib_dir) / "camera.toml")
+    ports = build_hardware_ports(Path(calib_dir), clock, camera_source=camera_source)
+    try:
+        if ports.n_drones != options.n_drones:
+            options = replace(options, n_drones=ports.n_drones)
+        flight_ref: list[Rig] = []
+        rig = _assemble(
+            options,
+            clock=clock,
+            arena=ports.arena,
+            mocap=ports.mocap,
+            radio=ports.radio,
+            camera=ports.camera,
+            reader=BoardReader(calibration),
+            records=records,
+            extra_cues=extra_cues,
+            on_event=on_event,
+            extra_stages=extra_stages,
+            record_extra={"clock": "wall"},
+            resting_xy=lambda d: flight_ref[0].flight.estimate(d)[:2],
+        )
+        flight_ref.append(rig)
+    except BaseException:
+        ports.close()
+        raise
+    rig.hardware = ports
+    return rig
+
+
+__all__ = [
+    "LoopContext",
+    "RecordedCues",
+    "Rig",
+    "SimOptions",
+    "SimWorld",
+    "build_hardware_rig",
+    "build_sim_world",
+    "drone_cells",
+]

@@ -1,0 +1,245 @@
+"""`swarmplay kiosk`: unattended exhibition play, game after game, on the simulation or the real rig.
+
+Runs until SIGINT / SIGTERM (every flying drone lands, records are flushed, exit 0) or --max-games.
+One status line per event on standard output; `--records FILE` appends one JSON line per game;
+`--display` serves the visitor and operator pages.
+"""
+
+from __future__ import annotations
+
+import argparse
+import signal
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+from swarmplay_rt.errors import InputError
+
+NAME = "kiosk"
+HELP = "unattended exhibition play, game after game, on the simulation (--sim) or the real rig"
+ORDER = 20
+
+SCHEDULES = ("fixed", "alternate", "adaptive")
+FIRST_MOVERS = ("alternate", "human", "drones")
+STRATEGIES = ("rl", "ib", "minimax", "adaptive", "random")
+SKILLS = ("random", "ib", "perfect", "learning")
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--sim", action="store_true", help="play on the simulation instead of the real rig")
+    parser.add_argument("--max-games", type=int, metavar="N", help="stop after N games (default: run on)")
+    parser.add_argument("--first-mover", default="alternate", help="alternate (default), human or drones")
+    parser.add_argument(
+        "--schedule",
+        default="fixed",
+        help="strategy schedule: fixed (--strategy, default), alternate (rl and ib, two games each, as "
+        "in the paper's study) or adaptive",
+    )
+    parser.add_argument("--strategy", default="rl", help="the strategy of the fixed schedule (default rl)")
+    parser.add_argument("--policy", metavar="FILE", help="policy file for rl / adaptive (default policy.npz)")
+    parser.add_argument(
+        "--records", type=Path, metavar="FILE", help="append the game records (JSONL) to FILE"
+    )
+    parser.add_argument("--display", action="store_true", help="serve the visitor and operator pages")
+    parser.add_argument("--display-port", type=int, default=8321, metavar="P", help="display port (8321)")
+    parser.add_argument("--display-host", default="127.0.0.1", metavar="HOST", help="display address")
+    parser.add_argument(
+        "--calib", type=Path, default=Path("calib"), metavar="DIR", help="rig calibration files"
+    )
+    parser.add_argument("--camera-source", metavar="SRC", help="camera device index, path or video file")
+    parser.add_argument(
+        "--connect-timeout", type=float, default=30.0, metavar="S", help="wait this long for radio and mocap"
+    )
+    sim = parser.add_argument_group("simulation (--sim)")
+    sim.add_argument("--seed", type=int, default=0, metavar="S", help="seed of the simulation (default 0)")
+    sim.add_argument("--drones", type=int, default=5, metavar="N", help="number of simulated drones (5)")
+    sim.add_argument(
+        "--human-skill", default="learning", help="simulated person: random, ib, perfect, learning"
+    )
+    sim.add_argument("--think", type=float, default=3.0, metavar="S", help="mean thinking time, seconds (3)")
+    sim.add_argument("--mistakes", type=float, default=0.05, metavar="P", help="chance of a misplaced card")
+    sim.add_argument("--fast", action="store_true", help="run the simulation as fast as it goes")
+
+
+def _strategy_spec(args: argparse.Namespace) -> str:
+    if args.schedule not in SCHEDULES:
+        raise InputError(f"--schedule must be one of {', '.join(SCHEDULES)}, got {args.schedule!r}")
+    if args.schedule == "alternate":
+        return "alternate"
+    if args.schedule == "adaptive":
+        return "adaptive"
+    if args.strategy not in STRATEGIES:
+        raise InputError(f"--strategy must be one of {', '.join(STRATEGIES)}, got {args.strategy!r}")
+    return args.strategy
+
+
+def _check(args: argparse.Namespace) -> None:
+    if args.max_games is not None and args.max_games < 1:
+        raise InputError(f"--max-games must be at least 1, got {args.max_games}")
+    if args.first_mover not in FIRST_MOVERS:
+        raise InputError(f"--first-mover must be one of {', '.join(FIRST_MOVERS)}, got {args.first_mover!r}")
+    if args.human_skill not in SKILLS:
+        raise InputError(f"--human-skill must be one of {', '.join(SKILLS)}, got {args.human_skill!r}")
+    if args.sim and args.drones < (4 if args.first_mover == "human" else 5):
+        raise InputError(f"--drones {args.drones} is too few to finish a game")
+    if not 0.0 <= args.mistakes <= 1.0:
+        raise InputError(f"--mistakes is a probability 0..1, got {args.mistakes}")
+    if not 0 <= args.display_port <= 65535:
+        raise InputError(f"--display-port must be 0..65535, got {args.display_port}")
+
+
+class StatusPrinter:
+    """One line per event: cues, moves and finished games."""
+
+    def __init__(self, stream: Any) -> None:
+        self._stream = stream
+
+    def _line(self, t_ns: int, text: str) -> None:
+        self._stream.write(f"[{t_ns / 1e9:9.2f} s] {text}\n")
+        self._stream.flush()
+
+    def cue(self, cue: Any) -> None:
+        self._line(cue.t_ns, f"{cue.kind:<15} {cue.text}")
+
+    def on_event(self, name: str, session: Any, match: Any) -> None:
+        if name == "human_move" and match.moves:
+            m = match.moves[-1]
+            self._line(m.t_ns, f"{'move':<15} O on cell {m.cell}")
+        elif name == "drone_move" and match.moves:
+            m = match.moves[-1]
+            self._line(m.t_ns, f"{'move':<15} drone {m.drone} landed on cell {m.cell}")
+        elif name == "game_recorded":
+            tally = session.tally
+            t = match.finished_ns or 0
+            self._line(
+                t,
+                f"{'game over':<15} game {match.game}: {match.outcome} ({match.first_mover} first, "
+                f"{match.strategy_name}); tally drones {tally['drones']}, human {tally['human']}, "
+                f"draw {tally['draw']}",
+            )
+
+
+def run(args: argparse.Namespace) -> int:
+    _check(args)
+    strategy = _strategy_spec(args)
+    from swarmplay_rt.match.cues import CueFanOut
+    from swarmplay_rt.match.human_sim import HumanConfig
+    from swarmplay_rt.match.records import JsonlRecords, MemoryRecords
+    from swarmplay_rt.match.wiring import SimOptions, build_hardware_rig, build_sim_world
+    from swarmplay_rt.rt.gc_policy import freeze_after_startup, restore
+
+    think = max(0.0, args.think)
+    options = SimOptions(
+        seed=args.seed,
+        games=args.max_games,
+        n_drones=args.drones,
+        first_mover=args.first_mover,
+        strategy=strategy,
+        human=HumanConfig(
+            skill=args.human_skill, think_s=(0.5 * think, 1.5 * think), mistake_rate=args.mistakes
+        ),
+        policy_path=args.policy,
+    )
+    status = StatusPrinter(sys.stdout)
+    feed = server = None
+    extra_cues: list[Any] = [status]
+    hooks: list[Any] = [status.on_event]
+    stages: list[Any] = []
+    if args.display:
+        from swarmplay_rt.display.server import DisplayServer
+        from swarmplay_rt.match.display_feed import DisplayFeed
+
+        server = DisplayServer(args.display_host, args.display_port)
+        feed = DisplayFeed(server, None)
+        extra_cues.append(feed)
+        hooks.append(feed.on_event)
+        stages.append(("display", feed.stage))
+
+    def on_event(name: str, session: Any, match: Any) -> None:
+        for hook in hooks:
+            hook(name, session, match)
+
+    records = JsonlRecords(args.records) if args.records else MemoryRecords()
+    try:
+        if args.sim:
+            rig = build_sim_world(
+                options,
+                records=records,
+                extra_cues=[CueFanOut(extra_cues)],
+                on_event=on_event,
+                extra_stages=stages,
+                realtime=not args.fast,
+            )
+        else:
+            source: str | int | None = args.camera_source
+            if isinstance(source, str) and source.isdigit():
+                source = int(source)
+            rig = build_hardware_rig(
+                options,
+                args.calib,
+                camera_source=source,
+                records=records,
+                extra_cues=[CueFanOut(extra_cues)],
+                on_event=on_event,
+                extra_stages=stages,
+            )
+    except BaseException:
+        records.close()
+        raise
+    if feed is not None:
+        feed.attach(rig)
+    try:
+        if rig.hardware is not None and not _wait_ready(rig.hardware, args.connect_timeout):
+            print("swarmplay kiosk: the radio links or the motion capture are not ready", file=sys.stderr)
+            return 1
+        if server is not None:
+            port = server.start()
+            print(f"display: http://{args.display_host}:{port}/ (operator: {server.url('operator')})")
+        previous = _install_stop_handlers(rig.session.request_stop)
+        freeze_after_startup()
+        try:
+            rig.run()
+        finally:
+            restore()
+            _restore_handlers(previous)
+    finally:
+        records.close()
+        if server is not None:
+            server.stop()
+        if rig.hardware is not None:
+            rig.hardware.close()
+    tally = rig.session.tally
+    print(
+        f"kiosk stopped after {rig.session.games_finished} game(s): drones {tally['drones']}, "
+        f"human {tally['human']}, draw {tally['draw']}"
+    )
+    return 1 if rig.session.out_of_service else 0
+
+
+def _wait_ready(ports: Any, timeout_s: float) -> bool:
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        for message in ports.drain_messages():
+            print(message)
+        if ports.ready():
+            return True
+        time.sleep(0.2)
+    return False
+
+
+def _install_stop_handlers(request_stop: Any) -> dict[int, Any]:
+    """SIGINT / SIGTERM only set the session's stop flag; the loop sees it on its next tick."""
+
+    def handler(signum: int, frame: Any) -> None:
+        request_stop()
+
+    previous = {}
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        previous[sig] = signal.signal(sig, handler)
+    return previous
+
+
+def _restore_handlers(previous: dict[int, Any]) -> None:
+    for sig, old in previous.items():
+        signal.signal(sig, old)
