@@ -503,9 +503,9 @@ def test_unreachable_drone_is_reported_not_raised(fake_driver) -> None:
     clock = SimClock()
     radio = CflibRadio(["fake://nobody"], clock, reconnect_interval_s=0.05)
     try:
-        wait_for(lambda: radio.stats()[0].connect_failures >= 1, "a failed connection")
+        wait_for(lambda: radio.stats()[0].connect_failures >= 3, "three failed connections")
         assert not radio.link_status().link_ok[0]
-        assert any("cannot connect" in m for m in radio.drain_messages())
+        assert sum("cannot connect" in m for m in radio.drain_messages()) == 1  # the same reason, told once
     finally:
         radio.close()
 

@@ -129,6 +129,7 @@ class _DroneLink:
         self.zero_thrust_sent = False
         self.log_config: Any = None
         self.missing_params: set[str] = set()
+        self.failure_told = ""  # the connection failure last told to the operator
         self.wake = threading.Event()
         self.thread = threading.Thread(target=self._run, name=f"radio-{index + 1}", daemon=True)
 
@@ -160,6 +161,7 @@ class _DroneLink:
             self.ready = True
             self.stats.state = "ready"
             self.stats.connects += 1
+        self.failure_told = ""
         self.radio.message(f"{self.label}: connected")
         self.wake.set()
 
@@ -169,10 +171,13 @@ class _DroneLink:
             self._down("idle")
             self.stats.connect_failures += 1
             self.stats.last_error = first_line
-        self.radio.message(
-            f"{self.label}: cannot connect ({first_line}); check that it is switched on, that a "
-            "Crazyradio is plugged in and that the URI matches the drone's channel and address"
-        )
+        if first_line != self.failure_told:  # retried every second: tell each new reason once
+            self.failure_told = first_line
+            self.radio.message(
+                f"{self.label}: cannot connect ({first_line}); check that it is switched on, that a "
+                "Crazyradio is plugged in and that the URI matches the drone's channel and address; "
+                "retrying"
+            )
 
     def on_connection_lost(self, _uri: str, errmsg: str) -> None:
         with self.lock:
