@@ -12,7 +12,14 @@ import cv2
 import numpy as np
 
 from swarmplay_rt.vision.calibration import CameraCalibration
-from swarmplay_rt.vision.reader import BoardReading, CellState, as_bgr_or_grey, unreadable
+from swarmplay_rt.vision.reader import (
+    MARGIN_PX,
+    BoardReader,
+    BoardReading,
+    CellState,
+    as_bgr_or_grey,
+    unreadable,
+)
 
 THRESHOLD = 100  # grey level: darker is "black"
 HUMAN_DENSITY = 0.18  # midway between a drone (about 0.08) and an O card (about 0.28) on clean images
@@ -21,26 +28,41 @@ CELL_INSET = 0.1  # share of a cell's width/height dropped at each edge (the gri
 
 
 class BaselineReader:
-    """Same `read(image) -> BoardReading` as BoardReader; never reports unknown or a hand."""
+    """Same `read(image) -> BoardReading` as BoardReader; never reports unknown or a hand.
 
-    def __init__(self, calibration: CameraCalibration) -> None:
+    top_down=True runs the same pipeline on the reader's perspective-free top-down image instead
+    of an axis-aligned crop (a benchmark variant that separates what the warp alone brings).
+    """
+
+    def __init__(self, calibration: CameraCalibration, *, top_down: bool = False) -> None:
         self.calibration = calibration
         self._kernel = np.ones((5, 5), np.uint8)
+        self._warp = BoardReader(calibration) if top_down else None
 
     def densities(self, image: np.ndarray) -> np.ndarray | None:
         frame, _ = as_bgr_or_grey(image)
         if frame is None:
             return None
+        if self._warp is not None:
+            return self._densities_of(
+                self._warp.canonical(frame)[MARGIN_PX:-MARGIN_PX, MARGIN_PX:-MARGIN_PX], None
+            )
         grey = cv2.cvtColor(frame, cv2.COLOR_BGR2GRAY) if frame.ndim == 3 else frame
+        return self._densities_of(grey, self.calibration)
+
+    def _densities_of(self, grey: np.ndarray, cal: CameraCalibration | None) -> np.ndarray | None:
+        """Densities of the paper's pipeline on `grey`: the grid's bounding box if `cal`, else all of it."""
         _, binary = cv2.threshold(grey, THRESHOLD, 255, cv2.THRESH_BINARY)
         binary = cv2.erode(binary, self._kernel)  # the board is white: eroding it grows the dark marks
-        cal = self.calibration
-        if (grey.shape[1], grey.shape[0]) != tuple(cal.image_size):
-            cal = cal.scaled_to((grey.shape[1], grey.shape[0]))
-        corners = np.array(cal.corners_px)
-        x0, y0 = np.clip(np.floor(corners.min(axis=0)).astype(int), 0, None)
-        x1, y1 = np.ceil(corners.max(axis=0)).astype(int)
-        board = 255 - binary[y0:y1, x0:x1]  # ink = 255
+        if cal is None:
+            board = 255 - binary  # ink = 255
+        else:
+            if (grey.shape[1], grey.shape[0]) != tuple(cal.image_size):
+                cal = cal.scaled_to((grey.shape[1], grey.shape[0]))
+            corners = np.array(cal.corners_px)
+            x0, y0 = np.clip(np.floor(corners.min(axis=0)).astype(int), 0, None)
+            x1, y1 = np.ceil(corners.max(axis=0)).astype(int)
+            board = 255 - binary[y0:y1, x0:x1]
         h, w = board.shape
         if h < 9 or w < 9:
             return None

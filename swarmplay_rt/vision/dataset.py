@@ -138,8 +138,11 @@ def make_turn(
     *,
     place: bool = True,
     frame_ns: int = 33_333_333,
+    hand_frames: int = 12,
     rest_frames: int = 20,
 ) -> TurnSequence:
+    """A turn at 30 FPS: `hand_frames` with the card in the hand, as many with it put down and the
+    hand still there (or the hand leaving empty when `place` is False), then `rest_frames` still."""
     camera = random_camera(rng, difficulty, size)
     renderer = BoardRenderer(camera, size)
     while True:
@@ -153,8 +156,8 @@ def make_turn(
         after[cell - 1] = -1
     base = random_scene(rng, difficulty, believed, hand_cell=None)
     final = BoardScene(tuple(after), None, base.card_offsets, base.card_rings)
-    scenes = [BoardScene(believed, cell, base.card_offsets, base.card_rings)] * 4
-    scenes += [BoardScene(tuple(after), cell, base.card_offsets, base.card_rings)] * 4
+    scenes = [BoardScene(believed, cell, base.card_offsets, base.card_rings)] * hand_frames
+    scenes += [BoardScene(tuple(after), cell, base.card_offsets, base.card_rings)] * hand_frames
     scenes += [final] * rest_frames
     frames = []
     for k, scene in enumerate(scenes):
