@@ -65,17 +65,18 @@ class FakeRadio:
 class FrameFeeder:
     """A SimMocap fed with still drones at every 10 ms of simulated time; drone 4 is hidden."""
 
-    def __init__(self, clock: SimClock, n: int) -> None:
+    def __init__(self, clock: SimClock, n: int, period_ns: int = 10_000_000) -> None:
         self.mocap = SimMocap(n, np.random.default_rng(3), dropout_prob=0.0, outlier_prob=0.0)
         self.mocap.blocked[3] = True
         self.next_ns = 0
         self.n = n
+        self.period_ns = period_ns
         clock.add_listener(self.advance)
 
     def advance(self, t_ns: int) -> None:
         while self.next_ns <= t_ns:
             self.mocap.capture(self.next_ns, np.zeros((self.n, 3)), np.zeros((self.n, 3)))
-            self.next_ns += 10_000_000
+            self.next_ns += self.period_ns
 
 
 class StillCamera:
@@ -93,10 +94,10 @@ class StillCamera:
         pass
 
 
-def fake_rig(camera_image: np.ndarray | None) -> Rig:
+def fake_rig(camera_image: np.ndarray | None, mocap_period_ns: int = 10_000_000) -> Rig:
     drones = load_drones(CALIB / "drones.toml")
     clock = SimClock()
-    feeder = FrameFeeder(clock, len(drones))
+    feeder = FrameFeeder(clock, len(drones), mocap_period_ns)
     calibration = default_sim_calibration()
     return Rig(
         clock=clock,
@@ -264,3 +265,12 @@ def test_a_moved_camera_is_told_with_how_far(tmp_path: Path) -> None:
     board = next(r for r in rows if r.check == "board")
     assert not board.ok
     assert "px from its calibrated place" in board.detail and "calibrate-camera" in board.fix
+
+
+def test_the_mocap_rate_counts_frames_the_check_did_not_sample() -> None:
+    rig = fake_rig(None, mocap_period_ns=2_500_000)  # 400 Hz, sampled every 10 ms
+    rows = run_checks(
+        rig, policy_path=None, timeouts=CheckTimeouts(radio_s=0.5, battery_s=0.5, mocap_s=1.5, camera_s=0.1)
+    )
+    mocap = next(r for r in rows if r.check == "mocap")
+    assert mocap.ok and mocap.detail == "400 frames/s (expected 100)"

@@ -72,7 +72,6 @@ class Rig:
     reader: Any  # swarmplay_rt.vision.reader.BoardReader, or None when the calibration failed
     reader_problem: str = ""  # why there is no reader
     camera_problem: str = ""  # why there is no camera (camera is None then)
-    uris: tuple[str, ...] = ()
     simulated: bool = False
 
 
@@ -150,7 +149,6 @@ def build_sim_rig(calib_dir: Path, *, seed: int = 0) -> tuple[Rig, Callable[[], 
         camera=camera,
         drones=drones,
         reader=_reader(calibration),
-        uris=drones.uris,
         simulated=True,
     )
     return rig, camera.close
@@ -207,7 +205,6 @@ def build_hardware_rig(calib_dir: Path, camera_source: str | None) -> tuple[Rig,
         reader=reader,
         reader_problem=problem,
         camera_problem=camera_problem,
-        uris=drones.uris,
     )
     return rig, ports.close
 
@@ -384,12 +381,13 @@ def _mocap_rows(rig: Rig, frames: dict[int, tuple[int, Any]]) -> list[CheckRow]:
         where += f" at {config.host}"
     stats = rig.mocap.stats() if hasattr(rig.mocap, "stats") else None
     rows: list[CheckRow] = []
-    stamps = sorted(t for t, _ in frames.values())
-    rate = (
-        (len(stamps) - 1) * 1e9 / (stamps[-1] - stamps[0])
-        if len(stamps) >= 2 and stamps[-1] > stamps[0]
-        else 0.0
-    )
+    # The check samples the newest frame each poll and may skip some: count frames by their
+    # sequence numbers, not by how many it happened to see.
+    rate = 0.0
+    if len(frames) >= 2:
+        first, last = min(frames), max(frames)
+        span_ns = frames[last][0] - frames[first][0]
+        rate = (last - first) * 1e9 / span_ns if span_ns > 0 else 0.0
     expected = config.expected_rate_hz
     if not frames:
         why = "no frames"
@@ -419,7 +417,7 @@ def _mocap_rows(rig: Rig, frames: dict[int, tuple[int, Any]]) -> list[CheckRow]:
             )
         )
     else:
-        rows.append(CheckRow("mocap", where, True, f"{rate:.0f} frames/s ({len(frames)} frames)"))
+        rows.append(CheckRow("mocap", where, True, f"{rate:.0f} frames/s (expected {expected:.0f})"))
 
     seen = np.mean([s for _, s in frames.values()], axis=0) if frames else np.zeros(len(rig.drones))
     unknown = tuple(stats.unknown_bodies) if stats is not None else ()
