@@ -1,0 +1,74 @@
+"""Benchmark: the headless demo, end to end (simulation, flight, vision at turn boundaries, match).
+
+Target: 100 games in at most 3 minutes on this machine, at least 40 times faster than real time.
+quick=True plays 2 games (a smoke run).
+"""
+
+from __future__ import annotations
+
+import time
+
+TITLE = "Demo: simulated games end to end"
+
+
+def _play(games: int, seed: int) -> dict:
+    from swarmplay_rt.match.human_sim import HumanConfig
+    from swarmplay_rt.match.wiring import SimOptions, build_sim_world
+    from swarmplay_rt.rt.gc_policy import freeze_after_startup, restore
+
+    think = 1.0  # the demo's default thinking time
+    world = build_sim_world(
+        SimOptions(seed=seed, games=games, human=HumanConfig(think_s=(0.5 * think, 1.5 * think)))
+    )
+    freeze_after_startup()
+    wall0, cpu0 = time.perf_counter(), time.process_time()
+    try:
+        world.run()
+    finally:
+        wall_s, cpu_s = time.perf_counter() - wall0, time.process_time() - cpu0
+        restore()
+    s = world.summary()
+    match = world.loop.stats.stage("match")
+    flight = world.loop.stats.stage("flight")
+    return {
+        "games": s["games"],
+        "outcomes": s["outcomes"],
+        "collisions": s["collisions"],
+        "sim_time_s": s["sim_time_s"],
+        "wall_time_s": round(wall_s, 2),
+        "cpu_time_s": round(cpu_s, 2),
+        "speedup": round(s["sim_time_s"] / wall_s, 1),
+        "ticks": s["ticks"],
+        "wall_us_per_tick": round(wall_s / max(1, s["ticks"]) * 1e6, 1),
+        "p99_tick_compute_ms": s["p99_tick_compute_ms"],
+        "max_tick_compute_ms": s["max_tick_compute_ms"],
+        "match_stage_p99_ms": round(match.p99_ns / 1e6, 3),
+        "flight_stage_p50_ms": round(flight.p50_ns / 1e6, 3),
+        "deadline_misses": s["deadline_misses"],
+    }
+
+
+def run(quick: bool) -> dict:
+    sizes = (2,) if quick else (10, 100)
+    return {"runs": [_play(games, seed=1) for games in sizes]}
+
+
+def markdown(result: dict) -> str:
+    lines = [
+        "`swarmplay demo` in process (seed 1, strategy rl, alternating first mover, simulated person of",
+        "Improved Basic skill thinking 0.5-1.5 s), garbage collector frozen. Wall and CPU time of the",
+        "loop only (start-up excluded); tick compute from the loop's own meter (wall clock, so it",
+        "includes time the VM lost to other work).",
+        "",
+        "| games | sim time | wall time | CPU time | faster than real time | us per tick | tick p99 | "
+        "tick max | collisions |",
+        "|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
+    ]
+    for r in result["runs"]:
+        lines.append(
+            f"| {r['games']} | {r['sim_time_s']:.0f} s | {r['wall_time_s']:.1f} s | "
+            f"{r['cpu_time_s']:.1f} s | "
+            f"{r['speedup']:.1f}x | {r['wall_us_per_tick']:.0f} | {r['p99_tick_compute_ms']:.2f} ms | "
+            f"{r['max_tick_compute_ms']:.1f} ms | {r['collisions']} |"
+        )
+    return "\n".join(lines)
