@@ -196,7 +196,7 @@ class FlightStack:
         for i in range(self.n):
             if self._phase[i] is not DronePhase.ON_PAD or self.est.health[i] != Health.FRESH:
                 continue
-            if not self.link_ok[i]:
+            if not self.link_ok[i] or not self._near_pad(i, self.est.pos_m[i]):
                 continue
             v = self.battery_v[i]
             if np.isfinite(v) and v < self.min_battery_v:

@@ -61,6 +61,11 @@ class SimMocap:
             timestamp_ns=t_ns, seq=self._seq, positions_m=pos, quaternions_xyzw=quat, seen=seen
         )
 
+    def restart(self) -> None:
+        """Forget the frames in flight (the world was rearranged by hand)."""
+        self._pending = None
+        self._latest = None
+
     def latest(self) -> MocapFrame | None:
         return self._latest
 

@@ -92,6 +92,8 @@ class SwarmSim:
         """Put a drone at rest somewhere else (start-up recovery scenarios)."""
         self.physics.place_at_rest(drone, np.asarray((xy[0], xy[1], 0.0)))
         self.physics.update_floor()
+        self.mocap.restart()
+        self._capture_due()
 
     # -- time ----------------------------------------------------------------------------------
     def advance_to(self, t_ns: int) -> None:

@@ -1,0 +1,123 @@
+"""Per-drone Kalman filters: accuracy, outlier gating, dropouts and health, NaN poses."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from swarmplay_rt.flight.estimation import Health, SwarmEstimator
+from swarmplay_rt.ports import MocapFrame
+
+P = 10_000_000
+
+
+def frame(k: int, pos: np.ndarray, seen: np.ndarray | None = None) -> MocapFrame:
+    n = len(pos)
+    seen = np.ones(n, dtype=bool) if seen is None else seen
+    p = pos.copy()
+    p[~seen] = np.nan
+    return MocapFrame(timestamp_ns=k * P, seq=k, positions_m=p, quaternions_xyzw=np.zeros((n, 4)), seen=seen)
+
+
+def truth(k: int) -> np.ndarray:
+    """Three drones: at rest, constant velocity, and a circle."""
+    t = k * P * 1e-9
+    return np.array(
+        [
+            [0.0, 0.0, 0.5],
+            [0.3 * t, -0.2 * t, 0.7],
+            [0.4 * np.cos(t), 0.4 * np.sin(t), 1.0],
+        ]
+    )
+
+
+def run(est: SwarmEstimator, ticks: int, rng: np.random.Generator, *, noise=0.0005, hook=None):
+    err = []
+    for k in range(1, ticks + 1):
+        z = truth(k - 1) + rng.normal(0, noise, (3, 3))  # the frame is one period old
+        seen = None
+        if hook is not None:
+            z, seen = hook(k, z)
+        est.step(k * P, frame(k - 1, z, seen))
+        err.append(est.pos_m - truth(k))
+    return np.array(err)
+
+
+def test_estimates_track_the_truth_to_a_millimetre_and_velocity_is_right():
+    est = SwarmEstimator(3)
+    err = run(est, 400, np.random.default_rng(0))
+    assert np.sqrt(np.mean(err[100:] ** 2)) < 0.0015
+    assert est.vel_m_s[1] == pytest.approx([0.3, -0.2, 0.0], abs=0.03)
+    assert all(est.health == Health.FRESH)
+
+
+def test_steady_state_mode_gives_the_same_estimates_as_full_filtering():
+    a = SwarmEstimator(3, use_steady_state=True)
+    b = SwarmEstimator(3, use_steady_state=False)
+    ea = run(a, 300, np.random.default_rng(5))
+    eb = run(b, 300, np.random.default_rng(5))
+    assert any(a.steady) and not any(b.steady)
+    assert np.max(np.abs(ea - eb)) < 2e-4
+
+
+def test_an_outlier_is_rejected():
+    est = SwarmEstimator(3)
+
+    def hook(k, z):
+        if k == 200:
+            z = z.copy()
+            z[1] += (0.2, 0.0, 0.0)
+        return z, None
+
+    err = run(est, 210, np.random.default_rng(1), hook=hook)
+    assert est.outliers_rejected == 1
+    assert np.max(np.abs(err[195:, 1])) < 0.005
+
+
+def test_dropout_coasts_then_is_lost_and_uncertainty_grows_then_recovers():
+    est = SwarmEstimator(3)
+    sig = []
+
+    def hook(k, z):
+        seen = np.ones(3, dtype=bool)
+        if 100 <= k < 150:
+            seen[1] = False
+        sig.append(est.position_sigma_m(1))
+        return z, seen
+
+    health = []
+    rng = np.random.default_rng(2)
+    for k in range(1, 201):
+        z, seen = hook(k, truth(k - 1) + rng.normal(0, 0.0005, (3, 3)))
+        est.step(k * P, frame(k - 1, z, seen))
+        health.append(int(est.health[1]))
+    assert health[105] == Health.FRESH  # 50 ms stale
+    assert health[115] == Health.COASTING  # > 100 ms
+    assert health[140] == Health.LOST  # > 300 ms
+    assert health[160] == Health.FRESH
+    assert sig[140] > 5 * sig[99]
+    assert all(h == Health.FRESH for h in np.array(health)[[0, 50, 199]])
+    # the other drones are unaffected
+    assert est.health[0] == Health.FRESH and est.health[2] == Health.FRESH
+
+
+def test_nan_pose_marked_seen_is_treated_as_missing():
+    est = SwarmEstimator(1)
+    for k in range(1, 50):
+        est.step(k * P, frame(k - 1, np.array([[0.1, 0.2, 0.3]])))
+    bad = MocapFrame(
+        timestamp_ns=49 * P,
+        seq=49,
+        positions_m=np.array([[np.nan, 0.2, 0.3]]),
+        quaternions_xyzw=np.zeros((1, 4)),
+        seen=np.array([True]),
+    )
+    est.step(50 * P, bad)
+    assert np.all(np.isfinite(est.pos_m))
+    assert est.pos_m[0] == pytest.approx([0.1, 0.2, 0.3], abs=0.002)
+
+
+def test_never_seen_is_lost():
+    est = SwarmEstimator(2)
+    est.step(P, None)
+    assert all(est.health == Health.LOST)

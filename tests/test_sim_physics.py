@@ -1,0 +1,170 @@
+"""Simulated Crazyflies: firmware behaviour (thrust lock, watchdogs, e-stop), signs, ground contact."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from swarmplay_rt.arena import load_arena
+from swarmplay_rt.ports import SetpointBatch, SetpointMode
+from swarmplay_rt.rt.clock import SimClock
+from swarmplay_rt.sim import SwarmSim
+from swarmplay_rt.sim.physics import THRUST_TO_WEIGHT
+
+P = 10_000_000
+
+
+class Bench:
+    """One simulated drone fed setpoints by hand on the simulated clock."""
+
+    def __init__(self, n: int = 1, seed: int = 0) -> None:
+        self.arena = load_arena()
+        self.clock = SimClock()
+        self.sim = SwarmSim(self.arena, n, np.random.default_rng(seed))
+        self.clock.add_listener(self.sim.advance_to)
+        self.sp = SetpointBatch.zeros(n)
+
+    def send(
+        self, seconds: float, mode: SetpointMode, thrust: int = 0, roll: float = 0.0, pitch: float = 0.0
+    ):
+        self.sp.mode[:] = mode
+        self.sp.thrust[:] = thrust
+        self.sp.roll_deg[:] = roll
+        self.sp.pitch_deg[:] = pitch
+        for _ in range(round(seconds * 1e9 / P)):
+            t = self.clock.now_ns() + P
+            self.sim.radio.submit(self.clock.now_ns(), self.sp)
+            self.clock.sleep_until(t)
+
+    @property
+    def z(self) -> float:
+        return float(self.sim.positions_m[0, 2])
+
+
+def test_resting_drone_stays_on_its_pad():
+    b = Bench()
+    z0 = b.z
+    b.send(1.0, SetpointMode.SILENT)
+    assert b.z == pytest.approx(z0)
+    assert z0 == pytest.approx(b.arena.pads_m[0, 2] + b.arena.rest_offset_m)
+    assert not b.sim.airborne[0]
+
+
+def test_thrust_is_locked_until_a_zero_thrust_setpoint():
+    b = Bench()
+    z0 = b.z
+    b.send(0.5, SetpointMode.FLY, thrust=50000)
+    assert b.z == pytest.approx(z0)  # locked: nothing happens
+    b.send(0.05, SetpointMode.MOTORS_OFF)
+    b.send(0.5, SetpointMode.FLY, thrust=50000)
+    assert b.z > z0 + 0.1
+
+
+def test_thrust_to_weight_is_about_2_2():
+    b = Bench(n=5)
+    ph = b.sim.physics
+    twr = ph.max_thrust_n / (ph.mass_kg * 9.81)
+    assert np.all((twr > 1.9) & (twr < 2.6))
+    assert np.mean(twr) == pytest.approx(THRUST_TO_WEIGHT, rel=0.1)
+    assert np.all((ph.mass_kg >= 0.027) & (ph.mass_kg <= 0.034))
+
+
+def test_pitch_nose_up_moves_towards_minus_x_and_roll_towards_minus_y():
+    b = Bench()
+    b.send(0.05, SetpointMode.MOTORS_OFF)
+    hover = int(65535 / THRUST_TO_WEIGHT * b.sim.physics.mass_kg[0] / 0.0305)
+    b.send(0.6, SetpointMode.FLY, thrust=int(hover * 1.3))
+    x0 = float(b.sim.positions_m[0, 0])
+    b.send(0.4, SetpointMode.FLY, thrust=int(hover * 1.05), pitch=8.0)
+    assert b.sim.positions_m[0, 0] < x0 - 0.02
+    y1 = float(b.sim.positions_m[0, 1])
+    b.send(0.4, SetpointMode.FLY, thrust=int(hover * 1.05), pitch=0.0, roll=8.0)
+    assert b.sim.positions_m[0, 1] < y1 - 0.02
+
+
+def test_attitude_follows_the_set_point_with_a_short_lag():
+    b = Bench()
+    b.send(0.05, SetpointMode.MOTORS_OFF)
+    b.send(0.3, SetpointMode.FLY, thrust=40000)  # airborne, level
+    b.send(0.03, SetpointMode.FLY, thrust=40000, roll=10.0)
+    roll = np.degrees(b.sim.attitudes_rad[0, 0])
+    assert 3.0 < roll < 9.0  # lagging after 30 ms
+    b.send(0.2, SetpointMode.FLY, thrust=40000, roll=10.0)
+    assert np.degrees(b.sim.attitudes_rad[0, 0]) == pytest.approx(10.0, abs=0.2)
+
+
+def test_watchdogs_level_after_half_a_second_and_stop_the_motors_after_two():
+    b = Bench()
+    b.send(0.05, SetpointMode.MOTORS_OFF)
+    b.send(0.3, SetpointMode.FLY, thrust=45000, roll=5.0)
+    b.send(0.4, SetpointMode.SILENT)  # 0.4 s: still tilted, motors on
+    assert np.degrees(b.sim.attitudes_rad[0, 0]) > 4.0
+    assert b.sim.motors_on[0]
+    b.send(0.3, SetpointMode.SILENT)  # past 0.5 s: levelled, thrust kept
+    assert abs(np.degrees(b.sim.attitudes_rad[0, 0])) < 1.0
+    assert b.sim.motors_on[0]
+    b.send(1.5, SetpointMode.SILENT)  # past 2 s: motors off, drone falls
+    assert not b.sim.motors_on[0]
+    b.send(3.0, SetpointMode.SILENT)
+    assert not b.sim.airborne[0]
+    # thrust locked again until a zero-thrust setpoint
+    z = b.z
+    b.send(0.3, SetpointMode.FLY, thrust=50000)
+    assert b.z == pytest.approx(z)
+
+
+def test_emergency_stop_cuts_the_motors_at_once():
+    b = Bench()
+    b.send(0.05, SetpointMode.MOTORS_OFF)
+    b.send(0.5, SetpointMode.FLY, thrust=40000)
+    assert b.sim.motors_on[0]
+    b.sim.radio.emergency_stop(0)
+    b.send(0.05, SetpointMode.FLY, thrust=40000)
+    assert not b.sim.motors_on[0]
+
+
+def test_same_seed_same_flight_byte_for_byte():
+    def fly(seed: int) -> bytes:
+        b = Bench(n=3, seed=seed)
+        b.send(0.05, SetpointMode.MOTORS_OFF)
+        b.send(0.5, SetpointMode.FLY, thrust=38000, pitch=2.0)
+        frame = b.sim.mocap.latest()
+        return b.sim.positions_m.tobytes() + frame.positions_m.tobytes()
+
+    assert fly(5) == fly(5)
+    assert fly(5) != fly(6)
+
+
+def test_battery_drains_with_flight_and_params_are_recorded():
+    b = Bench()
+    v0 = float(b.sim.radio.link_status().battery_v[0])
+    b.send(0.05, SetpointMode.MOTORS_OFF)
+    b.send(5.0, SetpointMode.FLY, thrust=32000)
+    assert b.sim.radio.link_status().battery_v[0] < v0
+    b.sim.radio.set_params(0, {"ring.effect": 7, "ring.solidRed": 255})
+    assert b.sim.radio.params[0]["ring.solidRed"] == 255
+    assert b.sim.radio.param_log[-1][1:] == (0, {"ring.effect": 7, "ring.solidRed": 255})
+
+
+def test_lost_link_delivers_nothing():
+    b = Bench()
+    b.sim.radio.link_up[0] = False
+    assert not b.sim.radio.link_status().link_ok[0]
+    b.send(0.05, SetpointMode.MOTORS_OFF)
+    b.send(0.5, SetpointMode.FLY, thrust=50000)
+    assert not b.sim.airborne[0]
+
+
+def test_collisions_and_geofence_exits_are_counted():
+    b = Bench(n=2)
+    b.send(0.05, SetpointMode.MOTORS_OFF)
+    b.send(0.4, SetpointMode.FLY, thrust=42000)  # both take off from their pads
+    p0 = b.sim.positions_m[0].copy()
+    b.sim.physics.pos_m[1] = p0 + np.array([0.05, 0.0, 0.0])
+    b.send(0.02, SetpointMode.FLY, thrust=42000)
+    assert b.sim.collisions == 1
+    assert b.sim.min_separation_m < 0.1
+    assert b.sim.separation_violations > 0
+    b.sim.physics.pos_m[0] = (5.0, 0.0, 1.0)
+    b.send(0.02, SetpointMode.FLY, thrust=42000)
+    assert b.sim.geofence_violations == 1
