@@ -53,6 +53,8 @@ class SimOptions:
     match: MatchConfig = field(default_factory=MatchConfig)
     policy_path: str | None = None
     telemetry_capacity: int = 1 << 14
+    # Between games the attendant swaps the battery of every drone below this voltage (simulation).
+    battery_swap_below_v: float = 3.85
     physics_dt_ns: int = 2_500_000  # 4 physics steps per tick: 6 per motor time constant
 
 
@@ -86,6 +88,7 @@ class Rig:
     hardware: Any = None
     landing_errors_m: list[float] = field(default_factory=list)
     stage_faults: list[tuple[int, str, str]] = field(default_factory=list)
+    battery_swaps: int = 0
 
     def run(self, max_ticks: int | None = None) -> Any:
         return self.loop.run(max_ticks=max_ticks, should_stop=self.session.should_stop)
@@ -116,6 +119,7 @@ class Rig:
             "max_tick_compute_ms": round(tick.max_ns / 1e6, 4),
             "sim_time_s": round(self.clock.now_ns() / NS_PER_S, 3) if sim is not None else None,
             "out_of_service": self.session.out_of_service,
+            "battery_swaps": self.battery_swaps,
         }
 
 
@@ -321,6 +325,7 @@ def build_sim_world(
     from swarmplay_rt.arena import load_arena
     from swarmplay_rt.rt.clock import SimClock
     from swarmplay_rt.sim import SwarmSim
+    from swarmplay_rt.sim.world import BATTERY_FULL_V
     from swarmplay_rt.vision.camera_model import default_sim_calibration
     from swarmplay_rt.vision.reader import BoardReader
 
@@ -342,6 +347,17 @@ def build_sim_world(
         size=options.camera_size,
         difficulty=options.camera_difficulty,
     )
+    rig_ref: list[Rig] = []
+
+    def attendant(name: str, session: Session, match: Match) -> None:
+        """Between games (every drone on its pad) fresh batteries go into the drones that need one."""
+        if name == "game_recorded":
+            low = np.flatnonzero(sim.battery_v < options.battery_swap_below_v)
+            sim.battery_v[low] = BATTERY_FULL_V  # in place: the simulated radio reads the same array
+            rig_ref[0].battery_swaps += int(low.size)
+        if on_event is not None:
+            on_event(name, session, match)
+
     human = SimHuman(
         np.random.default_rng(human_seed),
         options.human,
@@ -359,7 +375,7 @@ def build_sim_world(
         reader=BoardReader(calibration),
         records=records,
         extra_cues=extra_cues,
-        on_event=on_event,
+        on_event=attendant,
         extra_stages=extra_stages,
         record_extra={"clock": "sim", "seed": seed, "human_skill": options.human.skill},
         resting_xy=lambda d: sim.positions_m[d, :2],
@@ -368,6 +384,7 @@ def build_sim_world(
     )
     rig.sim = sim
     rig.board = board
+    rig_ref.append(rig)
     return rig
 
 
