@@ -146,8 +146,9 @@ class BoardReader:
         self._drone_area_px = (
             (0.036 * 0.028 + 4 * MOTOR_TO_MOTOR_M / 2 * 0.007 + 4 * math.pi * 0.008**2) * s * s
         )
-        self._segments = _segment_windows(self.geometry)
-        self._arm_probe = _ring_offsets(0.55 * self._drone_arm_px, 48)
+        self._lines = _grid_lines(self.geometry)
+        # two rings between the body's corners and the motors: each crosses the four arms
+        self._arm_probes = tuple(_ring_offsets(f * self._drone_arm_px, 48) for f in (0.55, 0.75))
 
     def _maps_for(self, size: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
         maps = self._maps.get(size)
@@ -199,16 +200,13 @@ class BoardReader:
         covered = _covered_cells(~visible)
         states: list[CellState] = []
         confidence: list[float] = []
-        intruded = False
         for cell in range(9):
-            state, conf, foreign = self._classify_cell(norm, cell)
-            intruded |= foreign
-            if cell in covered or foreign:
+            state, conf = self._classify_cell(norm, cell)
+            if cell in covered:
                 state, conf = CellState.UNKNOWN, 0.0
             states.append(state)
             confidence.append(conf)
-        hand = bool(covered) or intruded
-        return BoardReading(tuple(states), tuple(confidence), hand)
+        return BoardReading(tuple(states), tuple(confidence), bool(covered))
 
     # -- grid lines ---------------------------------------------------------------------------
 
@@ -223,18 +221,21 @@ class BoardReader:
         out = np.zeros(24, bool)
         views = (norm, norm.T)
         colour_views = (colourful, colourful.T) if colourful is not None else None
-        for index, (transposed, centre, side_a, side_b) in enumerate(self._segments):
-            view = views[transposed]
-            c = view[centre].min(axis=0)
-            sides = [view[s].mean(axis=0) for s in (side_a, side_b) if s is not None]
-            bright = np.minimum.reduce(sides)
-            ok = (c < LINE_RATIO * bright) & (bright > 0.55)
+        for index, line in enumerate(self._lines):
+            view = views[line.transposed]
+            y = line.across
+            centre = view[y - 3 : y + 4].min(axis=0)
+            before = (view[y - 9] + view[y - 8] + view[y - 7]) * np.float32(1 / 3)
+            after = (view[y + 7] + view[y + 8] + view[y + 9]) * np.float32(1 / 3)
+            if line.outer_side:
+                bright = after if line.outer_side < 0 else before
+            else:
+                bright = np.minimum(before, after)
+            ok = (centre < LINE_RATIO * bright) & (bright > 0.55)
             if colour_views is not None:
-                cview = colour_views[transposed]
-                lo = min(w[0].start for w in (centre, side_a, side_b) if w is not None)
-                hi = max(w[0].stop for w in (centre, side_a, side_b) if w is not None)
-                ok &= ~cview[lo:hi, centre[1]].any(axis=0)
-            out[index] = ok.mean() >= SEGMENT_VISIBLE
+                ok &= ~colour_views[line.transposed][y - 9 : y + 10].any(axis=0)
+            for j, (lo, hi) in enumerate(line.segments):
+                out[index * 3 + j] = np.count_nonzero(ok[lo:hi]) >= SEGMENT_VISIBLE * (hi - lo)
         return out
 
     # -- cells ------------------------------------------------------------------------------
@@ -248,23 +249,24 @@ class BoardReader:
         y1 = round(geo.line_y(r + 1) - CELL_INSET_PX)
         return norm[y0:y1, x0:x1]
 
-    def _classify_cell(self, norm: np.ndarray, cell: int) -> tuple[CellState, float, bool]:
-        """(state, confidence, foreign): foreign means ink enters from the cell's edge."""
+    def _classify_cell(self, norm: np.ndarray, cell: int) -> tuple[CellState, float]:
+        """State and confidence of one cell from its ink; ink reaching the cell's edge is unknown
+        (something lies across it: a card pushed onto the line, a drone landed far off centre)."""
         crop = self._cell_crop(norm, cell)
         dark = (crop < DARK_RATIO).astype(np.uint8)
         h, w = dark.shape
         ink = int(dark.sum())
         if ink < 20:
-            return CellState.EMPTY, float(1.0 - ink / 20.0), False
+            return CellState.EMPTY, float(1.0 - ink / 20.0)
         contours, _ = cv2.findContours(dark, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
         blobs = [c for c in contours if cv2.contourArea(c) >= 12.0 or len(c) >= 12]
         if not blobs:
-            return CellState.EMPTY, 0.6, False
+            return CellState.EMPTY, 0.6
         biggest = max(blobs, key=cv2.contourArea)
         x, y, bw, bh = cv2.boundingRect(biggest)
         touches = x <= 0 or y <= 0 or x + bw >= w or y + bh >= h
         if touches and cv2.contourArea(biggest) > 30:
-            return CellState.UNKNOWN, 0.0, True
+            return CellState.UNKNOWN, 0.0
         area = cv2.contourArea(biggest)
         perimeter = cv2.arcLength(biggest, True)
         circularity = 4.0 * math.pi * area / max(perimeter * perimeter, 1e-9)
@@ -272,20 +274,19 @@ class BoardReader:
         size_fit = area / self._o_area_px
         if 0.55 <= size_fit <= 1.6 and circularity >= 0.72 and other_ink < 0.15 * area:
             conf = min(1.0, (circularity - 0.72) / 0.15 + 0.5) * min(1.0, 1.0 - abs(size_fit - 1.0) / 0.6)
-            return CellState.HUMAN, float(max(0.05, conf)), False
+            return CellState.HUMAN, float(max(0.05, conf))
         arm = self._drone_arm_px
         drone_area = self._drone_area_px
         if 0.3 * drone_area <= area <= 2.5 * drone_area and circularity < 0.7 and other_ink < 0.5 * area:
             m = cv2.moments(biggest)
             if m["m00"] <= 0:
-                return CellState.UNKNOWN, 0.0, False
+                return CellState.UNKNOWN, 0.0
             cx, cy = m["m10"] / m["m00"], m["m01"] / m["m00"]
-            arms = _dark_runs(dark, cx, cy, self._arm_probe)
+            arms = [_dark_runs(dark, cx, cy, probe) for probe in self._arm_probes]
             reach = float(np.max(np.hypot(biggest[:, 0, 0] - cx, biggest[:, 0, 1] - cy)))
-            if 3 <= arms <= 5 and 0.6 * arm <= reach <= 1.5 * arm:
-                conf = 1.0 if arms == 4 else 0.6
-                return CellState.DRONE, conf, False
-        return CellState.UNKNOWN, 0.0, False
+            if any(3 <= n <= 5 for n in arms) and 0.6 * arm <= reach <= 1.5 * arm:
+                return CellState.DRONE, 1.0 if 4 in arms else 0.6
+        return CellState.UNKNOWN, 0.0
 
 
 def _colourful(top_bgr: np.ndarray) -> np.ndarray:
@@ -305,31 +306,32 @@ def _normalise(grey: np.ndarray) -> np.ndarray:
     return grey.astype(np.float32) / background
 
 
-Window = tuple[slice, slice]
+@dataclass(frozen=True)
+class GridLine:
+    """One of the 8 grid lines in the canonical image: where it is across, and its 3 segments along.
 
-
-def _segment_windows(geo: CanonicalGeometry) -> list[tuple[bool, Window, Window | None, Window | None]]:
-    """(transposed, centre band, side A, side B) windows for the 24 cell-edge segments.
-
-    Windows are (rows, cols) slices across the line, on the image for horizontal lines and on its
-    transpose for vertical ones, so `.min(axis=0)` / `.mean(axis=0)` always run across the line.
-    Outer frame lines are checked against their inner (cell) side only: the white margin outside
-    them may be narrow.
+    transposed: a vertical line (read on the transposed image, so rows always run across a line).
+    outer: a frame line, checked against its inner side only (the white margin outside it may be
+    narrow). segments: (start, stop) pixel ranges along the line, the crossings left out.
     """
-    windows: list[tuple[bool, Window, Window | None, Window | None]] = []
+
+    transposed: bool
+    across: int
+    outer_side: int  # -1: the side before the line is outside the grid, +1: after, 0: inner line
+    segments: tuple[tuple[int, int], ...]
+
+
+def _grid_lines(geo: CanonicalGeometry) -> tuple[GridLine, ...]:
     end_gap = 6  # skip where the crossing line passes through the side samples
+    lines = []
     for transposed in (False, True):
         for k in range(4):
             across = round(geo.line_x(k) if transposed else geo.line_y(k))
-            for j in range(3):
-                lo = round((geo.line_y(j) if transposed else geo.line_x(j)) + end_gap)
-                hi = round((geo.line_y(j + 1) if transposed else geo.line_x(j + 1)) - end_gap)
-                along = slice(lo, hi)
-                centre = (slice(across - 3, across + 4), along)
-                side_a = (slice(across - 9, across - 6), along) if k > 0 else None
-                side_b = (slice(across + 7, across + 10), along) if k < 3 else None
-                windows.append((transposed, centre, side_a, side_b))
-    return windows
+            bounds = [geo.line_y(j) if transposed else geo.line_x(j) for j in range(4)]
+            segments = tuple((round(bounds[j] + end_gap), round(bounds[j + 1] - end_gap)) for j in range(3))
+            outer = -1 if k == 0 else (1 if k == 3 else 0)
+            lines.append(GridLine(transposed, across, outer, segments))
+    return tuple(lines)
 
 
 def _covered_cells(covered_segments: np.ndarray) -> set[int]:
@@ -361,8 +363,8 @@ def _dark_runs(dark: np.ndarray, cx: float, cy: float, offsets: np.ndarray) -> i
     h, w = dark.shape
     xs = np.clip(np.round(cx + offsets[:, 0]).astype(int), 0, w - 1)
     ys = np.clip(np.round(cy + offsets[:, 1]).astype(int), 0, h - 1)
-    samples = dark[ys, xs].astype(bool)
+    samples = dark[ys, xs] != 0
     if samples.all() or not samples.any():
         return 0
-    starts = samples & ~np.roll(samples, 1)
-    return int(starts.sum())
+    starts = np.count_nonzero(samples[1:] & ~samples[:-1])
+    return int(starts + (samples[0] and not samples[-1]))

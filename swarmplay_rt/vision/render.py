@@ -53,8 +53,9 @@ class BoardScene:
     cells: 9 values for cells 1..9: +1 a drone sits there, -1 an O card lies there, 0 empty.
     hand_cell: 1..9 when a hand/arm reaches over that cell from the board edge, else None. When
       that cell is empty the hand holds the card it is about to put down.
-    card_offsets: per cell (dx_m, dy_m, angle_rad) of the card (and the drone's landing offset and
-      yaw for drone cells); None gives fixed small offsets.
+    card_offsets: per cell (dx_m, dy_m, angle_rad): the card's offset from the cell centre and its
+      rotation, or for a drone cell the drone's landing offset and yaw; board frame (dx along
+      cells 1 -> 3, dy along cells 1 -> 7). None gives fixed small offsets.
     card_rings: per cell True for a ring-printed card, False for a filled circle; None: cells 3, 6, 9 rings.
     """
 
@@ -401,7 +402,7 @@ class BoardRenderer:
             if value < 0:
                 self._draw_card(tex, centre, angle, bool(rings[i]))
             else:
-                self._draw_drone(tex, centre, angle * 3.0 + 0.3)
+                self._draw_drone(tex, centre, angle)
         occluded: tuple[int, ...] = ()
         if scene.hand_cell is not None:
             occluded = self._draw_hand(tex, scene, rng)
