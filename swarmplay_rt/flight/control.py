@@ -16,6 +16,14 @@ from dataclasses import dataclass
 import numpy as np
 
 GRAVITY_M_S2 = 9.81
+
+
+def _clip(x: np.ndarray, lo: float, hi: float, out: np.ndarray | None = None) -> np.ndarray:
+    """np.clip without its Python-level overhead (a few microseconds a call on small arrays)."""
+    out = np.maximum(x, lo, out=out)
+    return np.minimum(out, hi, out=out)
+
+
 THRUST_FULL = 65535.0
 
 
@@ -84,8 +92,8 @@ class SwarmPositionController:
         m = integrate.astype(float) * dt_s
         self.int_xy += (g.ki_xy * m)[:, None] * ep[:, :2]
         self.int_z += g.ki_z * m * ep[:, 2]
-        np.clip(self.int_xy, -g.integral_limit_xy_m_s2, g.integral_limit_xy_m_s2, out=self.int_xy)
-        np.clip(self.int_z, -g.integral_limit_z_m_s2, g.integral_limit_z_m_s2, out=self.int_z)
+        _clip(self.int_xy, -g.integral_limit_xy_m_s2, g.integral_limit_xy_m_s2, out=self.int_xy)
+        _clip(self.int_z, -g.integral_limit_z_m_s2, g.integral_limit_z_m_s2, out=self.int_z)
         a = self._a
         a[:, :2] = (
             ref_a[:, :2]
@@ -98,7 +106,7 @@ class SwarmPositionController:
         a[:, 2] = ref_a[:, 2] + g.drag_ff_per_s * ref_v[:, 2] + g.kp_z * ep[:, 2] + g.kd_z * ev[:, 2]
         # Vertical: total specific force along world z, bounded so the drone neither free-falls nor
         # saturates; the integral scales the hover thrust.
-        fz = np.clip(GRAVITY_M_S2 + a[:, 2], 0.3 * GRAVITY_M_S2, 1.8 * GRAVITY_M_S2)
+        fz = _clip(GRAVITY_M_S2 + a[:, 2], 0.3 * GRAVITY_M_S2, 1.8 * GRAVITY_M_S2)
         # Horizontal: limit the tilt.
         ax, ay = a[:, 0], a[:, 1]
         ah = np.hypot(ax, ay)
@@ -111,10 +119,10 @@ class SwarmPositionController:
         aby = -sy * ax + cy * ay
         f = np.sqrt(abx * abx + aby * aby + fz * fz)
         np.degrees(np.arctan2(-abx, fz), out=pitch_deg)
-        np.degrees(np.arcsin(np.clip(-aby / f, -1.0, 1.0)), out=roll_deg)
+        np.degrees(np.arcsin(_clip(-aby / f, -1.0, 1.0)), out=roll_deg)
         hover = self.hover_thrust_frac()
-        frac = np.clip(hover * f / GRAVITY_M_S2, g.min_thrust_frac, g.max_thrust_frac)
+        frac = _clip(hover * f / GRAVITY_M_S2, g.min_thrust_frac, g.max_thrust_frac)
         thrust[:] = (frac * THRUST_FULL).astype(np.uint16)
-        np.clip(
+        _clip(
             -g.yaw_gain_per_s * np.degrees(yaw_rad), -g.max_yaw_rate_dps, g.max_yaw_rate_dps, out=yaw_rate_dps
         )

@@ -117,6 +117,9 @@ class FlightStack:
         self.layers_m = arena.cruise_layers_m()
         self.rest_z_pad = arena.pads_m[:n, 2] + arena.rest_offset_m
         self.hold_takeoffs = False
+        # The integrators learn only clear of every surface (no wind-up against the ground).
+        surfaces = [arena.board_surface_z_m, float(arena.pads_m[:, 2].max()), 0.0]
+        self._integrate_above_z = max(surfaces) + arena.rest_offset_m + 0.03
         self.t_ns = 0
 
         self._phase: list[DronePhase] = [DronePhase.ON_PAD] * n
@@ -348,7 +351,7 @@ class FlightStack:
         flying = self.flying_mask
         flying[:] = [ph not in GROUNDED for ph in self._phase]
         closed = flying & ~self.blind
-        np.copyto(self.integrate_mask, closed & (est.pos_m[:, 2] > self.ref_z_floor() + 0.03))
+        np.copyto(self.integrate_mask, closed & (est.pos_m[:, 2] > self._integrate_above_z))
         self.ctrl.compute(
             dt_s=self.period_s,
             ref_p=self.ref_pos,
@@ -377,10 +380,6 @@ class FlightStack:
         out.pitch_deg[grounded] = 0.0
         out.yaw_rate_dps[grounded] = 0.0
         out.thrust[grounded] = 0
-
-    def ref_z_floor(self) -> np.ndarray:
-        """Resting height under each drone's reference (metres)."""
-        return self.arena.surface_z(self.ref_pos[:, :2]) + self.arena.rest_offset_m
 
     # ------------------------------------------------------------------------------------------
     # Per-drone logic
