@@ -89,3 +89,22 @@ def test_baseline_reads_clean_frames_with_the_same_interface() -> None:
     cells = (1, -1, 0, 0, 1, -1, -1, 0, 1)
     reading = BaselineReader(CAL).read(RENDERER.render(BoardScene(cells), rng, "clean"))
     assert reading.cells == tuple(STATE[v] for v in cells)
+
+
+def test_a_coloured_table_around_the_board_is_no_hand() -> None:
+    renderer = BoardRenderer(CAL, floor_bgr=(60, 110, 160))  # wood
+    rng = np.random.default_rng(12)
+    cells = (1, -1, 0, 0, 1, -1, -1, 0, 1)
+    for difficulty in ("clean", "hard"):
+        reading = READER.read(renderer.render(BoardScene(cells), rng, difficulty))
+        assert not reading.hand_over_board
+        assert reading.cells == tuple(STATE[v] for v in cells)
+
+
+def test_a_drone_landed_off_centre_and_turned_is_still_a_drone() -> None:
+    rng = np.random.default_rng(13)
+    cells = (1, 0, 1, 0, 1, 0, 1, 0, 1)
+    for yaw in (0.0, 0.4, 1.1, 2.0):
+        offsets = tuple((0.04 * np.cos(i + yaw), 0.04 * np.sin(i + yaw), yaw + i) for i in range(9))
+        image = RENDERER.render(BoardScene(cells, card_offsets=offsets), rng, "moderate")
+        assert READER.read(image).cells == tuple(STATE[v] for v in cells)

@@ -232,8 +232,10 @@ class BoardReader:
             else:
                 bright = np.minimum(before, after)
             ok = (centre < LINE_RATIO * bright) & (bright > 0.55)
-            if colour_views is not None:
-                ok &= ~colour_views[line.transposed][y - 9 : y + 10].any(axis=0)
+            if colour_views is not None:  # not beyond a frame line: a wooden table may be coloured
+                lo = y - 3 if line.outer_side < 0 else y - 9
+                hi = y + 4 if line.outer_side > 0 else y + 10
+                ok &= ~colour_views[line.transposed][lo:hi].any(axis=0)
             for j, (lo, hi) in enumerate(line.segments):
                 out[index * 3 + j] = np.count_nonzero(ok[lo:hi]) >= SEGMENT_VISIBLE * (hi - lo)
         return out

@@ -198,7 +198,14 @@ def cells_covered(
 class BoardRenderer:
     """Renders scenes for one camera and image size; keeps the static board and the warp."""
 
-    def __init__(self, camera: CameraCalibration, size: tuple[int, int] | None = None) -> None:
+    def __init__(
+        self,
+        camera: CameraCalibration,
+        size: tuple[int, int] | None = None,
+        *,
+        floor_bgr: tuple[int, int, int] = FLOOR_BGR,
+    ) -> None:
+        self.floor_bgr = floor_bgr
         size = tuple(size) if size is not None else camera.image_size
         if tuple(size) != tuple(camera.image_size):
             camera = camera.scaled_to(size)
@@ -302,7 +309,7 @@ class BoardRenderer:
     def _draw_static(self) -> np.ndarray:
         cam = self.camera
         tex = np.empty((self.texture_size[1], self.texture_size[0], 3), np.uint8)
-        tex[:] = FLOOR_BGR
+        tex[:] = self.floor_bgr
         bx0, by0 = -cam.grid_offset_m[0], -cam.grid_offset_m[1]
         bw, bh = cam.board_size_m
         self._fill(tex, _rect(bx0 + bw / 2, by0 + bh / 2, bw, bh, 0.0), BOARD_BGR)
