@@ -88,15 +88,22 @@ def landing_plan(
 
 
 def descend_in_place_plan(arena: Arena, pos_m: np.ndarray) -> list[Segment]:
-    """Straight down from where the drone is to the surface below it."""
+    """Straight down from where the drone is to the surface below it (held while a hand is over
+    the board, when that surface is the board)."""
     v, a, j = limits_of(arena, vz_max=0.5)
     vt, at, jt = limits_of(arena, vz_max=arena.touchdown_velocity_m_s)
     x, y = float(pos_m[0]), float(pos_m[1])
     rest_z = float(arena.surface_z(np.array([[x, y]]))[0]) + arena.rest_offset_m
+    half = arena.board_size_m / 2.0
+    board = bool(np.all(np.abs(np.array([x, y]) - arena.board_center_m) <= half + 0.1))
     segs = []
     if float(pos_m[2]) > rest_z + arena.touchdown_height_m:
-        segs.append(Segment(SegmentKind.DESCENT, (x, y, rest_z + arena.touchdown_height_m), v, a, j))
-    segs.append(Segment(SegmentKind.TOUCHDOWN, (x, y, rest_z - TOUCHDOWN_DEPTH_M), vt, at, jt))
+        segs.append(
+            Segment(SegmentKind.DESCENT, (x, y, rest_z + arena.touchdown_height_m), v, a, j, onto_board=board)
+        )
+    segs.append(
+        Segment(SegmentKind.TOUCHDOWN, (x, y, rest_z - TOUCHDOWN_DEPTH_M), vt, at, jt, onto_board=board)
+    )
     return segs
 
 
