@@ -108,3 +108,13 @@ def test_a_drone_landed_off_centre_and_turned_is_still_a_drone() -> None:
         offsets = tuple((0.04 * np.cos(i + yaw), 0.04 * np.sin(i + yaw), yaw + i) for i in range(9))
         image = RENDERER.render(BoardScene(cells, card_offsets=offsets), rng, "moderate")
         assert READER.read(image).cells == tuple(STATE[v] for v in cells)
+
+
+def test_someone_leaning_over_most_of_the_board_is_a_hand_and_all_unknown() -> None:
+    rng = np.random.default_rng(14)
+    image = RENDERER.render(BoardScene((1, -1, 0, 0, 1, -1, -1, 0, 1)), rng, "clean")
+    image[:, : int(0.75 * image.shape[1])] = (110, 140, 190)  # a torso and arms in skin and shirt tones
+    reading = READER.read(image)
+    assert reading.hand_over_board
+    assert reading.cells == (CellState.UNKNOWN,) * 9
+    assert reading.problem

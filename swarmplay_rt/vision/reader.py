@@ -18,14 +18,20 @@ than a 480p one):
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from enum import StrEnum
 
 import cv2
 import numpy as np
 
 from swarmplay_rt.vision.calibration import CameraCalibration
-from swarmplay_rt.vision.render import CIRCLE_DIAMETER_M, MOTOR_TO_MOTOR_M
+from swarmplay_rt.vision.render import (
+    CIRCLE_DIAMETER_M,
+    DRONE_ARM_WIDTH_M,
+    DRONE_BODY_M,
+    MOTOR_RADIUS_M,
+    MOTOR_TO_MOTOR_M,
+)
 
 CANONICAL_PX_PER_M = 300.0
 MARGIN_PX = 12
@@ -143,9 +149,10 @@ class BoardReader:
         self._o_area_px = math.pi * (CIRCLE_DIAMETER_M / 2 * s) ** 2
         self._drone_arm_px = MOTOR_TO_MOTOR_M / 2 * s
         # the dark parts of a Crazyflie seen from above: body, four arms, four motors (about 280 px)
+        body_w, body_h = DRONE_BODY_M
         self._drone_area_px = (
-            (0.036 * 0.028 + 4 * MOTOR_TO_MOTOR_M / 2 * 0.007 + 4 * math.pi * 0.008**2) * s * s
-        )
+            body_w * body_h + 4 * (MOTOR_TO_MOTOR_M / 2 * DRONE_ARM_WIDTH_M + math.pi * MOTOR_RADIUS_M**2)
+        ) * (s * s)
         self._lines = _grid_lines(self.geometry)
         # two rings between the body's corners and the motors: each crosses the four arms
         self._arm_probes = tuple(_ring_offsets(f * self._drone_arm_px, 48) for f in (0.55, 0.75))
@@ -164,13 +171,13 @@ class BoardReader:
 
     def canonical(self, image: np.ndarray) -> np.ndarray:
         """The grey top-down image of the grid (uint8), for inspection and tools."""
-        return self._warp(image)[1]
-
-    def _warp(self, image: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(top-down frame as given, grey or BGR; its grey version)."""
         frame, problem = as_bgr_or_grey(image)
         if frame is None:
             raise ValueError(problem)
+        return self._warp(frame)[1]
+
+    def _warp(self, frame: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(top-down frame as given, grey or BGR; its grey version) of a checked frame."""
         maps = self._maps_for((frame.shape[1], frame.shape[0]))
         top = cv2.remap(frame, maps[0], maps[1], cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT)
         return top, (cv2.cvtColor(top, cv2.COLOR_BGR2GRAY) if top.ndim == 3 else top)
@@ -193,10 +200,15 @@ class BoardReader:
             return unreadable("the image is too dark to see the board")
         norm = _normalise(grey)
         visible = self._visible_segments(norm, _colourful(top) if top.ndim == 3 else None)
-        if int(visible.sum()) < 12:
-            return unreadable(
-                "the grid is not in view (camera moved or covered?), or the calibration is wrong"
+        seen = int(visible.sum())
+        if seen < 12:
+            # part of the grid in view: something large covers the rest (a person leaning over);
+            # none of it: the camera moved, is covered, or the calibration is for another view
+            reading = unreadable(
+                "most of the grid is hidden or out of view (someone over the board, the camera moved "
+                "or covered, or the calibration is wrong)"
             )
+            return replace(reading, hand_over_board=seen >= 3)
         covered = _covered_cells(~visible)
         states: list[CellState] = []
         confidence: list[float] = []

@@ -28,6 +28,9 @@ CARD_SIZE_M = 0.18
 CIRCLE_DIAMETER_M = 0.15
 RING_WIDTH_M = 0.024
 MOTOR_TO_MOTOR_M = 0.092
+DRONE_BODY_M = (0.036, 0.028)  # the dark board and battery seen from above
+DRONE_ARM_WIDTH_M = 0.007
+MOTOR_RADIUS_M = 0.008
 PROP_DIAMETER_M = 0.047
 ARM_WIDTH_M = 0.085
 
@@ -346,7 +349,7 @@ class BoardRenderer:
         for m in motors:
             self._disc(tex, m, PROP_DIAMETER_M / 2, PROP_BGR)
             self._disc(tex, m, PROP_DIAMETER_M / 2, (150, 150, 154), 1)
-        thickness = max(1, round(0.007 * self.px_per_m))
+        thickness = max(1, round(DRONE_ARM_WIDTH_M * self.px_per_m))
         c0 = self._fx(centre)
         for m in motors:
             c1 = self._fx(m)
@@ -359,8 +362,8 @@ class BoardRenderer:
                 cv2.LINE_AA,
                 _SHIFT,
             )
-            self._disc(tex, m, 0.008, (22, 22, 24))
-        self._fill(tex, _rect(centre[0], centre[1], 0.036, 0.028, yaw), DRONE_BGR)
+            self._disc(tex, m, MOTOR_RADIUS_M, (22, 22, 24))
+        self._fill(tex, _rect(centre[0], centre[1], *DRONE_BODY_M, yaw), DRONE_BGR)
         self._disc(tex, centre + np.array([0.01 * math.cos(yaw), 0.01 * math.sin(yaw)]), 0.003, (40, 40, 200))
 
     def _draw_hand(self, tex: np.ndarray, scene: BoardScene, rng: np.random.Generator) -> tuple[int, ...]:
