@@ -144,9 +144,9 @@ def is_airborne(drone_phase: Any) -> bool:
 class MatchConfig:
     """Timing of one game. Times in integer nanoseconds of the loop's clock."""
 
-    # At most one frame every 200 ms while the board is watched: five readings a second are plenty
-    # when a move counts only after half a second of identical readings.
-    camera_interval_ns: int = 200_000_000
+    # At most one frame every 250 ms while the board is watched: the debouncer's default (three
+    # identical readings spanning half a second) then confirms a move on the third frame.
+    camera_interval_ns: int = 250_000_000
     clear_frames: int = 3  # consecutive readings that must agree before the board counts as clear
     no_hand_frames: int = 2  # consecutive hand-free readings before the drones go back to their pads
     drone_move_timeout_ns: int = 30 * NS_PER_S
