@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import tomllib
 from pathlib import Path
 
 import numpy as np
@@ -117,3 +118,17 @@ def test_cell_one_is_the_corner_nearest_the_image_top_left() -> None:
 def test_no_grid_is_an_input_error() -> None:
     with pytest.raises(InputError, match="no 3 x 3 grid"):
         find_board(np.full((480, 640, 3), 200, np.uint8))
+
+
+def test_recalibrating_keeps_the_webcam_device_table(tmp_path: Path) -> None:
+    path = tmp_path / "camera.toml"
+    save_calibration(default_sim_calibration(), path)
+    path.write_text(
+        path.read_text() + '\n[device]\nsource = "/dev/video2"\nwidth = 1280\nmjpg = true\nexposure = 150.5\n'
+    )
+    save_calibration(overhead_camera((640, 480), tilt_x_rad=0.1), path)
+    data = tomllib.loads(path.read_text())
+    assert data["device"] == {"source": "/dev/video2", "width": 1280, "mjpg": True, "exposure": 150.5}
+    assert np.allclose(
+        load_calibration(path).corners_px, overhead_camera((640, 480), tilt_x_rad=0.1).corners_px
+    )

@@ -85,13 +85,8 @@ class OpenCvCamera:
         self._live = _is_live(source)
         self._loop = loop
         if backend is None:
-            backend = (
-                cv2.CAP_V4L2
-                if self._live
-                and sys.platform.startswith("linux")
-                and not (isinstance(source, str) and "://" in source)
-                else cv2.CAP_ANY
-            )
+            device = isinstance(source, int) or source.startswith("/dev/")
+            backend = cv2.CAP_V4L2 if device and sys.platform.startswith("linux") else cv2.CAP_ANY
         if not self._live and "%" not in str(source) and not Path(str(source)).exists():
             raise InputError(
                 f"camera source {source!r} does not exist (a device index, /dev/videoN, a file or a URL)"

@@ -375,10 +375,44 @@ def calibration_to_toml(cal: CameraCalibration, comment: str = "") -> str:
     return "\n".join(lines) + "\n"
 
 
-def save_calibration(cal: CameraCalibration, path: str | Path, comment: str = "") -> None:
+def _toml_scalar(value: Any) -> str | None:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, (int, float)):
+        return repr(value)
+    if isinstance(value, str):
+        return '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    return None
+
+
+def _kept_tables(path: Path, names: Sequence[str]) -> str:
+    """Tables of an existing file to carry over (the webcam's [device] settings), as TOML text."""
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError):
+        return ""
+    out = []
+    for name in names:
+        table = data.get(name)
+        if not isinstance(table, dict):
+            continue
+        lines = [f"[{name}]"]
+        for key, value in table.items():
+            text = _toml_scalar(value)
+            if text is not None:
+                lines.append(f"{key} = {text}")
+        out.append("\n".join(lines))
+    return "".join(f"\n{block}\n" for block in out)
+
+
+def save_calibration(
+    cal: CameraCalibration, path: str | Path, comment: str = "", keep_tables: Sequence[str] = ("device",)
+) -> None:
+    """Write the camera file; tables named in `keep_tables` of a file already there are kept."""
     path = Path(path)
     try:
+        kept = _kept_tables(path, keep_tables) if path.is_file() else ""
         path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(calibration_to_toml(cal, comment), encoding="utf-8")
+        path.write_text(calibration_to_toml(cal, comment) + kept, encoding="utf-8")
     except OSError as exc:
         raise InputError(f"cannot write the camera calibration ({exc})", source=str(path)) from None
