@@ -18,6 +18,7 @@ from swarmplay_rt.vision.render import BoardRenderer
 
 TITLE = "Board reading from the camera"
 SEED = 20240611
+REST_FRAMES = 30  # 1 s of still board after the hand has gone (a move needs 0.5 s of it)
 
 READERS: dict[str, Callable] = {
     "swarmplay": BoardReader,
@@ -75,7 +76,7 @@ def _turns(count: int, size: tuple[int, int]) -> dict:
     }
     for k in range(count):
         place = k % 4 != 3  # every fourth turn the hand comes and goes without a card
-        turn = make_turn(rng, "hard", size, place=place)
+        turn = make_turn(rng, "hard", size, place=place, rest_frames=REST_FRAMES)
         for name, r in result.items():
             reader = READERS[name](turn.camera)
             debouncer = Debouncer(min_frames=3, min_stable_ns=500_000_000)
@@ -176,8 +177,10 @@ def markdown(result: dict) -> str:
         ]
     lines += [
         "",
-        "Debounced turns on the hard level (30 FPS, 3 frames and 0.5 s stable, no hand): the hand",
-        "holds the card over the cell, puts it down, leaves; every fourth turn it leaves without a card.",
+        "Debounced turns on the hard level (30 FPS; a move needs 3 frames and 0.5 s stable, no hand):",
+        "the hand holds the card over the cell for 0.4 s, puts it down, stays 0.4 s, leaves; then 1 s",
+        "of still board. Every fourth turn the hand leaves without a card. Missed = not confirmed",
+        "within that second (an unknown frame restarts the count; a live camera goes on).",
         "",
         "| reader | turns | moves right | wrong moves confirmed | missed | illegal reports |",
         "|---|---:|---:|---:|---:|---:|",
