@@ -20,7 +20,7 @@ import numpy as np
 
 from swarmplay_rt.errors import InputError
 from swarmplay_rt.vision.calibration import DEFAULT_GRID_SIZE_M, CameraCalibration, Lens, quad_problem
-from swarmplay_rt.vision.reader import CANONICAL_PX_PER_M, MARGIN_PX, BoardReader, _normalise, as_bgr_or_grey
+from swarmplay_rt.vision.reader import CANONICAL_PX_PER_M, MARGIN_PX, BoardReader, as_bgr_or_grey
 
 IMAGE_CORNERS = {
     "top-left": (0.0, 0.0),
@@ -69,16 +69,16 @@ def _candidates(grey: np.ndarray) -> list[np.ndarray]:
     return quads
 
 
-def _score(grey: np.ndarray, cal: CameraCalibration) -> tuple[int, BoardReader, np.ndarray]:
+def _score(grey: np.ndarray, cal: CameraCalibration) -> int:
+    """How many of the 24 cell-edge segments show a grid line where `cal` says they are."""
     reader = BoardReader(cal)
-    norm = _normalise(reader.canonical(grey))
-    return int(reader._visible_segments(norm).sum()), reader, norm
+    return int(reader.visible_segments(reader.top_down_normalised(grey)).sum())
 
 
 def _refine(grey: np.ndarray, cal: CameraCalibration) -> CameraCalibration:
     """Move each outer line to where its dark centre really is; corners = the lines' intersections."""
     reader = BoardReader(cal)
-    norm = _normalise(reader.canonical(grey))
+    norm = reader.top_down_normalised(grey)
     geo = reader.geometry
     search = 6
     lines = []  # each as (point, direction) in canonical pixels
@@ -155,7 +155,7 @@ def find_board(
             cal = CameraCalibration((w, h), tuple(map(tuple, ordered)), grid_size_m=grid_size_m, lens=lens)
         except InputError:
             continue
-        score, _, _ = _score(grey, cal)
+        score = _score(grey, cal)
         if best is None or score > best[0]:
             best = (score, cal)
     if best is None or best[0] < 16:
@@ -163,13 +163,14 @@ def find_board(
         raise InputError(
             f"no 3 x 3 grid found ({found}); photograph the empty board, fully in view, or give --corners"
         )
-    cal = best[1]
+    score, cal = best
     for _ in range(2):
         try:
             refined = _refine(grey, cal)
         except (InputError, np.linalg.LinAlgError):
             break
-        if _score(grey, refined)[0] < _score(grey, cal)[0]:
+        refined_score = _score(grey, refined)
+        if refined_score < score:
             break
-        cal = refined
-    return FoundBoard(calibration=cal, visible_segments=_score(grey, cal)[0], candidates=len(quads))
+        score, cal = refined_score, refined
+    return FoundBoard(calibration=cal, visible_segments=score, candidates=len(quads))

@@ -176,6 +176,10 @@ class BoardReader:
             raise ValueError(problem)
         return self._warp(frame)[1]
 
+    def top_down_normalised(self, image: np.ndarray) -> np.ndarray:
+        """The top-down grey image divided by the local white (float32, board ~1, ink ~0.1)."""
+        return _normalise(self.canonical(image))
+
     def _warp(self, frame: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(top-down frame as given, grey or BGR; its grey version) of a checked frame."""
         maps = self._maps_for((frame.shape[1], frame.shape[0]))
@@ -199,7 +203,7 @@ class BoardReader:
         if level < MIN_BOARD_GREY:
             return unreadable("the image is too dark to see the board")
         norm = _normalise(grey)
-        visible = self._visible_segments(norm, _colourful(top) if top.ndim == 3 else None)
+        visible = self.visible_segments(norm, _colourful(top) if top.ndim == 3 else None)
         seen = int(visible.sum())
         if seen < 12:
             # part of the grid in view: something large covers the rest (a person leaning over);
@@ -222,7 +226,7 @@ class BoardReader:
 
     # -- grid lines ---------------------------------------------------------------------------
 
-    def _visible_segments(self, norm: np.ndarray, colourful: np.ndarray | None = None) -> np.ndarray:
+    def visible_segments(self, norm: np.ndarray, colourful: np.ndarray | None = None) -> np.ndarray:
         """(24,) bool: segments 0..11 horizontal (line k, column j at 3k+j), 12..23 vertical.
 
         Along a visible segment every position shows a dark centre between bright sides, and no
