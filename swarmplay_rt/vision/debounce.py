@@ -40,7 +40,6 @@ class DebounceResult:
         return self.verdict is Verdict.MOVE
 
 
-_VALUE = {CellState.EMPTY: 0, CellState.DRONE: 1, CellState.HUMAN: -1}
 _WORD = {0: "empty", 1: "a drone", -1: "an O card"}
 
 
@@ -127,8 +126,7 @@ class Debouncer:
         stable_ns = int(t_ns) - self._since_ns
         if self._frames < self.min_frames or stable_ns < self.min_stable_ns:
             return DebounceResult(Verdict.WAITING, stable_frames=self._frames, stable_ns=stable_ns)
-        seen = tuple(_VALUE[c] for c in reading.cells)
-        cell, reason = describe_change(believed, seen)
+        cell, reason = describe_change(believed, reading.as_values())  # no unknown cell here
         if cell is not None:
             verdict = Verdict.MOVE
         elif reason is not None:
