@@ -72,3 +72,16 @@ def test_step_never_raises_on_garbage(arena):
     s.step(10_000_000, object(), None, out)  # type: ignore[arg-type]
     assert s.internal_errors == 1
     assert list(out.mode) == [SetpointMode.MOTORS_OFF] * 2
+
+
+def test_a_yaw_disturbance_is_corrected_and_the_landing_stays_accurate(arena):
+    run = FlightRun(arena, 2, seed=8)
+    run.run_s(0.3)
+    s = run.stack
+    assert s.fly_to_cell(0, 5)
+    assert run.until(lambda: s.phase(0) is DronePhase.TRANSIT, timeout_s=10)
+    run.sim.physics.att_rad[0, 2] = np.radians(40.0)
+    run.run_s(1.5)
+    assert abs(np.degrees(run.sim.attitudes_rad[0, 2])) < 5.0
+    assert run.until(lambda: s.phase(0) is DronePhase.LANDED, timeout_s=15)
+    assert np.hypot(*(run.sim.positions_m[0, :2] - arena.cell_center(5)[:2])) < 0.03

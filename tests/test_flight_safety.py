@@ -116,9 +116,16 @@ def test_emergency_stop_all(arena):
     assert all(run.stack.phase(d) is DronePhase.FAULT for d in range(3))
     assert all(run.out.mode == SetpointMode.MOTORS_OFF)
     assert all(run.out.thrust == 0)
+    assert not run.stack.clear_fault(0)  # still falling
     run.run_s(2.0)
     assert not run.sim.airborne[0]
     assert run.stack.fly_to_cell(1, 3) is False  # nothing flies after an e-stop
+    assert run.stack.clear_fault(1) and run.stack.clear_fault(2)  # never left their pads
+    assert run.stack.phase(1) is DronePhase.ON_PAD
+    assert run.stack.clear_fault(0)
+    assert run.stack.phase(0) in (DronePhase.DOWN, DronePhase.LANDED)  # fell beside or onto a cell
+    assert run.stack.return_to_pad(0)
+    assert run.until(run.stack.all_on_pads, timeout_s=40)
 
 
 def test_drifting_out_of_the_geofence_lands_in_place_and_far_out_stops(arena):
@@ -166,6 +173,17 @@ def test_a_descending_drone_climbs_back_and_waits_while_a_hand_is_over_the_board
     s.hold_takeoffs = False
     assert run.until(lambda: s.phase(0) is DronePhase.LANDED, timeout_s=15)
     assert np.hypot(*(run.sim.positions_m[0, :2] - arena.cell_center(5)[:2])) < 0.03
+
+
+def test_land_all_brings_everything_down(arena):
+    run = airborne_run(arena)
+    s = run.stack
+    assert s.fly_to_cell(1, 3)
+    s.land_all()
+    assert s.phase(1) is DronePhase.ON_PAD  # its take-off is cancelled
+    assert run.until(lambda: not s.any_flying(), timeout_s=10)
+    run.run_s(0.2)
+    assert not run.sim.airborne.any()
 
 
 def test_land_in_place_then_go_home(arena):

@@ -297,6 +297,32 @@ class FlightStack:
             return
         self._begin_in_air(i, descend_in_place_plan(self.arena, self.ref_pos[i]), MISSION_HERE)
 
+    def land_all(self) -> None:
+        """Every airborne drone lands where it is; scheduled take-offs are cancelled (shutdown)."""
+        for i in range(self.n):
+            self.land_in_place(i)
+
+    def clear_fault(self, drone: int) -> bool:
+        """Accept a drone in FAULT again once mocap shows it resting (after an e-stop, say); it
+        becomes ON_PAD, LANDED or DOWN by where it rests. False if it is not resting."""
+        i = self._check_drone(drone)
+        if self._phase[i] is not DronePhase.FAULT:
+            return True
+        p, v = self.est.pos_m[i], self.est.vel_m_s[i]
+        rest_z = float(self.arena.surface_z(p[None, :2])[0]) + self.arena.rest_offset_m
+        if self.est.health[i] != Health.FRESH or abs(p[2] - rest_z) > 0.03 or float(np.linalg.norm(v)) > 0.05:
+            return False
+        self.fault_reason[i] = None
+        self.cell_of[i] = self._cell_under(p)
+        if self._near_pad(i, p):
+            self._phase[i] = DronePhase.ON_PAD
+        elif self.cell_of[i] is not None:
+            self._phase[i] = DronePhase.LANDED
+        else:
+            self._phase[i] = DronePhase.DOWN
+        self._event(i, "fault cleared")
+        return True
+
     def emergency_stop(self, drone: int) -> None:
         self._fault(self._check_drone(drone), "emergency stop")
 
