@@ -314,8 +314,8 @@ class _WatchedDisplay(DisplayServer):
 
 
 def test_a_simulated_game_plays_out_on_the_visitor_page(browser: HeadlessChromium) -> None:
-    from swarmplay_rt.display.feed import DisplayFeed
-    from swarmplay_rt.display.session_view import SessionView
+    # Wired as `swarmplay kiosk --sim --display` wires it: the match's feed publishes to the server.
+    from swarmplay_rt.match.display_feed import DisplayFeed
     from swarmplay_rt.match.human_sim import HumanConfig
     from swarmplay_rt.match.wiring import SimOptions, build_sim_world
 
@@ -325,22 +325,24 @@ def test_a_simulated_game_plays_out_on_the_visitor_page(browser: HeadlessChromiu
         browser.open(display.url())
         _wait_seq(browser, -1)
         browser.evaluate("window.__sameDocument = true")
-        feed = DisplayFeed(display)
+        feed = DisplayFeed(display, None)
         quick_person = HumanConfig(think_s=(0.2, 0.5), react_s=(0.1, 0.3))  # a shorter game, same rules
         world = build_sim_world(
             SimOptions(seed=6, games=1, human=quick_person),
             extra_cues=[feed],
+            on_event=feed.on_event,
             extra_stages=[("display", feed.stage)],
         )
-        view = SessionView(world.session, world.flight, link=lambda: world.context.link)
-        feed.bind(view.fields, view.change_key)
+        feed.attach(world)
         world.run()
-        _wait_seq(browser, feed.seq)  # the last snapshot (the tally after the game) reaches the page
+        _wait_seq(
+            browser, display.latest.seq
+        )  # the last snapshot (the tally after the game) reaches the page
     finally:
         display.stop()
 
     assert display.failures == []
-    assert feed.errors == 0
+    assert world.stage_faults == []
     assert world.session.games_finished == 1
     marks = {0: "empty:", 1: "drone:X", -1: "human:O"}
     for snap, board, cue_text, turn in display.seen:

@@ -217,9 +217,12 @@ class HeadlessChromium:
         if session and self._session is not None:
             message["sessionId"] = self._session
         data = json.dumps(message).encode("utf-8") + b"\0"
-        while data:
-            written = os.write(self._to_browser, data)
-            data = data[written:]
+        try:
+            while data:
+                written = os.write(self._to_browser, data)
+                data = data[written:]
+        except OSError as exc:  # EPIPE: the browser is gone (or never started)
+            raise BrowserError(f"Chromium closed the DevTools pipe ({exc.strerror})") from None
         deadline = time.monotonic() + (self.timeout_s if timeout_s is None else timeout_s)
         while True:
             reply = self._receive(deadline)
