@@ -341,3 +341,27 @@ def test_event_streams_beyond_their_cap_get_503() -> None:
                 break
             time.sleep(0.1)
         assert status == b"HTTP/1.0 200"
+
+
+def test_head_on_the_event_stream_answers_headers_only_and_frees_its_slot() -> None:
+    with DisplayServer(port=0, max_event_streams=1) as display:
+        port = _port(display)
+        raw = _raw(port, b"HEAD /api/events HTTP/1.0\r\n\r\n")
+        head, _, body = raw.partition(b"\r\n\r\n")
+        assert _status_of(raw) == 200 and b"text/event-stream" in head and body == b""
+        sock, status = _open_stream(port)  # the one stream slot is free again
+        sock.close()
+        assert status == b"HTTP/1.0 200"
+
+
+def test_a_snapshot_published_before_start_is_served_after_it() -> None:
+    display = DisplayServer(port=0)
+    assert display.url() == "http://127.0.0.1:0/"
+    display.publish(_snap(9, cue_text="Your turn"))
+    port = display.start()
+    try:
+        assert display.url("operator") == f"http://127.0.0.1:{port}/operator"
+        assert json.loads(_get(port, "/api/snapshot")[2])["seq"] == 9
+    finally:
+        display.stop()
+        display.stop()  # idempotent
