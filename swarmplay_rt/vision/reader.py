@@ -139,19 +139,29 @@ def canonical_maps(cal: CameraCalibration, geo: CanonicalGeometry) -> tuple[np.n
 
 class BoardReader:
     """Reads boards seen through one calibration. Frames of another size are read through the
-    calibration scaled to that size (same field of view)."""
+    calibration scaled to that size (same field of view).
 
-    def __init__(self, calibration: CameraCalibration) -> None:
+    circle_diameter_m / motor_to_motor_m: the printed circle on the O cards and the drones'
+    motor spacing, if the real pieces differ from the defaults (0.15 m, 0.092 m).
+    """
+
+    def __init__(
+        self,
+        calibration: CameraCalibration,
+        *,
+        circle_diameter_m: float = CIRCLE_DIAMETER_M,
+        motor_to_motor_m: float = MOTOR_TO_MOTOR_M,
+    ) -> None:
         self.calibration = calibration
         self.geometry = canonical_geometry(calibration)
         self._maps: dict[tuple[int, int], tuple[np.ndarray, np.ndarray]] = {}
         s = CANONICAL_PX_PER_M
-        self._o_area_px = math.pi * (CIRCLE_DIAMETER_M / 2 * s) ** 2
-        self._drone_arm_px = MOTOR_TO_MOTOR_M / 2 * s
+        self._o_area_px = math.pi * (circle_diameter_m / 2 * s) ** 2
+        self._drone_arm_px = motor_to_motor_m / 2 * s
         # the dark parts of a Crazyflie seen from above: body, four arms, four motors (about 280 px)
         body_w, body_h = DRONE_BODY_M
         self._drone_area_px = (
-            body_w * body_h + 4 * (MOTOR_TO_MOTOR_M / 2 * DRONE_ARM_WIDTH_M + math.pi * MOTOR_RADIUS_M**2)
+            body_w * body_h + 4 * (motor_to_motor_m / 2 * DRONE_ARM_WIDTH_M + math.pi * MOTOR_RADIUS_M**2)
         ) * (s * s)
         self._lines = _grid_lines(self.geometry)
         # two rings between the body's corners and the motors: each crosses the four arms
