@@ -176,6 +176,8 @@ class BoardReader:
                 else self.calibration.scaled_to(size)
             )
             maps = canonical_maps(cal, self.geometry)
+            if len(self._maps) >= 4:  # frames of many sizes: keep the cache bounded
+                self._maps.clear()
             self._maps[size] = maps
         return maps
 
