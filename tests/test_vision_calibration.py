@@ -132,3 +132,9 @@ def test_recalibrating_keeps_the_webcam_device_table(tmp_path: Path) -> None:
     assert np.allclose(
         load_calibration(path).corners_px, overhead_camera((640, 480), tilt_x_rad=0.1).corners_px
     )
+
+
+def test_unproject_inverts_project_through_a_distorting_lens() -> None:
+    cam = overhead_camera((800, 600), tilt_x_rad=0.15, yaw_rad=0.2, dist=(-0.15, 0.02, 0.001, -0.001, 0.0))
+    points_m = np.array([[0.0, 0.0], [0.5, 0.3], [0.96, 1.14], [0.1, 0.9]])
+    assert np.allclose(cam.unproject(cam.project(points_m)), points_m, atol=1e-4)

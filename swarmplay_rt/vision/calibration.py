@@ -139,6 +139,15 @@ class CameraCalibration:
             return undistorted
         return self.lens.distort(undistorted)
 
+    def unproject(self, raw_px: np.ndarray) -> np.ndarray:
+        """Raw image pixels (..., 2) -> grid-plane points in metres (..., 2)."""
+        pts = np.asarray(raw_px, dtype=np.float64)
+        if self.lens is not None and self.lens.distorts:
+            pts = self.lens.undistort(pts)
+        Hinv = np.linalg.inv(self.homography())
+        hom = pts @ Hinv[:, :2].T + Hinv[:, 2]
+        return hom[..., :2] / hom[..., 2:3]
+
     def cell_centres_px(self) -> np.ndarray:
         """(9, 2) raw image pixels of the cell centres, cells 1..9."""
         w, h = self.grid_size_m

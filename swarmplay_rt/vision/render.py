@@ -227,7 +227,7 @@ class BoardRenderer:
                 np.column_stack([np.full(9, w), np.linspace(0, h, 9)]),
             ]
         )
-        seen = self._image_to_board(border)
+        seen = camera.unproject(border)
         bx0, by0 = -camera.grid_offset_m[0], -camera.grid_offset_m[1]
         lo = np.maximum(np.min(seen, axis=0) - 0.05, [bx0 - 1.5, by0 - 1.5])
         hi = np.minimum(
@@ -240,9 +240,10 @@ class BoardRenderer:
         self.texture_size = (tex_w, tex_h)
         # texture pixel -> board metres; the image is sampled from the texture through this chain
         s = self.px_per_m
-        tex_from_board = np.array([[s, 0.0, -lo[0] * s - 0.5], [0.0, s, -lo[1] * s - 0.5], [0.0, 0.0, 1.0]])
-        board_from_undistorted = np.linalg.inv(camera.homography())
-        self._tex_from_undistorted = tex_from_board @ board_from_undistorted
+        self._tex_from_board = np.array(
+            [[s, 0.0, -lo[0] * s - 0.5], [0.0, s, -lo[1] * s - 0.5], [0.0, 0.0, 1.0]]
+        )
+        self._tex_from_undistorted = self._tex_from_board @ np.linalg.inv(camera.homography())
         self._maps: tuple[np.ndarray, np.ndarray] | None = None
         if camera.lens is not None and camera.lens.distorts:
             self._maps = self._distorted_maps()
@@ -263,14 +264,6 @@ class BoardRenderer:
 
     # -- geometry ---------------------------------------------------------------------------
 
-    def _image_to_board(self, raw_px: np.ndarray) -> np.ndarray:
-        pts = raw_px.astype(np.float64)
-        if self.camera.lens is not None and self.camera.lens.distorts:
-            pts = self.camera.lens.undistort(pts)
-        Hinv = np.linalg.inv(self.camera.homography())
-        hom = pts @ Hinv[:, :2].T + Hinv[:, 2]
-        return hom[:, :2] / hom[:, 2:3]
-
     def _distorted_maps(self) -> tuple[np.ndarray, np.ndarray]:
         # undistortPoints on a coarse lattice, then bilinear upsampling: the mapping is smooth
         w, h = self.size
@@ -278,10 +271,9 @@ class BoardRenderer:
         xs = np.arange(0, w + step, step, dtype=np.float64)
         ys = np.arange(0, h + step, step, dtype=np.float64)
         gx, gy = np.meshgrid(xs, ys)
-        und = self.camera.lens.undistort(np.stack([gx, gy], axis=-1).reshape(-1, 2))
-        T = self._tex_from_undistorted
-        hom = und @ T[:, :2].T + T[:, 2]
-        tex = (hom[:, :2] / hom[:, 2:3]).reshape(len(ys), len(xs), 2).astype(np.float32)
+        board = self.camera.unproject(np.stack([gx, gy], axis=-1))
+        T = self._tex_from_board  # affine
+        tex = (board @ T[:2, :2].T + T[:2, 2]).astype(np.float32)
         full_w, full_h = len(xs) * step, len(ys) * step
         up = cv2.resize(tex, (full_w, full_h), interpolation=cv2.INTER_LINEAR)
         # resize aligns pixel centres; shift so lattice node k sits at pixel k*step
