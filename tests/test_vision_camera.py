@@ -15,6 +15,7 @@ from swarmplay_rt.adapters.camera_replay import ReplayCamera
 from swarmplay_rt.adapters.camera_sim import SimCamera
 from swarmplay_rt.errors import InputError
 from swarmplay_rt.rt.clock import SimClock, WallClock
+from swarmplay_rt.vision.camera_model import default_sim_calibration
 from swarmplay_rt.vision.reader import BoardReader, CellState
 from swarmplay_rt.vision.render import BoardScene
 
@@ -160,3 +161,14 @@ def test_sim_camera_is_seeded() -> None:
         camera.request()
         images.append(camera.latest().image)
     assert images[0].tobytes() == images[1].tobytes()
+
+
+def test_replay_turns_a_broken_file_into_an_unreadable_frame(tmp_path: Path) -> None:
+    cv2.imwrite(str(tmp_path / "a.png"), frame_with_level(LEVELS[0]))
+    (tmp_path / "b.png").write_bytes(b"broken")
+    camera = ReplayCamera(tmp_path, SimClock(), loop=False)
+    camera.request()
+    camera.request()
+    frame = camera.latest()
+    assert frame is not None and camera.error and "b.png" in camera.error
+    assert BoardReader(default_sim_calibration()).read(frame.image).problem

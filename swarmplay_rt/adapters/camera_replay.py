@@ -1,9 +1,10 @@
 """Replay recorded board images as a camera (CameraPort): a folder of images or a video file.
 
 Each `request()` steps to the next recorded frame (in file-name order for a folder), stamps it
-with the loop's clock and makes it the `latest()`. Replay is for offline runs and tests, so the
-frame is decoded right in `request()`; at the end it starts again (`loop=True`) or delivers
-nothing more (`finished`).
+with the loop's clock and makes it the `latest()`; a file that cannot be decoded becomes a
+blank frame (the reader reports it unreadable) and `error` says which. Replay is for offline
+runs and tests, so the frame is decoded right in `request()`; at the end it starts again
+(`loop=True`) or delivers nothing more (`finished`).
 """
 
 from __future__ import annotations
@@ -45,6 +46,7 @@ class ReplayCamera:
         self._latest: CameraFrame | None = None
         self.finished = False
         self.current_name: str | None = None
+        self.error: str | None = None  # the last frame that could not be decoded
 
     def _next_image(self) -> np.ndarray | None:
         if self._cap is not None:
@@ -62,9 +64,13 @@ class ReplayCamera:
         path = self._files[self._index]
         self._index += 1
         self.current_name = path.name
-        image = cv2.imdecode(np.fromfile(str(path), dtype=np.uint8), cv2.IMREAD_COLOR)
-        if image is None:
-            raise InputError("not an image OpenCV can decode", source=str(path))
+        try:
+            image = cv2.imdecode(np.fromfile(str(path), dtype=np.uint8), cv2.IMREAD_COLOR)
+        except (OSError, cv2.error):
+            image = None
+        if image is None:  # a broken file is a garbage frame: the reader says so, nothing raises
+            self.error = f"{path.name}: not an image OpenCV can decode"
+            return np.zeros((16, 16, 3), np.uint8)
         return image
 
     def request(self) -> None:
