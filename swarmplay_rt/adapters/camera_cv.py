@@ -169,7 +169,11 @@ class OpenCvCamera:
     def _grab_loop(self) -> None:
         next_due = time.monotonic()
         while not self._stop.is_set():
-            ok, image = self._cap.read()
+            try:
+                ok, image = self._cap.read()
+            except cv2.error as exc:  # a driver fault: count it like a missed frame, keep the thread
+                ok, image = False, None
+                self.error = f"camera {self.source!r}: {exc}"
             if not ok or image is None:
                 if not self._live and self._loop and self._seq > 0:
                     self._cap.set(cv2.CAP_PROP_POS_FRAMES, 0)
