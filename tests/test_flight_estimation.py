@@ -121,3 +121,21 @@ def test_never_seen_is_lost():
     est = SwarmEstimator(2)
     est.step(P, None)
     assert all(est.health == Health.LOST)
+
+
+def test_the_commanded_acceleration_removes_the_velocity_lag():
+    """A drone accelerating at 2 m/s^2: with the command as input the velocity estimate keeps up."""
+
+    def vel_error(with_input: bool) -> float:
+        est = SwarmEstimator(1)
+        rng = np.random.default_rng(3)
+        acc = np.array([[2.0, 0.0, 0.0]])
+        errs = []
+        for k in range(1, 120):
+            t_frame = (k - 1) * P * 1e-9
+            z = np.array([[t_frame**2, 0.0, 1.0]]) + rng.normal(0, 0.0005, (1, 3))
+            est.step(k * P, frame(k - 1, z), acc if with_input else None, acc if with_input else None)
+            errs.append(abs(est.vel_m_s[0, 0] - 2.0 * k * P * 1e-9))
+        return float(np.mean(errs[60:]))
+
+    assert vel_error(True) < 0.5 * vel_error(False)

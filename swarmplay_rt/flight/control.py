@@ -34,10 +34,11 @@ class PidGains:
     ki_xy: float = 1.0
     kp_z: float = 12.0
     kd_z: float = 6.5
-    ki_z: float = 10.0
+    ki_z: float = 20.0
     # The onboard attitude loop lags the set-point by about this much; the trajectory's jerk
     # times it is fed forward so the tilt leads by the same amount.
     attitude_lag_s: float = 0.03
+    motor_lag_s: float = 0.015  # the same for the vertical axis and the motors' lag
     # Air drag grows with speed; this much of the reference velocity is fed forward (1/s).
     drag_ff_per_s: float = 0.15
     integral_limit_xy_m_s2: float = 1.0
@@ -57,6 +58,7 @@ class SwarmPositionController:
         self.int_xy = np.zeros((n, 2))
         self.int_z = np.zeros(n)
         self._a = np.zeros((n, 3))
+        self.acc_cmd = np.zeros((n, 3))
         self.tan_max_tilt = np.tan(np.radians(self.g.max_tilt_deg))
 
     def reset(self, drone: int) -> None:
@@ -103,7 +105,13 @@ class SwarmPositionController:
             + g.kd_xy * ev[:, :2]
             + self.int_xy
         )
-        a[:, 2] = ref_a[:, 2] + g.drag_ff_per_s * ref_v[:, 2] + g.kp_z * ep[:, 2] + g.kd_z * ev[:, 2]
+        a[:, 2] = (
+            ref_a[:, 2]
+            + g.motor_lag_s * ref_j[:, 2]
+            + g.drag_ff_per_s * ref_v[:, 2]
+            + g.kp_z * ep[:, 2]
+            + g.kd_z * ev[:, 2]
+        )
         # Vertical: total specific force along world z, bounded so the drone neither free-falls nor
         # saturates; the integral scales the hover thrust.
         fz = _clip(GRAVITY_M_S2 + a[:, 2], 0.3 * GRAVITY_M_S2, 1.8 * GRAVITY_M_S2)
@@ -114,6 +122,11 @@ class SwarmPositionController:
         scale = np.where(ah > lim, lim / np.maximum(ah, 1e-9), 1.0)
         ax = ax * scale
         ay = ay * scale
+        # What was asked of the drone (world frame, after the limits), for latency compensation.
+        acc = self.acc_cmd
+        acc[:, 0] = ax
+        acc[:, 1] = ay
+        acc[:, 2] = fz - GRAVITY_M_S2
         cy, sy = np.cos(yaw_rad), np.sin(yaw_rad)
         abx = cy * ax + sy * ay
         aby = -sy * ax + cy * ay

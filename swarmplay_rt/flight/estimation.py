@@ -1,7 +1,8 @@
 """Per-drone state estimation: one filterpy KalmanFilter per drone (position + velocity).
 
-State x = [px, py, pz, vx, vy, vz] (metres, metres per second), constant-velocity model driven by
-white acceleration noise, tuned for 100 Hz mocap. Each tick:
+State x = [px, py, pz, vx, vy, vz] (metres, metres per second), constant-velocity model with the
+commanded acceleration as control input (filterpy's B u) and white acceleration noise for what the
+command does not explain, tuned for 100 Hz mocap. Each tick:
 - all filters are predicted to the newest frame's capture time (F and Q are shared, preallocated
   arrays, rewritten only when the step length changes);
 - a drone seen in a new frame with a finite pose is updated; an innovation whose Mahalanobis
@@ -56,6 +57,8 @@ class SwarmEstimator:
         self.max_extrapolation_ns = max_extrapolation_ns
         self._F = np.eye(6)
         self._Q = np.zeros((6, 6))
+        self._B = np.zeros((6, 3))
+        self._u0 = np.zeros((3, 1))
         self._dt_s = -1.0
         self._set_dt(period_ns * 1e-9)
         H = np.zeros((3, 6))
@@ -66,12 +69,14 @@ class SwarmEstimator:
             kf = KalmanFilter(dim_x=6, dim_z=3)
             kf.F = self._F
             kf.Q = self._Q
+            kf.B = self._B
             kf.H = H
             kf.R = R
             self.filters.append(kf)
         self.initialised = np.zeros(n, dtype=bool)
         self.filter_t_ns = 0
         self._have_time = False
+        self.ahead_s = 0.0
         self.last_fix_ns = np.zeros(n, dtype=np.int64)
         self.rejects_in_row = np.zeros(n, dtype=np.int64)
         self.outliers_rejected = 0
@@ -99,6 +104,8 @@ class SwarmEstimator:
         F = self._F
         for k in range(3):
             F[k, k + 3] = dt_s
+            self._B[k, k] = 0.5 * dt_s * dt_s
+            self._B[k + 3, k] = dt_s
         q = self.accel_var
         Q = self._Q
         for k in range(3):
@@ -140,8 +147,17 @@ class SwarmEstimator:
         P = self.filters[drone].P
         return float(np.sqrt(P[0, 0] + P[1, 1] + P[2, 2]))
 
-    def step(self, t_ns: int, frame: MocapFrame | None) -> None:
-        """Fold in the newest frame (if it is new) and refresh the estimates and health at t_ns."""
+    def step(
+        self,
+        t_ns: int,
+        frame: MocapFrame | None,
+        accel_m_s2: np.ndarray | None = None,
+        input_accel_m_s2: np.ndarray | None = None,
+    ) -> None:
+        """Fold in the newest frame (if it is new) and refresh the estimates and health at t_ns.
+
+        accel_m_s2: (n, 3) the accelerations the drones were last commanded; when given, the
+        extrapolation from the frame's capture time to t_ns uses them."""
         new = frame is not None and frame.seq != self._last_seq
         if new:
             self._last_seq = frame.seq
@@ -159,6 +175,7 @@ class SwarmEstimator:
             self._set_dt(dt_ns * 1e-9)
             self.filter_t_ns = target_ns
         fpos, fvel = self._fpos, self._fvel
+        us = None if input_accel_m_s2 is None else input_accel_m_s2[:, :, None]
         if new:
             seen = (frame.seen[: self.n] & np.isfinite(frame.positions_m[: self.n]).all(axis=1)).tolist()
             zs = np.asarray(frame.positions_m[: self.n], dtype=float)[
@@ -185,10 +202,11 @@ class SwarmEstimator:
                 continue
             st = steady[i]
             if do_predict:
+                u = self._u0 if us is None else us[i]
                 if st:
-                    kf.predict_steadystate()
+                    kf.predict_steadystate(u=u)
                 else:
-                    kf.predict()
+                    kf.predict(u=u)
             if new and seen[i]:
                 if st:
                     kf.update_steadystate(zs[i])
@@ -221,9 +239,14 @@ class SwarmEstimator:
         fpos[:] = X[:3].T
         fvel[:] = X[3:].T
         ahead_s = min(max(t_ns - self.filter_t_ns, 0), self.max_extrapolation_ns) * 1e-9
+        self.ahead_s = ahead_s
         np.multiply(fvel, ahead_s, out=self.pos_m)
         self.pos_m += fpos
         np.copyto(self.vel_m_s, fvel)
+        if accel_m_s2 is not None and ahead_s > 0.0:
+            # Over the mocap latency the drone kept accelerating as it was told to.
+            self.pos_m += (0.5 * ahead_s * ahead_s) * accel_m_s2
+            self.vel_m_s += ahead_s * accel_m_s2
         age = t_ns - self.last_fix_ns
         h = self.health
         h[:] = Health.FRESH

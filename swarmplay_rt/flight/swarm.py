@@ -141,6 +141,7 @@ class FlightStack:
         self.takeoff_ns = np.zeros(n, dtype=np.int64)
         self.planned_duration_s = np.zeros(n)
         self.yaw_rad = np.zeros(n)
+        self._acc_prev = np.zeros((n, 3))
         self.tilt_rad = np.zeros(n)
         self.link_ok = np.ones(n, dtype=bool)
         self.battery_v = np.full(n, np.nan)
@@ -349,7 +350,10 @@ class FlightStack:
     def _step(self, t_ns: int, frame: MocapFrame | None, link: LinkStatus | None, out: SetpointBatch) -> None:
         self.t_ns = t_ns
         est = self.est
-        est.step(t_ns, frame)
+        acc = self.ctrl.acc_cmd
+        acc[~self.flying_mask | self.blind] = 0.0
+        est.step(t_ns, frame, acc, self._acc_prev)
+        np.copyto(self._acc_prev, acc)
         if frame is not None:
             self._attitude(frame)
         if link is not None:
