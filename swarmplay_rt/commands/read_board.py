@@ -31,8 +31,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--baseline", action="store_true", help="use the seed paper's density-threshold pipeline"
     )
     parser.epilog = (
-        "Without --calib or --corners the grid is found in the image itself, "
-        f"else {DEFAULT_CALIBRATION} is used. Exit 2 when the image or the calibration cannot be read."
+        "Without --calib or --corners the grid is found in the image itself; where it cannot be, "
+        f"{DEFAULT_CALIBRATION} is used. Exit 2 when the image or the calibration cannot be read."
     )
 
 
