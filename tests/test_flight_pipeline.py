@@ -85,3 +85,25 @@ def test_a_yaw_disturbance_is_corrected_and_the_landing_stays_accurate(arena):
     assert abs(np.degrees(run.sim.attitudes_rad[0, 2])) < 5.0
     assert run.until(lambda: s.phase(0) is DronePhase.LANDED, timeout_s=15)
     assert np.hypot(*(run.sim.positions_m[0, :2] - arena.cell_center(5)[:2])) < 0.03
+
+
+def test_targets_hold_when_the_drones_differ_from_the_controller_model(arena):
+    """The feed-forward assumes a 30 ms attitude lag, 15 ms motors and 0.15/s drag; drones that are
+    slower and draggier still land within 3 cm and track within 5 cm."""
+    sloppy = {
+        "attitude_tau_s": 0.05,
+        "motor_tau_s": 0.025,
+        "drag_per_s": 0.3,
+        "mass_range_kg": (0.026, 0.036),
+    }
+    run = FlightRun(arena, 3, seed=12, sim_options={"physics_options": sloppy})
+    run.run_s(0.3)
+    s = run.stack
+    for cell in (3, 7, 9):
+        assert s.fly_to_cell(0, cell)
+        assert run.until(lambda: s.phase(0) is DronePhase.LANDED, timeout_s=20)
+        assert np.hypot(*(run.sim.positions_m[0, :2] - arena.cell_center(cell)[:2])) < 0.03
+        assert s.return_to_pad(0)
+        assert run.until(s.all_on_pads, timeout_s=20)
+    assert run.rms_tracking_error_m() < 0.05
+    assert run.sim.collisions == 0

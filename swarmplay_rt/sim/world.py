@@ -39,6 +39,7 @@ class SwarmSim:
         battery_v: np.ndarray | float = BATTERY_FULL_V,
         drain_v_per_s_at_hover: float = 0.0025,
         mocap_options: dict | None = None,
+        physics_options: dict | None = None,
     ) -> None:
         if n_drones > arena.n_pads:
             raise ValueError(f"{n_drones} drones but only {arena.n_pads} pads in the arena")
@@ -47,7 +48,7 @@ class SwarmSim:
         self.t_ns = int(start_ns)
         self.physics_dt_ns = int(physics_dt_ns)
         self.mocap_period_ns = int(mocap_period_ns)
-        self.physics = QuadrotorPhysics(arena, n_drones, rng)
+        self.physics = QuadrotorPhysics(arena, n_drones, rng, **(physics_options or {}))
         self.battery_v = np.broadcast_to(np.asarray(battery_v, dtype=float), (n_drones,)).copy()
         self.drain_v_per_s_at_hover = drain_v_per_s_at_hover
         self.mocap = SimMocap(n_drones, rng, **(mocap_options or {}))
