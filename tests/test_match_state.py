@@ -387,3 +387,12 @@ def test_schedules():
     alternate = StrategySchedule.parse("alternate")
     assert [alternate.name_for(i) for i in range(6)] == ["rl", "rl", "ib", "ib", "rl", "rl"]
     assert StrategySchedule.parse("minimax").name_for(7) == "minimax"
+
+
+def test_stop_after_the_result_keeps_the_result():
+    env = make_match("human", [5, 9, 7, 4])
+    run(env, until=lambda e: e.match.phase == Phase.RETURNING)
+    env.match.stop(env.world.t_ns)
+    run(env)
+    assert env.match.outcome == "drones"
+    assert env.match.faults[-1].kind == "interrupted"

@@ -252,7 +252,6 @@ class Match:
         self._drone: int | None = None
         self._cell: int | None = None
         self._decided_ns = 0
-        self._result_announced = False
 
     # -- public ------------------------------------------------------------------------------
 
@@ -302,7 +301,8 @@ class Match:
         if self.finished or self.phase == Phase.STOPPING:
             return
         self._fault(t_ns, "interrupted", "stopped by the operator")
-        self.outcome = "interrupted"
+        if self.result_ns is None:  # a game already decided keeps its result
+            self.outcome = "interrupted"
         self._land_airborne()
         self._enter(Phase.STOPPING, t_ns)
 

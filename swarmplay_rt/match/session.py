@@ -61,6 +61,7 @@ class Session:
         records: RecordsPort,
         on_event: Callable[[str, Session, Match], None] | None = None,
         now_ns: Callable[[], int] | None = None,
+        record_stamp: Callable[[], Mapping[str, Any]] | None = None,
     ) -> None:
         self.config = config
         self._schedule = StrategySchedule.parse(config.strategy)
@@ -74,6 +75,7 @@ class Session:
         self._records = records
         self._on_event = on_event
         self._now_ns = now_ns
+        self._record_stamp = record_stamp  # e.g. the wall-clock date on the real rig (never in simulation)
 
         self.match: Match | None = None
         self.games_started = 0
@@ -157,6 +159,8 @@ class Session:
     def _finish(self, match: Match) -> None:
         record = dict(self.config.record_extra)
         record.update(match.record())
+        if self._record_stamp is not None:
+            record.update(self._record_stamp())
         self._records.append(record)
         self.games_finished += 1
         if match.outcome in OUTCOME_KEYS:
@@ -177,7 +181,7 @@ class Session:
         if match.outcome == "out_of_service":
             self.out_of_service = True
             self._settling = True
-        elif match.outcome == "interrupted":
+        elif match.outcome == "interrupted" or self._stop_requested:
             self._settling = True
         if self.config.collect_garbage:
             collect_at_turn_boundary()

@@ -215,6 +215,7 @@ def _assemble(
     resting_xy: Callable[[int], np.ndarray],
     human: SimHuman | None = None,
     first_cues: Sequence[CuePort] = (),
+    record_stamp: Callable[[], dict[str, Any]] | None = None,
 ) -> Rig:
     """Wire ports, flight, session, telemetry and the loop (the same for the simulation and the rig)."""
     from swarmplay_rt.flight import FlightStack
@@ -253,6 +254,7 @@ def _assemble(
         records=records,
         on_event=session_event,
         now_ns=clock.now_ns,
+        record_stamp=record_stamp,
     )
     telemetry = TelemetryRing(options.n_drones, options.telemetry_capacity)
     setpoints = context.setpoints
@@ -388,6 +390,13 @@ def build_sim_world(
     return rig
 
 
+def _utc_stamp() -> dict[str, Any]:
+    """When a game on the real rig was recorded (UTC). Simulated records never carry this."""
+    import datetime
+
+    return {"recorded_utc": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds")}
+
+
 def build_hardware_rig(
     options: SimOptions,
     calib_dir: Path,
@@ -426,6 +435,7 @@ def build_hardware_rig(
             extra_stages=extra_stages,
             record_extra={"clock": "wall"},
             resting_xy=lambda d: flight_ref[0].flight.estimate(d)[:2],
+            record_stamp=_utc_stamp,
         )
         flight_ref.append(rig)
     except BaseException:
