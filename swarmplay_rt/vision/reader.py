@@ -7,8 +7,9 @@ than a 480p one):
 2. illumination: divide by a background estimate (a max filter of a quarter-size copy, blurred),
    so light gradients and soft shadows leave white board at about 1.0 and ink near 0.1;
 3. grid lines: every one of the 24 cell-edge segments must show the dark-line-between-bright
-   profile; a segment that does not is covered (a hand or an arm: they always come in over an
-   edge), which makes its cells unknown and sets `hand_over_board`;
+   profile with no coloured (skin, sleeve) pixel on it; a segment that does not is covered (a
+   hand or an arm: they always come in over an edge), which makes its cells unknown and sets
+   `hand_over_board`;
 4. per cell, inside the lines: dark blobs (contours filled, as in the paper) classified by shape:
    an O card is one round blob of the printed circle's size (filled or a ring: the filled
    contour counts), a drone a small non-round blob with four arms around its centre, empty has
