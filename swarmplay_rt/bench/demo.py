@@ -28,8 +28,9 @@ def _play(games: int, seed: int) -> dict:
         wall_s, cpu_s = time.perf_counter() - wall0, time.process_time() - cpu0
         restore()
     s = world.summary()
-    match = world.loop.stats.stage("match")
-    flight = world.loop.stats.stage("flight")
+    stats = world.loop.stats
+    stages_p50_us = {name: round(stats.stage(name).p50_ns / 1e3, 1) for name in stats.stage_names}
+    match = stats.stage("match")
     return {
         "games": s["games"],
         "outcomes": s["outcomes"],
@@ -43,7 +44,11 @@ def _play(games: int, seed: int) -> dict:
         "p99_tick_compute_ms": s["p99_tick_compute_ms"],
         "max_tick_compute_ms": s["max_tick_compute_ms"],
         "match_stage_p99_ms": round(match.p99_ns / 1e6, 3),
-        "flight_stage_p50_ms": round(flight.p50_ns / 1e6, 3),
+        "stage_p50_us": stages_p50_us,
+        # what the stages do not cover is mostly the physics, integrated on the clock's listener
+        "outside_stages_us_per_tick": round(
+            (wall_s * 1e6 - sum(stages_p50_us.values()) * s["ticks"]) / max(1, s["ticks"]), 1
+        ),
         "deadline_misses": s["deadline_misses"],
     }
 
@@ -71,4 +76,18 @@ def markdown(result: dict) -> str:
             f"{r['speedup']:.1f}x | {r['wall_us_per_tick']:.0f} | {r['p99_tick_compute_ms']:.2f} ms | "
             f"{r['max_tick_compute_ms']:.1f} ms | {r['collisions']} |"
         )
+    last = result["runs"][-1]
+    names = list(last["stage_p50_us"])
+    lines += [
+        "",
+        f"Per-tick compute by stage (median, microseconds, {last['games']}-game run). The rest of the",
+        "average tick is the physics (integrated on the simulated clock's listener, outside the stages),",
+        "the loop's bookkeeping and the occasional camera tick above the medians:",
+        "",
+        "| " + " | ".join(names) + " | rest |",
+        "|" + "---:|" * (len(names) + 1),
+        "| "
+        + " | ".join(f"{last['stage_p50_us'][n]:.0f}" for n in names)
+        + f" | {last['outside_stages_us_per_tick']:.0f} |",
+    ]
     return "\n".join(lines)
