@@ -112,3 +112,19 @@ def test_returns_overlap_in_time_on_several_layers(five_at_once):
     assert len(layers) >= 2
     sequential = sum(p.t_end_s - p.t0_s for p in back)
     assert run.t_s - t0 < 0.8 * sequential  # faster than one drone after another
+
+
+def test_flights_held_by_a_hand_are_checked_again_when_released():
+    arena = load_arena()
+    run = FlightRun(arena, 5, seed=31)
+    run.run_s(0.5)
+    s = run.stack
+    s.hold_takeoffs = True
+    for d, c in enumerate([9, 1, 5, 3, 7]):
+        assert s.fly_to_cell(d, c)
+    run.run_s(3.0)
+    assert all(s.phase(d) is DronePhase.WAITING for d in range(5))
+    s.hold_takeoffs = False
+    assert run.until(lambda: all(s.phase(d) is DronePhase.LANDED for d in range(5)), timeout_s=90)
+    assert run.sim.collisions == 0
+    assert run.sim.separation_violations == 0

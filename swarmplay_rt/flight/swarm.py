@@ -716,6 +716,8 @@ class FlightStack:
                 self.start_after_ns[i] = t_ns + 250_000_000
                 plan.t0_s = now_s + 0.25
                 return
+        if plan is not None:
+            plan.t0_s = now_s  # the others' checks see the flight as it really starts
         seg = self.segs[i].pop(0)
         self.ctrl.reset(i)
         self.traj.start(i, seg, from_rest_at=self.est.pos_m[i])
