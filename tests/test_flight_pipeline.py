@@ -107,3 +107,19 @@ def test_targets_hold_when_the_drones_differ_from_the_controller_model(arena):
         assert run.until(s.all_on_pads, timeout_s=20)
     assert run.rms_tracking_error_m() < 0.05
     assert run.sim.collisions == 0
+
+
+def test_hover_thrust_is_learned_and_can_be_restored(arena):
+    run = FlightRun(arena, 2, seed=13)
+    run.run_s(0.3)
+    s = run.stack
+    assert s.fly_to_cell(1, 5)
+    assert run.until(lambda: s.phase(1) is DronePhase.LANDED, timeout_s=15)
+    learned = s.hover_thrust()
+    ph = run.sim.physics
+    true_hover = ph.mass_kg[1] * 9.81 / (ph.max_thrust_n * ph.thrust_scale[1])
+    assert learned[1] == pytest.approx(true_hover, rel=0.05)
+    s2 = FlightStack(arena, 2, hover_thrust_frac=learned)
+    assert s2.hover_thrust() == pytest.approx(learned)
+    with pytest.raises(InputError):
+        s2.set_hover_thrust(1.5)

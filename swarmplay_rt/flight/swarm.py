@@ -87,6 +87,7 @@ class FlightStack:
         max_tilt_fault_deg: float = 60.0,
         geofence_hard_margin_m: float = 0.3,
         estimator: SwarmEstimator | None = None,
+        hover_thrust_frac: float | np.ndarray | None = None,
     ) -> None:
         if n_drones < 1 or n_drones > arena.n_pads:
             raise InputError(
@@ -102,6 +103,8 @@ class FlightStack:
         self.geofence_hard_margin_m = geofence_hard_margin_m
         self.est = estimator or SwarmEstimator(n, period_ns=period_ns)
         self.ctrl = SwarmPositionController(n, gains)
+        if hover_thrust_frac is not None:
+            self.set_hover_thrust(hover_thrust_frac)
         self.ref_pos = np.zeros((n, 3))
         self.ref_vel = np.zeros((n, 3))
         self.ref_acc = np.zeros((n, 3))
@@ -297,6 +300,19 @@ class FlightStack:
         if ph in GROUNDED:
             return
         self._begin_in_air(i, descend_in_place_plan(self.arena, self.ref_pos[i]), MISSION_HERE)
+
+    def hover_thrust(self) -> np.ndarray:
+        """Learned hover thrust per drone (fraction of full thrust): worth keeping between runs."""
+        return self.ctrl.hover_thrust_frac().copy()
+
+    def set_hover_thrust(self, frac: float | np.ndarray) -> None:
+        """Start from known hover thrusts (fraction of full thrust, one per drone or one for all)."""
+        f = np.broadcast_to(np.asarray(frac, dtype=float), (self.n,))
+        if not np.all((f > 0.1) & (f < 0.9)):
+            raise InputError(
+                f"hover thrust must be a fraction of full thrust in (0.1, 0.9), got {f.tolist()}"
+            )
+        self.ctrl.int_z[:] = (f / self.ctrl.g.hover_thrust_frac - 1.0) * 9.81
 
     def land_all(self) -> None:
         """Every airborne drone lands where it is; scheduled take-offs are cancelled (shutdown)."""
