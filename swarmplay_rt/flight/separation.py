@@ -50,6 +50,61 @@ def _segment_distance(a0: np.ndarray, a1: np.ndarray, b0: np.ndarray, b1: np.nda
     return min(point_seg(a0, b0, b1), point_seg(a1, b0, b1), point_seg(b0, a0, a1), point_seg(b1, a0, a1))
 
 
+class _Packed:
+    """The other flights as arrays, for checking many candidate starts against them at once."""
+
+    def __init__(self, others: list[PlannedFlight]) -> None:
+        self.drones = np.array([o.drone for o in others], dtype=np.int64)
+        self.t0 = np.array([o.t0_s for o in others])
+        self.t_end = np.array([o.t_end_s for o in others])
+        self.last = np.array([len(o.samples_m) - 1 for o in others], dtype=np.int64)
+        m = int(self.last.max()) + 1 if others else 1
+        self.samples = np.zeros((len(others), m, 3))
+        for k, o in enumerate(others):
+            self.samples[k, : len(o.samples_m)] = o.samples_m
+        self.others = others
+
+
+def _crossing_blocked(cand: PlannedFlight, packed: _Packed, v_sep_m: float, h_sep_m: float) -> np.ndarray:
+    """Per other flight: True where its transit is on the candidate's layer and comes within h_sep_m."""
+    out = np.zeros(len(packed.others), dtype=bool)
+    for k, o in enumerate(packed.others):
+        if abs(o.layer_z_m - cand.layer_z_m) < v_sep_m:
+            gap = _segment_distance(cand.transit_xy[0], cand.transit_xy[1], o.transit_xy[0], o.transit_xy[1])
+            out[k] = gap < h_sep_m
+    return out
+
+
+def _conflicts_packed(
+    cand: PlannedFlight,
+    packed: _Packed,
+    crossing: np.ndarray,
+    statics_m: np.ndarray,
+    *,
+    h_sep_m: float,
+    v_sep_m: float,
+) -> bool:
+    k = len(cand.samples_m)
+    c = cand.samples_m
+    if statics_m.size:
+        d = c[:, None, :] - statics_m[None, :, :]
+        if np.any((np.hypot(d[..., 0], d[..., 1]) < h_sep_m) & (np.abs(d[..., 2]) < v_sep_m)):
+            return True
+    if not len(packed.others):
+        return False
+    mine = packed.drones != cand.drone
+    t = cand.t0_s + np.arange(k) * DT_S
+    idx = np.rint((t[None, :] - packed.t0[:, None]) / DT_S).astype(np.int64)
+    np.clip(idx, 0, packed.last[:, None], out=idx)
+    o = packed.samples[np.arange(len(packed.others))[:, None], idx]  # (O, K, 3)
+    d = c[None, :, :] - o
+    close = (np.hypot(d[..., 0], d[..., 1]) < h_sep_m) & (np.abs(d[..., 2]) < v_sep_m)
+    if np.any(close.any(axis=1) & mine):
+        return True
+    overlap = (cand.t0_s <= packed.t_end) & (packed.t0 <= cand.t_end_s)
+    return bool(np.any(overlap & crossing & mine))
+
+
 def conflicts(
     cand: PlannedFlight,
     others: list[PlannedFlight],
@@ -59,27 +114,10 @@ def conflicts(
 ) -> bool:
     """True if the candidate comes inside both separations of another flight or a resting drone,
     or crosses another transit at its altitude while both may be flying."""
-    k = len(cand.samples_m)
-    t = cand.t0_s + np.arange(k) * DT_S
-    c = cand.samples_m
-    if statics_m.size:
-        d = c[:, None, :] - statics_m[None, :, :]
-        if np.any((np.hypot(d[..., 0], d[..., 1]) < h_sep_m) & (np.abs(d[..., 2]) < v_sep_m)):
-            return True
-    for o in others:
-        if o.drone == cand.drone:
-            continue
-        idx = np.clip(np.rint((t - o.t0_s) / DT_S).astype(np.int64), 0, len(o.samples_m) - 1)
-        d = c - o.samples_m[idx]
-        if np.any((np.hypot(d[:, 0], d[:, 1]) < h_sep_m) & (np.abs(d[:, 2]) < v_sep_m)):
-            return True
-        same_layer = abs(o.layer_z_m - cand.layer_z_m) < v_sep_m
-        overlap = cand.t0_s <= o.t_end_s and o.t0_s <= cand.t_end_s
-        if same_layer and overlap:
-            gap = _segment_distance(cand.transit_xy[0], cand.transit_xy[1], o.transit_xy[0], o.transit_xy[1])
-            if gap < h_sep_m:
-                return True
-    return False
+    packed = _Packed(others)
+    return _conflicts_packed(
+        cand, packed, _crossing_blocked(cand, packed, v_sep_m, h_sep_m), statics_m, h_sep_m, v_sep_m
+    )
 
 
 def first_clear_start(
@@ -95,11 +133,13 @@ def first_clear_start(
 ) -> tuple[int, float] | None:
     """(index of the candidate, start time) of the earliest clear start, lower layers first at
     equal delay; None if nothing is clear within max_delay_s. Candidates' t0_s are overwritten."""
+    packed = _Packed(others)
+    crossing = [_crossing_blocked(c, packed, v_sep_m, h_sep_m) for c in candidates]
     n_steps = int(max_delay_s / delay_step_s) + 1
     for s in range(n_steps):
         t0 = now_s + s * delay_step_s
         for ci, cand in enumerate(candidates):
             cand.t0_s = t0
-            if not conflicts(cand, others, statics_m, h_sep_m, v_sep_m):
+            if not _conflicts_packed(cand, packed, crossing[ci], statics_m, h_sep_m=h_sep_m, v_sep_m=v_sep_m):
                 return ci, t0
     return None
