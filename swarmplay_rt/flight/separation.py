@@ -116,7 +116,12 @@ def conflicts(
     or crosses another transit at its altitude while both may be flying."""
     packed = _Packed(others)
     return _conflicts_packed(
-        cand, packed, _crossing_blocked(cand, packed, v_sep_m, h_sep_m), statics_m, h_sep_m, v_sep_m
+        cand,
+        packed,
+        _crossing_blocked(cand, packed, v_sep_m, h_sep_m),
+        statics_m,
+        h_sep_m=h_sep_m,
+        v_sep_m=v_sep_m,
     )
 
 
