@@ -9,6 +9,7 @@ import subprocess
 import sys
 import time
 
+import numpy as np
 import pytest
 
 from swarmplay_rt.cli import main
@@ -147,3 +148,31 @@ def test_kiosk_sigint_lands_the_drones_flushes_records_and_exits_0(tmp_path):
     last = json.loads(records.read_text().splitlines()[-1])
     assert last["outcome"] == "interrupted"
     assert last["faults"][-1]["kind"] == "interrupted"
+
+
+def test_demo_same_seed_same_record_and_telemetry_bytes(tmp_path, capsys):
+    files = []
+    for run in ("a", "b"):
+        records, telemetry = tmp_path / f"{run}.jsonl", tmp_path / f"{run}.npz"
+        argv = [
+            "demo",
+            "--games",
+            "1",
+            "--seed",
+            "8",
+            "--first-mover",
+            "human",
+            "--think",
+            "0.3",
+            "--records",
+            str(records),
+            "--telemetry",
+            str(telemetry),
+            "--json",
+        ]
+        assert main(argv) == 0
+        files.append((records.read_bytes(), telemetry.read_bytes()))
+    capsys.readouterr()
+    assert files[0] == files[1]
+    with np.load(tmp_path / "a.npz", allow_pickle=False) as npz:
+        assert npz["t_ns"].size > 1000 and npz["mode"].shape[1] == 5

@@ -8,6 +8,7 @@ never compute times, so the same seeded run fills the same bytes.
 from __future__ import annotations
 
 import io
+import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -76,5 +77,12 @@ class TelemetryRing:
         return buffer.getvalue()
 
     def save(self, path: str | Path) -> None:
-        """Write the ring as an .npz (no pickles)."""
-        np.savez_compressed(Path(path), **self.arrays())
+        """Write the ring as an .npz that `np.load(..., allow_pickle=False)` reads. The zip entries
+        carry a fixed date, so the same run writes the same bytes."""
+        with zipfile.ZipFile(Path(path), "w", compression=zipfile.ZIP_DEFLATED) as archive:
+            for name, array in self.arrays().items():
+                info = zipfile.ZipInfo(f"{name}.npy", date_time=(1980, 1, 1, 0, 0, 0))
+                info.compress_type = zipfile.ZIP_DEFLATED
+                buffer = io.BytesIO()
+                np.lib.format.write_array(buffer, np.ascontiguousarray(array), allow_pickle=False)
+                archive.writestr(info, buffer.getvalue())
