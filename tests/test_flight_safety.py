@@ -236,3 +236,16 @@ def test_choose_drone_for_cell_picks_the_nearest_idle_healthy_drone(arena):
     run.sim.mocap.blocked[3] = True
     run.run_s(0.5)
     assert s.choose_drone_for_cell(2) not in (d, 3)
+
+
+def test_a_gust_in_transit_is_rejected_and_the_landing_stays_accurate(arena):
+    run = FlightRun(arena, 3, seed=9)
+    run.run_s(0.5)
+    s = run.stack
+    assert s.fly_to_cell(0, 6)
+    assert run.until(lambda: s.phase(0) is DronePhase.TRANSIT, timeout_s=10)
+    run.sim.schedule_fault("gust", 0, start_ns=run.clock.now_ns() + 300_000_000, magnitude=0.8)
+    assert run.until(lambda: s.phase(0) is DronePhase.LANDED, timeout_s=20)
+    assert run.sim.faults_applied
+    assert np.hypot(*(run.sim.positions_m[0, :2] - arena.cell_center(6)[:2])) < 0.03
+    assert run.sim.geofence_violations == 0

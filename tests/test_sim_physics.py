@@ -168,3 +168,20 @@ def test_collisions_and_geofence_exits_are_counted():
     b.sim.physics.pos_m[0] = (5.0, 0.0, 1.0)
     b.send(0.02, SetpointMode.FLY, thrust=42000)
     assert b.sim.geofence_violations == 1
+
+
+def test_scheduled_faults_start_and_end_on_time():
+    b = Bench(n=2)
+    b.sim.schedule_fault("occlusion", 1, start_ns=100_000_000, duration_ns=200_000_000)
+    b.sim.schedule_fault("link_loss", 0, start_ns=150_000_000, duration_ns=100_000_000)
+    b.sim.schedule_fault("battery_sag", 0, start_ns=50_000_000, magnitude=0.5)
+    with pytest.raises(ValueError):
+        b.sim.schedule_fault("meteor", 0, start_ns=0)
+    b.send(0.12, SetpointMode.SILENT)
+    assert b.sim.mocap.blocked[1] and b.sim.radio.link_up[0]
+    assert b.sim.battery_v[0] < 3.7
+    b.send(0.05, SetpointMode.SILENT)
+    assert not b.sim.radio.link_up[0]
+    b.send(0.2, SetpointMode.SILENT)
+    assert not b.sim.mocap.blocked[1] and b.sim.radio.link_up[0]
+    assert [k for _, k, _ in b.sim.faults_applied] == ["battery_sag", "occlusion", "link_loss"]

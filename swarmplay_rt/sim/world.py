@@ -20,6 +20,8 @@ from swarmplay_rt.sim.mocap import SimMocap
 from swarmplay_rt.sim.physics import GRAVITY_M_S2, QuadrotorPhysics
 from swarmplay_rt.sim.radio import SimRadio
 
+FAULT_KINDS = ("occlusion", "link_loss", "battery_sag", "gust", "tumble")
+
 BATTERY_FULL_V = 4.15
 BATTERY_EMPTY_V = 3.0
 
@@ -58,6 +60,8 @@ class SwarmSim:
         self.physics.update_floor()
         self._next_frame_ns = self.t_ns
         self._latched_ns = -1
+        self._faults: list[list] = []
+        self.faults_applied: list[tuple[int, str, int]] = []
         self.collisions = 0
         self.geofence_violations = 0
         self.separation_violations = 0
@@ -96,6 +100,47 @@ class SwarmSim:
         self.mocap.restart()
         self._capture_due()
 
+    # -- faults --------------------------------------------------------------------------------
+    def schedule_fault(
+        self, kind: str, drone: int, start_ns: int, duration_ns: int = 0, magnitude: float = 1.0
+    ) -> None:
+        """Inject a fault on the simulated rig at a given time (applied on the mocap period):
+        occlusion (mocap does not see the drone) and link_loss (nothing reaches it) last
+        duration_ns; battery_sag drops its battery by `magnitude` volts; gust adds `magnitude` m/s
+        sideways; tumble flips it."""
+        if kind not in FAULT_KINDS:
+            raise ValueError(f"unknown fault {kind!r}; known: {', '.join(FAULT_KINDS)}")
+        if not 0 <= drone < self.n:
+            raise ValueError(f"no drone {drone}")
+        self._faults.append(
+            [int(start_ns), int(start_ns) + int(duration_ns), kind, int(drone), float(magnitude), 0]
+        )
+        self._faults.sort(key=lambda f: f[0])
+
+    def _apply_faults(self) -> None:
+        t = self.t_ns
+        for f in self._faults:
+            start, end, kind, d, mag, state = f
+            if state == 0 and t >= start:
+                f[5] = 1
+                self.faults_applied.append((t, kind, d))
+                if kind == "occlusion":
+                    self.mocap.blocked[d] = True
+                elif kind == "link_loss":
+                    self.radio.link_up[d] = False
+                elif kind == "battery_sag":
+                    self.battery_v[d] -= mag
+                elif kind == "gust":
+                    self.physics.vel_m_s[d, 0] += mag
+                elif kind == "tumble":
+                    self.physics.att_rad[d, 0] = np.pi * 0.9
+            if f[5] == 1 and t >= end and kind in ("occlusion", "link_loss"):
+                f[5] = 2
+                if kind == "occlusion":
+                    self.mocap.blocked[d] = False
+                else:
+                    self.radio.link_up[d] = True
+
     # -- time ----------------------------------------------------------------------------------
     def advance_to(self, t_ns: int) -> None:
         """Integrate from the current time to t_ns with the latest setpoints (a clock listener)."""
@@ -113,6 +158,8 @@ class SwarmSim:
 
     def _after_frame_period(self) -> None:
         phys = self.physics
+        if self._faults:
+            self._apply_faults()
         phys.update_floor()
         period_s = self.mocap_period_ns * 1e-9
         # Battery: drains with the thrust used; less voltage, less thrust.
