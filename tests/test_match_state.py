@@ -396,3 +396,14 @@ def test_stop_after_the_result_keeps_the_result():
     run(env)
     assert env.match.outcome == "drones"
     assert env.match.faults[-1].kind == "interrupted"
+
+
+def test_a_person_who_walks_away_abandons_the_game_and_the_drones_go_home():
+    env = make_match("drones", [5], abandon_after_ns=30_000_000_000)
+    run(env)
+    m = env.match
+    assert m.outcome == "abandoned" and m.phase == Phase.DONE
+    assert [mv.player for mv in m.moves] == ["drones", "human", "drones"]
+    assert any(what == "return" for _, what, _, _ in env.flight.commands)
+    assert env.flight.all_on_pads()
+    assert "abandoned" in [c for c in env.cues.cues if c.kind == "result"][-1].text

@@ -49,6 +49,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--camera-source", metavar="SRC", help="camera device index, path or video file")
     parser.add_argument(
+        "--abandon-after",
+        type=float,
+        default=180.0,
+        metavar="S",
+        help="end a game nobody has played in for S seconds (default 180; 0: wait for ever)",
+    )
+    parser.add_argument(
         "--connect-timeout", type=float, default=30.0, metavar="S", help="wait this long for radio and mocap"
     )
     sim = parser.add_argument_group("simulation (--sim)")
@@ -85,6 +92,8 @@ def _check(args: argparse.Namespace) -> None:
         raise InputError(f"--drones {args.drones} is too few to finish a game")
     if not 0.0 <= args.mistakes <= 1.0:
         raise InputError(f"--mistakes is a probability 0..1, got {args.mistakes}")
+    if args.abandon_after < 0:
+        raise InputError(f"--abandon-after must not be negative, got {args.abandon_after}")
     if not 0 <= args.display_port <= 65535:
         raise InputError(f"--display-port must be 0..65535, got {args.display_port}")
 
@@ -125,6 +134,7 @@ def run(args: argparse.Namespace) -> int:
     strategy = _strategy_spec(args)
     from swarmplay_rt.match.cues import CueFanOut
     from swarmplay_rt.match.human_sim import HumanConfig
+    from swarmplay_rt.match.match import MatchConfig
     from swarmplay_rt.match.records import JsonlRecords, MemoryRecords
     from swarmplay_rt.match.wiring import SimOptions, build_hardware_rig, build_sim_world
     from swarmplay_rt.rt.gc_policy import freeze_after_startup, restore
@@ -140,6 +150,9 @@ def run(args: argparse.Namespace) -> int:
             skill=args.human_skill, think_s=(0.5 * think, 1.5 * think), mistake_rate=args.mistakes
         ),
         policy_path=args.policy,
+        match=MatchConfig(
+            abandon_after_ns=round(args.abandon_after * 1e9) if args.abandon_after > 0 else None
+        ),
     )
     status = StatusPrinter(sys.stdout)
     feed = server = None

@@ -37,7 +37,7 @@ def cue_text(kind: str, *, drone: int | None = None, cell: int | None = None, de
     if kind == "drone_coming":
         return f"Drone {drone} is coming to cell {cell}"
     texts = {
-        "start": "Place an O card to start, or wait",
+        "start": "Place an O card to start",
         "your_turn": "Your turn: place an O card",
         "clear_board": "Please take the O cards off the board",
         "out_of_service": "Out of service",

@@ -156,7 +156,9 @@ class MatchConfig:
     # the flight command it leads to by one tick, so a take-off never starts in an overrunning tick
     # and the setpoint stream from take-off on has no gap.
     late_work_ns: int = 5_000_000
-    human_turn_timeout_ns: int | None = None  # None: wait for the person forever (exhibition)
+    # A person who leaves in the middle of a game: after this long without a move (or with the board
+    # left illegal) the game is abandoned, the drones go home and the board is cleared. None: wait.
+    abandon_after_ns: int | None = None
 
 
 @dataclass(slots=True)
@@ -377,12 +379,14 @@ class Match:
         self._event(phase.value)
 
     def _tick_board_watch(self, t_ns: int) -> None:
+        abandon = self.config.abandon_after_ns
         if (
-            self.phase == Phase.HUMAN_TURN
-            and self.config.human_turn_timeout_ns is not None
-            and t_ns - self._entered_ns > self.config.human_turn_timeout_ns
+            abandon is not None
+            and self.human_turn_started_ns is not None
+            and self.phase in (Phase.HUMAN_TURN, Phase.PAUSED)
+            and t_ns - self.human_turn_started_ns > abandon
         ):
-            self.out_of_service(t_ns, "nobody played for too long")
+            self._abandon(t_ns)
             return
         if self.phase == Phase.ATTRACT and self._check_pads_timeout(t_ns):
             return
@@ -509,6 +513,14 @@ class Match:
         self._cue_text(t_ns, "result", result_text(outcome))
         self._strategy.observe_game(outcome)
         return True
+
+    def _abandon(self, t_ns: int) -> None:
+        self._fault(t_ns, "abandoned", "nobody played for too long")
+        self.outcome = "abandoned"
+        self.result_ns = t_ns
+        self.human_turn_started_ns = None
+        self._enter(Phase.GAME_OVER, t_ns)
+        self._cue_text(t_ns, "result", "Game abandoned: the drones go home")
 
     def _tick_game_over(self, t_ns: int) -> None:
         """Drones leave the board only once no hand is over it."""
