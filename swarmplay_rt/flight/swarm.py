@@ -22,6 +22,7 @@ from swarmplay_rt.arena import Arena
 from swarmplay_rt.errors import InputError
 from swarmplay_rt.flight.control import PidGains, SwarmPositionController
 from swarmplay_rt.flight.estimation import Health, SwarmEstimator
+from swarmplay_rt.flight.safety import SafetyLimits, raised_conditions, separation_yield
 from swarmplay_rt.flight.separation import DT_S, PlannedFlight, first_clear_start
 from swarmplay_rt.flight.trajectory import (
     TOUCHDOWN_DEPTH_M,
@@ -82,10 +83,7 @@ class FlightStack:
         *,
         period_ns: int = 10_000_000,
         gains: PidGains | None = None,
-        min_battery_v: float = 3.7,
-        critical_battery_v: float = 3.35,
-        max_tilt_fault_deg: float = 60.0,
-        geofence_hard_margin_m: float = 0.3,
+        limits: SafetyLimits | None = None,
         estimator: SwarmEstimator | None = None,
         hover_thrust_frac: float | np.ndarray | None = None,
     ) -> None:
@@ -97,10 +95,11 @@ class FlightStack:
         self.n = n = int(n_drones)
         self.period_ns = int(period_ns)
         self.period_s = period_ns * 1e-9
-        self.min_battery_v = min_battery_v
-        self.critical_battery_v = critical_battery_v
-        self.max_tilt_fault_rad = np.radians(max_tilt_fault_deg)
-        self.geofence_hard_margin_m = geofence_hard_margin_m
+        self.limits = lim = limits or SafetyLimits()
+        self.min_battery_v = lim.min_battery_v
+        self.critical_battery_v = lim.critical_battery_v
+        self.max_tilt_fault_rad = np.radians(lim.max_tilt_fault_deg)
+        self.geofence_hard_margin_m = lim.geofence_hard_margin_m
         self.est = estimator or SwarmEstimator(n, period_ns=period_ns)
         self.ctrl = SwarmPositionController(n, gains)
         if hover_thrust_frac is not None:
@@ -378,11 +377,13 @@ class FlightStack:
         health = est.health.tolist()
         # Safety conditions, vectorised; the per-drone logic looks closer only where one is raised.
         p = est.pos_m
-        issue = (
-            (self.tilt_rad > self.max_tilt_fault_rad)
-            | ~self.arena.inside_geofence(p)
-            | ~self.link_ok
-            | (self.battery_v < self.critical_battery_v)
+        issue = raised_conditions(
+            self.arena,
+            self.limits,
+            pos_m=p,
+            tilt_rad=self.tilt_rad,
+            link_ok=self.link_ok,
+            battery_v=self.battery_v,
         ).tolist()
         for i in range(self.n):
             ph = self._phase[i]
@@ -615,18 +616,14 @@ class FlightStack:
         come inside both separations, the later-scheduled drone stops until they are clear."""
         idx = np.flatnonzero(self.flying_mask & ~self.blind)
         held = self.hold
-        want = np.zeros(len(idx), dtype=bool)
-        if len(idx) >= 2:
-            ahead = self.ref_pos[idx] + 0.3 * self.ref_vel[idx]
-            d = ahead[:, None, :] - ahead[None, :, :]
-            bad = (np.hypot(d[..., 0], d[..., 1]) < self.arena.separation_horizontal_m) & (
-                np.abs(d[..., 2]) < self.arena.separation_vertical_m
-            )
-            start = self.mission_start_ns[idx]
-            later = (start[:, None] > start[None, :]) | (
-                (start[:, None] == start[None, :]) & (idx[:, None] > idx[None, :])
-            )
-            want = (bad & later).any(axis=1)
+        want = separation_yield(
+            self.ref_pos[idx],
+            self.ref_vel[idx],
+            self.mission_start_ns[idx],
+            h_sep_m=self.arena.separation_horizontal_m,
+            v_sep_m=self.arena.separation_vertical_m,
+            lookahead_s=self.limits.lookahead_s,
+        )
         for k, i in enumerate(idx.tolist()):
             has = bool(held[i] & HOLD_SEPARATION)
             if want[k] and not has:

@@ -1,0 +1,36 @@
+"""The vectorised safety checks on their own."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from swarmplay_rt.arena import load_arena
+from swarmplay_rt.flight.safety import SafetyLimits, raised_conditions, separation_yield
+
+
+def test_raised_conditions_flags_each_cause_and_nothing_else():
+    arena = load_arena()
+    pos = np.tile([0.0, 0.0, 0.7], (5, 1))
+    pos[1, 0] = 5.0  # outside the geofence
+    tilt = np.zeros(5)
+    tilt[2] = np.radians(70.0)
+    link = np.ones(5, dtype=bool)
+    link[3] = False
+    batt = np.array([4.0, 4.0, 4.0, 4.0, 3.2])
+    got = raised_conditions(arena, SafetyLimits(), pos_m=pos, tilt_rad=tilt, link_ok=link, battery_v=batt)
+    assert got.tolist() == [False, True, True, True, True]
+    batt[4] = np.nan  # unknown is not critical
+    got = raised_conditions(arena, SafetyLimits(), pos_m=pos, tilt_rad=tilt, link_ok=link, battery_v=batt)
+    assert not got[4]
+
+
+def test_the_later_drone_yields_and_vertical_spacing_counts():
+    pos = np.array([[0.0, 0.0, 0.7], [0.1, 0.0, 0.7], [0.1, 0.0, 1.3]])
+    vel = np.zeros((3, 3))
+    got = separation_yield(pos, vel, np.array([5, 9, 1]), h_sep_m=0.25, v_sep_m=0.4, lookahead_s=0.3)
+    assert got.tolist() == [False, True, False]
+    # closing fast: the look-ahead sees it before it happens
+    pos = np.array([[0.0, 0.0, 0.7], [0.6, 0.0, 0.7]])
+    vel = np.array([[0.0, 0.0, 0.0], [-1.2, 0.0, 0.0]])
+    got = separation_yield(pos, vel, np.array([0, 1]), h_sep_m=0.25, v_sep_m=0.4, lookahead_s=0.3)
+    assert got.tolist() == [False, True]
