@@ -407,3 +407,28 @@ def test_a_person_who_walks_away_abandons_the_game_and_the_drones_go_home():
     assert any(what == "return" for _, what, _, _ in env.flight.commands)
     assert env.flight.all_on_pads()
     assert "abandoned" in [c for c in env.cues.cues if c.kind == "result"][-1].text
+
+
+def test_a_card_before_the_drones_first_move_is_asked_off_the_board():
+    env = make_match("drones", [2, 5, 7, 9])
+    env.world.cells[4] = -1  # the person puts a card down before the drones start
+    for k in range(150):
+        env.world.t_ns = k * TICK_NS
+        env.match.tick(env.world.t_ns)
+    assert env.match.phase == Phase.ATTRACT and env.flight.commands == []
+    fix = [c for c in env.cues.cues if c.kind == "fix_board"]
+    assert len(fix) == 1 and "cell 5" in fix[0].text
+    env.world.cells[4] = 0
+    run(env)
+    assert env.match.moves[0].player == "drones" and env.match.outcome == "draw"
+
+
+def test_clear_board_is_repeated_while_cards_stay():
+    env = make_match("human", [5, 9, 7, 4], clear_reminder_ns=2_000_000_000)
+    env.human.cue = lambda cue: None if cue.kind == "clear_board" else ScriptedHuman.cue(env.human, cue)
+    run(env, until=lambda e: e.match.phase == Phase.CLEARING)
+    for _ in range(500):
+        env.world.t_ns += TICK_NS
+        env.match.tick(env.world.t_ns)
+    assert env.cues.kinds().count("clear_board") >= 3
+    assert env.match.phase == Phase.CLEARING

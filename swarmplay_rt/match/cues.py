@@ -40,6 +40,7 @@ def cue_text(kind: str, *, drone: int | None = None, cell: int | None = None, de
         "start": "Place an O card to start",
         "your_turn": "Your turn: place an O card",
         "clear_board": "Please take the O cards off the board",
+        "fix_board": "Please fix the board",
         "out_of_service": "Out of service",
     }
     base = texts.get(kind, kind.replace("_", " ").capitalize())

@@ -159,6 +159,7 @@ class MatchConfig:
     # A person who leaves in the middle of a game: after this long without a move (or with the board
     # left illegal) the game is abandoned, the drones go home and the board is cleared. None: wait.
     abandon_after_ns: int | None = None
+    clear_reminder_ns: int = 20 * NS_PER_S  # "please clear the board" again while it is not clear
 
 
 @dataclass(slots=True)
@@ -254,6 +255,8 @@ class Match:
         self._drone: int | None = None
         self._cell: int | None = None
         self._decided_ns = 0
+        self._dirty_frames = 0
+        self._last_clear_cue_ns = 0
 
     # -- public ------------------------------------------------------------------------------
 
@@ -426,10 +429,19 @@ class Match:
         self._set_hand(bool(reading.hand_over_board))
         if reading_is_empty(reading) and self._flight.all_on_pads():
             self._streak += 1
+            self._dirty_frames = 0
             if self._streak >= self.config.clear_frames:
                 self._begin_drone_turn(t_ns)
-        else:
-            self._streak = 0
+            return
+        self._streak = 0
+        if reading.hand_over_board:
+            return
+        cards = [i + 1 for i, v in enumerate(reading_cells(reading)) if v == -1]
+        self._dirty_frames += 1
+        if cards and self._dirty_frames == self.config.clear_frames:
+            where = ", ".join(str(c) for c in cards)
+            self._fault(t_ns, "illegal_board", f"O card on cell {where} before the drones' first move")
+            self._cue(t_ns, "fix_board", detail=f"the drones start this game; take the card off cell {where}")
 
     def _begin_human_turn(self, t_ns: int) -> None:
         self._enter(Phase.HUMAN_TURN, t_ns)
@@ -546,12 +558,16 @@ class Match:
         if self._flight.all_on_pads():
             self.returned_ns = t_ns
             self._enter(Phase.CLEARING, t_ns)
-            if self.code != 0 and rules.COUNT_HUMAN[self.code] > 0:
+            if rules.COUNT_HUMAN[self.code] > 0:
+                self._last_clear_cue_ns = t_ns
                 self._cue(t_ns, "clear_board")
         elif t_ns - self._entered_ns > self.config.return_timeout_ns:
             self.out_of_service(t_ns, "the drones did not get back to their pads in time")
 
     def _tick_clearing(self, t_ns: int) -> None:
+        if t_ns - self._last_clear_cue_ns >= self.config.clear_reminder_ns and rules.COUNT_HUMAN[self.code]:
+            self._last_clear_cue_ns = t_ns
+            self._cue(t_ns, "clear_board")
         reading = self._poll_camera(t_ns)
         if reading is None:
             return
