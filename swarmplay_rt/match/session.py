@@ -102,6 +102,12 @@ class Session:
     def should_stop(self) -> bool:
         return self.done
 
+    def warm_up(self) -> None:
+        """Build every scheduled strategy now (policy files, tables), before the loop starts, so the
+        first game's first lookup costs what every other one does."""
+        for name in dict.fromkeys(self._schedule.names):
+            self.strategy(name)
+
     def strategy(self, name: str) -> StrategyLike:
         """One strategy object per name for the whole session (the adaptive one learns across games)."""
         if name not in self._strategies:

@@ -310,6 +310,7 @@ def _assemble(
         human=human,
     )
     rig_ref.append(rig)
+    session.warm_up()
     return rig
 
 
@@ -350,6 +351,7 @@ def build_sim_world(
         difficulty=options.camera_difficulty,
     )
     rig_ref: list[Rig] = []
+    rig_reader = BoardReader(calibration)
 
     def attendant(name: str, session: Session, match: Match) -> None:
         """Between games (every drone on its pad) fresh batteries go into the drones that need one."""
@@ -374,7 +376,7 @@ def build_sim_world(
         mocap=sim.mocap,
         radio=sim.radio,
         camera=camera,
-        reader=BoardReader(calibration),
+        reader=rig_reader,
         records=records,
         extra_cues=extra_cues,
         on_event=attendant,
@@ -387,6 +389,12 @@ def build_sim_world(
     rig.sim = sim
     rig.board = board
     rig_ref.append(rig)
+    # One frame rendered and read at start-up builds the renderer's and the reader's lookup maps,
+    # so the first frame of the first game is no slower than the others.
+    camera.request()
+    frame = camera.latest()
+    if frame is not None:
+        rig_reader.read(frame.image)
     return rig
 
 
