@@ -123,3 +123,20 @@ def test_hover_thrust_is_learned_and_can_be_restored(arena):
     assert s2.hover_thrust() == pytest.approx(learned)
     with pytest.raises(InputError):
         s2.set_hover_thrust(1.5)
+
+
+def test_a_new_target_in_flight_is_replanned_from_the_current_state(arena):
+    run = FlightRun(arena, 2, seed=14)
+    run.run_s(0.3)
+    s = run.stack
+    assert s.fly_to_cell(0, 9)
+    assert run.until(lambda: s.phase(0) is DronePhase.TRANSIT, timeout_s=10)
+    run.run_s(0.5)
+    v_before = run.stack.ref_vel[0].copy()
+    assert s.fly_to_cell(0, 1)
+    run.tick()
+    # the reference continues smoothly (no jump in velocity) while it turns to the new cell
+    assert np.linalg.norm(run.stack.ref_vel[0] - v_before) < 0.1
+    assert run.until(lambda: s.phase(0) is DronePhase.LANDED, timeout_s=15)
+    assert s.cell_of[0] == 1
+    assert np.hypot(*(run.sim.positions_m[0, :2] - arena.cell_center(1)[:2])) < 0.03

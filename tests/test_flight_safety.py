@@ -249,3 +249,12 @@ def test_a_gust_in_transit_is_rejected_and_the_landing_stays_accurate(arena):
     assert run.sim.faults_applied
     assert np.hypot(*(run.sim.positions_m[0, :2] - arena.cell_center(6)[:2])) < 0.03
     assert run.sim.geofence_violations == 0
+
+
+def test_land_in_place_just_above_the_ground_is_safe(arena):
+    run = airborne_run(arena, cell=5, until=DronePhase.DESCENDING, then_s=1.5)
+    s = run.stack
+    assert run.sim.positions_m[0, 2] < 0.12  # inside the touchdown height
+    s.land_in_place(0)
+    assert run.until(lambda: not s.flying(0), timeout_s=10)
+    assert s.internal_errors == 0

@@ -215,13 +215,26 @@ class FlightStack:
         return None if best is None else best[2]
 
     def fly_to_cell(self, drone: int, cell: int) -> bool:
-        """Schedule drone (on its pad) to take off, transit and land on cell. False if refused
-        (drone not idle on its pad, cell taken or targeted, no clear start found)."""
+        """Schedule drone (on its pad) to take off, transit and land on cell. A drone already on its
+        way to a cell (not yet descending) is replanned from its current state to the new cell.
+        False if refused (drone not idle, cell taken or targeted, no clear start found)."""
         i = self._check_drone(drone)
         goal = self.arena.cell_center(cell)
-        if self._phase[i] is not DronePhase.ON_PAD:
-            return False
         if any(self.cell_of[j] == cell or self.goal_cell[j] == cell for j in range(self.n) if j != i):
+            return False
+        ph = self._phase[i]
+        if self.mission[i] == MISSION_CELL and ph in (
+            DronePhase.TAKING_OFF,
+            DronePhase.TRANSIT,
+            DronePhase.HOLDING,
+        ):
+            plan = self.plans[i]
+            layer = plan.layer_z_m if plan is not None else float(self.layers_m[0])
+            segs = landing_plan(self.arena, self.ref_pos[i], goal, layer, goal_on_board=True)
+            self._begin_in_air(i, segs, MISSION_CELL)
+            self.goal_cell[i] = cell
+            return True
+        if ph is not DronePhase.ON_PAD:
             return False
         start = self.est.pos_m[i].copy() if self._seen_once[i] else self.ref_pos[i].copy()
         ok = self._schedule(i, start, goal, goal_on_board=True, start_on_board=False, mission=MISSION_CELL)
@@ -689,8 +702,9 @@ class FlightStack:
         self, i: int, start: np.ndarray, segs: list[Segment], z: float, t0_s: float
     ) -> PlannedFlight:
         samples = sample_plan(start, segs, DT_S)
-        transit = np.array([segs[1].target_m[:2], segs[1].target_m[:2]])
-        transit[0] = start[:2]
+        level = [seg for seg in segs if seg.kind is SegmentKind.TRANSIT]
+        end = (level[0] if level else segs[-1]).target_m[:2]
+        transit = np.array([start[:2], end], dtype=float)
         return PlannedFlight(drone=i, t0_s=t0_s, samples_m=samples, layer_z_m=z, transit_xy=transit)
 
     def _plan_sep(self) -> tuple[float, float]:
@@ -742,6 +756,12 @@ class FlightStack:
 
     def _begin_in_air(self, i: int, segs: list[Segment], mission: str) -> None:
         """Replace whatever the drone was flying with segs, from its current reference state."""
+        if (
+            len(segs) > 1
+            and segs[0].kind is SegmentKind.CLIMB
+            and abs(self.ref_pos[i, 2] - segs[0].target_m[2]) < 0.05
+        ):
+            segs = segs[1:]  # already at the transit altitude: turn towards the new goal at once
         self.mission[i] = mission
         self.hold[i] = 0
         first, rest = segs[0], segs[1:]
