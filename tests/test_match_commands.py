@@ -176,3 +176,30 @@ def test_demo_same_seed_same_record_and_telemetry_bytes(tmp_path, capsys):
     assert files[0] == files[1]
     with np.load(tmp_path / "a.npz", allow_pickle=False) as npz:
         assert npz["t_ns"].size > 1000 and npz["mode"].shape[1] == 5
+
+
+def test_the_real_rig_wiring_runs_on_the_wall_clock_with_stand_in_ports(monkeypatch):
+    """build_hardware_rig with the adapters replaced by simulated ones: the same loop on WallClock."""
+    from swarmplay_rt.adapters import hardware
+    from swarmplay_rt.match.wiring import build_hardware_rig
+
+    stand_in = build_sim_world(SimOptions(seed=1, games=1))
+    closed = []
+
+    class Ports:
+        radio, mocap, camera, arena = stand_in.sim.radio, stand_in.sim.mocap, stand_in.camera, stand_in.arena
+        n_drones = 5
+
+        def close(self):
+            closed.append(True)
+
+    monkeypatch.setattr(
+        hardware, "build_hardware_ports", lambda calib_dir, clock, camera_source=None: Ports()
+    )
+    rig = build_hardware_rig(SimOptions(games=1, strategy="ib"), "calib")
+    rig.run(max_ticks=30)
+    assert rig.loop.stats.ticks == 30 and rig.loop.stats.stage_faults == 0
+    assert rig.session.match is not None and rig.session.games_started == 1
+    assert rig.summary()["collisions"] is None  # no simulation truth on the real rig
+    rig.hardware.close()
+    assert closed == [True]

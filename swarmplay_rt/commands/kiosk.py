@@ -132,7 +132,7 @@ class StatusPrinter:
 def run(args: argparse.Namespace) -> int:
     _check(args)
     strategy = _strategy_spec(args)
-    from swarmplay_rt.match.cues import CueFanOut
+    from swarmplay_rt.match.cues import CueFanOut, LogCues
     from swarmplay_rt.match.human_sim import HumanConfig
     from swarmplay_rt.match.match import MatchConfig
     from swarmplay_rt.match.records import JsonlRecords, MemoryRecords
@@ -156,7 +156,7 @@ def run(args: argparse.Namespace) -> int:
     )
     status = StatusPrinter(sys.stdout)
     feed = server = None
-    extra_cues: list[Any] = [status]
+    extra_cues: list[Any] = [status, LogCues()]
     hooks: list[Any] = [status.on_event]
     stages: list[Any] = []
     if args.display:
