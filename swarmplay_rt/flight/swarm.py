@@ -668,7 +668,12 @@ class FlightStack:
                 goal_on_board=goal_on_board,
                 start_on_board=start_on_board,
             )
-            cands.append((segs, self._planned(i, start, segs, float(z), now_s)))
+            try:
+                cands.append((segs, self._planned(i, start, segs, float(z), now_s)))
+            except ValueError as exc:  # Ruckig refused this layer's plan: try the others
+                self._event(i, f"no plan at layer {float(z):.2f} m ({exc})")
+        if not cands:
+            return False
         others = [p for j, p in enumerate(self.plans) if p is not None and j != i]
         statics = self._static_positions(exclude=i)
         found = first_clear_start([c[1] for c in cands], others, statics, *self._plan_sep(), now_s=now_s)
@@ -693,7 +698,10 @@ class FlightStack:
             goal_on_board=goal_on_board,
             touchdown_depth_m=0.0,
         )
-        self.planned_duration_s[i] = plan_duration_s(start, exact)
+        try:
+            self.planned_duration_s[i] = plan_duration_s(start, exact)
+        except ValueError:
+            self.planned_duration_s[i] = np.nan
         self._phase[i] = DronePhase.WAITING
         self._event(i, f"scheduled ({mission}) at layer {plan.layer_z_m:.2f} m, start in {t0 - now_s:.2f} s")
         return True
@@ -771,7 +779,12 @@ class FlightStack:
         self._phase[i] = self._phase_for(i, first)
         plan = self.plans[i]
         if plan is not None:
-            self.plans[i] = self._planned(i, self.ref_pos[i].copy(), segs, plan.layer_z_m, self.t_ns * 1e-9)
+            try:
+                self.plans[i] = self._planned(
+                    i, self.ref_pos[i].copy(), segs, plan.layer_z_m, self.t_ns * 1e-9
+                )
+            except ValueError:
+                self.plans[i] = None  # the guard still keeps it apart from the others
         self.mission_start_ns[i] = self.t_ns
         self._event(i, f"replanned ({mission})")
 
