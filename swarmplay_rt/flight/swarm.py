@@ -726,7 +726,7 @@ class FlightStack:
         rows = [
             self.est.pos_m[j] if self._seen_once[j] else self.ref_pos[j]
             for j in range(self.n)
-            if j != exclude and self.plans[j] is None and self._phase[j] in GROUNDED
+            if j != exclude and self.plans[j] is None  # resting, or flying without a recorded plan
         ]
         return np.array(rows) if rows else np.zeros((0, 3))
 
