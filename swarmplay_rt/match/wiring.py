@@ -1,4 +1,4 @@
-"""Builds the simulated rig and its loop for `swarmplay demo` and `swarmplay kiosk --sim`.
+"""Builds the rig and its loop: simulated (`swarmplay demo`, `kiosk --sim`) or real (`kiosk`).
 
     world = build_sim_world(SimOptions(seed=1, games=3))
     world.run()                  # ticks until the session is done
@@ -11,7 +11,9 @@ Stages of one tick, in order (DESIGN.md section 4):
   flight    estimation, trajectories, control and safety for every drone -> setpoints
   radio     hand the setpoints over (latest value wins)
   telemetry one row into the preallocated ring
-The physics integrates on the simulated clock's listener, between ticks.
+The physics integrates on the simulated clock's listener, between ticks. `build_hardware_rig`
+wires the same stages (without the simulated person) to the cflib radio, the motion capture and
+the webcam on the wall clock.
 """
 
 from __future__ import annotations
@@ -35,7 +37,6 @@ from swarmplay_rt.rt.loop import Stage, TickLoop
 
 NS_PER_S = 1_000_000_000
 DRONE_ON_CELL_RADIUS_M = 0.12  # a resting drone this close to a cell centre sits on that cell
-SEED_STRIDE = 1_000_003
 
 
 @dataclass(frozen=True, slots=True)
@@ -189,9 +190,11 @@ def paced_sim_clock() -> Any:
         def __init__(self) -> None:
             super().__init__()
             self._wall = WallClock()
-            self._wall_origin_ns = self._wall.now_ns()
+            self._wall_origin_ns: int | None = None  # set by the first sleep: start-up is not paced
 
         def sleep_until(self, deadline_ns: int) -> None:
+            if self._wall_origin_ns is None:
+                self._wall_origin_ns = self._wall.now_ns() - deadline_ns
             self._wall.sleep_until(self._wall_origin_ns + deadline_ns)
             super().sleep_until(deadline_ns)
 
