@@ -210,12 +210,15 @@ def run(args: argparse.Namespace) -> int:
             port = server.start()
             print(f"display: http://{args.display_host}:{port}/ (operator: {server.url('operator')})")
         previous = _install_stop_handlers(rig.session.request_stop)
+        relay = _MessageRelay(rig.hardware) if rig.hardware is not None else None
         freeze_after_startup()
         try:
             rig.run()
         finally:
             restore()
             _restore_handlers(previous)
+            if relay is not None:
+                relay.stop()
     finally:
         records.close()
         if server is not None:
@@ -228,6 +231,30 @@ def run(args: argparse.Namespace) -> int:
         f"human {tally['human']}, draw {tally['draw']}"
     )
     return 1 if rig.session.out_of_service else 0
+
+
+class _MessageRelay:
+    """Prints the radio's and the mocap's operator messages from its own thread, off the tick."""
+
+    def __init__(self, ports: Any, period_s: float = 0.5) -> None:
+        import threading
+
+        self._ports = ports
+        self._period_s = period_s
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, name="operator-messages", daemon=True)
+        self._thread.start()
+
+    def _run(self) -> None:
+        while not self._stop.wait(self._period_s):
+            for message in self._ports.drain_messages():
+                print(f"[rig] {message}", flush=True)
+
+    def stop(self) -> None:
+        self._stop.set()
+        self._thread.join(timeout=2.0)
+        for message in self._ports.drain_messages():
+            print(f"[rig] {message}", flush=True)
 
 
 def _wait_ready(ports: Any, timeout_s: float) -> bool:
