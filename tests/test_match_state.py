@@ -432,3 +432,41 @@ def test_clear_board_is_repeated_while_cards_stay():
         env.match.tick(env.world.t_ns)
     assert env.cues.kinds().count("clear_board") >= 3
     assert env.match.phase == Phase.CLEARING
+
+
+def test_session_plays_on_when_a_record_cannot_be_written():
+    from swarmplay_rt.match.records import MemoryRecords
+    from swarmplay_rt.match.session import Session, SessionConfig
+
+    world = World()
+    human = ScriptedHuman(world, [5, 9, 7, 4] * 2)
+    flight = FakeFlight(world)
+
+    class FlakyRecords(MemoryRecords):
+        def append(self, record):
+            if not self.lines and not getattr(self, "failed", False):
+                self.failed = True
+                raise OSError(28, "No space left on device")
+            super().append(record)
+
+    records = FlakyRecords()
+    session = Session(
+        config=SessionConfig(first_mover="human", strategy="lowest", max_games=2),
+        strategy_factory=lambda name: LowestCell(),
+        camera=FakeCamera(world),
+        reader=FakeReader(),
+        debouncer_factory=FakeDebouncer,
+        flight=flight,
+        cues=Cues(world, human),
+        records=records,
+    )
+    for k in range(40_000):
+        world.t_ns = k * TICK_NS
+        human.step(world.t_ns)
+        session.step(world.t_ns)
+        flight.step(world.t_ns)
+        if session.done:
+            break
+    assert session.done and session.games_finished == 2
+    assert session.records_failed == 1 and len(records.records) == 1
+    assert records.records[0]["game"] == 2

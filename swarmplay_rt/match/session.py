@@ -11,6 +11,7 @@ is recorded and `done` becomes True, which is what the loop's `should_stop` look
 
 from __future__ import annotations
 
+import logging
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
@@ -27,6 +28,7 @@ from swarmplay_rt.ports import CameraPort, CuePort, RecordsPort
 from swarmplay_rt.rt.gc_policy import collect_at_turn_boundary
 
 OUTCOME_KEYS = ("drones", "human", "draw")
+_log = logging.getLogger("swarmplay.session")
 
 
 @dataclass(frozen=True, slots=True)
@@ -83,6 +85,7 @@ class Session:
         self.tally = {"drones": 0, "human": 0, "draw": 0, "games": 0}
         self.counters_per_game: list[dict[str, int]] = []
         self.out_of_service = False
+        self.records_failed = 0
         self.done = False
         self._stop_requested = False
         self._camera_not_before_ns = 0
@@ -167,7 +170,11 @@ class Session:
         record.update(match.record())
         if self._record_stamp is not None:
             record.update(self._record_stamp())
-        self._records.append(record)
+        try:
+            self._records.append(record)
+        except Exception:  # a full disk must not stop play: the game goes on, the operator is told
+            self.records_failed += 1
+            _log.exception("could not write the record of game %d", match.game)
         self.games_finished += 1
         if match.outcome in OUTCOME_KEYS:
             self.tally[match.outcome] += 1
