@@ -140,3 +140,20 @@ def test_a_new_target_in_flight_is_replanned_from_the_current_state(arena):
     assert run.until(lambda: s.phase(0) is DronePhase.LANDED, timeout_s=15)
     assert s.cell_of[0] == 1
     assert np.hypot(*(run.sim.positions_m[0, :2] - arena.cell_center(1)[:2])) < 0.03
+
+
+def test_same_seed_same_flight_setpoints_byte_for_byte(arena):
+    def fly(seed: int) -> bytes:
+        run = FlightRun(arena, 3, seed=seed)
+        run.run_s(0.3)
+        run.stack.fly_to_cell(0, 7)
+        run.stack.fly_to_cell(1, 3)
+        chunks = []
+        for _ in range(300):
+            run.tick()
+            o = run.out
+            chunks += [o.roll_deg.tobytes(), o.pitch_deg.tobytes(), o.thrust.tobytes(), o.mode.tobytes()]
+        return b"".join(chunks)
+
+    assert fly(3) == fly(3)
+    assert fly(3) != fly(4)
