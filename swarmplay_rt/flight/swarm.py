@@ -14,6 +14,7 @@ Drones are 0-based, drone k belongs to pad k; cells are 1..9.
 from __future__ import annotations
 
 from collections import deque
+from collections.abc import Collection
 from enum import Enum
 
 import numpy as np
@@ -194,12 +195,15 @@ class FlightStack:
     # ------------------------------------------------------------------------------------------
     # Commands
 
-    def choose_drone_for_cell(self, cell: int) -> int | None:
+    def choose_drone_for_cell(self, cell: int, exclude: Collection[int] = ()) -> int | None:
         """Nearest idle drone on its pad with a fresh pose, a link and enough battery (unknown
-        battery counts, after every drone with a known good one)."""
+        battery counts, after every drone with a known good one). Drones in `exclude` (0-based:
+        ones that failed earlier in the game) are never chosen."""
         target = self.arena.cell_center(cell)
         best: tuple[int, float, int] | None = None
         for i in range(self.n):
+            if i in exclude:
+                continue
             if self._phase[i] is not DronePhase.ON_PAD or self.est.health[i] != Health.FRESH:
                 continue
             if not self.link_ok[i] or not self._near_pad(i, self.est.pos_m[i]):
