@@ -14,9 +14,6 @@ from swarmplay_rt.sim.runner import FlightRun
 ROUNDS = 10  # 5 flights out, 5 back per round: 100 flights
 
 
-pytestmark = pytest.mark.slow  # about 20-30 s of CPU for 100 flights at 1 kHz physics
-
-
 @pytest.fixture(scope="module")
 def campaign():
     arena = load_arena()
@@ -44,6 +41,7 @@ def campaign():
     return run, np.array(landing_err)
 
 
+@pytest.mark.slow  # the 100-flight campaign: about 20-30 s of CPU at 1 kHz physics
 def test_more_than_100_flights_land_within_3_cm(campaign):
     _, err = campaign
     assert len(err) >= 100
@@ -51,12 +49,14 @@ def test_more_than_100_flights_land_within_3_cm(campaign):
     assert err.max() < 0.05
 
 
+@pytest.mark.slow  # the 100-flight campaign: about 20-30 s of CPU at 1 kHz physics
 def test_tracking_error_rms_at_most_5_cm(campaign):
     run, _ = campaign
     assert run.err_count > 10_000
     assert run.rms_tracking_error_m() <= 0.05
 
 
+@pytest.mark.slow  # the 100-flight campaign: about 20-30 s of CPU at 1 kHz physics
 def test_no_collision_no_separation_loss_no_geofence_breach(campaign):
     run, _ = campaign
     sim = run.sim
