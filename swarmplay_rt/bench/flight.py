@@ -75,7 +75,7 @@ def _one_run(arena: Arena, n: int, seed: int, flight_ticks: int) -> tuple[np.nda
 def run(quick: bool) -> dict:
     arena = grid_arena()
     counts = [1, 5] if quick else [1, 5, 10, 25, 49]
-    reps = 2 if quick else 3
+    reps = 2 if quick else 5
     flight_ticks = 40 if quick else 150
     rows = []
     for n in counts:
