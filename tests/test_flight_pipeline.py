@@ -61,6 +61,8 @@ def test_bad_commands_raise_input_error(arena):
     with pytest.raises(InputError):
         s.phase(3)
     with pytest.raises(InputError):
+        s.fly_to_cell(None, 5)  # type: ignore[arg-type]  (choose_drone_for_cell found none)
+    with pytest.raises(InputError):
         FlightStack(arena, arena.n_pads + 1)
 
 

@@ -903,7 +903,7 @@ class FlightStack:
         return k + 1 if d[k] < 0.1 else None
 
     def _check_drone(self, drone: int) -> int:
-        if not 0 <= int(drone) < self.n:
+        if not isinstance(drone, int | np.integer) or not 0 <= int(drone) < self.n:
             raise InputError(f"drone index must be 0..{self.n - 1}, got {drone}")
         return int(drone)
 
