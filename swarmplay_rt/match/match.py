@@ -128,6 +128,7 @@ def phase_name(drone_phase: Any) -> str:
 
 
 LANDED_ON_CELL = ("on_cell", "landed_on_cell", "landed")
+SWAPPABLE = ("on_pad", "down")  # came down short of the cell, able to fly home
 FLIGHT_FAULTS = ("fault", "down", "crashed", "lost")
 AIRBORNE_WORDS = ("takeoff", "taking", "transit", "descend", "landing", "hold", "return", "climb", "fly")
 
@@ -160,6 +161,9 @@ class MatchConfig:
     # left illegal) the game is abandoned, the drones go home and the board is cleared. None: wait.
     abandon_after_ns: int | None = None
     clear_reminder_ns: int = 20 * NS_PER_S  # "please clear the board" again while it is not clear
+    # A drone that comes down before reaching its cell (take-off aborted, landed in place on a lost
+    # pose or link) is sent home and a spare flies the move instead, at most this often per game.
+    max_swaps: int = 3
 
 
 @dataclass(slots=True)
@@ -255,6 +259,8 @@ class Match:
         self._drone: int | None = None
         self._cell: int | None = None
         self._decided_ns = 0
+        self._benched: set[int] = set()  # drones that failed in this game (0-based): never chosen again
+        self.swaps = 0
         self._dirty_frames = 0
         self._last_clear_cue_ns = 0
 
@@ -482,7 +488,10 @@ class Match:
             return  # the next tick commands it, on time
         cell = self._cell
         assert cell is not None
-        drone = self._flight.choose_drone_for_cell(cell)
+        if self._benched:
+            drone = self._flight.choose_drone_for_cell(cell, exclude=frozenset(self._benched))
+        else:
+            drone = self._flight.choose_drone_for_cell(cell)
         if drone is not None:
             drone = int(drone)
             self._cue(t_ns, "drone_coming", drone=drone + 1, cell=cell)
@@ -501,6 +510,8 @@ class Match:
             return
         assert self._cell is not None
         name = phase_name(self._flight.phase(self._drone))
+        if name in LANDED_ON_CELL and not self._landed_on_target():
+            name = "down"  # landed in place on another cell: it never reached its own
         if name in LANDED_ON_CELL:
             self.code = rules.play(self.code, self._cell, rules.DRONE)
             self.counters.drone_moves += 1
@@ -510,10 +521,31 @@ class Match:
             self._event("drone_move")
             if not self._maybe_game_over(t_ns):
                 self._begin_human_turn(t_ns)
-        elif any(word in name for word in FLIGHT_FAULTS):
+        elif name in SWAPPABLE and self.swaps < self.config.max_swaps:
+            self._swap(t_ns, name)
+        elif name in SWAPPABLE or any(word in name for word in FLIGHT_FAULTS):
             self.out_of_service(t_ns, f"drone {self._drone + 1} could not land on cell {self._cell} ({name})")
         elif t_ns - self._decided_ns > self.config.drone_move_timeout_ns:
             self.out_of_service(t_ns, f"drone {self._drone + 1} did not land on cell {self._cell} in time")
+
+    def _landed_on_target(self) -> bool:
+        cell_of = getattr(self._flight, "cell_of", None)
+        return cell_of is None or self._drone is None or cell_of[self._drone] in (None, self._cell)
+
+    def _swap(self, t_ns: int, name: str) -> None:
+        """The drone came down short of its cell: send it home, bench it for this game, and let a
+        spare fly the same move (the strategy is not asked again)."""
+        drone, cell = self._drone, self._cell
+        assert drone is not None and cell is not None
+        self.swaps += 1
+        self._benched.add(drone)
+        self._fault(t_ns, "swap", f"drone {drone + 1} came down short of cell {cell} ({name}); a spare flies")
+        if name != "on_pad":
+            self._flight.return_to_pad(drone)
+        self._drone = None
+        self.heading = None
+        self._decided_ns = t_ns  # the spare gets its own assignment and flight time
+        self._try_assign(t_ns)
 
     def _maybe_game_over(self, t_ns: int) -> bool:
         outcome = rules.outcome(self.code)
