@@ -309,7 +309,7 @@ class _WatchedDisplay(DisplayServer):
             self.seen.append(
                 (snapshot, _board(self.browser), _text(self.browser, "cue-text"), _text(self.browser, "turn"))
             )
-        except Exception as exc:  # the feed swallows errors: keep them for the test to see
+        except Exception as exc:  # raised here it would become a loop stage fault: keep it for the test
             self.failures.append(f"seq {snapshot.seq}: {exc}")
 
 
@@ -335,9 +335,16 @@ def test_a_simulated_game_plays_out_on_the_visitor_page(browser: HeadlessChromiu
         )
         feed.attach(world)
         world.run()
-        _wait_seq(
-            browser, display.latest.seq
-        )  # the last snapshot (the tally after the game) reaches the page
+        _wait_seq(browser, display.latest.seq)  # the last one, with the tally after the game
+        visitor_cues_played = browser.evaluate("window.swarmplayDisplay.cuesPlayed")
+        visitor_tally = _text(browser, "tally-games")
+        still_same = _still_same_document(browser)
+        # The operator page shows the same rig: a row per drone, the loop's figures, the tally.
+        browser.open(display.url("operator"))
+        browser.wait_for(f"document.getElementById('op-seq').textContent === '{display.latest.seq}'")
+        operator_rows = browser.evaluate("document.querySelectorAll('#op-drones tr').length")
+        operator_ticks = int(_text(browser, "op-loop-ticks"))
+        operator_tally = _text(browser, "op-tally")
     finally:
         display.stop()
 
@@ -357,7 +364,7 @@ def test_a_simulated_game_plays_out_on_the_visitor_page(browser: HeadlessChromiu
     assert kinds[0] == "start" and "result" in kinds and kinds[-1] == "clear_board"
     comings = [(snap, board) for snap, board, *_ in display.seen if snap.cue_kind == "drone_coming"]
     assert len(comings) >= 2
-    for snap, board in comings:  # the target is highlighted before take-off, and still empty
+    for snap, board in comings:  # with the intention cue: the target highlighted, still empty
         assert board[snap.heading_cell - 1] == "empty*:"
         assert snap.cue_text == f"Drone {snap.heading_drone} is coming to cell {snap.heading_cell}"
     filled = [sum(cell != "empty:" for cell in board) for _, board, *_ in display.seen]
@@ -366,6 +373,9 @@ def test_a_simulated_game_plays_out_on_the_visitor_page(browser: HeadlessChromiu
     assert sum(v == 1 for v in display.seen[-1][0].board) == sum(
         m["player"] == "drones" for m in record["moves"]
     )
-    assert _text(browser, "tally-games") == "1"
-    assert browser.evaluate("window.swarmplayDisplay.cuesPlayed") == len(display.seen)
-    assert _still_same_document(browser)
+    assert visitor_cues_played == len(display.seen)
+    assert still_same
+    assert visitor_tally == "1"
+    assert operator_rows == world.options.n_drones
+    assert operator_ticks > 0
+    assert operator_tally.endswith("of 1")
