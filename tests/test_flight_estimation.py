@@ -139,3 +139,27 @@ def test_the_commanded_acceleration_removes_the_velocity_lag():
         return float(np.mean(errs[60:]))
 
     assert vel_error(True) < 0.5 * vel_error(False)
+
+
+def test_capture_time_jitter_keeps_the_steady_state_and_the_accuracy():
+    est = SwarmEstimator(3)
+    rng = np.random.default_rng(8)
+    errs = []
+    for k in range(1, 300):
+        jitter = int(rng.integers(-400_000, 400_000))  # capture times +-0.4 ms
+        ts = (k - 1) * P + jitter
+        t_s = ts * 1e-9
+        z = np.array(
+            [[0.0, 0.0, 0.5], [0.3 * t_s, -0.2 * t_s, 0.7], [0.4 * np.cos(t_s), 0.4 * np.sin(t_s), 1.0]]
+        )
+        f = MocapFrame(
+            timestamp_ns=ts,
+            seq=k,
+            positions_m=z + rng.normal(0, 0.0005, (3, 3)),
+            quaternions_xyzw=np.zeros((3, 4)),
+            seen=np.ones(3, dtype=bool),
+        )
+        est.step(k * P, f)
+        errs.append(est.pos_m - truth(k))
+    assert all(est.steady)
+    assert np.sqrt(np.mean(np.array(errs[100:]) ** 2)) < 0.002

@@ -45,9 +45,11 @@ class SwarmEstimator:
         max_extrapolation_ns: int = 30_000_000,
         use_steady_state: bool = True,
         converge_updates: int = 40,
+        dt_tolerance_ns: int = 1_000_000,
     ) -> None:
         self.n = n = int(n_drones)
         self.period_ns = int(period_ns)
+        self.dt_tolerance_ns = int(dt_tolerance_ns)
         self.accel_var = accel_noise_m_s2**2
         self.meas_var = meas_noise_m**2
         self.gate_sigma = gate_sigma
@@ -172,6 +174,10 @@ class SwarmEstimator:
         dt_ns = target_ns - self.filter_t_ns
         do_predict = dt_ns > 0
         if do_predict:
+            # Capture-time jitter of a fraction of a millisecond is not worth a new gain (and the
+            # loss of the steady state): within the tolerance the step counts as one period.
+            if abs(dt_ns - self.period_ns) <= self.dt_tolerance_ns:
+                dt_ns = self.period_ns
             self._set_dt(dt_ns * 1e-9)
             self.filter_t_ns = target_ns
         fpos, fvel = self._fpos, self._fvel
