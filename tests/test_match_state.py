@@ -470,3 +470,19 @@ def test_session_plays_on_when_a_record_cannot_be_written():
     assert session.done and session.games_finished == 2
     assert session.records_failed == 1 and len(records.records) == 1
     assert records.records[0]["game"] == 2
+
+
+def test_take_offs_are_held_exactly_while_a_hand_is_seen():
+    env = make_match("human", [5, 9, 7, 4])
+    env.flight.hold_takeoffs = False
+    held = []
+    env.human.cells.clear()  # nobody plays: only a hand hovers over the board for 0.8 s
+    for k in range(400):
+        env.world.t_ns = k * TICK_NS
+        env.world.hand = 100 <= k < 180
+        env.match.tick(env.world.t_ns)
+        env.flight.step(env.world.t_ns)
+        if env.match.last_reading is not None:
+            held.append((env.match.last_reading.hand_over_board, env.flight.hold_takeoffs))
+    assert any(hand for hand, _ in held) and not held[-1][0]
+    assert all(hand == hold for hand, hold in held)

@@ -402,16 +402,16 @@ class Match:
         reading = self._poll_camera(t_ns)
         if reading is None:
             return
+        # Take-offs are held exactly while the latest reading shows a hand over the board.
+        self._set_hand(bool(reading.hand_over_board))
         if self.phase == Phase.ATTRACT and self.first_mover == "drones":
             self._attract_drones_first(t_ns, reading)
             return
         result = self._debouncer.update(t_ns, reading, self.board)
         kind, cell, reason = debounce_kind(result)
         if kind == "hand":
-            self._set_hand(True)
             return
         if kind == "move" and cell is not None:
-            self._set_hand(False)
             if self.phase == Phase.ATTRACT and not self._flight.all_on_pads():
                 self._pause(t_ns, "wait until the drones are back on their pads")
                 return
@@ -419,7 +419,6 @@ class Match:
         elif kind == "illegal":
             self._pause(t_ns, reason or "the board does not match the game")
         elif kind == "consistent":
-            self._set_hand(False)
             if self.phase == Phase.PAUSED:
                 self._resume(t_ns)
             elif self.phase == Phase.ATTRACT:
@@ -432,7 +431,6 @@ class Match:
         return False
 
     def _attract_drones_first(self, t_ns: int, reading: Any) -> None:
-        self._set_hand(bool(reading.hand_over_board))
         if reading_is_empty(reading) and self._flight.all_on_pads():
             self._streak += 1
             self._dirty_frames = 0
