@@ -109,7 +109,10 @@ class DisplayFeed:
                 heading_drone, heading_cell = match.heading[0] + 1, match.heading[1]
             if match.last_reading is not None:
                 cells = tuple(_CELL_WORDS[v] for v in reading_cells(match.last_reading))
-                camera = CameraStatus(cells=cells, hand_over_board=bool(match.last_reading.hand_over_board))
+                age_ms = math.inf if match.last_frame_ns is None else (t_ns - match.last_frame_ns) / 1e6
+                camera = CameraStatus(
+                    cells=cells, hand_over_board=bool(match.last_reading.hand_over_board), frame_age_ms=age_ms
+                )
         cue = self._cue
         return DisplaySnapshot(
             seq=self._seq,

@@ -235,6 +235,7 @@ class Match:
         self.outcome: str | None = None
         self.hand_over_board = False
         self.last_reading: Any = None
+        self.last_frame_ns: int | None = None  # capture time of the frame last read
         self.last_cue: Cue | None = None
         self.heading: tuple[int, int] | None = None  # (drone 0-based, cell) while a drone moves
 
@@ -659,6 +660,7 @@ class Match:
             self.counters.frames_while_flying += 1
         reading = self._reader.read(frame.image)
         self.last_reading = reading
+        self.last_frame_ns = frame.timestamp_ns
         return reading
 
     def _set_hand(self, hand: bool) -> None:
