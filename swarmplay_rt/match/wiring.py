@@ -152,9 +152,11 @@ def scene_source(sim: Any, arena: Any, board: PhysicalBoard) -> Callable[[], Any
     def scene() -> Any:
         values = [0] * 9
         offsets = [(0.0, 0.0, 0.0)] * 9
-        for cell, offset in drone_cells(sim, arena).items():
+        for cell, (dx_world, dy_world, yaw_world) in drone_cells(sim, arena).items():
             values[cell - 1] = 1
-            offsets[cell - 1] = offset
+            # The board frame runs x from cell 1 to 3 (world +x) and y from cell 1 to 7 (world -y):
+            # a reflection, so y offsets and angles change sign.
+            offsets[cell - 1] = (dx_world, -dy_world, -yaw_world)
         for cell, offset in board.cards.items():  # a card put on a drone's cell hides that drone
             values[cell - 1] = -1
             offsets[cell - 1] = offset
