@@ -7,6 +7,7 @@ build arenas that way). Every problem raises `InputError` naming the key and wha
 
 from __future__ import annotations
 
+import functools
 import math
 import tomllib
 from collections.abc import Mapping
@@ -93,6 +94,35 @@ class Arena:
         nearest = np.argmin(d2, axis=-1)
         on_pad = np.min(d2, axis=-1) <= self.pad_radius_m**2
         return np.where(on_pad, self.pads_m[nearest, 2], z)
+
+    def surface_z_at(self, x: float, y: float) -> float:
+        """`surface_z` of one point, in plain floats (a few hundred nanoseconds, against tens of
+        microseconds for the array version on a handful of points)."""
+        board, pads, r2 = self._surfaces
+        bx, by, hx, hy, bz = board
+        z = bz if abs(x - bx) <= hx and abs(y - by) <= hy else 0.0
+        best = math.inf
+        for px, py, pz in pads:
+            d2 = (x - px) ** 2 + (y - py) ** 2
+            if d2 < best:
+                best, best_z = d2, pz
+        return best_z if best <= r2 else z
+
+    @functools.cached_property
+    def _surfaces(self) -> tuple[tuple[float, ...], list[tuple[float, float, float]], float]:
+        cx, cy = (float(v) for v in self.board_center_m)
+        hx, hy = (float(v) / 2.0 for v in self.board_size_m)
+        pads = [(float(p[0]), float(p[1]), float(p[2])) for p in self.pads_m]
+        return (cx, cy, hx, hy, float(self.board_surface_z_m)), pads, float(self.pad_radius_m) ** 2
+
+    def inside_geofence_at(self, x: float, y: float, z: float) -> bool:
+        """`inside_geofence` of one point (no margin), in plain floats."""
+        (x0, y0, z0), (x1, y1, z1) = self._fence
+        return x0 <= x <= x1 and y0 <= y <= y1 and z0 <= z <= z1
+
+    @functools.cached_property
+    def _fence(self) -> tuple[tuple[float, ...], tuple[float, ...]]:
+        return tuple(map(float, self.geofence_min_m)), tuple(map(float, self.geofence_max_m))
 
     def inside_geofence(self, p: np.ndarray, margin_m: float = 0.0) -> np.ndarray:
         """True where the point(s) p (..., 3) lie inside the geofence shrunk by margin_m."""

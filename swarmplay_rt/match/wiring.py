@@ -56,7 +56,7 @@ class SimOptions:
     telemetry_capacity: int = 1 << 14
     # Between games the attendant swaps the battery of every drone below this voltage (simulation).
     battery_swap_below_v: float = 3.85
-    physics_dt_ns: int = 2_500_000  # 4 physics steps per tick: 6 per motor time constant
+    physics_dt_ns: int = 1_000_000  # 1 kHz: 10 physics steps per tick, 15 per motor time constant
 
 
 class LoopContext:

@@ -38,28 +38,38 @@ class SimMocap:
         self._pending: MocapFrame | None = None
         self._latest: MocapFrame | None = None
         self._seq = 0
+        self._quat = np.zeros((n_drones, 4))
+        self._quat_att = np.full((n_drones, 3), np.nan)
 
     def capture(self, t_ns: int, pos_m: np.ndarray, att_rad: np.ndarray) -> None:
         """Take a frame of the true state at t_ns; deliver the previous one."""
         n = self.n
         rng = self.rng
         pos = pos_m + rng.normal(0.0, self.noise_m, size=(n, 3))
-        stay = self._dropped & (rng.random(n) < self.burst_prob)
-        start = rng.random(n) < self.dropout_prob
-        self._dropped = stay | start
-        outlier = rng.random(n) < self.outlier_prob
+        draw = rng.random((3, n))  # dropout continues, dropout starts, outlier
+        self._dropped = (self._dropped & (draw[0] < self.burst_prob)) | (draw[1] < self.dropout_prob)
+        outlier = draw[2] < self.outlier_prob
         if outlier.any():
             offs = rng.uniform(0.05, 0.3, size=(n, 3)) * rng.choice([-1.0, 1.0], size=(n, 3))
             pos[outlier] += offs[outlier]
-        seen = ~(self._dropped | self.blocked)
-        pos[~seen] = np.nan
-        quat = _quat_xyzw(att_rad)
-        quat[~seen] = np.nan
+        unseen = self._dropped | self.blocked
+        quat = self._quaternions(att_rad)
+        if unseen.any():
+            pos[unseen] = np.nan
+            quat[unseen] = np.nan
         self._seq += 1
         self._latest = self._pending
         self._pending = MocapFrame(
-            timestamp_ns=t_ns, seq=self._seq, positions_m=pos, quaternions_xyzw=quat, seen=seen
+            timestamp_ns=t_ns, seq=self._seq, positions_m=pos, quaternions_xyzw=quat, seen=~unseen
         )
+
+    def _quaternions(self, att_rad: np.ndarray) -> np.ndarray:
+        """A new (n, 4) array of the bodies' quaternions; only rotated bodies are recomputed."""
+        changed = np.flatnonzero((att_rad != self._quat_att).any(axis=1))
+        if changed.size:
+            self._quat[changed] = _quat_xyzw(att_rad[changed])
+            self._quat_att[changed] = att_rad[changed]
+        return self._quat.copy()
 
     def restart(self) -> None:
         """Forget the frames in flight (the world was rearranged by hand)."""

@@ -28,6 +28,10 @@ THRUST_TO_WEIGHT = 2.2
 WATCHDOG_LEVEL_NS = 500_000_000
 WATCHDOG_SHUTDOWN_NS = 2_000_000_000
 NEVER_NS = -(2**62)
+# A motor commanded to zero thrust has stopped once it spins this slowly (fraction of full thrust).
+MOTOR_STOP_FRAC = 1e-3
+# A resting drone's roll and pitch this close to level are level (radians).
+LEVEL_REST_RAD = 1e-6
 
 
 class QuadrotorPhysics:
@@ -71,12 +75,15 @@ class QuadrotorPhysics:
         self.estopped = np.zeros(n, dtype=bool)
         self.in_contact = np.ones(n, dtype=bool)
         self._floor_z = np.zeros(n)
-        self._dir = np.zeros((n, 3))
         self._cmd_att = np.zeros((n, 3))
         self._cmd_yaw_rate = np.zeros(n)
         self._cmd_thrust = np.zeros(n)
         self._thrust_to_acc = self.max_thrust_n / self.mass_kg
-        self._acc = np.zeros((n, 3))
+        self._floor_xy = np.full((n, 2), np.nan)
+        self._power_cache: dict[tuple[float, int], tuple[np.ndarray, ...]] = {}
+        # Set by latch_commands: drones at a fixed point of the integration, and the others.
+        self.resting = np.zeros(n, dtype=bool)
+        self.active = np.arange(n)
 
     def place_at_rest(self, drone: int, xyz: np.ndarray) -> None:
         """Put a drone at rest on the surface below (x, y); z of xyz is ignored."""
@@ -86,6 +93,8 @@ class QuadrotorPhysics:
         self.att_rad[drone, :2] = 0.0
         self.thrust_frac[drone] = 0.0
         self.in_contact[drone] = True
+        self._floor_z[drone] = floor
+        self._floor_xy[drone] = xyz[:2]
 
     def receive(
         self, t_ns: int, drone: int, *, roll_deg: float, pitch_deg: float, yaw_rate_dps: float, thrust: int
@@ -128,7 +137,11 @@ class QuadrotorPhysics:
 
     def latch_commands(self, t_ns: int) -> None:
         """What the firmware flies on from t_ns: the latest setpoint, or what its watchdogs make of
-        it. Evaluated once per mocap period (10 ms against watchdog times of 0.5 s and 2 s)."""
+        it. Evaluated once per mocap period (10 ms against watchdog times of 0.5 s and 2 s).
+
+        It also decides which drones need integrating in the period: a drone resting on a surface,
+        level, stopped, motors stopped and commanded to stay so is at a fixed point of `step` (every
+        step would give back its state bit for bit), so `advance` leaves it out."""
         age = t_ns - self.sp_time_ns
         self.thrust_locked |= (age > WATCHDOG_SHUTDOWN_NS) | self.estopped
         fly = age <= WATCHDOG_LEVEL_NS
@@ -136,48 +149,173 @@ class QuadrotorPhysics:
         np.multiply(np.radians(self.sp_pitch_deg), fly, out=self._cmd_att[:, 1])
         np.multiply(np.radians(self.sp_yaw_rate_dps), fly, out=self._cmd_yaw_rate)
         np.multiply(self.sp_thrust / THRUST_MAX_RAW, ~self.thrust_locked, out=self._cmd_thrust)
-        self._thrust_to_acc = self.thrust_scale * self.max_thrust_n / self.mass_kg
+        still = self.in_contact & (self.thrust_frac == 0.0) & (self._cmd_thrust == 0.0)
+        still &= (self._cmd_yaw_rate == 0.0) & (self.pos_m[:, 2] == self._floor_z)
+        if still.any():
+            moving = self.att_rad[:, :2].any(axis=1) | self._cmd_att[:, :2].any(axis=1)
+            still &= ~(moving | self.vel_m_s.any(axis=1))
+        self.resting = still
+        self.active = np.flatnonzero(~still)
+        if self.active.size:
+            self._thrust_to_acc = self.thrust_scale * self.max_thrust_n / self.mass_kg
+
+    def advance(self, dt_s: float, steps: int) -> None:
+        """Integrate `steps` physics steps of dt_s on the latched commands, the same recurrence as
+        `step` (semi-implicit Euler at dt_s), for the drones that are not resting.
+
+        Commands are constant over a latch period, so for a drone clear of every surface the
+        attitude and motor lags have the closed form c + (x0 - c) (1 - dt/tau)^k, and velocity and
+        position over the k steps follow from sums over the per-step forces (one matrix product
+        and one cumulative sum for all drones and steps, instead of some thirty numpy calls per
+        step). A drone that touches a surface during the period (take-off, touchdown, resting
+        with motors on) is integrated step by step with the contact model."""
+        rows = self.active
+        if rows.size == 0:
+            return
+        flown = self._free_flight(rows, dt_s, steps)
+        if flown is not None:
+            rows = rows[~flown]
+        if rows.size:
+            self._stepwise(rows, dt_s, steps)
 
     def step(self, dt_s: float) -> None:
-        """Integrate one physics step of dt_s (semi-implicit Euler) on the latched commands."""
-        att = self.att_rad
-        att[:, :2] += (self._cmd_att[:, :2] - att[:, :2]) * (dt_s / self.attitude_tau_s)
-        att[:, 2] += self._cmd_yaw_rate * dt_s
-        tf = self.thrust_frac
-        tf += (self._cmd_thrust - tf) * (dt_s / self.motor_tau_s)
-        if self.estopped.any():
-            tf[self.estopped] = 0.0
+        """One physics step of dt_s for every drone, resting or not (the reference recurrence)."""
+        self._stepwise(np.arange(self.n), dt_s, 1)
+
+    def _powers(self, dt_s: float, steps: int) -> tuple[np.ndarray, ...]:
+        key = (dt_s, steps)
+        got = self._power_cache.get(key)
+        if got is None:
+            k = np.arange(1, steps + 1, dtype=float)
+            q = 1.0 - self.drag_per_s * dt_s
+            lower = np.tril(q ** np.subtract.outer(k, k))
+            got = (
+                k,
+                (1.0 - dt_s / self.attitude_tau_s) ** k,
+                (1.0 - dt_s / self.motor_tau_s) ** k,
+                q**k,
+                lower * dt_s,
+            )
+            self._power_cache[key] = got
+        return got
+
+    def _free_flight(self, rows: np.ndarray, dt_s: float, steps: int) -> np.ndarray | None:
+        """Closed-form integration of the rows that stay clear of the surface below for the whole
+        period; returns the mask (over rows) of those integrated, None if there were none."""
+        floor = self._floor_z[rows]
+        z0 = self.pos_m[rows, 2]
+        if not (z0 > floor).any():
+            return None
+        k, ra, rm, qk, weights = self._powers(dt_s, steps)
+        att0 = self.att_rad[rows]
+        cmd = self._cmd_att[rows]
+        n = rows.size
+        att = np.empty((n, steps, 3))
+        att[:, :, :2] = cmd[:, None, :2] + (att0[:, None, :2] - cmd[:, None, :2]) * ra[None, :, None]
+        att[:, :, 2] = att0[:, 2:3] + (self._cmd_yaw_rate[rows] * dt_s)[:, None] * k
+        cmd_t = self._cmd_thrust[rows]
+        tf = cmd_t[:, None] + (self.thrust_frac[rows] - cmd_t)[:, None] * rm
+        off = self.estopped[rows]
+        if off.any():
+            tf[off] = 0.0
+        stopped = (cmd_t == 0.0)[:, None] & (tf < MOTOR_STOP_FRAC)
+        if stopped.any():
+            tf[stopped] = 0.0
         c = np.cos(att)
         sn = np.sin(att)
-        bx = -sn[:, 1] * c[:, 0]
-        by = -sn[:, 0]
-        d = self._dir
-        d[:, 0] = c[:, 2] * bx - sn[:, 2] * by
-        d[:, 1] = sn[:, 2] * bx + c[:, 2] * by
-        d[:, 2] = c[:, 1] * c[:, 0]
-        thrust_acc = tf * self._thrust_to_acc
-        acc = self._acc
-        np.multiply(d, thrust_acc[:, None], out=acc)
-        acc[:, 2] -= GRAVITY_M_S2
-        acc -= self.drag_per_s * self.vel_m_s
-        acc *= dt_s
-        self.vel_m_s += acc
-        self.pos_m += self.vel_m_s * dt_s
-        self._ground(thrust_acc * d[:, 2])
+        bx = -sn[:, :, 1] * c[:, :, 0]
+        by = -sn[:, :, 0]
+        force = np.empty((n, steps, 3))
+        force[:, :, 0] = c[:, :, 2] * bx - sn[:, :, 2] * by
+        force[:, :, 1] = sn[:, :, 2] * bx + c[:, :, 2] * by
+        force[:, :, 2] = c[:, :, 1] * c[:, :, 0]
+        force *= (tf * self._thrust_to_acc[rows, None])[:, :, None]
+        force[:, :, 2] -= GRAVITY_M_S2
+        vel = np.matmul(weights, force)
+        vel += qk[None, :, None] * self.vel_m_s[rows, None, :]
+        pos = np.cumsum(vel, axis=1)
+        pos *= dt_s
+        pos += self.pos_m[rows, None, :]
+        clear = (pos[:, :, 2] > floor[:, None]).all(axis=1) & (z0 > floor)
+        if not clear.any():
+            return None
+        done = rows[clear]
+        self.pos_m[done] = pos[clear, -1]
+        self.vel_m_s[done] = vel[clear, -1]
+        self.att_rad[done] = att[clear, -1]
+        self.thrust_frac[done] = tf[clear, -1]
+        self.in_contact[done] = False
+        return clear
+
+    def _stepwise(self, rows: np.ndarray, dt_s: float, steps: int) -> None:
+        """Step by step with the ground contact, on a copy of the rows' state."""
+        p = self.pos_m[rows]
+        v = self.vel_m_s[rows]
+        att = self.att_rad[rows]
+        tf = self.thrust_frac[rows]
+        cmd_att = self._cmd_att[rows, :2]
+        cmd_yaw = self._cmd_yaw_rate[rows] * dt_s
+        cmd_t = self._cmd_thrust[rows]
+        t2a = self._thrust_to_acc[rows]
+        off = self.estopped[rows]
+        any_off = bool(off.any())
+        to_stop = cmd_t == 0.0
+        floor = self._floor_z[rows]
+        ka = dt_s / self.attitude_tau_s
+        km = dt_s / self.motor_tau_s
+        drag = self.drag_per_s
+        d = np.empty_like(p)
+        below = self.in_contact[rows]
+        for _ in range(steps):
+            att[:, :2] += (cmd_att - att[:, :2]) * ka
+            att[:, 2] += cmd_yaw
+            tf += (cmd_t - tf) * km
+            if any_off:
+                tf[off] = 0.0
+            tf[to_stop & (tf < MOTOR_STOP_FRAC)] = 0.0
+            c = np.cos(att)
+            sn = np.sin(att)
+            bx = -sn[:, 1] * c[:, 0]
+            by = -sn[:, 0]
+            d[:, 0] = c[:, 2] * bx - sn[:, 2] * by
+            d[:, 1] = sn[:, 2] * bx + c[:, 2] * by
+            d[:, 2] = c[:, 1] * c[:, 0]
+            thrust_acc = tf * t2a
+            acc = d * thrust_acc[:, None]
+            acc[:, 2] -= GRAVITY_M_S2
+            acc -= drag * v
+            acc *= dt_s
+            v += acc
+            p += v * dt_s
+            # Ground contact: no sinking into the surface below; static friction while the thrust
+            # cannot lift; a resting drone stops and settles level.
+            z = p[:, 2]
+            below = z <= floor
+            np.maximum(z, floor, out=z)
+            rest = below & (thrust_acc * d[:, 2] <= GRAVITY_M_S2)
+            vz = v[:, 2]
+            np.maximum(vz, 0.0, out=vz, where=below)
+            if rest.any():
+                v[rest] = 0.0
+                settle = att[rest, :2] * 0.9
+                settle[np.abs(settle) < LEVEL_REST_RAD] = 0.0
+                att[rest, :2] = settle
+        self.pos_m[rows] = p
+        self.vel_m_s[rows] = v
+        self.att_rad[rows] = att
+        self.thrust_frac[rows] = tf
+        self.in_contact[rows] = below
 
     def update_floor(self) -> None:
         """Height of the resting surface under each drone; refreshed once per tick (it changes
-        only at pad and board edges, which a drone crosses in far more than a tick)."""
-        self._floor_z = self.arena.surface_z(self.pos_m[:, :2]) + self.arena.rest_offset_m
-
-    def _ground(self, lift_acc: np.ndarray) -> None:
-        """No sinking into the surface below; static friction while the thrust cannot lift."""
-        z = self.pos_m[:, 2]
-        below = z <= self._floor_z
-        self.in_contact = below
-        np.maximum(z, self._floor_z, out=z)
-        free = ~(below & (lift_acc <= GRAVITY_M_S2))  # resting drones stop and settle level
-        vz = self.vel_m_s[:, 2]
-        np.maximum(vz, 0.0, out=vz, where=below)
-        self.vel_m_s *= free[:, None]
-        self.att_rad[:, :2] *= np.where(free, 1.0, 0.9)[:, None]
+        only at pad and board edges, which a drone crosses in far more than a tick), for the
+        drones that moved since."""
+        xy = self.pos_m[:, :2]
+        moved = np.flatnonzero((xy != self._floor_xy).any(axis=1))
+        if moved.size == 0:
+            return
+        surface = self.arena.surface_z_at
+        offset = self.arena.rest_offset_m
+        for i, (x, y) in zip(moved.tolist(), xy[moved].tolist(), strict=True):
+            self._floor_z[i] = surface(x, y) + offset
+        self._floor_xy[moved] = xy[moved]

@@ -13,6 +13,8 @@ approach), `min_separation_m` (smallest centre distance seen with at least one d
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from swarmplay_rt.arena import Arena
@@ -66,9 +68,10 @@ class SwarmSim:
         self.geofence_violations = 0
         self.separation_violations = 0
         self.min_separation_m = np.inf
-        self._close_pairs = np.zeros((n_drones, n_drones), dtype=bool)
-        self._outside = np.zeros(n_drones, dtype=bool)
-        self._iu = np.triu_indices(n_drones, 1)
+        self._close_pairs = [[False] * n_drones for _ in range(n_drones)]
+        self._outside = [False] * n_drones
+        self._accounted_pos = np.full((n_drones, 3), np.nan)
+        self._scaled_v = np.full(n_drones, np.nan)
         self.max_speed_m_s = 0.0
         self._capture_due()
 
@@ -143,7 +146,10 @@ class SwarmSim:
 
     # -- time ----------------------------------------------------------------------------------
     def advance_to(self, t_ns: int) -> None:
-        """Integrate from the current time to t_ns with the latest setpoints (a clock listener)."""
+        """Integrate from the current time to t_ns with the latest setpoints (a clock listener).
+
+        The physics steps at `physics_dt_ns`; the steps up to the next mocap frame (one latch
+        period of the commands) are integrated together."""
         phys = self.physics
         dt_ns = self.physics_dt_ns
         dt_s = dt_ns * 1e-9
@@ -151,8 +157,10 @@ class SwarmSim:
             if self._latched_ns != self._next_frame_ns:
                 phys.latch_commands(self.t_ns)
                 self._latched_ns = self._next_frame_ns
-            self.t_ns += dt_ns
-            phys.step(dt_s)
+            to_frame = max(1, -(-(self._next_frame_ns - self.t_ns) // dt_ns))
+            steps = min(to_frame, (t_ns - self.t_ns) // dt_ns)
+            phys.advance(dt_s, steps)
+            self.t_ns += steps * dt_ns
             if self.t_ns >= self._next_frame_ns:
                 self._after_frame_period()
 
@@ -162,11 +170,15 @@ class SwarmSim:
             self._apply_faults()
         phys.update_floor()
         period_s = self.mocap_period_ns * 1e-9
-        # Battery: drains with the thrust used; less voltage, less thrust.
-        self.battery_v -= self.drain_v_per_s_at_hover * period_s * phys.thrust_frac * 2.2
+        # Battery: drains with the thrust used (resting drones use none); less voltage, less
+        # thrust (read when the commands are latched).
+        if phys.active.size:
+            self.battery_v -= self.drain_v_per_s_at_hover * period_s * phys.thrust_frac * 2.2
         np.maximum(self.battery_v, BATTERY_EMPTY_V - 0.2, out=self.battery_v)
-        frac = np.clip((self.battery_v - BATTERY_EMPTY_V) / (BATTERY_FULL_V - BATTERY_EMPTY_V), 0.0, 1.0)
-        phys.thrust_scale[:] = 0.85 + 0.15 * frac
+        if phys.active.size or (self.battery_v != self._scaled_v).any():
+            frac = np.clip((self.battery_v - BATTERY_EMPTY_V) / (BATTERY_FULL_V - BATTERY_EMPTY_V), 0.0, 1.0)
+            phys.thrust_scale[:] = 0.85 + 0.15 * frac
+            np.copyto(self._scaled_v, self.battery_v)
         self._account()
         self._capture_due()
 
@@ -175,30 +187,55 @@ class SwarmSim:
         self._next_frame_ns = self.t_ns + self.mocap_period_ns
 
     def _account(self) -> None:
-        p = self.physics.pos_m
-        outside = ~self.arena.inside_geofence(p)
-        self.geofence_violations += int(np.count_nonzero(outside & ~self._outside))
-        self._outside = outside
-        self.max_speed_m_s = max(self.max_speed_m_s, float(np.sqrt((self.physics.vel_m_s**2).sum(1)).max()))
-        if self.n < 2:
+        """Safety truth of the period, over the drones that moved (resting drones keep their
+        pairs' distances, and count only with an airborne partner)."""
+        phys = self.physics
+        p = phys.pos_m
+        moved = (p != self._accounted_pos).any(axis=1)
+        moved[phys.active] = True
+        rows = np.flatnonzero(moved).tolist()
+        if not rows:
             return
-        i, j = self._iu
-        d = p[i] - p[j]
-        dh = np.hypot(d[:, 0], d[:, 1])
-        dz = np.abs(d[:, 2])
-        dist = np.sqrt(dh * dh + dz * dz)
-        air = ~self.physics.in_contact
-        either = air[i] | air[j]
-        if either.any():
-            self.min_separation_m = min(self.min_separation_m, float(dist[either].min()))
-            too_close = (
-                either & (dh < self.arena.separation_horizontal_m) & (dz < self.arena.separation_vertical_m)
-            )
-            self.separation_violations += int(np.count_nonzero(too_close))
-        close = dist < self.arena.collision_radius_m
-        was = self._close_pairs[i, j]
-        self.collisions += int(np.count_nonzero(close & ~was))
-        self._close_pairs[i, j] = close
+        np.copyto(self._accounted_pos, p)
+        pos = p.tolist()
+        vel = phys.vel_m_s[rows].tolist()
+        air = (~phys.in_contact).tolist()
+        arena = self.arena
+        fence = arena.inside_geofence_at
+        outside = self._outside
+        speed = self.max_speed_m_s
+        for i, (vx, vy, vz) in zip(rows, vel, strict=True):
+            out = not fence(*pos[i])
+            if out and not outside[i]:
+                self.geofence_violations += 1
+            outside[i] = out
+            speed = max(speed, math.sqrt(vx * vx + vy * vy + vz * vz))
+        self.max_speed_m_s = speed
+        h_sep, v_sep = arena.separation_horizontal_m, arena.separation_vertical_m
+        radius = arena.collision_radius_m
+        close_pairs = self._close_pairs
+        min_sep = self.min_separation_m
+        done = set()
+        for i in rows:
+            done.add(i)
+            xi, yi, zi = pos[i]
+            for j in range(self.n):
+                if j in done:
+                    continue
+                a, b = (i, j) if i < j else (j, i)
+                xj, yj, zj = pos[j]
+                dh = math.hypot(xi - xj, yi - yj)
+                dz = abs(zi - zj)
+                dist = math.sqrt(dh * dh + dz * dz)
+                if air[i] or air[j]:
+                    min_sep = min(min_sep, dist)
+                    if dh < h_sep and dz < v_sep:
+                        self.separation_violations += 1
+                close = dist < radius
+                if close and not close_pairs[a][b]:
+                    self.collisions += 1
+                close_pairs[a][b] = close
+        self.min_separation_m = min_sep
 
 
 __all__ = ["GRAVITY_M_S2", "SwarmSim"]
