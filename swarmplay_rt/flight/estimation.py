@@ -88,7 +88,14 @@ class SwarmEstimator:
         self.pos_m = np.zeros((n, 3))
         self.vel_m_s = np.zeros((n, 3))
         self._last_seq = -1
-        self._xs = [np.zeros((6, 1)) for _ in range(n)]
+        # Posterior states of all filters side by side (6, n): the store of the drones in steady
+        # state (their kf.x is a view of a column), a copy of kf.x for the others.
+        self._X = np.zeros((6, n))
+        self._K = np.zeros((n, 6, 3))
+        self._SI = np.zeros((n, 3, 3))
+        self._steady_mask = np.zeros(n, dtype=bool)
+        self._steady_key = b""
+        self._steady_cache: tuple[np.ndarray, np.ndarray, np.ndarray] = (np.zeros(0, dtype=np.int64),) * 3
         # Steady state: after `converge_updates` regular full updates the gain has converged and a
         # drone is filtered with filterpy's predict_steadystate / update_steadystate until its next
         # dropout, outlier or change of step length.
@@ -124,7 +131,9 @@ class SwarmEstimator:
         self.last_fix_ns[drone] = t_ns
         self.rejects_in_row[drone] = 0
         self.steady[drone] = False
+        self._steady_mask[drone] = False
         self.regular_updates[drone] = 0
+        self._X[:, drone] = kf.x[:, 0]
 
     def _count_regular(self, i: int) -> None:
         """Count full updates at one step length; once the gain has converged, switch the drone to
@@ -132,15 +141,75 @@ class SwarmEstimator:
         self.regular_updates[i] += 1
         if self.use_steady_state and self.regular_updates[i] >= self.converge_updates:
             self.steady[i] = True
+            self._steady_mask[i] = True
+            kf = self.filters[i]
+            self._K[i] = kf.K
+            self._SI[i] = kf.SI
+            self._steady_key = b""  # new gains: gather again
+            self._X[:, i] = kf.x[:, 0]
+            kf.x = self._X[:, i : i + 1]
 
     def _leave_steady(self, i: int, *, predict_p: bool = False) -> bool:
         """Back to full filtering; with predict_p, the covariance takes this step's prediction."""
         self.steady[i] = False
+        self._steady_mask[i] = False
         self.regular_updates[i] = 0
+        kf = self.filters[i]
+        kf.x = kf.x.copy()
         if predict_p:
-            kf = self.filters[i]
             kf.P = self._F @ kf.P @ self._F.T + self._Q
         return False
+
+    def _steady_step(
+        self, target_ns: int, us: np.ndarray | None, zs: np.ndarray, seen: list[bool], fixed: np.ndarray
+    ) -> None:
+        """filterpy's predict_steadystate + update_steadystate (x = F x + B u; y = z - H x;
+        x = x + K y, with each filter's own converged gain K and innovation covariance S) for all
+        drones in steady state at once, gated on the Mahalanobis distance sqrt(y' S^-1 y) like the
+        per-drone path. Outliers and dropouts leave the steady state as there."""
+        rows, gains, s_inv = self._steady_rows()
+        X = self._X
+        xs = self._F @ X[:, rows]
+        if us is not None:
+            xs += self._B @ us[rows, :, 0].T
+        y = zs[rows, :, 0] - xs[:3].T  # (k, 3) innovations
+        ok = np.isfinite(y).all(axis=1)
+        if not ok.all():
+            y[~ok] = 0.0
+        yc = y[:, :, None]
+        d2 = (yc * (s_inv @ yc)).sum(axis=(1, 2))
+        accept = ok & (d2 <= self.gate_sigma * self.gate_sigma)
+        if not accept.all():
+            yc = yc * accept[:, None, None]
+        xs += (gains @ yc)[:, :, 0].T
+        X[:, rows] = xs
+        if accept.all():
+            fixed[rows] = True
+            self.rejects_in_row[rows] = 0
+            return
+        for k, i in enumerate(rows.tolist()):
+            if accept[k]:
+                fixed[i] = True
+                self.rejects_in_row[i] = 0
+            elif seen[i]:
+                # An outlier: the state keeps its prediction, the covariance grows again.
+                self._leave_steady(i, predict_p=True)
+                self.outliers_rejected += 1
+                self.rejects_in_row[i] += 1
+                if self.rejects_in_row[i] >= self.reset_after_rejects:
+                    self.reset(i, zs[i, :, 0], target_ns)
+            else:
+                self._leave_steady(i, predict_p=True)  # a dropout: the covariance must grow
+
+    def _steady_rows(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The drones in steady state with their gains and inverse innovation covariances,
+        gathered again only when the set changes."""
+        key = self._steady_mask.tobytes()
+        if key != self._steady_key:
+            rows = np.flatnonzero(self._steady_mask)
+            self._steady_key = key
+            self._steady_cache = (rows, self._K[rows], self._SI[rows])
+        return self._steady_cache
 
     def position_sigma_m(self, drone: int) -> float:
         """Standard deviation of the position estimate (metres, all axes together); inf before a fix."""
@@ -191,7 +260,6 @@ class SwarmEstimator:
         init = self.initialised.tolist()
         fixed = self._fixed
         fixed[:] = False
-        xs = self._xs
         steady = self.steady
         if do_predict and self._dt_s != self._steady_dt_s:
             # A new step length: converged gains no longer apply.
@@ -200,11 +268,17 @@ class SwarmEstimator:
                 if steady[j]:
                     self._leave_steady(j)
                 self.regular_updates[j] = 0
+        X = self._X
+        batched = [False] * self.n
+        if new and do_predict and self._steady_mask.any():
+            batched = self._steady_mask.tolist()
+            self._steady_step(target_ns, us, zs, seen, fixed)
         for i, kf in enumerate(self.filters):
             if not init[i]:
                 if new and seen[i]:
                     self.reset(i, zs[i, :, 0], target_ns)
-                    xs[i] = kf.x
+                continue
+            if batched[i]:
                 continue
             st = steady[i]
             if do_predict:
@@ -239,9 +313,9 @@ class SwarmEstimator:
                 self._leave_steady(i, predict_p=True)
             elif do_predict:
                 self.regular_updates[i] = 0
-            xs[i] = kf.x
+            if not self._steady_mask[i]:
+                X[:, i] = kf.x[:, 0]
         self.last_fix_ns[fixed] = target_ns
-        X = np.concatenate(xs, axis=1)
         fpos[:] = X[:3].T
         fvel[:] = X[3:].T
         ahead_s = min(max(t_ns - self.filter_t_ns, 0), self.max_extrapolation_ns) * 1e-9

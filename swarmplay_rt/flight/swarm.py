@@ -13,6 +13,7 @@ Drones are 0-based, drone k belongs to pad k; cells are 1..9.
 
 from __future__ import annotations
 
+import math
 from collections import deque
 from collections.abc import Collection
 from enum import Enum
@@ -56,6 +57,8 @@ class DronePhase(Enum):
 GROUNDED = frozenset(
     {DronePhase.ON_PAD, DronePhase.WAITING, DronePhase.LANDED, DronePhase.DOWN, DronePhase.FAULT}
 )
+# Grounded with nothing scheduled: their attitude and safety conditions are not looked at.
+RESTING = GROUNDED - {DronePhase.WAITING}
 
 # Hold reasons (bit flags).
 HOLD_HAND = 1
@@ -386,24 +389,28 @@ class FlightStack:
         acc[~self.flying_mask | self.blind] = 0.0
         est.step(t_ns, frame, acc, self._acc_prev)
         np.copyto(self._acc_prev, acc)
-        if frame is not None:
-            self._attitude(frame)
+        phases = self._phase
+        # Drones that fly or may take off in this tick: the per-drone checks look only at them.
+        awake = [i for i, ph in enumerate(phases) if ph not in RESTING]
+        if frame is not None and awake:
+            self._attitude(frame, awake)
         if link is not None:
             np.copyto(self.link_ok, link.link_ok[: self.n])
             np.copyto(self.battery_v, link.battery_v[: self.n])
         health = est.health.tolist()
-        # Safety conditions, vectorised; the per-drone logic looks closer only where one is raised.
-        p = est.pos_m
-        issue = raised_conditions(
-            self.arena,
-            self.limits,
-            pos_m=p,
-            tilt_rad=self.tilt_rad,
-            link_ok=self.link_ok,
-            battery_v=self.battery_v,
-        ).tolist()
+        issue: list[bool] = []
+        if any(ph not in GROUNDED for ph in phases):
+            # Safety conditions, vectorised; the per-drone logic looks closer only where one is raised.
+            issue = raised_conditions(
+                self.arena,
+                self.limits,
+                pos_m=est.pos_m,
+                tilt_rad=self.tilt_rad,
+                link_ok=self.link_ok,
+                battery_v=self.battery_v,
+            ).tolist()
         for i in range(self.n):
-            ph = self._phase[i]
+            ph = phases[i]
             if ph in GROUNDED:
                 if ph is DronePhase.WAITING:
                     self._try_start(i, t_ns)
@@ -413,27 +420,37 @@ class FlightStack:
             self._fly_logic(i, t_ns, health[i], issue[i])
 
         flying = self.flying_mask
-        flying[:] = [ph not in GROUNDED for ph in self._phase]
+        flying_list = [ph not in GROUNDED for ph in phases]
+        flying[:] = flying_list
+        if not any(flying_list):
+            # Everything rests, motors off: no control to compute, and no blind landing.
+            out.mode[:] = SetpointMode.MOTORS_OFF
+            out.roll_deg.fill(0.0)
+            out.pitch_deg.fill(0.0)
+            out.yaw_rate_dps.fill(0.0)
+            out.thrust.fill(0)
+            return
         closed = flying & ~self.blind
-        np.copyto(self.integrate_mask, closed & (est.pos_m[:, 2] > self._integrate_above_z))
-        self.ctrl.compute(
-            dt_s=self.period_s,
-            ref_p=self.ref_pos,
-            ref_v=self.ref_vel,
-            ref_a=self.ref_acc,
-            ref_j=self.ref_jerk,
-            est_p=est.pos_m,
-            est_v=est.vel_m_s,
-            yaw_rad=self.yaw_rad,
-            integrate=self.integrate_mask,
-            roll_deg=self._roll,
-            pitch_deg=self._pitch,
-            yaw_rate_dps=self._yaw_rate,
-            thrust=self._thrust,
-        )
+        if closed.any():
+            np.copyto(self.integrate_mask, closed & (est.pos_m[:, 2] > self._integrate_above_z))
+            self.ctrl.compute(
+                dt_s=self.period_s,
+                ref_p=self.ref_pos,
+                ref_v=self.ref_vel,
+                ref_a=self.ref_acc,
+                ref_j=self.ref_jerk,
+                est_p=est.pos_m,
+                est_v=est.vel_m_s,
+                yaw_rad=self.yaw_rad,
+                integrate=self.integrate_mask,
+                roll_deg=self._roll,
+                pitch_deg=self._pitch,
+                yaw_rate_dps=self._yaw_rate,
+                thrust=self._thrust,
+            )
         if self.blind.any():
             self._blind_setpoints()
-        self._separation_guard()
+        self._separation_guard(closed)
         np.copyto(out.roll_deg, self._roll)
         np.copyto(out.pitch_deg, self._pitch)
         np.copyto(out.yaw_rate_dps, self._yaw_rate)
@@ -628,11 +645,16 @@ class FlightStack:
         self._phase[i] = DronePhase.HOLDING
         self._event(i, "holding at altitude: hand over the board")
 
-    def _separation_guard(self) -> None:
+    def _separation_guard(self, closed: np.ndarray) -> None:
         """Last line behind the planned separation: if two airborne references (looked 0.3 s ahead)
-        come inside both separations, the later-scheduled drone stops until they are clear."""
-        idx = np.flatnonzero(self.flying_mask & ~self.blind)
+        come inside both separations, the later-scheduled drone stops until they are clear.
+        closed: the drones flying on their pose (not blind)."""
+        idx = np.flatnonzero(closed)
         held = self.hold
+        if idx.size < 2:  # nobody to keep apart from
+            for i in idx.tolist():
+                held[i] &= ~HOLD_SEPARATION
+            return
         want = separation_yield(
             self.ref_pos[idx],
             self.ref_vel[idx],
@@ -866,17 +888,16 @@ class FlightStack:
             out.yaw_rate_dps[:] = 0.0
             out.thrust[:] = int(0.42 * 65535)
 
-    def _attitude(self, frame: MocapFrame) -> None:
-        q = frame.quaternions_xyzw[: self.n]
-        ok = frame.seen[: self.n] & np.isfinite(q).all(axis=1)
-        if not ok.any():
-            return
-        x, y, z, w = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
-        yaw = np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
-        cos_tilt = 1.0 - 2.0 * (x * x + y * y)  # body z . world z
-        tilt = np.arccos(np.clip(cos_tilt, -1.0, 1.0))
-        self.yaw_rad[ok] = yaw[ok]
-        self.tilt_rad[ok] = tilt[ok]
+    def _attitude(self, frame: MocapFrame, rows: list[int]) -> None:
+        """Yaw and tilt of the given drones from the frame's quaternions (where seen)."""
+        quats = frame.quaternions_xyzw[rows].tolist()
+        seen = frame.seen[rows].tolist()
+        for i, (x, y, z, w), ok in zip(rows, quats, seen, strict=True):
+            if not ok or not math.isfinite(x + y + z + w):
+                continue
+            self.yaw_rad[i] = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+            cos_tilt = 1.0 - 2.0 * (x * x + y * y)  # body z . world z
+            self.tilt_rad[i] = math.acos(min(max(cos_tilt, -1.0), 1.0))
 
     def _first_fix(self, i: int) -> None:
         self._seen_once[i] = True
