@@ -45,6 +45,7 @@ PHASE_CODES = {phase: i for i, phase in enumerate(Phase)}
 """A small integer per phase, for the telemetry ring."""
 
 FINAL_PHASES = (Phase.DONE, Phase.OUT_OF_SERVICE)
+FRAME_TIMEOUT_INTERVALS = 4  # a requested frame not delivered within 4 camera intervals is asked for again
 
 
 # ---------------------------------------------------------------------------------------------
@@ -652,6 +653,8 @@ class Match:
             return None
         frame = camera.latest()
         if frame is None or frame.seq == self._last_seq or frame.timestamp_ns < self._requested_ns:
+            if t_ns - self._requested_ns > FRAME_TIMEOUT_INTERVALS * self.config.camera_interval_ns:
+                self._frame_pending = False  # the frame never came (a camera fault): ask again
             return None
         self._frame_pending = False
         self._last_seq = frame.seq

@@ -11,6 +11,7 @@ import json
 import math
 import os
 from collections.abc import Mapping
+from dataclasses import dataclass
 from pathlib import Path
 from typing import IO, Any
 
@@ -54,6 +55,12 @@ class JsonlRecords:
             self._file: IO[str] | None = open(  # noqa: SIM115 - kept open for the session
                 self.path, "w" if truncate else "a", encoding="utf-8", newline="\n"
             )
+            # A record half-written when the last run died (power cut, kill) stays as it is; the
+            # next record starts on a line of its own.
+            self.repaired_tail = not truncate and _ends_mid_line(self.path)
+            if self.repaired_tail:
+                self._file.write("\n")
+                self._file.flush()
         except OSError as exc:
             reason = f"cannot open the records file for writing: {exc.strerror}"
             raise InputError(reason, source=str(path)) from exc
@@ -109,11 +116,47 @@ class TeeRecords:
             port.close()
 
 
-def load_records(path: str | os.PathLike[str]) -> list[dict[str, Any]]:
-    """Read a JSONL records file. Raises InputError naming the line that is not a JSON object."""
-    records: list[dict[str, Any]] = []
+def _ends_mid_line(path: Path) -> bool:
+    """The file exists, is not empty and its last byte is not a newline."""
     try:
-        text = Path(path).read_text(encoding="utf-8")
+        with open(path, "rb") as f:
+            f.seek(0, os.SEEK_END)
+            if f.tell() == 0:
+                return False
+            f.seek(-1, os.SEEK_END)
+            return f.read(1) != b"\n"
+    except OSError:
+        return False
+
+
+@dataclass
+class RecordsRead:
+    """What a records file holds: the records, and the line numbers of half-written records
+    (a write cut short by a crash or a power cut), which are skipped, never removed."""
+
+    records: list[dict[str, Any]]
+    truncated_lines: list[int]
+
+
+def _is_cut_short(line: str, exc: json.JSONDecodeError) -> bool:
+    """A JSON object whose text stops early: it starts like one and fails only at its end."""
+    text = line.rstrip()
+    if not text.startswith("{"):
+        return False
+    # An unterminated string runs to the end of the text; any other error must sit at the end.
+    rest = text[exc.pos :]
+    literal = any(word.startswith(rest) for word in ("true", "false", "null"))  # "nu", "fals"
+    return exc.msg.startswith("Unterminated string") or exc.pos >= len(text) - 1 or literal
+
+
+def read_records(path: str | os.PathLike[str]) -> RecordsRead:
+    """Read a JSONL records file. A half-written record (a line that is the start of a JSON object
+    cut short) is flagged in `truncated_lines` and skipped; any other bad line raises InputError
+    naming it."""
+    records: list[dict[str, Any]] = []
+    truncated: list[int] = []
+    try:
+        text = Path(path).read_text(encoding="utf-8", errors="replace")
     except OSError as exc:
         raise InputError(f"cannot read the records file: {exc.strerror}", source=str(path)) from exc
     for number, line in enumerate(text.splitlines(), start=1):
@@ -122,8 +165,17 @@ def load_records(path: str | os.PathLike[str]) -> list[dict[str, Any]]:
         try:
             value = json.loads(line)
         except json.JSONDecodeError as exc:
+            if _is_cut_short(line, exc):
+                truncated.append(number)
+                continue
             raise InputError(f"line {number} is not JSON ({exc.msg})", source=str(path)) from exc
         if not isinstance(value, dict):
             raise InputError(f"line {number} is not a JSON object", source=str(path))
         records.append(value)
-    return records
+    return RecordsRead(records, truncated)
+
+
+def load_records(path: str | os.PathLike[str]) -> list[dict[str, Any]]:
+    """The records of a JSONL file (half-written records skipped, see `read_records`). Raises
+    InputError naming a line that is not a JSON object."""
+    return read_records(path).records

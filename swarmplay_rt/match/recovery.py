@@ -1,0 +1,345 @@
+"""Keeping an unattended kiosk going through faults: safe behaviours that sit beside the match.
+
+- `OperatorLog`: the operator channel, a bounded list of messages (the kiosk prints them).
+- `ResilientRecords`: a RecordsPort wrapper that never lets a failed write (a full disk, a
+  vanished share) stop play: unwritten records wait in a bounded buffer, in order, the operator is
+  told once per outage, and the buffer is retried at every later append and at close.
+- `HandGuard`: a loop stage that watches the board for a hand while drones fly to or from it (the
+  match reads the camera only while it waits on the board). A hand holds take-offs and makes a
+  descending drone climb back to transit altitude (`FlightStack.hold_takeoffs`), until the board
+  has been seen hand-free twice.
+- `TakeoffWatchdog`: a loop stage that aborts a take-off the motion capture does not see happen
+  (motors that do not spin up): the drone is set down on its pad and the operator is told.
+- `CameraWatchdog`: tells the operator when the board is watched but no readable frame came for a
+  while, and again when frames are back.
+
+All stages do bounded work and never raise (the loop would turn an exception into a fault state).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import errno
+from collections import deque
+from collections.abc import Callable, Mapping
+from typing import Any
+
+from swarmplay_rt.match.records import format_record
+
+NS_PER_S = 1_000_000_000
+
+
+class OperatorLog:
+    """The operator channel: bounded, newest messages kept; an optional sink sees each at once."""
+
+    def __init__(self, capacity: int = 256, sink: Callable[[str], None] | None = None) -> None:
+        self.messages: deque[tuple[int, str]] = deque(maxlen=capacity)
+        self.count = 0
+        self._sink = sink
+
+    def tell(self, t_ns: int, text: str) -> None:
+        self.messages.append((int(t_ns), text))
+        self.count += 1
+        if self._sink is not None:
+            with contextlib.suppress(Exception):  # a broken terminal never stops play
+                self._sink(f"[{t_ns / 1e9:9.2f} s] {'operator':<15} {text}")
+
+    def texts(self) -> list[str]:
+        return [text for _, text in self.messages]
+
+
+class ResilientRecords:
+    """RecordsPort: records are appended in order; a write that raises OSError keeps the record
+    (and every later one) in a bounded buffer until a retry succeeds.
+
+    capacity: records kept while the disk refuses them (a day of games at one a minute is about
+    1500; beyond the capacity the oldest waiting record is dropped and counted in `dropped`).
+    """
+
+    def __init__(
+        self,
+        inner: Any,
+        *,
+        capacity: int = 4096,
+        operator: OperatorLog | None = None,
+        now_ns: Callable[[], int] | None = None,
+    ) -> None:
+        self.inner = inner
+        self.pending: deque[Mapping[str, Any]] = deque()
+        self.capacity = int(capacity)
+        self.operator = operator
+        self._now_ns = now_ns or (lambda: 0)
+        self.written = 0
+        self.failures = 0
+        self.dropped = 0
+        self.outages = 0
+        self.last_error: str | None = None
+        self._failing = False
+
+    def append(self, record: Mapping[str, Any]) -> None:
+        format_record(record)  # a record that cannot be written at all is a bug: raise now
+        if len(self.pending) >= self.capacity:
+            self.pending.popleft()
+            self.dropped += 1
+            self._tell(f"records buffer full: the oldest unwritten record was dropped ({self.dropped})")
+        self.pending.append(dict(record))
+        self.retry()
+
+    def retry(self) -> bool:
+        """Write what waits, oldest first. True when nothing waits any more."""
+        while self.pending:
+            try:
+                self.inner.append(self.pending[0])
+            except OSError as exc:
+                self.failures += 1
+                self.last_error = _oserror_text(exc)
+                if not self._failing:
+                    self._failing = True
+                    self.outages += 1
+                    self._tell(
+                        f"records cannot be written ({self.last_error}); "
+                        f"keeping them in memory and retrying at each game"
+                    )
+                return False
+            self.pending.popleft()
+            self.written += 1
+        if self._failing:
+            self._failing = False
+            self._tell(f"records are written again; nothing was lost ({self.written} written)")
+        return True
+
+    def close(self) -> None:
+        self.retry()
+        if self.pending:
+            self._tell(f"{len(self.pending)} record(s) could not be written before closing")
+        try:
+            self.inner.close()
+        except OSError as exc:
+            self._tell(f"closing the records file failed ({_oserror_text(exc)})")
+
+    def _tell(self, text: str) -> None:
+        if self.operator is not None:
+            self.operator.tell(self._now_ns(), text)
+
+
+def _oserror_text(exc: OSError) -> str:
+    if exc.errno is not None and exc.errno in errno.errorcode:
+        return f"{errno.errorcode[exc.errno]}: {exc.strerror or exc}"
+    return str(exc)
+
+
+# ---------------------------------------------------------------------------------------------
+# Stages
+
+
+def _phase_value(phase: Any) -> str:
+    return str(getattr(phase, "value", phase))
+
+
+WATCHED_FLIGHT = ("waiting", "taking_off", "transit", "descending", "holding", "returning")
+
+
+class HandGuard:
+    """Watch for a hand over the board while drones fly to or from it (see the module docstring)."""
+
+    def __init__(
+        self,
+        *,
+        camera: Any,
+        reader: Any,
+        flight: Any,
+        session: Any,
+        operator: OperatorLog | None = None,
+        interval_ns: int = 250_000_000,
+        clear_frames: int = 2,
+    ) -> None:
+        self._camera = camera
+        self._reader = reader
+        self._flight = flight
+        self._session = session
+        self._operator = operator
+        self.interval_ns = int(interval_ns)
+        self.clear_frames = int(clear_frames)
+        self.holding = False
+        self.holds = 0
+        self.frames_read = 0
+        self._pending = False
+        self._requested_ns = 0
+        self._next_ns = 0
+        self._last_seq: int | None = None
+        self._clear = 0
+
+    def _active(self) -> bool:
+        match = self._session.match
+        if match is None or _phase_value(match.phase) not in ("drone_turn", "returning"):
+            return False
+        flight = self._flight
+        return any(_phase_value(flight.phase(d)) in WATCHED_FLIGHT for d in range(flight.n))
+
+    def stage(self, tick: Any) -> None:
+        t_ns = tick.start_ns
+        if not self._active():
+            self._pending = False
+            if self.holding:
+                self._release(t_ns)
+            return
+        camera = self._camera
+        if not self._pending:
+            if t_ns >= self._next_ns:
+                camera.request()
+                self._pending = True
+                self._requested_ns = t_ns
+                self._next_ns = t_ns + self.interval_ns
+            return
+        frame = camera.latest()
+        if frame is None or frame.seq == self._last_seq or frame.timestamp_ns < self._requested_ns:
+            if t_ns - self._requested_ns > 4 * self.interval_ns:
+                self._pending = False  # the frame never came: ask again
+            return
+        self._pending = False
+        self._last_seq = frame.seq
+        self.frames_read += 1
+        reading = self._reader.read(frame.image)
+        if bool(getattr(reading, "hand_over_board", False)):
+            self._clear = 0
+            if not self.holding:
+                self.holding = True
+                self.holds += 1
+                self._flight.hold_takeoffs = True
+                self._tell(t_ns, "a hand is over the board: the drones hold until it has gone")
+        elif self.holding:
+            self._clear += 1
+            if self._clear >= self.clear_frames:
+                self._release(t_ns)
+
+    def _release(self, t_ns: int) -> None:
+        self.holding = False
+        self._clear = 0
+        match = self._session.match
+        if match is None or not bool(getattr(match, "hand_over_board", False)):
+            self._flight.hold_takeoffs = False
+        self._tell(t_ns, "the board is clear of hands: the drones carry on")
+
+    def _tell(self, t_ns: int, text: str) -> None:
+        if self._operator is not None:
+            self._operator.tell(t_ns, text)
+
+
+class TakeoffWatchdog:
+    """Abort a take-off that the motion capture does not see: after `timeout_ns` in the take-off
+    phase the drone must have risen `min_rise_m` above its resting height, else it is set down
+    where it is (on its pad) and the operator is told. `aborted` lists (t_ns, drone)."""
+
+    def __init__(
+        self,
+        flight: Any,
+        *,
+        operator: OperatorLog | None = None,
+        timeout_ns: int = 1_000_000_000,
+        min_rise_m: float = 0.05,
+    ) -> None:
+        self._flight = flight
+        self._operator = operator
+        self.timeout_ns = int(timeout_ns)
+        self.min_rise_m = float(min_rise_m)
+        self.aborted: list[tuple[int, int]] = []
+        self._done_for: dict[int, int] = {}
+
+    def stage(self, tick: Any) -> None:
+        flight = self._flight
+        t_ns = tick.start_ns
+        for d in range(flight.n):
+            if _phase_value(flight.phase(d)) != "taking_off":
+                continue
+            started = int(flight.takeoff_ns[d])
+            if t_ns - started < self.timeout_ns or self._done_for.get(d) == started:
+                continue
+            rise = float(flight.est.pos_m[d, 2] - flight.rest_z_pad[d])
+            if rise >= self.min_rise_m:
+                continue
+            self._done_for[d] = started
+            self.aborted.append((t_ns, d))
+            flight.land_in_place(d)
+            if self._operator is not None:
+                self._operator.tell(
+                    t_ns, f"drone {d + 1} did not take off (rose {rise * 100:.0f} cm): take-off aborted"
+                )
+
+
+class CameraWatchdog:
+    """Tell the operator when the board is watched but no readable frame came for `after_ns`."""
+
+    def __init__(self, session: Any, operator: OperatorLog, *, after_ns: int = 2 * NS_PER_S) -> None:
+        self._session = session
+        self._operator = operator
+        self.after_ns = int(after_ns)
+        self.alarms = 0
+        self._frames = -1
+        self._since_ns: int | None = None
+        self._alarm = False
+
+    def stage(self, tick: Any) -> None:
+        t_ns = tick.start_ns
+        match = self._session.match
+        watching = match is not None and _phase_value(match.phase) in (
+            "attract",
+            "human_turn",
+            "paused",
+            "game_over",
+            "clearing",
+        )
+        if not watching:
+            self._since_ns = None
+            return
+        reading = match.last_reading
+        readable = reading is not None and getattr(reading, "problem", None) is None
+        frames = match.counters.frames_read if readable else -1
+        if frames != self._frames and readable:
+            self._frames = frames
+            self._since_ns = t_ns
+            if self._alarm:
+                self._alarm = False
+                self._operator.tell(t_ns, "the camera delivers readable frames again")
+            return
+        if self._since_ns is None:
+            self._since_ns = t_ns
+        if not self._alarm and t_ns - self._since_ns > self.after_ns:
+            self._alarm = True
+            self.alarms += 1
+            self._operator.tell(
+                t_ns, f"no readable camera frame for {self.after_ns / NS_PER_S:.0f} s: the game waits"
+            )
+
+
+class KioskGuards:
+    """The guard stages of a kiosk as one loop stage, bound to the rig once it is built.
+
+    guards = KioskGuards(operator)
+    rig = build_sim_world(..., extra_stages=[guards.stage_entry()])
+    guards.bind(rig, reader)
+    """
+
+    def __init__(self, operator: OperatorLog) -> None:
+        self.operator = operator
+        self.items: list[Any] = []
+
+    def stage_entry(self) -> tuple[str, Callable[[Any], None]]:
+        return ("guards", self._stage)
+
+    def bind(self, rig: Any, reader: Any) -> None:
+        self.items = [
+            HandGuard(
+                camera=rig.camera,
+                reader=reader,
+                flight=rig.flight,
+                session=rig.session,
+                operator=self.operator,
+            ),
+            TakeoffWatchdog(rig.flight, operator=self.operator),
+            CameraWatchdog(rig.session, self.operator),
+        ]
+        rig.guards = self.items
+
+    def _stage(self, tick: Any) -> None:
+        for item in self.items:
+            item.stage(tick)
