@@ -21,7 +21,7 @@ ORDER = 10
 STRATEGIES = ("rl", "ib", "adaptive", "minimax", "random", "alternate")
 FIRST_MOVERS = ("alternate", "human", "drones")
 SKILLS = ("random", "ib", "perfect", "learning")
-FAULT_NAMES: tuple[str, ...] = ()  # fault injection is not built yet: no name is known
+FAULT_DRONES = 7  # with faults, every pad has a drone: spares take over from failed drones
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -40,7 +40,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="drone strategy: rl, ib, adaptive, minimax, random, or alternate (rl/ib every two games)",
     )
     parser.add_argument("--first-mover", default="alternate", help="alternate (default), human or drones")
-    parser.add_argument("--drones", type=int, default=5, metavar="N", help="number of drones (default 5)")
+    parser.add_argument(
+        "--drones", type=int, metavar="N", help="number of drones (default 5; 7 with --faults, for spares)"
+    )
     parser.add_argument(
         "--human-skill", default="ib", help="simulated person: random, ib (default), perfect, learning"
     )
@@ -52,7 +54,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--realtime", action="store_true", help="pace the simulation to the wall clock")
     parser.add_argument("--cues", action="store_true", help="print every cue on standard error")
-    parser.add_argument("--faults", metavar="NAME[,NAME...]|all", help="inject faults at seeded times")
+    parser.add_argument(
+        "--faults",
+        metavar="NAME[,NAME...]|all",
+        help="inject faults at seeded times, one after the other (see docs/RELIABILITY.md)",
+    )
 
 
 def _check(args: argparse.Namespace) -> None:
@@ -64,6 +70,8 @@ def _check(args: argparse.Namespace) -> None:
         raise InputError(f"--first-mover must be one of {', '.join(FIRST_MOVERS)}, got {args.first_mover!r}")
     if args.human_skill not in SKILLS:
         raise InputError(f"--human-skill must be one of {', '.join(SKILLS)}, got {args.human_skill!r}")
+    if args.drones is None:
+        args.drones = FAULT_DRONES if args.faults else 5
     needed = 4 if args.first_mover == "human" else 5
     if args.drones < needed:
         raise InputError(f"--drones must be at least {needed} to finish a game ({args.drones} given)")
@@ -71,12 +79,10 @@ def _check(args: argparse.Namespace) -> None:
         raise InputError(f"--mistakes is a probability 0..1, got {args.mistakes}")
     if args.think < 0:
         raise InputError(f"--think must not be negative, got {args.think}")
-    if args.faults:
-        names = [n.strip() for n in args.faults.split(",") if n.strip()]
-        unknown = [n for n in names if n != "all" and n not in FAULT_NAMES]
-        if unknown:
-            known = ", ".join(FAULT_NAMES) or "none yet"
-            raise InputError(f"unknown fault {unknown[0]!r} (known: {known}, or all)")
+    if args.faults is not None:
+        from swarmplay_rt.faults import parse_fault_names
+
+        args.fault_names = parse_fault_names(args.faults)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -100,11 +106,29 @@ def run(args: argparse.Namespace) -> int:
     )
     records = JsonlRecords(args.records, truncate=True) if args.records else MemoryRecords()
     extra_cues = [TerminalCues(sys.stderr)] if args.cues else []
-    world = build_sim_world(options, records=records, extra_cues=extra_cues, realtime=args.realtime)
+    faulted = None
+    if args.faults is not None:
+        from swarmplay_rt.faults.run import build_faulted_world
+
+        faulted = build_faulted_world(
+            options,
+            args.fault_names,
+            records=records,
+            extra_cues=extra_cues,
+            operator_sink=(lambda line: print(line, file=sys.stderr)) if args.cues else None,
+            realtime=args.realtime,
+        )
+        world = faulted.rig
+        records = faulted.records
+    else:
+        world = build_sim_world(options, records=records, extra_cues=extra_cues, realtime=args.realtime)
     freeze_after_startup()
     wall_start = time.perf_counter()
     try:
-        world.run()
+        if faulted is not None:
+            faulted.run()
+        else:
+            world.run()
     finally:
         wall_s = time.perf_counter() - wall_start
         restore()
@@ -113,16 +137,26 @@ def run(args: argparse.Namespace) -> int:
     summary["wall_time_s"] = round(wall_s, 3)
     summary["speedup"] = round(summary["sim_time_s"] / wall_s, 1) if wall_s > 0 else None
     summary["seed"] = args.seed
-    if args.faults:
-        summary["faults_injected"] = 0
-        summary["faults_survived"] = 0
+    failed_faults = 0
+    if faulted is not None:
+        verdicts = faulted.judge()
+        summary["faults_injected"] = sum(v.fired for v in verdicts)
+        summary["faults_survived"] = sum(v.survived for v in verdicts)
+        summary["faults"] = [v.as_dict() for v in verdicts]
+        summary["faults_not_fired"] = [
+            n for n in args.fault_names if n not in {v.name for v in verdicts if v.fired}
+        ]
+        summary["records_unwritten"] = len(faulted.records.pending)
+        summary["records_dropped"] = faulted.records.dropped
+        summary["operator_messages"] = faulted.operator.count
+        failed_faults = sum(v.fired and not v.survived for v in verdicts)
     if args.telemetry:
         world.telemetry.save(args.telemetry)
     if args.json:
         print(json.dumps(summary, sort_keys=True))
     else:
         print(_human_summary(summary))
-    return 1 if summary["out_of_service"] else 0
+    return 1 if summary["out_of_service"] or failed_faults else 0
 
 
 def _human_summary(s: dict) -> str:

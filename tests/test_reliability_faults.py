@@ -1,0 +1,78 @@
+"""The fault matrix: every fault of the catalogue fired in one simulated session through the real
+CLI (`swarmplay demo --faults all`), each with its defined safe behaviour observed, and nothing
+unsafe or lost anywhere (see swarmplay_rt/faults/catalogue.py for what "survived" means)."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from swarmplay_rt import cli
+from swarmplay_rt.faults import FAULTS, parse_fault_names
+from swarmplay_rt.match.records import read_records
+
+pytestmark = pytest.mark.slow  # about 20 s on two cores
+
+
+@pytest.fixture(scope="module")
+def all_faults(tmp_path_factory):
+    path = tmp_path_factory.mktemp("faults") / "games.jsonl"
+    import contextlib
+    import io
+
+    out = io.StringIO()
+    with contextlib.redirect_stdout(out):
+        code = cli.main(
+            ["demo", "--games", "12", "--seed", "1", "--faults", "all", "--json", "--records", str(path)]
+        )
+    summary = json.loads(out.getvalue().strip().splitlines()[-1])
+    return code, summary, path
+
+
+def test_every_fault_fired_and_was_survived(all_faults):
+    code, summary, _ = all_faults
+    assert summary["faults_injected"] == len(FAULTS)
+    assert summary["faults_survived"] == len(FAULTS), [f for f in summary["faults"] if not f["survived"]]
+    assert summary["faults_not_fired"] == []
+    assert code == 0
+
+
+@pytest.mark.parametrize("name", list(FAULTS))
+def test_fault(all_faults, name):
+    _, summary, _ = all_faults
+    verdict = next(f for f in summary["faults"] if f["name"] == name)
+    assert verdict["fired"], verdict
+    assert verdict["observed"], verdict
+    assert verdict["survived"], verdict["why_not"]
+
+
+def test_nothing_unsafe_and_no_record_lost(all_faults):
+    _, summary, path = all_faults
+    assert summary["collisions"] == 0
+    assert summary["geofence_violations"] == 0
+    assert summary["stage_faults"] == 0
+    assert summary["records_unwritten"] == 0
+    assert summary["records_dropped"] == 0
+    read = read_records(path)
+    assert read.truncated_lines == []
+    assert len(read.records) == summary["games"]
+    assert [r["game"] for r in read.records] == list(range(1, summary["games"] + 1))
+    # The stop came in flight: the last game is the interrupted one, recorded.
+    assert read.records[-1]["outcome"] == "interrupted"
+    kinds = {f["kind"] for r in read.records for f in r["faults"]}
+    assert {"swap", "illegal_board", "interrupted"} <= kinds
+
+
+def test_unknown_fault_names_exit_2_with_the_valid_ones(capsys):
+    assert cli.main(["demo", "--faults", "mocap_dropout_one,gremlins"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1
+    assert "gremlins" in err and "mocap_dropout_one" in err and "records_disk_full" in err
+    assert cli.main(["demo", "--faults", ","]) == 2
+
+
+def test_fault_names_parse_in_catalogue_order_with_the_stop_last():
+    assert parse_fault_names("sigterm_in_flight,mocap_nan") == ("mocap_nan", "sigterm_in_flight")
+    names = parse_fault_names("all")
+    assert names[-1] == "sigterm_in_flight" and set(names) == set(FAULTS)
