@@ -185,3 +185,51 @@ def test_scheduled_faults_start_and_end_on_time():
     b.send(0.2, SetpointMode.SILENT)
     assert not b.sim.mocap.blocked[1] and b.sim.radio.link_up[0]
     assert [k for _, k, _ in b.sim.faults_applied] == ["battery_sag", "occlusion", "link_loss"]
+
+
+def _flying_physics(seed: int):
+    import copy
+
+    from swarmplay_rt.sim.physics import QuadrotorPhysics
+
+    rng = np.random.default_rng(seed)
+    ph = QuadrotorPhysics(load_arena(), 5, rng)
+    ph.pos_m[:] = rng.uniform(-0.5, 0.5, (5, 3))
+    ph.pos_m[:, 2] = rng.uniform(0.3, 1.0, 5)
+    ph.vel_m_s[:] = rng.normal(0, 0.5, (5, 3))
+    ph.att_rad[:] = rng.normal(0, 0.2, (5, 3))
+    ph.thrust_frac[:] = rng.uniform(0.3, 0.6, 5)
+    ph.in_contact[:] = False
+    ph.sp_roll_deg[:] = rng.normal(0, 10, 5)
+    ph.sp_pitch_deg[:] = rng.normal(0, 10, 5)
+    ph.sp_yaw_rate_dps[:] = rng.normal(0, 30, 5)
+    ph.sp_thrust[:] = rng.uniform(20000, 40000, 5)
+    ph.sp_time_ns[:] = 0
+    ph.thrust_locked[:] = False
+    ph.update_floor()
+    ph.latch_commands(0)
+    return ph, copy.deepcopy(ph)
+
+
+def test_a_tick_of_free_flight_integrated_at_once_equals_ten_single_steps():
+    fast, ref = _flying_physics(3)
+    for _ in range(10):
+        ref.step(0.001)
+    fast.advance(0.001, 10)
+    for name in ("pos_m", "vel_m_s", "att_rad", "thrust_frac"):
+        assert np.max(np.abs(getattr(fast, name) - getattr(ref, name))) < 1e-12, name
+
+
+def test_resting_drones_are_at_a_fixed_point_and_wake_on_a_command():
+    b = Bench(n=2)
+    b.send(0.5, SetpointMode.MOTORS_OFF)
+    ph = b.sim.physics
+    assert ph.resting.all() and ph.active.size == 0
+    state = [a.copy() for a in (ph.pos_m, ph.vel_m_s, ph.att_rad, ph.thrust_frac)]
+    ph.step(0.001)  # the full step leaves a resting drone bit for bit as it was
+    for before, after in zip(state, (ph.pos_m, ph.vel_m_s, ph.att_rad, ph.thrust_frac), strict=True):
+        assert np.array_equal(before, after)
+    b.send(0.3, SetpointMode.FLY, thrust=50000)
+    assert not ph.resting.any() and b.z > state[0][0, 2] + 0.02
+    b.send(2.0, SetpointMode.MOTORS_OFF)  # falls back, motors stop, settles: resting again
+    assert ph.resting.all() and ph.thrust_frac.max() == 0.0

@@ -17,6 +17,7 @@ import math
 from collections import deque
 from collections.abc import Collection
 from enum import Enum
+from functools import partial
 
 import numpy as np
 
@@ -59,6 +60,9 @@ GROUNDED = frozenset(
 )
 # Grounded with nothing scheduled: their attitude and safety conditions are not looked at.
 RESTING = GROUNDED - {DronePhase.WAITING}
+
+# Up to this many drones flying, the control law runs per drone in plain floats.
+SCALAR_CONTROL_MAX = 6
 
 # Hold reasons (bit flags).
 HOLD_HAND = 1
@@ -431,9 +435,14 @@ class FlightStack:
             out.thrust.fill(0)
             return
         closed = flying & ~self.blind
-        if closed.any():
+        rows = np.flatnonzero(closed).tolist()
+        if rows:
             np.copyto(self.integrate_mask, closed & (est.pos_m[:, 2] > self._integrate_above_z))
-            self.ctrl.compute(
+            # A few drones: the control law in plain floats; many: vectorised (the same numbers).
+            compute = (
+                self.ctrl.compute if len(rows) > SCALAR_CONTROL_MAX else partial(self.ctrl.compute_rows, rows)
+            )
+            compute(
                 dt_s=self.period_s,
                 ref_p=self.ref_pos,
                 ref_v=self.ref_vel,

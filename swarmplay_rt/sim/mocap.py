@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from swarmplay_rt.ports import MocapFrame
@@ -66,9 +68,14 @@ class SimMocap:
     def _quaternions(self, att_rad: np.ndarray) -> np.ndarray:
         """A new (n, 4) array of the bodies' quaternions; only rotated bodies are recomputed."""
         changed = np.flatnonzero((att_rad != self._quat_att).any(axis=1))
-        if changed.size:
+        if changed.size > 4:
             self._quat[changed] = _quat_xyzw(att_rad[changed])
             self._quat_att[changed] = att_rad[changed]
+        elif changed.size:
+            for i in changed.tolist():
+                att = att_rad[i]
+                self._quat[i] = _quat_of(float(att[0]), float(att[1]), float(att[2]))
+                self._quat_att[i] = att
         return self._quat.copy()
 
     def restart(self) -> None:
@@ -81,6 +88,20 @@ class SimMocap:
 
     def close(self) -> None:
         pass
+
+
+def _quat_of(roll: float, pitch: float, yaw: float) -> tuple[float, float, float, float]:
+    """`_quat_xyzw` of one body, in plain floats."""
+    r, p, y = roll / 2.0, -pitch / 2.0, yaw / 2.0
+    cr, sr = math.cos(r), math.sin(r)
+    cp, sp = math.cos(p), math.sin(p)
+    cy, sy = math.cos(y), math.sin(y)
+    return (
+        sr * cp * cy - cr * sp * sy,
+        cr * sp * cy + sr * cp * sy,
+        cr * cp * sy - sr * sp * cy,
+        cr * cp * cy + sr * sp * sy,
+    )
 
 
 def _quat_xyzw(att_rad: np.ndarray) -> np.ndarray:

@@ -66,9 +66,11 @@ class QuadrotorPhysics:
         self.thrust_frac = np.zeros(n)
         # Thrust available relative to a full battery (the sim's battery model lowers it).
         self.thrust_scale = np.ones(n)
-        self.sp_roll_deg = np.zeros(n)
-        self.sp_pitch_deg = np.zeros(n)
-        self.sp_yaw_rate_dps = np.zeros(n)
+        # Roll (deg), pitch (deg), yaw rate (deg/s) side by side; the named arrays are its columns.
+        self._sp_att = np.zeros((n, 3))
+        self.sp_roll_deg = self._sp_att[:, 0]
+        self.sp_pitch_deg = self._sp_att[:, 1]
+        self.sp_yaw_rate_dps = self._sp_att[:, 2]
         self.sp_thrust = np.zeros(n)
         self.sp_time_ns = np.full(n, NEVER_NS, dtype=np.int64)
         self.thrust_locked = np.ones(n, dtype=bool)
@@ -76,7 +78,7 @@ class QuadrotorPhysics:
         self.in_contact = np.ones(n, dtype=bool)
         self._floor_z = np.zeros(n)
         self._cmd_att = np.zeros((n, 3))
-        self._cmd_yaw_rate = np.zeros(n)
+        self._cmd_yaw_rate = self._cmd_att[:, 2]  # the third column holds the yaw rate (rad/s)
         self._cmd_thrust = np.zeros(n)
         self._thrust_to_acc = self.max_thrust_n / self.mass_kg
         self._floor_xy = np.full((n, 2), np.nan)
@@ -123,13 +125,18 @@ class QuadrotorPhysics:
         if not delivered.any():
             return
         on = delivered & ~motors_off
-        off = delivered & motors_off
-        th = np.where(off, 0.0, thrust.astype(float))
-        self.thrust_locked[delivered & (th == 0.0)] = False
-        self.sp_roll_deg[delivered] = np.where(on, roll_deg, 0.0)[delivered]
-        self.sp_pitch_deg[delivered] = np.where(on, pitch_deg, 0.0)[delivered]
-        self.sp_yaw_rate_dps[delivered] = np.where(on, yaw_rate_dps, 0.0)[delivered]
-        self.sp_thrust[delivered] = th[delivered]
+        if not on.any() and delivered.all():
+            # Motors off for everyone, the usual packet between flights.
+            self.thrust_locked.fill(False)
+            self._sp_att.fill(0.0)
+            self.sp_thrust.fill(0.0)
+            self.sp_time_ns.fill(t_ns)
+            return
+        self.thrust_locked[delivered & (motors_off | (thrust == 0))] = False
+        np.copyto(self.sp_roll_deg, np.where(on, roll_deg, 0.0), where=delivered)
+        np.copyto(self.sp_pitch_deg, np.where(on, pitch_deg, 0.0), where=delivered)
+        np.copyto(self.sp_yaw_rate_dps, np.where(on, yaw_rate_dps, 0.0), where=delivered)
+        np.copyto(self.sp_thrust, np.where(on, thrust, 0), where=delivered, casting="unsafe")
         self.sp_time_ns[delivered] = t_ns
 
     def motors_on(self) -> np.ndarray:
@@ -145,14 +152,12 @@ class QuadrotorPhysics:
         age = t_ns - self.sp_time_ns
         self.thrust_locked |= (age > WATCHDOG_SHUTDOWN_NS) | self.estopped
         fly = age <= WATCHDOG_LEVEL_NS
-        np.multiply(np.radians(self.sp_roll_deg), fly, out=self._cmd_att[:, 0])
-        np.multiply(np.radians(self.sp_pitch_deg), fly, out=self._cmd_att[:, 1])
-        np.multiply(np.radians(self.sp_yaw_rate_dps), fly, out=self._cmd_yaw_rate)
+        np.multiply(np.radians(self._sp_att), fly[:, None], out=self._cmd_att)
         np.multiply(self.sp_thrust / THRUST_MAX_RAW, ~self.thrust_locked, out=self._cmd_thrust)
         still = self.in_contact & (self.thrust_frac == 0.0) & (self._cmd_thrust == 0.0)
-        still &= (self._cmd_yaw_rate == 0.0) & (self.pos_m[:, 2] == self._floor_z)
+        still &= self.pos_m[:, 2] == self._floor_z
         if still.any():
-            moving = self.att_rad[:, :2].any(axis=1) | self._cmd_att[:, :2].any(axis=1)
+            moving = self.att_rad[:, :2].any(axis=1) | self._cmd_att.any(axis=1)
             still &= ~(moving | self.vel_m_s.any(axis=1))
         self.resting = still
         self.active = np.flatnonzero(~still)
@@ -189,13 +194,12 @@ class QuadrotorPhysics:
             k = np.arange(1, steps + 1, dtype=float)
             q = 1.0 - self.drag_per_s * dt_s
             lower = np.tril(q ** np.subtract.outer(k, k))
-            got = (
-                k,
-                (1.0 - dt_s / self.attitude_tau_s) ** k,
-                (1.0 - dt_s / self.motor_tau_s) ** k,
-                q**k,
-                lower * dt_s,
-            )
+            ra = (1.0 - dt_s / self.attitude_tau_s) ** k
+            # att_k = att_0 * keep + command * take: the lags for roll and pitch, yaw integrates.
+            keep = np.stack([ra, ra, np.ones_like(k)], axis=1)
+            take = np.stack([1.0 - ra, 1.0 - ra, k * dt_s], axis=1)
+            rm = (1.0 - dt_s / self.motor_tau_s) ** k
+            got = (keep, take, rm, 1.0 - rm, q**k, lower * dt_s)
             self._power_cache[key] = got
         return got
 
@@ -206,21 +210,19 @@ class QuadrotorPhysics:
         z0 = self.pos_m[rows, 2]
         if not (z0 > floor).any():
             return None
-        k, ra, rm, qk, weights = self._powers(dt_s, steps)
-        att0 = self.att_rad[rows]
-        cmd = self._cmd_att[rows]
-        n = rows.size
-        att = np.empty((n, steps, 3))
-        att[:, :, :2] = cmd[:, None, :2] + (att0[:, None, :2] - cmd[:, None, :2]) * ra[None, :, None]
-        att[:, :, 2] = att0[:, 2:3] + (self._cmd_yaw_rate[rows] * dt_s)[:, None] * k
+        keep, take, rm, rm_take, qk, weights = self._powers(dt_s, steps)
+        att = self.att_rad[rows, None, :] * keep
+        att += self._cmd_att[rows, None, :] * take
         cmd_t = self._cmd_thrust[rows]
-        tf = cmd_t[:, None] + (self.thrust_frac[rows] - cmd_t)[:, None] * rm
+        tf = self.thrust_frac[rows, None] * rm
+        tf += cmd_t[:, None] * rm_take
         off = self.estopped[rows]
         if off.any():
             tf[off] = 0.0
         stopped = (cmd_t == 0.0)[:, None] & (tf < MOTOR_STOP_FRAC)
         if stopped.any():
             tf[stopped] = 0.0
+        n = rows.size
         c = np.cos(att)
         sn = np.sin(att)
         bx = -sn[:, :, 1] * c[:, :, 0]
@@ -237,13 +239,16 @@ class QuadrotorPhysics:
         pos *= dt_s
         pos += self.pos_m[rows, None, :]
         clear = (pos[:, :, 2] > floor[:, None]).all(axis=1) & (z0 > floor)
-        if not clear.any():
+        if clear.all():
+            done, last = rows, slice(None)
+        elif clear.any():
+            done, last = rows[clear], clear
+        else:
             return None
-        done = rows[clear]
-        self.pos_m[done] = pos[clear, -1]
-        self.vel_m_s[done] = vel[clear, -1]
-        self.att_rad[done] = att[clear, -1]
-        self.thrust_frac[done] = tf[clear, -1]
+        self.pos_m[done] = pos[last, -1]
+        self.vel_m_s[done] = vel[last, -1]
+        self.att_rad[done] = att[last, -1]
+        self.thrust_frac[done] = tf[last, -1]
         self.in_contact[done] = False
         return clear
 
