@@ -215,9 +215,25 @@ def test_a_tick_of_free_flight_integrated_at_once_equals_ten_single_steps():
     fast, ref = _flying_physics(3)
     for _ in range(10):
         ref.step(0.001)
-    fast.advance(0.001, 10)
+    assert fast._free_flight(np.arange(5), 0.001, 10).all()  # the closed form, many drones at once
     for name in ("pos_m", "vel_m_s", "att_rad", "thrust_frac"):
         assert np.max(np.abs(getattr(fast, name) - getattr(ref, name))) < 1e-12, name
+
+
+def test_one_drone_stepped_in_floats_equals_the_array_steps_also_on_the_ground():
+    fast, ref = _flying_physics(4)
+    for ph in (fast, ref):
+        ph.pos_m[1, 2] = ph._floor_z[1] + 0.002  # touches down within the tick
+        ph.vel_m_s[1, 2] = -0.5
+        ph._cmd_thrust[1] = ph._cmd_thrust[3] = 0.0  # motors stopping
+    for _ in range(30):
+        ref.step(0.001)
+    for _ in range(3):
+        for i in range(5):
+            fast._steps_of_one(i, 0.001, 10)
+    for name in ("pos_m", "vel_m_s", "att_rad", "thrust_frac", "in_contact"):
+        assert np.allclose(getattr(fast, name), getattr(ref, name), rtol=0, atol=1e-12), name
+    assert fast.in_contact[1]
 
 
 def test_resting_drones_are_at_a_fixed_point_and_wake_on_a_command():

@@ -169,10 +169,11 @@ class SwarmEstimator:
         per-drone path. Outliers and dropouts leave the steady state as there."""
         rows, gains, s_inv = self._steady_rows()
         X = self._X
-        xs = self._F @ X[:, rows]
+        every = rows.size == self.n
+        xs = self._F @ (X if every else X[:, rows])
         if us is not None:
-            xs += self._B @ us[rows, :, 0].T
-        y = zs[rows, :, 0] - xs[:3].T  # (k, 3) innovations
+            xs += self._B @ (us[:, :, 0] if every else us[rows, :, 0]).T
+        y = (zs[:, :, 0] if every else zs[rows, :, 0]) - xs[:3].T  # (k, 3) innovations
         ok = np.isfinite(y).all(axis=1)
         if not ok.all():
             y[~ok] = 0.0
@@ -182,7 +183,10 @@ class SwarmEstimator:
         if not accept.all():
             yc = yc * accept[:, None, None]
         xs += (gains @ yc)[:, :, 0].T
-        X[:, rows] = xs
+        if every:
+            X[:] = xs
+        else:
+            X[:, rows] = xs
         if accept.all():
             fixed[rows] = True
             self.rejects_in_row[rows] = 0
@@ -327,8 +331,10 @@ class SwarmEstimator:
             # Over the mocap latency the drone kept accelerating as it was told to.
             self.pos_m += (0.5 * ahead_s * ahead_s) * accel_m_s2
             self.vel_m_s += ahead_s * accel_m_s2
+        # FRESH 0, COASTING 1, LOST 2: the number of limits the age of the last fix is past.
         age = t_ns - self.last_fix_ns
         h = self.health
-        h[:] = Health.FRESH
-        h[age > self.coast_after_ns] = Health.COASTING
-        h[(age > self.lost_after_ns) | ~self.initialised] = Health.LOST
+        np.greater(age, self.coast_after_ns, out=h, casting="unsafe")
+        h += age > self.lost_after_ns
+        if not all(init):
+            h[~self.initialised] = Health.LOST

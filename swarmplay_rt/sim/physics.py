@@ -17,6 +17,8 @@ positive roll (right side down) towards -y.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from swarmplay_rt.arena import Arena
@@ -30,6 +32,8 @@ WATCHDOG_SHUTDOWN_NS = 2_000_000_000
 NEVER_NS = -(2**62)
 # A motor commanded to zero thrust has stopped once it spins this slowly (fraction of full thrust).
 MOTOR_STOP_FRAC = 1e-3
+# Up to this many drones to integrate, each is stepped in plain floats; more, in arrays.
+SCALAR_MAX_DRONES = 6
 # A resting drone's roll and pitch this close to level are level (radians).
 LEVEL_REST_RAD = 1e-6
 
@@ -114,30 +118,36 @@ class QuadrotorPhysics:
         self,
         t_ns: int,
         *,
-        delivered: np.ndarray,
-        motors_off: np.ndarray,
-        roll_deg: np.ndarray,
-        pitch_deg: np.ndarray,
-        yaw_rate_dps: np.ndarray,
-        thrust: np.ndarray,
+        delivered: list[bool],
+        motors_off: list[bool],
+        roll_deg: list[float],
+        pitch_deg: list[float],
+        yaw_rate_dps: list[float],
+        thrust: list[int],
     ) -> None:
-        """One setpoint packet for each drone where `delivered`; zero-thrust where `motors_off`."""
-        if not delivered.any():
-            return
-        on = delivered & ~motors_off
-        if not on.any() and delivered.all():
+        """One setpoint packet for each drone where `delivered`; zero-thrust where `motors_off`
+        (plain lists, one entry per drone: a handful of drones is cheaper in floats)."""
+        if all(motors_off) and all(delivered):
             # Motors off for everyone, the usual packet between flights.
             self.thrust_locked.fill(False)
             self._sp_att.fill(0.0)
             self.sp_thrust.fill(0.0)
             self.sp_time_ns.fill(t_ns)
             return
-        self.thrust_locked[delivered & (motors_off | (thrust == 0))] = False
-        np.copyto(self.sp_roll_deg, np.where(on, roll_deg, 0.0), where=delivered)
-        np.copyto(self.sp_pitch_deg, np.where(on, pitch_deg, 0.0), where=delivered)
-        np.copyto(self.sp_yaw_rate_dps, np.where(on, yaw_rate_dps, 0.0), where=delivered)
-        np.copyto(self.sp_thrust, np.where(on, thrust, 0), where=delivered, casting="unsafe")
-        self.sp_time_ns[delivered] = t_ns
+        sp_att, sp_thrust, sp_time, locked = self._sp_att, self.sp_thrust, self.sp_time_ns, self.thrust_locked
+        for i, got in enumerate(delivered):
+            if not got:
+                continue
+            if motors_off[i]:
+                sp_att[i] = 0.0
+                sp_thrust[i] = 0.0
+                locked[i] = False
+            else:
+                sp_att[i] = (roll_deg[i], pitch_deg[i], yaw_rate_dps[i])
+                sp_thrust[i] = thrust[i]
+                if thrust[i] == 0:
+                    locked[i] = False
+            sp_time[i] = t_ns
 
     def motors_on(self) -> np.ndarray:
         return self.thrust_frac > 1e-3
@@ -176,6 +186,10 @@ class QuadrotorPhysics:
         with motors on) is integrated step by step with the contact model."""
         rows = self.active
         if rows.size == 0:
+            return
+        if rows.size <= SCALAR_MAX_DRONES:
+            for i in rows.tolist():
+                self._steps_of_one(i, dt_s, steps)
             return
         flown = self._free_flight(rows, dt_s, steps)
         if flown is not None:
@@ -251,6 +265,63 @@ class QuadrotorPhysics:
         self.thrust_frac[done] = tf[last, -1]
         self.in_contact[done] = False
         return clear
+
+    def _steps_of_one(self, i: int, dt_s: float, steps: int) -> None:
+        """`_stepwise` for one drone in plain floats (a few microseconds for a tick of steps,
+        against tens for the array version)."""
+        px, py, pz = self.pos_m[i].tolist()
+        vx, vy, vz = self.vel_m_s[i].tolist()
+        roll, pitch, yaw = self.att_rad[i].tolist()
+        cmd_roll, cmd_pitch, cmd_yaw = self._cmd_att[i].tolist()
+        tf = float(self.thrust_frac[i])
+        cmd_t = float(self._cmd_thrust[i])
+        t2a = float(self._thrust_to_acc[i])
+        off = bool(self.estopped[i])
+        floor = float(self._floor_z[i])
+        ka = dt_s / self.attitude_tau_s
+        km = dt_s / self.motor_tau_s
+        drag = self.drag_per_s
+        g = GRAVITY_M_S2
+        cos, sin = math.cos, math.sin
+        below = bool(self.in_contact[i])
+        for _ in range(steps):
+            roll += (cmd_roll - roll) * ka
+            pitch += (cmd_pitch - pitch) * ka
+            yaw += cmd_yaw * dt_s
+            tf += (cmd_t - tf) * km
+            if off or (cmd_t == 0.0 and tf < MOTOR_STOP_FRAC):
+                tf = 0.0
+            c0, s0 = cos(roll), sin(roll)
+            c1, s1 = cos(pitch), sin(pitch)
+            c2, s2 = cos(yaw), sin(yaw)
+            bx = -s1 * c0
+            by = -s0
+            dz = c1 * c0
+            thrust_acc = tf * t2a
+            vx += ((c2 * bx - s2 * by) * thrust_acc - drag * vx) * dt_s
+            vy += ((s2 * bx + c2 * by) * thrust_acc - drag * vy) * dt_s
+            vz += ((dz * thrust_acc - g) - drag * vz) * dt_s
+            px += vx * dt_s
+            py += vy * dt_s
+            pz += vz * dt_s
+            below = pz <= floor
+            if below:
+                pz = floor
+                if vz < 0.0:
+                    vz = 0.0
+                if thrust_acc * dz <= g:  # resting: stops and settles level
+                    vx = vy = vz = 0.0
+                    roll *= 0.9
+                    pitch *= 0.9
+                    if abs(roll) < LEVEL_REST_RAD:
+                        roll = 0.0
+                    if abs(pitch) < LEVEL_REST_RAD:
+                        pitch = 0.0
+        self.pos_m[i] = (px, py, pz)
+        self.vel_m_s[i] = (vx, vy, vz)
+        self.att_rad[i] = (roll, pitch, yaw)
+        self.thrust_frac[i] = tf
+        self.in_contact[i] = below
 
     def _stepwise(self, rows: np.ndarray, dt_s: float, steps: int) -> None:
         """Step by step with the ground contact, on a copy of the rows' state."""

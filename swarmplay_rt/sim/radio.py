@@ -9,6 +9,9 @@ import numpy as np
 from swarmplay_rt.ports import LinkStatus, SetpointBatch, SetpointMode
 from swarmplay_rt.sim.physics import QuadrotorPhysics
 
+_SILENT = int(SetpointMode.SILENT)
+_MOTORS_OFF = int(SetpointMode.MOTORS_OFF)
+
 
 class SimRadio:
     """submit() hands this tick's setpoints to the drones (latest value wins).
@@ -35,15 +38,16 @@ class SimRadio:
         self.last_t_ns = t_ns
         self.submitted += 1
         n = self.physics.n
-        mode = setpoints.mode[:n]
+        mode = setpoints.mode[:n].tolist()
+        up = self.link_up.tolist()
         self.physics.receive_batch(
             t_ns,
-            delivered=self.link_up & (mode != SetpointMode.SILENT),
-            motors_off=mode == SetpointMode.MOTORS_OFF,
-            roll_deg=setpoints.roll_deg[:n],
-            pitch_deg=setpoints.pitch_deg[:n],
-            yaw_rate_dps=setpoints.yaw_rate_dps[:n],
-            thrust=setpoints.thrust[:n],
+            delivered=[u and m != _SILENT for u, m in zip(up, mode, strict=True)],
+            motors_off=[m == _MOTORS_OFF for m in mode],
+            roll_deg=setpoints.roll_deg[:n].tolist(),
+            pitch_deg=setpoints.pitch_deg[:n].tolist(),
+            yaw_rate_dps=setpoints.yaw_rate_dps[:n].tolist(),
+            thrust=setpoints.thrust[:n].tolist(),
         )
 
     def link_status(self) -> LinkStatus:
