@@ -67,6 +67,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     sim.add_argument("--think", type=float, default=3.0, metavar="S", help="mean thinking time, seconds (3)")
     sim.add_argument("--mistakes", type=float, default=0.05, metavar="P", help="chance of a misplaced card")
     sim.add_argument("--fast", action="store_true", help="run the simulation as fast as it goes")
+    sim.add_argument(
+        "--sim-state",
+        type=Path,
+        metavar="FILE",
+        help="keep the simulated world (drones, cards) in FILE and resume from it at start-up (restarts)",
+    )
 
 
 def _strategy_spec(args: argparse.Namespace) -> str:
@@ -173,7 +179,32 @@ def run(args: argparse.Namespace) -> int:
         for hook in hooks:
             hook(name, session, match)
 
-    records = JsonlRecords(args.records) if args.records else MemoryRecords()
+    from swarmplay_rt.match.recovery import KioskGuards, OperatorLog, ResilientRecords, StartupRecovery
+
+    operator = OperatorLog(sink=lambda line: print(line, flush=True))
+    clock_ref: list[Any] = []
+    records = ResilientRecords(
+        JsonlRecords(args.records) if args.records else MemoryRecords(),
+        operator=operator,
+        now_ns=lambda: clock_ref[0].now_ns() if clock_ref else 0,
+    )
+    if getattr(records.inner, "repaired_tail", False):
+        operator.tell(
+            0, f"the last record in {args.records} was cut short (kept as it is); appending after it"
+        )
+    guards = KioskGuards(operator)
+    recovery_ref: list[Any] = []
+    state_ref: list[Any] = []
+    stages.append(guards.stage_entry())
+    stages.append(("recovery", lambda tick: recovery_ref[0].stage(tick) if recovery_ref else None))
+    if args.sim and args.sim_state is not None:
+        from swarmplay_rt.match.sim_state import load_sim_state
+
+        saved_state = load_sim_state(args.sim_state) if args.sim_state.exists() else None
+        stages.append(("sim_state", lambda tick: state_ref[0].stage(tick) if state_ref else None))
+        hooks.append(
+            lambda name, session, match: state_ref[0].on_event(name, session, match) if state_ref else None
+        )
     try:
         if args.sim:
             rig = build_sim_world(
@@ -202,6 +233,24 @@ def run(args: argparse.Namespace) -> int:
         raise
     if feed is not None:
         feed.attach(rig)
+    clock_ref.append(rig.clock)
+    recovery_ref.append(StartupRecovery(rig.flight, rig.session, rig.cues, operator))
+    if rig.sim is not None:
+        reader_calibration = rig.camera.calibration
+    else:
+        from swarmplay_rt.vision.calibration import load_calibration
+
+        reader_calibration = load_calibration(Path(args.calib) / "camera.toml")
+    from swarmplay_rt.vision.reader import BoardReader
+
+    guards.bind(rig, BoardReader(reader_calibration))
+    if args.sim and args.sim_state is not None:
+        from swarmplay_rt.match.sim_state import SimStateWriter, restore_sim_state
+
+        if saved_state is not None:
+            for line in restore_sim_state(rig, saved_state):
+                operator.tell(0, f"resumed from {args.sim_state}: {line}")
+        state_ref.append(SimStateWriter(args.sim_state, rig))
     try:
         if rig.hardware is not None and not _wait_ready(rig.hardware, args.connect_timeout):
             print("swarmplay kiosk: the radio links or the motion capture are not ready", file=sys.stderr)
@@ -221,6 +270,8 @@ def run(args: argparse.Namespace) -> int:
                 relay.stop()
     finally:
         records.close()
+        if state_ref:
+            state_ref[0].close()
         if server is not None:
             server.stop()
         if rig.hardware is not None:

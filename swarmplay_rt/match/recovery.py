@@ -343,3 +343,92 @@ class KioskGuards:
     def _stage(self, tick: Any) -> None:
         for item in self.items:
             item.stage(tick)
+
+
+class StartupRecovery:
+    """After a crash or a power cut the kiosk may start with drones resting on cells or away from
+    their pads (found by the motion capture) and O cards left on the board. Before the first game
+    this stage sends every such drone home (retried each second while none flies), then asks for a
+    clear board; the first game starts once the drones are home and the board reads empty (the
+    match's own attract phase waits for exactly that)."""
+
+    def __init__(
+        self,
+        flight: Any,
+        session: Any,
+        cues: Any,
+        operator: OperatorLog | None = None,
+        *,
+        settle_ns: int = 300_000_000,
+        retry_ns: int = NS_PER_S,
+        cue_every_ns: int = 20 * NS_PER_S,
+    ) -> None:
+        self._flight = flight
+        self._session = session
+        self._cues = cues
+        self._operator = operator
+        self.settle_ns = int(settle_ns)
+        self.retry_ns = int(retry_ns)
+        self.cue_every_ns = int(cue_every_ns)
+        self.done = False
+        self.found: list[int] = []  # 0-based drones found away from their pads
+        self.sent_home = 0
+        self.clear_cues = 0
+        self._t0: int | None = None
+        self._next_try_ns = 0
+        self._next_cue_ns = 0
+        self.stuck_after_ns = 30 * NS_PER_S
+        self._stuck_told = False
+
+    def stage(self, tick: Any) -> None:
+        if self.done:
+            return
+        t_ns = tick.start_ns
+        if self._t0 is None:
+            self._t0 = t_ns
+        if t_ns - self._t0 < self.settle_ns:
+            return  # the first mocap fixes place every drone
+        match = self._session.match
+        if match is None or _phase_value(match.phase) not in ("attract", "paused"):
+            self.done = True  # the game has begun: the match is in charge
+            return
+        flight = self._flight
+        away = [d for d in range(flight.n) if _phase_value(flight.phase(d)) != "on_pad"]
+        if not self.found and away:
+            self.found = list(away)
+            for d in away:
+                cell = flight.cell_of[d] if hasattr(flight, "cell_of") else None
+                where = f"on cell {cell}" if cell is not None else "away from its pad"
+                self._tell(t_ns, f"drone {d + 1} was found {where} at start-up: bringing it home")
+        if away:
+            if not flight.any_flying() and t_ns >= self._next_try_ns:
+                self.sent_home += int(flight.return_all_to_pads())
+                self._next_try_ns = t_ns + self.retry_ns
+            if not self._stuck_told and t_ns - self._t0 > self.stuck_after_ns:
+                self._stuck_told = True
+                where = ", ".join(str(d + 1) for d in away)
+                self._tell(
+                    t_ns, f"drone(s) {where} cannot fly home from where they are: put them on their pads"
+                )
+            return
+        reading = match.last_reading
+        if reading is None:
+            return
+        from swarmplay_rt.match.match import reading_cells
+
+        cards = [i + 1 for i, v in enumerate(reading_cells(reading)) if v == -1]
+        if cards and t_ns >= self._next_cue_ns:
+            from swarmplay_rt.match.cues import cue_text
+            from swarmplay_rt.ports import Cue
+
+            self.clear_cues += 1
+            self._next_cue_ns = t_ns + self.cue_every_ns
+            self._cues.cue(Cue(t_ns=t_ns, kind="clear_board", text=cue_text("clear_board")))
+        elif not cards and not bool(getattr(reading, "hand_over_board", False)):
+            self.done = True
+            if self.found or self.clear_cues:
+                self._tell(t_ns, "start-up recovery done: drones home, board clear")
+
+    def _tell(self, t_ns: int, text: str) -> None:
+        if self._operator is not None:
+            self._operator.tell(t_ns, text)
