@@ -44,7 +44,7 @@ class SwarmEstimator:
         reset_after_rejects: int = 10,
         max_extrapolation_ns: int = 30_000_000,
         use_steady_state: bool = True,
-        converge_updates: int = 40,
+        converge_updates: int = 20,
         dt_tolerance_ns: int = 1_000_000,
     ) -> None:
         self.n = n = int(n_drones)
@@ -96,8 +96,10 @@ class SwarmEstimator:
         self._steady_mask = np.zeros(n, dtype=bool)
         self._steady_key = b""
         self._steady_cache: tuple[np.ndarray, np.ndarray, np.ndarray] = (np.zeros(0, dtype=np.int64),) * 3
-        # Steady state: after `converge_updates` regular full updates the gain has converged and a
-        # drone is filtered with filterpy's predict_steadystate / update_steadystate until its next
+        # Steady state: after `converge_updates` regular full updates the gain has converged (20 at
+        # 100 Hz: within 1e-7 of its limit from the initial covariance or after any dropout) and a
+        # drone is filtered with the equations of filterpy's predict_steadystate / update_steadystate
+        # and its filter's own gain (`_steady_step`, all such drones at once) until its next
         # dropout, outlier or change of step length.
         self.use_steady_state = use_steady_state
         self.converge_updates = converge_updates

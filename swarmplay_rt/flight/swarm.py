@@ -55,11 +55,11 @@ class DronePhase(Enum):
     FAULT = "fault"  # motors stopped: emergency stop, tumble, geofence breach, lost pose on the ground
 
 
-GROUNDED = frozenset(
-    {DronePhase.ON_PAD, DronePhase.WAITING, DronePhase.LANDED, DronePhase.DOWN, DronePhase.FAULT}
-)
+# Tuples, not sets: membership by identity, without hashing an Enum member in Python code (the
+# tick asks this many times per drone).
+GROUNDED = (DronePhase.ON_PAD, DronePhase.WAITING, DronePhase.LANDED, DronePhase.DOWN, DronePhase.FAULT)
 # Grounded with nothing scheduled: their attitude and safety conditions are not looked at.
-RESTING = GROUNDED - {DronePhase.WAITING}
+RESTING = (DronePhase.ON_PAD, DronePhase.LANDED, DronePhase.DOWN, DronePhase.FAULT)
 
 # Up to this many drones flying, the control law runs per drone in plain floats.
 SCALAR_CONTROL_MAX = 6
