@@ -83,8 +83,6 @@ class SwarmEstimator:
         self.rejects_in_row = np.zeros(n, dtype=np.int64)
         self.outliers_rejected = 0
         self.health = np.full(n, Health.LOST, dtype=np.int8)
-        self._fpos = np.zeros((n, 3))
-        self._fvel = np.zeros((n, 3))
         self.pos_m = np.zeros((n, 3))
         self.vel_m_s = np.zeros((n, 3))
         self._last_seq = -1
@@ -255,7 +253,6 @@ class SwarmEstimator:
                 dt_ns = self.period_ns
             self._set_dt(dt_ns * 1e-9)
             self.filter_t_ns = target_ns
-        fpos, fvel = self._fpos, self._fvel
         us = None if input_accel_m_s2 is None else input_accel_m_s2[:, :, None]
         if new:
             seen = (frame.seen[: self.n] & np.isfinite(frame.positions_m[: self.n]).all(axis=1)).tolist()
@@ -322,12 +319,11 @@ class SwarmEstimator:
             if not self._steady_mask[i]:
                 X[:, i] = kf.x[:, 0]
         self.last_fix_ns[fixed] = target_ns
-        fpos[:] = X[:3].T
-        fvel[:] = X[3:].T
+        fvel = X[3:].T
         ahead_s = min(max(t_ns - self.filter_t_ns, 0), self.max_extrapolation_ns) * 1e-9
         self.ahead_s = ahead_s
         np.multiply(fvel, ahead_s, out=self.pos_m)
-        self.pos_m += fpos
+        self.pos_m += X[:3].T
         np.copyto(self.vel_m_s, fvel)
         if accel_m_s2 is not None and ahead_s > 0.0:
             # Over the mocap latency the drone kept accelerating as it was told to.

@@ -402,8 +402,9 @@ class FlightStack:
             np.copyto(self.link_ok, link.link_ok[: self.n])
             np.copyto(self.battery_v, link.battery_v[: self.n])
         health = est.health.tolist()
-        issue: list[bool] = []
-        if any(ph not in GROUNDED for ph in phases):
+        flying_now = [i for i, ph in enumerate(phases) if ph not in GROUNDED]
+        issue = [False] * self.n
+        if len(flying_now) > SCALAR_CONTROL_MAX:
             # Safety conditions, vectorised; the per-drone logic looks closer only where one is raised.
             issue = raised_conditions(
                 self.arena,
@@ -413,6 +414,18 @@ class FlightStack:
                 link_ok=self.link_ok,
                 battery_v=self.battery_v,
             ).tolist()
+        elif flying_now:
+            # The same conditions for a few drones, in plain floats.
+            fence = self.arena.inside_geofence_at
+            tilt_max, critical = self.max_tilt_fault_rad, self.critical_battery_v
+            for i in flying_now:
+                x, y, z = est.pos_m[i].tolist()
+                issue[i] = (
+                    float(self.tilt_rad[i]) > tilt_max
+                    or not fence(x, y, z)
+                    or not self.link_ok[i]
+                    or float(self.battery_v[i]) < critical
+                )
         for i in range(self.n):
             ph = phases[i]
             if ph in GROUNDED:
@@ -460,16 +473,18 @@ class FlightStack:
         if self.blind.any():
             self._blind_setpoints()
         self._separation_guard(closed)
-        np.copyto(out.roll_deg, self._roll)
-        np.copyto(out.pitch_deg, self._pitch)
-        np.copyto(out.yaw_rate_dps, self._yaw_rate)
-        np.copyto(out.thrust, self._thrust)
-        out.mode[:] = np.where(flying, SetpointMode.FLY, SetpointMode.MOTORS_OFF)
-        grounded = ~flying
-        out.roll_deg[grounded] = 0.0
-        out.pitch_deg[grounded] = 0.0
-        out.yaw_rate_dps[grounded] = 0.0
-        out.thrust[grounded] = 0
+        # Flying drones get their setpoints, grounded ones motors-off zeros.
+        out.mode.fill(SetpointMode.MOTORS_OFF)
+        out.roll_deg.fill(0.0)
+        out.pitch_deg.fill(0.0)
+        out.yaw_rate_dps.fill(0.0)
+        out.thrust.fill(0)
+        up = np.flatnonzero(flying)
+        out.mode[up] = SetpointMode.FLY
+        out.roll_deg[up] = self._roll[up]
+        out.pitch_deg[up] = self._pitch[up]
+        out.yaw_rate_dps[up] = self._yaw_rate[up]
+        out.thrust[up] = self._thrust[up]
 
     # ------------------------------------------------------------------------------------------
     # Per-drone logic
