@@ -210,7 +210,7 @@ class SwarmEstimator:
         gathered again only when the set changes."""
         key = self._steady_mask.tobytes()
         if key != self._steady_key:
-            rows = np.flatnonzero(self._steady_mask)
+            rows = self._steady_mask.nonzero()[0]
             self._steady_key = key
             self._steady_cache = (rows, self._K[rows], self._SI[rows])
         return self._steady_cache
@@ -273,7 +273,7 @@ class SwarmEstimator:
                 self.regular_updates[j] = 0
         X = self._X
         batched = [False] * self.n
-        if new and do_predict and self._steady_mask.any():
+        if new and do_predict and np.count_nonzero(self._steady_mask):
             batched = self._steady_mask.tolist()
             self._steady_step(target_ns, us, zs, seen, fixed)
         for i, kf in enumerate(self.filters):

@@ -448,7 +448,7 @@ class FlightStack:
             out.thrust.fill(0)
             return
         closed = flying & ~self.blind
-        rows = np.flatnonzero(closed).tolist()
+        rows = closed.nonzero()[0].tolist()
         if rows:
             np.copyto(self.integrate_mask, closed & (est.pos_m[:, 2] > self._integrate_above_z))
             # A few drones: the control law in plain floats; many: vectorised (the same numbers).
@@ -470,7 +470,7 @@ class FlightStack:
                 yaw_rate_dps=self._yaw_rate,
                 thrust=self._thrust,
             )
-        if self.blind.any():
+        if np.count_nonzero(self.blind):
             self._blind_setpoints()
         self._separation_guard(closed)
         # Flying drones get their setpoints, grounded ones motors-off zeros.
@@ -479,7 +479,7 @@ class FlightStack:
         out.pitch_deg.fill(0.0)
         out.yaw_rate_dps.fill(0.0)
         out.thrust.fill(0)
-        up = np.flatnonzero(flying)
+        up = flying.nonzero()[0]
         out.mode[up] = SetpointMode.FLY
         out.roll_deg[up] = self._roll[up]
         out.pitch_deg[up] = self._pitch[up]
@@ -673,7 +673,7 @@ class FlightStack:
         """Last line behind the planned separation: if two airborne references (looked 0.3 s ahead)
         come inside both separations, the later-scheduled drone stops until they are clear.
         closed: the drones flying on their pose (not blind)."""
-        idx = np.flatnonzero(closed)
+        idx = closed.nonzero()[0]
         held = self.hold
         if idx.size < 2:  # nobody to keep apart from
             for i in idx.tolist():

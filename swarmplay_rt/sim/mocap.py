@@ -51,12 +51,12 @@ class SimMocap:
         draw = rng.random((3, n))  # dropout continues, dropout starts, outlier
         self._dropped = (self._dropped & (draw[0] < self.burst_prob)) | (draw[1] < self.dropout_prob)
         outlier = draw[2] < self.outlier_prob
-        if outlier.any():
+        if np.count_nonzero(outlier):
             offs = rng.uniform(0.05, 0.3, size=(n, 3)) * rng.choice([-1.0, 1.0], size=(n, 3))
             pos[outlier] += offs[outlier]
         unseen = self._dropped | self.blocked
         quat = self._quaternions(att_rad)
-        if unseen.any():
+        if np.count_nonzero(unseen):
             pos[unseen] = np.nan
             quat[unseen] = np.nan
         self._seq += 1
@@ -67,7 +67,7 @@ class SimMocap:
 
     def _quaternions(self, att_rad: np.ndarray) -> np.ndarray:
         """A new (n, 4) array of the bodies' quaternions; only rotated bodies are recomputed."""
-        changed = np.flatnonzero((att_rad != self._quat_att).any(axis=1))
+        changed = ((att_rad != self._quat_att).any(axis=1)).nonzero()[0]
         if changed.size > 4:
             self._quat[changed] = _quat_xyzw(att_rad[changed])
             self._quat_att[changed] = att_rad[changed]

@@ -166,11 +166,11 @@ class QuadrotorPhysics:
         np.multiply(self.sp_thrust / THRUST_MAX_RAW, ~self.thrust_locked, out=self._cmd_thrust)
         still = self.in_contact & (self.thrust_frac == 0.0) & (self._cmd_thrust == 0.0)
         still &= self.pos_m[:, 2] == self._floor_z
-        if still.any():
+        if np.count_nonzero(still):
             moving = self.att_rad[:, :2].any(axis=1) | self._cmd_att.any(axis=1)
             still &= ~(moving | self.vel_m_s.any(axis=1))
         self.resting = still
-        self.active = np.flatnonzero(~still)
+        self.active = (~still).nonzero()[0]
         if self.active.size:
             self._thrust_to_acc = self.thrust_scale * self.max_thrust_n / self.mass_kg
 
@@ -231,10 +231,10 @@ class QuadrotorPhysics:
         tf = self.thrust_frac[rows, None] * rm
         tf += cmd_t[:, None] * rm_take
         off = self.estopped[rows]
-        if off.any():
+        if np.count_nonzero(off):
             tf[off] = 0.0
         stopped = (cmd_t == 0.0)[:, None] & (tf < MOTOR_STOP_FRAC)
-        if stopped.any():
+        if np.count_nonzero(stopped):
             tf[stopped] = 0.0
         n = rows.size
         c = np.cos(att)
@@ -255,7 +255,7 @@ class QuadrotorPhysics:
         clear = (pos[:, :, 2] > floor[:, None]).all(axis=1) & (z0 > floor)
         if clear.all():
             done, last = rows, slice(None)
-        elif clear.any():
+        elif np.count_nonzero(clear):
             done, last = rows[clear], clear
         else:
             return None
@@ -371,7 +371,7 @@ class QuadrotorPhysics:
             rest = below & (thrust_acc * d[:, 2] <= GRAVITY_M_S2)
             vz = v[:, 2]
             np.maximum(vz, 0.0, out=vz, where=below)
-            if rest.any():
+            if np.count_nonzero(rest):
                 v[rest] = 0.0
                 settle = att[rest, :2] * 0.9
                 settle[np.abs(settle) < LEVEL_REST_RAD] = 0.0
@@ -387,7 +387,7 @@ class QuadrotorPhysics:
         only at pad and board edges, which a drone crosses in far more than a tick), for the
         drones that moved since."""
         xy = self.pos_m[:, :2]
-        moved = np.flatnonzero((xy != self._floor_xy).any(axis=1))
+        moved = ((xy != self._floor_xy).any(axis=1)).nonzero()[0]
         if moved.size == 0:
             return
         surface = self.arena.surface_z_at

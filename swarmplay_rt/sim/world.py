@@ -193,7 +193,7 @@ class SwarmSim:
         p = phys.pos_m
         moved = (p != self._accounted_pos).any(axis=1)
         moved[phys.active] = True
-        rows = np.flatnonzero(moved).tolist()
+        rows = moved.nonzero()[0].tolist()
         if not rows:
             return
         np.copyto(self._accounted_pos, p)
