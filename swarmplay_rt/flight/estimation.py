@@ -161,7 +161,7 @@ class SwarmEstimator:
         return False
 
     def _steady_step(
-        self, target_ns: int, us: np.ndarray | None, zs: np.ndarray, seen: list[bool], fixed: np.ndarray
+        self, target_ns: int, us: np.ndarray | None, zs: np.ndarray, seen: np.ndarray, fixed: np.ndarray
     ) -> None:
         """filterpy's predict_steadystate + update_steadystate (x = F x + B u; y = z - H x;
         x = x + K y, with each filter's own converged gain K and innovation covariance S) for all
@@ -174,20 +174,22 @@ class SwarmEstimator:
         if us is not None:
             xs += self._B @ (us[:, :, 0] if every else us[rows, :, 0]).T
         y = (zs[:, :, 0] if every else zs[rows, :, 0]) - xs[:3].T  # (k, 3) innovations
-        ok = np.isfinite(y).all(axis=1)
-        if not ok.all():
+        ok = seen if every else seen[rows]  # seen with a finite position
+        k = ok.size
+        if np.count_nonzero(ok) < k:
             y[~ok] = 0.0
         yc = y[:, :, None]
         d2 = (yc * (s_inv @ yc)).sum(axis=(1, 2))
         accept = ok & (d2 <= self.gate_sigma * self.gate_sigma)
-        if not accept.all():
+        every_accepted = np.count_nonzero(accept) == k
+        if not every_accepted:
             yc = yc * accept[:, None, None]
         xs += (gains @ yc)[:, :, 0].T
         if every:
             X[:] = xs
         else:
             X[:, rows] = xs
-        if accept.all():
+        if every_accepted:
             fixed[rows] = True
             self.rejects_in_row[rows] = 0
             return
@@ -255,7 +257,8 @@ class SwarmEstimator:
             self.filter_t_ns = target_ns
         us = None if input_accel_m_s2 is None else input_accel_m_s2[:, :, None]
         if new:
-            seen = (frame.seen[: self.n] & np.isfinite(frame.positions_m[: self.n]).all(axis=1)).tolist()
+            seen_arr = frame.seen[: self.n] & np.isfinite(frame.positions_m[: self.n]).all(axis=1)
+            seen = seen_arr.tolist()
             zs = np.asarray(frame.positions_m[: self.n], dtype=float)[
                 :, :, None
             ]  # (n, 3, 1) views for filterpy
@@ -275,7 +278,7 @@ class SwarmEstimator:
         batched = [False] * self.n
         if new and do_predict and np.count_nonzero(self._steady_mask):
             batched = self._steady_mask.tolist()
-            self._steady_step(target_ns, us, zs, seen, fixed)
+            self._steady_step(target_ns, us, zs, seen_arr, fixed)
         for i, kf in enumerate(self.filters):
             if not init[i]:
                 if new and seen[i]:

@@ -177,7 +177,7 @@ class FlightStack:
         return bool(self.flying_mask[self._check_drone(drone)])
 
     def any_flying(self) -> bool:
-        return bool(self.flying_mask.any())
+        return bool(np.count_nonzero(self.flying_mask))
 
     def all_on_pads(self) -> bool:
         return all(p is DronePhase.ON_PAD for p in self._phase)

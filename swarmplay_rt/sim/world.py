@@ -175,8 +175,9 @@ class SwarmSim:
         if phys.active.size:
             self.battery_v -= self.drain_v_per_s_at_hover * period_s * phys.thrust_frac * 2.2
         np.maximum(self.battery_v, BATTERY_EMPTY_V - 0.2, out=self.battery_v)
-        if phys.active.size or (self.battery_v != self._scaled_v).any():
-            frac = np.clip((self.battery_v - BATTERY_EMPTY_V) / (BATTERY_FULL_V - BATTERY_EMPTY_V), 0.0, 1.0)
+        if phys.active.size or np.count_nonzero(self.battery_v != self._scaled_v):
+            frac = (self.battery_v - BATTERY_EMPTY_V) / (BATTERY_FULL_V - BATTERY_EMPTY_V)
+            np.minimum(np.maximum(frac, 0.0, out=frac), 1.0, out=frac)
             phys.thrust_scale[:] = 0.85 + 0.15 * frac
             np.copyto(self._scaled_v, self.battery_v)
         self._account()
