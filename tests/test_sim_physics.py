@@ -249,3 +249,25 @@ def test_resting_drones_are_at_a_fixed_point_and_wake_on_a_command():
     assert not ph.resting.any() and b.z > state[0][0, 2] + 0.02
     b.send(2.0, SetpointMode.MOTORS_OFF)  # falls back, motors stop, settles: resting again
     assert ph.resting.all() and ph.thrust_frac.max() == 0.0
+
+
+def test_the_latch_in_floats_equals_the_array_latch(monkeypatch):
+    import copy
+
+    from swarmplay_rt.sim import physics
+
+    b = Bench(n=5)
+    ph = b.sim.physics
+    ph.sp_roll_deg[:] = [0, 3, 0, 0, -2]
+    ph.sp_thrust[:] = [0, 30000, 0, 0, 20000]
+    ph.sp_time_ns[:] = [0, 0, -3_000_000_000, -600_000_000, 0]
+    ph.thrust_locked[:] = [False, False, False, False, True]
+    ph.estopped[3] = True
+    ph.thrust_frac[1] = 0.3
+    few, many = copy.deepcopy(ph), copy.deepcopy(ph)
+    few.latch_commands(0)
+    monkeypatch.setattr(physics, "SCALAR_MAX_DRONES", 0)
+    many.latch_commands(0)
+    for name in ("thrust_locked", "_cmd_att", "_cmd_thrust", "resting", "active", "_thrust_to_acc"):
+        assert np.array_equal(getattr(few, name), getattr(many, name)), name
+    assert few.active.tolist() == [1, 4]

@@ -41,7 +41,7 @@ class SimMocap:
         self._latest: MocapFrame | None = None
         self._seq = 0
         self._quat = np.zeros((n_drones, 4))
-        self._quat_att = np.full((n_drones, 3), np.nan)
+        self._quat_att = [[math.nan] * 3 for _ in range(n_drones)]
 
     def capture(self, t_ns: int, pos_m: np.ndarray, att_rad: np.ndarray) -> None:
         """Take a frame of the true state at t_ns; deliver the previous one."""
@@ -67,15 +67,15 @@ class SimMocap:
 
     def _quaternions(self, att_rad: np.ndarray) -> np.ndarray:
         """A new (n, 4) array of the bodies' quaternions; only rotated bodies are recomputed."""
-        changed = ((att_rad != self._quat_att).any(axis=1)).nonzero()[0]
-        if changed.size > 4:
+        now = att_rad.tolist()
+        last = self._quat_att
+        changed = [i for i, a in enumerate(now) if a != last[i]]  # NaN at first: unequal
+        if len(changed) > 4:
             self._quat[changed] = _quat_xyzw(att_rad[changed])
-            self._quat_att[changed] = att_rad[changed]
-        elif changed.size:
-            for i in changed.tolist():
-                att = att_rad[i]
-                self._quat[i] = _quat_of(float(att[0]), float(att[1]), float(att[2]))
-                self._quat_att[i] = att
+        else:
+            for i in changed:
+                self._quat[i] = _quat_of(*now[i])
+        self._quat_att = now
         return self._quat.copy()
 
     def restart(self) -> None:

@@ -159,6 +159,9 @@ class QuadrotorPhysics:
         It also decides which drones need integrating in the period: a drone resting on a surface,
         level, stopped, motors stopped and commanded to stay so is at a fixed point of `step` (every
         step would give back its state bit for bit), so `advance` leaves it out."""
+        if self.n <= SCALAR_MAX_DRONES:
+            self._latch_few(t_ns)
+            return
         age = t_ns - self.sp_time_ns
         self.thrust_locked |= (age > WATCHDOG_SHUTDOWN_NS) | self.estopped
         fly = age <= WATCHDOG_LEVEL_NS
@@ -171,6 +174,44 @@ class QuadrotorPhysics:
             still &= ~(moving | self.vel_m_s.any(axis=1))
         self.resting = still
         self.active = (~still).nonzero()[0]
+        if self.active.size:
+            self._thrust_to_acc = self.thrust_scale * self.max_thrust_n / self.mass_kg
+
+    def _latch_few(self, t_ns: int) -> None:
+        """`latch_commands` in plain floats (a handful of drones: a fraction of the array calls)."""
+        locked = self.thrust_locked.tolist()
+        estopped = self.estopped.tolist()
+        sp_att = self._sp_att.tolist()
+        sp_thrust = self.sp_thrust.tolist()
+        contact = self.in_contact.tolist()
+        tf = self.thrust_frac.tolist()
+        z = self.pos_m[:, 2].tolist()
+        floor = self._floor_z.tolist()
+        att = self.att_rad.tolist()
+        vel = self.vel_m_s.tolist()
+        rad = math.radians
+        cmd_att, cmd_thrust, resting = [], [], []
+        for i, sent_ns in enumerate(self.sp_time_ns.tolist()):
+            age = t_ns - sent_ns
+            lock = locked[i] = locked[i] or age > WATCHDOG_SHUTDOWN_NS or estopped[i]
+            roll, pitch, yaw_rate = sp_att[i]
+            cmd = (rad(roll), rad(pitch), rad(yaw_rate)) if age <= WATCHDOG_LEVEL_NS else (0.0, 0.0, 0.0)
+            thrust = 0.0 if lock else sp_thrust[i] / THRUST_MAX_RAW
+            cmd_att.append(cmd)
+            cmd_thrust.append(thrust)
+            vx, vy, vz = vel[i]
+            resting.append(
+                contact[i]
+                and tf[i] == 0.0
+                and thrust == 0.0
+                and z[i] == floor[i]
+                and not (att[i][0] or att[i][1] or cmd[0] or cmd[1] or cmd[2] or vx or vy or vz)
+            )
+        self.thrust_locked[:] = locked
+        self._cmd_att[:] = cmd_att
+        self._cmd_thrust[:] = cmd_thrust
+        self.resting = np.array(resting)
+        self.active = np.array([i for i, r in enumerate(resting) if not r], dtype=np.intp)
         if self.active.size:
             self._thrust_to_acc = self.thrust_scale * self.max_thrust_n / self.mass_kg
 
@@ -386,12 +427,11 @@ class QuadrotorPhysics:
         """Height of the resting surface under each drone; refreshed once per tick (it changes
         only at pad and board edges, which a drone crosses in far more than a tick), for the
         drones that moved since."""
-        xy = self.pos_m[:, :2]
-        moved = ((xy != self._floor_xy).any(axis=1)).nonzero()[0]
-        if moved.size == 0:
-            return
+        xy = self.pos_m[:, :2].tolist()
+        seen = self._floor_xy.tolist()
         surface = self.arena.surface_z_at
         offset = self.arena.rest_offset_m
-        for i, (x, y) in zip(moved.tolist(), xy[moved].tolist(), strict=True):
-            self._floor_z[i] = surface(x, y) + offset
-        self._floor_xy[moved] = xy[moved]
+        for i, (x, y) in enumerate(xy):
+            if seen[i] != [x, y]:  # NaN before the first time: never equal
+                self._floor_z[i] = surface(x, y) + offset
+                self._floor_xy[i] = (x, y)

@@ -70,7 +70,7 @@ class SwarmSim:
         self.min_separation_m = np.inf
         self._close_pairs = [[False] * n_drones for _ in range(n_drones)]
         self._outside = [False] * n_drones
-        self._accounted_pos = np.full((n_drones, 3), np.nan)
+        self._accounted_pos = [[math.nan] * 3 for _ in range(n_drones)]
         self._scaled_v = np.full(n_drones, np.nan)
         self.max_speed_m_s = 0.0
         self._capture_due()
@@ -191,14 +191,13 @@ class SwarmSim:
         """Safety truth of the period, over the drones that moved (resting drones keep their
         pairs' distances, and count only with an airborne partner)."""
         phys = self.physics
-        p = phys.pos_m
-        moved = (p != self._accounted_pos).any(axis=1)
-        moved[phys.active] = True
-        rows = moved.nonzero()[0].tolist()
+        pos = phys.pos_m.tolist()
+        last = self._accounted_pos
+        active = set(phys.active.tolist())
+        rows = [i for i in range(self.n) if i in active or pos[i] != last[i]]  # NaN at first: unequal
         if not rows:
             return
-        np.copyto(self._accounted_pos, p)
-        pos = p.tolist()
+        self._accounted_pos = pos
         vel = phys.vel_m_s[rows].tolist()
         air = (~phys.in_contact).tolist()
         arena = self.arena
