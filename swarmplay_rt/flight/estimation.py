@@ -179,7 +179,7 @@ class SwarmEstimator:
         if np.count_nonzero(ok) < k:
             y[~ok] = 0.0
         yc = y[:, :, None]
-        d2 = (yc * (s_inv @ yc)).sum(axis=(1, 2))
+        d2 = np.add.reduce(yc * (s_inv @ yc), axis=(1, 2))
         accept = ok & (d2 <= self.gate_sigma * self.gate_sigma)
         every_accepted = np.count_nonzero(accept) == k
         if not every_accepted:
@@ -257,7 +257,9 @@ class SwarmEstimator:
             self.filter_t_ns = target_ns
         us = None if input_accel_m_s2 is None else input_accel_m_s2[:, :, None]
         if new:
-            seen_arr = frame.seen[: self.n] & np.isfinite(frame.positions_m[: self.n]).all(axis=1)
+            seen_arr = frame.seen[: self.n] & np.logical_and.reduce(
+                np.isfinite(frame.positions_m[: self.n]), axis=1
+            )
             seen = seen_arr.tolist()
             zs = np.asarray(frame.positions_m[: self.n], dtype=float)[
                 :, :, None
@@ -328,7 +330,7 @@ class SwarmEstimator:
         np.multiply(fvel, ahead_s, out=self.pos_m)
         self.pos_m += X[:3].T
         np.copyto(self.vel_m_s, fvel)
-        if accel_m_s2 is not None and ahead_s > 0.0:
+        if accel_m_s2 is not None and ahead_s > 0.0 and np.count_nonzero(accel_m_s2):
             # Over the mocap latency the drone kept accelerating as it was told to.
             self.pos_m += (0.5 * ahead_s * ahead_s) * accel_m_s2
             self.vel_m_s += ahead_s * accel_m_s2

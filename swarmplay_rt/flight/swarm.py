@@ -450,7 +450,10 @@ class FlightStack:
         closed = flying & ~self.blind
         rows = closed.nonzero()[0].tolist()
         if rows:
-            np.copyto(self.integrate_mask, closed & (est.pos_m[:, 2] > self._integrate_above_z))
+            integrate = self.integrate_mask
+            integrate.fill(False)
+            for i in rows:
+                integrate[i] = est.pos_m[i, 2] > self._integrate_above_z
             # A few drones: the control law in plain floats; many: vectorised (the same numbers).
             compute = (
                 self.ctrl.compute if len(rows) > SCALAR_CONTROL_MAX else partial(self.ctrl.compute_rows, rows)
@@ -479,12 +482,14 @@ class FlightStack:
         out.pitch_deg.fill(0.0)
         out.yaw_rate_dps.fill(0.0)
         out.thrust.fill(0)
-        up = flying.nonzero()[0]
-        out.mode[up] = SetpointMode.FLY
-        out.roll_deg[up] = self._roll[up]
-        out.pitch_deg[up] = self._pitch[up]
-        out.yaw_rate_dps[up] = self._yaw_rate[up]
-        out.thrust[up] = self._thrust[up]
+        fly = int(SetpointMode.FLY)
+        for i, up in enumerate(flying_list):
+            if up:
+                out.mode[i] = fly
+                out.roll_deg[i] = self._roll[i]
+                out.pitch_deg[i] = self._pitch[i]
+                out.yaw_rate_dps[i] = self._yaw_rate[i]
+                out.thrust[i] = self._thrust[i]
 
     # ------------------------------------------------------------------------------------------
     # Per-drone logic
@@ -914,10 +919,10 @@ class FlightStack:
 
     def _attitude(self, frame: MocapFrame, rows: list[int]) -> None:
         """Yaw and tilt of the given drones from the frame's quaternions (where seen)."""
-        quats = frame.quaternions_xyzw[rows].tolist()
-        seen = frame.seen[rows].tolist()
-        for i, (x, y, z, w), ok in zip(rows, quats, seen, strict=True):
-            if not ok or not math.isfinite(x + y + z + w):
+        quats, seen = frame.quaternions_xyzw, frame.seen
+        for i in rows:
+            x, y, z, w = quats[i].tolist()
+            if not seen[i] or not math.isfinite(x + y + z + w):
                 continue
             self.yaw_rad[i] = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
             cos_tilt = 1.0 - 2.0 * (x * x + y * y)  # body z . world z
