@@ -81,7 +81,7 @@ def test_sigkill_in_flight_then_restart_recovers_and_plays(tmp_path):
     assert restart.returncode == 0, out[-3000:] + restart.stderr[-2000:]
     assert "resumed from" in out and "was in the air, now down" in out
     assert "found" in out and "bringing it home" in out
-    assert "start-up recovery done" in out
+    assert "recovery done: drones home, board clear" in out
     assert "game over" in out
     after = json.loads(state.read_text())
     assert all(d["phase"] == "on_pad" and not d["airborne"] for d in after["drones"])

@@ -156,6 +156,7 @@ def run(args: argparse.Namespace) -> int:
             skill=args.human_skill, think_s=(0.5 * think, 1.5 * think), mistake_rate=args.mistakes
         ),
         policy_path=args.policy,
+        resume_after_out_of_service=3,  # unattended: a fresh game after a fault, unless it keeps failing
         match=MatchConfig(
             abandon_after_ns=round(args.abandon_after * 1e9) if args.abandon_after > 0 else None
         ),
@@ -179,7 +180,7 @@ def run(args: argparse.Namespace) -> int:
         for hook in hooks:
             hook(name, session, match)
 
-    from swarmplay_rt.match.recovery import KioskGuards, OperatorLog, ResilientRecords, StartupRecovery
+    from swarmplay_rt.match.recovery import KioskGuards, OperatorLog, ResilientRecords
 
     operator = OperatorLog(sink=lambda line: print(line, flush=True))
     clock_ref: list[Any] = []
@@ -193,10 +194,8 @@ def run(args: argparse.Namespace) -> int:
             0, f"the last record in {args.records} was cut short (kept as it is); appending after it"
         )
     guards = KioskGuards(operator)
-    recovery_ref: list[Any] = []
     state_ref: list[Any] = []
     stages.append(guards.stage_entry())
-    stages.append(("recovery", lambda tick: recovery_ref[0].stage(tick) if recovery_ref else None))
     if args.sim and args.sim_state is not None:
         from swarmplay_rt.match.sim_state import load_sim_state
 
@@ -234,7 +233,6 @@ def run(args: argparse.Namespace) -> int:
     if feed is not None:
         feed.attach(rig)
     clock_ref.append(rig.clock)
-    recovery_ref.append(StartupRecovery(rig.flight, rig.session, rig.cues, operator))
     if rig.sim is not None:
         reader_calibration = rig.camera.calibration
     else:

@@ -38,7 +38,7 @@ FAULT_LIST: tuple[FaultSpec, ...] = (
     ),
     FaultSpec(
         "mocap_lost_one",
-        "the motion capture loses one flying drone for 0.8 s (longer than the 0.3 s lost limit)",
+        "the motion capture loses a drone flying over the board for 0.8 s (past the 0.3 s lost limit)",
         "land in place: the drone descends blind, then is sent home; the game goes on with a spare",
     ),
     FaultSpec(
@@ -53,7 +53,7 @@ FAULT_LIST: tuple[FaultSpec, ...] = (
     ),
     FaultSpec(
         "radio_link_lost",
-        "the radio link of a flying drone drops for 0.4 s",
+        "the radio link of a drone flying over the board drops for 0.4 s",
         "land in place: the drone lands where it is, then is sent home; the game goes on with a spare",
     ),
     FaultSpec(

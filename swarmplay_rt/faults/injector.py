@@ -17,6 +17,7 @@ a seeded 2-8 s into the run), and fires at the first tick after arming at which 
 from __future__ import annotations
 
 import errno
+from collections import deque
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -75,8 +76,14 @@ class FaultInjector:
     """Fires `names` (catalogue names) on the simulated rig; a loop stage, a cue sink, an event hook."""
 
     def __init__(
-        self, names: Sequence[str], seed: int, *, first_arm_s: tuple[float, float] = (2.0, 8.0)
+        self,
+        names: Sequence[str],
+        seed: int,
+        *,
+        first_arm_s: tuple[float, float] = (2.0, 8.0),
+        repeat: bool = False,
     ) -> None:
+        """repeat: start the list again once it is done (soaks), leaving out faults that end the session."""
         for name in names:
             if name not in FAULTS:
                 raise ValueError(f"unknown fault {name!r}")
@@ -89,10 +96,12 @@ class FaultInjector:
         self._next_arm_ns = self._gap_ns()
         self.rig: Any = None
         self.disk: DiskFullRecords | None = None
-        self.cues: list[Cue] = []
-        self.events: list[tuple[int, str]] = []
+        # Bounded: a soak runs for hours; verdicts look back one fault at a time.
+        self.cues: deque[Cue] = deque(maxlen=64)
+        self.events: deque[tuple[int, str]] = deque(maxlen=256)
         self._last_flight_event: Any = None
-        self.flight_events: list[tuple[int, int, str]] = []
+        self.flight_events: deque[tuple[int, int, str]] = deque(maxlen=512)
+        self.repeat = repeat
         self._restore: list[Callable[[], None]] = []
         self._black_seq = 1 << 40
         self._mocap_latest: Callable[[], MocapFrame | None] | None = None
@@ -149,6 +158,8 @@ class FaultInjector:
         self._collect_flight_events()
         run = self._current
         if run is None:
+            if not self._queue and self.repeat:
+                self._queue = [n for n in self.names if not FAULTS[n].ends_session]
             if not self._queue or t < self._next_arm_ns:
                 return
             run = self._current = FaultRun(self._queue.pop(0), arm_ns=t)
@@ -161,6 +172,8 @@ class FaultInjector:
             if run.ended_ns is None and t - run.fired_ns > OBSERVE_NS:
                 self._end(run, t)  # gave up waiting: whatever was seen is the verdict
         if run.ended_ns is not None:
+            keep = {k: run.data[k] for k in ("failures_before",) if k in run.data}
+            run.data = keep  # the verdict is given: drop the working state
             self._current = None
             self._next_arm_ns = t + self._gap_ns()
 
@@ -208,10 +221,17 @@ class FaultInjector:
     def _phase(self, d: int) -> str:
         return str(self.rig.flight.phase(d).value)
 
-    def _drone_in(self, *phases: str) -> int | None:
+    def _drone_in(self, *phases: str, over_board: bool = False) -> int | None:
+        """A drone on its way to a cell in one of `phases` (over_board: above the board, so that a
+        landing in place puts it on the board, clear of the pads and their neighbours)."""
         flight = self.rig.flight
+        arena = self.rig.arena
         for d in range(flight.n):
             if self._phase(d) in phases and flight.goal_cell[d] is not None:
+                if over_board:
+                    xy = flight.est.pos_m[d, :2] - arena.board_center_m
+                    if not bool(np.all(np.abs(xy) <= arena.board_size_m / 2.0 - 0.1)):
+                        continue
                 return d
         return None
 
@@ -269,7 +289,7 @@ class FaultInjector:
         sim = rig.sim
         name = run.name
         if name in ("mocap_dropout_one", "mocap_dropout_all", "mocap_lost_one"):
-            d = self._drone_in("transit")
+            d = self._drone_in("transit", over_board=name == "mocap_lost_one")
             if d is None:
                 return False
             run.drone = d
@@ -293,7 +313,7 @@ class FaultInjector:
             self._frame_hook = lambda frame: self._corrupt(run, frame)
             return True
         if name == "radio_link_lost":
-            d = self._drone_in("transit")
+            d = self._drone_in("transit", over_board=True)
             if d is None:
                 return False
             run.drone = d
@@ -475,9 +495,15 @@ class FaultInjector:
             if "grounded_ns" in run.data:
                 nxt = run.data.get("next_move_drone")
                 if nxt is not None or self._match_phase() != "drone_turn":
-                    ok = self._saw(run, d, words) and nxt is not None and nxt != d
-                    flew = "nobody" if nxt is None else f"drone {nxt + 1}"
-                    self._finish(run, t, ok, f"drone {d + 1}: {words}; the move was flown by {flew}")
+                    # The move is made by a spare, or by the drone itself if it came down on its cell.
+                    ok = self._saw(run, d, words) and nxt is not None
+                    if nxt is None:
+                        flew = "nobody made the move"
+                    elif nxt == d:
+                        flew = "it came down on its own cell, which counts as the move"
+                    else:
+                        flew = f"the move was flown by drone {nxt + 1}"
+                    self._finish(run, t, ok, f"drone {d + 1}: {words}; {flew}")
         elif name == "battery_low":
             nxt = run.data.get("next_move_drone")
             if nxt is not None:

@@ -125,13 +125,15 @@ def build_faulted_world(
     on_event: Any = None,
     operator_sink: Any = None,
     realtime: bool = False,
+    fault_gap_s: tuple[float, float] = (2.0, 8.0),
+    repeat_faults: bool = False,
 ) -> FaultedWorld:
     """The simulated rig with the kiosk's guards, resilient records and the fault injector."""
     from swarmplay_rt.match.records import MemoryRecords
     from swarmplay_rt.match.wiring import build_sim_world
     from swarmplay_rt.vision.reader import BoardReader
 
-    injector = FaultInjector(names, int(options.seed))
+    injector = FaultInjector(names, int(options.seed), first_arm_s=fault_gap_s, repeat=repeat_faults)
     operator = OperatorLog(sink=operator_sink)
     clock_ref: list[Any] = []
     resilient = ResilientRecords(

@@ -500,7 +500,9 @@ class Match:
                 self._drone = drone
                 self.heading = (drone, cell)
                 return
-            self._fault(t_ns, "flight", f"drone {drone + 1} could not start for cell {cell}")
+            refused = f"drone {drone + 1} could not start for cell {cell}"
+            if not self.faults or self.faults[-1].detail != refused:  # retried every tick: told once
+                self._fault(t_ns, "flight", refused)
         if t_ns - self._decided_ns > self.config.assign_timeout_ns:
             self.out_of_service(t_ns, "no drone is ready to fly")
 

@@ -337,6 +337,7 @@ class KioskGuards:
             ),
             TakeoffWatchdog(rig.flight, operator=self.operator),
             CameraWatchdog(rig.session, self.operator),
+            StartupRecovery(rig.flight, rig.session, rig.cues, self.operator),
         ]
         rig.guards = self.items
 
@@ -371,7 +372,7 @@ class StartupRecovery:
         self.retry_ns = int(retry_ns)
         self.cue_every_ns = int(cue_every_ns)
         self.done = False
-        self.found: list[int] = []  # 0-based drones found away from their pads
+        self.found: list[int] = []  # 0-based drones found away from their pads (the latest time)
         self.sent_home = 0
         self.clear_cues = 0
         self._t0: int | None = None
@@ -379,32 +380,45 @@ class StartupRecovery:
         self._next_cue_ns = 0
         self.stuck_after_ns = 30 * NS_PER_S
         self._stuck_told = False
+        self.recoveries = 0  # games that began with drones away from their pads
+        self._match: Any = None
+        self._looked = False
+        self._rearmed_ns = 0
 
     def stage(self, tick: Any) -> None:
+        t_ns = tick.start_ns
+        match = self._session.match
+        if match is not self._match:
+            # A new game (the first, or the one after a game that went out of service): look again.
+            self._match = match
+            self.done = match is None
+            self._looked = False
+            self._stuck_told = False
+            self._rearmed_ns = t_ns
         if self.done:
             return
-        t_ns = tick.start_ns
         if self._t0 is None:
             self._t0 = t_ns
         if t_ns - self._t0 < self.settle_ns:
             return  # the first mocap fixes place every drone
-        match = self._session.match
         if match is None or _phase_value(match.phase) not in ("attract", "paused"):
             self.done = True  # the game has begun: the match is in charge
             return
         flight = self._flight
         away = [d for d in range(flight.n) if _phase_value(flight.phase(d)) != "on_pad"]
-        if not self.found and away:
+        if not self._looked and away:
+            self._looked = True
             self.found = list(away)
+            self.recoveries += 1
             for d in away:
                 cell = flight.cell_of[d] if hasattr(flight, "cell_of") else None
                 where = f"on cell {cell}" if cell is not None else "away from its pad"
-                self._tell(t_ns, f"drone {d + 1} was found {where} at start-up: bringing it home")
+                self._tell(t_ns, f"drone {d + 1} was found {where} before the game: bringing it home")
         if away:
             if not flight.any_flying() and t_ns >= self._next_try_ns:
                 self.sent_home += int(flight.return_all_to_pads())
                 self._next_try_ns = t_ns + self.retry_ns
-            if not self._stuck_told and t_ns - self._t0 > self.stuck_after_ns:
+            if not self._stuck_told and t_ns - self._rearmed_ns > self.stuck_after_ns:
                 self._stuck_told = True
                 where = ", ".join(str(d + 1) for d in away)
                 self._tell(
@@ -427,7 +441,7 @@ class StartupRecovery:
         elif not cards and not bool(getattr(reading, "hand_over_board", False)):
             self.done = True
             if self.found or self.clear_cues:
-                self._tell(t_ns, "start-up recovery done: drones home, board clear")
+                self._tell(t_ns, "recovery done: drones home, board clear")
 
     def _tell(self, t_ns: int, text: str) -> None:
         if self._operator is not None:

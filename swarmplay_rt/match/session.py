@@ -42,6 +42,10 @@ class SessionConfig:
     # motor has spun down and the thrust lock is re-armed before the process exits.
     stop_drain_ns: int = 500_000_000
     record_extra: Mapping[str, Any] = field(default_factory=dict)  # copied into every record
+    # An unattended kiosk starts a fresh game after a game that went out of service (its drones
+    # landed; the next game's attract phase waits until they are home), up to this many such games
+    # in a row; 0 ends the session at the first one.
+    resume_after_out_of_service: int = 0
 
     def __post_init__(self) -> None:
         first_mover_for(self.first_mover, 0)  # raises on a bad name
@@ -85,6 +89,8 @@ class Session:
         self.tally = {"drones": 0, "human": 0, "draw": 0, "games": 0}
         self.counters_per_game: list[dict[str, int]] = []
         self.out_of_service = False
+        self.out_of_service_games = 0
+        self._out_of_service_in_row = 0
         self.records_failed = 0
         self.done = False
         self._stop_requested = False
@@ -192,9 +198,14 @@ class Session:
         self._camera_not_before_ns = match.next_frame_ns
         self._event("game_recorded", match)
         if match.outcome == "out_of_service":
-            self.out_of_service = True
-            self._settling = True
-        elif match.outcome == "interrupted" or self._stop_requested:
+            self.out_of_service_games += 1
+            self._out_of_service_in_row += 1
+            if self._out_of_service_in_row > self.config.resume_after_out_of_service:
+                self.out_of_service = True
+                self._settling = True
+        elif match.outcome is not None and match.outcome != "interrupted":
+            self._out_of_service_in_row = 0
+        if match.outcome == "interrupted" or self._stop_requested:
             self._settling = True
         if self.config.collect_garbage:
             collect_at_turn_boundary()

@@ -57,6 +57,8 @@ class SimOptions:
     # Between games the attendant swaps the battery of every drone below this voltage (simulation).
     battery_swap_below_v: float = 3.85
     physics_dt_ns: int = 1_000_000  # 1 kHz: 10 physics steps per tick, 15 per motor time constant
+    # Fresh games after a game that went out of service, in a row, before the session ends (kiosk).
+    resume_after_out_of_service: int = 0
 
 
 class LoopContext:
@@ -249,6 +251,7 @@ def _assemble(
             match=options.match,
             collect_garbage=True,
             record_extra=record_extra,
+            resume_after_out_of_service=options.resume_after_out_of_service,
         ),
         strategy_factory=strategy_factory(int(options.seed), options.policy_path),
         camera=camera,

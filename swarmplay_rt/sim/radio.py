@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections import deque
 from collections.abc import Mapping
 
 import numpy as np
@@ -17,8 +18,8 @@ class SimRadio:
     """submit() hands this tick's setpoints to the drones (latest value wins).
 
     `link_up[i] = False` simulates a lost link: drone i receives nothing, and link_status says so.
-    `params[i]` holds the firmware parameters set on drone i (LED ring, buzzer); `param_log` every
-    set_params call as (t_ns, drone, params) so tests can read the cues.
+    `params[i]` holds the firmware parameters set on drone i (LED ring, buzzer); `param_log` the newest
+    set_params calls as (t_ns, drone, params) so tests can read the cues.
     """
 
     def __init__(self, physics: QuadrotorPhysics, battery_v: np.ndarray) -> None:
@@ -27,7 +28,8 @@ class SimRadio:
         self.link_up = np.ones(n, dtype=bool)
         self.battery_v = battery_v
         self.params: list[dict[str, float | int]] = [{} for _ in range(n)]
-        self.param_log: list[tuple[int, int, dict[str, float | int]]] = []
+        # The newest calls only: a simulated kiosk plays for hours (bounded memory).
+        self.param_log: deque[tuple[int, int, dict[str, float | int]]] = deque(maxlen=1024)
         self.last_t_ns = 0
         self.submitted = 0
         self._status = LinkStatus(

@@ -1,0 +1,186 @@
+"""Writes RELIABILITY.md: faults tried and survived, bad inputs tried and rejected, games soaked and
+records lost.
+
+    python tools/reliability_table.py                     # fault matrix + bad inputs + soak figures
+    python tools/reliability_table.py --soak-games 500    # also run the full soak now (about 15 min)
+
+The fault matrix is `swarmplay demo --faults all` (run here); the bad inputs are the cases of
+tests/test_reliability_inputs.py (run here with pytest, each case counted); the soak figures come
+from `tools/soak.py --out docs/figures/soak.json` (or are made now with --soak-games).
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import io
+import json
+import subprocess
+import sys
+import tempfile
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+from swarmplay_rt import cli
+from swarmplay_rt.faults import FAULTS
+
+REPO = Path(__file__).resolve().parent.parent
+SOAK_FILE = REPO / "docs" / "figures" / "soak.json"
+MATRIX_ARGS = ["demo", "--games", "12", "--seed", "1", "--faults", "all", "--json"]
+
+
+def fault_matrix() -> dict:
+    with tempfile.TemporaryDirectory() as tmp:
+        out = io.StringIO()
+        with contextlib.redirect_stdout(out):
+            code = cli.main([*MATRIX_ARGS, "--records", str(Path(tmp) / "games.jsonl")])
+    summary = json.loads(out.getvalue().strip().splitlines()[-1])
+    summary["exit_code"] = code
+    return summary
+
+
+def bad_inputs() -> list[tuple[str, str]]:
+    """(case, outcome) for every case of the bad-input suite, run now."""
+    with tempfile.TemporaryDirectory() as tmp:
+        report = Path(tmp) / "inputs.xml"
+        subprocess.run(
+            [
+                sys.executable,
+                "-m",
+                "pytest",
+                "-q",
+                "-p",
+                "no:cacheprovider",
+                f"--junitxml={report}",
+                str(REPO / "tests" / "test_reliability_inputs.py"),
+            ],
+            cwd=REPO,
+            capture_output=True,
+            check=False,
+        )
+        cases = []
+        for case in ET.parse(report).getroot().iter("testcase"):
+            failed = case.find("failure") is not None or case.find("error") is not None
+            cases.append((case.get("name", "?"), "failed" if failed else "rejected"))
+    return cases
+
+
+def _cell(text: object) -> str:
+    return str(text).replace("|", "/").replace("\n", " ")
+
+
+def render(matrix: dict, inputs: list[tuple[str, str]], soak: dict | None, command: str) -> str:
+    verdicts = {v["name"]: v for v in matrix["faults"]}
+    survived = sum(v["survived"] for v in verdicts.values())
+    rejected = sum(outcome == "rejected" for _, outcome in inputs)
+    lines = [
+        "# Reliability",
+        "",
+        f"Made by `{command}` (the soak figures by `{soak['command'] if soak else 'python tools/soak.py'}`).",
+        "",
+        "| | tried | passed | lost |",
+        "|---|---|---|---|",
+        f"| faults (survived) | {len(verdicts)} | {survived} | |",
+        f"| bad inputs (rejected with exit 2 / a safe state) | {len(inputs)} | {rejected} | |",
+    ]
+    if soak:
+        lost = soak["records_lost"]
+        lines.append(f"| soak games (recorded) | {soak['games']} | {soak['records']} | {lost} records |")
+    lines += [
+        f"| fault-matrix games (recorded) | {matrix['games']} | "
+        f"{matrix['games'] - matrix['records_unwritten']} "
+        f"| {matrix['records_dropped'] + matrix['records_unwritten']} records |",
+        "",
+        "A fault is **survived** when (1) it fired, (2) its defined safe behaviour was observed, and over",
+        "the whole run (3) no exception escaped a loop stage or the flight stack, (4) there were zero",
+        "collisions and zero geofence violations, (5) the session kept playing after the fault or ended",
+        "cleanly (stopped with nothing flying), and (6) every finished game is in the records, which",
+        "parse, with nothing dropped.",
+        "",
+        f"## Faults (`swarmplay {' '.join(MATRIX_ARGS)}`)",
+        "",
+        f"One session, faults one after the other at seeded times: {matrix['games']} games, "
+        f"{matrix['sim_time_s']} s simulated in {matrix['wall_time_s']} s; "
+        f"collisions {matrix['collisions']}, "
+        f"geofence violations {matrix['geofence_violations']}, stage faults {matrix['stage_faults']}, "
+        f"closest approach {matrix['min_separation_m']} m.",
+        "",
+        "| fault | what goes wrong | defined behaviour | fired at | observed | survived |",
+        "|---|---|---|---|---|---|",
+    ]
+    for name, spec in FAULTS.items():
+        v = verdicts.get(name)
+        if v is None:
+            lines.append(f"| `{name}` | {_cell(spec.summary)} | {_cell(spec.behaviour)} | not run | | no |")
+            continue
+        when = f"{v['fired_s']} s" if v["fired"] else "never"
+        ok = "yes" if v["survived"] else "**no**: " + _cell("; ".join(v["why_not"]))
+        lines.append(
+            f"| `{name}` | {_cell(spec.summary)} | {_cell(spec.behaviour)} | {when} "
+            f"| {_cell(v['detail'])} | {ok} |"
+        )
+    lines += [
+        "",
+        "## Bad inputs (`pytest tests/test_reliability_inputs.py`)",
+        "",
+        "| case | outcome |",
+        "|---|---|",
+    ]
+    lines += [f"| {_cell(case)} | {outcome} |" for case, outcome in inputs]
+    if soak:
+        m, loop = soak["memory"], soak["loop"]
+        lines += [
+            "",
+            f"## Soak (`{soak['command']}`)",
+            "",
+            f"A simulated kiosk session of {soak['games']} games (7 drones, a learning visitor who",
+            "misplaces a card 5 % of the time), the faults of the catalogue except the stop cycling one",
+            "every 20-60 s of simulated time; a game that goes out of service is followed by a fresh one,",
+            "as in the kiosk.",
+            "",
+            "| figure | value |",
+            "|---|---|",
+            f"| games / recorded / lost | {soak['games']} / {soak['records']} / {soak['records_lost']} |",
+            f"| faults fired / survived | {soak['faults_fired']} / {soak['faults_survived']} |",
+            f"| collisions / geofence violations / stage faults | {soak['collisions']} / "
+            f"{soak['geofence_violations']} / {soak['stage_faults']} |",
+            f"| tracked objects after warm-up ({m['warm_up_games']} games) / at the end / max | "
+            f"{m['objects_after_warm_up']} / {m['objects_last']} / {m['objects_max']} |",
+            f"| resident memory after warm-up / growth | {m['rss_kb_after_warm_up']} kB / "
+            f"{m['rss_growth_kb']} kB |",
+            f"| ticks / deadline misses (simulated clock) | {loop['ticks']} / {loop['deadline_misses']} |",
+            f"| p50 / p99 tick compute at the quartiles of the run, ms (wall clock) | "
+            f"{loop['p50_tick_ms_at_quartiles']} / {loop['p99_tick_ms_at_quartiles']} |",
+            f"| simulated / wall time | {soak['sim_time_s']} s / {soak['wall_time_s']} s |",
+        ]
+    lines.append("")
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--soak-games", type=int, help="run the soak now with this many games")
+    parser.add_argument("--out", type=Path, default=REPO / "RELIABILITY.md")
+    args = parser.parse_args(argv)
+    command = "python tools/reliability_table.py" + (
+        f" --soak-games {args.soak_games}" if args.soak_games else ""
+    )
+    soak = None
+    if args.soak_games:
+        from swarmplay_rt.faults.soak import run_soak
+
+        soak = run_soak(args.soak_games, 1, progress=lambda s: print(s, flush=True))
+        soak["command"] = f"python tools/soak.py --games {args.soak_games} --seed 1"
+        SOAK_FILE.write_text(json.dumps(soak, indent=1, sort_keys=True) + "\n")
+    elif SOAK_FILE.is_file():
+        soak = json.loads(SOAK_FILE.read_text())
+    matrix = fault_matrix()
+    inputs = bad_inputs()
+    args.out.write_text(render(matrix, inputs, soak, command))
+    print(f"wrote {args.out}")
+    all_good = matrix["faults_survived"] == len(FAULTS) and all(o == "rejected" for _, o in inputs)
+    return 0 if all_good else 1
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
