@@ -128,3 +128,33 @@ def test_the_systemd_unit_restarts_the_kiosk():
     assert "swarmplay kiosk" in unit
     assert "KillSignal=SIGTERM" in unit  # the orderly stop: drones land, records flushed
     assert os.path.basename("tools/swarmplay-kiosk.service") == "swarmplay-kiosk.service"
+
+
+def test_sigterm_in_flight_lands_everything_and_records_the_game(tmp_path):
+    """The real signal to the real process, while a drone flies (seen in the world file)."""
+    records = tmp_path / "games.jsonl"
+    state = tmp_path / "world.json"
+    argv = _kiosk("--seed", "5", "--records", str(records), "--sim-state", str(state))
+    proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=tmp_path)
+    try:
+        deadline = time.monotonic() + WAIT_S
+        assert proc.stdout is not None
+        for line in proc.stdout:
+            if "drone_coming" in line:
+                break
+            assert time.monotonic() < deadline
+        while not _airborne(state):
+            assert time.monotonic() < deadline and proc.poll() is None
+            time.sleep(0.001)
+        proc.send_signal(signal.SIGTERM)
+        out, _ = proc.communicate(timeout=WAIT_S)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert proc.returncode == 0, out[-2000:]
+    assert "kiosk stopped after 1 game(s)" in out
+    read = read_records(records)
+    assert [r["outcome"] for r in read.records] == ["interrupted"]
+    final = json.loads(state.read_text())
+    assert not any(d["airborne"] for d in final["drones"])
