@@ -61,7 +61,12 @@ def bad_inputs() -> list[tuple[str, str]]:
         cases = []
         for case in ET.parse(report).getroot().iter("testcase"):
             failed = case.find("failure") is not None or case.find("error") is not None
-            cases.append((case.get("name", "?"), "failed" if failed else "rejected"))
+            name = case.get("name", "?")
+            if "[" in name:  # a parametrised case: its id says what the bad input is
+                name = name[name.index("[") + 1 : -1]
+            else:
+                name = name.removeprefix("test_").replace("_", " ")
+            cases.append((name, "failed" if failed else "rejected"))
     return cases
 
 

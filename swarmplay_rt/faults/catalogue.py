@@ -58,8 +58,8 @@ FAULT_LIST: tuple[FaultSpec, ...] = (
     ),
     FaultSpec(
         "battery_low",
-        "the batteries of the drones next in line read low (3.6 V) during a game",
-        "swap a drone: a spare takes the next move; the low drones stay on their pads",
+        "the battery of the drone next in line reads low (3.6 V) during a game",
+        "swap a drone: a spare takes the next move; the low drone stays on its pad",
     ),
     FaultSpec(
         "takeoff_failure",
@@ -78,7 +78,7 @@ FAULT_LIST: tuple[FaultSpec, ...] = (
     ),
     FaultSpec(
         "hand_during_takeoff",
-        "a hand comes over the board for 1.5 s as a drone takes off",
+        "a hand comes over the drone's target cell for 3 s as the drone takes off",
         "hold: the drone waits at transit altitude and descends only after the hand has gone",
     ),
     FaultSpec(

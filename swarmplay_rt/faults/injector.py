@@ -509,7 +509,10 @@ class FaultInjector:
             if nxt is not None:
                 low = run.data["low"]
                 self._finish(
-                    run, t, nxt not in low, f"drones {[x + 1 for x in low]} low; drone {nxt + 1} flew"
+                    run,
+                    t,
+                    nxt not in low,
+                    f"drone {', '.join(str(x + 1) for x in low)} low; drone {nxt + 1} flew the move",
                 )
             elif self._match_phase() in ("game_over", "returning", "clearing", None):
                 self._finish(run, t, False, "no drone move after the batteries went low")
