@@ -76,3 +76,13 @@ def test_fault_names_parse_in_catalogue_order_with_the_stop_last():
     assert parse_fault_names("sigterm_in_flight,mocap_nan") == ("mocap_nan", "sigterm_in_flight")
     names = parse_fault_names("all")
     assert names[-1] == "sigterm_in_flight" and set(names) == set(FAULTS)
+
+
+def test_same_seed_same_faults_same_records(tmp_path, capsys):
+    paths = [tmp_path / "a.jsonl", tmp_path / "b.jsonl"]
+    for path in paths:
+        argv = ["demo", "--games", "2", "--seed", "3", "--faults", "mocap_outlier,card_moved", "--records"]
+        assert cli.main([*argv, str(path)]) == 0
+    capsys.readouterr()
+    assert paths[0].read_bytes() == paths[1].read_bytes()
+    assert b"illegal_board" in paths[0].read_bytes()
