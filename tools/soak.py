@@ -28,7 +28,9 @@ def main(argv: list[str] | None = None) -> int:
     result = run_soak(
         args.games, args.seed, records_path=args.records, progress=lambda s: print(s, flush=True)
     )
-    result["command"] = f"python tools/soak.py --games {args.games} --seed {args.seed}"
+    result["command"] = f"python tools/soak.py --games {args.games} --seed {args.seed}" + (
+        f" --out {args.out}" if args.out is not None else ""
+    )
     if args.out is not None:
         args.out.parent.mkdir(parents=True, exist_ok=True)
         args.out.write_text(json.dumps(result, indent=1, sort_keys=True) + "\n")
