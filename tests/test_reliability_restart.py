@@ -86,8 +86,13 @@ def test_sigkill_in_flight_then_restart_recovers_and_plays(tmp_path):
     after = json.loads(state.read_text())
     assert all(d["phase"] == "on_pad" and not d["airborne"] for d in after["drones"])
     read = read_records(records)
-    assert read.records, "the fresh game is recorded"
-    assert read.records[-1]["outcome"] in ("drones", "human", "draw")
+    # The game the kill cut off is recorded from its journal, then the fresh game.
+    assert [r["outcome"] for r in read.records][:1] == ["interrupted"]
+    assert any(f["kind"] == "restart" for f in read.records[0]["faults"])
+    assert read.records[0]["moves"], "the moves made before the kill are kept"
+    assert "cut off by a crash" in out
+    assert len(read.records) == 2 and read.records[-1]["outcome"] in ("drones", "human", "draw")
+    assert not (tmp_path / "games.jsonl.game").exists()
     # Nothing in the new game collided with the drones found on the board: the flight home was clean.
     assert "out_of_service" not in out
 

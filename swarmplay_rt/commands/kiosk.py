@@ -193,6 +193,14 @@ def run(args: argparse.Namespace) -> int:
         operator.tell(
             0, f"the last record in {args.records} was cut short (kept as it is); appending after it"
         )
+    if args.records:
+        from swarmplay_rt.match.recovery import GameJournal
+
+        journal = GameJournal(Path(f"{args.records}.game"))
+        left = journal.recover(records)
+        if left is not None:
+            operator.tell(0, f"game {left.get('game')} was cut off by a crash: recorded as interrupted")
+        hooks.append(journal.on_event)
     guards = KioskGuards(operator)
     state_ref: list[Any] = []
     stages.append(guards.stage_entry())

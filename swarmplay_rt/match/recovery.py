@@ -446,3 +446,72 @@ class StartupRecovery:
     def _tell(self, t_ns: int, text: str) -> None:
         if self._operator is not None:
             self._operator.tell(t_ns, text)
+
+
+class GameJournal:
+    """The game in play, kept beside the records so that a crash or a power cut loses no game.
+
+    At every turn boundary of a game (its start, each move) the game's record so far replaces the
+    journal file (a temporary file renamed over it); once the game is recorded the journal goes.
+    A kiosk starting with a journal left behind appends that game to the records as
+    `"outcome": "interrupted"` with a `restart` fault, then plays on.
+    """
+
+    EVENTS = ("start", "human_move", "drone_move", "paused", "game_over")
+
+    def __init__(self, path: str | Any) -> None:
+        from pathlib import Path
+
+        self.path = Path(path)
+        self.writes = 0
+        self.errors = 0
+
+    def on_event(self, name: str, session: Any, match: Any) -> None:
+        if name == "game_recorded":
+            self._remove()
+        elif name in self.EVENTS and match is not None:
+            record = dict(session.config.record_extra)
+            record.update(match.record())
+            self._write(format_record(record))
+
+    def recover(self, records: Any) -> dict[str, Any] | None:
+        """Append a game left behind by a crash to `records`; returns it (None when there was none)."""
+        import json
+
+        try:
+            text = self.path.read_text(encoding="utf-8")
+        except OSError:
+            return None
+        try:
+            record = json.loads(text)
+        except json.JSONDecodeError:
+            self._remove()
+            return None
+        record["outcome"] = "interrupted"
+        faults = list(record.get("faults") or [])
+        faults.append(
+            {"kind": "restart", "detail": "the kiosk stopped without finishing this game", "t_s": None}
+        )
+        record["faults"] = faults
+        records.append(record)
+        self._remove()
+        return record
+
+    def _write(self, line: str) -> None:
+        import os
+
+        tmp = self.path.with_name(self.path.name + ".tmp")
+        try:
+            tmp.write_text(line + "\n", encoding="utf-8")
+            os.replace(tmp, self.path)
+            self.writes += 1
+        except OSError:
+            self.errors += 1  # the records themselves still get the game when it ends
+
+    def _remove(self) -> None:
+        try:
+            self.path.unlink()
+        except FileNotFoundError:
+            pass
+        except OSError:
+            self.errors += 1
