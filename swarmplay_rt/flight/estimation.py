@@ -190,8 +190,12 @@ class SwarmEstimator:
         else:
             X[:, rows] = xs
         if every_accepted:
-            fixed[rows] = True
-            self.rejects_in_row[rows] = 0
+            if every:
+                fixed.fill(True)
+                self.rejects_in_row.fill(0)
+            else:
+                fixed[rows] = True
+                self.rejects_in_row[rows] = 0
             return
         for k, i in enumerate(rows.tolist()):
             if accept[k]:
@@ -261,13 +265,11 @@ class SwarmEstimator:
                 np.isfinite(frame.positions_m[: self.n]), axis=1
             )
             seen = seen_arr.tolist()
-            zs = np.asarray(frame.positions_m[: self.n], dtype=float)[
-                :, :, None
-            ]  # (n, 3, 1) views for filterpy
+            zs = np.asarray(frame.positions_m[: self.n], dtype=float)[:, :, None]  # (n, 3, 1) for filterpy
         gate = self.gate_sigma
         init = self.initialised.tolist()
         fixed = self._fixed
-        fixed[:] = False
+        fixed.fill(False)
         steady = self.steady
         if do_predict and self._dt_s != self._steady_dt_s:
             # A new step length: converged gains no longer apply.
@@ -323,7 +325,11 @@ class SwarmEstimator:
                 self.regular_updates[i] = 0
             if not self._steady_mask[i]:
                 X[:, i] = kf.x[:, 0]
-        self.last_fix_ns[fixed] = target_ns
+        all_fixed = np.count_nonzero(fixed) == self.n
+        if all_fixed:
+            self.last_fix_ns.fill(target_ns)
+        else:
+            self.last_fix_ns[fixed] = target_ns
         fvel = X[3:].T
         ahead_s = min(max(t_ns - self.filter_t_ns, 0), self.max_extrapolation_ns) * 1e-9
         self.ahead_s = ahead_s
@@ -335,8 +341,12 @@ class SwarmEstimator:
             self.pos_m += (0.5 * ahead_s * ahead_s) * accel_m_s2
             self.vel_m_s += ahead_s * accel_m_s2
         # FRESH 0, COASTING 1, LOST 2: the number of limits the age of the last fix is past.
-        age = t_ns - self.last_fix_ns
         h = self.health
+        if all_fixed:  # every drone has the same age of fix
+            age_ns = t_ns - target_ns
+            h.fill((age_ns > self.coast_after_ns) + (age_ns > self.lost_after_ns))
+            return
+        age = t_ns - self.last_fix_ns
         np.greater(age, self.coast_after_ns, out=h, casting="unsafe")
         h += age > self.lost_after_ns
         if not all(init):

@@ -390,7 +390,8 @@ class FlightStack:
         self.t_ns = t_ns
         est = self.est
         acc = self.ctrl.acc_cmd
-        acc[~self.flying_mask | self.blind] = 0.0
+        if np.count_nonzero(acc):  # zero already while nothing flies
+            acc[~self.flying_mask | self.blind] = 0.0
         est.step(t_ns, frame, acc, self._acc_prev)
         np.copyto(self._acc_prev, acc)
         phases = self._phase
