@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import gc
 import os
+import re
 import time
 from collections.abc import Callable
 from typing import Any
@@ -87,8 +88,30 @@ def run_soak(
         human=HumanConfig(skill="learning", think_s=(0.5, 1.5), mistake_rate=0.05),
         resume_after_out_of_service=3,  # as the kiosk does
     )
+    attendant_moves: list[int] = []
+
+    def attendant(line: str) -> None:
+        """The exhibition's attendant answers the operator channel: a drone that cannot fly home
+        from where it came down is put back on its pad by hand (the only help the soak gives)."""
+        match = re.search(r"drone\(s\) ([\d, ]+) cannot fly home", line)
+        if match is None or not ref:
+            return
+        rig = ref[0].rig
+        for text in match.group(1).split(","):
+            d = int(text) - 1
+            if rig.flight.flying(d):
+                continue
+            rig.sim.place_drone(d, rig.arena.pads_m[d, :2])
+            attendant_moves.append(d)
+
     world = build_faulted_world(
-        options, SOAK_FAULTS, records=records, on_event=on_event, fault_gap_s=fault_gap_s, repeat_faults=True
+        options,
+        SOAK_FAULTS,
+        records=records,
+        on_event=on_event,
+        fault_gap_s=fault_gap_s,
+        repeat_faults=True,
+        operator_sink=attendant,
     )
     ref.append(world)
     freeze_after_startup()
@@ -154,6 +177,7 @@ def run_soak(
             "p50_tick_ms_at_quartiles": [round(s["p50_tick_ms"], 3) for s in deciles] if samples else [],
         },
         "operator_messages": world.operator.count,
+        "attendant_moves": len(attendant_moves),
         "sim_time_s": summary["sim_time_s"],
         "wall_time_s": round(wall_s, 1),
         "seed": seed,
