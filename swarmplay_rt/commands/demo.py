@@ -11,6 +11,7 @@ import json
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 from swarmplay_rt.errors import InputError
 
@@ -55,6 +56,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--realtime", action="store_true", help="pace the simulation to the wall clock")
     parser.add_argument("--cues", action="store_true", help="print every cue on standard error")
     parser.add_argument(
+        "--display",
+        action="store_true",
+        help="serve the visitor and operator pages (with --realtime to watch)",
+    )
+    parser.add_argument("--display-port", type=int, default=8321, metavar="P", help="display port (8321)")
+    parser.add_argument("--display-host", default="127.0.0.1", metavar="HOST", help="display address")
+    parser.add_argument(
         "--faults",
         metavar="NAME[,NAME...]|all",
         help="inject faults at seeded times, one after the other (see docs/RELIABILITY.md)",
@@ -79,6 +87,10 @@ def _check(args: argparse.Namespace) -> None:
         raise InputError(f"--mistakes is a probability 0..1, got {args.mistakes}")
     if args.think < 0:
         raise InputError(f"--think must not be negative, got {args.think}")
+    if not 0 <= args.display_port <= 65535:
+        raise InputError(f"--display-port must be 0..65535, got {args.display_port}")
+    if args.display and args.faults is not None:
+        raise InputError("--display and --faults cannot be combined; watch faults with swarmplay kiosk --sim")
     if args.faults is not None:
         from swarmplay_rt.faults import parse_fault_names
 
@@ -106,7 +118,7 @@ def run(args: argparse.Namespace) -> int:
     )
     records = JsonlRecords(args.records, truncate=True) if args.records else MemoryRecords()
     extra_cues = [TerminalCues(sys.stderr)] if args.cues else []
-    faulted = None
+    faulted = server = None
     if args.faults is not None:
         from swarmplay_rt.faults.run import build_faulted_world
 
@@ -121,7 +133,31 @@ def run(args: argparse.Namespace) -> int:
         world = faulted.rig
         records = faulted.records
     else:
-        world = build_sim_world(options, records=records, extra_cues=extra_cues, realtime=args.realtime)
+        feed = server = None
+        stages: list[Any] = []
+        if args.display:
+            from swarmplay_rt.display.server import DisplayServer
+            from swarmplay_rt.match.display_feed import DisplayFeed
+
+            server = DisplayServer(args.display_host, args.display_port)
+            feed = DisplayFeed(server, None)
+            extra_cues.append(feed)
+            stages.append(("display", feed.stage))
+        world = build_sim_world(
+            options,
+            records=records,
+            extra_cues=extra_cues,
+            on_event=feed.on_event if feed is not None else None,
+            extra_stages=stages,
+            realtime=args.realtime,
+        )
+        if feed is not None and server is not None:
+            feed.attach(world)
+            port = server.start()
+            print(
+                f"display: http://{args.display_host}:{port}/ (operator: {server.url('operator')})",
+                file=sys.stderr,
+            )
     freeze_after_startup()
     wall_start = time.perf_counter()
     try:
@@ -133,6 +169,8 @@ def run(args: argparse.Namespace) -> int:
         wall_s = time.perf_counter() - wall_start
         restore()
         records.close()
+        if server is not None:
+            server.stop()
     summary = world.summary()
     summary["wall_time_s"] = round(wall_s, 3)
     summary["speedup"] = round(summary["sim_time_s"] / wall_s, 1) if wall_s > 0 else None

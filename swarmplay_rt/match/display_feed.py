@@ -42,6 +42,7 @@ class DisplayFeed:
     def cue(self, cue: Cue) -> None:
         self._cue = cue
         self._cue_seq += 1
+        self._next_ns = 0  # publish in this tick: a warning must reach the screen before the take-off
         if cue.kind in ("fix_board", "out_of_service"):
             self._faults.append(cue.text)
 

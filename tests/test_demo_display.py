@@ -1,0 +1,77 @@
+"""`swarmplay demo --display` serves the pages while a simulated game plays."""
+
+from __future__ import annotations
+
+import json
+import re
+
+import pytest
+
+from swarmplay_rt.cli import main
+
+
+def test_demo_serves_the_display_and_stops_it(capsys: pytest.CaptureFixture[str]) -> None:
+    code = main(
+        [
+            "demo",
+            "--games",
+            "1",
+            "--seed",
+            "2",
+            "--think",
+            "0.2",
+            "--display",
+            "--display-port",
+            "0",
+            "--json",
+        ]
+    )
+    out, err = capsys.readouterr()
+    assert code == 0
+    assert re.search(r"display: http://127\.0\.0\.1:\d+/ \(operator: http://127\.0\.0\.1:\d+/operator\)", err)
+    summary = json.loads(out.strip().splitlines()[-1])
+    assert summary["games"] == 1 and summary["collisions"] == 0
+
+
+def test_display_with_faults_is_refused_in_one_line(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["demo", "--display", "--faults", "all"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "--faults" in err
+
+
+def test_a_bad_display_port_is_refused(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["demo", "--display", "--display-port", "70000"]) == 2
+    assert "--display-port" in capsys.readouterr().err
+
+
+def test_the_drone_coming_warning_is_published_in_the_tick_that_raises_it() -> None:
+    from swarmplay_rt.match.display_feed import DisplayFeed
+    from swarmplay_rt.match.human_sim import HumanConfig
+    from swarmplay_rt.match.wiring import SimOptions, build_sim_world
+
+    class RecordingServer:
+        def __init__(self) -> None:
+            self.published: list = []
+
+        def publish(self, snapshot: object) -> None:
+            self.published.append(snapshot)
+
+    server = RecordingServer()
+    feed = DisplayFeed(server, None)
+    cue_times: list[int] = []
+
+    class CueTimes:
+        def cue(self, cue: object) -> None:
+            if cue.kind == "drone_coming":
+                cue_times.append(cue.t_ns)
+
+    options = SimOptions(seed=4, games=1, first_mover="drones", human=HumanConfig(think_s=(0.2, 0.4)))
+    world = build_sim_world(
+        options, extra_cues=[feed, CueTimes()], on_event=feed.on_event, extra_stages=[("display", feed.stage)]
+    )
+    feed.attach(world)
+    world.run(max_ticks=3000)
+    assert cue_times, "no drone took off in the first 30 s"
+    for t_ns in cue_times:
+        shown = [s for s in server.published if s.t_ns == t_ns and s.cue_kind == "drone_coming"]
+        assert shown, f"the warning raised at {t_ns} ns was not on the screen in that tick"
