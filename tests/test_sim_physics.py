@@ -271,3 +271,35 @@ def test_the_latch_in_floats_equals_the_array_latch(monkeypatch):
     for name in ("thrust_locked", "_cmd_att", "_cmd_thrust", "resting", "active", "_thrust_to_acc"):
         assert np.array_equal(getattr(few, name), getattr(many, name)), name
     assert few.active.tolist() == [1, 4]
+
+
+def test_safety_accounting_in_arrays_equals_the_float_version(monkeypatch):
+    from swarmplay_rt.bench.flight import grid_arena
+    from swarmplay_rt.sim import world
+
+    def run() -> tuple:
+        arena = grid_arena(12, spacing_m=0.3)
+        b = Bench.__new__(Bench)
+        b.arena = arena
+        b.sim = SwarmSim(arena, 12, np.random.default_rng(3))
+        b.clock = SimClock()
+        b.clock.add_listener(b.sim.advance_to)
+        b.sp = SetpointBatch.zeros(12)
+        b.send(0.05, SetpointMode.MOTORS_OFF)
+        b.sp.thrust[::2] = 42000  # every other drone takes off, beside resting neighbours
+        b.sp.mode[:] = SetpointMode.MOTORS_OFF
+        b.sp.mode[::2] = SetpointMode.FLY
+        for _ in range(40):
+            t = b.clock.now_ns() + P
+            b.sim.radio.submit(b.clock.now_ns(), b.sp)
+            b.clock.sleep_until(t)
+        b.sim.physics.pos_m[2] = b.sim.physics.pos_m[0] + (0.05, 0.0, 0.0)  # a collision
+        b.clock.sleep_until(b.clock.now_ns() + 3 * P)
+        s = b.sim
+        return s.collisions, s.separation_violations, round(s.min_separation_m, 12), s.geofence_violations
+
+    floats = run()
+    monkeypatch.setattr(world, "PAIRS_IN_FLOATS_MAX_DRONES", 0)
+    arrays = run()
+    assert floats == arrays
+    assert floats[0] == 1 and floats[1] > 0

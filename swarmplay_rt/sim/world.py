@@ -24,6 +24,9 @@ from swarmplay_rt.sim.radio import SimRadio
 
 FAULT_KINDS = ("occlusion", "link_loss", "battery_sag", "gust", "tumble")
 
+# Up to this many drones the pairs are checked in plain floats; more, in arrays.
+PAIRS_IN_FLOATS_MAX_DRONES = 8
+
 BATTERY_FULL_V = 4.15
 BATTERY_EMPTY_V = 3.0
 
@@ -68,7 +71,8 @@ class SwarmSim:
         self.geofence_violations = 0
         self.separation_violations = 0
         self.min_separation_m = np.inf
-        self._close_pairs = [[False] * n_drones for _ in range(n_drones)]
+        self._close_pairs = [[False] * n_drones for _ in range(n_drones)]  # [i][j], i < j
+        self._close_matrix = np.zeros((n_drones, n_drones), dtype=bool)  # both halves (many drones)
         self._outside = [False] * n_drones
         self._accounted_pos = [[math.nan] * 3 for _ in range(n_drones)]
         self._scaled_v = np.full(n_drones, np.nan)
@@ -211,6 +215,14 @@ class SwarmSim:
             outside[i] = out
             speed = max(speed, math.sqrt(vx * vx + vy * vy + vz * vz))
         self.max_speed_m_s = speed
+        if self.n <= PAIRS_IN_FLOATS_MAX_DRONES:
+            self._account_pairs(rows, pos, air)
+        else:
+            self._account_pairs_arrays(rows)
+
+    def _account_pairs(self, rows: list[int], pos: list[list[float]], air: list[bool]) -> None:
+        """Separation, closest approach and collisions of the pairs with a moved drone (floats)."""
+        arena = self.arena
         h_sep, v_sep = arena.separation_horizontal_m, arena.separation_vertical_m
         radius = arena.collision_radius_m
         close_pairs = self._close_pairs
@@ -236,6 +248,32 @@ class SwarmSim:
                     self.collisions += 1
                 close_pairs[a][b] = close
         self.min_separation_m = min_sep
+
+    def _account_pairs_arrays(self, rows: list[int]) -> None:
+        """`_account_pairs` for many drones, in arrays: each pair with a moved drone counted once."""
+        phys, arena = self.physics, self.arena
+        p = phys.pos_m
+        k = len(rows)
+        r = np.array(rows)
+        order = np.full(self.n, self.n)
+        order[r] = np.arange(k)
+        pair = order[None, :] > np.arange(k)[:, None]  # (k, n): j unmoved, or moved after row a
+        d = p[r][:, None, :] - p[None, :, :]
+        dh = np.hypot(d[..., 0], d[..., 1])
+        dz = np.abs(d[..., 2])
+        dist = np.sqrt(dh * dh + dz * dz)
+        air = ~phys.in_contact
+        either = pair & (air[r][:, None] | air[None, :])
+        if either.any():
+            self.min_separation_m = min(self.min_separation_m, float(dist[either].min()))
+            too_close = either & (dh < arena.separation_horizontal_m) & (dz < arena.separation_vertical_m)
+            self.separation_violations += int(np.count_nonzero(too_close))
+        close = dist < arena.collision_radius_m
+        was = self._close_matrix[r]
+        self.collisions += int(np.count_nonzero(pair & close & ~was))
+        now = np.where(pair, close, was)
+        self._close_matrix[r] = now
+        self._close_matrix[:, r] = np.where(pair, close, self._close_matrix[:, r].T).T
 
 
 __all__ = ["GRAVITY_M_S2", "SwarmSim"]
