@@ -91,6 +91,10 @@ def render(matrix: dict, inputs: list[tuple[str, str]], soak: dict | None, comma
     if soak:
         lost = soak["records_lost"]
         lines.append(f"| soak games (recorded) | {soak['games']} | {soak['records']} | {lost} records |")
+        lines.append(
+            f"| soak faults (survived, run-wide criterion) | {soak['faults_fired']} "
+            f"| {soak['faults_survived']} | |"
+        )
     lines += [
         f"| fault-matrix games (recorded) | {matrix['games']} | "
         f"{matrix['games'] - matrix['records_unwritten']} "
@@ -157,7 +161,17 @@ def render(matrix: dict, inputs: list[tuple[str, str]], soak: dict | None, comma
             f"| p50 / p99 tick compute at the quartiles of the run, ms (wall clock) | "
             f"{loop['p50_tick_ms_at_quartiles']} / {loop['p99_tick_ms_at_quartiles']} |",
             f"| simulated / wall time | {soak['sim_time_s']} s / {soak['wall_time_s']} s |",
+            f"| games out of service, then recovered / drones put back by the attendant | "
+            f"{soak.get('out_of_service_games', 'n/a')} / {soak.get('attendant_moves', 'n/a')} |",
         ]
+        if soak["collisions"] or soak["geofence_violations"]:
+            lines += [
+                "",
+                f"**Not yet clean:** the soak saw {soak['collisions']} collision(s) and "
+                f"{soak['geofence_violations']} geofence violation(s). The survived criterion is run-wide,",
+                "so no fault of the soak counts as survived until they are found and fixed (suspected: a",
+                "drone landing in place, after a lost pose or link, next to a drone resting on a cell).",
+            ]
     lines.append("")
     return "\n".join(lines)
 

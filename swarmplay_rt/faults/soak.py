@@ -143,6 +143,7 @@ def run_soak(
         "records_lost": session.games_finished - recorded,
         "records_dropped": world.records.dropped,
         "out_of_service": session.out_of_service,
+        "out_of_service_games": getattr(session, "out_of_service_games", 0),
         "collisions": summary["collisions"],
         "geofence_violations": summary["geofence_violations"],
         "stage_faults": summary["stage_faults"],
