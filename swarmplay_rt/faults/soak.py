@@ -25,6 +25,9 @@ from swarmplay_rt.faults.catalogue import FAULTS
 SOAK_FAULTS = tuple(name for name, spec in FAULTS.items() if not spec.ends_session)
 
 
+KIOSK_ABANDON_AFTER_NS = 180_000_000_000  # `swarmplay kiosk --abandon-after` default, 180 s
+
+
 def _rss_kb() -> int:
     try:
         with open("/proc/self/statm") as f:
@@ -45,6 +48,7 @@ def run_soak(
     """Play `games` simulated games with the soak faults cycling at a seeded 20-60 s apart."""
     from swarmplay_rt.faults.run import build_faulted_world
     from swarmplay_rt.match.human_sim import HumanConfig
+    from swarmplay_rt.match.match import MatchConfig
     from swarmplay_rt.match.records import JsonlRecords, MemoryRecords, read_records
     from swarmplay_rt.match.wiring import SimOptions
     from swarmplay_rt.rt.gc_policy import freeze_after_startup, restore
@@ -87,6 +91,9 @@ def run_soak(
         n_drones=7,
         human=HumanConfig(skill="learning", think_s=(0.5, 1.5), mistake_rate=0.05),
         resume_after_out_of_service=3,  # as the kiosk does
+        # As the kiosk does too: a game nobody can finish (a drone down on the board that makes a
+        # cell unreadable, a person who walked away) is abandoned and the drones go home.
+        match=MatchConfig(abandon_after_ns=KIOSK_ABANDON_AFTER_NS),
     )
     attendant_moves: list[int] = []
 
