@@ -118,7 +118,7 @@ def run(args: argparse.Namespace) -> int:
     )
     records = JsonlRecords(args.records, truncate=True) if args.records else MemoryRecords()
     extra_cues = [TerminalCues(sys.stderr)] if args.cues else []
-    faulted = server = None
+    faulted = feed = None
     if args.faults is not None:
         from swarmplay_rt.faults.run import build_faulted_world
 
@@ -133,14 +133,11 @@ def run(args: argparse.Namespace) -> int:
         world = faulted.rig
         records = faulted.records
     else:
-        feed = server = None
         stages: list[Any] = []
         if args.display:
-            from swarmplay_rt.display.server import DisplayServer
             from swarmplay_rt.match.display_feed import DisplayFeed
 
-            server = DisplayServer(args.display_host, args.display_port)
-            feed = DisplayFeed(server, None)
+            feed = DisplayFeed.on_new_server(args.display_host, args.display_port)
             extra_cues.append(feed)
             stages.append(("display", feed.stage))
         world = build_sim_world(
@@ -151,13 +148,9 @@ def run(args: argparse.Namespace) -> int:
             extra_stages=stages,
             realtime=args.realtime,
         )
-        if feed is not None and server is not None:
+        if feed is not None:
             feed.attach(world)
-            port = server.start()
-            print(
-                f"display: http://{args.display_host}:{port}/ (operator: {server.url('operator')})",
-                file=sys.stderr,
-            )
+            print(feed.serve(), file=sys.stderr)
     freeze_after_startup()
     wall_start = time.perf_counter()
     try:
@@ -169,8 +162,8 @@ def run(args: argparse.Namespace) -> int:
         wall_s = time.perf_counter() - wall_start
         restore()
         records.close()
-        if server is not None:
-            server.stop()
+        if feed is not None:
+            feed.stop_serving()
     summary = world.summary()
     summary["wall_time_s"] = round(wall_s, 3)
     summary["speedup"] = round(summary["sim_time_s"] / wall_s, 1) if wall_s > 0 else None

@@ -162,16 +162,14 @@ def run(args: argparse.Namespace) -> int:
         ),
     )
     status = StatusPrinter(sys.stdout)
-    feed = server = None
+    feed = None
     extra_cues: list[Any] = [status, LogCues()]
     hooks: list[Any] = [status.on_event]
     stages: list[Any] = []
     if args.display:
-        from swarmplay_rt.display.server import DisplayServer
         from swarmplay_rt.match.display_feed import DisplayFeed
 
-        server = DisplayServer(args.display_host, args.display_port)
-        feed = DisplayFeed(server, None)
+        feed = DisplayFeed.on_new_server(args.display_host, args.display_port)
         extra_cues.append(feed)
         hooks.append(feed.on_event)
         stages.append(("display", feed.stage))
@@ -261,9 +259,8 @@ def run(args: argparse.Namespace) -> int:
         if rig.hardware is not None and not _wait_ready(rig.hardware, args.connect_timeout):
             print("swarmplay kiosk: the radio links or the motion capture are not ready", file=sys.stderr)
             return 1
-        if server is not None:
-            port = server.start()
-            print(f"display: http://{args.display_host}:{port}/ (operator: {server.url('operator')})")
+        if feed is not None:
+            print(feed.serve())
         previous = _install_stop_handlers(rig.session.request_stop)
         relay = _MessageRelay(rig.hardware) if rig.hardware is not None else None
         freeze_after_startup()
@@ -278,8 +275,8 @@ def run(args: argparse.Namespace) -> int:
         records.close()
         if state_ref:
             state_ref[0].close()
-        if server is not None:
-            server.stop()
+        if feed is not None:
+            feed.stop_serving()
         if rig.hardware is not None:
             rig.hardware.close()
     tally = rig.session.tally

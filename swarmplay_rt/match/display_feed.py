@@ -33,6 +33,22 @@ class DisplayFeed:
         self._last_match: Match | None = None
         self._tick_summary: Any = None
 
+    @classmethod
+    def on_new_server(cls, host: str, port: int) -> DisplayFeed:
+        """A feed on a new DisplayServer at host:port, not serving yet: `attach` the rig, then `serve`."""
+        from swarmplay_rt.display.server import DisplayServer
+
+        return cls(DisplayServer(host, port), None)
+
+    def serve(self) -> str:
+        """Start the server; returns the line that tells the operator where the pages are."""
+        server = self._server
+        port = server.start()
+        return f"display: http://{server.host}:{port}/ (operator: {server.url('operator')})"
+
+    def stop_serving(self) -> None:
+        self._server.stop()
+
     def attach(self, rig: Any) -> None:
         """Give the feed the rig it reports on (built after the feed, which it takes hooks from)."""
         self._rig = rig
