@@ -23,12 +23,13 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
+from swarmplay_rt.units import NS_PER_S
+
 NAME = "check"
 HELP = "preflight: radio links, batteries, mocap bodies, camera and board, policy (--sim: the simulated rig)"
 ORDER = 90
 
 DEFAULT_CALIB_DIR = Path(__file__).resolve().parent.parent.parent / "calib"
-NS_PER_S = 1_000_000_000
 POLL_NS = 10_000_000
 MOCAP_WINDOW_S = 1.0  # frames are counted over this long once the first has come
 MIN_RATE_SHARE = 0.9  # of the expected mocap rate

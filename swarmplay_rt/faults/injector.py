@@ -27,9 +27,9 @@ import numpy as np
 from swarmplay_rt.faults.catalogue import FAULTS
 from swarmplay_rt.game import board as rules
 from swarmplay_rt.ports import CameraFrame, Cue, MocapFrame
+from swarmplay_rt.units import NS_PER_MS as MS
+from swarmplay_rt.units import NS_PER_S
 
-NS_PER_S = 1_000_000_000
-MS = 1_000_000
 OBSERVE_NS = 20 * NS_PER_S  # the defined behaviour must show within this of the fault firing
 LOW_BATTERY_V = 3.6
 

@@ -25,8 +25,8 @@ import numpy as np
 
 from swarmplay_rt.game import board as rules
 from swarmplay_rt.ports import Cue
+from swarmplay_rt.units import NS_PER_S
 
-NS_PER_S = 1_000_000_000
 SKILLS = ("random", "ib", "perfect", "learning")
 
 Chooser = Callable[[int, int], int]  # (board code, player) -> cell 1..9

@@ -24,8 +24,7 @@ from typing import Any, Protocol
 from swarmplay_rt.game import board as rules
 from swarmplay_rt.match.cues import cue_text, result_text
 from swarmplay_rt.ports import CameraPort, Cue, CuePort
-
-NS_PER_S = 1_000_000_000
+from swarmplay_rt.units import NS_PER_S
 
 
 class Phase(StrEnum):

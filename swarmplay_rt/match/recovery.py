@@ -25,8 +25,7 @@ from collections.abc import Callable, Mapping
 from typing import Any
 
 from swarmplay_rt.match.records import format_record
-
-NS_PER_S = 1_000_000_000
+from swarmplay_rt.units import NS_PER_S
 
 
 class OperatorLog:

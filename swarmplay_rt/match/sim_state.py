@@ -20,9 +20,9 @@ from pathlib import Path
 from typing import Any
 
 from swarmplay_rt.errors import InputError
+from swarmplay_rt.units import NS_PER_S
 
 FORMAT_VERSION = 1
-NS_PER_S = 1_000_000_000
 
 
 def snapshot(rig: Any) -> dict[str, Any]:

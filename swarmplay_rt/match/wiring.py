@@ -34,8 +34,8 @@ from swarmplay_rt.match.session import Session, SessionConfig
 from swarmplay_rt.match.telemetry import TelemetryRing
 from swarmplay_rt.ports import CuePort, MocapFrame, RecordsPort, SetpointBatch
 from swarmplay_rt.rt.loop import Stage, TickLoop
+from swarmplay_rt.units import NS_PER_S
 
-NS_PER_S = 1_000_000_000
 DRONE_ON_CELL_RADIUS_M = 0.12  # a resting drone this close to a cell centre sits on that cell
 
 
