@@ -78,9 +78,10 @@ class SetpointMode(IntEnum):
 class SetpointBatch:
     """The loop's output for all drones: exactly what cflib's `send_setpoint` carries.
 
-    Preallocated once and filled in place every tick. roll_deg / pitch_deg in degrees (pitch
-    positive = nose up, cflib negates it on the wire), yaw_rate_dps in degrees per second,
-    thrust 0..65535 (uint16), mode a SetpointMode per drone.
+    Preallocated once and filled in place every tick. roll_deg / pitch_deg in degrees with cflib's
+    meaning (positive pitch = nose down, towards +x at yaw 0, cflib negates it on the wire for the
+    firmware; positive roll towards -y), yaw_rate_dps in degrees per second (positive = clockwise
+    seen from above, the firmware negates it), thrust 0..65535 (uint16), mode a SetpointMode.
     """
 
     roll_deg: np.ndarray

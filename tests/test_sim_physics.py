@@ -9,6 +9,7 @@ from swarmplay_rt.arena import load_arena
 from swarmplay_rt.ports import SetpointBatch, SetpointMode
 from swarmplay_rt.rt.clock import SimClock
 from swarmplay_rt.sim import SwarmSim
+from swarmplay_rt.sim.firmware import cflib_setpoint_payload
 from swarmplay_rt.sim.physics import THRUST_TO_WEIGHT
 
 P = 10_000_000
@@ -36,6 +37,15 @@ class Bench:
             self.sim.radio.submit(self.clock.now_ns(), self.sp)
             self.clock.sleep_until(t)
 
+    def send_packets(self, seconds: float, payload: bytes) -> None:
+        """The same cflib setpoint packet to every drone's firmware each period, bypassing the radio
+        adapter (which sends a zero-thrust setpoint first)."""
+        for _ in range(round(seconds * 1e9 / P)):
+            t = self.clock.now_ns() + P
+            for i in range(self.sim.n):
+                self.sim.physics.receive(self.clock.now_ns(), i, payload)
+            self.clock.sleep_until(t)
+
     @property
     def z(self) -> float:
         return float(self.sim.positions_m[0, 2])
@@ -53,9 +63,16 @@ def test_resting_drone_stays_on_its_pad():
 def test_thrust_is_locked_until_a_zero_thrust_setpoint():
     b = Bench()
     z0 = b.z
-    b.send(0.5, SetpointMode.FLY, thrust=50000)
-    assert b.z == pytest.approx(z0)  # locked: nothing happens
-    b.send(0.05, SetpointMode.MOTORS_OFF)
+    b.send_packets(0.5, cflib_setpoint_payload(0.0, 0.0, 0.0, 50000))
+    assert b.z == pytest.approx(z0)  # locked since boot: nothing happens
+    b.send_packets(0.05, cflib_setpoint_payload(0.0, 0.0, 0.0, 0))
+    b.send_packets(0.5, cflib_setpoint_payload(0.0, 0.0, 0.0, 50000))
+    assert b.z > z0 + 0.1
+
+
+def test_the_radio_sends_a_zero_thrust_setpoint_before_the_first_flight_setpoint():
+    b = Bench()  # as the cflib adapter does on a link that has not carried one
+    z0 = b.z
     b.send(0.5, SetpointMode.FLY, thrust=50000)
     assert b.z > z0 + 0.1
 
@@ -69,17 +86,37 @@ def test_thrust_to_weight_is_about_2_2():
     assert np.all((ph.mass_kg >= 0.027) & (ph.mass_kg <= 0.034))
 
 
-def test_pitch_nose_up_moves_towards_minus_x_and_roll_towards_minus_y():
+def test_cflib_pitch_positive_moves_towards_plus_x_and_roll_positive_towards_minus_y():
+    """The signs of crazyflie-firmware position_controller_pid.c:251-252 with cflib's negated pitch."""
     b = Bench()
     b.send(0.05, SetpointMode.MOTORS_OFF)
     hover = int(65535 / THRUST_TO_WEIGHT * b.sim.physics.mass_kg[0] / 0.0305)
     b.send(0.6, SetpointMode.FLY, thrust=int(hover * 1.3))
     x0 = float(b.sim.positions_m[0, 0])
     b.send(0.4, SetpointMode.FLY, thrust=int(hover * 1.05), pitch=8.0)
-    assert b.sim.positions_m[0, 0] < x0 - 0.02
+    assert b.sim.positions_m[0, 0] > x0 + 0.02
+    assert np.degrees(b.sim.attitudes_rad[0, 1]) < -7.0  # the firmware's attitude.pitch: nose down
     y1 = float(b.sim.positions_m[0, 1])
     b.send(0.4, SetpointMode.FLY, thrust=int(hover * 1.05), pitch=0.0, roll=8.0)
     assert b.sim.positions_m[0, 1] < y1 - 0.02
+
+
+def test_cflib_yaw_rate_positive_turns_clockwise():
+    """crtp_commander_rpyt.c:215 negates the packet's yaw rate; yaw is counter-clockwise."""
+    b = Bench()
+    b.send(0.05, SetpointMode.MOTORS_OFF)
+    b.sp.yaw_rate_dps[:] = 30.0
+    b.send(1.0, SetpointMode.FLY, thrust=40000)
+    assert np.degrees(b.sim.attitudes_rad[0, 2]) == pytest.approx(-30.0, abs=0.5)
+
+
+def test_thrust_above_60000_is_capped_and_below_1000_is_zero():
+    b = Bench()
+    b.send_packets(0.02, cflib_setpoint_payload(0.0, 0.0, 0.0, 0))
+    b.send_packets(0.01, cflib_setpoint_payload(0.0, 0.0, 0.0, 65535))
+    assert b.sim.physics.sp_thrust[0] == 60000
+    b.send_packets(0.01, cflib_setpoint_payload(0.0, 0.0, 0.0, 999))
+    assert b.sim.physics.sp_thrust[0] == 0
 
 
 def test_attitude_follows_the_set_point_with_a_short_lag():
@@ -107,10 +144,23 @@ def test_watchdogs_level_after_half_a_second_and_stop_the_motors_after_two():
     assert not b.sim.motors_on[0]
     b.send(3.0, SetpointMode.SILENT)
     assert not b.sim.airborne[0]
-    # thrust locked again until a zero-thrust setpoint
+    # the supervisor is locked: no setpoint, not even after a zero-thrust one, starts the motors
     z = b.z
+    b.send(0.1, SetpointMode.MOTORS_OFF)
     b.send(0.3, SetpointMode.FLY, thrust=50000)
     assert b.z == pytest.approx(z)
+    b.sim.physics.estopped[0] = False  # rebooted by hand
+    b.send(0.3, SetpointMode.FLY, thrust=50000)
+    assert b.z > z + 0.05
+
+
+def test_a_drone_left_silent_on_its_pad_is_not_locked():
+    b = Bench()
+    b.send(0.05, SetpointMode.MOTORS_OFF)
+    b.send(3.0, SetpointMode.SILENT)
+    z = b.z
+    b.send(0.3, SetpointMode.FLY, thrust=50000)
+    assert b.z > z + 0.05
 
 
 def test_emergency_stop_cuts_the_motors_at_once():

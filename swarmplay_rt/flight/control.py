@@ -5,7 +5,10 @@ Desired acceleration = trajectory feed-forward (acceleration, jerk times the att
 The vertical integral is the hover-thrust estimate (it absorbs mass and battery differences).
 Anti-windup: integrals are clamped and run only while the drone is airborne. The acceleration is
 turned into a tilted thrust vector: tilt limited to `max_tilt_deg`, thrust to [min, max]; the
-result is what cflib's `send_setpoint` carries (pitch positive = nose up, degrees, thrust 0..65535).
+result is what cflib's `send_setpoint` carries, in cflib's meaning (crazyflie-firmware
+crtp_commander_rpyt.c, position_controller_pid.c:251-252; cflib negates pitch on the wire): a
+positive pitch is nose down and accelerates +x at yaw 0, a positive roll accelerates -y, a positive
+yaw rate turns clockwise seen from above (the firmware negates it); degrees, thrust 0..65535.
 Yaw is held at 0 with a proportional yaw-rate command.
 """
 
@@ -132,13 +135,13 @@ class SwarmPositionController:
         abx = cy * ax + sy * ay
         aby = -sy * ax + cy * ay
         f = np.sqrt(abx * abx + aby * aby + fz * fz)
-        np.degrees(np.arctan2(-abx, fz), out=pitch_deg)
+        np.degrees(np.arctan2(abx, fz), out=pitch_deg)
         np.degrees(np.arcsin(_clip(-aby / f, -1.0, 1.0)), out=roll_deg)
         hover = self.hover_thrust_frac()
         frac = _clip(hover * f / GRAVITY_M_S2, g.min_thrust_frac, g.max_thrust_frac)
         thrust[:] = (frac * THRUST_FULL).astype(np.uint16)
         _clip(
-            -g.yaw_gain_per_s * np.degrees(yaw_rad), -g.max_yaw_rate_dps, g.max_yaw_rate_dps, out=yaw_rate_dps
+            g.yaw_gain_per_s * np.degrees(yaw_rad), -g.max_yaw_rate_dps, g.max_yaw_rate_dps, out=yaw_rate_dps
         )
 
     def compute_rows(
@@ -198,11 +201,11 @@ class SwarmPositionController:
             abx = cy * ax + sy * ay
             aby = -sy * ax + cy * ay
             f = math.sqrt(abx * abx + aby * aby + fz * fz)
-            pitch_deg[i] = math.degrees(math.atan2(-abx, fz))
+            pitch_deg[i] = math.degrees(math.atan2(abx, fz))
             roll_deg[i] = math.degrees(math.asin(min(max(-aby / f, -1.0), 1.0)))
             hover = g.hover_thrust_frac * (1.0 + iz / grav)
             frac = min(max(hover * f / grav, g.min_thrust_frac), g.max_thrust_frac)
             thrust[i] = int(frac * THRUST_FULL)
             yaw_rate_dps[i] = min(
-                max(-g.yaw_gain_per_s * math.degrees(yaw), -g.max_yaw_rate_dps), g.max_yaw_rate_dps
+                max(g.yaw_gain_per_s * math.degrees(yaw), -g.max_yaw_rate_dps), g.max_yaw_rate_dps
             )

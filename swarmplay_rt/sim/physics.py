@@ -1,14 +1,18 @@
 """Quadrotor physics for N Crazyflie 2.x drones, vectorised over the drone axis (numpy).
 
-Input is exactly what cflib's `send_setpoint` carries: roll and pitch in degrees (pitch positive =
-nose up), yaw rate in degrees per second, thrust 0..65535. The model (DESIGN.md section 8):
+Input is the bytes cflib's `send_setpoint` puts on the radio, decoded as the firmware does
+(sim.firmware, with its sources): attitude.roll and attitude.pitch in degrees (the firmware's own
+sign: pitch positive = nose up, so a positive cflib pitch, which cflib negates, is nose down),
+attitudeRate.yaw in degrees per second (counter-clockwise; cflib's yaw rate negated), thrust
+0..60000. The model (DESIGN.md section 8):
 - mass 0.027-0.034 kg per drone (seeded), the same motors on all, so the thrust-to-weight ratio is
   about 2.2 on average and the hover thrust differs from drone to drone;
 - the onboard attitude loop tracks the roll/pitch set-points as a first-order lag, the motors as a
   shorter one; yaw follows the yaw-rate set-point;
-- firmware behaviour: thrust is locked until a zero-thrust setpoint arrives; without setpoints for
-  0.5 s the drone levels (thrust kept), after 2 s the motors stop and thrust locks again; an
-  emergency stop cuts and locks the motors;
+- firmware behaviour: thrust is locked from boot until a zero-thrust setpoint arrives; below 1000
+  it is 0, above 60000 capped; without setpoints for 0.5 s the drone levels (thrust kept), after 2 s
+  a drone still thrusting stops its motors and stays locked until rebooted (`estopped`), as after an
+  emergency stop;
 - linear air drag; resting on whatever lies below (pad, board, floor): no sinking, static friction
   while the thrust cannot lift the drone.
 Frame: world z up. With yaw 0 the body x axis is world x; nose-up pitch accelerates towards -x and
@@ -22,16 +26,22 @@ import math
 import numpy as np
 
 from swarmplay_rt.arena import Arena
+from swarmplay_rt.sim.firmware import (
+    WDT_SHUTDOWN_NS,
+    WDT_STABILIZE_NS,
+    ZERO_PAYLOAD,
+    decode_rpyt,
+    setpoint_thrust,
+)
 
 GRAVITY_M_S2 = 9.81
 THRUST_MAX_RAW = 65535
 NOMINAL_MASS_KG = 0.0305
 THRUST_TO_WEIGHT = 2.2
-WATCHDOG_LEVEL_NS = 500_000_000
-WATCHDOG_SHUTDOWN_NS = 2_000_000_000
 NEVER_NS = -(2**62)
 # A motor commanded to zero thrust has stopped once it spins this slowly (fraction of full thrust).
 MOTOR_STOP_FRAC = 1e-3
+_ZERO_DECODED = decode_rpyt(ZERO_PAYLOAD)
 # Up to this many drones to integrate, each is stepped in plain floats; more, in arrays.
 SCALAR_MAX_DRONES = 6
 # A resting drone's roll and pitch this close to level are level (radians).
@@ -77,7 +87,10 @@ class QuadrotorPhysics:
         self.sp_yaw_rate_dps = self._sp_att[:, 2]
         self.sp_thrust = np.zeros(n)
         self.sp_time_ns = np.full(n, NEVER_NS, dtype=np.int64)
+        # The firmware's thrust lock (crtp_commander_rpyt.c), set at boot.
         self.thrust_locked = np.ones(n, dtype=bool)
+        # The supervisor's "locked" state (emergency stop, or the 2 s watchdog in flight): motors
+        # off until the drone is rebooted (cleared by hand).
         self.estopped = np.zeros(n, dtype=bool)
         self.in_contact = np.ones(n, dtype=bool)
         self._floor_z = np.zeros(n)
@@ -102,52 +115,29 @@ class QuadrotorPhysics:
         self._floor_z[drone] = floor
         self._floor_xy[drone] = xyz[:2]
 
-    def receive(
-        self, t_ns: int, drone: int, *, roll_deg: float, pitch_deg: float, yaw_rate_dps: float, thrust: int
-    ) -> None:
-        """One setpoint packet reaching a drone's firmware."""
-        if thrust == 0:
+    def receive(self, t_ns: int, drone: int, payload: bytes) -> None:
+        """One cflib setpoint packet (the payload of header 0x3C) reaching a drone's firmware:
+        the firmware's decode (sim.firmware) into the drone's setpoint."""
+        roll, pitch, yaw_rate, raw = decode_rpyt(payload)
+        if raw == 0:
             self.thrust_locked[drone] = False
-        self.sp_roll_deg[drone] = roll_deg
-        self.sp_pitch_deg[drone] = pitch_deg
-        self.sp_yaw_rate_dps[drone] = yaw_rate_dps
-        self.sp_thrust[drone] = thrust
+        self._sp_att[drone] = (roll, pitch, yaw_rate)
+        self.sp_thrust[drone] = setpoint_thrust(raw, bool(self.thrust_locked[drone]))
         self.sp_time_ns[drone] = t_ns
 
-    def receive_batch(
-        self,
-        t_ns: int,
-        *,
-        delivered: list[bool],
-        motors_off: list[bool],
-        roll_deg: list[float],
-        pitch_deg: list[float],
-        yaw_rate_dps: list[float],
-        thrust: list[int],
-    ) -> None:
-        """One setpoint packet for each drone where `delivered`; zero-thrust where `motors_off`
-        (plain lists, one entry per drone: a handful of drones is cheaper in floats)."""
-        if all(motors_off) and all(delivered):
-            # Motors off for everyone, the usual packet between flights.
+    def receive_batch(self, t_ns: int, payloads: list[bytes | None]) -> None:
+        """One setpoint packet for each drone with a payload (None: nothing reached it)."""
+        if all(p == ZERO_PAYLOAD for p in payloads):
+            # Motors off for everyone, the usual packet between flights (its decode, once).
+            roll, pitch, yaw_rate, raw = _ZERO_DECODED
             self.thrust_locked.fill(False)
-            self._sp_att.fill(0.0)
-            self.sp_thrust.fill(0.0)
+            self._sp_att[:] = (roll, pitch, yaw_rate)
+            self.sp_thrust.fill(setpoint_thrust(raw, False))
             self.sp_time_ns.fill(t_ns)
             return
-        sp_att, sp_thrust, sp_time, locked = self._sp_att, self.sp_thrust, self.sp_time_ns, self.thrust_locked
-        for i, got in enumerate(delivered):
-            if not got:
-                continue
-            if motors_off[i]:
-                sp_att[i] = 0.0
-                sp_thrust[i] = 0.0
-                locked[i] = False
-            else:
-                sp_att[i] = (roll_deg[i], pitch_deg[i], yaw_rate_dps[i])
-                sp_thrust[i] = thrust[i]
-                if thrust[i] == 0:
-                    locked[i] = False
-            sp_time[i] = t_ns
+        for i, payload in enumerate(payloads):
+            if payload is not None:
+                self.receive(t_ns, i, payload)
 
     def motors_on(self) -> np.ndarray:
         return self.thrust_frac > 1e-3
@@ -163,10 +153,10 @@ class QuadrotorPhysics:
             self._latch_few(t_ns)
             return
         age = t_ns - self.sp_time_ns
-        self.thrust_locked |= (age > WATCHDOG_SHUTDOWN_NS) | self.estopped
-        fly = age <= WATCHDOG_LEVEL_NS
+        self.estopped |= (age > WDT_SHUTDOWN_NS) & (self.sp_thrust > 0.0)
+        fly = age <= WDT_STABILIZE_NS
         np.multiply(np.radians(self._sp_att), fly[:, None], out=self._cmd_att)
-        np.multiply(self.sp_thrust / THRUST_MAX_RAW, ~self.thrust_locked, out=self._cmd_thrust)
+        np.multiply(self.sp_thrust / THRUST_MAX_RAW, ~self.estopped, out=self._cmd_thrust)
         still = self.in_contact & (self.thrust_frac == 0.0) & (self._cmd_thrust == 0.0)
         still &= self.pos_m[:, 2] == self._floor_z
         if np.count_nonzero(still):
@@ -179,7 +169,6 @@ class QuadrotorPhysics:
 
     def _latch_few(self, t_ns: int) -> None:
         """`latch_commands` in plain floats (a handful of drones: a fraction of the array calls)."""
-        locked = self.thrust_locked.tolist()
         estopped = self.estopped.tolist()
         sp_att = self._sp_att.tolist()
         sp_thrust = self.sp_thrust.tolist()
@@ -193,9 +182,9 @@ class QuadrotorPhysics:
         cmd_att, cmd_thrust, resting = [], [], []
         for i, sent_ns in enumerate(self.sp_time_ns.tolist()):
             age = t_ns - sent_ns
-            lock = locked[i] = locked[i] or age > WATCHDOG_SHUTDOWN_NS or estopped[i]
+            lock = estopped[i] = estopped[i] or (age > WDT_SHUTDOWN_NS and sp_thrust[i] > 0.0)
             roll, pitch, yaw_rate = sp_att[i]
-            cmd = (rad(roll), rad(pitch), rad(yaw_rate)) if age <= WATCHDOG_LEVEL_NS else (0.0, 0.0, 0.0)
+            cmd = (rad(roll), rad(pitch), rad(yaw_rate)) if age <= WDT_STABILIZE_NS else (0.0, 0.0, 0.0)
             thrust = 0.0 if lock else sp_thrust[i] / THRUST_MAX_RAW
             cmd_att.append(cmd)
             cmd_thrust.append(thrust)
@@ -207,7 +196,7 @@ class QuadrotorPhysics:
                 and z[i] == floor[i]
                 and not (att[i][0] or att[i][1] or cmd[0] or cmd[1] or cmd[2] or vx or vy or vz)
             )
-        self.thrust_locked[:] = locked
+        self.estopped[:] = estopped
         self._cmd_att[:] = cmd_att
         self._cmd_thrust[:] = cmd_thrust
         self.resting = np.array(resting)

@@ -1,4 +1,5 @@
-"""Simulated radio: delivers the latest setpoints to the simulated firmware (implements RadioPort)."""
+"""Simulated radio: delivers the latest setpoints to the simulated firmware as the packets cflib
+would send (implements RadioPort)."""
 
 from __future__ import annotations
 
@@ -8,6 +9,7 @@ from collections.abc import Mapping
 import numpy as np
 
 from swarmplay_rt.ports import LinkStatus, SetpointBatch, SetpointMode
+from swarmplay_rt.sim.firmware import ZERO_PAYLOAD, cflib_setpoint_payload
 from swarmplay_rt.sim.physics import QuadrotorPhysics
 
 _SILENT = int(SetpointMode.SILENT)
@@ -32,25 +34,46 @@ class SimRadio:
         self.param_log: deque[tuple[int, int, dict[str, float | int]]] = deque(maxlen=1024)
         self.last_t_ns = 0
         self.submitted = 0
+        # Per drone: the link has carried a zero-thrust setpoint (the adapter sends one first).
+        self._zero_sent = [False] * n
         self._status = LinkStatus(
             link_ok=np.ones(n, dtype=bool), link_quality=np.ones(n), battery_v=np.full(n, np.nan)
         )
 
     def submit(self, t_ns: int, setpoints: SetpointBatch) -> None:
+        """What the cflib adapter sends for each drone (adapters/cflib_radio.py), as the bytes cflib
+        puts on the air: FLY `send_setpoint(roll, pitch, yaw_rate, thrust)`, preceded once by a
+        zero-thrust setpoint on a link that has not carried one yet; MOTORS_OFF
+        `send_setpoint(0, 0, 0, 0)`; SILENT nothing."""
         self.last_t_ns = t_ns
         self.submitted += 1
         n = self.physics.n
         mode = setpoints.mode[:n].tolist()
-        up = self.link_up.tolist()
-        self.physics.receive_batch(
-            t_ns,
-            delivered=[u and m != _SILENT for u, m in zip(up, mode, strict=True)],
-            motors_off=[m == _MOTORS_OFF for m in mode],
-            roll_deg=setpoints.roll_deg[:n].tolist(),
-            pitch_deg=setpoints.pitch_deg[:n].tolist(),
-            yaw_rate_dps=setpoints.yaw_rate_dps[:n].tolist(),
-            thrust=setpoints.thrust[:n].tolist(),
-        )
+        if all(m == _MOTORS_OFF for m in mode) and all(self._up_list()):
+            self.physics.receive_batch(t_ns, [ZERO_PAYLOAD] * n)
+            self._zero_sent[:] = [True] * n
+            return
+        payloads: list[bytes | None] = [None] * n
+        up = self._up_list()
+        roll = setpoints.roll_deg[:n].tolist()
+        pitch = setpoints.pitch_deg[:n].tolist()
+        yaw_rate = setpoints.yaw_rate_dps[:n].tolist()
+        thrust = setpoints.thrust[:n].tolist()
+        for i, m in enumerate(mode):
+            if m == _SILENT or not up[i]:
+                continue
+            if m == _MOTORS_OFF:
+                payloads[i] = ZERO_PAYLOAD
+                self._zero_sent[i] = True
+                continue
+            if not self._zero_sent[i]:
+                self.physics.receive(t_ns, i, ZERO_PAYLOAD)
+                self._zero_sent[i] = True
+            payloads[i] = cflib_setpoint_payload(roll[i], pitch[i], yaw_rate[i], int(thrust[i]))
+        self.physics.receive_batch(t_ns, payloads)
+
+    def _up_list(self) -> list[bool]:
+        return self.link_up.tolist()
 
     def link_status(self) -> LinkStatus:
         s = self._status
