@@ -9,6 +9,7 @@ from swarmplay_rt.arena import load_arena
 from swarmplay_rt.errors import InputError
 from swarmplay_rt.flight import DronePhase, FlightStack, Health
 from swarmplay_rt.ports import SetpointMode
+from swarmplay_rt.sim.crazyflie_model import DroneVariation
 from swarmplay_rt.sim.runner import FlightRun
 
 
@@ -93,10 +94,8 @@ def test_targets_hold_when_the_drones_differ_from_the_controller_model(arena):
     """The feed-forward assumes a 30 ms attitude lag, 15 ms motors and 0.15/s drag; drones that are
     slower and draggier still land within 3 cm and track within 5 cm."""
     sloppy = {
-        "attitude_tau_s": 0.05,
-        "motor_tau_s": 0.025,
-        "drag_per_s": 0.3,
-        "mass_range_kg": (0.026, 0.036),
+        "variation": DroneVariation(mass_range_kg=(0.026, 0.036), motor_tau_range_s=(0.05, 0.05)),
+        "drag_scale": 2.0,
     }
     run = FlightRun(arena, 3, seed=12, sim_options={"physics_options": sloppy})
     run.run_s(0.3)
@@ -119,7 +118,7 @@ def test_hover_thrust_is_learned_and_can_be_restored(arena):
     assert run.until(lambda: s.phase(1) is DronePhase.LANDED, timeout_s=15)
     learned = s.hover_thrust()
     ph = run.sim.physics
-    true_hover = ph.mass_kg[1] * 9.81 / (ph.max_thrust_n * ph.thrust_scale[1])
+    true_hover = ph.hover_command_frac()[1]
     assert learned[1] == pytest.approx(true_hover, rel=0.05)
     s2 = FlightStack(arena, 2, hover_thrust_frac=learned)
     assert s2.hover_thrust() == pytest.approx(learned)

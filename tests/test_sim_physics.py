@@ -10,7 +10,6 @@ from swarmplay_rt.ports import SetpointBatch, SetpointMode
 from swarmplay_rt.rt.clock import SimClock
 from swarmplay_rt.sim import SwarmSim
 from swarmplay_rt.sim.firmware import cflib_setpoint_payload
-from swarmplay_rt.sim.physics import THRUST_TO_WEIGHT
 
 P = 10_000_000
 
@@ -77,12 +76,12 @@ def test_the_radio_sends_a_zero_thrust_setpoint_before_the_first_flight_setpoint
     assert b.z > z0 + 0.1
 
 
-def test_thrust_to_weight_is_about_2_2():
+def test_hover_thrust_is_where_real_crazyflies_hover():
+    """Crazyflie 2.x hover at about 36-50k of 65535 depending on mass and battery."""
     b = Bench(n=5)
     ph = b.sim.physics
-    twr = ph.max_thrust_n / (ph.mass_kg * 9.81)
-    assert np.all((twr > 1.9) & (twr < 2.6))
-    assert np.mean(twr) == pytest.approx(THRUST_TO_WEIGHT, rel=0.1)
+    hover = ph.hover_command_frac() * 65535
+    assert np.all((hover > 36000) & (hover < 50000))
     assert np.all((ph.mass_kg >= 0.027) & (ph.mass_kg <= 0.034))
 
 
@@ -90,15 +89,15 @@ def test_cflib_pitch_positive_moves_towards_plus_x_and_roll_positive_towards_min
     """The signs of crazyflie-firmware position_controller_pid.c:251-252 with cflib's negated pitch."""
     b = Bench()
     b.send(0.05, SetpointMode.MOTORS_OFF)
-    hover = int(65535 / THRUST_TO_WEIGHT * b.sim.physics.mass_kg[0] / 0.0305)
+    hover = int(b.sim.physics.hover_command_frac()[0] * 65535)
     b.send(0.6, SetpointMode.FLY, thrust=int(hover * 1.3))
     x0 = float(b.sim.positions_m[0, 0])
-    b.send(0.4, SetpointMode.FLY, thrust=int(hover * 1.05), pitch=8.0)
-    assert b.sim.positions_m[0, 0] > x0 + 0.02
-    assert np.degrees(b.sim.attitudes_rad[0, 1]) < -7.0  # the firmware's attitude.pitch: nose down
+    b.send(0.6, SetpointMode.FLY, thrust=int(hover * 1.05), pitch=8.0)
+    assert b.sim.positions_m[0, 0] > x0 + 0.05
+    assert np.degrees(b.sim.attitudes_rad[0, 1]) < -6.5  # the firmware's attitude.pitch: nose down
     y1 = float(b.sim.positions_m[0, 1])
-    b.send(0.4, SetpointMode.FLY, thrust=int(hover * 1.05), pitch=0.0, roll=8.0)
-    assert b.sim.positions_m[0, 1] < y1 - 0.02
+    b.send(0.6, SetpointMode.FLY, thrust=int(hover * 1.05), pitch=0.0, roll=8.0)
+    assert b.sim.positions_m[0, 1] < y1 - 0.05
 
 
 def test_cflib_yaw_rate_positive_turns_clockwise():
@@ -119,23 +118,29 @@ def test_thrust_above_60000_is_capped_and_below_1000_is_zero():
     assert b.sim.physics.sp_thrust[0] == 0
 
 
-def test_attitude_follows_the_set_point_with_a_short_lag():
+def test_attitude_follows_the_set_point_as_the_firmware_loop_does():
+    """About 0.15 s to 63 % of a step (tools/fit_attitude_loop.py), settling at the set-point plus
+    the drone's trim."""
     b = Bench()
+    trim_deg = float(np.degrees(b.sim.physics.trim_rad[0, 0]))
     b.send(0.05, SetpointMode.MOTORS_OFF)
-    b.send(0.3, SetpointMode.FLY, thrust=40000)  # airborne, level
-    b.send(0.03, SetpointMode.FLY, thrust=40000, roll=10.0)
-    roll = np.degrees(b.sim.attitudes_rad[0, 0])
-    assert 3.0 < roll < 9.0  # lagging after 30 ms
-    b.send(0.2, SetpointMode.FLY, thrust=40000, roll=10.0)
-    assert np.degrees(b.sim.attitudes_rad[0, 0]) == pytest.approx(10.0, abs=0.2)
+    b.send(0.6, SetpointMode.FLY, thrust=42000)  # airborne
+    start = float(np.degrees(b.sim.attitudes_rad[0, 0]))
+    assert start == pytest.approx(trim_deg, abs=0.1)
+    b.send(0.05, SetpointMode.FLY, thrust=42000, roll=10.0)
+    assert np.degrees(b.sim.attitudes_rad[0, 0]) - start < 3.0  # lagging after 50 ms
+    b.send(0.10, SetpointMode.FLY, thrust=42000, roll=10.0)
+    assert 4.5 < np.degrees(b.sim.attitudes_rad[0, 0]) - start < 8.0  # about 63 % after 0.15 s
+    b.send(0.6, SetpointMode.FLY, thrust=42000, roll=10.0)
+    assert np.degrees(b.sim.attitudes_rad[0, 0]) == pytest.approx(10.0 + trim_deg, abs=0.2)
 
 
 def test_watchdogs_level_after_half_a_second_and_stop_the_motors_after_two():
     b = Bench()
     b.send(0.05, SetpointMode.MOTORS_OFF)
-    b.send(0.3, SetpointMode.FLY, thrust=45000, roll=5.0)
+    b.send(0.6, SetpointMode.FLY, thrust=45000, roll=5.0)
     b.send(0.4, SetpointMode.SILENT)  # 0.4 s: still tilted, motors on
-    assert np.degrees(b.sim.attitudes_rad[0, 0]) > 4.0
+    assert np.degrees(b.sim.attitudes_rad[0, 0]) > 3.5
     assert b.sim.motors_on[0]
     b.send(0.3, SetpointMode.SILENT)  # past 0.5 s: levelled, thrust kept
     assert abs(np.degrees(b.sim.attitudes_rad[0, 0])) < 1.0
@@ -150,7 +155,7 @@ def test_watchdogs_level_after_half_a_second_and_stop_the_motors_after_two():
     b.send(0.3, SetpointMode.FLY, thrust=50000)
     assert b.z == pytest.approx(z)
     b.sim.physics.estopped[0] = False  # rebooted by hand
-    b.send(0.3, SetpointMode.FLY, thrust=50000)
+    b.send(0.5, SetpointMode.FLY, thrust=50000)
     assert b.z > z + 0.05
 
 
@@ -159,7 +164,7 @@ def test_a_drone_left_silent_on_its_pad_is_not_locked():
     b.send(0.05, SetpointMode.MOTORS_OFF)
     b.send(3.0, SetpointMode.SILENT)
     z = b.z
-    b.send(0.3, SetpointMode.FLY, thrust=50000)
+    b.send(0.5, SetpointMode.FLY, thrust=50000)
     assert b.z > z + 0.05
 
 
@@ -318,9 +323,11 @@ def test_the_latch_in_floats_equals_the_array_latch(monkeypatch):
     few.latch_commands(0)
     monkeypatch.setattr(physics, "SCALAR_MAX_DRONES", 0)
     many.latch_commands(0)
-    for name in ("thrust_locked", "_cmd_att", "_cmd_thrust", "resting", "active", "_thrust_to_acc"):
+    for name in ("thrust_locked", "estopped", "_cmd_att", "_cmd_thrust", "_torque", "resting", "active"):
         assert np.array_equal(getattr(few, name), getattr(many, name)), name
     assert few.active.tolist() == [1, 4]
+    # the thrust factors matter for the drones integrated in the period
+    assert np.allclose(few._thrust_to_acc[few.active], many._thrust_to_acc[few.active], rtol=1e-12)
 
 
 def test_safety_accounting_in_arrays_equals_the_float_version(monkeypatch):

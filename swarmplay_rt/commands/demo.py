@@ -63,6 +63,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--display-port", type=int, default=8321, metavar="P", help="display port (8321)")
     parser.add_argument("--display-host", default="127.0.0.1", metavar="HOST", help="display address")
     parser.add_argument(
+        "--disturb",
+        metavar="NAME=VALUE[,...]",
+        help="disturb the simulated rig: trim_deg, draft_m_s2, gust_m_s, mocap_noise_mm, mocap_latency_ms, "
+        "radio_loss, radio_latency_ms, mass_g, battery_v (see docs/FLIGHT.md)",
+    )
+    parser.add_argument(
         "--faults",
         metavar="NAME[,NAME...]|all",
         help="inject faults at seeded times, one after the other (see docs/RELIABILITY.md)",
@@ -91,6 +97,11 @@ def _check(args: argparse.Namespace) -> None:
         raise InputError(f"--display-port must be 0..65535, got {args.display_port}")
     if args.display and args.faults is not None:
         raise InputError("--display and --faults cannot be combined; watch faults with swarmplay kiosk --sim")
+    args.disturbances = None
+    if args.disturb is not None:
+        from swarmplay_rt.sim.disturbances import parse_disturbances
+
+        args.disturbances = parse_disturbances(args.disturb)
     if args.faults is not None:
         from swarmplay_rt.faults import parse_fault_names
 
@@ -115,6 +126,7 @@ def run(args: argparse.Namespace) -> int:
         human=HumanConfig(
             skill=args.human_skill, think_s=(0.5 * think, 1.5 * think), mistake_rate=args.mistakes
         ),
+        disturbances=args.disturbances,
     )
     records = JsonlRecords(args.records, truncate=True) if args.records else MemoryRecords()
     extra_cues = [TerminalCues(sys.stderr)] if args.cues else []
@@ -168,6 +180,8 @@ def run(args: argparse.Namespace) -> int:
     summary["wall_time_s"] = round(wall_s, 3)
     summary["speedup"] = round(summary["sim_time_s"] / wall_s, 1) if wall_s > 0 else None
     summary["seed"] = args.seed
+    if args.disturbances is not None:
+        summary["disturbances"] = args.disturbances.asked()
     failed_faults = 0
     if faulted is not None:
         verdicts = faulted.judge()

@@ -68,6 +68,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     sim.add_argument("--mistakes", type=float, default=0.05, metavar="P", help="chance of a misplaced card")
     sim.add_argument("--fast", action="store_true", help="run the simulation as fast as it goes")
     sim.add_argument(
+        "--disturb",
+        metavar="NAME=VALUE[,...]",
+        help="disturb the simulated rig: trim_deg, draft_m_s2, gust_m_s, mocap_noise_mm, mocap_latency_ms, "
+        "radio_loss, radio_latency_ms, mass_g, battery_v (see docs/FLIGHT.md)",
+    )
+    sim.add_argument(
         "--sim-state",
         type=Path,
         metavar="FILE",
@@ -102,6 +108,13 @@ def _check(args: argparse.Namespace) -> None:
         raise InputError(f"--abandon-after must not be negative, got {args.abandon_after}")
     if not 0 <= args.display_port <= 65535:
         raise InputError(f"--display-port must be 0..65535, got {args.display_port}")
+    args.disturbances = None
+    if args.disturb is not None:
+        if not args.sim:
+            raise InputError("--disturb disturbs the simulated rig: it needs --sim")
+        from swarmplay_rt.sim.disturbances import parse_disturbances
+
+        args.disturbances = parse_disturbances(args.disturb)
 
 
 class StatusPrinter:
@@ -156,6 +169,7 @@ def run(args: argparse.Namespace) -> int:
             skill=args.human_skill, think_s=(0.5 * think, 1.5 * think), mistake_rate=args.mistakes
         ),
         policy_path=args.policy,
+        disturbances=args.disturbances,
         resume_after_out_of_service=3,  # unattended: a fresh game after a fault, unless it keeps failing
         match=MatchConfig(
             abandon_after_ns=round(args.abandon_after * 1e9) if args.abandon_after > 0 else None

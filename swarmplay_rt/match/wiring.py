@@ -59,6 +59,8 @@ class SimOptions:
     physics_dt_ns: int = 1_000_000  # 1 kHz: 10 physics steps per tick, 15 per motor time constant
     # Fresh games after a game that went out of service, in a row, before the session ends (kiosk).
     resume_after_out_of_service: int = 0
+    # Disturbances of the simulated rig (sim.disturbances.Disturbances; None: the default rig).
+    disturbances: Any = None
 
 
 class LoopContext:
@@ -345,7 +347,11 @@ def build_sim_world(
     clock = paced_sim_clock() if realtime else SimClock()
     arena = load_arena()
     sim = SwarmSim(
-        arena, options.n_drones, np.random.default_rng(sim_seed), physics_dt_ns=options.physics_dt_ns
+        arena,
+        options.n_drones,
+        np.random.default_rng(sim_seed),
+        physics_dt_ns=options.physics_dt_ns,
+        disturbances=options.disturbances,
     )
     clock.add_listener(sim.advance_to)
     board = PhysicalBoard()
@@ -367,6 +373,7 @@ def build_sim_world(
             low = np.flatnonzero(sim.battery_v < options.battery_swap_below_v)
             sim.battery_v[low] = BATTERY_FULL_V  # in place: the simulated radio reads the same array
             rig_ref[0].battery_swaps += int(low.size)
+            sim.new_game()
         if on_event is not None:
             on_event(name, session, match)
 

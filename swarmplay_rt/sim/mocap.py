@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections import deque
 
 import numpy as np
 
@@ -11,7 +12,10 @@ from swarmplay_rt.ports import MocapFrame
 
 class SimMocap:
     """Implements MocapPort. The world calls `capture` at every mocap period; `latest` returns the
-    frame captured one period earlier (one frame of latency), stamped with its capture time.
+    newest frame whose latency (`latency_ns`, default one period) has passed. A frame is stamped
+    with its arrival time less `assumed_latency_ns` (one period), as the real adapter stamps its
+    frames less a configured latency: with the default latency the stamp is the capture time,
+    with another one it is off by the difference, which the loop cannot know.
 
     noise_m: standard deviation per axis. dropout_prob: chance per body per frame of not being
     seen; a dropout lasts a geometric number of frames (mean 1 / (1 - burst_prob)).
@@ -27,6 +31,8 @@ class SimMocap:
         dropout_prob: float = 0.003,
         burst_prob: float = 0.5,
         outlier_prob: float = 0.001,
+        latency_ns: int = 10_000_000,
+        assumed_latency_ns: int = 10_000_000,
     ) -> None:
         self.n = n_drones
         self.rng = rng
@@ -37,7 +43,10 @@ class SimMocap:
         self._dropped = np.zeros(n_drones, dtype=bool)
         # Fault injection: bodies forced unseen (occlusion, a marker lost).
         self.blocked = np.zeros(n_drones, dtype=bool)
-        self._pending: MocapFrame | None = None
+        self.latency_ns = int(latency_ns)
+        self.assumed_latency_ns = int(assumed_latency_ns)
+        # Frames captured and not yet delivered: (capture time, seq, positions, quaternions, seen).
+        self._pending: deque[tuple[int, int, np.ndarray, np.ndarray, np.ndarray]] = deque()
         self._latest: MocapFrame | None = None
         self._seq = 0
         self._quat = np.zeros((n_drones, 4))
@@ -60,10 +69,20 @@ class SimMocap:
             pos[unseen] = np.nan
             quat[unseen] = np.nan
         self._seq += 1
-        self._latest = self._pending
-        self._pending = MocapFrame(
-            timestamp_ns=t_ns, seq=self._seq, positions_m=pos, quaternions_xyzw=quat, seen=~unseen
-        )
+        pending = self._pending
+        pending.append((t_ns, self._seq, pos, quat, ~unseen))
+        due = None
+        while pending and pending[0][0] + self.latency_ns <= t_ns:
+            due = pending.popleft()
+        if due is not None:
+            _, seq, p, q, seen = due
+            self._latest = MocapFrame(
+                timestamp_ns=t_ns - self.assumed_latency_ns,
+                seq=seq,
+                positions_m=p,
+                quaternions_xyzw=q,
+                seen=seen,
+            )
 
     def _quaternions(self, att_rad: np.ndarray) -> np.ndarray:
         """A new (n, 4) array of the bodies' quaternions; only rotated bodies are recomputed."""
@@ -80,7 +99,7 @@ class SimMocap:
 
     def restart(self) -> None:
         """Forget the frames in flight (the world was rearranged by hand)."""
-        self._pending = None
+        self._pending.clear()
         self._latest = None
 
     def latest(self) -> MocapFrame | None:

@@ -4,19 +4,31 @@ Input is the bytes cflib's `send_setpoint` puts on the radio, decoded as the fir
 (sim.firmware, with its sources): attitude.roll and attitude.pitch in degrees (the firmware's own
 sign: pitch positive = nose up, so a positive cflib pitch, which cflib negates, is nose down),
 attitudeRate.yaw in degrees per second (counter-clockwise; cflib's yaw rate negated), thrust
-0..60000. The model (DESIGN.md section 8):
-- mass 0.027-0.034 kg per drone (seeded), the same motors on all, so the thrust-to-weight ratio is
-  about 2.2 on average and the hover thrust differs from drone to drone;
-- the onboard attitude loop tracks the roll/pitch set-points as a first-order lag, the motors as a
-  shorter one; yaw follows the yaw-rate set-point;
-- firmware behaviour: thrust is locked from boot until a zero-thrust setpoint arrives; below 1000
-  it is 0, above 60000 capped; without setpoints for 0.5 s the drone levels (thrust kept), after 2 s
-  a drone still thrusting stops its motors and stays locked until rebooted (`estopped`), as after an
+0..60000. The drone is the identified model of sim.crazyflie_model (numbers and sources there):
+- per drone (seeded): mass, the thrust of its four motors against Bitcraze's measured curve, an
+  attitude trim (the IMU not level with the rotors), a motor time constant of 30-50 ms;
+- thrust: battery-compensated as in the firmware (the 16-bit thrust means newtons; the PWM that
+  gives them is computed from the measured curve and the low-passed battery voltage), so thrust
+  falls only when the battery under load cannot supply the motor voltage, or, with compensation
+  off (firmware built without it), with the battery voltage directly; each drone's rotor speed
+  follows its command with a first-order lag (thrust as the square of rotor speed);
+- the onboard attitude loop as a second-order response fitted to the firmware's cascaded PID
+  (wn, zeta of crazyflie_model); it acts only while the motors turn; yaw follows the yaw rate;
+- rotor drag linear in velocity (Förster), ground effect over whatever lies below (Cheeseman and
+  Bennett), the downwash of drones above (`downwash`), an external acceleration per drone (drafts
+  and gusts of sim.disturbances);
+- firmware behaviour: thrust locked from boot until a zero-thrust setpoint; below 1000 it is 0,
+  above 60000 capped; without setpoints for 0.5 s the drone levels (thrust kept); after 2 s a drone
+  still thrusting stops its motors and stays locked until rebooted (`estopped`), as after an
   emergency stop;
-- linear air drag; resting on whatever lies below (pad, board, floor): no sinking, static friction
-  while the thrust cannot lift the drone.
+- resting on whatever lies below (pad, board, floor): no sinking, static friction while the thrust
+  cannot lift the drone.
 Frame: world z up. With yaw 0 the body x axis is world x; nose-up pitch accelerates towards -x and
 positive roll (right side down) towards -y.
+
+Speed: commands are latched once per mocap period; drones at rest are left out; a drone clear of
+every surface is integrated over the period in closed form (all attitude, motor and drag
+recurrences are linear at constant command); a handful of drones is stepped in plain floats.
 """
 
 from __future__ import annotations
@@ -26,6 +38,7 @@ import math
 import numpy as np
 
 from swarmplay_rt.arena import Arena
+from swarmplay_rt.sim import crazyflie_model as cf
 from swarmplay_rt.sim.firmware import (
     WDT_SHUTDOWN_NS,
     WDT_STABILIZE_NS,
@@ -34,26 +47,59 @@ from swarmplay_rt.sim.firmware import (
     setpoint_thrust,
 )
 
-GRAVITY_M_S2 = 9.81
+GRAVITY_M_S2 = cf.GRAVITY_M_S2
 THRUST_MAX_RAW = 65535
-NOMINAL_MASS_KG = 0.0305
-THRUST_TO_WEIGHT = 2.2
+# Full thrust of four motors (N): what a 16-bit thrust of 65535 means with battery compensation.
+FULL_THRUST_N = 4.0 * cf.THRUST_MAX_N
 NEVER_NS = -(2**62)
 # A motor commanded to zero thrust has stopped once it spins this slowly (fraction of full thrust).
 MOTOR_STOP_FRAC = 1e-3
 _ZERO_DECODED = decode_rpyt(ZERO_PAYLOAD)
 # Up to this many drones to integrate, each is stepped in plain floats; more, in arrays.
 SCALAR_MAX_DRONES = 6
+# Downwash is looked for within this box below a thrusting drone (x, y half-widths, depth; m).
+DOWNWASH_REACH_M = (0.5, 0.5, 1.5)
 # A resting drone's roll and pitch this close to level are level (radians).
 LEVEL_REST_RAD = 1e-6
+
+
+def thrust_fraction(
+    command: float, vbat_filtered: float, supply_v: float, gain: float, compensated: bool
+) -> float:
+    """Thrust of four motors as a fraction of FULL_THRUST_N for a firmware thrust command.
+
+    Compensated (motors.c:180-222): newtons per motor = command / 65535 * THRUST_MAX, zero below
+    THRUST_MIN; the motor voltage for it from the measured curve, PWM = that over the filtered
+    battery voltage, capped at full (powerDistributionCap). The motors then get PWM times the
+    true voltage under load and give `gain` times the measured curve at it."""
+    if command <= 0.0:
+        return 0.0
+    if compensated:
+        wanted = command / THRUST_MAX_RAW * cf.THRUST_MAX_N
+        if wanted < cf.THRUST_MIN_N:
+            return 0.0
+        c0, c1, c2, c3 = cf.VMOTOR2THRUST
+        v = 3.0
+        for _ in range(6):  # Newton on the cubic from above the root (monotonic there)
+            v -= (c0 + v * (c1 + v * (c2 + v * c3)) - wanted) / (c1 + v * (2.0 * c2 + v * 3.0 * c3))
+        pwm = min(v / max(vbat_filtered, 2.0), 1.0)
+    else:
+        pwm = min(command / THRUST_MAX_RAW, 1.0)
+    v_motor = pwm * supply_v
+    c0, c1, c2, c3 = cf.VMOTOR2THRUST
+    per_motor = max(c0 + v_motor * (c1 + v_motor * (c2 + v_motor * c3)), 0.0)
+    return gain * per_motor / cf.THRUST_MAX_N
 
 
 class QuadrotorPhysics:
     """State and integrator of the swarm. All arrays have the drone axis first.
 
-    pos_m, vel_m_s: (n, 3). att_rad: (n, 3) roll, pitch (nose up), yaw. thrust_frac: (n,) actual
-    motor thrust as a fraction of full thrust. The latest setpoint per drone lives in sp_* arrays,
-    written by the simulated radio; sp_time_ns is when each drone last received one.
+    pos_m, vel_m_s: (n, 3). att_rad: (n, 3) roll, pitch (nose up), yaw; att_rate_rad_s: (n, 2) roll
+    and pitch rates. thrust_frac: (n,) thrust the motors give, as a fraction of FULL_THRUST_N. The
+    latest setpoint per drone lives in sp_* arrays, written by the simulated radio; sp_time_ns is
+    when each drone last received one. supply_v: battery voltage under load (set by the world),
+    vbat_filtered: the firmware's low-passed reading of it. ext_acc_m_s2: (n, 3) external
+    acceleration (drafts, gusts), constant over a latch period.
     """
 
     def __init__(
@@ -62,24 +108,37 @@ class QuadrotorPhysics:
         n_drones: int,
         rng: np.random.Generator,
         *,
-        attitude_tau_s: float = 0.03,
-        motor_tau_s: float = 0.015,
-        drag_per_s: float = 0.15,
-        mass_range_kg: tuple[float, float] = (0.027, 0.034),
+        params: cf.DroneParams | None = None,
+        variation: cf.DroneVariation | None = None,
+        thrust_compensation: bool = True,
+        attitude_wn_rad_s: float = cf.ATTITUDE_WN_RAD_S,
+        attitude_zeta: float = cf.ATTITUDE_ZETA,
+        drag_scale: float = 1.0,
     ) -> None:
         self.arena = arena
         self.n = n = int(n_drones)
-        self.mass_kg = rng.uniform(*mass_range_kg, size=n)
-        self.max_thrust_n = THRUST_TO_WEIGHT * NOMINAL_MASS_KG * GRAVITY_M_S2
-        self.attitude_tau_s = attitude_tau_s
-        self.motor_tau_s = motor_tau_s
-        self.drag_per_s = drag_per_s
+        p = params or cf.draw_drones(n, rng, variation)
+        self.params = p
+        self.mass_kg = p.mass_kg.astype(float).copy()
+        self.thrust_gain = p.thrust_gain.astype(float).copy()
+        self.trim_rad = p.trim_rad.astype(float).copy()
+        self.motor_tau_s = p.motor_tau_s.astype(float).copy()
+        self.internal_resistance_ohm = p.internal_resistance_ohm.astype(float).copy()
+        self.thrust_compensation = thrust_compensation
+        self.wn = float(attitude_wn_rad_s)
+        self.zeta = float(attitude_zeta)
+        self.drag_scale = float(drag_scale)
         self.pos_m = np.zeros((n, 3))
         self.vel_m_s = np.zeros((n, 3))
         self.att_rad = np.zeros((n, 3))
+        self.att_rate_rad_s = np.zeros((n, 2))
         self.thrust_frac = np.zeros(n)
-        # Thrust available relative to a full battery (the sim's battery model lowers it).
-        self.thrust_scale = np.ones(n)
+        self.supply_v = np.full(n, cf.BATTERY_FULL_V)
+        self.vbat_filtered = np.full(n, cf.BATTERY_FULL_V)
+        self.ext_acc_m_s2 = np.zeros((n, 3))
+        # Thrust multipliers of the period: ground effect and the downwash of drones above.
+        self.ground_factor = np.ones(n)
+        self.downwash_factor = np.ones(n)
         # Roll (deg), pitch (deg), yaw rate (deg/s) side by side; the named arrays are its columns.
         self._sp_att = np.zeros((n, 3))
         self.sp_roll_deg = self._sp_att[:, 0]
@@ -94,15 +153,27 @@ class QuadrotorPhysics:
         self.estopped = np.zeros(n, dtype=bool)
         self.in_contact = np.ones(n, dtype=bool)
         self._floor_z = np.zeros(n)
-        self._cmd_att = np.zeros((n, 3))
-        self._cmd_yaw_rate = self._cmd_att[:, 2]  # the third column holds the yaw rate (rad/s)
-        self._cmd_thrust = np.zeros(n)
-        self._thrust_to_acc = self.max_thrust_n / self.mass_kg
+        self._cmd_att = np.zeros((n, 3))  # roll, pitch targets (with trim), yaw rate (rad/s)
+        self._cmd_thrust = np.zeros(n)  # target thrust fraction of the period
+        self._torque = np.zeros(n, dtype=bool)  # motors turning: the attitude loop acts
+        self._thrust_to_acc = np.zeros(n)
         self._floor_xy = np.full((n, 2), np.nan)
         self._power_cache: dict[tuple[float, int], tuple[np.ndarray, ...]] = {}
+        self.drag_per_s = np.zeros((n, 3))
+        self.set_mass(self.mass_kg)
         # Set by latch_commands: drones at a fixed point of the integration, and the others.
         self.resting = np.zeros(n, dtype=bool)
         self.active = np.arange(n)
+
+    def set_mass(self, mass_kg: np.ndarray | float) -> None:
+        """Drone masses (kg) and what follows from them: the rotor drag at hover (Förster's linear
+        drag times the summed rotor speed, per unit mass)."""
+        self.mass_kg[:] = mass_kg
+        hover_per_motor = self.mass_kg * GRAVITY_M_S2 / 4.0
+        omega_sum = 4.0 * cf.rotor_speed_rad_s(hover_per_motor)
+        k = np.asarray(cf.ROTOR_DRAG_KG_PER_RAD)
+        self.drag_per_s[:] = self.drag_scale * k[None, :] * omega_sum[:, None] / self.mass_kg[:, None]
+        self._power_cache.clear()
 
     def place_at_rest(self, drone: int, xyz: np.ndarray) -> None:
         """Put a drone at rest on the surface below (x, y); z of xyz is ignored."""
@@ -110,6 +181,7 @@ class QuadrotorPhysics:
         self.pos_m[drone] = (xyz[0], xyz[1], floor)
         self.vel_m_s[drone] = 0.0
         self.att_rad[drone, :2] = 0.0
+        self.att_rate_rad_s[drone] = 0.0
         self.thrust_frac[drone] = 0.0
         self.in_contact[drone] = True
         self._floor_z[drone] = floor
@@ -127,7 +199,8 @@ class QuadrotorPhysics:
 
     def receive_batch(self, t_ns: int, payloads: list[bytes | None]) -> None:
         """One setpoint packet for each drone with a payload (None: nothing reached it)."""
-        if all(p == ZERO_PAYLOAD for p in payloads):
+        zero = ZERO_PAYLOAD
+        if all(p == zero for p in payloads):
             # Motors off for everyone, the usual packet between flights (its decode, once).
             roll, pitch, yaw_rate, raw = _ZERO_DECODED
             self.thrust_locked.fill(False)
@@ -135,85 +208,195 @@ class QuadrotorPhysics:
             self.sp_thrust.fill(setpoint_thrust(raw, False))
             self.sp_time_ns.fill(t_ns)
             return
+        att = self._sp_att.tolist()
+        thrust = self.sp_thrust.tolist()
+        times = self.sp_time_ns.tolist()
+        locked = self.thrust_locked.tolist()
+        zero_att = _ZERO_DECODED[:3]
+        zero_thrust = setpoint_thrust(_ZERO_DECODED[3], False)
         for i, payload in enumerate(payloads):
-            if payload is not None:
-                self.receive(t_ns, i, payload)
+            if payload is None:
+                continue
+            times[i] = t_ns
+            if payload == zero:  # the zero-thrust packet: unlocks, motors off
+                locked[i] = False
+                att[i] = zero_att
+                thrust[i] = zero_thrust
+                continue
+            roll, pitch, yaw_rate, raw = decode_rpyt(payload)
+            if raw == 0:
+                locked[i] = False
+            att[i] = (roll, pitch, yaw_rate)
+            thrust[i] = setpoint_thrust(raw, locked[i])
+        self._sp_att[:] = att
+        self.sp_thrust[:] = thrust
+        self.sp_time_ns[:] = times
+        self.thrust_locked[:] = locked
+
+    def hover_command_frac(self) -> np.ndarray:
+        """(n,) the firmware thrust command (fraction of 65535) that holds each drone up far from
+        surfaces at its battery's present state: the truth a learned hover thrust is checked on."""
+        out = np.empty(self.n)
+        for i in range(self.n):
+            weight_frac = self.mass_kg[i] * GRAVITY_M_S2 / FULL_THRUST_N
+            lo, hi = 0.0, float(THRUST_MAX_RAW)
+            for _ in range(40):  # thrust_fraction is monotonic in the command: bisection
+                mid = 0.5 * (lo + hi)
+                got = thrust_fraction(
+                    mid,
+                    float(self.vbat_filtered[i]),
+                    float(self.supply_v[i]),
+                    float(self.thrust_gain[i]),
+                    self.thrust_compensation,
+                )
+                lo, hi = (mid, hi) if got < weight_frac else (lo, mid)
+            out[i] = 0.5 * (lo + hi) / THRUST_MAX_RAW
+        return out
 
     def motors_on(self) -> np.ndarray:
         return self.thrust_frac > 1e-3
 
     def latch_commands(self, t_ns: int) -> None:
         """What the firmware flies on from t_ns: the latest setpoint, or what its watchdogs make of
-        it. Evaluated once per mocap period (10 ms against watchdog times of 0.5 s and 2 s).
+        it, and the thrust and aerodynamic factors of the period. Evaluated once per mocap period
+        (10 ms against watchdog times of 0.5 s and 2 s and motor lags of 30-50 ms).
 
         It also decides which drones need integrating in the period: a drone resting on a surface,
         level, stopped, motors stopped and commanded to stay so is at a fixed point of `step` (every
         step would give back its state bit for bit), so `advance` leaves it out."""
-        if self.n <= SCALAR_MAX_DRONES:
-            self._latch_few(t_ns)
-            return
-        age = t_ns - self.sp_time_ns
-        self.estopped |= (age > WDT_SHUTDOWN_NS) & (self.sp_thrust > 0.0)
-        fly = age <= WDT_STABILIZE_NS
-        np.multiply(np.radians(self._sp_att), fly[:, None], out=self._cmd_att)
-        np.multiply(self.sp_thrust / THRUST_MAX_RAW, ~self.estopped, out=self._cmd_thrust)
-        still = self.in_contact & (self.thrust_frac == 0.0) & (self._cmd_thrust == 0.0)
-        still &= self.pos_m[:, 2] == self._floor_z
-        if np.count_nonzero(still):
-            moving = self.att_rad[:, :2].any(axis=1) | self._cmd_att.any(axis=1)
-            still &= ~(moving | self.vel_m_s.any(axis=1))
-        self.resting = still
-        self.active = (~still).nonzero()[0]
-        if self.active.size:
-            self._thrust_to_acc = self.thrust_scale * self.max_thrust_n / self.mass_kg
-
-    def _latch_few(self, t_ns: int) -> None:
-        """`latch_commands` in plain floats (a handful of drones: a fraction of the array calls)."""
+        sp_time = self.sp_time_ns.tolist()
+        sp_thrust = self.sp_thrust.tolist()
         estopped = self.estopped.tolist()
         sp_att = self._sp_att.tolist()
-        sp_thrust = self.sp_thrust.tolist()
-        contact = self.in_contact.tolist()
+        trim = self.trim_rad.tolist()
         tf = self.thrust_frac.tolist()
+        vf = self.vbat_filtered.tolist()
+        sv = self.supply_v.tolist()
+        gain = self.thrust_gain.tolist()
+        comp = self.thrust_compensation
+        rad = math.radians
+        cmd_att, cmd_thrust, torque = [], [], []
+        for i, sent_ns in enumerate(sp_time):
+            age = t_ns - sent_ns
+            lock = estopped[i] = estopped[i] or (age > WDT_SHUTDOWN_NS and sp_thrust[i] > 0.0)
+            roll, pitch, yaw_rate = sp_att[i] if age <= WDT_STABILIZE_NS else (0.0, 0.0, 0.0)
+            cmd_att.append((rad(roll) + trim[i][0], rad(pitch) + trim[i][1], rad(yaw_rate)))
+            c = (
+                0.0
+                if lock or sp_thrust[i] <= 0.0
+                else thrust_fraction(sp_thrust[i], vf[i], sv[i], gain[i], comp)
+            )
+            cmd_thrust.append(c)
+            torque.append(c > 0.0 or tf[i] > 0.0)
+        self.estopped[:] = estopped
+        self._cmd_att[:] = cmd_att
+        self._cmd_thrust[:] = cmd_thrust
+        self._torque[:] = torque
+        if self.n <= SCALAR_MAX_DRONES:
+            self._rest_few(cmd_thrust, tf)
+        else:
+            self._rest_many()
+        if self.active.size:
+            self._update_thrust_to_acc()
+
+    def _rest_few(self, c: list[float], tf: list[float]) -> None:
+        contact = self.in_contact.tolist()
         z = self.pos_m[:, 2].tolist()
         floor = self._floor_z.tolist()
         att = self.att_rad.tolist()
+        rate = self.att_rate_rad_s.tolist()
         vel = self.vel_m_s.tolist()
-        rad = math.radians
-        cmd_att, cmd_thrust, resting = [], [], []
-        for i, sent_ns in enumerate(self.sp_time_ns.tolist()):
-            age = t_ns - sent_ns
-            lock = estopped[i] = estopped[i] or (age > WDT_SHUTDOWN_NS and sp_thrust[i] > 0.0)
-            roll, pitch, yaw_rate = sp_att[i]
-            cmd = (rad(roll), rad(pitch), rad(yaw_rate)) if age <= WDT_STABILIZE_NS else (0.0, 0.0, 0.0)
-            thrust = 0.0 if lock else sp_thrust[i] / THRUST_MAX_RAW
-            cmd_att.append(cmd)
-            cmd_thrust.append(thrust)
+        resting = []
+        for i in range(self.n):
             vx, vy, vz = vel[i]
             resting.append(
                 contact[i]
                 and tf[i] == 0.0
-                and thrust == 0.0
+                and c[i] == 0.0
                 and z[i] == floor[i]
-                and not (att[i][0] or att[i][1] or cmd[0] or cmd[1] or cmd[2] or vx or vy or vz)
+                and not (att[i][0] or att[i][1] or rate[i][0] or rate[i][1] or vx or vy or vz)
             )
-        self.estopped[:] = estopped
-        self._cmd_att[:] = cmd_att
-        self._cmd_thrust[:] = cmd_thrust
         self.resting = np.array(resting)
         self.active = np.array([i for i, r in enumerate(resting) if not r], dtype=np.intp)
-        if self.active.size:
-            self._thrust_to_acc = self.thrust_scale * self.max_thrust_n / self.mass_kg
+
+    def _rest_many(self) -> None:
+        still = self.in_contact & (self.thrust_frac == 0.0) & (self._cmd_thrust == 0.0)
+        still &= self.pos_m[:, 2] == self._floor_z
+        if np.count_nonzero(still):
+            moving = self.att_rad[:, :2].any(axis=1) | self.att_rate_rad_s.any(axis=1)
+            still &= ~(moving | self.vel_m_s.any(axis=1))
+        self.resting = still
+        self.active = (~still).nonzero()[0]
+
+    def _update_thrust_to_acc(self) -> None:
+        """Ground effect over the surface below and the downwash of the drones above, for the
+        period (heights change by millimetres in a period)."""
+        if self.n <= SCALAR_MAX_DRONES:
+            self._aero_few()
+            return
+        height = self.pos_m[:, 2] - self._floor_z
+        self.ground_factor = cf.ground_effect_factor(height)
+        self.downwash_factor = self._downwash()
+        self._thrust_to_acc = FULL_THRUST_N * self.ground_factor * self.downwash_factor / self.mass_kg
+
+    def _aero_few(self) -> None:
+        """`_update_thrust_to_acc` in plain floats for the active drones (a handful)."""
+        active = self.active.tolist()
+        pos = self.pos_m.tolist()
+        floor = self._floor_z.tolist()
+        tf = self.thrust_frac.tolist()
+        mass = self.mass_kg.tolist()
+        uppers = [j for j, f in enumerate(tf) if f > MOTOR_STOP_FRAC]
+        r2 = cf.ROTOR_RADIUS_M * cf.ROTOR_RADIUS_M / 16.0
+        for i in active:
+            z = max(pos[i][2] - floor[i] + cf.ROTOR_HEIGHT_AT_REST_M, cf.GROUND_EFFECT_MIN_Z_M)
+            ground = 1.0 / (1.0 - r2 / (z * z))
+            inflow = 0.0
+            for j in uppers:
+                dz = pos[j][2] - pos[i][2]
+                dx, dy = pos[j][0] - pos[i][0], pos[j][1] - pos[i][1]
+                if (
+                    j != i
+                    and 0.0 < dz < DOWNWASH_REACH_M[2]
+                    and abs(dx) < DOWNWASH_REACH_M[0]
+                    and abs(dy) < DOWNWASH_REACH_M[1]
+                ):
+                    inflow += float(cf.downwash_velocity_m_s(dz, math.hypot(dx, dy), tf[j] * FULL_THRUST_N))
+            down = 1.0
+            if inflow:
+                down = float(cf.downwash_thrust_factor(inflow, max(tf[i], 0.2) * FULL_THRUST_N))
+            self.ground_factor[i] = ground
+            self.downwash_factor[i] = down
+            self._thrust_to_acc[i] = FULL_THRUST_N * ground * down / mass[i]
+
+    def _downwash(self) -> np.ndarray:
+        """Thrust factor of each drone from the drones above it with their motors on (arrays)."""
+        thrusting = (self.thrust_frac > MOTOR_STOP_FRAC).nonzero()[0]
+        if thrusting.size == 0:
+            return np.ones(self.n)
+        p = self.pos_m
+        d = p[thrusting][:, None, :] - p[None, :, :]  # (k, n): from each drone to each thrusting one
+        dz = d[..., 2]
+        reach = DOWNWASH_REACH_M
+        near = (dz > 0.0) & (dz < reach[2]) & (np.abs(d[..., 0]) < reach[0]) & (np.abs(d[..., 1]) < reach[1])
+        if not near.any():
+            return np.ones(self.n)
+        dr = np.hypot(d[..., 0], d[..., 1])
+        upper_thrust = (self.thrust_frac[thrusting] * FULL_THRUST_N)[:, None]
+        inflow = (cf.downwash_velocity_m_s(dz, dr, upper_thrust) * near).sum(axis=0)
+        own = np.maximum(self.thrust_frac, 0.2) * FULL_THRUST_N
+        return np.where(inflow > 0.0, cf.downwash_thrust_factor(inflow, own), 1.0)
 
     def advance(self, dt_s: float, steps: int) -> None:
         """Integrate `steps` physics steps of dt_s on the latched commands, the same recurrence as
         `step` (semi-implicit Euler at dt_s), for the drones that are not resting.
 
         Commands are constant over a latch period, so for a drone clear of every surface the
-        attitude and motor lags have the closed form c + (x0 - c) (1 - dt/tau)^k, and velocity and
-        position over the k steps follow from sums over the per-step forces (one matrix product
-        and one cumulative sum for all drones and steps, instead of some thirty numpy calls per
-        step). A drone that touches a surface during the period (take-off, touchdown, resting
-        with motors on) is integrated step by step with the contact model."""
+        attitude (second order), motor and drag recurrences are linear and have closed forms:
+        powers of their step matrices, one batched product for velocity and one cumulative sum
+        for position, for all drones and steps. A drone that touches a surface during the period
+        (take-off, touchdown, resting with motors on) is integrated step by step with the contact
+        model."""
         rows = self.active
         if rows.size == 0:
             return
@@ -236,14 +419,22 @@ class QuadrotorPhysics:
         got = self._power_cache.get(key)
         if got is None:
             k = np.arange(1, steps + 1, dtype=float)
-            q = 1.0 - self.drag_per_s * dt_s
-            lower = np.tril(q ** np.subtract.outer(k, k))
-            ra = (1.0 - dt_s / self.attitude_tau_s) ** k
-            # att_k = att_0 * keep + command * take: the lags for roll and pitch, yaw integrates.
-            keep = np.stack([ra, ra, np.ones_like(k)], axis=1)
-            take = np.stack([1.0 - ra, 1.0 - ra, k * dt_s], axis=1)
-            rm = (1.0 - dt_s / self.motor_tau_s) ** k
-            got = (keep, take, rm, 1.0 - rm, q**k, lower * dt_s)
+            a, b = self.wn * self.wn, 2.0 * self.zeta * self.wn
+            step_matrix = np.array(
+                [[1.0 - a * dt_s * dt_s, dt_s * (1.0 - b * dt_s)], [-a * dt_s, 1.0 - b * dt_s]]
+            )
+            att_pow = np.empty((steps, 2, 2))
+            m = np.eye(2)
+            for j in range(steps):
+                m = step_matrix @ m
+                att_pow[j] = m
+            rm = (1.0 - dt_s / self.motor_tau_s[:, None]) ** k[None, :]  # (n, steps)
+            q = 1.0 - self.drag_per_s * dt_s  # (n, 3)
+            expo = np.subtract.outer(k, k)  # (steps, steps): k - j
+            lower = expo >= 0.0
+            weights = np.where(lower, q[:, :, None, None] ** np.maximum(expo, 0.0), 0.0) * dt_s
+            qk = q[:, :, None] ** k[None, None, :]  # (n, 3, steps)
+            got = (att_pow, rm, weights, qk, k * dt_s)
             self._power_cache[key] = got
         return got
 
@@ -254,31 +445,52 @@ class QuadrotorPhysics:
         z0 = self.pos_m[rows, 2]
         if not (z0 > floor).any():
             return None
-        keep, take, rm, rm_take, qk, weights = self._powers(dt_s, steps)
-        att = self.att_rad[rows, None, :] * keep
-        att += self._cmd_att[rows, None, :] * take
+        att_pow, rm_all, weights_all, qk_all, times = self._powers(dt_s, steps)
+        n = rows.size
+        cmd = self._cmd_att[rows]
+        torque = self._torque[rows]
+        th0 = self.att_rad[rows, :2]
+        om0 = self.att_rate_rad_s[rows]
+        dev = th0 - cmd[:, :2]
+        # (n, steps, 2): with torque the fitted loop, without it the rates carry on.
+        th_on = cmd[:, None, :2] + att_pow[None, :, 0, 0, None] * dev[:, None, :]
+        th_on += att_pow[None, :, 0, 1, None] * om0[:, None, :]
+        om_on = (
+            att_pow[None, :, 1, 0, None] * dev[:, None, :] + att_pow[None, :, 1, 1, None] * om0[:, None, :]
+        )
+        th_off = th0[:, None, :] + times[None, :, None] * om0[:, None, :]
+        om_off = np.broadcast_to(om0[:, None, :], th_off.shape)
+        on = torque[:, None, None]
+        th = np.where(on, th_on, th_off)
+        om = np.where(on, om_on, om_off)
+        yaw = self.att_rad[rows, 2][:, None] + times[None, :] * (cmd[:, 2] * torque)[:, None]
         cmd_t = self._cmd_thrust[rows]
-        tf = self.thrust_frac[rows, None] * rm
-        tf += cmd_t[:, None] * rm_take
+        rm = rm_all[rows]
+        # The motor lag acts on rotor speed (thrust goes as its square): s = sqrt(thrust).
+        tf = np.sqrt(self.thrust_frac[rows])[:, None] * rm
+        tf += np.sqrt(cmd_t)[:, None] * (1.0 - rm)
+        tf *= tf
         off = self.estopped[rows]
         if np.count_nonzero(off):
             tf[off] = 0.0
         stopped = (cmd_t == 0.0)[:, None] & (tf < MOTOR_STOP_FRAC)
         if np.count_nonzero(stopped):
             tf[stopped] = 0.0
-        n = rows.size
-        c = np.cos(att)
-        sn = np.sin(att)
-        bx = -sn[:, :, 1] * c[:, :, 0]
-        by = -sn[:, :, 0]
+        c0, s0 = np.cos(th[:, :, 0]), np.sin(th[:, :, 0])
+        c1, s1 = np.cos(th[:, :, 1]), np.sin(th[:, :, 1])
+        c2, s2 = np.cos(yaw), np.sin(yaw)
+        bx = -s1 * c0
+        by = -s0
         force = np.empty((n, steps, 3))
-        force[:, :, 0] = c[:, :, 2] * bx - sn[:, :, 2] * by
-        force[:, :, 1] = sn[:, :, 2] * bx + c[:, :, 2] * by
-        force[:, :, 2] = c[:, :, 1] * c[:, :, 0]
+        force[:, :, 0] = c2 * bx - s2 * by
+        force[:, :, 1] = s2 * bx + c2 * by
+        force[:, :, 2] = c1 * c0
         force *= (tf * self._thrust_to_acc[rows, None])[:, :, None]
+        force += self.ext_acc_m_s2[rows, None, :]
         force[:, :, 2] -= GRAVITY_M_S2
-        vel = np.matmul(weights, force)
-        vel += qk[None, :, None] * self.vel_m_s[rows, None, :]
+        # v_k = q^k v_0 + sum_j q^(k-j) F_j dt, per drone and axis.
+        vel = np.einsum("nakj,nja->nka", weights_all[rows], force)
+        vel += qk_all[rows].transpose(0, 2, 1) * self.vel_m_s[rows, None, :]
         pos = np.cumsum(vel, axis=1)
         pos *= dt_s
         pos += self.pos_m[rows, None, :]
@@ -291,7 +503,9 @@ class QuadrotorPhysics:
             return None
         self.pos_m[done] = pos[last, -1]
         self.vel_m_s[done] = vel[last, -1]
-        self.att_rad[done] = att[last, -1]
+        self.att_rad[done, :2] = th[last, -1]
+        self.att_rad[done, 2] = yaw[last, -1]
+        self.att_rate_rad_s[done] = om[last, -1]
         self.thrust_frac[done] = tf[last, -1]
         self.in_contact[done] = False
         return clear
@@ -302,35 +516,46 @@ class QuadrotorPhysics:
         px, py, pz = self.pos_m[i].tolist()
         vx, vy, vz = self.vel_m_s[i].tolist()
         roll, pitch, yaw = self.att_rad[i].tolist()
+        wr, wp = self.att_rate_rad_s[i].tolist()
         cmd_roll, cmd_pitch, cmd_yaw = self._cmd_att[i].tolist()
-        tf = float(self.thrust_frac[i])
+        torque = bool(self._torque[i])
+        if not torque:
+            cmd_yaw = 0.0
+        rotor = math.sqrt(float(self.thrust_frac[i]))  # the lag acts on rotor speed
+        tf = rotor * rotor
         cmd_t = float(self._cmd_thrust[i])
+        cmd_rotor = math.sqrt(cmd_t)
         t2a = float(self._thrust_to_acc[i])
+        ex, ey, ez = self.ext_acc_m_s2[i].tolist()
+        dx, dy, dz_ = self.drag_per_s[i].tolist()
         off = bool(self.estopped[i])
         floor = float(self._floor_z[i])
-        ka = dt_s / self.attitude_tau_s
-        km = dt_s / self.motor_tau_s
-        drag = self.drag_per_s
+        a, b = self.wn * self.wn, 2.0 * self.zeta * self.wn
+        km = dt_s / float(self.motor_tau_s[i])
         g = GRAVITY_M_S2
         cos, sin = math.cos, math.sin
         below = bool(self.in_contact[i])
         for _ in range(steps):
-            roll += (cmd_roll - roll) * ka
-            pitch += (cmd_pitch - pitch) * ka
+            if torque:
+                wr += (a * (cmd_roll - roll) - b * wr) * dt_s
+                wp += (a * (cmd_pitch - pitch) - b * wp) * dt_s
+            roll += wr * dt_s
+            pitch += wp * dt_s
             yaw += cmd_yaw * dt_s
-            tf += (cmd_t - tf) * km
+            rotor += (cmd_rotor - rotor) * km
+            tf = rotor * rotor
             if off or (cmd_t == 0.0 and tf < MOTOR_STOP_FRAC):
-                tf = 0.0
+                rotor = tf = 0.0
             c0, s0 = cos(roll), sin(roll)
             c1, s1 = cos(pitch), sin(pitch)
             c2, s2 = cos(yaw), sin(yaw)
             bx = -s1 * c0
             by = -s0
-            dz = c1 * c0
+            up = c1 * c0
             thrust_acc = tf * t2a
-            vx += ((c2 * bx - s2 * by) * thrust_acc - drag * vx) * dt_s
-            vy += ((s2 * bx + c2 * by) * thrust_acc - drag * vy) * dt_s
-            vz += ((dz * thrust_acc - g) - drag * vz) * dt_s
+            vx += ((c2 * bx - s2 * by) * thrust_acc + ex - dx * vx) * dt_s
+            vy += ((s2 * bx + c2 * by) * thrust_acc + ey - dy * vy) * dt_s
+            vz += (up * thrust_acc + ez - g - dz_ * vz) * dt_s
             px += vx * dt_s
             py += vy * dt_s
             pz += vz * dt_s
@@ -339,8 +564,9 @@ class QuadrotorPhysics:
                 pz = floor
                 if vz < 0.0:
                     vz = 0.0
-                if thrust_acc * dz <= g:  # resting: stops and settles level
+                if thrust_acc * up <= g:  # resting: stops and settles level
                     vx = vy = vz = 0.0
+                    wr = wp = 0.0
                     roll *= 0.9
                     pitch *= 0.9
                     if abs(roll) < LEVEL_REST_RAD:
@@ -350,6 +576,7 @@ class QuadrotorPhysics:
         self.pos_m[i] = (px, py, pz)
         self.vel_m_s[i] = (vx, vy, vz)
         self.att_rad[i] = (roll, pitch, yaw)
+        self.att_rate_rad_s[i] = (wr, wp)
         self.thrust_frac[i] = tf
         self.in_contact[i] = below
 
@@ -358,27 +585,34 @@ class QuadrotorPhysics:
         p = self.pos_m[rows]
         v = self.vel_m_s[rows]
         att = self.att_rad[rows]
-        tf = self.thrust_frac[rows]
+        om = self.att_rate_rad_s[rows]
+        rotor = np.sqrt(self.thrust_frac[rows])  # the lag acts on rotor speed
+        tf = rotor * rotor
+        torque = self._torque[rows][:, None]
         cmd_att = self._cmd_att[rows, :2]
-        cmd_yaw = self._cmd_yaw_rate[rows] * dt_s
+        cmd_yaw = self._cmd_yaw_rate_of(rows) * dt_s
         cmd_t = self._cmd_thrust[rows]
+        cmd_rotor = np.sqrt(cmd_t)
         t2a = self._thrust_to_acc[rows]
+        ext = self.ext_acc_m_s2[rows]
+        drag = self.drag_per_s[rows]
         off = self.estopped[rows]
         any_off = bool(off.any())
         to_stop = cmd_t == 0.0
         floor = self._floor_z[rows]
-        ka = dt_s / self.attitude_tau_s
-        km = dt_s / self.motor_tau_s
-        drag = self.drag_per_s
+        a, b = self.wn * self.wn, 2.0 * self.zeta * self.wn
+        km = dt_s / self.motor_tau_s[rows]
         d = np.empty_like(p)
         below = self.in_contact[rows]
         for _ in range(steps):
-            att[:, :2] += (cmd_att - att[:, :2]) * ka
+            om += np.where(torque, (a * (cmd_att - att[:, :2]) - b * om) * dt_s, 0.0)
+            att[:, :2] += om * dt_s
             att[:, 2] += cmd_yaw
-            tf += (cmd_t - tf) * km
+            rotor += (cmd_rotor - rotor) * km
             if any_off:
-                tf[off] = 0.0
-            tf[to_stop & (tf < MOTOR_STOP_FRAC)] = 0.0
+                rotor[off] = 0.0
+            rotor[to_stop & (rotor * rotor < MOTOR_STOP_FRAC)] = 0.0
+            tf = rotor * rotor
             c = np.cos(att)
             sn = np.sin(att)
             bx = -sn[:, 1] * c[:, 0]
@@ -388,6 +622,7 @@ class QuadrotorPhysics:
             d[:, 2] = c[:, 1] * c[:, 0]
             thrust_acc = tf * t2a
             acc = d * thrust_acc[:, None]
+            acc += ext
             acc[:, 2] -= GRAVITY_M_S2
             acc -= drag * v
             acc *= dt_s
@@ -403,14 +638,19 @@ class QuadrotorPhysics:
             np.maximum(vz, 0.0, out=vz, where=below)
             if np.count_nonzero(rest):
                 v[rest] = 0.0
+                om[rest] = 0.0
                 settle = att[rest, :2] * 0.9
                 settle[np.abs(settle) < LEVEL_REST_RAD] = 0.0
                 att[rest, :2] = settle
         self.pos_m[rows] = p
         self.vel_m_s[rows] = v
         self.att_rad[rows] = att
+        self.att_rate_rad_s[rows] = om
         self.thrust_frac[rows] = tf
         self.in_contact[rows] = below
+
+    def _cmd_yaw_rate_of(self, rows: np.ndarray) -> np.ndarray:
+        return self._cmd_att[rows, 2] * self._torque[rows]
 
     def update_floor(self) -> None:
         """Height of the resting surface under each drone; refreshed once per tick (it changes

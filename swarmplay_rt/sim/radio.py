@@ -20,13 +20,30 @@ class SimRadio:
     """submit() hands this tick's setpoints to the drones (latest value wins).
 
     `link_up[i] = False` simulates a lost link: drone i receives nothing, and link_status says so.
+    `loss_prob`: chance that a packet does not arrive (after the radio's own retries);
+    `latency_ns`: from submit to the firmware (packets wait in a bounded queue; the world calls
+    `deliver_due` before it latches the commands).
     `params[i]` holds the firmware parameters set on drone i (LED ring, buzzer); `param_log` the newest
     set_params calls as (t_ns, drone, params) so tests can read the cues.
     """
 
-    def __init__(self, physics: QuadrotorPhysics, battery_v: np.ndarray) -> None:
+    def __init__(
+        self,
+        physics: QuadrotorPhysics,
+        battery_v: np.ndarray,
+        *,
+        loss_prob: float = 0.0,
+        latency_ns: int = 0,
+        rng: np.random.Generator | None = None,
+    ) -> None:
         self.physics = physics
         n = physics.n
+        self.loss_prob = float(loss_prob)
+        self.latency_ns = int(latency_ns)
+        self.rng = rng if rng is not None else np.random.default_rng(0)
+        self.lost = 0
+        # (arrival time, payloads): at most latency / tick + 1 entries (one submit per tick).
+        self._in_flight: deque[tuple[int, list[bytes | None]]] = deque(maxlen=1024)
         self.link_up = np.ones(n, dtype=bool)
         self.battery_v = battery_v
         self.params: list[dict[str, float | int]] = [{} for _ in range(n)]
@@ -49,7 +66,7 @@ class SimRadio:
         self.submitted += 1
         n = self.physics.n
         mode = setpoints.mode[:n].tolist()
-        if all(m == _MOTORS_OFF for m in mode) and all(self._up_list()):
+        if all(m == _MOTORS_OFF for m in mode) and all(self._up_list()) and not self._disturbed:
             self.physics.receive_batch(t_ns, [ZERO_PAYLOAD] * n)
             self._zero_sent[:] = [True] * n
             return
@@ -70,7 +87,28 @@ class SimRadio:
                 self.physics.receive(t_ns, i, ZERO_PAYLOAD)
                 self._zero_sent[i] = True
             payloads[i] = cflib_setpoint_payload(roll[i], pitch[i], yaw_rate[i], int(thrust[i]))
+        if self.loss_prob > 0.0:
+            drop = (self.rng.random(n) < self.loss_prob).tolist()
+            for i, gone in enumerate(drop):
+                if gone and payloads[i] is not None:
+                    payloads[i] = None
+                    self.lost += 1
+        if self.latency_ns > 0:
+            self._in_flight.append((t_ns + self.latency_ns, payloads))
+            self.deliver_due(t_ns)
+            return
         self.physics.receive_batch(t_ns, payloads)
+
+    @property
+    def _disturbed(self) -> bool:
+        return self.loss_prob > 0.0 or self.latency_ns > 0
+
+    def deliver_due(self, t_ns: int) -> None:
+        """Hand the packets whose latency has passed to the firmware, stamped with their arrival."""
+        queue = self._in_flight
+        while queue and queue[0][0] <= t_ns:
+            arrival, payloads = queue.popleft()
+            self.physics.receive_batch(arrival, payloads)
 
     def _up_list(self) -> list[bool]:
         return self.link_up.tolist()
@@ -78,7 +116,7 @@ class SimRadio:
     def link_status(self) -> LinkStatus:
         s = self._status
         np.copyto(s.link_ok, self.link_up)
-        np.copyto(s.link_quality, self.link_up.astype(float))
+        np.copyto(s.link_quality, self.link_up * (1.0 - self.loss_prob))
         np.copyto(s.battery_v, self.battery_v)
         return s
 

@@ -18,9 +18,12 @@ import math
 import numpy as np
 
 from swarmplay_rt.arena import Arena
+from swarmplay_rt.sim import crazyflie_model as cf
+from swarmplay_rt.sim.disturbances import DisturbanceField, Disturbances
 from swarmplay_rt.sim.mocap import SimMocap
-from swarmplay_rt.sim.physics import GRAVITY_M_S2, QuadrotorPhysics
+from swarmplay_rt.sim.physics import FULL_THRUST_N, GRAVITY_M_S2, QuadrotorPhysics
 from swarmplay_rt.sim.radio import SimRadio
+from swarmplay_rt.units import NS_PER_MS
 
 FAULT_KINDS = ("occlusion", "link_loss", "battery_sag", "gust", "tumble")
 
@@ -28,7 +31,9 @@ FAULT_KINDS = ("occlusion", "link_loss", "battery_sag", "gust", "tumble")
 PAIRS_IN_FLOATS_MAX_DRONES = 8
 
 BATTERY_FULL_V = 4.15
-BATTERY_EMPTY_V = 3.0
+BATTERY_EMPTY_V = cf.BATTERY_EMPTY_V
+# The drain of a drone at the nominal hover: 2.1 A from 250 mAh over 1.2 V (crazyflie_model).
+DRAIN_V_PER_S_AT_HOVER = cf.HOVER_CURRENT_A / 3600.0 * cf.BATTERY_V_PER_AH
 
 
 class SwarmSim:
@@ -44,9 +49,10 @@ class SwarmSim:
         physics_dt_ns: int = 1_000_000,
         mocap_period_ns: int = 10_000_000,
         battery_v: np.ndarray | float = BATTERY_FULL_V,
-        drain_v_per_s_at_hover: float = 0.0025,
+        drain_v_per_s_at_hover: float = DRAIN_V_PER_S_AT_HOVER,
         mocap_options: dict | None = None,
         physics_options: dict | None = None,
+        disturbances: Disturbances | None = None,
     ) -> None:
         if n_drones > arena.n_pads:
             raise ValueError(f"{n_drones} drones but only {arena.n_pads} pads in the arena")
@@ -56,10 +62,37 @@ class SwarmSim:
         self.physics_dt_ns = int(physics_dt_ns)
         self.mocap_period_ns = int(mocap_period_ns)
         self.physics = QuadrotorPhysics(arena, n_drones, rng, **(physics_options or {}))
+        d = disturbances or Disturbances()
+        self.disturbances = d
+        if d.battery_v is not None:
+            battery_v = d.battery_v
         self.battery_v = np.broadcast_to(np.asarray(battery_v, dtype=float), (n_drones,)).copy()
         self.drain_v_per_s_at_hover = drain_v_per_s_at_hover
-        self.mocap = SimMocap(n_drones, rng, **(mocap_options or {}))
-        self.radio = SimRadio(self.physics, self.battery_v)
+        mocap_kw = dict(mocap_options or {})
+        if d.mocap_noise_mm is not None:
+            mocap_kw["noise_m"] = d.mocap_noise_mm * 1e-3
+        if d.mocap_latency_ms is not None:
+            mocap_kw["latency_ns"] = round(d.mocap_latency_ms * NS_PER_MS)
+        self.mocap = SimMocap(n_drones, rng, **mocap_kw)
+        # Disturbances draw from their own generator, made only when some are asked for (the
+        # undisturbed rig of a seed stays the same).
+        d_rng = np.random.default_rng(int(rng.integers(2**63))) if d.asked() else None
+        self.radio = SimRadio(
+            self.physics,
+            self.physics.supply_v,
+            loss_prob=d.radio_loss,
+            latency_ns=round(d.radio_latency_ms * NS_PER_MS),
+            rng=d_rng,
+        )
+        if d.trim_deg is not None and d_rng is not None:
+            angle = d_rng.uniform(0.0, 2.0 * math.pi, n_drones)
+            mag = math.radians(d.trim_deg)
+            self.physics.trim_rad[:] = np.stack([mag * np.cos(angle), mag * np.sin(angle)], axis=1)
+        if d.mass_g is not None:
+            self.physics.set_mass(d.mass_g * 1e-3)
+        self.air = DisturbanceField(n_drones, d, d_rng) if d_rng is not None else None
+        self.physics.supply_v[:] = self.battery_v
+        self.physics.vbat_filtered[:] = self.battery_v
         for i in range(n_drones):
             self.physics.place_at_rest(i, arena.pads_m[i])
         self.physics.update_floor()
@@ -106,6 +139,11 @@ class SwarmSim:
         self.physics.update_floor()
         self.mocap.restart()
         self._capture_due()
+
+    def new_game(self) -> None:
+        """A new game on the rig: the draft, if any, blows from a new direction."""
+        if self.air is not None:
+            self.air.new_game()
 
     # -- faults --------------------------------------------------------------------------------
     def schedule_fault(
@@ -159,6 +197,8 @@ class SwarmSim:
         dt_s = dt_ns * 1e-9
         while self.t_ns + dt_ns <= t_ns:
             if self._latched_ns != self._next_frame_ns:
+                if self.radio.latency_ns:
+                    self.radio.deliver_due(self.t_ns)
                 phys.latch_commands(self.t_ns)
                 self._latched_ns = self._next_frame_ns
             to_frame = max(1, -(-(self._next_frame_ns - self.t_ns) // dt_ns))
@@ -173,19 +213,38 @@ class SwarmSim:
         if self._faults:
             self._apply_faults()
         phys.update_floor()
-        period_s = self.mocap_period_ns * 1e-9
-        # Battery: drains with the thrust used (resting drones use none); less voltage, less
-        # thrust (read when the commands are latched).
-        if phys.active.size:
-            self.battery_v -= self.drain_v_per_s_at_hover * period_s * phys.thrust_frac * 2.2
-        np.maximum(self.battery_v, BATTERY_EMPTY_V - 0.2, out=self.battery_v)
         if phys.active.size or np.count_nonzero(self.battery_v != self._scaled_v):
-            frac = (self.battery_v - BATTERY_EMPTY_V) / (BATTERY_FULL_V - BATTERY_EMPTY_V)
-            np.minimum(np.maximum(frac, 0.0, out=frac), 1.0, out=frac)
-            phys.thrust_scale[:] = 0.85 + 0.15 * frac
-            np.copyto(self._scaled_v, self.battery_v)
+            self._battery_period(self.mocap_period_ns * 1e-9)
+        if self.air is not None and self.air.active:
+            self.air.acceleration(self.mocap_period_ns * 1e-9, ~phys.in_contact, phys.ext_acc_m_s2)
         self._account()
         self._capture_due()
+
+    def _battery_period(self, period_s: float) -> None:
+        """The battery over one period: the current the motors draw (momentum theory: power, and
+        so current, grows as thrust to the 3/2, 2.1 A at the nominal hover), the voltage under load
+        that the firmware measures (open-circuit voltage less the current times the internal
+        resistance), the firmware's low-pass of it (stabilizer.c:211) and the charge used."""
+        phys = self.physics
+        keep = math.exp(-period_s / cf.VBAT_FILTER_TAU_S)
+        drain = (
+            self.drain_v_per_s_at_hover / DRAIN_V_PER_S_AT_HOVER * (period_s / 3600.0) * cf.BATTERY_V_PER_AH
+        )
+        floor_v = BATTERY_EMPTY_V - 0.2
+        battery = self.battery_v.tolist()
+        supply = phys.supply_v.tolist()
+        filtered = phys.vbat_filtered.tolist()
+        resistance = phys.internal_resistance_ohm.tolist()
+        for i, tf in enumerate(phys.thrust_frac.tolist()):
+            current_a = cf.HOVER_CURRENT_A * (tf * FULL_THRUST_N / cf.NOMINAL_HOVER_THRUST_N) ** 1.5
+            v = max(battery[i] - current_a * drain, floor_v)
+            battery[i] = v
+            supply[i] = v - current_a * resistance[i]
+            filtered[i] = keep * filtered[i] + (1.0 - keep) * supply[i]
+        self.battery_v[:] = battery
+        phys.supply_v[:] = supply
+        phys.vbat_filtered[:] = filtered
+        np.copyto(self._scaled_v, self.battery_v)
 
     def _capture_due(self) -> None:
         self.mocap.capture(self.t_ns, self.physics.pos_m, self.physics.att_rad)
