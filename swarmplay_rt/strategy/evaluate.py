@@ -142,3 +142,57 @@ def exhaustive_adversary(choose: Callable[[int, int], int], first_mover: FirstMo
         won_lines=won,
         total_lines=lost + drawn + won,
     )
+
+
+@dataclass(frozen=True)
+class ShippingVerdict:
+    """Whether a Q table may play visitors: `ok`, else `reason`, one line naming what is wrong."""
+
+    ok: bool
+    reason: str = ""
+    adversary: tuple[AdversaryResult, ...] = ()
+
+
+def shipping_verdict(q: object, *, episodes: int | None = None) -> ShippingVerdict:
+    """Judge a Q table (array-like (19683, 9), drones' view) for exhibition play.
+
+    It fails when the table was never trained (`episodes` == 0, or every legal value on the boards
+    the drones meet is the same number, so greedy play is just "the lowest free cell"), or when a
+    person who tries every move sequence can force a win for either first mover. Pure and exact:
+    the exhaustive adversary walks the whole tree (a few thousand boards) in well under a second.
+    """
+    import numpy as np
+
+    table = np.asarray(q, dtype=np.float64)
+    if table.shape != (b.N_CODES, b.N_CELLS):
+        return ShippingVerdict(False, f"the table has shape {table.shape}, not ({b.N_CODES}, {b.N_CELLS})")
+    if episodes is not None and episodes <= 0:
+        return ShippingVerdict(False, "the table was never trained (0 episodes)")
+    reachable = (b.REACHABLE_DRONES_FIRST | b.REACHABLE_HUMAN_FIRST) & ~b.TERMINAL
+    legal = b.LEGAL_MASK[reachable]
+    values = table[reachable]
+    if not np.isfinite(values[legal]).all():
+        return ShippingVerdict(False, "the table holds non-finite values on legal moves")
+    spread = np.where(legal, values, -np.inf).max(axis=1) - np.where(legal, values, np.inf).min(axis=1)
+    if not (spread > 0.0).any():
+        return ShippingVerdict(False, "the table was never trained (every legal value is the same)")
+    masked = np.where(b.LEGAL_MASK, table, -np.inf)
+    greedy = (np.argmax(masked, axis=1) + 1).tolist()
+
+    def choose(code: int, player: int) -> int:
+        return greedy[code]
+
+    results = tuple(exhaustive_adversary(choose, fm) for fm in ("drones", "human"))
+    beaten = [r for r in results if r.human_can_force_win]
+    if beaten:
+        where = "; ".join(
+            f"{r.first_mover} first: {r.losing_lines} of {r.total_lines} lines lose" for r in beaten
+        )
+        return ShippingVerdict(False, f"a person can force a win ({where})", results)
+    return ShippingVerdict(True, "", results)
+
+
+def policy_is_unbeatable(q: object) -> bool:
+    """True when no sequence of a person's moves beats the table's greedy play, either first mover."""
+    verdict = shipping_verdict(q)
+    return bool(verdict.adversary) and not any(r.human_can_force_win for r in verdict.adversary)
