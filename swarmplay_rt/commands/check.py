@@ -546,6 +546,7 @@ def camera_drift_px(calibration: Any, image: Any) -> float | None:
 def _policy_row(policy_path: str | None) -> CheckRow:
     from swarmplay_rt.errors import InputError
     from swarmplay_rt.strategy.policy import load_policy
+    from swarmplay_rt.strategy.recipe import REGENERATE_COMMAND
 
     try:
         policy = load_policy(policy_path)
@@ -555,7 +556,7 @@ def _policy_row(policy_path: str | None) -> CheckRow:
             str(policy_path or "policy.npz"),
             False,
             str(exc),
-            "train one: `swarmplay train --algo ql --episodes 200000 --seed 1 --out policy.npz`",
+            f"regenerate the shipped table: `{REGENERATE_COMMAND}`",
             bad_input=True,
         )
     meta = policy.metadata

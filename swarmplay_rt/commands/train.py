@@ -4,6 +4,11 @@ Defaults are the paper's (50K episodes, alpha 0.2, gamma 0.9, epsilon 0.3, rewar
 0.5 for a draw moving first or second). `--curriculum` trains phase after phase on one table (the
 recipe of the shipped policy.npz is in `swarmplay_rt.strategy.recipe`). A progress line goes to
 standard error when it is a terminal; `--json` prints one JSON object and nothing else.
+
+Shipping safety: `--out` never replaces the shipped policy.npz, or any file holding a table that
+never loses, with a table a person can beat (or an untrained one) unless `--force`; the refusal is
+one line on standard error, exit 1, and the old file stays as it was. An `--out` whose folder does
+not exist is refused before training (exit 2).
 """
 
 from __future__ import annotations
@@ -55,6 +60,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="OPPONENT:EPISODES[:EPSILON[:ALPHA[:ALPHA_MODE]]],... (replaces --opponent/--episodes)",
     )
     parser.add_argument("--float64", action="store_true", help="store q as float64 (default float32)")
+    parser.add_argument(
+        "--force",
+        action="store_true",
+        help="write --out even over the shipped policy.npz (or another unbeatable table) with a beatable one",
+    )
 
 
 def run(args: argparse.Namespace) -> int:
@@ -80,6 +90,8 @@ def run(args: argparse.Namespace) -> int:
         side=args.side,
     )
     config.check()
+    if args.out is not None:
+        _check_out_path(args.out)
     show = not args.json and sys.stderr.isatty()
     progress = _progress_line if show else None
     if args.curriculum:
@@ -102,6 +114,10 @@ def run(args: argparse.Namespace) -> int:
         report["phases"] = result.phases
     if args.out is not None:
         dtype = np.float64 if args.float64 else np.float32
+        refusal = None if args.force else _overwrite_refusal(args.out, result.q_array(), len(result.rewards))
+        if refusal is not None:
+            print(f"swarmplay train: {refusal}", file=sys.stderr)
+            return 1
         save_policy(args.out, result.q_array(), result.metadata(), dtype=dtype)
         report["out"] = str(args.out)
     if args.json:
@@ -114,6 +130,44 @@ def run(args: argparse.Namespace) -> int:
             f"losses {report['loss_rate']:.1%}" + (f"; wrote {args.out}" if args.out is not None else "")
         )
     return 0
+
+
+def _check_out_path(out: Path) -> None:
+    from swarmplay_rt.errors import InputError
+
+    if out.is_dir():
+        raise InputError(f"--out {out}: is a folder; give a file name such as {out / 'policy.npz'}")
+    parent = out.parent if str(out.parent) else Path(".")
+    if not parent.is_dir():
+        raise InputError(f"--out {out}: folder {parent} does not exist")
+
+
+def _overwrite_refusal(out: Path, q: object, episodes: int) -> str | None:
+    """Why writing `q` to `out` is refused, or None: the target is the shipped policy file or holds a
+    table that never loses, and the new table is beatable or untrained."""
+    from swarmplay_rt.errors import InputError
+    from swarmplay_rt.strategy.evaluate import shipping_verdict
+    from swarmplay_rt.strategy.policy import default_policy_path, load_policy
+
+    target = out.resolve()
+    shipped = target == default_policy_path().resolve()
+    guarded = shipped
+    if not guarded and target.is_file():
+        try:
+            old = load_policy(target)
+        except InputError:
+            return None  # an unreadable file holds nothing worth keeping
+        guarded = shipping_verdict(old.q, episodes=int(old.metadata["episodes"])).ok  # type: ignore[call-overload]
+    if not guarded:
+        return None
+    verdict = shipping_verdict(q, episodes=episodes)
+    if verdict.ok:
+        return None
+    what = "is the shipped policy file" if shipped else "holds a table that never loses"
+    return (
+        f"not writing {out}: it {what} and the new table is not fit to ship ({verdict.reason}); "
+        "choose another --out, or --force"
+    )
 
 
 def _progress_line(done: int, total: int) -> None:

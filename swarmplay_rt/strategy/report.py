@@ -2,7 +2,12 @@
 
 from __future__ import annotations
 
-from swarmplay_rt.strategy.evaluate import exhaustive_adversary, outcome_probabilities, uniform_random
+from swarmplay_rt.strategy.evaluate import (
+    exhaustive_adversary,
+    outcome_probabilities,
+    shipping_verdict,
+    uniform_random,
+)
 from swarmplay_rt.strategy.improved_basic import ImprovedBasic
 from swarmplay_rt.strategy.minimax import MinimaxStrategy
 from swarmplay_rt.strategy.policy import Policy
@@ -31,6 +36,9 @@ def policy_report(policy: Policy) -> dict[str, object]:
         adversary[fm] = exhaustive_adversary(drones.choose, fm).as_dict()
     report["adversary"] = adversary
     report["never_loses"] = not any(a["human_can_force_win"] for a in adversary.values())
+    verdict = shipping_verdict(policy.q, episodes=int(policy.metadata["episodes"]))  # type: ignore[call-overload]
+    report["fit_to_ship"] = verdict.ok
+    report["verdict"] = verdict.reason or "fit to ship"
     reference = {
         fm: outcome_probabilities(perfect.distribution, uniform_random, fm).as_dict() for fm in FIRST_MOVERS
     }
@@ -56,4 +64,5 @@ def format_report(report: dict[str, object]) -> str:
                 f"loss {p['human']:.2%}"
             )
     lines.append(f"  never loses: {report['never_loses']}")
+    lines.append(f"  verdict: {report['verdict']}")
     return "\n".join(lines) + "\n"
