@@ -162,3 +162,16 @@ def test_side_both_is_self_play_and_side_human_is_the_same_learner() -> None:
     assert np.array_equal(human.q_array(), drones.q_array())
     with pytest.raises(InputError, match="side"):
         td.TrainConfig(side="left").check()
+
+
+def test_opponents_choose_the_same_cell_in_either_view() -> None:
+    """The episode loop hands an opponent the board in its own view (its pieces digit 1); perfect
+    play and Improved Basic are symmetric in the roles, so that is the same cell they pick as O."""
+    from swarmplay_rt.game import board as gb
+    from swarmplay_rt.strategy.improved_basic import rule_distribution
+    from swarmplay_rt.strategy.minimax import BEST_INDEX_LIST
+
+    swap = gb.SWAP_ROLES.tolist()
+    live = [c for c in range(gb.N_CODES) if not gb.TERMINAL_LIST[c]]
+    assert all(BEST_INDEX_LIST[gb.HUMAN][c] == BEST_INDEX_LIST[gb.DRONE][swap[c]] for c in live)
+    assert all(rule_distribution(c, gb.HUMAN) == rule_distribution(swap[c], gb.DRONE) for c in live)

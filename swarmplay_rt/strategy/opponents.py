@@ -1,8 +1,10 @@
 """Training opponents: parsing of opponent specifications and fast move functions.
 
-Training runs in the learner's view: the learner always places digit 1 (it is "the drones" of its
-own table) and the opponent digit 2 (player -1). An opponent move function maps a board code to a
-cell index 0..8 and must be called only on boards where the game is not over.
+An opponent move function maps a board code in the opponent's own view (its pieces digit 1, the
+learner's digit 2, as the TD episode loop keeps the board for the side to move) to a cell index
+0..8, and must be called only on boards where the game is not over. Perfect play and Improved
+Basic choose the same cell in either view (their rules are symmetric in the roles; a test checks
+it on every board), so this is the opponent of the paper playing O.
 
 Specification grammar (used by `swarmplay train --opponent` and curricula):
 
@@ -92,7 +94,7 @@ def parse_opponent(spec: str) -> OpponentMix:
 
 
 def make_move_function(term: OpponentTerm, rng: random.Random, seed: int) -> MoveFunction | None:
-    """A fast move function (code -> index 0..8) for player -1 in the learner's view; None for self."""
+    """A fast move function (code in the mover's view -> index 0..8); None for self-play."""
     legal = b.LEGAL_INDICES
     rnd = rng.random
     if term.name == "self":
@@ -105,13 +107,13 @@ def make_move_function(term: OpponentTerm, rng: random.Random, seed: int) -> Mov
 
         base: MoveFunction = random_move
     elif term.name == "minimax":
-        best = BEST_INDEX_LIST[b.HUMAN]
+        best = BEST_INDEX_LIST[b.DRONE]
         base = best.__getitem__
     else:
         ib = ImprovedBasic(seed=seed)
 
         def ib_move(code: int) -> int:
-            return ib.choose(code, b.HUMAN) - 1
+            return ib.choose(code, b.DRONE) - 1
 
         base = ib_move
     slop = term.sloppiness

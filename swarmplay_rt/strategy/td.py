@@ -18,7 +18,8 @@ Updates (alpha = learning rate, gamma = discount, s' = the learner's next board 
 r is 0 until the game ends; a terminal transition uses its reward as the whole target.
 
 Speed comes from tables over codes (legal moves, winner, terminal) as plain lists, integer code
-arithmetic and one tight loop per algorithm; no numpy inside the loop.
+arithmetic and one episode loop (`_run_episodes`) for every learner and opponent, parameterised by
+the update rule (`q_rule`, `q_visits_rule`, `afterstate_rule`); no numpy inside the loop.
 """
 
 from __future__ import annotations
@@ -46,6 +47,9 @@ Progress = Callable[[int, int], None]
 _P1 = tuple(b.POW3)
 _P2 = tuple(2 * p for p in b.POW3)
 _SWAP: list[int] = b.SWAP_ROLES.tolist()
+_LEGAL = b.LEGAL_INDICES
+_TERMINAL = b.TERMINAL_LIST
+_WINNER = b.WINNER_LIST
 
 
 @dataclass(frozen=True)
@@ -223,23 +227,22 @@ def train(
     rewards = array("d", bytes(8 * config.episodes))
     outcomes = array("b", bytes(config.episodes))
     counts = [[0] * b.N_CELLS for _ in range(b.N_CODES)] if config.alpha_mode == "visits" else []
+    rule = make_rule(config, table, rng.random, counts)
     start = time.perf_counter()
     chunk = max(1, min(config.episodes, 1000))
     done = 0
     while done < config.episodes:
         n = min(chunk, config.episodes - done)
         sl = slice(done, done + n)
-        common = {"rng": rng, "firsts": firsts[sl], "rewards": rewards, "outcomes": outcomes, "offset": done}
-        if mix.is_self_play:
-            _run_self_play(config, table, **common)
-        elif config.alpha_mode == "visits" and config.algo != "sv":
-            _run_q_visits(config, table, opponents=schedule[sl], counts=counts, **common)  # type: ignore[arg-type]
-        elif config.algo == "ql":
-            _run_q(config, table, opponents=schedule[sl], sarsa=False, **common)  # type: ignore[arg-type]
-        elif config.algo == "sarsa":
-            _run_q(config, table, opponents=schedule[sl], sarsa=True, **common)  # type: ignore[arg-type]
-        else:
-            _run_sv(config, table, opponents=schedule[sl], **common)  # type: ignore[arg-type]
+        _run_episodes(
+            config,
+            rule,
+            firsts=firsts[sl],
+            opponents=None if mix.is_self_play else schedule[sl],
+            rewards=rewards,
+            outcomes=outcomes,
+            offset=done,
+        )
         done += n
         if progress is not None:
             progress(done, config.episodes)
@@ -247,243 +250,181 @@ def train(
     return TrainResult(config=config, table=table, rewards=rewards, outcomes=outcomes, train_seconds=seconds)
 
 
-def _run_q(
-    config: TrainConfig,
-    Q: list[list[float]],
-    *,
-    rng: random.Random,
-    firsts: list[bool],
-    opponents: list[Callable[[int], int]],
-    rewards: array,
-    outcomes: array,
-    offset: int,
-    sarsa: bool,
-) -> None:
-    legal = b.LEGAL_INDICES
-    terminal = b.TERMINAL_LIST
-    winner = b.WINNER_LIST
-    p1, p2 = _P1, _P2
-    rnd = rng.random
+# An update rule is two functions over the learner's table that keep each side's pending entry
+# (its last move, not yet updated) themselves; they are closures, whose variables the hot loop reads
+# faster than attributes, and they allocate nothing per move:
+#   move(view, side) -> afterstate: choose the epsilon-greedy move on `view` for `side` (0 opens),
+#       apply the bootstrapped update of that side's pending entry, keep the move as pending;
+#   finish(side, mover_r, other_r): the game ended on `side`'s move; update both sides' pending
+#       entries with their final rewards and clear them for the next game.
+UpdateRule = tuple[Callable[[int, int], int], Callable[[int, float, float], None]]
+
+
+def q_rule(
+    config: TrainConfig, Q: list[list[float]], rnd: Callable[[], float], counts: list[list[int]] | None = None
+) -> UpdateRule:
+    """Q-learning (bootstrap from the greedy value) or SARSA (from the move taken). With `counts`
+    (visit counts per pair) the k-th update of a pair in this run uses max(alpha, 1/k), the sample
+    average floored at alpha; else alpha is constant. Pending: the row and move index per side."""
+    legal, p1 = _LEGAL, _P1
     alpha, gamma, eps = config.alpha, config.gamma, config.epsilon
-    r_win, r_loss = config.reward_win, config.reward_loss
-    for k, first in enumerate(firsts):
-        opp = opponents[k]
-        r_draw = config.reward_draw_first if first else config.reward_draw_second
-        code = 0 if first else p2[opp(0)]
-        prev_row: list[float] | None = None
-        prev_a = 0
-        while True:
-            acts = legal[code]
-            row = Q[code]
-            greedy = max(acts, key=row.__getitem__)
-            a = acts[int(rnd() * len(acts))] if rnd() < eps else greedy
-            if prev_row is not None:
-                nxt = row[a] if sarsa else row[greedy]
-                prev_row[prev_a] += alpha * (gamma * nxt - prev_row[prev_a])
-            code += p1[a]
-            if terminal[code]:
-                r = r_win if winner[code] == 1 else r_draw
-                row[a] += alpha * (r - row[a])
-                outcome = 1 if winner[code] == 1 else 0
-                break
-            code += p2[opp(code)]
-            if terminal[code]:
-                r = r_loss if winner[code] == -1 else r_draw
-                row[a] += alpha * (r - row[a])
-                outcome = -1 if winner[code] == -1 else 0
-                break
-            prev_row = row
-            prev_a = a
-        rewards[offset + k] = r
-        outcomes[offset + k] = outcome
-
-
-def _run_q_visits(
-    config: TrainConfig,
-    Q: list[list[float]],
-    *,
-    rng: random.Random,
-    firsts: list[bool],
-    opponents: list[Callable[[int], int]],
-    rewards: array,
-    outcomes: array,
-    offset: int,
-    counts: list[list[int]],
-) -> None:
-    """Q-learning / SARSA with the visit-count learning rate max(alpha, 1/k)."""
-    legal = b.LEGAL_INDICES
-    terminal = b.TERMINAL_LIST
-    winner = b.WINNER_LIST
-    p1, p2 = _P1, _P2
-    rnd = rng.random
-    floor, gamma, eps = config.alpha, config.gamma, config.epsilon
-    r_win, r_loss = config.reward_win, config.reward_loss
     sarsa = config.algo == "sarsa"
-    for k, first in enumerate(firsts):
-        opp = opponents[k]
-        r_draw = config.reward_draw_first if first else config.reward_draw_second
-        code = 0 if first else p2[opp(0)]
-        prev_row: list[float] | None = None
-        prev_n: list[int] = []
-        prev_a = 0
-        while True:
-            acts = legal[code]
-            row = Q[code]
-            n_row = counts[code]
-            greedy = max(acts, key=row.__getitem__)
-            a = acts[int(rnd() * len(acts))] if rnd() < eps else greedy
-            if prev_row is not None:
-                nxt = row[a] if sarsa else row[greedy]
-                n = prev_n[prev_a] + 1
-                prev_n[prev_a] = n
-                alpha = 1.0 / n if n * floor < 1.0 else floor
-                prev_row[prev_a] += alpha * (gamma * nxt - prev_row[prev_a])
-            code += p1[a]
-            done = terminal[code]
-            if done:
-                r = r_win if winner[code] == 1 else r_draw
-                outcome = 1 if winner[code] == 1 else 0
-            else:
-                code += p2[opp(code)]
-                done = terminal[code]
-                if done:
-                    r = r_loss if winner[code] == -1 else r_draw
-                    outcome = -1 if winner[code] == -1 else 0
-            if done:
-                n = n_row[a] + 1
-                n_row[a] = n
-                alpha = 1.0 / n if n * floor < 1.0 else floor
-                row[a] += alpha * (r - row[a])
-                break
-            prev_row = row
-            prev_n = n_row
-            prev_a = a
-        rewards[offset + k] = r
-        outcomes[offset + k] = outcome
+    rows: list[list[float] | None] = [None, None]
+    moves = [0, 0]
+    views = [0, 0]
+
+    def move(view: int, side: int) -> int:
+        acts = legal[view]
+        row = Q[view]
+        greedy = max(acts, key=row.__getitem__)
+        a = acts[int(rnd() * len(acts))] if rnd() < eps else greedy
+        last = rows[side]
+        if last is not None:
+            nxt = row[a] if sarsa else row[greedy]
+            i = moves[side]
+            last[i] += alpha * (gamma * nxt - last[i])
+        rows[side] = row
+        moves[side] = a
+        return view + p1[a]
+
+    def finish(side: int, mover_r: float, other_r: float) -> None:
+        row = rows[side]  # None when an opponent's move ended the game
+        if row is not None:
+            i = moves[side]
+            row[i] += alpha * (mover_r - row[i])
+        row = rows[1 - side]
+        if row is not None:
+            i = moves[1 - side]
+            row[i] += alpha * (other_r - row[i])
+        rows[0] = rows[1] = None
+
+    if counts is None:
+        return move, finish
+    floor = alpha
+
+    def move_visits(view: int, side: int) -> int:
+        acts = legal[view]
+        row = Q[view]
+        greedy = max(acts, key=row.__getitem__)
+        a = acts[int(rnd() * len(acts))] if rnd() < eps else greedy
+        last = rows[side]
+        if last is not None:
+            nxt = row[a] if sarsa else row[greedy]
+            i = moves[side]
+            n_row = counts[views[side]]
+            n = n_row[i] + 1
+            n_row[i] = n
+            rate = 1.0 / n if n * floor < 1.0 else floor
+            last[i] += rate * (gamma * nxt - last[i])
+        rows[side] = row
+        moves[side] = a
+        views[side] = view
+        return view + p1[a]
+
+    def finish_visits(side: int, mover_r: float, other_r: float) -> None:
+        for who, r in ((side, mover_r), (1 - side, other_r)):
+            row = rows[who]
+            if row is not None:
+                i = moves[who]
+                n_row = counts[views[who]]
+                n = n_row[i] + 1
+                n_row[i] = n
+                rate = 1.0 / n if n * floor < 1.0 else floor
+                row[i] += rate * (r - row[i])
+        rows[0] = rows[1] = None
+
+    return move_visits, finish_visits
 
 
-def _run_sv(
-    config: TrainConfig,
-    V: list[float],
-    *,
-    rng: random.Random,
-    firsts: list[bool],
-    opponents: list[Callable[[int], int]],
-    rewards: array,
-    outcomes: array,
-    offset: int,
-) -> None:
-    legal = b.LEGAL_INDICES
-    terminal = b.TERMINAL_LIST
-    winner = b.WINNER_LIST
-    p1, p2 = _P1, _P2
-    rnd = rng.random
+def afterstate_rule(config: TrainConfig, V: list[float], rnd: Callable[[], float]) -> UpdateRule:
+    """State values over afterstates: the move with the largest V of the resulting board (ties to
+    the lowest cell). Pending: each side's last afterstate code (-1: none). A finished afterstate
+    holds its reward and is never updated, so only the side that did not end the game learns then."""
+    legal, p1 = _LEGAL, _P1
     alpha, gamma, eps = config.alpha, config.gamma, config.epsilon
-    r_win, r_loss = config.reward_win, config.reward_loss
-    for k, first in enumerate(firsts):
-        opp = opponents[k]
-        r_draw = config.reward_draw_first if first else config.reward_draw_second
-        code = 0 if first else p2[opp(0)]
-        prev = -1
-        while True:
-            acts = legal[code]
-            if rnd() < eps:
-                after = code + p1[acts[int(rnd() * len(acts))]]
-            else:
-                # evaluate every afterstate; ties go to the lowest cell
-                best_v = -1e300
-                after = -1
-                for a in acts:
-                    c = code + p1[a]
-                    v = V[c]
-                    if v > best_v:
-                        best_v = v
-                        after = c
-            if prev >= 0:
-                V[prev] += alpha * (gamma * V[after] - V[prev])
-            code = after
-            if terminal[code]:
-                r = r_win if winner[code] == 1 else r_draw
-                outcome = 1 if winner[code] == 1 else 0
-                break
-            code += p2[opp(code)]
-            if terminal[code]:
-                r = r_loss if winner[code] == -1 else r_draw
-                V[after] += alpha * (r - V[after])
-                outcome = -1 if winner[code] == -1 else 0
-                break
-            prev = after
-        rewards[offset + k] = r
-        outcomes[offset + k] = outcome
+    pending = [-1, -1]
+
+    def move(view: int, side: int) -> int:
+        acts = legal[view]
+        if rnd() < eps:
+            after = view + p1[acts[int(rnd() * len(acts))]]
+        else:
+            best_v = -1e300
+            after = -1
+            for a in acts:
+                c = view + p1[a]
+                v = V[c]
+                if v > best_v:
+                    best_v = v
+                    after = c
+        last = pending[side]
+        if last >= 0:
+            V[last] += alpha * (gamma * V[after] - V[last])
+        pending[side] = after
+        return after
+
+    def finish(side: int, mover_r: float, other_r: float) -> None:
+        last = pending[1 - side]  # the mover's afterstate is finished: it holds its reward
+        if last >= 0:
+            V[last] += alpha * (other_r - V[last])
+        pending[0] = pending[1] = -1
+
+    return move, finish
 
 
-def _run_self_play(
+def make_rule(
     config: TrainConfig,
     table: list[list[float]] | list[float],
+    rnd: Callable[[], float],
+    counts: list[list[int]],
+) -> UpdateRule:
+    """The update rule of `config`: afterstate values for "sv", else Q / SARSA, visit-count or not."""
+    if config.algo == "sv":
+        return afterstate_rule(config, table, rnd)  # type: ignore[arg-type]
+    return q_rule(config, table, rnd, counts if config.alpha_mode == "visits" else None)  # type: ignore[arg-type]
+
+
+def _run_episodes(
+    config: TrainConfig,
+    rule: UpdateRule,
     *,
-    rng: random.Random,
     firsts: list[bool],
+    opponents: list[Callable[[int], int] | None] | None,
     rewards: array,
     outcomes: array,
     offset: int,
 ) -> None:
-    """Both sides are the learner with one shared table (each looks at the board as digit 1)."""
-    legal = b.LEGAL_INDICES
-    terminal = b.TERMINAL_LIST
-    winner = b.WINNER_LIST
+    """The episode loop of every learner: sides take turns from the empty board until it ends.
+
+    Side 0 opens. The board is kept in the view of the side to move (its pieces digit 1), so one
+    rule serves both sides of self-play (`opponents` None: both sides are the learner, one table);
+    against an opponent the learner is side 0 when `firsts[k]`, and the opponent's move function
+    sees the board in its own view too. The recorded side ("the drones") is side 0 when `firsts[k]`,
+    else side 1.
+    """
+    terminal = _TERMINAL
+    winner = _WINNER
     swap = _SWAP
     p1 = _P1
-    rnd = rng.random
-    alpha, gamma, eps = config.alpha, config.gamma, config.epsilon
+    move, finish = rule
     r_win, r_loss = config.reward_win, config.reward_loss
     r_first, r_second = config.reward_draw_first, config.reward_draw_second
-    algo = config.algo
-    for k, drones_open in enumerate(firsts):
-        tracked = 0 if drones_open else 1  # the side whose rewards are recorded ("the drones")
-        # view = the board as the mover sees it (mover = digit 1); swapping hands the turn over
+    for k, first in enumerate(firsts):
+        tracked = 0 if first else 1
+        opp = None if opponents is None else opponents[k]
         view = 0
-        prev: list[tuple[object, int]] = [(None, -1), (None, -1)]  # per side: (row or afterstate, a)
-        side = 0  # 0 = the side that opened
+        side = 0
         while True:
-            acts = legal[view]
-            if algo == "sv":
-                V = table
-                if rnd() < eps:
-                    after = view + p1[acts[int(rnd() * len(acts))]]
-                else:
-                    after = max((view + p1[a] for a in acts), key=V.__getitem__)  # type: ignore[attr-defined]
-                last, _ = prev[side]
-                if last is not None:
-                    V[last] += alpha * (gamma * V[after] - V[last])  # type: ignore[index,operator]
-                prev[side] = (after, 0)
-                new_view = after
-            else:
-                row = table[view]
-                greedy = max(acts, key=row.__getitem__)  # type: ignore[union-attr]
-                a = acts[int(rnd() * len(acts))] if rnd() < eps else greedy
-                last, last_a = prev[side]
-                if last is not None:
-                    nxt = row[a] if algo == "sarsa" else row[greedy]  # type: ignore[index]
-                    last[last_a] += alpha * (gamma * nxt - last[last_a])  # type: ignore[index]
-                prev[side] = (row, a)
-                new_view = view + p1[a]
-            if terminal[new_view]:
-                won = winner[new_view] == 1
+            after = move(view, side) if opp is None or side == tracked else view + p1[opp(view)]
+            if terminal[after]:
+                won = winner[after] == 1
                 mover_r = r_win if won else (r_first if side == 0 else r_second)
                 other_r = r_loss if won else (r_second if side == 0 else r_first)
-                for who, r in ((side, mover_r), (1 - side, other_r)):
-                    last, last_a = prev[who]
-                    if last is None:
-                        continue
-                    if algo == "sv":
-                        if who != side:  # the mover's afterstate is terminal and holds its reward
-                            table[last] += alpha * (r - table[last])  # type: ignore[index,operator]
-                    else:
-                        last[last_a] += alpha * (r - last[last_a])  # type: ignore[index]
+                finish(side, mover_r, other_r)
                 rewards[offset + k] = mover_r if side == tracked else other_r
                 outcomes[offset + k] = (1 if side == tracked else -1) if won else 0
                 break
-            view = swap[new_view]
+            view = swap[after]
             side = 1 - side
 
 
