@@ -175,3 +175,62 @@ def test_opponents_choose_the_same_cell_in_either_view() -> None:
     live = [c for c in range(gb.N_CODES) if not gb.TERMINAL_LIST[c]]
     assert all(BEST_INDEX_LIST[gb.HUMAN][c] == BEST_INDEX_LIST[gb.DRONE][swap[c]] for c in live)
     assert all(rule_distribution(c, gb.HUMAN) == rule_distribution(swap[c], gb.DRONE) for c in live)
+
+
+def test_shipped_file_records_its_recipe_phase_by_phase() -> None:
+    from swarmplay_rt.strategy import recipe
+    from swarmplay_rt.strategy.policy import recipe_of
+
+    shipped = load_policy(Path(__file__).resolve().parents[1] / "policy.npz")
+    recorded = recipe_of(shipped)
+    assert recorded is not None
+    phases = td.parse_curriculum(recipe.SHIPPED_CURRICULUM)
+    assert [p["opponent"] for p in recorded["phases"]] == [p.opponent for p in phases]
+    assert [p["episodes"] for p in recorded["phases"]] == [p.episodes for p in phases]
+    # the second phase's rate is the visit-count rule floored at 0.0005, not the file's alpha 0.2
+    second = recorded["phases"][1]
+    assert (second["alpha_mode"], second["alpha"], second["seed"]) == ("visits", 0.0005, 1000)
+    assert second["first_mover"] == "alternate" and second["first_episode"] == 100_000
+    assert recorded["phases"][0]["alpha_mode"] == "constant" and shipped.metadata["alpha"] == 0.2
+
+
+def test_recorded_recipe_retrains_the_same_table() -> None:
+    """The recipe in the file is enough to train the table again, value for value."""
+    from swarmplay_rt.strategy.policy import recipe_of
+
+    result = td.train_curriculum(
+        td.TrainConfig(seed=4, gamma=0.8), td.parse_curriculum("ib:800:0.2,random@0.1:700::0.01:visits")
+    )
+    written = recipe_of(Policy(q=result.q_array(), metadata=result.metadata()))
+    table = None
+    for phase in written["phases"]:  # type: ignore[union-attr]
+        config = td.TrainConfig(
+            algo=written["algorithm"],  # type: ignore[index]
+            gamma=written["gamma"],  # type: ignore[index]
+            **{k: phase[k] for k in ("opponent", "episodes", "seed", "epsilon", "alpha", "alpha_mode")},
+            first_mover=phase["first_mover"],
+            side=phase["side"],
+        )
+        table = td.train(config, table=table, episode_offset=phase["first_episode"]).table
+    assert table == result.table
+
+
+def test_a_broken_recipe_is_refused_in_one_line(tmp_path) -> None:
+    from swarmplay_rt.errors import InputError
+    from swarmplay_rt.strategy.policy import npz_bytes, policy_arrays
+
+    shipped = load_policy(Path(__file__).resolve().parents[1] / "policy.npz")
+    arrays = policy_arrays(shipped.q, shipped.metadata)
+    arrays["recipe"] = np.array("{not json")
+    path = tmp_path / "p.npz"
+    path.write_bytes(npz_bytes(arrays))
+    with pytest.raises(InputError, match="recipe"):
+        load_policy(path)
+
+
+def test_eval_prints_the_recipe(capsys) -> None:
+    from swarmplay_rt.cli import main
+
+    assert main(["eval", str(Path(__file__).resolve().parents[1] / "policy.npz")]) == 0
+    out = capsys.readouterr().out
+    assert "phase 2: 400000 episodes vs minimax@0.5, seed 1000, epsilon 0.3, rate max(0.0005, 1/k)" in out

@@ -37,8 +37,14 @@ METADATA_FIELDS: tuple[str, ...] = (
     "seed",
     "opponent",
 )
+# Optional beside the contract's fields (files written before it lack it): `recipe`, one text scalar
+# holding a JSON object with every parameter of the training run, phase by phase (see
+# `strategy.td.TrainResult.recipe`). The contract's `alpha`, `epsilon` and `opponent` are those of
+# the run as a whole (the first phase's rates, the curriculum's text); `recipe` says what each phase
+# really used.
+OPTIONAL_FIELDS: tuple[str, ...] = ("recipe",)
 _INT_FIELDS = ("format_version", "episodes", "seed")
-_STR_FIELDS = ("algorithm", "opponent")
+_STR_FIELDS = ("algorithm", "opponent", "recipe")
 _FLOAT_FIELDS = (
     "alpha",
     "gamma",
@@ -128,6 +134,11 @@ def validate_arrays(data: Mapping[str, np.ndarray], source: str = "<memory>") ->
     if missing:
         raise InputError(f"missing metadata array(s): {', '.join(missing)}", source=source)
     metadata = {name: _scalar(data, name, source) for name in METADATA_FIELDS}
+    for name in OPTIONAL_FIELDS:
+        if name in data:
+            metadata[name] = _scalar(data, name, source)
+    if "recipe" in metadata:
+        _check_recipe(str(metadata["recipe"]), source)
     if metadata["format_version"] != FORMAT_VERSION:
         raise InputError(
             f"format_version {metadata['format_version']} is not supported (expected {FORMAT_VERSION})",
@@ -140,6 +151,25 @@ def validate_arrays(data: Mapping[str, np.ndarray], source: str = "<memory>") ->
     if int(metadata["episodes"]) < 0:  # type: ignore[call-overload]
         raise InputError(f"episodes is negative ({metadata['episodes']})", source=source)
     return Policy(q=q, metadata=metadata, source=source)
+
+
+def _check_recipe(text: str, source: str) -> None:
+    import json
+
+    try:
+        recipe = json.loads(text)
+    except ValueError as exc:
+        raise InputError(f"metadata 'recipe' is not JSON ({exc})", source=source) from exc
+    if not isinstance(recipe, dict) or not isinstance(recipe.get("phases"), list):
+        raise InputError("metadata 'recipe' is not an object with a list of phases", source=source)
+
+
+def recipe_of(policy: Policy) -> dict[str, object] | None:
+    """The training recipe recorded in a policy file (None for files that do not record one)."""
+    import json
+
+    text = policy.metadata.get("recipe")
+    return None if text is None else json.loads(str(text))
 
 
 def load_policy(path: str | Path | None = None) -> Policy:
@@ -159,7 +189,7 @@ def load_policy(path: str | Path | None = None) -> Policy:
 def policy_arrays(q: np.ndarray, metadata: Mapping[str, object], *, dtype: type = np.float32) -> dict:
     """The arrays of a policy file: `q` in `dtype` and one scalar array per metadata field."""
     arrays: dict[str, np.ndarray] = {"q": np.asarray(q, dtype=dtype)}
-    for name in METADATA_FIELDS:
+    for name in METADATA_FIELDS + tuple(n for n in OPTIONAL_FIELDS if n in metadata):
         value = metadata[name]
         if name in _STR_FIELDS:
             arrays[name] = np.array(str(value))

@@ -10,7 +10,7 @@ from swarmplay_rt.strategy.evaluate import (
 )
 from swarmplay_rt.strategy.improved_basic import ImprovedBasic
 from swarmplay_rt.strategy.minimax import MinimaxStrategy
-from swarmplay_rt.strategy.policy import Policy
+from swarmplay_rt.strategy.policy import Policy, recipe_of
 from swarmplay_rt.strategy.simple import PolicyStrategy
 
 FIRST_MOVERS = ("drones", "human")
@@ -22,7 +22,11 @@ def policy_report(policy: Policy) -> dict[str, object]:
     drones = PolicyStrategy(policy)
     ib = ImprovedBasic(seed=0)
     perfect = MinimaxStrategy()
-    report: dict[str, object] = {"source": policy.source, "metadata": dict(policy.metadata)}
+    report: dict[str, object] = {
+        "source": policy.source,
+        "metadata": dict(policy.metadata),
+        "recipe": recipe_of(policy),
+    }
     adversary = {}
     for opponent_name, opponent in (
         ("random", uniform_random),
@@ -48,7 +52,10 @@ def policy_report(policy: Policy) -> dict[str, object]:
 
 def format_report(report: dict[str, object]) -> str:
     meta: dict = report["metadata"]  # type: ignore[assignment]
-    lines = [f"policy {report['source']} ({meta['algorithm']}, {meta['episodes']} episodes)"]
+    lines = [
+        f"policy {report['source']} ({meta['algorithm']}, {meta['episodes']} episodes, seed {meta['seed']})"
+    ]
+    lines.extend(format_recipe(report.get("recipe")))  # type: ignore[arg-type]
     adversary = report["adversary"]
     for fm in FIRST_MOVERS:
         a = adversary[fm]  # type: ignore[index]
@@ -66,3 +73,20 @@ def format_report(report: dict[str, object]) -> str:
     lines.append(f"  never loses: {report['never_loses']}")
     lines.append(f"  verdict: {report['verdict']}")
     return "\n".join(lines) + "\n"
+
+
+def format_recipe(recipe: dict | None) -> list[str]:
+    """The recorded training recipe, one line for the shared settings and one per phase."""
+    if recipe is None:
+        return ["  recipe: not recorded in this file (written before recipes were recorded)"]
+    lines = [
+        f"  recipe: {recipe['algorithm']}, gamma {recipe['gamma']:g}, rewards win {recipe['reward_win']:g} "
+        f"loss {recipe['reward_loss']:g} draw {recipe['reward_draw_first']:g} moving first / "
+        f"{recipe['reward_draw_second']:g} second"
+    ]
+    for k, p in enumerate(recipe["phases"], start=1):
+        lines.append(
+            f"  phase {k}: {p['episodes']} episodes vs {p['opponent']}, seed {p['seed']}, epsilon "
+            f"{p['epsilon']:g}, rate {p['rate']}, first mover {p['first_mover']}, learner {p['side']}"
+        )
+    return lines

@@ -24,11 +24,12 @@ the update rule (`q_rule`, `q_visits_rule`, `afterstate_rule`); no numpy inside 
 
 from __future__ import annotations
 
+import json
 import random
 import time
 from array import array
 from collections.abc import Callable, Sequence
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import dataclass, field, replace
 from typing import Literal
 
 import numpy as np
@@ -118,6 +119,24 @@ class TrainResult:
     def summary(self, points: int = 50) -> dict[str, object]:
         return reward_summary(self.rewards, self.outcomes, points=points)
 
+    def recipe(self) -> dict[str, object]:
+        """Every parameter of the run, phase by phase: what a policy file records as `recipe`.
+
+        Per phase: opponent, episodes, seed, epsilon, alpha and alpha_mode ("constant": alpha on every
+        update; "visits": max(alpha, 1/k) on the k-th update of a pair), first_mover, side and
+        first_episode (where "alternate" counts from). Shared: algorithm, gamma and the rewards."""
+        c = self.config
+        phases = self.phases or [_phase_parameters(c, 0)]
+        return {
+            "algorithm": c.algo,
+            "gamma": c.gamma,
+            "reward_win": c.reward_win,
+            "reward_loss": c.reward_loss,
+            "reward_draw_first": c.reward_draw_first,
+            "reward_draw_second": c.reward_draw_second,
+            "phases": [{k: p[k] for k in _PHASE_KEYS} for p in phases],
+        }
+
     def metadata(self, opponent: str | None = None) -> dict[str, object]:
         c = self.config
         return {
@@ -133,7 +152,41 @@ class TrainResult:
             "reward_draw_second": c.reward_draw_second,
             "seed": c.seed,
             "opponent": opponent if opponent is not None else ("self" if c.side == "both" else c.opponent),
+            "recipe": json.dumps(self.recipe(), sort_keys=True),
         }
+
+
+_PHASE_KEYS = (
+    "opponent",
+    "episodes",
+    "seed",
+    "epsilon",
+    "alpha",
+    "alpha_mode",
+    "rate",
+    "first_mover",
+    "side",
+    "first_episode",
+)
+
+
+def _phase_parameters(config: TrainConfig, first_episode: int) -> dict[str, object]:
+    return {
+        "opponent": "self" if config.side == "both" else config.opponent,
+        "episodes": config.episodes,
+        "seed": config.seed,
+        "epsilon": config.epsilon,
+        "alpha": config.alpha,
+        "alpha_mode": config.alpha_mode,
+        "rate": (
+            f"max({config.alpha:g}, 1/k) for the k-th update of a pair"
+            if config.alpha_mode == "visits"
+            else f"{config.alpha:g} on every update"
+        ),
+        "first_mover": config.first_mover,
+        "side": config.side,
+        "first_episode": first_episode,
+    }
 
 
 def reward_summary(rewards: Sequence[float], outcomes: Sequence[int], points: int = 50) -> dict[str, object]:
@@ -513,7 +566,13 @@ def train_curriculum(
         all_rewards.extend(result.rewards)
         all_outcomes.extend(result.outcomes)
         seconds += result.train_seconds
-        info.append({**asdict(phase), "train_seconds": result.train_seconds, **_rates(result.outcomes)})
+        info.append(
+            {
+                **_phase_parameters(config, done),
+                "train_seconds": result.train_seconds,
+                **_rates(result.outcomes),
+            }
+        )
         done += phase.episodes
     spec = ",".join(p.spec() for p in phases)
     return TrainResult(
