@@ -45,9 +45,9 @@ def test_a_bad_display_port_is_refused(capsys: pytest.CaptureFixture[str]) -> No
 
 
 def test_the_drone_coming_warning_is_published_in_the_tick_that_raises_it() -> None:
-    from swarmplay_rt.match.display_feed import DisplayFeed
-    from swarmplay_rt.match.human_sim import HumanConfig
-    from swarmplay_rt.match.wiring import SimOptions, build_sim_world
+    from swarmplay_rt.app import SimOptions, build_sim_world
+    from swarmplay_rt.display.feed import DisplayFeed
+    from swarmplay_rt.sim.human import HumanConfig
 
     class RecordingServer:
         def __init__(self) -> None:

@@ -315,9 +315,9 @@ class _WatchedDisplay(DisplayServer):
 
 def test_a_simulated_game_plays_out_on_the_visitor_page(browser: HeadlessChromium) -> None:
     # Wired as `swarmplay kiosk --sim --display` wires it: the match's feed publishes to the server.
-    from swarmplay_rt.match.display_feed import DisplayFeed
-    from swarmplay_rt.match.human_sim import HumanConfig
-    from swarmplay_rt.match.wiring import SimOptions, build_sim_world
+    from swarmplay_rt.app import SimOptions, build_sim_world
+    from swarmplay_rt.display.feed import DisplayFeed
+    from swarmplay_rt.sim.human import HumanConfig
 
     display = _WatchedDisplay(browser)
     display.start()

@@ -12,10 +12,10 @@ import time
 import numpy as np
 import pytest
 
+from swarmplay_rt.app import SimOptions, build_sim_world
 from swarmplay_rt.cli import main
-from swarmplay_rt.match.display_feed import DisplayFeed
-from swarmplay_rt.match.human_sim import HumanConfig
-from swarmplay_rt.match.wiring import SimOptions, build_sim_world
+from swarmplay_rt.display.feed import DisplayFeed
+from swarmplay_rt.sim.human import HumanConfig
 
 CONTRACT_KEYS = {
     "games",
@@ -181,7 +181,7 @@ def test_demo_same_seed_same_record_and_telemetry_bytes(tmp_path, capsys):
 def test_the_real_rig_wiring_runs_on_the_wall_clock_with_stand_in_ports(monkeypatch):
     """build_hardware_rig with the adapters replaced by simulated ones: the same loop on WallClock."""
     from swarmplay_rt.adapters import hardware
-    from swarmplay_rt.match.wiring import build_hardware_rig
+    from swarmplay_rt.app import build_hardware_rig
 
     stand_in = build_sim_world(SimOptions(seed=1, games=1))
     closed = []

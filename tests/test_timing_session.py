@@ -8,9 +8,9 @@ from dataclasses import dataclass, field
 import numpy as np
 import pytest
 
-from swarmplay_rt.match.human_sim import HumanConfig
-from swarmplay_rt.match.wiring import SimOptions, build_sim_world
+from swarmplay_rt.app import SimOptions, build_sim_world
 from swarmplay_rt.ports import SetpointMode
+from swarmplay_rt.sim.human import HumanConfig
 
 PERIOD_NS = 10_000_000
 FAST_HUMAN = HumanConfig(skill="ib", think_s=(0.2, 0.6), react_s=(0.2, 0.4))

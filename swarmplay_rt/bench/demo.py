@@ -12,9 +12,9 @@ TITLE = "Demo: simulated games end to end"
 
 
 def _play(games: int, seed: int) -> dict:
-    from swarmplay_rt.match.human_sim import HumanConfig
-    from swarmplay_rt.match.wiring import SimOptions, build_sim_world
+    from swarmplay_rt.app import SimOptions, build_sim_world
     from swarmplay_rt.rt.gc_policy import freeze_after_startup, restore
+    from swarmplay_rt.sim.human import HumanConfig
 
     think = 1.0  # the demo's default thinking time
     world = build_sim_world(

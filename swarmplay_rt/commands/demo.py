@@ -99,11 +99,11 @@ def _check(args: argparse.Namespace) -> None:
 
 def run(args: argparse.Namespace) -> int:
     _check(args)
+    from swarmplay_rt.app import SimOptions, build_sim_world
     from swarmplay_rt.match.cues import TerminalCues
-    from swarmplay_rt.match.human_sim import HumanConfig
     from swarmplay_rt.match.records import JsonlRecords, MemoryRecords
-    from swarmplay_rt.match.wiring import SimOptions, build_sim_world
     from swarmplay_rt.rt.gc_policy import freeze_after_startup, restore
+    from swarmplay_rt.sim.human import HumanConfig
 
     think = max(0.0, args.think)
     options = SimOptions(
@@ -135,7 +135,7 @@ def run(args: argparse.Namespace) -> int:
     else:
         stages: list[Any] = []
         if args.display:
-            from swarmplay_rt.match.display_feed import DisplayFeed
+            from swarmplay_rt.display.feed import DisplayFeed
 
             feed = DisplayFeed.on_new_server(args.display_host, args.display_port)
             extra_cues.append(feed)

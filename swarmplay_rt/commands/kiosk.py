@@ -138,12 +138,12 @@ class StatusPrinter:
 def run(args: argparse.Namespace) -> int:
     _check(args)
     strategy = _strategy_spec(args)
+    from swarmplay_rt.app import SimOptions, build_hardware_rig, build_sim_world
     from swarmplay_rt.match.cues import CueFanOut, LogCues
-    from swarmplay_rt.match.human_sim import HumanConfig
     from swarmplay_rt.match.match import MatchConfig
     from swarmplay_rt.match.records import JsonlRecords, MemoryRecords
-    from swarmplay_rt.match.wiring import SimOptions, build_hardware_rig, build_sim_world
     from swarmplay_rt.rt.gc_policy import freeze_after_startup, restore
+    from swarmplay_rt.sim.human import HumanConfig
 
     think = max(0.0, args.think)
     options = SimOptions(
@@ -167,7 +167,7 @@ def run(args: argparse.Namespace) -> int:
     hooks: list[Any] = [status.on_event]
     stages: list[Any] = []
     if args.display:
-        from swarmplay_rt.match.display_feed import DisplayFeed
+        from swarmplay_rt.display.feed import DisplayFeed
 
         feed = DisplayFeed.on_new_server(args.display_host, args.display_port)
         extra_cues.append(feed)
@@ -203,7 +203,7 @@ def run(args: argparse.Namespace) -> int:
     state_ref: list[Any] = []
     stages.append(guards.stage_entry())
     if args.sim and args.sim_state is not None:
-        from swarmplay_rt.match.sim_state import load_sim_state
+        from swarmplay_rt.sim.saved_state import load_sim_state
 
         saved_state = load_sim_state(args.sim_state) if args.sim_state.exists() else None
         stages.append(("sim_state", lambda tick: state_ref[0].stage(tick) if state_ref else None))
@@ -249,7 +249,7 @@ def run(args: argparse.Namespace) -> int:
 
     guards.bind(rig, BoardReader(reader_calibration))
     if args.sim and args.sim_state is not None:
-        from swarmplay_rt.match.sim_state import SimStateWriter, restore_sim_state
+        from swarmplay_rt.sim.saved_state import SimStateWriter, restore_sim_state
 
         if saved_state is not None:
             for line in restore_sim_state(rig, saved_state):

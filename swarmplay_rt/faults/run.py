@@ -129,8 +129,8 @@ def build_faulted_world(
     repeat_faults: bool = False,
 ) -> FaultedWorld:
     """The simulated rig with the kiosk's guards, resilient records and the fault injector."""
+    from swarmplay_rt.app import build_sim_world
     from swarmplay_rt.match.records import MemoryRecords
-    from swarmplay_rt.match.wiring import build_sim_world
     from swarmplay_rt.vision.reader import BoardReader
 
     injector = FaultInjector(names, int(options.seed), first_arm_s=fault_gap_s, repeat=repeat_faults)

@@ -46,12 +46,12 @@ def run_soak(
     progress: Callable[[str], None] | None = None,
 ) -> dict[str, Any]:
     """Play `games` simulated games with the soak faults cycling at a seeded 20-60 s apart."""
+    from swarmplay_rt.app import SimOptions
     from swarmplay_rt.faults.run import build_faulted_world
-    from swarmplay_rt.match.human_sim import HumanConfig
     from swarmplay_rt.match.match import MatchConfig
     from swarmplay_rt.match.records import JsonlRecords, MemoryRecords, read_records
-    from swarmplay_rt.match.wiring import SimOptions
     from swarmplay_rt.rt.gc_policy import freeze_after_startup, restore
+    from swarmplay_rt.sim.human import HumanConfig
 
     warm = warm_up_games if warm_up_games is not None else max(2, min(20, games // 10))
     samples: list[dict[str, Any]] = []

@@ -1,12 +1,13 @@
-"""The session layer: one game's state machine, game after game, cues, records, the simulated human.
+"""The session layer: one game's state machine, game after game, cues, records.
 
 Modules:
 - match: the state machine of one game, stepped once per tick (`Match.tick`).
 - session: game after game (first-mover and strategy schedules, records, shutdown).
-- human_sim: a seeded simulated person who places O cards on the physical board.
 - cues: cue sinks (log, terminal, Crazyflie LED ring and buzzer parameters).
 - records: the JSONL game records and their deterministic formatting.
 - report: the paper's Table II from game records.
 - telemetry: a preallocated per-tick ring.
-- wiring: builds the simulated world, ports and loop for `demo` and `kiosk --sim`.
+- recovery: the kiosk's safe behaviours beside the match (operator log, resilient records, watchdogs).
+
+The rigs (simulated and real) are assembled in swarmplay_rt.app; the simulated person is sim.human.
 """

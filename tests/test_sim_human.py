@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from swarmplay_rt.match.human_sim import HumanConfig, PhysicalBoard, SimHuman
 from swarmplay_rt.ports import Cue
+from swarmplay_rt.sim.human import HumanConfig, PhysicalBoard, SimHuman
 
 MS = 1_000_000
 

@@ -1,0 +1,71 @@
+"""The real rig (`swarmplay kiosk`): the cflib radio, the motion capture and the webcam on the wall clock,
+wired from the calib files like the simulated rig (without the simulated person)."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+from swarmplay_rt.app.options import SimOptions
+from swarmplay_rt.app.rig import Rig, assemble
+from swarmplay_rt.match.match import Match
+from swarmplay_rt.match.session import Session
+from swarmplay_rt.ports import CuePort, RecordsPort
+from swarmplay_rt.rt.loop import Stage
+
+
+def _utc_stamp() -> dict[str, Any]:
+    """When a game on the real rig was recorded (UTC). Simulated records never carry this."""
+    import datetime
+
+    return {"recorded_utc": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds")}
+
+
+def build_hardware_rig(
+    options: SimOptions,
+    calib_dir: Path,
+    *,
+    camera_source: str | int | None = None,
+    records: RecordsPort | None = None,
+    extra_cues: Sequence[CuePort] = (),
+    on_event: Callable[[str, Session, Match], None] | None = None,
+    extra_stages: Sequence[Stage] = (),
+) -> Rig:
+    """The real rig (cflib radio, motion capture, webcam) on the wall clock. `rig.hardware.close()`
+    must be called at the end (the kiosk does)."""
+    from swarmplay_rt.adapters.hardware import build_hardware_ports
+    from swarmplay_rt.rt.clock import WallClock
+    from swarmplay_rt.vision.calibration import load_calibration
+    from swarmplay_rt.vision.reader import BoardReader
+
+    clock = WallClock()
+    calibration = load_calibration(Path(calib_dir) / "camera.toml")
+    ports = build_hardware_ports(Path(calib_dir), clock, camera_source=camera_source)
+    try:
+        if ports.n_drones != options.n_drones:
+            options = replace(options, n_drones=ports.n_drones)
+        flight_ref: list[Rig] = []
+        rig = assemble(
+            options,
+            clock=clock,
+            arena=ports.arena,
+            mocap=ports.mocap,
+            radio=ports.radio,
+            camera=ports.camera,
+            reader=BoardReader(calibration),
+            records=records,
+            extra_cues=extra_cues,
+            on_event=on_event,
+            extra_stages=extra_stages,
+            record_extra={"clock": "wall"},
+            resting_xy=lambda d: flight_ref[0].flight.estimate(d)[:2],
+            record_stamp=_utc_stamp,
+        )
+        flight_ref.append(rig)
+    except BaseException:
+        ports.close()
+        raise
+    rig.hardware = ports
+    return rig

@@ -1,0 +1,34 @@
+"""The options a rig is built from (`swarmplay demo`, `kiosk`, `kiosk --sim`, the soak, the tests)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from swarmplay_rt.match.match import MatchConfig
+from swarmplay_rt.sim.human import HumanConfig
+
+
+@dataclass(frozen=True, slots=True)
+class SimOptions:
+    """Everything a session needs. Times in seconds of simulated time.
+
+    The real rig reads the same options; the simulation-only ones (seed of the world, the person,
+    the camera's size and difficulty, battery swaps, the physics step) are ignored there.
+    """
+
+    seed: int = 0
+    games: int | None = 1
+    n_drones: int = 5
+    first_mover: str = "alternate"
+    strategy: str = "rl"
+    human: HumanConfig = field(default_factory=HumanConfig)
+    camera_size: tuple[int, int] = (320, 240)
+    camera_difficulty: str = "clean"
+    match: MatchConfig = field(default_factory=MatchConfig)
+    policy_path: str | None = None
+    telemetry_capacity: int = 1 << 14
+    # Between games the attendant swaps the battery of every drone below this voltage (simulation).
+    battery_swap_below_v: float = 3.85
+    physics_dt_ns: int = 1_000_000  # 1 kHz: 10 physics steps per tick, 15 per motor time constant
+    # Fresh games after a game that went out of service, in a row, before the session ends (kiosk).
+    resume_after_out_of_service: int = 0

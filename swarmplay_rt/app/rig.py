@@ -1,0 +1,224 @@
+"""A rig: the tick loop and everything it drives, wired the same way for the simulation and the real rig.
+
+Stages of one tick, in order (docs/ARCHITECTURE.md):
+  inputs    latest mocap frame and link status (non-blocking)
+  human     the simulated person acts on the physical board (simulation only)
+  match     the session / match state machine (turn-boundary work happens here, when due)
+  flight    estimation, trajectories, control and safety for every drone -> setpoints
+  radio     hand the setpoints over (latest value wins)
+  telemetry one row into the preallocated ring
+The physics integrates on the simulated clock's listener, between ticks.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from swarmplay_rt.app.options import SimOptions
+from swarmplay_rt.match.cues import CueFanOut, RadioCues
+from swarmplay_rt.match.match import PHASE_CODES, Match, Phase
+from swarmplay_rt.match.records import MemoryRecords
+from swarmplay_rt.match.session import Session, SessionConfig
+from swarmplay_rt.match.telemetry import TelemetryRing
+from swarmplay_rt.ports import CuePort, MocapFrame, RecordsPort, SetpointBatch
+from swarmplay_rt.rt.loop import Stage, TickLoop
+from swarmplay_rt.sim.human import PhysicalBoard, SimHuman
+from swarmplay_rt.units import NS_PER_S
+
+
+class LoopContext:
+    """The per-tick values stages hand to each other (mocap frame, link status, setpoints)."""
+
+    def __init__(self, n_drones: int) -> None:
+        self.frame: MocapFrame | None = None
+        self.link: Any = None
+        self.setpoints = SetpointBatch.zeros(n_drones)
+
+
+@dataclass
+class Rig:
+    """The loop and everything it drives: simulated (sim, human, board set) or the real rig (hardware)."""
+
+    options: SimOptions
+    clock: Any
+    arena: Any
+    camera: Any
+    flight: Any
+    session: Session
+    loop: TickLoop
+    telemetry: TelemetryRing
+    context: LoopContext
+    cues: CueFanOut
+    records: RecordsPort
+    sim: Any = None
+    human: SimHuman | None = None
+    board: PhysicalBoard | None = None
+    hardware: Any = None
+    landing_errors_m: list[float] = field(default_factory=list)
+    stage_faults: list[tuple[int, str, str]] = field(default_factory=list)
+    battery_swaps: int = 0
+
+    def run(self, max_ticks: int | None = None) -> Any:
+        return self.loop.run(max_ticks=max_ticks, should_stop=self.session.should_stop)
+
+    def summary(self) -> dict[str, Any]:
+        """The figures of `swarmplay demo --json` that the loop knows (no wall-clock ones).
+
+        Safety figures (collisions, separation, geofence) are the simulation's truth; on the real
+        rig they are None (the safety pass acts on them, but nothing here can count a collision).
+        """
+        stats = self.loop.stats
+        tick = stats.tick()
+        tally = self.session.tally
+        sim = self.sim
+        sep = float(sim.min_separation_m) if sim is not None else math.nan
+        return {
+            "games": self.session.games_finished,
+            "outcomes": {k: tally[k] for k in ("drones", "human", "draw")},
+            "collisions": int(sim.collisions) if sim is not None else None,
+            "min_separation_m": round(sep, 4) if math.isfinite(sep) else None,
+            "max_landing_error_m": round(max(self.landing_errors_m), 4) if self.landing_errors_m else None,
+            "geofence_violations": int(sim.geofence_violations) if sim is not None else None,
+            "deadline_misses": int(stats.overruns),
+            "skipped_ticks": int(stats.skipped_ticks),
+            "ticks": int(stats.ticks),
+            "stage_faults": int(stats.stage_faults),
+            "p99_tick_compute_ms": round(tick.p99_ns / 1e6, 4),
+            "max_tick_compute_ms": round(tick.max_ns / 1e6, 4),
+            "sim_time_s": round(self.clock.now_ns() / NS_PER_S, 3) if sim is not None else None,
+            "out_of_service": self.session.out_of_service,
+            "battery_swaps": self.battery_swaps,
+        }
+
+
+def strategy_factory(seed: int, policy_path: str | None) -> Callable[[str], Any]:
+    """Seeded strategies by name; "rl" and "adaptive" read the policy file (None: policy.npz)."""
+    from swarmplay_rt.strategy import make_strategy
+
+    def factory(name: str) -> Any:
+        policy = policy_path if name in ("rl", "adaptive") else None
+        return make_strategy(name, seed=seed * 7919 + sum(map(ord, name)), policy=policy)
+
+    return factory
+
+
+def assemble(
+    options: SimOptions,
+    *,
+    clock: Any,
+    arena: Any,
+    mocap: Any,
+    radio: Any,
+    camera: Any,
+    reader: Any,
+    records: RecordsPort | None,
+    extra_cues: Sequence[CuePort],
+    on_event: Callable[[str, Session, Match], None] | None,
+    extra_stages: Sequence[Stage],
+    record_extra: dict[str, Any],
+    resting_xy: Callable[[int], np.ndarray],
+    human: SimHuman | None = None,
+    first_cues: Sequence[CuePort] = (),
+    record_stamp: Callable[[], dict[str, Any]] | None = None,
+) -> Rig:
+    """Wire ports, flight, session, telemetry and the loop (the same for the simulation and the rig)."""
+    from swarmplay_rt.flight import FlightStack
+    from swarmplay_rt.vision.debounce import Debouncer
+
+    flight = FlightStack(arena, options.n_drones)
+    cues = CueFanOut([RadioCues(radio, options.n_drones), *first_cues, *extra_cues])
+    records = records if records is not None else MemoryRecords()
+    context = LoopContext(options.n_drones)
+    rig_ref: list[Rig] = []
+
+    def session_event(name: str, session: Session, match: Match) -> None:
+        if name == "drone_move" and match.moves:
+            move = match.moves[-1]
+            assert move.drone is not None
+            centre = arena.cell_center(move.cell)[:2]
+            rig_ref[0].landing_errors_m.append(float(np.hypot(*(resting_xy(move.drone - 1) - centre))))
+        if on_event is not None:
+            on_event(name, session, match)
+
+    session = Session(
+        config=SessionConfig(
+            first_mover=options.first_mover,
+            strategy=options.strategy,
+            max_games=options.games,
+            match=options.match,
+            collect_garbage=True,
+            record_extra=record_extra,
+            resume_after_out_of_service=options.resume_after_out_of_service,
+        ),
+        strategy_factory=strategy_factory(int(options.seed), options.policy_path),
+        camera=camera,
+        reader=reader,
+        debouncer_factory=Debouncer,
+        flight=flight,
+        cues=cues,
+        records=records,
+        on_event=session_event,
+        now_ns=clock.now_ns,
+        record_stamp=record_stamp,
+    )
+    telemetry = TelemetryRing(options.n_drones, options.telemetry_capacity)
+    setpoints = context.setpoints
+
+    def inputs(tick: Any) -> None:
+        context.frame = mocap.latest()
+        context.link = radio.link_status()
+
+    def flight_stage(tick: Any) -> None:
+        flight.step(tick.start_ns, context.frame, context.link, setpoints)
+
+    def radio_stage(tick: Any) -> None:
+        radio.submit(tick.start_ns, setpoints)
+
+    def telemetry_stage(tick: Any) -> None:
+        match = session.match
+        phase = PHASE_CODES[match.phase] if match is not None else PHASE_CODES[Phase.DONE]
+        telemetry.record(tick.start_ns, tick.index, phase, setpoints, context.frame)
+
+    stages: list[Stage] = [("inputs", inputs)]
+    if human is not None:
+        person = human
+
+        def human_stage(tick: Any) -> None:
+            person.step(tick.start_ns)
+
+        stages.append(("human", human_stage))
+    stages += [
+        ("match", session.tick),
+        ("flight", flight_stage),
+        ("radio", radio_stage),
+        ("telemetry", telemetry_stage),
+        *extra_stages,
+    ]
+
+    def on_fault(stage: str, exc: BaseException) -> None:
+        rig_ref[0].stage_faults.append((clock.now_ns(), stage, f"{type(exc).__name__}: {exc}"))
+        if stage == "match" and session.match is not None:
+            session.match.out_of_service(clock.now_ns(), f"internal error in the game logic ({exc})")
+
+    rig = Rig(
+        options=options,
+        clock=clock,
+        arena=arena,
+        camera=camera,
+        flight=flight,
+        session=session,
+        loop=TickLoop(clock, stages, on_fault=on_fault),
+        telemetry=telemetry,
+        context=context,
+        cues=cues,
+        records=records,
+        human=human,
+    )
+    rig_ref.append(rig)
+    session.warm_up()
+    return rig
