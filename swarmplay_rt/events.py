@@ -23,6 +23,7 @@ class EventKind(Enum):
     LANDED_ON_CELL = "landed_on_cell"
     HOME_ON_PAD = "home_on_pad"
     LANDED_AWAY = "landed_away"
+    FOUND_AWAY = "found_away"  # seen at start-up resting away from its pad
     # --- flight: safety ---
     HOLD_HAND = "hold_hand"
     HOLD_POSE = "hold_pose"

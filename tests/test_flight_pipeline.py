@@ -7,6 +7,7 @@ import pytest
 
 from swarmplay_rt.arena import load_arena
 from swarmplay_rt.errors import InputError
+from swarmplay_rt.events import Event, EventKind
 from swarmplay_rt.flight import DronePhase, FlightStack, Health
 from swarmplay_rt.ports import SetpointMode
 from swarmplay_rt.sim.runner import FlightRun
@@ -52,6 +53,12 @@ def test_one_flight_to_a_cell_and_home(arena):
     assert run.sim.collisions == 0
     assert run.sim.geofence_violations == 0
     assert run.rms_tracking_error_m() < 0.05
+    assert all(isinstance(ev, Event) for ev in s.events)
+    mission = (EventKind.SCHEDULED, EventKind.TAKE_OFF, EventKind.LANDED_ON_CELL, EventKind.HOME_ON_PAD)
+    kinds = [ev.kind for ev in s.events if ev.drone == 1 and ev.kind in mission]
+    out_and_back = [EventKind.SCHEDULED, EventKind.TAKE_OFF, EventKind.LANDED_ON_CELL]
+    out_and_back += [EventKind.SCHEDULED, EventKind.TAKE_OFF, EventKind.HOME_ON_PAD]
+    assert kinds == out_and_back
 
 
 def test_bad_commands_raise_input_error(arena):

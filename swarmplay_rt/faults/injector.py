@@ -24,6 +24,7 @@ from typing import Any
 
 import numpy as np
 
+from swarmplay_rt.events import Event, EventKind
 from swarmplay_rt.faults.catalogue import FAULTS
 from swarmplay_rt.game import board as rules
 from swarmplay_rt.ports import CameraFrame, Cue, MocapFrame
@@ -100,7 +101,7 @@ class FaultInjector:
         self.cues: deque[Cue] = deque(maxlen=64)
         self.events: deque[tuple[int, str]] = deque(maxlen=256)
         self._last_flight_event: Any = None
-        self.flight_events: deque[tuple[int, int, str]] = deque(maxlen=512)
+        self.flight_events: deque[Event] = deque(maxlen=512)
         self.repeat = repeat
         self._restore: list[Callable[[], None]] = []
         self._black_seq = 1 << 40
@@ -212,10 +213,11 @@ class FaultInjector:
         self._last_flight_event = events[-1]
         self.flight_events.extend(reversed(fresh))
 
-    def _saw(self, run: FaultRun, drone: int | None, words: str) -> bool:
+    def _saw(self, run: FaultRun, drone: int | None, kind: EventKind) -> bool:
         t0 = run.fired_ns or 0
         return any(
-            t >= t0 and (drone is None or d == drone) and words in what for t, d, what in self.flight_events
+            ev.t_ns >= t0 and (drone is None or ev.drone == drone) and ev.kind is kind
+            for ev in self.flight_events
         )
 
     def _phase(self, d: int) -> str:
@@ -477,7 +479,7 @@ class FaultInjector:
             if name == "mocap_nan" and run.data["frames_left"] <= 0 and released is None:
                 run.data["released"] = released = t
                 self._frame_hook = None
-            if released is not None and self._saw(run, d, "holding (pose stale)"):
+            if released is not None and self._saw(run, d, EventKind.HOLD_POSE):
                 ok = int(rig.flight.internal_errors) == run.data.get(
                     "errors_before", rig.flight.internal_errors
                 )
@@ -489,14 +491,16 @@ class FaultInjector:
                 rejected = int(rig.flight.est.outliers_rejected) - run.data["rejected_before"]
                 self._finish(run, t, rejected >= 3, f"{rejected} outlier frame(s) gated out")
         elif name in ("mocap_lost_one", "radio_link_lost"):
-            words = "pose lost: landing blind" if name == "mocap_lost_one" else "link lost: landing in place"
+            lost = name == "mocap_lost_one"
+            kind = EventKind.POSE_LOST_BLIND if lost else EventKind.LINK_LOST_LAND
+            words = "pose lost: landing blind" if lost else "link lost: landing in place"
             if released is not None and self._phase(d) in ("down", "landed", "on_pad", "returning"):
                 run.data.setdefault("grounded_ns", t)
             if "grounded_ns" in run.data:
                 nxt = run.data.get("next_move_drone")
                 if nxt is not None or self._match_phase() != "drone_turn":
                     # The move is made by a spare, or by the drone itself if it came down on its cell.
-                    ok = self._saw(run, d, words) and nxt is not None
+                    ok = self._saw(run, d, kind) and nxt is not None
                     if nxt is None:
                         flew = "nobody made the move"
                     elif nxt == d:
@@ -533,7 +537,7 @@ class FaultInjector:
                     )
         elif name in ("camera_no_frames", "camera_black"):
             if released is not None:
-                took_off = self._saw_between(run.fired_ns, released, "take-off")
+                took_off = self._saw_between(run.fired_ns, released, EventKind.TAKE_OFF)
                 alarmed = self._watchdog_alarms() > run.data["alarms_before"]
                 self._finish(
                     run, t, not took_off and alarmed, f"take-offs in the outage: {took_off}, told: {alarmed}"
@@ -598,13 +602,13 @@ class FaultInjector:
             else:
                 cards[step[1]] = step[2]
 
-    def _saw_between(self, t0: int, t1: int, words: str) -> bool:
-        return any(t0 <= t <= t1 and words in what for t, _, what in self.flight_events)
+    def _saw_between(self, t0: int, t1: int, kind: EventKind) -> bool:
+        return any(t0 <= ev.t_ns <= t1 and ev.kind is kind for ev in self.flight_events)
 
     def _landed_at(self, run: FaultRun, d: int) -> int | None:
-        for t, dd, what in self.flight_events:
-            if dd == d and t >= (run.fired_ns or 0) and what.startswith("landed on cell"):
-                return t
+        for ev in self.flight_events:
+            if ev.drone == d and ev.t_ns >= (run.fired_ns or 0) and ev.kind is EventKind.LANDED_ON_CELL:
+                return ev.t_ns
         return None
 
     def _stage_obj(self, kind: type) -> Any:

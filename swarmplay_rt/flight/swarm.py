@@ -23,6 +23,7 @@ import numpy as np
 
 from swarmplay_rt.arena import Arena
 from swarmplay_rt.errors import InputError
+from swarmplay_rt.events import Event, EventKind
 from swarmplay_rt.flight.control import PidGains, SwarmPositionController
 from swarmplay_rt.flight.estimation import Health, SwarmEstimator
 from swarmplay_rt.flight.safety import SafetyLimits, raised_conditions, separation_yield
@@ -162,7 +163,7 @@ class FlightStack:
         self._yaw_rate = np.zeros(n)
         self._thrust = np.zeros(n, dtype=np.uint16)
         self._seen_once = np.zeros(n, dtype=bool)
-        self.events: deque[tuple[int, int, str]] = deque(maxlen=256)  # (t_ns, drone, what)
+        self.events: deque[Event] = deque(maxlen=256)
         self.internal_errors = 0
         for i in range(n):
             self.ref_pos[i] = arena.pads_m[i] + (0.0, 0.0, arena.rest_offset_m)
@@ -360,15 +361,15 @@ class FlightStack:
             self._phase[i] = DronePhase.LANDED
         else:
             self._phase[i] = DronePhase.DOWN
-        self._event(i, "fault cleared")
+        self._event(i, EventKind.FAULT_CLEARED, "fault cleared")
         return True
 
     def emergency_stop(self, drone: int) -> None:
-        self._fault(self._check_drone(drone), "emergency stop")
+        self._fault(self._check_drone(drone), "emergency stop", EventKind.EMERGENCY_STOP)
 
     def emergency_stop_all(self) -> None:
         for i in range(self.n):
-            self._fault(i, "emergency stop")
+            self._fault(i, "emergency stop", EventKind.EMERGENCY_STOP)
 
     def drones_away_from_pads(self) -> list[int]:
         """Drones resting somewhere other than their pad or a cell (start-up recovery)."""
@@ -383,7 +384,9 @@ class FlightStack:
             self._step(int(t_ns), frame, link, out)
         except Exception as exc:  # a bug must not stop the stream: everything airborne descends
             self.internal_errors += 1
-            self.events.append((int(t_ns), -1, f"internal error {type(exc).__name__}: {exc}"))
+            self.events.append(
+                Event(int(t_ns), -1, EventKind.INTERNAL_ERROR, f"internal error {type(exc).__name__}: {exc}")
+            )
             self._fail_safe(int(t_ns), out)
 
     def _step(self, t_ns: int, frame: MocapFrame | None, link: LinkStatus | None, out: SetpointBatch) -> None:
@@ -527,15 +530,15 @@ class FlightStack:
             return True
         if self.mission[i] != MISSION_HERE:
             if not self.arena.inside_geofence(p):
-                self._event(i, "outside the geofence: landing in place")
+                self._event(i, EventKind.GEOFENCE_LAND, "outside the geofence: landing in place")
                 self.land_in_place(i)
                 return True
             if not self.link_ok[i]:
-                self._event(i, "link lost: landing in place")
+                self._event(i, EventKind.LINK_LOST_LAND, "link lost: landing in place")
                 self.land_in_place(i)
                 return True
             if np.isfinite(self.battery_v[i]) and self.battery_v[i] < self.critical_battery_v:
-                self._event(i, "battery critical: landing in place")
+                self._event(i, EventKind.BATTERY_LAND, "battery critical: landing in place")
                 self.land_in_place(i)
                 return True
         return False
@@ -615,19 +618,19 @@ class FlightStack:
             self.cell_of[i] = self.goal_cell[i]
             self.goal_cell[i] = None
             self._phase[i] = DronePhase.LANDED
-            self._event(i, f"landed on cell {self.cell_of[i]}")
+            self._event(i, EventKind.LANDED_ON_CELL, f"landed on cell {self.cell_of[i]}")
             return
         self.goal_cell[i] = None
         self.cell_of[i] = self._cell_under(p)
         if self._near_pad(i, p):
             self._phase[i] = DronePhase.ON_PAD
-            self._event(i, "home on its pad")
+            self._event(i, EventKind.HOME_ON_PAD, "home on its pad")
         elif self.cell_of[i] is not None:
             self._phase[i] = DronePhase.LANDED
-            self._event(i, f"landed on cell {self.cell_of[i]}")
+            self._event(i, EventKind.LANDED_ON_CELL, f"landed on cell {self.cell_of[i]}")
         else:
             self._phase[i] = DronePhase.DOWN
-            self._event(i, "landed away from its pad")
+            self._event(i, EventKind.LANDED_AWAY, "landed away from its pad")
 
     def _phase_for(self, i: int, seg: Segment) -> DronePhase:
         if seg.kind is SegmentKind.HOLD:
@@ -661,7 +664,7 @@ class FlightStack:
             v, a, j = limits_of(self.arena)
             self.traj.start(i, Segment(SegmentKind.HOLD, self._stop_point(i), v, a, j))
             self._phase[i] = DronePhase.HOLDING
-            self._event(i, f"holding ({_hold_text(reason)})")
+            self._event(i, _HOLD_KIND[reason], f"holding ({_hold_text(reason)})")
 
     def _hold_for_hand(self, i: int) -> None:
         """A hand is over the board: climb back to the transit altitude above the cell and wait."""
@@ -673,7 +676,7 @@ class FlightStack:
         self.segs[i] = list(self.final_segs[i])
         self.traj.start(i, Segment(SegmentKind.HOLD, (x, y, z), v, a, j))
         self._phase[i] = DronePhase.HOLDING
-        self._event(i, "holding at altitude: hand over the board")
+        self._event(i, EventKind.HOLD_HAND, "holding at altitude: hand over the board")
 
     def _separation_guard(self, closed: np.ndarray) -> None:
         """Last line behind the planned separation: if two airborne references (looked 0.3 s ahead)
@@ -727,14 +730,14 @@ class FlightStack:
             try:
                 cands.append((segs, self._planned(i, start, segs, float(z), now_s)))
             except ValueError as exc:  # Ruckig refused this layer's plan: try the others
-                self._event(i, f"no plan at layer {float(z):.2f} m ({exc})")
+                self._event(i, EventKind.NO_PLAN, f"no plan at layer {float(z):.2f} m ({exc})")
         if not cands:
             return False
         others = [p for j, p in enumerate(self.plans) if p is not None and j != i]
         statics = self._static_positions(exclude=i)
         found = first_clear_start([c[1] for c in cands], others, statics, *self._plan_sep(), now_s=now_s)
         if found is None:
-            self._event(i, "no clear start found")
+            self._event(i, EventKind.NO_CLEAR_START, "no clear start found")
             return False
         k, t0 = found
         segs, plan = cands[k]
@@ -759,7 +762,11 @@ class FlightStack:
         except ValueError:
             self.planned_duration_s[i] = np.nan
         self._phase[i] = DronePhase.WAITING
-        self._event(i, f"scheduled ({mission}) at layer {plan.layer_z_m:.2f} m, start in {t0 - now_s:.2f} s")
+        self._event(
+            i,
+            EventKind.SCHEDULED,
+            f"scheduled ({mission}) at layer {plan.layer_z_m:.2f} m, start in {t0 - now_s:.2f} s",
+        )
         return True
 
     def _planned(
@@ -816,7 +823,7 @@ class FlightStack:
         self._phase[i] = self._phase_for(i, seg)
         self.confirm[i] = 0
         self.takeoff_ns[i] = t_ns
-        self._event(i, "take-off")
+        self._event(i, EventKind.TAKE_OFF, "take-off")
 
     def _begin_in_air(self, i: int, segs: list[Segment], mission: str) -> None:
         """Replace whatever the drone was flying with segs, from its current reference state."""
@@ -842,7 +849,7 @@ class FlightStack:
             except ValueError:
                 self.plans[i] = None  # the guard still keeps it apart from the others
         self.mission_start_ns[i] = self.t_ns
-        self._event(i, f"replanned ({mission})")
+        self._event(i, EventKind.REPLANNED, f"replanned ({mission})")
 
     def _cancel_wait(self, i: int) -> None:
         self.plans[i] = None
@@ -856,7 +863,7 @@ class FlightStack:
     # ------------------------------------------------------------------------------------------
     # Faults and helpers
 
-    def _fault(self, i: int, reason: str) -> None:
+    def _fault(self, i: int, reason: str, kind: EventKind = EventKind.FAULT) -> None:
         self._phase[i] = DronePhase.FAULT
         self.fault_reason[i] = reason
         self.traj.stop(i)
@@ -866,7 +873,7 @@ class FlightStack:
         self.goal_cell[i] = None
         self.hold[i] = 0
         self.blind[i] = False
-        self._event(i, f"fault: {reason}")
+        self._event(i, kind, f"fault: {reason}")
 
     def _set_down(self, i: int, why: str) -> None:
         self.blind[i] = False
@@ -877,7 +884,7 @@ class FlightStack:
         self.goal_cell[i] = None
         self.hold[i] = 0
         self._phase[i] = DronePhase.DOWN
-        self._event(i, why)
+        self._event(i, EventKind.SET_DOWN, why)
 
     def _start_blind(self, i: int, t_ns: int) -> None:
         """Pose lost in the air: level, slightly less than hover thrust, motors off after the time
@@ -889,7 +896,7 @@ class FlightStack:
         p = self.est.pos_m[i]
         h = max(float(p[2] - self.arena.surface_z(p[None, :2])[0]), 0.0)
         self.blind_until_ns[i] = t_ns + int((np.sqrt(2.0 * h / 0.3) + 0.7) * 1e9)
-        self._event(i, "pose lost: landing blind")
+        self._event(i, EventKind.POSE_LOST_BLIND, "pose lost: landing blind")
 
     def _blind_setpoints(self) -> None:
         b = self.blind
@@ -936,7 +943,7 @@ class FlightStack:
         if not self._near_pad(i, p):
             self.cell_of[i] = self._cell_under(p)
             self._phase[i] = DronePhase.LANDED if self.cell_of[i] is not None else DronePhase.DOWN
-            self._event(i, "found away from its pad")
+            self._event(i, EventKind.FOUND_AWAY, "found away from its pad")
 
     def _near_pad(self, i: int, p: np.ndarray) -> bool:
         pad = self.arena.pads_m[i]
@@ -958,8 +965,15 @@ class FlightStack:
             raise InputError(f"drone index must be 0..{self.n - 1}, got {drone}")
         return int(drone)
 
-    def _event(self, i: int, what: str) -> None:
-        self.events.append((self.t_ns, i, what))
+    def _event(self, i: int, kind: EventKind, what: str) -> None:
+        self.events.append(Event(self.t_ns, i, kind, what))
+
+
+_HOLD_KIND = {
+    HOLD_HAND: EventKind.HOLD_HAND,
+    HOLD_POSE: EventKind.HOLD_POSE,
+    HOLD_SEPARATION: EventKind.HOLD_SEPARATION,
+}
 
 
 def _hold_text(reason: int) -> str:
