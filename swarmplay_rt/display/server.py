@@ -10,6 +10,9 @@ Endpoints (GET and HEAD only; any other method is 405):
 - `/static/<name>`: the pages' scripts and style sheet, held in memory (never a file path lookup);
 - `/api/snapshot`: the latest snapshot as JSON, with the server's `boot_id`;
 - `/api/events`: server-sent events, one `snapshot` event per new snapshot plus a `ping` now and then.
+With a survey desk attached (`attach_survey`, the kiosk's questionnaire): `/survey`, the tablet's
+page; `GET /api/survey` and `/api/study`; and the server's one input, `POST /api/survey` (checked
+by the desk: same origin, size, rate, a one-time token; see display/survey.py).
 
 Defences, for a page that strangers' phones could reach if it were ever bound to a public address:
 loopback by default (and then only loopback Host headers, against DNS rebinding), a bounded
@@ -59,7 +62,7 @@ SSE_PING_S = 2.0
 SSE_RETRY_MS = 1000
 """What EventSource waits before reconnecting (after a process restart, for instance)."""
 
-PAGES = {"visitor": "/", "operator": "/operator"}
+PAGES = {"visitor": "/", "operator": "/operator", "survey": "/survey"}
 
 _CONTENT_TYPES = {
     ".html": "text/html; charset=utf-8",
@@ -92,6 +95,8 @@ def _load_static() -> dict[str, tuple[bytes, str]]:
     files["/"] = files["/static/visitor.html"]
     files["/visitor"] = files["/static/visitor.html"]
     files["/operator"] = files["/static/operator.html"]
+    if "/static/survey.html" in files:
+        files["/survey"] = files["/static/survey.html"]
     return files
 
 
@@ -135,6 +140,10 @@ class _BoundedReader:
     def read(self, size: int = -1) -> bytes:
         # Request bodies are refused before anything would read them.
         return b""
+
+    def read_body(self, size: int) -> bytes:
+        """The one body the server takes (a survey post), its size already checked by the desk."""
+        return self._raw.read(size)
 
     def close(self) -> None:
         self._raw.close()
@@ -188,6 +197,10 @@ class _Handler(BaseHTTPRequestHandler):
         super().send_response(code, message)
 
     def _dispatch(self) -> None:
+        survey = self.display.survey
+        if self.command == "POST" and survey is not None and urlsplit(self.path).path == "/api/survey":
+            self._serve_survey_post(survey)
+            return
         if self.command not in ("GET", "HEAD"):
             self.send_error(HTTPStatus.METHOD_NOT_ALLOWED)
             return
@@ -203,11 +216,27 @@ class _Handler(BaseHTTPRequestHandler):
             self._send_body(self.display.snapshot_json(), "application/json", cache=False)
         elif path == "/api/events":
             self._serve_events()
+        elif path in ("/api/survey", "/api/study") and self.display.survey is not None:
+            desk = self.display.survey
+            body = desk.pending_json() if path == "/api/survey" else desk.study_json()
+            self._send_body(body, "application/json", cache=False)
         elif path in self.display.static_files:
             body, content_type = self.display.static_files[path]
             self._send_body(body, content_type, cache=False)
         else:
             self.send_error(HTTPStatus.NOT_FOUND)
+
+    def _serve_survey_post(self, survey: Any) -> None:
+        if not self._host_allowed():
+            self.send_error(HTTPStatus.FORBIDDEN)
+            return
+        status, body = survey.handle_post(self.headers, self.rfile.read_body, self.client_address[0])
+        self.close_connection = True
+        self.send_response(status)
+        self._common_headers("application/json", cache=False)
+        self.send_header("Content-Length", str(len(body)))
+        self.end_headers()
+        self.wfile.write(body)
 
     def _host_allowed(self) -> bool:
         """Bound to loopback, answer only to loopback names: a rebinding web page gets nothing."""
@@ -393,6 +422,11 @@ class DisplayServer:
         self._httpd: _Server | None = None
         self._thread: threading.Thread | None = None
         self.bound_port: int | None = None
+        self.survey: Any = None  # a display.survey.SurveyDesk when the kiosk asks the questionnaire
+
+    def attach_survey(self, desk: Any) -> None:
+        """Serve the survey page and take its answers (the one POST endpoint) through `desk`."""
+        self.survey = desk
 
     # --- called by the loop ---------------------------------------------------------------
 
