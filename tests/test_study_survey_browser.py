@@ -117,3 +117,16 @@ def test_nothing_answered_is_not_sent(browser: HeadlessChromium, served: Any) ->
     assert _view(browser) == "form"
     assert read_surveys(path).records == []
     assert browser.exceptions == []
+
+
+def test_operator_page_shows_the_groups_counts(browser: HeadlessChromium, served: Any) -> None:
+    server, desk, _ = served
+    browser.exceptions.clear()
+    browser.open(server.url("operator"))
+    assert browser.evaluate("document.getElementById('panel-study').hidden") is True  # no study yet
+    desk.study_status = {"groups": {"rl": 3, "ib": 2}, "matches": 2, "seed": 0, "participant": 5}
+    browser.wait_for("!document.getElementById('panel-study').hidden", timeout_s=10.0)
+    text = browser.evaluate("document.getElementById('op-study').textContent")
+    assert "Group RL3 participant(s)" in text and "Group IB2 participant(s)" in text
+    assert "Surveys answered0" in text
+    assert browser.exceptions == []

@@ -2,7 +2,9 @@
 
 Runs until SIGINT / SIGTERM (every flying drone lands, records are flushed, exit 0) or --max-games.
 One status line per event on standard output; `--records FILE` appends one JSON line per game;
-`--display` serves the visitor and operator pages.
+`--display` serves the visitor and operator pages. `--study` runs the paper's user study: each
+participant is assigned to a group (balanced blocks, seeded), plays `--matches` games against that
+group's strategy, then answers the questionnaire on the survey page (`/survey`, for a tablet).
 """
 
 from __future__ import annotations
@@ -58,6 +60,23 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--connect-timeout", type=float, default=30.0, metavar="S", help="wait this long for radio and mocap"
     )
+    study = parser.add_argument_group("user study (with --display)")
+    study.add_argument(
+        "--study",
+        action="store_true",
+        help="assign each participant to a group, play --matches games, then ask the questionnaire",
+    )
+    study.add_argument(
+        "--groups", default="rl,ib", metavar="S,S", help="the study's groups, strategies (default rl,ib)"
+    )
+    study.add_argument("--matches", type=int, default=2, metavar="N", help="games per participant (2)")
+    study.add_argument(
+        "--surveys",
+        type=Path,
+        metavar="FILE",
+        help="append the survey answers (JSONL) to FILE; with --records the default is beside it "
+        "(RECORDS.surveys.jsonl); without --study the survey follows every game",
+    )
     sim = parser.add_argument_group("simulation (--sim)")
     sim.add_argument("--seed", type=int, default=0, metavar="S", help="seed of the simulation (default 0)")
     sim.add_argument("--drones", type=int, default=5, metavar="N", help="number of simulated drones (5)")
@@ -75,7 +94,46 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
 
 
-def _strategy_spec(args: argparse.Namespace) -> str:
+def _study_plan(args: argparse.Namespace) -> Any:
+    """The study's plan, or None outside study mode. Raises InputError on bad study options."""
+    if not args.study:
+        return None
+    if not args.display:
+        raise InputError("--study asks its questionnaire on the survey page: add --display")
+    if args.schedule != "fixed":
+        raise InputError("--study chooses each participant's strategy: drop --schedule")
+    if args.first_mover != "alternate":
+        raise InputError("--study alternates the first mover: drop --first-mover")
+    if args.matches < 1:
+        raise InputError(f"--matches must be at least 1, got {args.matches}")
+    groups = tuple(g.strip() for g in args.groups.split(",") if g.strip())
+    if not groups:
+        raise InputError("--groups names no strategy")
+    for group in groups:
+        if group not in STRATEGIES:
+            raise InputError(f"--groups: {group!r} is not a strategy ({', '.join(STRATEGIES)})")
+    if len(set(groups)) != len(groups):
+        raise InputError(f"--groups names a strategy twice: {args.groups}")
+    if args.surveys is None and args.records is None:
+        raise InputError(
+            "--study stores the answers beside the records: add --records FILE or --surveys FILE"
+        )
+    from swarmplay_rt.study.mode import StudyPlan
+
+    return StudyPlan(groups=groups, matches=args.matches, seed=args.seed)
+
+
+def _surveys_path(args: argparse.Namespace) -> Path | None:
+    if args.surveys is not None:
+        return args.surveys
+    if args.study and args.records is not None:
+        return args.records.with_name(args.records.stem + ".surveys.jsonl")
+    return None
+
+
+def _strategy_spec(args: argparse.Namespace, plan: Any = None) -> str:
+    if plan is not None:
+        return plan.strategy_schedule(args.max_games)
     if args.schedule not in SCHEDULES:
         raise InputError(f"--schedule must be one of {', '.join(SCHEDULES)}, got {args.schedule!r}")
     if args.schedule == "alternate":
@@ -137,7 +195,11 @@ class StatusPrinter:
 
 def run(args: argparse.Namespace) -> int:
     _check(args)
-    strategy = _strategy_spec(args)
+    plan = _study_plan(args)
+    strategy = _strategy_spec(args, plan)
+    surveys_path = _surveys_path(args)
+    if surveys_path is not None and not args.display:
+        raise InputError("--surveys asks its questionnaire on the survey page: add --display")
     from swarmplay_rt.match.cues import CueFanOut, LogCues
     from swarmplay_rt.match.human_sim import HumanConfig
     from swarmplay_rt.match.match import MatchConfig
@@ -173,6 +235,16 @@ def run(args: argparse.Namespace) -> int:
         extra_cues.append(feed)
         hooks.append(feed.on_event)
         stages.append(("display", feed.stage))
+    surveys = None
+    if feed is not None and surveys_path is not None:
+        from swarmplay_rt.display.survey import SurveyDesk
+        from swarmplay_rt.match.records import JsonlRecords as SurveyWriter
+        from swarmplay_rt.study.mode import SurveyRounds
+
+        surveys = SurveyWriter(surveys_path)
+        rounds = SurveyRounds(SurveyDesk(surveys), plan=plan, tell=lambda text: print(text, flush=True))
+        feed._server.attach_survey(rounds.desk)
+        hooks.append(rounds.on_event)
 
     def on_event(name: str, session: Any, match: Any) -> None:
         for hook in hooks:
@@ -261,6 +333,8 @@ def run(args: argparse.Namespace) -> int:
             return 1
         if feed is not None:
             print(feed.serve())
+            if surveys is not None:
+                print(f"survey page: {feed._server.url('survey')} (answers to {surveys_path})")
         previous = _install_stop_handlers(rig.session.request_stop)
         relay = _MessageRelay(rig.hardware) if rig.hardware is not None else None
         freeze_after_startup()
@@ -277,6 +351,8 @@ def run(args: argparse.Namespace) -> int:
             state_ref[0].close()
         if feed is not None:
             feed.stop_serving()
+        if surveys is not None:
+            surveys.close()  # after the server: no post is writing any more
         if rig.hardware is not None:
             rig.hardware.close()
     tally = rig.session.tally
