@@ -13,11 +13,11 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from swarmplay_rt.app import SimOptions, build_sim_world
 from swarmplay_rt.cli import main
 from swarmplay_rt.display.survey import SurveyDesk
-from swarmplay_rt.match.human_sim import HumanConfig
 from swarmplay_rt.match.records import JsonlRecords, MemoryRecords
-from swarmplay_rt.match.wiring import SimOptions, build_sim_world
+from swarmplay_rt.sim.human import HumanConfig
 from swarmplay_rt.study.assign import GroupAssignment
 from swarmplay_rt.study.mode import StudyPlan, SurveyRounds
 from swarmplay_rt.study.records import read_surveys
