@@ -254,3 +254,23 @@ def test_without_a_desk_nothing_is_taken() -> None:
         status, _ = _post(server, {"token": "x", "answers": {"excitement": 5}})
         assert status == 405
         assert _request(server, "GET", "/api/survey", headers={"Host": _origin(server)})[0] == 404
+
+
+def test_a_rebound_name_is_refused_even_when_origin_and_host_agree(tmp_path: Path) -> None:
+    """Bound to every address (a tablet on the exhibition network), the server's loopback Host check
+    is off; a page whose DNS name was rebound to the kiosk sends agreeing Origin and Host."""
+    writer = JsonlRecords(tmp_path / "s.jsonl")
+    desk = SurveyDesk(writer)
+    server = DisplayServer(host="0.0.0.0", port=0)
+    server.attach_survey(desk)
+    server.start()
+    try:
+        token = desk.open(GAMES)
+        name = f"rebind.example:{server.bound_port}"
+        status, _ = _post(server, {"token": token, "answers": ANSWERS}, Host=name, Origin=f"http://{name}")
+        assert status == 403
+        status, _ = _post(server, {"token": token, "answers": ANSWERS})  # by address: taken
+        assert status == 200
+    finally:
+        server.stop()
+        writer.close()

@@ -7,7 +7,8 @@ token, and posts the answers to `POST /api/survey`; the desk checks them and wri
 per game (DESIGN.md section 6) with the records' writer, on the server's thread.
 
 A post is refused unless all of these hold (the status in brackets):
-- same origin: an `Origin` header naming this server's own Host, and `Sec-Fetch-Site` (when the
+- same origin: an `Origin` header naming this server's own Host, by IP address or `localhost`
+  (a DNS name could be rebound to the kiosk by a foreign page), and `Sec-Fetch-Site` (when the
   browser sends it) `same-origin` [403];
 - `Content-Type: application/json` (which a cross-site form cannot send without a preflight, and
   a preflight OPTIONS is refused) and a `Content-Length` of at most MAX_BODY_BYTES [415, 411, 413];
@@ -20,6 +21,7 @@ The age band is asked but not stored: the survey record format has no field for 
 
 from __future__ import annotations
 
+import ipaddress
 import json
 import logging
 import threading
@@ -60,6 +62,16 @@ class PlayedGame:
 class _OpenSurvey:
     token: str
     games: tuple[PlayedGame, ...]
+
+
+def _is_address(name: str) -> bool:
+    if name == "localhost":
+        return True
+    try:
+        ipaddress.ip_address(name)
+    except ValueError:
+        return False
+    return True
 
 
 class PostRefusedError(Exception):
@@ -160,6 +172,10 @@ class SurveyDesk:
         parts = urlsplit(origin)
         if parts.scheme != "http" or parts.netloc.lower() != host.strip().lower():
             raise PostRefusedError(HTTPStatus.FORBIDDEN, "cross-origin post")
+        if not _is_address(parts.hostname or ""):
+            # A tablet reaches the kiosk by its address. A DNS name could be rebound by a foreign
+            # page to this address, and then its Origin and Host would agree.
+            raise PostRefusedError(HTTPStatus.FORBIDDEN, "the page was not reached by address")
         site = headers.get("Sec-Fetch-Site")
         if site is not None and site != "same-origin":
             raise PostRefusedError(HTTPStatus.FORBIDDEN, f"Sec-Fetch-Site {site}")
