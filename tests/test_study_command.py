@@ -154,7 +154,11 @@ def test_bad_lines_exit_2_naming_the_line(
 def test_malformed_line_exit_2(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     surveys = tmp_path / "surveys.jsonl"
     text = (
-        json.dumps(_dataset()[0]) + "\n" + '{"survey_version": 1, "t": \n' + json.dumps(_dataset()[1]) + "\n"
+        json.dumps(_dataset()[0])
+        + "\n"
+        + '{"survey_version": 1,, "t": 2}\n'
+        + json.dumps(_dataset()[1])
+        + "\n"
     )
     surveys.write_text(text)
     assert main(["study", str(surveys)]) == 2
@@ -184,3 +188,21 @@ def test_empty_file(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     surveys.write_text("")
     assert main(["study", str(surveys)]) == 0
     assert "No survey answers" in capsys.readouterr().out
+
+
+def test_torn_line_before_later_ones_after_a_restart(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """The writer leaves a torn line as it is and starts the next record on a line of its own."""
+    from swarmplay_rt.match.records import JsonlRecords
+
+    surveys = tmp_path / "surveys.jsonl"
+    lines = _dataset()
+    surveys.write_text(json.dumps(lines[0]) + "\n" + json.dumps(lines[1])[:50], encoding="utf-8")
+    writer = JsonlRecords(surveys)  # the kiosk restarting after a crash
+    writer.append(lines[2])
+    writer.close()
+    assert main(["study", str(surveys), "--json"]) == 0
+    captured = capsys.readouterr()
+    assert json.loads(captured.out.strip().splitlines()[-1])["answers"] == 2
+    assert "line 2 was cut short" in captured.err

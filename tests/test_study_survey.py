@@ -107,7 +107,7 @@ def test_answers_stored_once_per_game_in_the_design_format(rig: Any) -> None:
     )
     assert status == 200 and json.loads(body) == {"ok": True, "games": 2}
     read = read_surveys(path)  # the study command's own reader accepts what the desk wrote
-    assert read.torn_line is None
+    assert read.torn_lines == []
     assert [r["game"] for r in read.records] == [7, 8]
     first = read.records[0]
     assert first == {

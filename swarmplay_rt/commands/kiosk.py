@@ -307,6 +307,8 @@ def run(args: argparse.Namespace) -> int:
             )
     except BaseException:
         records.close()
+        if surveys is not None:
+            surveys.close()
         raise
     if feed is not None:
         feed.attach(rig)

@@ -42,10 +42,9 @@ def run(args: argparse.Namespace) -> int:
     from swarmplay_rt.study.stats import study_statistics
 
     read = read_surveys(args.surveys)
-    if read.torn_line is not None:
+    for number in read.torn_lines:
         print(
-            f"swarmplay study: {args.surveys}: line {read.torn_line} was cut short (a write interrupted); "
-            "skipped",
+            f"swarmplay study: {args.surveys}: line {number} was cut short (a write interrupted); skipped",
             file=sys.stderr,
         )
     result = study_statistics(read.records)

@@ -22,6 +22,7 @@ from pathlib import Path
 from typing import Any
 
 from swarmplay_rt.errors import InputError
+from swarmplay_rt.match.records import _is_cut_short as is_cut_short
 from swarmplay_rt.study.questions import EXPERIENCE, METRICS, SCALE
 
 SURVEY_VERSION = 1
@@ -119,39 +120,33 @@ def make_record(
 
 @dataclass
 class SurveysRead:
-    """What a survey file holds: the checked records (with their line numbers) and, if the last
-    line was cut short by a crash (no newline, not JSON), its number; it is skipped, never removed."""
+    """What a survey file holds: the checked records (with their line numbers) and the numbers of
+    lines cut short by a crash (the start of a JSON object that stops early), which are skipped,
+    never removed. The writer starts the next record on a line of its own after a restart, so such
+    a line can sit before later ones."""
 
     records: list[dict[str, Any]]
     lines: list[int]
-    torn_line: int | None
+    torn_lines: list[int]
 
 
 def read_surveys(path: str | os.PathLike[str]) -> SurveysRead:
-    """Read and check a survey file. Any bad line but a torn last one raises InputError naming it."""
+    """Read and check a survey file. Any bad line but a torn one raises InputError naming it."""
     try:
-        data = Path(path).read_bytes()
+        text = Path(path).read_bytes().decode("utf-8", errors="replace")
     except OSError as exc:
         raise InputError(f"cannot read the survey file: {exc.strerror}", source=str(path)) from exc
-    text = data.decode("utf-8", errors="replace")
-    raw_lines = text.split("\n")
-    # A complete file ends with a newline, so its split ends with "". Otherwise the last piece
-    # is what a write cut short left behind.
-    last_complete = text.endswith("\n") or not text
     records: list[dict[str, Any]] = []
     numbers: list[int] = []
-    torn: int | None = None
-    count = len(raw_lines) - 1 if last_complete else len(raw_lines)
-    for index in range(count):
-        number = index + 1
-        line = raw_lines[index]
+    torn: list[int] = []
+    for number, line in enumerate(text.splitlines(), start=1):
         if not line.strip():
             continue
         try:
             value = json.loads(line)
         except json.JSONDecodeError as exc:
-            if number == count and not last_complete:
-                torn = number
+            if is_cut_short(line, exc):
+                torn.append(number)
                 continue
             raise InputError(f"line {number} is not JSON ({exc.msg})", source=str(path)) from exc
         try:
