@@ -22,6 +22,9 @@ from typing import Any
 TURNS = ("human", "drones", "none")
 """Allowed values of `DisplaySnapshot.turn`."""
 
+HEADING_STATES = ("coming", "taking_off", "flying", "landing", "holding")
+"""Allowed values of `DisplaySnapshot.heading_state`: where the heading drone is in its move."""
+
 BOARD_CELLS = 9
 
 
@@ -37,8 +40,9 @@ def _finite_or_none(value: float | None) -> float | None:
 class DroneStatus:
     """Health of one drone as the loop knows it.
 
-    index: 0-based drone index. phase: the drone's state name ("on_pad", "takeoff", "transit",
-    "landing", "on_cell", "holding", "fault", ...). battery_v: volts, NaN until known.
+    index: 0-based drone index. phase: the drone's state name ("on_pad", "waiting", "taking_off",
+    "transit", "descending", "landed", "returning", "holding", "fault", ...).
+    battery_v: volts, NaN until known.
     link_quality: 0..1. link_ok: the link answered within the last 100 ms.
     mocap_age_ms: age of the newest mocap pose in milliseconds (inf/NaN when never seen).
     position_m: (x, y, z) world-frame estimate in metres, or None when unknown.
@@ -51,6 +55,8 @@ class DroneStatus:
     link_ok: bool = False
     mocap_age_ms: float = math.inf
     position_m: tuple[float, float, float] | None = None
+    path_m: tuple[tuple[float, float], ...] = ()
+    """The planned path still ahead, (x, y) points in metres, world frame; () when none."""
 
     def to_json_dict(self) -> dict[str, Any]:
         position = None
@@ -65,6 +71,7 @@ class DroneStatus:
             "link_ok": bool(self.link_ok),
             "mocap_age_ms": _finite_or_none(self.mocap_age_ms),
             "position_m": position,
+            "path_m": [[_finite_or_none(x), _finite_or_none(y)] for x, y in self.path_m],
         }
 
 
@@ -129,6 +136,18 @@ class DisplaySnapshot:
     mappings, sequences tuples), so a publisher may pass its live objects.
     first_mover: who starts the current game. strategy: the strategy's name.
     faults: the last few fault messages. last_records: short summaries of the last game records.
+    game: the game number (1-based, 0 before the first). outcome: "drones", "human", "draw",
+    "abandoned", "interrupted" or "out_of_service" once the game is decided, else None; the tally
+    counts a decided game from the snapshot that first carries its outcome.
+    winning_line: the three cells of the line that won, or None.
+    heading_state: the heading drone's progress: "coming" (the cue is up, it has not lifted off),
+    "taking_off", "flying", "landing", "holding"; None without a heading drone.
+    cue_drone / cue_cell: the drone (1-based) and cell of the latest cue, when it names them.
+    move_scores: the strategy's score of each cell 1..9 at the drones' last decision (None for a
+    cell that was not free), higher is better for the drones; None before a decision.
+    move_reason: why that cell, as `display.explain.move_reason` gives it (kind, cell, line).
+    fix_cells: cells where the camera sees something the game does not expect (to be fixed).
+    arena: the arena's geometry for the top-down view (board, cells, pads, metres), or None.
     """
 
     seq: int
@@ -149,6 +168,16 @@ class DisplaySnapshot:
     camera: CameraStatus = field(default_factory=CameraStatus)
     faults: tuple[str, ...] = ()
     last_records: tuple[Mapping[str, Any], ...] = ()
+    game: int = 0
+    outcome: str | None = None
+    winning_line: tuple[int, ...] | None = None
+    heading_state: str | None = None
+    cue_drone: int | None = None
+    cue_cell: int | None = None
+    move_scores: tuple[float | None, ...] | None = None
+    move_reason: Mapping[str, Any] | None = None
+    fix_cells: tuple[int, ...] = ()
+    arena: Mapping[str, Any] | None = None
 
     def __post_init__(self) -> None:
         # Cheap shape checks only: a wrong snapshot is a programming error in the publisher and
@@ -159,6 +188,12 @@ class DisplaySnapshot:
             raise ValueError(f"turn must be one of {TURNS}, got {self.turn!r}")
         if self.heading_cell is not None and not 1 <= self.heading_cell <= BOARD_CELLS:
             raise ValueError(f"heading_cell must be 1..9 or None, got {self.heading_cell!r}")
+        if self.heading_state is not None and self.heading_state not in HEADING_STATES:
+            raise ValueError(
+                f"heading_state must be one of {HEADING_STATES} or None, got {self.heading_state!r}"
+            )
+        if self.move_scores is not None and len(self.move_scores) != BOARD_CELLS:
+            raise ValueError(f"move_scores must hold nine values, got {self.move_scores!r}")
         # Server threads read a snapshot while the loop goes on: copy what a caller could still
         # mutate (a live tally dict, a list of faults) and make the mappings read-only.
         freeze = object.__setattr__
@@ -167,6 +202,13 @@ class DisplaySnapshot:
         freeze(self, "drones", tuple(self.drones))
         freeze(self, "faults", tuple(self.faults))
         freeze(self, "last_records", tuple(MappingProxyType(dict(r)) for r in self.last_records))
+        freeze(self, "fix_cells", tuple(int(c) for c in self.fix_cells))
+        if self.winning_line is not None:
+            freeze(self, "winning_line", tuple(int(c) for c in self.winning_line))
+        if self.move_scores is not None:
+            freeze(self, "move_scores", tuple(self.move_scores))
+        if self.move_reason is not None:
+            freeze(self, "move_reason", MappingProxyType(dict(self.move_reason)))
 
     def to_json_dict(self) -> dict[str, Any]:
         """A dict of plain JSON values (no NaN: unknown numbers are null)."""
@@ -189,6 +231,18 @@ class DisplaySnapshot:
             "camera": self.camera.to_json_dict(),
             "faults": [str(f) for f in self.faults],
             "last_records": [_plain(r) for r in self.last_records],
+            "game": int(self.game),
+            "outcome": self.outcome,
+            "winning_line": None if self.winning_line is None else list(self.winning_line),
+            "heading_state": self.heading_state,
+            "cue_drone": self.cue_drone,
+            "cue_cell": self.cue_cell,
+            "move_scores": None
+            if self.move_scores is None
+            else [_finite_or_none(v) for v in self.move_scores],
+            "move_reason": None if self.move_reason is None else _plain(self.move_reason),
+            "fix_cells": list(self.fix_cells),
+            "arena": None if self.arena is None else _plain(self.arena),
         }
 
 

@@ -1,30 +1,80 @@
-"""Feeds the exhibition display: a DisplaySnapshot at every turn boundary and at 2 Hz for telemetry.
+"""Feeds the exhibition display: a DisplaySnapshot at every turn boundary and cue, and telemetry at
+10 Hz while a drone flies (2 Hz otherwise).
 
 The feed is a cue sink (it remembers the latest cue), a session event hook (turn boundaries) and a
-loop stage (the low-rate telemetry). Building a snapshot costs a few small allocations; handing it
-over is one reference assignment in `DisplayServer.publish`, so the loop never waits on browsers.
+loop stage (telemetry, and the moment the heading drone lifts off). Building a snapshot costs a few
+small allocations; handing it over is one reference assignment in `DisplayServer.publish`, so the
+loop never waits on browsers.
+
+The tally shown counts a game in the very snapshot that first carries its result (the session
+counts it only once the board is cleared), on top of the tally read back from the records at
+start-up, so a restart does not reset it.
 """
 
 from __future__ import annotations
 
 import math
 from collections import deque
+from collections.abc import Mapping
+from pathlib import Path
+from types import MappingProxyType
 from typing import Any
 
+from swarmplay_rt.display.explain import move_reason, winning_line
 from swarmplay_rt.display.snapshot import CameraStatus, DisplaySnapshot, DroneStatus, LoopStatus
+from swarmplay_rt.display.tally import OUTCOMES, add_tallies, empty_tally, tally_from_records
+from swarmplay_rt.game import board as rules
 from swarmplay_rt.match.match import Match, Phase, phase_name, reading_cells
 from swarmplay_rt.ports import Cue
+from swarmplay_rt.strategy.base import move_scores
 
-TELEMETRY_PERIOD_NS = 500_000_000  # 2 Hz
+TELEMETRY_PERIOD_NS = 500_000_000  # 2 Hz while nothing flies
+FLYING_PERIOD_NS = 100_000_000  # 10 Hz while any drone flies: the arena view moves smoothly
+PATH_POINTS_MAX = 24  # points of a planned path sent to the page (the plan is sampled every 50 ms)
 _CELL_WORDS = {0: "empty", 1: "drone", -1: "human", None: "unknown"}
+_HEADING_STATES = {
+    "waiting": "coming",
+    "on_pad": "coming",
+    "taking_off": "taking_off",
+    "transit": "flying",
+    "descending": "landing",
+    "landed": "landing",
+    "holding": "holding",
+    "landing_in_place": "landing",
+}
+_DECIDED_PHASES = (Phase.GAME_OVER, Phase.RETURNING, Phase.CLEARING, Phase.DONE)
+
+
+def arena_geometry(arena: Any, n_drones: int) -> dict[str, Any] | None:
+    """The arena as the page's top-down view draws it (metres, world frame), or None without one."""
+    if arena is None:
+        return None
+    return {
+        "board_center_m": [float(v) for v in arena.board_center_m[:2]],
+        "board_size_m": [float(v) for v in arena.board_size_m[:2]],
+        "cells_m": [[float(c[0]), float(c[1])] for c in arena.cells_m],
+        "pads_m": [[float(p[0]), float(p[1])] for p in arena.pads_m[:n_drones]],
+        "pad_radius_m": float(arena.pad_radius_m),
+        "bounds_m": [float(v) for v in (*arena.geofence_min_m[:2], *arena.geofence_max_m[:2])],
+    }
 
 
 class DisplayFeed:
-    def __init__(self, server: Any, rig: Any, *, period_ns: int = TELEMETRY_PERIOD_NS) -> None:
+    def __init__(
+        self,
+        server: Any,
+        rig: Any,
+        *,
+        period_ns: int = TELEMETRY_PERIOD_NS,
+        flying_period_ns: int = FLYING_PERIOD_NS,
+        base_tally: Mapping[str, int] | None = None,
+    ) -> None:
         self._server = server
         self._rig = rig
         self._period_ns = period_ns
+        self._flying_period_ns = flying_period_ns
         self._next_ns = 0
+        self._last_ns = 0
         self._seq = 0
         self._cue: Cue | None = None
         self._cue_seq = 0
@@ -32,13 +82,32 @@ class DisplayFeed:
         self._last_records: deque[dict[str, Any]] = deque(maxlen=5)
         self._last_match: Match | None = None
         self._tick_summary: Any = None
+        self.base_tally = dict(base_tally) if base_tally is not None else empty_tally()
+        self._scores: tuple[float | None, ...] | None = None
+        self._reason: dict[str, Any] | None = None
+        self._heading_phase: tuple[int, str] | None = None
+        self._arena: Mapping[str, Any] | None = None
+        self._paths: dict[int, tuple[int, tuple[tuple[float, float], ...]]] = {}
+        if rig is not None:
+            self.attach(rig)
 
     @classmethod
-    def on_new_server(cls, host: str, port: int) -> DisplayFeed:
-        """A feed on a new DisplayServer at host:port, not serving yet: `attach` the rig, then `serve`."""
+    def on_new_server(
+        cls, host: str, port: int, *, lang: str = "en", records: str | Path | None = None
+    ) -> DisplayFeed:
+        """A feed on a new DisplayServer at host:port, not serving yet: `attach` the rig, then `serve`.
+
+        lang: the visitor page's language (`display.messages.LANGUAGES`). records: the records file
+        the tally is read back from (a restart keeps counting).
+        """
         from swarmplay_rt.display.server import DisplayServer
 
-        return cls(DisplayServer(host, port), None)
+        base = tally_from_records(records) if records is not None else None
+        return cls(DisplayServer(host, port, lang=lang), None, base_tally=base)
+
+    @property
+    def server(self) -> Any:
+        return self._server
 
     def serve(self) -> str:
         """Start the server; returns the line that tells the operator where the pages are."""
@@ -52,6 +121,9 @@ class DisplayFeed:
     def attach(self, rig: Any) -> None:
         """Give the feed the rig it reports on (built after the feed, which it takes hooks from)."""
         self._rig = rig
+        flight = getattr(rig, "flight", None)
+        geometry = arena_geometry(getattr(rig, "arena", None), int(getattr(flight, "n", 0) or 0))
+        self._arena = None if geometry is None else MappingProxyType(geometry)
 
     # -- hooks -------------------------------------------------------------------------------
 
@@ -61,6 +133,24 @@ class DisplayFeed:
         self._next_ns = 0  # publish in this tick: a warning must reach the screen before the take-off
         if cue.kind in ("fix_board", "out_of_service"):
             self._faults.append(cue.text)
+        if cue.kind == "start":
+            self._scores = self._reason = None
+        elif cue.kind == "drone_coming" and cue.cell is not None:
+            self._explain(cue.cell)
+
+    def _explain(self, cell: int) -> None:
+        """The strategy's scores and the reason for `cell`, on the board it was chosen on (a turn
+        boundary: one table row, or a memoised rule)."""
+        session = getattr(self._rig, "session", None)
+        match = getattr(session, "match", None)
+        if match is None:
+            return
+        code = match.code
+        try:
+            self._scores = move_scores(session.strategy(match.strategy_name), code, rules.DRONE)
+        except Exception:  # a strategy without a ranking must never cost the game its display
+            self._scores = None
+        self._reason = move_reason(code, int(cell), rules.DRONE)
 
     def on_event(self, name: str, session: Any, match: Match) -> None:
         self._last_match = match
@@ -78,15 +168,55 @@ class DisplayFeed:
         self.publish(self._rig.clock.now_ns())
 
     def stage(self, tick: Any) -> None:
-        if tick.start_ns >= self._next_ns:
+        if tick.start_ns >= self._next_ns or self._heading_changed():
             self.publish(tick.start_ns)
+
+    def _heading_changed(self) -> bool:
+        """The heading drone changed its phase (lifted off, began its descent): show it now."""
+        session = getattr(self._rig, "session", None)
+        match = getattr(session, "match", None)
+        heading = match.heading if match is not None else None
+        if heading is None:
+            return self._heading_phase is not None
+        now = (heading[0], phase_name(self._rig.flight.phase(heading[0])))
+        return now != self._heading_phase
 
     # -- snapshot ----------------------------------------------------------------------------
 
     def publish(self, t_ns: int) -> None:
-        self._next_ns = t_ns + self._period_ns
+        flying = getattr(self._rig.flight, "any_flying", None)
+        period = self._flying_period_ns if flying is not None and flying() else self._period_ns
+        self._next_ns = t_ns + period
         self._seq += 1
         self._server.publish(self.snapshot(t_ns))
+
+    def tally(self) -> dict[str, int]:
+        """The records' tally, the session's, and the game in play once its result is known."""
+        session = self._rig.session
+        tally = add_tallies(self.base_tally, session.tally)
+        match = session.match
+        if match is not None and match.result_ns is not None and match.outcome in OUTCOMES:
+            tally[match.outcome] += 1
+            tally["games"] += 1
+        return tally
+
+    def _path(self, flight: Any, d: int) -> tuple[tuple[float, float], ...]:
+        plans = getattr(flight, "plans", None)
+        plan = plans[d] if plans is not None else None
+        if plan is None:
+            self._paths.pop(d, None)
+            return ()
+        cached = self._paths.get(d)
+        if cached is not None and cached[0] == id(plan):
+            return cached[1]
+        samples = plan.samples_m
+        step = max(1, math.ceil(len(samples) / PATH_POINTS_MAX))
+        points = [(float(p[0]), float(p[1])) for p in samples[::step]]
+        last = samples[-1]
+        points.append((float(last[0]), float(last[1])))
+        path = tuple(points)
+        self._paths[d] = (id(plan), path)
+        return path
 
     def snapshot(self, t_ns: int) -> DisplaySnapshot:
         rig = self._rig
@@ -112,24 +242,39 @@ class DisplayFeed:
                     link_ok=ok,
                     mocap_age_ms=age_ms,
                     position_m=(float(pos[0]), float(pos[1]), float(pos[2])),
+                    path_m=self._path(flight, d),
                 )
             )
         camera = CameraStatus()
         board: tuple[int, ...] = (0,) * 9
-        heading_cell = heading_drone = None
+        heading_cell = heading_drone = heading_state = None
         turn, phase, first_mover, strategy = "none", Phase.ATTRACT.value, "", ""
+        game, outcome, line, fix_cells = 0, None, None, ()
+        self._heading_phase = None
         if match is not None:
             board = match.board
             turn, phase = match.turn, match.phase.value
             first_mover, strategy = match.first_mover, match.strategy_name
-            if match.heading is not None:
+            game = match.game
+            if match.result_ns is not None or match.phase in _DECIDED_PHASES or match.finished:
+                outcome = match.outcome
+                line = winning_line(match.code)
+            if match.heading is not None and match is session.match:
                 heading_drone, heading_cell = match.heading[0] + 1, match.heading[1]
+                name = phase_name(flight.phase(match.heading[0]))
+                self._heading_phase = (match.heading[0], name)
+                heading_state = _HEADING_STATES.get(name, "flying")
             if match.last_reading is not None:
-                cells = tuple(_CELL_WORDS[v] for v in reading_cells(match.last_reading))
+                read = reading_cells(match.last_reading)
+                cells = tuple(_CELL_WORDS[v] for v in read)
                 age_ms = math.inf if match.last_frame_ns is None else (t_ns - match.last_frame_ns) / 1e6
                 camera = CameraStatus(
                     cells=cells, hand_over_board=bool(match.last_reading.hand_over_board), frame_age_ms=age_ms
                 )
+                if match.phase == Phase.PAUSED:
+                    fix_cells = tuple(
+                        i + 1 for i, (r, v) in enumerate(zip(read, board, strict=True)) if r != v
+                    )
         cue = self._cue
         return DisplaySnapshot(
             seq=self._seq,
@@ -142,7 +287,7 @@ class DisplayFeed:
             cue_kind=cue.kind if cue else None,
             cue_text=cue.text if cue else None,
             cue_seq=self._cue_seq,
-            tally=dict(session.tally),
+            tally=self.tally(),
             first_mover=first_mover,
             strategy=strategy,
             drones=tuple(drones),
@@ -156,4 +301,14 @@ class DisplayFeed:
             camera=camera,
             faults=tuple(self._faults),
             last_records=tuple(self._last_records),
+            game=game,
+            outcome=outcome,
+            winning_line=line,
+            heading_state=heading_state,
+            cue_drone=cue.drone if cue else None,
+            cue_cell=cue.cell if cue else None,
+            move_scores=self._scores,
+            move_reason=self._reason,
+            fix_cells=fix_cells,
+            arena=self._arena,
         )

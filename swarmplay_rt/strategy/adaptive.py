@@ -78,6 +78,12 @@ class AdaptiveStrategy:
         other = w / (len(legal) - 1)
         return [(i + 1, (1.0 - w) if i == best else other) for i in legal]
 
+    def scores(self, code: int, player: int) -> tuple[float | None, ...]:
+        """The Q row it ranks its moves by (the weaker choices are drawn from the same ranking)."""
+        from swarmplay_rt.strategy.simple import q_row_scores
+
+        return q_row_scores(self.policy.q, code, player)
+
     def observe_game(self, outcome: str) -> None:
         if outcome not in ("drones", "human", "draw"):
             raise InputError(f"game outcome must be 'drones', 'human' or 'draw', got {outcome!r}")

@@ -33,6 +33,7 @@ __all__ = [
     "default_policy_path",
     "load_policy",
     "make_strategy",
+    "move_scores",
 ]
 
 
@@ -49,6 +50,28 @@ class Strategy(Protocol):
     def observe_game(self, outcome: str) -> None:
         """Told at the end of each game: "drones", "human" or "draw". Adaptive strategies learn."""
         ...
+
+
+def move_scores(strategy: object, code: int, player: int) -> tuple[float | None, ...] | None:
+    """The strategy's score of each cell 1..9 for `player` on `code` (None for a cell not legal),
+    higher is better for `player`; None when the strategy keeps no ranking of its own.
+
+    A strategy may offer `scores(code, player)` (Q table: the row's values; minimax: the game value
+    of each move); otherwise its `distribution` (the chance it plays each cell) is its ranking.
+    """
+    from swarmplay_rt.game import board as b
+
+    legal = b.LEGAL_INDICES[code]
+    if not legal:
+        return None
+    own = getattr(strategy, "scores", None)
+    if own is not None:
+        return own(code, player)
+    distribution = getattr(strategy, "distribution", None)
+    if distribution is None:
+        return None
+    chances = dict(distribution(code, player))
+    return tuple(float(chances.get(i + 1, 0.0)) if i in legal else None for i in range(b.N_CELLS))
 
 
 _POLICY_CACHE: dict[Path, tuple[float, Policy]] = {}

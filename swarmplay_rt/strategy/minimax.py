@@ -131,5 +131,11 @@ class MinimaxStrategy:
     def distribution(self, code: int, player: int) -> list[tuple[int, float]]:
         return [(BEST_CELL_LIST[player][code], 1.0)]
 
+    def scores(self, code: int, player: int) -> tuple[float | None, ...]:
+        """The game value of each move for `player` under perfect play: +1 win, 0 draw, -1 loss."""
+        vals = MOVE_VALUES[player][code]
+        legal = b.LEGAL_INDICES[code]
+        return tuple(float(player * vals[i]) if i in legal else None for i in range(b.N_CELLS))
+
     def observe_game(self, outcome: str) -> None:
         return None

@@ -4,8 +4,18 @@ from __future__ import annotations
 
 import random
 
+import numpy as np
+
 from swarmplay_rt.game import board as b
 from swarmplay_rt.strategy.policy import Policy
+
+
+def q_row_scores(q: np.ndarray, code: int, player: int) -> tuple[float | None, ...]:
+    """The values of a Q table's row for `code` (looked up with roles swapped for the human)."""
+    key = code if player == b.DRONE else int(b.SWAP_ROLES[code])
+    legal = b.LEGAL_INDICES[key]
+    row = q[key]
+    return tuple(float(row[i]) if i in legal else None for i in range(b.N_CELLS))
 
 
 class RandomStrategy:
@@ -23,6 +33,9 @@ class RandomStrategy:
     def distribution(self, code: int, player: int) -> list[tuple[int, float]]:
         legal = b.LEGAL_INDICES[code]
         return [(i + 1, 1.0 / len(legal)) for i in legal]
+
+    def scores(self, code: int, player: int) -> None:
+        return None  # no ranking: every legal cell is as likely
 
     def observe_game(self, outcome: str) -> None:
         return None
@@ -47,6 +60,10 @@ class PolicyStrategy:
 
     def distribution(self, code: int, player: int) -> list[tuple[int, float]]:
         return [(self.choose(code, player), 1.0)]
+
+    def scores(self, code: int, player: int) -> tuple[float | None, ...]:
+        """The Q row of the board (roles swapped for the human side); None for cells not legal."""
+        return q_row_scores(self.policy.q, code, player)
 
     def observe_game(self, outcome: str) -> None:
         return None
