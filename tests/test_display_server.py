@@ -201,8 +201,8 @@ def test_binds_to_loopback_by_default() -> None:
     assert display.host == "127.0.0.1"
     display.start()
     try:
-        assert display._httpd is not None
-        assert display._httpd.server_address[0] == "127.0.0.1"
+        assert display._listener is not None
+        assert display._listener.getsockname()[0] == "127.0.0.1"
     finally:
         display.stop()
 
@@ -301,18 +301,53 @@ def _wait_until_served(port: int, path: str = "/api/snapshot", timeout_s: float 
     raise AssertionError(f"{path} never answered 200 again")
 
 
-def test_connections_beyond_the_cap_get_503_and_slots_come_back() -> None:
-    with DisplayServer(port=0, max_connections=2) as display:
+def _idle(port: int, n: int, first_bytes: bytes = b"") -> list[socket.socket]:
+    """n connections that send `first_bytes` (a head never finished) and then nothing."""
+    socks = []
+    for _ in range(n):
+        sock = socket.create_connection(("127.0.0.1", port), timeout=5)
+        if first_bytes:
+            sock.sendall(first_bytes)
+        socks.append(sock)
+    return socks
+
+
+def test_the_page_is_served_while_300_idle_connections_are_held() -> None:
+    with DisplayServer(port=0) as display:
         port = _port(display)
-        idle = [socket.create_connection(("127.0.0.1", port), timeout=5) for _ in range(2)]
+        idle = _idle(port, 150) + _idle(port, 150, b"GET / HTTP/1.1\r\nHost: 127.0.0.1\r\nX-Slow: ")
         try:
-            raw = _raw(port, b"GET / HTTP/1.0\r\n\r\n")
-            assert _status_of(raw) == 503
-            assert b"Retry-After:" in raw
+            answers = [_get(port, "/")[0] for _ in range(20)] + [
+                _get(port, "/api/snapshot")[0] for _ in range(20)
+            ]
+            assert answers == [200] * 40
         finally:
             for sock in idle:
                 sock.close()
-        _wait_until_served(port)
+
+
+def test_at_the_cap_a_new_client_takes_the_slot_of_the_oldest_half_sent_request() -> None:
+    with DisplayServer(port=0, max_connections=16) as display:
+        port = _port(display)
+        idle = _idle(port, 16, b"GET / HTTP/1.0\r\n")
+        try:
+            assert [_get(port, "/api/snapshot")[0] for _ in range(5)] == [200] * 5
+            assert display.evicted >= 1  # the first new client made room; its slot then came back
+            assert display.open_connections <= 16
+        finally:
+            for sock in idle:
+                sock.close()
+
+
+def test_a_half_sent_request_is_dropped_after_the_head_timeout(monkeypatch: pytest.MonkeyPatch) -> None:
+    from swarmplay_rt.display import server as module
+
+    monkeypatch.setattr(module, "HEAD_TIMEOUT_S", 0.3)
+    with DisplayServer(port=0) as display:
+        (sock,) = _idle(_port(display), 1, b"GET / HTTP/1.0\r\nHost: 127.0.0.1\r\n")
+        with sock:
+            sock.settimeout(10)  # an anti-hang guard: the server closes first
+            assert sock.recv(100) == b""
 
 
 def _open_stream(port: int) -> tuple[socket.socket, bytes]:
@@ -321,26 +356,51 @@ def _open_stream(port: int) -> tuple[socket.socket, bytes]:
     return sock, sock.recv(12)
 
 
-def test_event_streams_beyond_their_cap_get_503() -> None:
-    with DisplayServer(port=0, max_connections=8, max_event_streams=1) as display:
+def test_event_streams_are_refused_when_there_are_none() -> None:
+    with DisplayServer(port=0, max_event_streams=0) as display:
+        sock, status = _open_stream(_port(display))
+        sock.close()
+        assert status == b"HTTP/1.0 503"
+        assert _get(_port(display), "/api/snapshot")[0] == 200  # plain requests still work: pages poll
+
+
+def test_a_new_stream_reclaims_the_slot_of_an_old_one() -> None:
+    with DisplayServer(port=0, max_event_streams=2) as display:
         port = _port(display)
-        first, status = _open_stream(port)
+        held = [_open_stream(port) for _ in range(2)]
         try:
+            assert [status for _, status in held] == [b"HTTP/1.0 200"] * 2
+            newest, status = _open_stream(port)
+            newest.close()
             assert status == b"HTTP/1.0 200"
-            second, status = _open_stream(port)
-            second.close()
-            assert status == b"HTTP/1.0 503"
-            assert _get(port, "/api/snapshot")[0] == 200  # plain requests still work: pages poll
+            assert display.evicted == 1
         finally:
-            first.close()
-        deadline = time.monotonic() + 10
-        while time.monotonic() < deadline:  # the slot frees when the closed stream's next write fails
-            sock, status = _open_stream(port)
+            for sock, _ in held:
+                sock.close()
+
+
+def test_a_stream_whose_reader_stopped_reading_is_reclaimed_by_the_heartbeat(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    from swarmplay_rt.display import server as module
+
+    monkeypatch.setattr(module, "SSE_PING_S", 0.05)
+    with DisplayServer(port=0) as display:
+        port = _port(display)
+        sock = socket.create_connection(("127.0.0.1", port), timeout=5)
+        sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4096)
+        sock.sendall(b"GET /api/events HTTP/1.0\r\n\r\n")
+        try:
+            big = "x" * 50_000
+            deadline = time.monotonic() + 30  # an anti-hang guard, not a timing claim
+            seq = 0
+            while display.open_streams and time.monotonic() < deadline:
+                seq += 1
+                display.publish(_snap(seq, cue_text=big))  # never read: the kernel queues fill
+                time.sleep(0.02)
+            assert display.open_streams == 0
+        finally:
             sock.close()
-            if status == b"HTTP/1.0 200":
-                break
-            time.sleep(0.1)
-        assert status == b"HTTP/1.0 200"
 
 
 def test_head_on_the_event_stream_answers_headers_only_and_frees_its_slot() -> None:
@@ -365,3 +425,48 @@ def test_a_snapshot_published_before_start_is_served_after_it() -> None:
     finally:
         display.stop()
         display.stop()  # idempotent
+
+
+def test_a_route_added_by_another_module_is_served_with_its_methods_and_body_limit() -> None:
+    from swarmplay_rt.display.server import Request, Response
+
+    seen: list[Request] = []
+
+    def answer(request: Request) -> Response:
+        seen.append(request)
+        return Response(200, b'{"ok": true}', "application/json")
+
+    with DisplayServer(port=0) as display:
+        display.add_route("/survey/answer", answer, methods=("POST",), max_body=64)
+        port = _port(display)
+        raw = _raw(port, b'POST /survey/answer?x=1 HTTP/1.0\r\nContent-Length: 9\r\n\r\n{"a": 1}\n')
+        assert _status_of(raw) == 200 and raw.endswith(b'{"ok": true}')
+        assert (seen[0].body, seen[0].query) == (b'{"a": 1}\n', "x=1")
+        assert _status_of(_raw(port, b"GET /survey/answer HTTP/1.0\r\n\r\n")) == 405
+        too_big = b"POST /survey/answer HTTP/1.0\r\nContent-Length: 65\r\n\r\n" + b"x" * 65
+        assert _status_of(_raw(port, too_big)) == 413
+        assert len(seen) == 1
+
+
+def test_every_language_has_every_text_with_the_same_placeholders() -> None:
+    import re
+
+    from swarmplay_rt.display.messages import LANGUAGES, MESSAGES, messages_script
+    from swarmplay_rt.errors import InputError
+
+    assert len(LANGUAGES) >= 2
+    english = MESSAGES["en"]
+    for lang in LANGUAGES:
+        assert set(MESSAGES[lang]) == set(english), lang
+        for key, text in MESSAGES[lang].items():
+            assert sorted(re.findall(r"\{\w+\}", text)) == sorted(re.findall(r"\{\w+\}", english[key])), key
+            assert text.strip() and (
+                lang == "en" or key == "page_title" or text != english[key] or "{" in text
+            )
+    assert '"lang": "de"' in messages_script("de")
+    with pytest.raises(InputError, match="--lang must be one of en, de"):
+        messages_script("fr")
+    with DisplayServer(port=0, lang="de") as display:
+        body = _get(_port(display), "/static/messages.js")[2].decode()
+        assert "Drohne {drone} kommt zu Feld {cell}" in body
+        assert json.loads(_get(_port(display), "/api/snapshot")[2])["lang"] == "de"

@@ -1,42 +1,53 @@
-"""A small read-only web server for the exhibition display, running inside the kiosk process.
+"""A small web server for the exhibition display, running inside the kiosk process.
 
-The tick loop calls `DisplayServer.publish(snapshot)` at turn boundaries (and for telemetry at a
-low rate). Publishing is one attribute assignment: the loop never takes a lock, never waits for a
-browser and never serialises anything. The server's own threads read the latest snapshot, turn it
-into JSON once per snapshot (cached by identity) and serve it.
+The tick loop calls `DisplayServer.publish(snapshot)` at turn boundaries and for telemetry.
+Publishing is one attribute assignment: the loop never takes a lock, never waits for a browser and
+never serialises anything. One server thread does all the rest with non-blocking sockets and a
+selector: it reads request heads, answers them, turns each new snapshot into JSON once and writes
+it to every event stream. No client can hold that thread, so none can lock out the others:
+- a request head must arrive whole within `HEAD_TIMEOUT_S`; at the connection cap the oldest
+  connection still sending its head is dropped to make room (idle sockets cannot fill the server);
+- an answer must be taken within `WRITE_TIMEOUT_S`;
+- event streams get a heartbeat every `SSE_PING_S`; a stream whose reader has stopped reading (its
+  data stays queued in the kernel across `STALL_PINGS` heartbeats) is closed, as is one older than
+  `STREAM_MAX_AGE_S` (the browser reconnects by itself); at the stream cap the most stalled (else
+  the oldest) stream makes room for the new one.
 
-Endpoints (GET and HEAD only; any other method is 405):
+Endpoints (GET and HEAD; other methods 405 unless a route allows them):
 - `/` and `/visitor`: the visitor page; `/operator`: the operator page;
 - `/static/<name>`: the pages' scripts and style sheet, held in memory (never a file path lookup);
+  `/static/messages.js` is the visitor texts of the chosen language (`display.messages`);
 - `/api/snapshot`: the latest snapshot as JSON, with the server's `boot_id`;
-- `/api/events`: server-sent events, one `snapshot` event per new snapshot plus a `ping` now and then.
+- `/api/events`: server-sent events, one `snapshot` event per new snapshot plus a `ping` now and then;
+- more pages through `add_route(path, handler)` (a handler takes a `Request`, returns a `Response`).
 
 Defences, for a page that strangers' phones could reach if it were ever bound to a public address:
 loopback by default (and then only loopback Host headers, against DNS rebinding), a bounded
-request head, no request bodies, a cap on concurrent connections and on event streams, socket
-timeouts, generic error bodies (no paths, no tracebacks), explicit Content-Type with nosniff, and a
-Content-Security-Policy that allows only the server's own scripts.
+request head, no request bodies (unless a route asks for a small one), generic error bodies (no
+paths, no tracebacks), explicit Content-Type with nosniff, and a Content-Security-Policy that
+allows only the server's own scripts.
 """
 
 from __future__ import annotations
 
 import contextlib
-import http.client
+import fcntl
 import ipaddress
 import json
 import logging
 import secrets
-import select
+import selectors
 import socket
+import termios
 import threading
 import time
 from collections.abc import Callable
+from dataclasses import dataclass, field
 from http import HTTPStatus
-from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 from importlib import resources
-from typing import Any, ClassVar
 from urllib.parse import urlsplit
 
+from swarmplay_rt.display.messages import DEFAULT_LANGUAGE, messages_script
 from swarmplay_rt.display.snapshot import DisplaySnapshot
 
 _log = logging.getLogger("swarmplay.display")
@@ -47,17 +58,31 @@ DEFAULT_PORT = 8321
 MAX_REQUEST_HEAD_BYTES = 16 * 1024
 """Request line plus headers; a browser's GET is well under 2 KiB."""
 
-SOCKET_TIMEOUT_S = 10.0
-"""A client that sends nothing (or reads nothing) for this long loses its connection and its slot."""
+MAX_REQUEST_LINE_BYTES = 8 * 1024
+
+HEAD_TIMEOUT_S = 5.0
+"""A connection must deliver its whole request head (and any body) this soon after it opened."""
+
+WRITE_TIMEOUT_S = 10.0
+"""An answer not taken by the client within this time is dropped with its connection."""
 
 SSE_POLL_S = 0.05
-"""How often an event stream looks for a new snapshot: the loop never signals, it only assigns."""
+"""How often the server looks for a new snapshot: the loop never signals, it only assigns."""
 
 SSE_PING_S = 2.0
-"""Keep-alive event period: lets the page notice a dead server and a dead page free its slot."""
+"""Heartbeat period of the event streams: the page notices a dead server, the server a dead page."""
 
 SSE_RETRY_MS = 1000
 """What EventSource waits before reconnecting (after a process restart, for instance)."""
+
+STALL_PINGS = 3
+"""Heartbeats in a row with data still queued and not shrinking: the reader is gone; close."""
+
+STREAM_MAX_AGE_S = 600.0
+"""An event stream is closed after this long; the browser reconnects at once (with its last id)."""
+
+STREAM_BUFFER_BYTES = 256 * 1024
+"""Bytes an event stream may have waiting in the server for a slow reader before it is closed."""
 
 PAGES = {"visitor": "/", "operator": "/operator"}
 
@@ -74,14 +99,42 @@ _SECURITY_HEADERS = (
     (
         "Content-Security-Policy",
         "default-src 'none'; script-src 'self'; style-src 'self'; connect-src 'self'; "
-        "img-src 'self'; base-uri 'none'; form-action 'none'; frame-ancestors 'none'",
+        "img-src 'self'; base-uri 'none'; form-action 'self'; frame-ancestors 'none'",
     ),
 )
 
 _LOOPBACK_NAMES = frozenset({"localhost", "127.0.0.1", "::1"})
 
 
-def _load_static() -> dict[str, tuple[bytes, str]]:
+@dataclass(frozen=True, slots=True)
+class Request:
+    """One parsed request: method, path (no query), query string, headers (lower-case names), body."""
+
+    method: str
+    path: str
+    query: str
+    headers: dict[str, str]
+    body: bytes = b""
+
+
+@dataclass(frozen=True, slots=True)
+class Response:
+    """What a route answers: status, body, Content-Type and any further headers."""
+
+    status: int = 200
+    body: bytes = b""
+    content_type: str = "text/plain; charset=utf-8"
+    headers: tuple[tuple[str, str], ...] = ()
+
+
+@dataclass(frozen=True, slots=True)
+class _Route:
+    handler: Callable[[Request], Response]
+    methods: tuple[str, ...]
+    max_body: int
+
+
+def _load_static(lang: str) -> dict[str, tuple[bytes, str]]:
     """The pages and their assets, read once at start: URL path -> (body, Content-Type)."""
     folder = resources.files("swarmplay_rt.display") / "static"
     files: dict[str, tuple[bytes, str]] = {}
@@ -89,6 +142,7 @@ def _load_static() -> dict[str, tuple[bytes, str]]:
         suffix = "." + entry.name.rsplit(".", 1)[-1] if "." in entry.name else ""
         if entry.is_file() and suffix in _CONTENT_TYPES:
             files[f"/static/{entry.name}"] = (entry.read_bytes(), _CONTENT_TYPES[suffix])
+    files["/static/messages.js"] = (messages_script(lang).encode("utf-8"), _CONTENT_TYPES[".js"])
     files["/"] = files["/static/visitor.html"]
     files["/visitor"] = files["/static/visitor.html"]
     files["/operator"] = files["/static/operator.html"]
@@ -104,265 +158,80 @@ def _is_loopback(host: str) -> bool:
         return False
 
 
-class _HeadTooLarge(http.client.LineTooLong):
-    """Raised by the bounded reader; http.server answers a LineTooLong with 431."""
-
-    def __init__(self) -> None:
-        super().__init__("request head")
-
-
-class _BoundedReader:
-    """Wraps the connection's reader so that one request head can never exceed a byte budget."""
-
-    def __init__(self, raw: Any, budget: int) -> None:
-        self._raw = raw
-        self._budget = budget
-        self.remaining = budget
-
-    def reset(self) -> None:
-        self.remaining = self._budget
-
-    def readline(self, size: int = -1) -> bytes:
-        if self.remaining <= 0:
-            raise _HeadTooLarge
-        limit = self.remaining if size is None or size < 0 else min(size, self.remaining)
-        line = self._raw.readline(limit)
-        self.remaining -= len(line)
-        if self.remaining <= 0 and not line.endswith(b"\n"):
-            raise _HeadTooLarge
-        return line
-
-    def read(self, size: int = -1) -> bytes:
-        # Request bodies are refused before anything would read them.
-        return b""
-
-    def close(self) -> None:
-        self._raw.close()
+def _host_name(header: str) -> str:
+    name = header.strip()
+    if name.startswith("["):
+        return name[1 : name.find("]")] if "]" in name else name
+    return name.rsplit(":", 1)[0] if name.count(":") == 1 else name
 
 
-class _Handler(BaseHTTPRequestHandler):
-    """One connection: one GET/HEAD request (HTTP/1.0, no keep-alive)."""
-
-    server_version = "SwarmPlay-display"
-    sys_version = ""
-    protocol_version = "HTTP/1.0"
-    timeout = SOCKET_TIMEOUT_S
-    display: ClassVar[DisplayServer]  # set on a per-server subclass
-
-    # --- plumbing -------------------------------------------------------------------------
-
-    _response_started = False
-
-    def setup(self) -> None:
-        super().setup()
-        self.rfile = _BoundedReader(self.rfile, MAX_REQUEST_HEAD_BYTES)  # type: ignore[assignment]
-
-    def handle_one_request(self) -> None:
-        try:
-            self.rfile.reset()  # type: ignore[attr-defined]
-            try:
-                self.raw_requestline = self.rfile.readline(MAX_REQUEST_HEAD_BYTES + 1)
-            except _HeadTooLarge:
-                self.requestline, self.request_version, self.command = "", "", ""
-                self.send_error(HTTPStatus.REQUEST_URI_TOO_LONG)
-                return
-            if not self.raw_requestline:
-                self.close_connection = True
-                return
-            if not self.parse_request():
-                return
-            self._dispatch()
-            self.wfile.flush()
-        except (TimeoutError, ConnectionError):
-            self.close_connection = True
-        except Exception:
-            # Logged here with the traceback; the client only ever sees a generic 500.
-            _log.exception("display request failed: %r", self.requestline)
-            self.close_connection = True
-            if not self._response_started:
-                with contextlib.suppress(OSError):
-                    self.send_error(HTTPStatus.INTERNAL_SERVER_ERROR)
-
-    def send_response(self, code: int, message: str | None = None) -> None:
-        self._response_started = True
-        super().send_response(code, message)
-
-    def _dispatch(self) -> None:
-        if self.command not in ("GET", "HEAD"):
-            self.send_error(HTTPStatus.METHOD_NOT_ALLOWED)
-            return
-        if not self._host_allowed():
-            self.send_error(HTTPStatus.FORBIDDEN)
-            return
-        length = self.headers.get("Content-Length", "0").strip() or "0"
-        if length != "0" or "Transfer-Encoding" in self.headers:
-            self.send_error(HTTPStatus.REQUEST_ENTITY_TOO_LARGE)
-            return
-        path = urlsplit(self.path).path
-        if path == "/api/snapshot":
-            self._send_body(self.display.snapshot_json(), "application/json", cache=False)
-        elif path == "/api/events":
-            self._serve_events()
-        elif path in self.display.static_files:
-            body, content_type = self.display.static_files[path]
-            self._send_body(body, content_type, cache=False)
-        else:
-            self.send_error(HTTPStatus.NOT_FOUND)
-
-    def _host_allowed(self) -> bool:
-        """Bound to loopback, answer only to loopback names: a rebinding web page gets nothing."""
-        if not self.display.loopback_only:
-            return True
-        host = self.headers.get("Host")
-        if host is None:
-            return True  # HTTP/1.0 clients may omit it; they reached a loopback socket anyway
-        name = host.strip()
-        if name.startswith("["):
-            name = name[1 : name.find("]")] if "]" in name else name
-        else:
-            name = name.rsplit(":", 1)[0] if name.count(":") == 1 else name
-        return _is_loopback(name.lower())
-
-    def _common_headers(self, content_type: str, *, cache: bool) -> None:
-        self.send_header("Content-Type", content_type)
-        self.send_header("Cache-Control", "max-age=60" if cache else "no-store")
-        for name, value in _SECURITY_HEADERS:
-            self.send_header(name, value)
-
-    def _send_body(self, body: bytes, content_type: str, *, cache: bool) -> None:
-        self.send_response(HTTPStatus.OK)
-        self._common_headers(content_type, cache=cache)
-        self.send_header("Content-Length", str(len(body)))
-        self.end_headers()
-        if self.command != "HEAD":
-            self.wfile.write(body)
-
-    def send_error(self, code: int, message: str | None = None, explain: str | None = None) -> None:
-        """A short, fixed plain-text body: the status phrase and nothing from the request or the code."""
-        status = HTTPStatus(code)
-        body = f"{status.value} {status.phrase}\n".encode("ascii")
-        self.close_connection = True
-        self.send_response(status.value, status.phrase)
-        self._common_headers("text/plain; charset=utf-8", cache=False)
-        if status is HTTPStatus.METHOD_NOT_ALLOWED:
-            self.send_header("Allow", "GET, HEAD")
-        if status is HTTPStatus.SERVICE_UNAVAILABLE:
-            self.send_header("Retry-After", "5")
-        self.send_header("Content-Length", str(len(body)))
-        self.end_headers()
-        if self.command != "HEAD":
-            self.wfile.write(body)
-
-    def __getattr__(self, name: str) -> Callable[[], None]:
-        # http.server looks up do_<METHOD> and answers 501 when it is missing; every method is
-        # routed through _dispatch instead, so that anything but GET/HEAD is a plain 405.
-        if name.startswith("do_"):
-            return self._dispatch
-        raise AttributeError(name)
-
-    def log_message(self, format: str, *args: Any) -> None:
-        _log.debug("display %s: " + format, self.address_string(), *args)
-
-    # --- server-sent events ---------------------------------------------------------------
-
-    def _client_went_away(self, wait_s: float) -> bool:
-        return _peer_closed(self.connection, wait_s)
-
-    def _serve_events(self) -> None:
-        display = self.display
-        if not display.acquire_event_slot():
-            self.send_error(HTTPStatus.SERVICE_UNAVAILABLE)
-            return
-        try:
-            self.send_response(HTTPStatus.OK)
-            self._common_headers("text/event-stream; charset=utf-8", cache=False)
-            self.send_header("X-Accel-Buffering", "no")
-            self.end_headers()
-            if self.command == "HEAD":
-                return
-            self.wfile.write(f"retry: {SSE_RETRY_MS}\n\n".encode("ascii"))
-            sent: DisplaySnapshot | None = None
-            last_write = time.monotonic()
-            while not display.stopping:
-                latest = display.latest
-                now = time.monotonic()
-                if latest is not sent:
-                    payload = display.snapshot_json(latest)
-                    self.wfile.write(b"event: snapshot\nid: %d\ndata: " % latest.seq + payload + b"\n\n")
-                    self.wfile.flush()
-                    sent, last_write = latest, now
-                elif now - last_write >= SSE_PING_S:
-                    self.wfile.write(b"event: ping\ndata: {}\n\n")
-                    self.wfile.flush()
-                    last_write = now
-                if self._client_went_away(SSE_POLL_S):
-                    break
-        finally:
-            display.release_event_slot()
-            self.close_connection = True
-
-
-def _peer_closed(sock: socket.socket, wait_s: float) -> bool:
-    """Wait up to wait_s; True if the peer closed its side (a closed tab frees its stream slot now)."""
-    readable, _, _ = select.select([sock], [], [], wait_s)
-    if not readable:
-        return False
+def _unsent_bytes(sock: socket.socket) -> int:
+    """Bytes the kernel still holds for the peer (Linux TIOCOUTQ); 0 where it cannot tell."""
     try:
-        # A stream client sends nothing after its request: readable means EOF, or junk to drop.
-        return sock.recv(1024) == b""
+        buf = fcntl.ioctl(sock.fileno(), termios.TIOCOUTQ, b"\0\0\0\0")
     except OSError:
-        return True
+        return 0
+    return int.from_bytes(buf, "little", signed=True)
 
 
-class _Server(ThreadingHTTPServer):
-    """ThreadingHTTPServer with a cap on concurrent connections (a slot per handler thread)."""
+def _error_bytes(status: HTTPStatus, method: str = "GET") -> bytes:
+    """A short, fixed plain-text answer: the status phrase and nothing from the request or the code."""
+    body = f"{status.value} {status.phrase}\n".encode("ascii")
+    extra: list[tuple[str, str]] = []
+    if status is HTTPStatus.METHOD_NOT_ALLOWED:
+        extra.append(("Allow", "GET, HEAD"))
+    if status is HTTPStatus.SERVICE_UNAVAILABLE:
+        extra.append(("Retry-After", "5"))
+    return _answer_bytes(status.value, body, "text/plain; charset=utf-8", extra, head_only=method == "HEAD")
 
-    daemon_threads = True
-    block_on_close = False  # stop() must not wait for a slow client's socket timeout
-    request_queue_size = 16
 
-    def __init__(self, address: tuple[str, int], handler: type[_Handler], max_connections: int) -> None:
-        self.address_family = socket.AF_INET6 if ":" in address[0] else socket.AF_INET
-        self._slots = threading.BoundedSemaphore(max_connections)
-        super().__init__(address, handler)
+def _answer_bytes(
+    status: int,
+    body: bytes,
+    content_type: str,
+    extra: list[tuple[str, str]] | tuple[tuple[str, str], ...] = (),
+    *,
+    head_only: bool = False,
+    length: bool = True,
+) -> bytes:
+    phrase = HTTPStatus(status).phrase
+    lines = [
+        f"HTTP/1.0 {status} {phrase}",
+        "Server: SwarmPlay-display",
+        f"Content-Type: {content_type}",
+        "Cache-Control: no-store",
+        "Connection: close",
+    ]
+    lines += [f"{name}: {value}" for name, value in _SECURITY_HEADERS]
+    lines += [f"{name}: {value}" for name, value in extra]
+    if length:
+        lines.append(f"Content-Length: {len(body)}")
+    head = ("\r\n".join(lines) + "\r\n\r\n").encode("latin-1")
+    return head if head_only else head + body
 
-    def process_request(self, request: Any, client_address: Any) -> None:
-        if not self._slots.acquire(blocking=False):
-            # Full: answer on the accepting thread without spawning one; a short timeout keeps
-            # a client that never reads from holding the accept loop.
-            try:
-                request.settimeout(0.5)
-                request.sendall(
-                    b"HTTP/1.0 503 Service Unavailable\r\nContent-Type: text/plain; charset=utf-8\r\n"
-                    b"Retry-After: 5\r\nContent-Length: 24\r\n\r\n503 Service Unavailable\n"
-                )
-            except OSError:
-                pass
-            self.shutdown_request(request)
-            return
-        try:
-            super().process_request(request, client_address)
-        except Exception:
-            self._slots.release()
-            raise
 
-    def process_request_thread(self, request: Any, client_address: Any) -> None:
-        try:
-            super().process_request_thread(request, client_address)
-        finally:
-            self._slots.release()
-
-    def handle_error(self, request: Any, client_address: Any) -> None:
-        _log.debug("display connection from %s failed", client_address, exc_info=True)
+@dataclass(eq=False)
+class _Conn:
+    sock: socket.socket
+    opened: float
+    inbox: bytearray = field(default_factory=bytearray)
+    out: bytearray = field(default_factory=bytearray)
+    answered: bool = False  # the request was read; only writing remains (or streaming)
+    stream: bool = False
+    write_since: float | None = None
+    last_ping: float = 0.0
+    stall_pings: int = 0
+    last_unsent: int = 0
+    last_seq: int | None = None
 
 
 class DisplayServer:
     """Serves the visitor and operator pages and the latest published snapshot.
 
     host / port: where to listen; loopback by default; port 0 picks a free port (start() returns
-    the bound one). max_connections: concurrent connections (each holds one thread); beyond it a
-    client gets 503 at once. max_event_streams: concurrent server-sent-event streams (default half
-    the connections, at least one); beyond it /api/events is 503 and the page falls back to polling.
+    the bound one). max_connections: open connections at once (at the cap, the oldest one still
+    sending its request head is dropped for a new one). max_event_streams: concurrent event
+    streams (0: none, the pages poll). lang: the visitor page's language (`display.messages`).
     """
 
     def __init__(
@@ -370,8 +239,9 @@ class DisplayServer:
         host: str = DEFAULT_HOST,
         port: int = DEFAULT_PORT,
         *,
-        max_connections: int = 16,
-        max_event_streams: int | None = None,
+        max_connections: int = 1024,
+        max_event_streams: int = 64,
+        lang: str = DEFAULT_LANGUAGE,
     ) -> None:
         if max_connections < 1:
             raise ValueError("max_connections must be at least 1")
@@ -380,18 +250,20 @@ class DisplayServer:
         self.host = host
         self.port = port
         self.max_connections = max_connections
-        self.max_event_streams = (
-            max(1, max_connections // 2) if max_event_streams is None else max(0, max_event_streams)
-        )
+        self.max_event_streams = max(0, max_event_streams)
+        self.lang = lang
         self.boot_id = secrets.token_hex(8)
         self.loopback_only = _is_loopback(host.strip("[]").lower())
-        self.static_files = _load_static()
+        self.static_files = _load_static(lang)
         self.latest: DisplaySnapshot = DisplaySnapshot(seq=-1, t_ns=0, phase="starting")
         self.stopping = False
+        self.routes: dict[str, _Route] = {}
+        self.evicted = 0  # connections dropped to make room (half-sent heads, stalled streams)
         self._json_cache: tuple[DisplaySnapshot, bytes] | None = None
-        self._event_slots = threading.BoundedSemaphore(self.max_event_streams or 1)
-        self._httpd: _Server | None = None
+        self._listener: socket.socket | None = None
         self._thread: threading.Thread | None = None
+        self._conns: dict[int, _Conn] = {}
+        self._selector: selectors.BaseSelector | None = None
         self.bound_port: int | None = None
 
     # --- called by the loop ---------------------------------------------------------------
@@ -400,35 +272,62 @@ class DisplayServer:
         """Make `snapshot` the one served. O(1), never blocks: a single reference assignment."""
         self.latest = snapshot
 
+    # --- extension ------------------------------------------------------------------------
+
+    def add_route(
+        self,
+        path: str,
+        handler: Callable[[Request], Response],
+        *,
+        methods: tuple[str, ...] = ("GET", "HEAD"),
+        max_body: int = 0,
+    ) -> None:
+        """Serve `path` with `handler` (called on the server thread: keep it short, never block).
+
+        methods: the methods it answers (others get 405). max_body: the largest request body in
+        bytes it accepts (a larger one is 413); 0 refuses bodies.
+        """
+        if not path.startswith("/"):
+            raise ValueError(f"a route path starts with '/', got {path!r}")
+        self.routes[path] = _Route(handler, tuple(m.upper() for m in methods), int(max_body))
+
     # --- lifecycle ------------------------------------------------------------------------
 
     def start(self) -> int:
-        """Bind and serve on daemon threads; returns the bound port. Raises OSError if it cannot bind."""
-        if self._httpd is not None:
+        """Bind and serve on a daemon thread; returns the bound port. Raises OSError if it cannot bind."""
+        if self._listener is not None:
             return self.bound_port or self.port
-        handler = type("DisplayHandler", (_Handler,), {"display": self})
+        host = self.host.strip("[]")
+        family = socket.AF_INET6 if ":" in host else socket.AF_INET
+        listener = socket.socket(family, socket.SOCK_STREAM)
+        try:
+            listener.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+            listener.bind((host, self.port))
+            listener.listen(128)
+            listener.setblocking(False)
+        except BaseException:
+            listener.close()
+            raise
         self.stopping = False
-        httpd = _Server((self.host.strip("[]"), self.port), handler, self.max_connections)
-        self._httpd = httpd
-        self.bound_port = int(httpd.server_address[1])
-        self._thread = threading.Thread(
-            target=httpd.serve_forever, kwargs={"poll_interval": 0.05}, name="display-http", daemon=True
-        )
+        self._listener = listener
+        self.bound_port = int(listener.getsockname()[1])
+        self._selector = selectors.DefaultSelector()
+        self._selector.register(listener, selectors.EVENT_READ, None)
+        self._thread = threading.Thread(target=self._serve, name="display-http", daemon=True)
         self._thread.start()
         _log.info("display at %s", self.url())
         return self.bound_port
 
     def stop(self) -> None:
-        """Stop serving; event streams end within one poll period. Idempotent."""
-        httpd, self._httpd = self._httpd, None
+        """Stop serving and close every connection (event streams end at once). Idempotent."""
         self.stopping = True
-        if httpd is None:
-            return
-        httpd.shutdown()
-        httpd.server_close()
-        if self._thread is not None:
-            self._thread.join(timeout=2.0)
-            self._thread = None
+        thread, self._thread = self._thread, None
+        if thread is not None:
+            thread.join(timeout=2.0)
+        listener, self._listener = self._listener, None
+        if listener is not None:
+            with contextlib.suppress(OSError):
+                listener.close()
 
     def __enter__(self) -> DisplayServer:
         self.start()
@@ -451,22 +350,298 @@ class DisplayServer:
         port = self.bound_port if self.bound_port is not None else self.port
         return f"http://{host}:{port}{PAGES[page]}"
 
-    # --- used by the handler threads ------------------------------------------------------
+    @property
+    def open_connections(self) -> int:
+        return len(self._conns)
+
+    @property
+    def open_streams(self) -> int:
+        return sum(c.stream for c in list(self._conns.values()))
 
     def snapshot_json(self, snapshot: DisplaySnapshot | None = None) -> bytes:
-        """The JSON of a snapshot (the latest by default), built once per snapshot on a server thread."""
+        """The JSON of a snapshot (the latest by default), built once per snapshot on the server thread."""
         snap = self.latest if snapshot is None else snapshot
         cached = self._json_cache
         if cached is not None and cached[0] is snap:
             return cached[1]
         data = snap.to_json_dict()
         data["boot_id"] = self.boot_id
+        data["lang"] = self.lang
         body = json.dumps(data, allow_nan=False, separators=(",", ":")).encode("utf-8")
-        self._json_cache = (snap, body)  # one tuple swap; a race only costs a duplicate dump
+        self._json_cache = (snap, body)
         return body
 
-    def acquire_event_slot(self) -> bool:
-        return self.max_event_streams > 0 and self._event_slots.acquire(blocking=False)
+    # --- the server thread ----------------------------------------------------------------
 
-    def release_event_slot(self) -> None:
-        self._event_slots.release()
+    def _serve(self) -> None:
+        selector = self._selector
+        assert selector is not None
+        try:
+            while not self.stopping:
+                for key, mask in selector.select(timeout=SSE_POLL_S):
+                    if key.data is None:
+                        self._accept()
+                        continue
+                    conn: _Conn = key.data
+                    try:
+                        if mask & selectors.EVENT_READ:
+                            self._on_read(conn)
+                        if mask & selectors.EVENT_WRITE and conn.sock.fileno() >= 0:
+                            self._flush(conn)
+                    except Exception:  # one client's trouble is never the others'
+                        _log.debug("display connection failed", exc_info=True)
+                        self._close(conn)
+                self._push_snapshot()
+                self._sweep(time.monotonic())
+        finally:
+            for conn in list(self._conns.values()):
+                self._close(conn)
+            selector.close()
+
+    def _accept(self) -> None:
+        listener = self._listener
+        assert listener is not None and self._selector is not None
+        while True:
+            try:
+                sock, _ = listener.accept()
+            except (BlockingIOError, InterruptedError):
+                return
+            except OSError:  # out of file descriptors, say: make room and try at the next event
+                self._evict_one_pending()
+                return
+            sock.setblocking(False)
+            if len(self._conns) >= self.max_connections and not self._evict_one_pending():
+                with contextlib.suppress(OSError):
+                    sock.send(_error_bytes(HTTPStatus.SERVICE_UNAVAILABLE))
+                sock.close()
+                continue
+            conn = _Conn(sock, time.monotonic())
+            self._conns[sock.fileno()] = conn
+            self._selector.register(sock, selectors.EVENT_READ, conn)
+
+    def _evict_one_pending(self) -> bool:
+        """Drop the oldest connection that has not finished sending its request head."""
+        pending = [c for c in self._conns.values() if not c.answered]
+        if not pending:
+            return False
+        self._close(min(pending, key=lambda c: c.opened))
+        self.evicted += 1
+        return True
+
+    def _on_read(self, conn: _Conn) -> None:
+        try:
+            data = conn.sock.recv(65536)
+        except (BlockingIOError, InterruptedError):
+            return
+        except OSError:
+            self._close(conn)
+            return
+        if not data:
+            self._close(conn)  # the peer closed: a closed tab frees its stream at once
+            return
+        if conn.answered:
+            return  # nothing more is read from a connection once it has its answer
+        conn.inbox += data
+        self._try_request(conn)
+
+    def _try_request(self, conn: _Conn) -> None:
+        inbox = conn.inbox
+        end = inbox.find(b"\r\n\r\n")
+        sep = 4
+        if end < 0:
+            end, sep = inbox.find(b"\n\n"), 2
+        line_end = inbox.find(b"\n")
+        if (line_end < 0 and len(inbox) > MAX_REQUEST_LINE_BYTES) or line_end > MAX_REQUEST_LINE_BYTES:
+            self._answer(conn, _error_bytes(HTTPStatus.REQUEST_URI_TOO_LONG))
+            return
+        if end < 0:
+            if len(inbox) > MAX_REQUEST_HEAD_BYTES:
+                self._answer(conn, _error_bytes(HTTPStatus.REQUEST_HEADER_FIELDS_TOO_LARGE))
+            return
+        if end > MAX_REQUEST_HEAD_BYTES:
+            self._answer(conn, _error_bytes(HTTPStatus.REQUEST_HEADER_FIELDS_TOO_LARGE))
+            return
+        head = bytes(inbox[:end]).decode("latin-1")
+        lines = head.replace("\r\n", "\n").split("\n")
+        parts = lines[0].split()
+        if len(parts) != 3 or not parts[2].startswith("HTTP/"):
+            self._answer(conn, _error_bytes(HTTPStatus.BAD_REQUEST))
+            return
+        method, target, _ = parts
+        headers: dict[str, str] = {}
+        for line in lines[1:]:
+            name, colon, value = line.partition(":")
+            if not colon or not name.strip():
+                self._answer(conn, _error_bytes(HTTPStatus.BAD_REQUEST, method))
+                return
+            headers[name.strip().lower()] = value.strip()
+        split = urlsplit(target)
+        route = self.routes.get(split.path)
+        methods = route.methods if route is not None else ("GET", "HEAD")
+        max_body = route.max_body if route is not None else 0
+        if method not in methods:
+            self._answer(conn, _error_bytes(HTTPStatus.METHOD_NOT_ALLOWED, method))
+            return
+        if not self._host_allowed(headers.get("host")):
+            self._answer(conn, _error_bytes(HTTPStatus.FORBIDDEN, method))
+            return
+        length_text = headers.get("content-length", "0") or "0"
+        if "transfer-encoding" in headers or not length_text.isdigit() or int(length_text) > max_body:
+            self._answer(conn, _error_bytes(HTTPStatus.REQUEST_ENTITY_TOO_LARGE, method))
+            return
+        length = int(length_text)
+        body_start = end + sep
+        if len(inbox) - body_start < length:
+            return  # the body is still coming (within the same head deadline)
+        request = Request(
+            method, split.path, split.query, headers, bytes(inbox[body_start : body_start + length])
+        )
+        conn.inbox = bytearray()
+        self._dispatch(conn, request, route)
+
+    def _host_allowed(self, host: str | None) -> bool:
+        """Bound to loopback, answer only to loopback names: a rebinding web page gets nothing."""
+        if not self.loopback_only or host is None:
+            return True  # HTTP/1.0 clients may omit it; they reached a loopback socket anyway
+        return _is_loopback(_host_name(host).lower())
+
+    def _dispatch(self, conn: _Conn, request: Request, route: _Route | None) -> None:
+        head_only = request.method == "HEAD"
+        try:
+            if route is not None:
+                answer = route.handler(request)
+                data = _answer_bytes(
+                    answer.status, answer.body, answer.content_type, answer.headers, head_only=head_only
+                )
+            elif request.path == "/api/snapshot":
+                data = _answer_bytes(200, self.snapshot_json(), "application/json", head_only=head_only)
+            elif request.path == "/api/events":
+                self._open_stream(conn, head_only)
+                return
+            elif request.path in self.static_files:
+                body, content_type = self.static_files[request.path]
+                data = _answer_bytes(200, body, content_type, head_only=head_only)
+            else:
+                data = _error_bytes(HTTPStatus.NOT_FOUND, request.method)
+        except Exception:
+            # Logged here with the traceback; the client only ever sees a generic 500.
+            _log.exception("display request failed: %s %s", request.method, request.path)
+            data = _error_bytes(HTTPStatus.INTERNAL_SERVER_ERROR, request.method)
+        self._answer(conn, data)
+
+    def _answer(self, conn: _Conn, data: bytes) -> None:
+        conn.answered = True
+        conn.out += data
+        self._flush(conn)
+
+    def _open_stream(self, conn: _Conn, head_only: bool) -> None:
+        if self.max_event_streams == 0 or (
+            self.open_streams >= self.max_event_streams and not self._evict_one_stream()
+        ):
+            self._answer(conn, _error_bytes(HTTPStatus.SERVICE_UNAVAILABLE))
+            return
+        data = _answer_bytes(
+            200, b"", "text/event-stream; charset=utf-8", (("X-Accel-Buffering", "no"),), length=False
+        )
+        if head_only:
+            self._answer(conn, data)
+            return
+        conn.answered = conn.stream = True
+        conn.last_ping = time.monotonic()
+        conn.opened = conn.last_ping
+        conn.out += data + f"retry: {SSE_RETRY_MS}\n\n".encode("ascii")
+        self._send_snapshot(conn, self.latest)
+
+    def _evict_one_stream(self) -> bool:
+        streams = [c for c in self._conns.values() if c.stream]
+        if not streams:
+            return False
+        victim = max(streams, key=lambda c: (c.stall_pings, len(c.out), -c.opened))
+        self._close(victim)
+        self.evicted += 1
+        return True
+
+    def _send_snapshot(self, conn: _Conn, snap: DisplaySnapshot) -> None:
+        try:
+            payload = self.snapshot_json(snap)
+        except Exception:
+            _log.exception("display snapshot %d could not be serialised", snap.seq)
+            conn.last_seq = snap.seq
+            return
+        conn.out += b"event: snapshot\nid: %d\ndata: " % snap.seq + payload + b"\n\n"
+        conn.last_seq = snap.seq
+        self._flush(conn)
+
+    def _push_snapshot(self) -> None:
+        latest = self.latest
+        for conn in [c for c in self._conns.values() if c.stream and c.last_seq != latest.seq]:
+            self._send_snapshot(conn, latest)
+
+    def _flush(self, conn: _Conn) -> None:
+        if conn.sock.fileno() < 0:
+            return
+        if conn.out:
+            try:
+                sent = conn.sock.send(conn.out)
+            except (BlockingIOError, InterruptedError):
+                sent = 0
+            except OSError:
+                self._close(conn)
+                return
+            del conn.out[:sent]
+        selector = self._selector
+        assert selector is not None
+        if conn.out:
+            if conn.write_since is None:
+                conn.write_since = time.monotonic()
+            selector.modify(conn.sock, selectors.EVENT_READ | selectors.EVENT_WRITE, conn)
+            if conn.stream and len(conn.out) > STREAM_BUFFER_BYTES:
+                self._close(conn)  # a reader this far behind is not reading
+        else:
+            conn.write_since = None
+            if conn.answered and not conn.stream:
+                self._close(conn)  # HTTP/1.0: one answer per connection
+                return
+            selector.modify(conn.sock, selectors.EVENT_READ, conn)
+
+    def _sweep(self, now: float) -> None:
+        for conn in list(self._conns.values()):
+            if conn.sock.fileno() < 0:
+                continue
+            if not conn.answered:
+                if now - conn.opened > HEAD_TIMEOUT_S:
+                    self._close(conn)  # half-sent or silent: its slot goes to someone else
+            elif conn.write_since is not None and now - conn.write_since > WRITE_TIMEOUT_S:
+                self._close(conn)
+            elif conn.stream:
+                if now - conn.opened > STREAM_MAX_AGE_S:
+                    self._close(conn)
+                elif now - conn.last_ping >= SSE_PING_S:
+                    self._heartbeat(conn, now)
+
+    def _heartbeat(self, conn: _Conn, now: float) -> None:
+        unsent = _unsent_bytes(conn.sock) + len(conn.out)
+        if unsent > 0 and unsent >= conn.last_unsent:
+            conn.stall_pings += 1
+        else:
+            conn.stall_pings = 0
+        conn.last_unsent = unsent
+        if conn.stall_pings >= STALL_PINGS:
+            self._close(conn)
+            self.evicted += 1
+            return
+        conn.last_ping = now
+        conn.out += b"event: ping\ndata: {}\n\n"
+        self._flush(conn)
+
+    def _close(self, conn: _Conn) -> None:
+        sock = conn.sock
+        fd = sock.fileno()
+        if fd < 0:
+            return
+        self._conns.pop(fd, None)
+        if self._selector is not None:
+            with contextlib.suppress(KeyError, ValueError, OSError):
+                self._selector.unregister(sock)
+        with contextlib.suppress(OSError):
+            sock.close()
