@@ -8,7 +8,9 @@ installed (Debian: apt-get install chromium).
 from __future__ import annotations
 
 import dataclasses
+import itertools
 import json
+import time
 from collections.abc import Iterator
 from typing import Any
 
@@ -101,68 +103,6 @@ class Script:
         )
 
 
-def test_visitor_page_follows_a_scripted_game_live(browser: HeadlessChromium, server: DisplayServer) -> None:
-    game = Script()
-    server.publish(game.next(turn="human", phase="human_turn", cue=("your_turn", "Your turn")))
-    _open_live(browser, server.url(), game.seq)
-    assert _board(browser) == ["empty:"] * 9
-    assert _text(browser, "turn") == "Your turn"
-    assert _text(browser, "cue-text") == "Your turn"
-    assert browser.evaluate("window.swarmplayDisplay.cuesPlayed") == 0  # the cue already showing stays quiet
-
-    # The person puts an O on cell 5; the swarm answers with drone 3 to cell 1 (highlighted before take-off).
-    game.board[4] = -1
-    server.publish(
-        game.next(
-            turn="drones",
-            phase="drone_turn",
-            heading_cell=1,
-            heading_drone=3,
-            cue=("drone_coming", "Drone 3 is coming to cell 1"),
-        )
-    )
-    _wait_seq(browser, game.seq)
-    board = _board(browser)
-    assert board[4] == "human:O"
-    assert board[0] == "empty*:"
-    assert (
-        browser.evaluate("document.querySelector('[data-cell=\"1\"] .heading-label').textContent")
-        == "Drone 3"
-    )
-    assert _text(browser, "cue-text") == "Drone 3 is coming to cell 1"
-    assert _text(browser, "turn") == "Drones' turn"
-    assert browser.evaluate("window.swarmplayDisplay.lastSound") == "drone_coming"
-    # three beeps through the Web Audio API (the page has no audio files)
-    assert browser.evaluate("window.SwarmplaySounds.counts.notesScheduled") == 3
-
-    # Drone 3 has landed on cell 1: an X, no highlight, the person's turn again.
-    game.board[0] = 1
-    server.publish(game.next(turn="human", phase="human_turn", cue=("your_turn", "Your turn")))
-    _wait_seq(browser, game.seq)
-    board = _board(browser)
-    assert (board[0], board[4]) == ("drone:X", "human:O")
-    assert not any("*" in cell for cell in board)
-    assert _text(browser, "turn") == "Your turn"
-
-    # The person completes a line: the result, the tally, and then the request to clear the board.
-    game.board = [1, 0, -1, 1, -1, -1, -1, 0, 1]  # O on 3, 5, 7: the person's diagonal
-    game.tally.update(human=1, games=1)
-    server.publish(game.next(turn="none", phase="game_over", cue=("result", "You win!")))
-    _wait_seq(browser, game.seq)
-    assert _text(browser, "cue-text") == "You win!"
-    assert _text(browser, "turn") == ""
-    assert (_text(browser, "tally-human"), _text(browser, "tally-games")) == ("1", "1")
-    assert _text(browser, "tally-drones") == "0"
-    assert browser.evaluate("window.swarmplayDisplay.lastSound") == "result_win"
-
-    server.publish(game.next(turn="none", phase="clear_board", cue=("clear_board", "Please clear the board")))
-    _wait_seq(browser, game.seq)
-    assert _text(browser, "cue-text") == "Please clear the board"
-    assert browser.evaluate("window.swarmplayDisplay.cuesPlayed") == 4
-    assert browser.evaluate("document.body.dataset.connection") == "live"
-    assert _still_same_document(browser)
-
-
 def test_a_cue_sounds_once_however_often_it_is_republished(
     browser: HeadlessChromium, server: DisplayServer
 ) -> None:
@@ -210,7 +150,7 @@ def test_the_page_reconnects_by_itself_when_the_process_restarts(browser: Headle
         )
         browser.wait_for("document.body.dataset.seq === '1'")
         assert browser.evaluate("document.body.dataset.boot") == second.boot_id != first_boot
-        assert _text(browser, "cue-text") == "Place an O card to start"
+        assert _text(browser, "cue-text") == "Place an O card on any cell to start"  # the catalogue's words
         assert _board(browser)[4] == "drone:X"
         assert _still_same_document(browser)
         browser.wait_for("document.body.dataset.connection === 'live'")
@@ -285,97 +225,236 @@ def test_operator_page_shows_rig_health_and_offers_no_controls(
     assert controls == 0
 
 
-class _WatchedDisplay(DisplayServer):
-    """A display that, on each new cue, waits until the page shows that very snapshot.
+# --- a simulated game through the real feed -----------------------------------------------------
 
-    The simulated game runs on simulated time, so holding the loop here changes nothing in the
-    game; it makes every turn boundary observable in the browser, deterministically.
-    """
-
-    def __init__(self, browser: HeadlessChromium) -> None:
-        super().__init__(port=0)
-        self.browser = browser
-        self.seen: list[tuple[DisplaySnapshot, list[str], str, str]] = []
-        self.failures: list[str] = []
-        self._cue_seq = -1
-
-    def publish(self, snapshot: DisplaySnapshot) -> None:
-        super().publish(snapshot)
-        if snapshot.cue_seq == self._cue_seq:
-            return
-        self._cue_seq = snapshot.cue_seq
-        try:
-            _wait_seq(self.browser, snapshot.seq)
-            self.seen.append(
-                (snapshot, _board(self.browser), _text(self.browser, "cue-text"), _text(self.browser, "turn"))
-            )
-        except Exception as exc:  # raised here it would become a loop stage fault: keep it for the test
-            self.failures.append(f"seq {snapshot.seq}: {exc}")
+SPEED = 4.0
+"""The simulated game runs at most this many times faster than the wall clock, as the paced kiosk
+clock runs it at 1x: the page keeps up through the server alone, the loop never waits for it."""
 
 
-def test_a_simulated_game_plays_out_on_the_visitor_page(browser: HeadlessChromium) -> None:
-    # Wired as `swarmplay kiosk --sim --display` wires it: the match's feed publishes to the server.
+def _pacer(speed: float):
+    origin: list[float] = []
+
+    def stage(tick: Any) -> None:
+        sim_s = tick.start_ns / 1e9
+        if not origin:
+            origin.append(time.monotonic() - sim_s / speed)
+        ahead = origin[0] + sim_s / speed - time.monotonic()
+        if ahead > 0:
+            time.sleep(ahead)
+
+    return stage
+
+
+@pytest.fixture(scope="module")
+def played_game(browser: HeadlessChromium) -> dict[str, Any]:
+    """One simulated game (real feed, real server) watched by the visitor page; what each saw."""
     from swarmplay_rt.match.display_feed import DisplayFeed
     from swarmplay_rt.match.human_sim import HumanConfig
     from swarmplay_rt.match.wiring import SimOptions, build_sim_world
 
-    display = _WatchedDisplay(browser)
+    published: list[DisplaySnapshot] = []
+
+    class Recording(DisplayServer):
+        def publish(self, snapshot: DisplaySnapshot) -> None:
+            published.append(snapshot)
+            super().publish(snapshot)
+
+    display = Recording(port=0)
     display.start()
     try:
         browser.open(display.url())
-        _wait_seq(browser, -1)
         browser.evaluate("window.__sameDocument = true")
-        feed = DisplayFeed(display, None)
-        quick_person = HumanConfig(think_s=(0.2, 0.5), react_s=(0.1, 0.3))  # a shorter game, same rules
+        feed = DisplayFeed(display, None, base_tally={"drones": 4, "human": 2, "draw": 3, "games": 9})
+        quick_person = HumanConfig(think_s=(0.2, 0.5), react_s=(0.1, 0.3))
         world = build_sim_world(
             SimOptions(seed=6, games=1, human=quick_person),
             extra_cues=[feed],
             on_event=feed.on_event,
-            extra_stages=[("display", feed.stage)],
+            extra_stages=[("display", feed.stage), ("pace", _pacer(SPEED))],
         )
         feed.attach(world)
         world.run()
-        _wait_seq(browser, display.latest.seq)  # the last one, with the tally after the game
-        visitor_cues_played = browser.evaluate("window.swarmplayDisplay.cuesPlayed")
-        visitor_tally = _text(browser, "tally-games")
-        still_same = _still_same_document(browser)
-        # The operator page shows the same rig: a row per drone, the loop's figures, the tally.
-        browser.open(display.url("operator"))
-        browser.wait_for(f"document.getElementById('op-seq').textContent === '{display.latest.seq}'")
-        operator_rows = browser.evaluate("document.querySelectorAll('#op-drones tr').length")
-        operator_ticks = int(_text(browser, "op-loop-ticks"))
-        operator_tally = _text(browser, "op-tally")
+        _wait_seq(browser, display.latest.seq)
+        log = browser.evaluate("window.swarmplayDisplay.log")
+        same = _still_same_document(browser)
     finally:
         display.stop()
+    return {"world": world, "published": published, "log": log, "same": same}
 
-    assert display.failures == []
-    assert world.stage_faults == []
-    assert world.session.games_finished == 1
-    marks = {0: "empty:", 1: "drone:X", -1: "human:O"}
-    for snap, board, cue_text, turn in display.seen:
-        expected = [marks[v] for v in snap.board]
-        if snap.heading_cell is not None:
-            expected[snap.heading_cell - 1] = expected[snap.heading_cell - 1].replace(":", "*:", 1)
-        assert board == expected, f"seq {snap.seq}"
-        assert cue_text == snap.cue_text
-        assert turn == {"human": "Your turn", "drones": "Drones' turn", "none": ""}[snap.turn]
 
-    kinds = [snap.cue_kind for snap, *_ in display.seen]
-    assert kinds[0] == "start" and "result" in kinds and kinds[-1] == "clear_board"
-    comings = [(snap, board) for snap, board, *_ in display.seen if snap.cue_kind == "drone_coming"]
-    assert len(comings) >= 2
-    for snap, board in comings:  # with the intention cue: the target highlighted, still empty
-        assert board[snap.heading_cell - 1] == "empty*:"
-        assert snap.cue_text == f"Drone {snap.heading_drone} is coming to cell {snap.heading_cell}"
-    filled = [sum(cell != "empty:" for cell in board) for _, board, *_ in display.seen]
-    assert filled == sorted(filled) and filled[-1] >= 5  # moves accumulate until the board is cleared
-    (record,) = world.records.records  # the game record agrees with what the page showed last
-    assert sum(v == 1 for v in display.seen[-1][0].board) == sum(
-        m["player"] == "drones" for m in record["moves"]
+def test_the_page_shows_each_intention_before_take_off_then_taking_off(played_game: dict[str, Any]) -> None:
+    log, published = played_game["log"], played_game["published"]
+    assert played_game["same"] and played_game["world"].stage_faults == []
+    (record,) = played_game["world"].records.records
+    drone_moves = [m for m in record["moves"] if m["player"] == "drones"]
+    assert len(drone_moves) >= 3
+    by_seq = {s.seq: s for s in published}
+    for move in drone_moves:
+        cell, drone = move["cell"], move["drone"]
+        seen = [e for e in log if e["heading_cell"] == cell and by_seq[e["seq"]].heading_drone == drone]
+        assert seen, f"the page never showed drone {drone} heading to cell {cell}"
+        first = seen[0]
+        assert first["marks"] == sum(v != 0 for v in by_seq[first["seq"]].board)
+        assert by_seq[first["seq"]].board[cell - 1] == 0  # announced on an empty cell
+        assert any(e["cue"] == f"Drone {drone} is taking off for cell {cell}" for e in seen)
+        states = [e["heading_state"] for e in seen]
+        assert states.index("taking_off") < states.index("flying") < states.index("landing")
+
+
+def test_the_result_and_its_tally_reach_the_page_together(played_game: dict[str, Any]) -> None:
+    log = played_game["log"]
+    (record,) = played_game["world"].records.records
+    ended = [e for e in log if e["outcome"]]
+    assert ended, "the page never showed the result"
+    before = [4, 2, 3, 9]
+    after = list(before)
+    after[{"drones": 0, "human": 1, "draw": 2}[record["outcome"]]] += 1
+    after[3] += 1
+    assert all(e["tally"] == before for e in log[: log.index(ended[0])] if e["seq"] > 0)
+    assert ended[0]["tally"] == after and ended[0]["outcome"] == record["outcome"]
+    words = {"drones": "The drones win", "human": "You win!", "draw": "Draw"}[record["outcome"]]
+    assert ended[0]["cue"] == words and ended[0]["turn"] == "Game over"
+    assert log[-1]["cue"] == "Please take the O cards off the board" and log[-1]["turn"] == words
+
+
+def test_the_page_follows_the_flight_at_10_hz_on_the_simulated_clock(played_game: dict[str, Any]) -> None:
+    log, published = played_game["log"], played_game["published"]
+    by_seq = {s.seq: s for s in published}
+    flying = [e for e in log if e["heading_state"] in ("flying", "landing")]
+    assert len(flying) > 20
+    gaps = [b["t_ns"] - a["t_ns"] for a, b in itertools.pairwise(flying) if b["seq"] == a["seq"] + 1]
+    assert gaps and max(gaps) <= 110_000_000
+    assert any(d.path_m for e in flying for d in by_seq[e["seq"]].drones)
+
+
+@pytest.mark.xfail(reason="the take-off delay after the cue is the flight stack's to add", strict=False)
+def test_the_warning_leads_the_lift_off_by_at_least_0_8_s(played_game: dict[str, Any]) -> None:
+    published, log = played_game["published"], played_game["log"]
+    by_seq = {s.seq: s for s in published}
+    for s in published:
+        if s.heading_state == "taking_off":
+            shown = [
+                e for e in log if by_seq[e["seq"]].cue_seq == s.cue_seq and e["heading_cell"] is not None
+            ]
+            assert shown and shown[0]["t_ns"] < s.t_ns  # the page showed the intention before lift-off
+    for s in published:
+        if s.cue_kind == "drone_coming" and s.heading_cell is not None:
+            lift = next(p for p in published if p.cue_seq == s.cue_seq and p.heading_state == "taking_off")
+            first = next(p for p in published if p.cue_seq == s.cue_seq and p.heading_cell is not None)
+            assert lift.t_ns - first.t_ns >= 800_000_000
+
+
+# --- layouts ------------------------------------------------------------------------------------
+
+VIEWPORTS = [(1920, 1080), (1366, 768), (1024, 768), (1080, 1920), (800, 1280)]
+AREAS = ("#turn", "#cue", "#reason", "#arena", "#tally", "#board")
+
+
+def _layout_scenes(played: dict[str, Any]) -> dict[str, DisplaySnapshot]:
+    published = played["published"]
+    flying = next(s for s in published if s.heading_state == "flying" and s.move_reason is not None)
+    result = next(s for s in published if s.outcome is not None)
+    big = {"drones": 12034, "human": 3881, "draw": 9507, "games": 25422}
+    paused = dataclasses.replace(
+        flying, phase="paused", turn="human", heading_cell=None, heading_state=None, fix_cells=(4, 8)
     )
-    assert visitor_cues_played == len(display.seen)
-    assert still_same
-    assert visitor_tally == "1"
-    assert operator_rows == world.options.n_drones
-    assert operator_ticks > 0
-    assert operator_tally.endswith("of 1")
+    return {
+        "flying": dataclasses.replace(flying, tally=big),
+        "result": dataclasses.replace(result, tally=big),
+        "paused": dataclasses.replace(paused, tally=big),
+    }
+
+
+@pytest.mark.parametrize(("width", "height"), VIEWPORTS)
+def test_each_layout_keeps_every_area_on_screen_apart_and_its_text_inside(
+    played_game: dict[str, Any], width: int, height: int
+) -> None:
+    scenes = _layout_scenes(played_game)
+    for lang in ("en", "de"):
+        with (
+            DisplayServer(port=0, lang=lang) as display,
+            HeadlessChromium(width=width, height=height, timeout_s=15.0) as page,
+        ):
+            for name, snap in scenes.items():
+                display.publish(dataclasses.replace(snap, seq=snap.seq + 10_000))
+                page.open(display.url())
+                _wait_seq(page, snap.seq + 10_000)
+                boxes = page.evaluate(
+                    "(" + json.dumps(AREAS) + ").map(q => { const r = document.querySelector(q)"
+                    ".getBoundingClientRect(); return [q, r.left, r.top, r.right, r.bottom]; })"
+                )
+                where = f"{name} {lang} {width}x{height}"
+                for q, left, top, right, bottom in boxes:
+                    assert left >= 0 and top >= 0 and right <= width + 0.5 and bottom <= height + 0.5, (
+                        where,
+                        q,
+                    )
+                for i, a in enumerate(boxes):
+                    for b in boxes[i + 1 :]:
+                        apart = (
+                            a[3] <= b[1] + 0.5
+                            or b[3] <= a[1] + 0.5
+                            or a[4] <= b[2] + 0.5
+                            or b[4] <= a[2] + 0.5
+                        )
+                        assert apart, (where, a[0], b[0])
+                overflowing = page.evaluate(
+                    "Array.from(document.querySelectorAll('.fit')).filter(n => n.scrollWidth >"
+                    " n.clientWidth + 1 || n.scrollHeight > n.clientHeight + 1)"
+                    ".map(n => n.id || n.textContent)"
+                )
+                assert overflowing == [], where
+                assert page.evaluate("document.body.dataset.attract") == "false"
+                if name == "paused":
+                    marked = page.evaluate(
+                        "Array.from(document.querySelectorAll('.cell.fix')).map(c => c.dataset.cell)"
+                    )
+                    assert marked == ["4", "8"]
+                    assert "4, 8" in page.evaluate("document.getElementById('cue-text').textContent")
+                texts = [
+                    page.evaluate(f"document.querySelector('{q}').textContent")
+                    for q in ("#turn", "#cue-text")
+                ]
+                assert texts[0] != texts[1], where  # no text twice
+
+
+# --- sound --------------------------------------------------------------------------------------
+
+
+def test_a_cue_is_heard_with_the_audio_context_running(
+    browser: HeadlessChromium, server: DisplayServer
+) -> None:
+    game = Script()
+    server.publish(game.next(turn="human", phase="human_turn", cue=("your_turn", "Your turn")))
+    _open_live(browser, server.url(), game.seq)
+    browser.wait_for("window.SwarmplaySounds.state() === 'running'")
+    assert browser.evaluate("document.getElementById('sound-hint').hidden")
+    server.publish(
+        game.next(
+            turn="drones", heading_cell=3, heading_drone=2, heading_state="coming", cue=("drone_coming", "x")
+        )
+    )
+    _wait_seq(browser, game.seq)
+    peak = browser.wait_for(
+        "(() => { const v = window.SwarmplaySounds.level(); return v > 0.01 ? v : 0; })()",
+        timeout_s=5.0,
+        interval_s=0.01,
+    )
+    assert peak > 0.01
+    assert browser.evaluate("window.swarmplayDisplay.lastSound") == "drone_coming"
+
+
+def test_blocked_audio_shows_the_hint_until_a_tap_unlocks_it(server: DisplayServer) -> None:
+    server.publish(DisplaySnapshot(seq=2, t_ns=0, turn="human", phase="human_turn", cue_kind="your_turn"))
+    with HeadlessChromium(width=1024, height=768, timeout_s=15.0, autoplay=False) as page:
+        page.open(server.url())
+        _wait_seq(page, 2)
+        page.wait_for("!document.getElementById('sound-hint').hidden")
+        assert (
+            page.evaluate("document.getElementById('sound-hint').textContent") == "Tap the screen for sound"
+        )
+        assert page.evaluate("window.SwarmplaySounds.state()") == "suspended"
+        page.click(500, 400)
+        page.wait_for("window.SwarmplaySounds.state() === 'running'")
+        page.wait_for("document.getElementById('sound-hint').hidden")

@@ -62,6 +62,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--display-port", type=int, default=8321, metavar="P", help="display port (8321)")
     parser.add_argument("--display-host", default="127.0.0.1", metavar="HOST", help="display address")
+    parser.add_argument("--lang", default="en", metavar="LANG", help="language of the visitor page: en, de")
     parser.add_argument(
         "--faults",
         metavar="NAME[,NAME...]|all",
@@ -89,6 +90,9 @@ def _check(args: argparse.Namespace) -> None:
         raise InputError(f"--think must not be negative, got {args.think}")
     if not 0 <= args.display_port <= 65535:
         raise InputError(f"--display-port must be 0..65535, got {args.display_port}")
+    from swarmplay_rt.display.messages import check_language
+
+    check_language(args.lang)
     if args.display and args.faults is not None:
         raise InputError("--display and --faults cannot be combined; watch faults with swarmplay kiosk --sim")
     if args.faults is not None:
@@ -137,7 +141,7 @@ def run(args: argparse.Namespace) -> int:
         if args.display:
             from swarmplay_rt.match.display_feed import DisplayFeed
 
-            feed = DisplayFeed.on_new_server(args.display_host, args.display_port)
+            feed = DisplayFeed.on_new_server(args.display_host, args.display_port, lang=args.lang)
             extra_cues.append(feed)
             stages.append(("display", feed.stage))
         world = build_sim_world(

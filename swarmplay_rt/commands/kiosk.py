@@ -44,6 +44,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--display", action="store_true", help="serve the visitor and operator pages")
     parser.add_argument("--display-port", type=int, default=8321, metavar="P", help="display port (8321)")
     parser.add_argument("--display-host", default="127.0.0.1", metavar="HOST", help="display address")
+    parser.add_argument("--lang", default="en", metavar="LANG", help="language of the visitor page: en, de")
     parser.add_argument(
         "--calib", type=Path, default=Path("calib"), metavar="DIR", help="rig calibration files"
     )
@@ -102,6 +103,9 @@ def _check(args: argparse.Namespace) -> None:
         raise InputError(f"--abandon-after must not be negative, got {args.abandon_after}")
     if not 0 <= args.display_port <= 65535:
         raise InputError(f"--display-port must be 0..65535, got {args.display_port}")
+    from swarmplay_rt.display.messages import check_language
+
+    check_language(args.lang)
 
 
 class StatusPrinter:
@@ -169,7 +173,9 @@ def run(args: argparse.Namespace) -> int:
     if args.display:
         from swarmplay_rt.match.display_feed import DisplayFeed
 
-        feed = DisplayFeed.on_new_server(args.display_host, args.display_port)
+        feed = DisplayFeed.on_new_server(
+            args.display_host, args.display_port, lang=args.lang, records=args.records
+        )
         extra_cues.append(feed)
         hooks.append(feed.on_event)
         stages.append(("display", feed.stage))

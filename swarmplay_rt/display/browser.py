@@ -40,8 +40,11 @@ QUIET_FLAGS = (
     "--disable-dev-shm-usage",
     "--hide-scrollbars",
     "--mute-audio",
-    "--autoplay-policy=no-user-gesture-required",
 )
+
+AUTOPLAY_FLAG = "--autoplay-policy=no-user-gesture-required"
+"""Lets a page start audio without a touch; without it Chromium keeps audio suspended, as a kiosk
+browser does until a visitor taps the screen."""
 
 
 class BrowserError(RuntimeError):
@@ -71,6 +74,7 @@ class HeadlessChromium:
         width: int = 1280,
         height: int = 800,
         timeout_s: float = 20.0,
+        autoplay: bool = True,
     ) -> None:
         self.executable = executable or find_chromium()
         if self.executable is None:
@@ -78,6 +82,7 @@ class HeadlessChromium:
         self.width = width
         self.height = height
         self.timeout_s = timeout_s
+        self.autoplay = autoplay
         self.exceptions: list[str] = []
         """Uncaught script errors reported by the page, in order."""
         self._process: subprocess.Popen[bytes] | None = None
@@ -103,6 +108,7 @@ class HeadlessChromium:
             os.close(fd)
         args = [
             *QUIET_FLAGS,
+            *((AUTOPLAY_FLAG,) if self.autoplay else ()),
             f"--user-data-dir={self._profile}",
             f"--window-size={self.width},{self.height}",
             "--remote-debugging-pipe",
@@ -191,6 +197,13 @@ class HeadlessChromium:
                 return value
             time.sleep(interval_s)
         raise BrowserError(f"timed out waiting for {expression!r} (last value {value!r})")
+
+    def click(self, x: float, y: float) -> None:
+        """A real mouse click (press and release) at viewport coordinates x, y (CSS pixels)."""
+        for kind in ("mousePressed", "mouseReleased"):
+            self.send(
+                "Input.dispatchMouseEvent", {"type": kind, "x": x, "y": y, "button": "left", "clickCount": 1}
+            )
 
     def screenshot(self, path: str | Path) -> Path:
         """Save a PNG of the viewport."""

@@ -1,7 +1,8 @@
 "use strict";
 // Short cue sounds made in the page with the Web Audio API (no audio files).
-// Each cue kind has its own little pattern, so visitors learn them: rising = start / your turn,
+// Each cue has its own little pattern, so visitors learn them: rising = start / your turn,
 // three quick beeps = a drone is about to take off, a fanfare = the result, falling = clear the board.
+// Browsers may keep audio suspended until a first touch: `blocked()` says so (the page shows a hint).
 window.SwarmplaySounds = (function () {
   const PATTERNS = {
     start: [[523, 0.12], [659, 0.12], [784, 0.2]],
@@ -16,7 +17,9 @@ window.SwarmplaySounds = (function () {
     other: [[660, 0.15]],
   };
   let context = null;
-  const counts = { notesScheduled: 0 };
+  let master = null;
+  let analyser = null;
+  const listeners = [];
 
   function audio() {
     if (context === null) {
@@ -25,6 +28,14 @@ window.SwarmplaySounds = (function () {
         return null;
       }
       context = new Ctor();
+      master = context.createGain();
+      analyser = context.createAnalyser();
+      analyser.fftSize = 2048;
+      master.connect(analyser);
+      analyser.connect(context.destination);
+      context.addEventListener("statechange", function () {
+        listeners.forEach(function (fn) { fn(context.state); });
+      });
     }
     if (context.state === "suspended") {
       context.resume().catch(function () {});
@@ -32,29 +43,24 @@ window.SwarmplaySounds = (function () {
     return context;
   }
 
-  // Browsers may start audio suspended until a first gesture; any key or touch unlocks it.
-  ["click", "keydown", "touchstart"].forEach(function (name) {
+  ["click", "keydown", "touchstart", "pointerdown"].forEach(function (name) {
     window.addEventListener(name, function () { audio(); }, { passive: true });
   });
 
-  function patternFor(kind, text) {
+  function patternFor(kind, outcome) {
     if (kind === "result") {
-      const words = (text || "").toLowerCase();
-      if (words.indexOf("you win") >= 0) {
+      if (outcome === "human") {
         return "result_win";
       }
-      if (words.indexOf("draw") >= 0) {
-        return "result_draw";
-      }
-      return "result_lose";
+      return outcome === "draw" ? "result_draw" : "result_lose";
     }
     return Object.prototype.hasOwnProperty.call(PATTERNS, kind) ? kind : "other";
   }
 
-  function play(kind, text) {
-    const name = patternFor(kind, text);
+  function play(kind, outcome) {
+    const name = patternFor(kind, outcome);
     const ctx = audio();
-    if (ctx !== null) {
+    if (ctx !== null && ctx.state === "running") {
       let t = ctx.currentTime + 0.02;
       PATTERNS[name].forEach(function (note) {
         const freq = note[0];
@@ -68,10 +74,9 @@ window.SwarmplaySounds = (function () {
           gain.gain.setValueAtTime(0.0001, t);
           gain.gain.exponentialRampToValueAtTime(0.3, t + 0.01);
           gain.gain.exponentialRampToValueAtTime(0.0001, t + duration);
-          osc.connect(gain).connect(ctx.destination);
+          osc.connect(gain).connect(master);
           osc.start(t);
           osc.stop(t + duration + 0.02);
-          counts.notesScheduled += 1;
         }
         t += duration;
       });
@@ -79,5 +84,30 @@ window.SwarmplaySounds = (function () {
     return name;
   }
 
-  return { play: play, patternFor: patternFor, counts: counts };
+  // The loudest sample now going out (0..1): what a test listens to, with the context running.
+  function level() {
+    if (analyser === null) {
+      return 0;
+    }
+    const samples = new Float32Array(analyser.fftSize);
+    analyser.getFloatTimeDomainData(samples);
+    let peak = 0;
+    for (let i = 0; i < samples.length; i += 1) {
+      peak = Math.max(peak, Math.abs(samples[i]));
+    }
+    return peak;
+  }
+
+  function blocked() {
+    const ctx = audio();
+    return ctx === null || ctx.state !== "running";
+  }
+
+  function onStateChange(fn) {
+    listeners.push(fn);
+  }
+
+  audio();
+  return { play: play, patternFor: patternFor, level: level, blocked: blocked, onStateChange: onStateChange,
+    state: function () { return context === null ? "none" : context.state; } };
 })();
