@@ -249,9 +249,9 @@ def _pacer(speed: float):
 @pytest.fixture(scope="module")
 def played_game(browser: HeadlessChromium) -> dict[str, Any]:
     """One simulated game (real feed, real server) watched by the visitor page; what each saw."""
-    from swarmplay_rt.match.display_feed import DisplayFeed
-    from swarmplay_rt.match.human_sim import HumanConfig
-    from swarmplay_rt.match.wiring import SimOptions, build_sim_world
+    from swarmplay_rt.app import SimOptions, build_sim_world
+    from swarmplay_rt.display.feed import DisplayFeed
+    from swarmplay_rt.sim.human import HumanConfig
 
     published: list[DisplaySnapshot] = []
 

@@ -8,12 +8,12 @@ from pathlib import Path
 
 import pytest
 
+from swarmplay_rt.app import SimOptions, build_sim_world
 from swarmplay_rt.display.explain import move_reason, winning_line
+from swarmplay_rt.display.feed import FLYING_PERIOD_NS, DisplayFeed
 from swarmplay_rt.display.tally import tally_from_records
 from swarmplay_rt.game import board as rules
-from swarmplay_rt.match.display_feed import FLYING_PERIOD_NS, DisplayFeed
-from swarmplay_rt.match.human_sim import HumanConfig
-from swarmplay_rt.match.wiring import SimOptions, build_sim_world
+from swarmplay_rt.sim.human import HumanConfig
 from swarmplay_rt.units import NS_PER_MS
 
 
