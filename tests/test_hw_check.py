@@ -12,8 +12,9 @@ import numpy as np
 import pytest
 
 from swarmplay_rt.adapters.hardware import build_hardware_ports, camera_device_settings
+from swarmplay_rt.app.probe_rig import ProbeRig
 from swarmplay_rt.cli import main
-from swarmplay_rt.commands.check import CheckTimeouts, Rig, exit_code, format_table, run_checks
+from swarmplay_rt.commands.check import CheckTimeouts, exit_code, format_table, run_checks
 from swarmplay_rt.drones import load_drones
 from swarmplay_rt.errors import InputError
 from swarmplay_rt.ports import CameraFrame, LinkStatus
@@ -94,12 +95,12 @@ class StillCamera:
         pass
 
 
-def fake_rig(camera_image: np.ndarray | None, mocap_period_ns: int = 10_000_000) -> Rig:
+def fake_rig(camera_image: np.ndarray | None, mocap_period_ns: int = 10_000_000) -> ProbeRig:
     drones = load_drones(CALIB / "drones.toml")
     clock = SimClock()
     feeder = FrameFeeder(clock, len(drones), mocap_period_ns)
     calibration = default_sim_calibration()
-    return Rig(
+    return ProbeRig(
         clock=clock,
         radio=FakeRadio(len(drones)),
         mocap=feeder.mocap,

@@ -12,6 +12,6 @@ Nothing below this layer (game, strategy, vision, flight, rt, match) imports it.
 from swarmplay_rt.app.hardware_rig import build_hardware_rig
 from swarmplay_rt.app.options import SimOptions
 from swarmplay_rt.app.rig import LoopContext, Rig
-from swarmplay_rt.app.sim_rig import build_sim_world
+from swarmplay_rt.app.sim_rig import build_sim_world, sim_clock
 
-__all__ = ["LoopContext", "Rig", "SimOptions", "build_hardware_rig", "build_sim_world"]
+__all__ = ["LoopContext", "Rig", "SimOptions", "build_hardware_rig", "build_sim_world", "sim_clock"]

@@ -3,15 +3,13 @@ wired from the calib files like the simulated rig (without the simulated person)
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
 from swarmplay_rt.app.options import SimOptions
-from swarmplay_rt.app.rig import Rig, assemble
-from swarmplay_rt.match.match import Match
-from swarmplay_rt.match.session import Session
+from swarmplay_rt.app.rig import Rig, SessionHook, assemble
 from swarmplay_rt.ports import CuePort, RecordsPort
 from swarmplay_rt.rt.loop import Stage
 
@@ -30,23 +28,27 @@ def build_hardware_rig(
     camera_source: str | int | None = None,
     records: RecordsPort | None = None,
     extra_cues: Sequence[CuePort] = (),
-    on_event: Callable[[str, Session, Match], None] | None = None,
+    on_event: SessionHook | None = None,
     extra_stages: Sequence[Stage] = (),
+    clock: Any = None,
 ) -> Rig:
     """The real rig (cflib radio, motion capture, webcam) on the wall clock. `rig.hardware.close()`
-    must be called at the end (the kiosk does)."""
+    must be called at the end (the kiosk does).
+
+    clock: a WallClock made before the rig (for resilient records); None: one is made.
+    extra_cues, on_event, extra_stages: attached to the built rig (`Rig.attach`).
+    """
     from swarmplay_rt.adapters.hardware import build_hardware_ports
     from swarmplay_rt.rt.clock import WallClock
     from swarmplay_rt.vision.calibration import load_calibration
     from swarmplay_rt.vision.reader import BoardReader
 
-    clock = WallClock()
+    clock = clock if clock is not None else WallClock()
     calibration = load_calibration(Path(calib_dir) / "camera.toml")
     ports = build_hardware_ports(Path(calib_dir), clock, camera_source=camera_source)
     try:
         if ports.n_drones != options.n_drones:
             options = replace(options, n_drones=ports.n_drones)
-        flight_ref: list[Rig] = []
         rig = assemble(
             options,
             clock=clock,
@@ -56,14 +58,10 @@ def build_hardware_rig(
             camera=ports.camera,
             reader=BoardReader(calibration),
             records=records,
-            extra_cues=extra_cues,
-            on_event=on_event,
-            extra_stages=extra_stages,
             record_extra={"clock": "wall"},
-            resting_xy=lambda d: flight_ref[0].flight.estimate(d)[:2],
             record_stamp=_utc_stamp,
         )
-        flight_ref.append(rig)
+        rig.attach(cues=extra_cues, on_event=on_event, stages=extra_stages)
     except BaseException:
         ports.close()
         raise

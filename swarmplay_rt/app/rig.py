@@ -26,7 +26,7 @@ from swarmplay_rt.match.records import MemoryRecords
 from swarmplay_rt.match.session import Session, SessionConfig
 from swarmplay_rt.match.telemetry import TelemetryRing
 from swarmplay_rt.ports import CuePort, MocapFrame, RecordsPort, SetpointBatch
-from swarmplay_rt.rt.loop import Stage, TickLoop
+from swarmplay_rt.rt.loop import Stage, StageFn, Tick, TickLoop
 from swarmplay_rt.sim.human import PhysicalBoard, SimHuman
 from swarmplay_rt.units import NS_PER_S
 
@@ -40,9 +40,29 @@ class LoopContext:
         self.setpoints = SetpointBatch.zeros(n_drones)
 
 
+SessionHook = Callable[[str, Session, Match], None]
+
+
+class EventHooks:
+    """The session's event hook: calls every attached hook in the order they were attached."""
+
+    def __init__(self) -> None:
+        self.hooks: list[SessionHook] = []
+
+    def __call__(self, name: str, session: Session, match: Match) -> None:
+        for hook in self.hooks:
+            hook(name, session, match)
+
+
 @dataclass
 class Rig:
-    """The loop and everything it drives: simulated (sim, human, board set) or the real rig (hardware)."""
+    """The loop and everything it drives: simulated (sim, human, board set) or the real rig (hardware).
+
+    Built by `build_sim_world` or `build_hardware_rig`; what watches or extends it (the display feed,
+    the kiosk's guards, a fault injector) is attached afterwards, before the first `run`:
+    `add_cues(sink)`, `add_event_hook(hook)`, `add_stage(name, fn)` (stages run after telemetry,
+    in the order they were added).
+    """
 
     options: SimOptions
     clock: Any
@@ -55,6 +75,7 @@ class Rig:
     context: LoopContext
     cues: CueFanOut
     records: RecordsPort
+    events: EventHooks = field(default_factory=EventHooks)
     sim: Any = None
     human: SimHuman | None = None
     board: PhysicalBoard | None = None
@@ -62,6 +83,30 @@ class Rig:
     landing_errors_m: list[float] = field(default_factory=list)
     stage_faults: list[tuple[int, str, str]] = field(default_factory=list)
     battery_swaps: int = 0
+
+    def add_cues(self, sink: CuePort) -> None:
+        self.cues.add(sink)
+
+    def add_event_hook(self, hook: SessionHook) -> None:
+        self.events.hooks.append(hook)
+
+    def add_stage(self, name: str, fn: StageFn) -> None:
+        self.loop.add_stage(name, fn)
+
+    def attach(
+        self,
+        *,
+        cues: Sequence[CuePort] = (),
+        on_event: SessionHook | None = None,
+        stages: Sequence[Stage] = (),
+    ) -> None:
+        """Attach several at once: cue sinks, one event hook, loop stages (in that order)."""
+        for sink in cues:
+            self.add_cues(sink)
+        if on_event is not None:
+            self.add_event_hook(on_event)
+        for name, fn in stages:
+            self.add_stage(name, fn)
 
     def run(self, max_ticks: int | None = None) -> Any:
         return self.loop.run(max_ticks=max_ticks, should_stop=self.session.should_stop)
@@ -117,34 +162,36 @@ def assemble(
     camera: Any,
     reader: Any,
     records: RecordsPort | None,
-    extra_cues: Sequence[CuePort],
-    on_event: Callable[[str, Session, Match], None] | None,
-    extra_stages: Sequence[Stage],
     record_extra: dict[str, Any],
-    resting_xy: Callable[[int], np.ndarray],
+    resting_xy: Callable[[int], np.ndarray] | None = None,
     human: SimHuman | None = None,
-    first_cues: Sequence[CuePort] = (),
     record_stamp: Callable[[], dict[str, Any]] | None = None,
 ) -> Rig:
-    """Wire ports, flight, session, telemetry and the loop (the same for the simulation and the rig)."""
+    """Wire ports, flight, session, telemetry and the loop (the same for the simulation and the rig).
+
+    resting_xy(d): where drone d rests (metres, world x y), for the landing errors; None: the flight
+    stack's estimate. The simulated person, when there is one, hears the cues first after the radio.
+    """
     from swarmplay_rt.flight import FlightStack
     from swarmplay_rt.vision.debounce import Debouncer
 
     flight = FlightStack(arena, options.n_drones)
-    cues = CueFanOut([RadioCues(radio, options.n_drones), *first_cues, *extra_cues])
+    cues = CueFanOut([RadioCues(radio, options.n_drones), *([human] if human is not None else [])])
     records = records if records is not None else MemoryRecords()
     context = LoopContext(options.n_drones)
-    rig_ref: list[Rig] = []
+    events = EventHooks()
+    landing_errors_m: list[float] = []
+    stage_faults: list[tuple[int, str, str]] = []
+    rest_xy = resting_xy if resting_xy is not None else (lambda d: flight.estimate(d)[:2])
 
-    def session_event(name: str, session: Session, match: Match) -> None:
+    def landing_error(name: str, session: Session, match: Match) -> None:
         if name == "drone_move" and match.moves:
             move = match.moves[-1]
             assert move.drone is not None
             centre = arena.cell_center(move.cell)[:2]
-            rig_ref[0].landing_errors_m.append(float(np.hypot(*(resting_xy(move.drone - 1) - centre))))
-        if on_event is not None:
-            on_event(name, session, match)
+            landing_errors_m.append(float(np.hypot(*(rest_xy(move.drone - 1) - centre))))
 
+    events.hooks.append(landing_error)
     session = Session(
         config=SessionConfig(
             first_mover=options.first_mover,
@@ -162,24 +209,24 @@ def assemble(
         flight=flight,
         cues=cues,
         records=records,
-        on_event=session_event,
+        on_event=events,
         now_ns=clock.now_ns,
         record_stamp=record_stamp,
     )
     telemetry = TelemetryRing(options.n_drones, options.telemetry_capacity)
     setpoints = context.setpoints
 
-    def inputs(tick: Any) -> None:
+    def inputs(tick: Tick) -> None:
         context.frame = mocap.latest()
         context.link = radio.link_status()
 
-    def flight_stage(tick: Any) -> None:
+    def flight_stage(tick: Tick) -> None:
         flight.step(tick.start_ns, context.frame, context.link, setpoints)
 
-    def radio_stage(tick: Any) -> None:
+    def radio_stage(tick: Tick) -> None:
         radio.submit(tick.start_ns, setpoints)
 
-    def telemetry_stage(tick: Any) -> None:
+    def telemetry_stage(tick: Tick) -> None:
         match = session.match
         phase = PHASE_CODES[match.phase] if match is not None else PHASE_CODES[Phase.DONE]
         telemetry.record(tick.start_ns, tick.index, phase, setpoints, context.frame)
@@ -188,7 +235,7 @@ def assemble(
     if human is not None:
         person = human
 
-        def human_stage(tick: Any) -> None:
+        def human_stage(tick: Tick) -> None:
             person.step(tick.start_ns)
 
         stages.append(("human", human_stage))
@@ -197,11 +244,10 @@ def assemble(
         ("flight", flight_stage),
         ("radio", radio_stage),
         ("telemetry", telemetry_stage),
-        *extra_stages,
     ]
 
     def on_fault(stage: str, exc: BaseException) -> None:
-        rig_ref[0].stage_faults.append((clock.now_ns(), stage, f"{type(exc).__name__}: {exc}"))
+        stage_faults.append((clock.now_ns(), stage, f"{type(exc).__name__}: {exc}"))
         if stage == "match" and session.match is not None:
             session.match.out_of_service(clock.now_ns(), f"internal error in the game logic ({exc})")
 
@@ -217,8 +263,10 @@ def assemble(
         context=context,
         cues=cues,
         records=records,
+        events=events,
         human=human,
+        landing_errors_m=landing_errors_m,
+        stage_faults=stage_faults,
     )
-    rig_ref.append(rig)
     session.warm_up()
     return rig

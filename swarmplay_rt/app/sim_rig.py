@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 
 from swarmplay_rt.app.options import SimOptions
-from swarmplay_rt.app.rig import Rig, assemble
+from swarmplay_rt.app.rig import Rig, SessionHook, assemble
 from swarmplay_rt.match.match import Match
 from swarmplay_rt.match.session import Session
 from swarmplay_rt.ports import CuePort, RecordsPort
@@ -30,6 +30,13 @@ def human_choosers(seed: int) -> dict[str, Callable[[int, int], int]]:
     ib = make_strategy("ib", seed=seed + 11)
     perfect = make_strategy("minimax", seed=seed + 13)
     return {"ib": ib.choose, "perfect": perfect.choose}
+
+
+def sim_clock(*, realtime: bool = False) -> Any:
+    """The simulated rig's clock: as fast as the CPU allows, or paced to the wall clock (realtime)."""
+    from swarmplay_rt.rt.clock import SimClock
+
+    return paced_sim_clock() if realtime else SimClock()
 
 
 def paced_sim_clock() -> Any:
@@ -56,14 +63,19 @@ def build_sim_world(
     *,
     records: RecordsPort | None = None,
     extra_cues: Sequence[CuePort] = (),
-    on_event: Callable[[str, Session, Match], None] | None = None,
+    on_event: SessionHook | None = None,
     extra_stages: Sequence[Stage] = (),
     realtime: bool = False,
+    clock: Any = None,
 ) -> Rig:
-    """The simulated rig wired to the session and the loop, ready to `run()`."""
+    """The simulated rig wired to the session and the loop, ready to `run()`.
+
+    clock: a fresh simulated clock (`sim_clock`), when something built before the rig (resilient
+    records) must read it; None: one is made (paced to the wall clock when realtime).
+    extra_cues, on_event, extra_stages: attached to the built rig (`Rig.attach`).
+    """
     from swarmplay_rt.adapters.camera_sim import SimCamera
     from swarmplay_rt.arena import load_arena
-    from swarmplay_rt.rt.clock import SimClock
     from swarmplay_rt.sim import SwarmSim
     from swarmplay_rt.sim.world import BATTERY_FULL_V
     from swarmplay_rt.vision.camera_model import default_sim_calibration
@@ -71,7 +83,7 @@ def build_sim_world(
 
     seed = int(options.seed)
     sim_seed, camera_seed, human_seed = np.random.SeedSequence(seed).spawn(3)
-    clock = paced_sim_clock() if realtime else SimClock()
+    clock = clock if clock is not None else sim_clock(realtime=realtime)
     arena = load_arena()
     sim = SwarmSim(
         arena, options.n_drones, np.random.default_rng(sim_seed), physics_dt_ns=options.physics_dt_ns
@@ -87,18 +99,7 @@ def build_sim_world(
         size=options.camera_size,
         difficulty=options.camera_difficulty,
     )
-    rig_ref: list[Rig] = []
     rig_reader = BoardReader(calibration)
-
-    def attendant(name: str, session: Session, match: Match) -> None:
-        """Between games (every drone on its pad) fresh batteries go into the drones that need one."""
-        if name == "game_recorded":
-            low = np.flatnonzero(sim.battery_v < options.battery_swap_below_v)
-            sim.battery_v[low] = BATTERY_FULL_V  # in place: the simulated radio reads the same array
-            rig_ref[0].battery_swaps += int(low.size)
-        if on_event is not None:
-            on_event(name, session, match)
-
     human = SimHuman(
         np.random.default_rng(human_seed),
         options.human,
@@ -115,17 +116,22 @@ def build_sim_world(
         camera=camera,
         reader=rig_reader,
         records=records,
-        extra_cues=extra_cues,
-        on_event=attendant,
-        extra_stages=extra_stages,
         record_extra={"clock": "sim", "seed": seed, "human_skill": options.human.skill},
         resting_xy=lambda d: sim.positions_m[d, :2],
         human=human,
-        first_cues=(human,),
     )
     rig.sim = sim
     rig.board = board
-    rig_ref.append(rig)
+
+    def attendant(name: str, session: Session, match: Match) -> None:
+        """Between games (every drone on its pad) fresh batteries go into the drones that need one."""
+        if name == "game_recorded":
+            low = np.flatnonzero(sim.battery_v < options.battery_swap_below_v)
+            sim.battery_v[low] = BATTERY_FULL_V  # in place: the simulated radio reads the same array
+            rig.battery_swaps += int(low.size)
+
+    rig.add_event_hook(attendant)
+    rig.attach(cues=extra_cues, on_event=on_event, stages=extra_stages)
     # One frame rendered and read at start-up builds the renderer's and the reader's lookup maps,
     # so the first frame of the first game is no slower than the others.
     camera.request()

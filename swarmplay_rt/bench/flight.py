@@ -2,7 +2,8 @@
 
 The simulated swarm flies in a 7 x 7 grid of pads; every drone takes off, transits 0.2 m and lands,
 all at once, and `FlightStack.step` is timed on every tick while all of them are airborne (filters,
-trajectories, PID, safety, setpoints). The same seeded run is repeated; because it is deterministic
+trajectories, PID, safety, setpoints), by the stage meter of the product's tick loop (rt/loop.py).
+The same seeded run is repeated; because it is deterministic
 the work of tick k is identical in every repetition, so the per-tick minimum over repetitions
 strips the time this shared VM loses to its host (the raw p99 of each repetition is reported
 too). Physics (1 kHz integration, mocap and radio simulation) is timed apart, per tick.
@@ -17,7 +18,6 @@ import tomllib
 import numpy as np
 
 from swarmplay_rt.arena import DEFAULT_ARENA_PATH, Arena, arena_from_mapping
-from swarmplay_rt.rt.clock import cpu_meter_ns
 from swarmplay_rt.rt.gc_policy import freeze_after_startup, restore
 
 TITLE = "Flight pipeline: CPU time per tick"
@@ -36,9 +36,10 @@ def grid_arena(n_pads: int = 49, spacing_m: float = 0.5) -> Arena:
 
 
 def _one_run(arena: Arena, n: int, seed: int, flight_ticks: int) -> tuple[np.ndarray, np.ndarray, float]:
+    """One seeded run on the product's tick loop (sim.runner.FlightRun); the loop meters each stage."""
     from swarmplay_rt.sim.runner import FlightRun
 
-    run = FlightRun(arena, n, seed=seed)
+    run = FlightRun(arena, n, seed=seed, time_physics=True)
     run.run_s(0.6)  # filters converge
     t0 = time.perf_counter()
     for i in range(n):
@@ -46,29 +47,19 @@ def _one_run(arena: Arena, n: int, seed: int, flight_ticks: int) -> tuple[np.nda
         if not run.stack.fly_to(i, (float(p[0]), float(p[1]) + 0.2)):
             raise RuntimeError(f"drone {i} refused its benchmark flight")
     schedule_ms = (time.perf_counter() - t0) * 1e3
-    sim, stack, out = run.sim, run.stack, run.out
-    step_ns = np.zeros(flight_ticks, dtype=np.int64)
-    phys_ns = np.zeros(flight_ticks, dtype=np.int64)
-    clock = run.clock
     freeze_after_startup()
     try:
-        for k in range(flight_ticks):
-            t = clock.now_ns() + run.period_ns
-            c0 = cpu_meter_ns()
-            clock.sleep_until(t)  # physics integrates to t here
-            c1 = cpu_meter_ns()
-            frame = sim.mocap.latest()
-            link = sim.radio.link_status()
-            stack.step(t, frame, link, out)
-            c2 = cpu_meter_ns()
-            sim.radio.submit(t, out)
-            c3 = cpu_meter_ns()
-            step_ns[k] = c2 - c1
-            phys_ns[k] = (c1 - c0) + (c3 - c2)
+        run.run_ticks(flight_ticks)
     finally:
         restore()
-    if int(stack.flying_mask.sum()) != n:
+    if int(run.stack.flying_mask.sum()) != n:
         raise RuntimeError("not every drone was airborne during the measurement")
+    stats = run.loop.stats
+    # The step: mocap frame and link status in, setpoints out (the inputs and flight stages).
+    step_ns = stats.stage_series("inputs", flight_ticks) + stats.stage_series("flight", flight_ticks)
+    # The simulation: physics integrated up to the tick (before its stages) and the radio hand-over.
+    physics = np.asarray(run.physics_ns[-flight_ticks:], dtype=np.int64)
+    phys_ns = physics + stats.stage_series("radio", flight_ticks)
     return step_ns, phys_ns, schedule_ms
 
 

@@ -6,9 +6,10 @@ every drone's rigid body; the camera delivers a frame; the board reader finds th
 camera calibration, with the board clear; the policy loads. A failing row says what to fix.
 
 `--sim` runs the same checks against the simulated rig (SimRadio, SimMocap, SimCamera) on a
-simulated clock. Every check has a timeout (on the rig's clock, and a wall-clock guard), so the
-command always ends. Exit codes: 0 all ready, 1 something is not ready, 2 a bad input file (a
-broken calib file stops before any check; a broken policy file is reported in its row).
+simulated clock (both rigs are built by swarmplay_rt.app.probe_rig). Every check has a timeout (on
+the rig's clock, and a wall-clock guard), so the command always ends. Exit codes: 0 all ready,
+1 something is not ready, 2 a bad input file (a broken calib file stops before any check; a broken
+policy file is reported in its row).
 """
 
 from __future__ import annotations
@@ -18,11 +19,11 @@ import json
 import math
 import sys
 import time
-from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
+from swarmplay_rt.app.probe_rig import ProbeRig
 from swarmplay_rt.units import NS_PER_S
 
 NAME = "check"
@@ -61,21 +62,6 @@ class CheckTimeouts:
     wall_guard_s: float = 60.0
 
 
-@dataclass
-class Rig:
-    """What the checks look at: the ports (real or simulated), the roster and the board reader."""
-
-    clock: Any
-    radio: Any
-    mocap: Any
-    camera: Any
-    drones: Any  # swarmplay_rt.drones.DronesConfig
-    reader: Any  # swarmplay_rt.vision.reader.BoardReader, or None when the calibration failed
-    reader_problem: str = ""  # why there is no reader
-    camera_problem: str = ""  # why there is no camera (camera is None then)
-    simulated: bool = False
-
-
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--sim", action="store_true", help="check the simulated rig instead of the hardware")
     parser.add_argument(
@@ -106,8 +92,12 @@ def run(args: argparse.Namespace) -> int:
     calib_dir = Path(args.calib)
     if not calib_dir.is_dir():
         raise InputError("calibration folder not found", source=str(calib_dir))
+    from swarmplay_rt.app.probe_rig import build_hardware_probe, build_sim_probe
+
     rig, close = (
-        build_sim_rig(calib_dir, seed=args.seed) if args.sim else build_hardware_rig(calib_dir, args.camera)
+        build_sim_probe(calib_dir, seed=args.seed)
+        if args.sim
+        else build_hardware_probe(calib_dir, args.camera)
     )
     try:
         timeouts = timeouts_for(rig, args.timeout)
@@ -122,112 +112,7 @@ def run(args: argparse.Namespace) -> int:
     return code
 
 
-# ---------------------------------------------------------------------------------------------
-# The rigs
-
-
-def build_sim_rig(calib_dir: Path, *, seed: int = 0) -> tuple[Rig, Callable[[], None]]:
-    """The simulated rig of `swarmplay demo`, one drone per roster entry, on a simulated clock."""
-    import numpy as np
-
-    from swarmplay_rt.adapters.camera_sim import SimCamera
-    from swarmplay_rt.adapters.hardware import load_rig_files
-    from swarmplay_rt.rt.clock import SimClock
-    from swarmplay_rt.sim import SwarmSim
-    from swarmplay_rt.vision.render import BoardScene
-
-    drones, arena = load_rig_files(calib_dir)
-    calibration = _camera_calibration(calib_dir, sim=True)
-    sim_rng, camera_rng = (np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(2))
-    clock = SimClock()
-    sim = SwarmSim(arena, len(drones), sim_rng)
-    clock.add_listener(sim.advance_to)
-    camera = SimCamera(lambda: BoardScene(cells=(0,) * 9), clock, camera_rng, calibration=calibration)
-    rig = Rig(
-        clock=clock,
-        radio=sim.radio,
-        mocap=sim.mocap,
-        camera=camera,
-        drones=drones,
-        reader=_reader(calibration),
-        simulated=True,
-    )
-    return rig, camera.close
-
-
-def build_hardware_rig(calib_dir: Path, camera_source: str | None) -> tuple[Rig, Callable[[], None]]:
-    """The real adapters (hardware.py's builders), with a camera that fails to open kept as a failing row."""
-    from swarmplay_rt.adapters.hardware import (
-        HardwarePorts,
-        build_camera,
-        build_mocap,
-        build_radio,
-        load_rig_files,
-    )
-    from swarmplay_rt.errors import InputError
-    from swarmplay_rt.rt.clock import WallClock
-
-    drones, arena = load_rig_files(calib_dir)
-    source: str | int | None = camera_source
-    if isinstance(source, str) and source.isdigit():
-        source = int(source)
-    reader, problem = None, ""
-    try:
-        reader = _reader(_camera_calibration(calib_dir, sim=False))
-    except InputError as exc:
-        problem = str(exc)
-    import cv2
-
-    # OpenCV prints its backends' warnings while probing a missing camera; the row says why instead.
-    cv2.utils.logging.setLogLevel(cv2.utils.logging.LOG_LEVEL_ERROR)
-    clock = WallClock()
-    camera, camera_problem = None, ""
-    try:
-        camera = build_camera(calib_dir, clock, source)
-    except InputError as exc:  # no camera attached is a finding of the check, not a bad file
-        if "camera.toml" in str(exc):
-            raise
-        camera_problem = str(exc)
-    except Exception as exc:
-        camera_problem = f"{type(exc).__name__}: {exc}"
-    ports = HardwarePorts(radio=None, mocap=None, camera=camera, drones=drones, arena=arena)
-    try:
-        ports.mocap = build_mocap(drones, arena, clock)
-        ports.radio = build_radio(drones, clock)
-    except BaseException:
-        ports.close()
-        raise
-    rig = Rig(
-        clock=clock,
-        radio=ports.radio,
-        mocap=ports.mocap,
-        camera=camera,
-        drones=drones,
-        reader=reader,
-        reader_problem=problem,
-        camera_problem=camera_problem,
-    )
-    return rig, ports.close
-
-
-def _camera_calibration(calib_dir: Path, *, sim: bool) -> Any:
-    from swarmplay_rt.vision.calibration import load_calibration
-
-    path = calib_dir / "camera.toml"
-    if sim and not path.is_file():
-        from swarmplay_rt.vision.camera_model import default_sim_calibration
-
-        return default_sim_calibration()
-    return load_calibration(path)
-
-
-def _reader(calibration: Any) -> Any:
-    from swarmplay_rt.vision.reader import BoardReader
-
-    return BoardReader(calibration)
-
-
-def timeouts_for(rig: Rig, override_s: float | None) -> CheckTimeouts:
+def timeouts_for(rig: ProbeRig, override_s: float | None) -> CheckTimeouts:
     if override_s is not None:
         return CheckTimeouts(
             radio_s=override_s,
@@ -248,7 +133,7 @@ def timeouts_for(rig: Rig, override_s: float | None) -> CheckTimeouts:
 # The checks
 
 
-def run_checks(rig: Rig, *, policy_path: str | None, timeouts: CheckTimeouts) -> list[CheckRow]:
+def run_checks(rig: ProbeRig, *, policy_path: str | None, timeouts: CheckTimeouts) -> list[CheckRow]:
     """Watch the rig until every check has decided or timed out; one row per check."""
     clock = rig.clock
     n = len(rig.drones)
@@ -321,7 +206,7 @@ def run_checks(rig: Rig, *, policy_path: str | None, timeouts: CheckTimeouts) ->
 
 
 def _radio_rows(
-    rig: Rig, link_seen_ns: list[int | None], battery_v: list[float | None], quality: list[float]
+    rig: ProbeRig, link_seen_ns: list[int | None], battery_v: list[float | None], quality: list[float]
 ) -> list[CheckRow]:
     stats = rig.radio.stats() if hasattr(rig.radio, "stats") else None
     ready_v = rig.drones.battery.ready_v
@@ -373,7 +258,7 @@ def _radio_rows(
     return links + batteries
 
 
-def _mocap_rows(rig: Rig, frames: dict[int, tuple[int, Any]]) -> list[CheckRow]:
+def _mocap_rows(rig: ProbeRig, frames: dict[int, tuple[int, Any]]) -> list[CheckRow]:
     import numpy as np
 
     config = rig.drones.mocap
@@ -443,7 +328,7 @@ def _mocap_rows(rig: Rig, frames: dict[int, tuple[int, Any]]) -> list[CheckRow]:
     return rows
 
 
-def _camera_rows(rig: Rig, frame: Any) -> list[CheckRow]:
+def _camera_rows(rig: ProbeRig, frame: Any) -> list[CheckRow]:
     if frame is None:
         return [
             CheckRow(

@@ -11,7 +11,6 @@ import json
 import sys
 import time
 from pathlib import Path
-from typing import Any
 
 from swarmplay_rt.errors import InputError
 
@@ -133,23 +132,13 @@ def run(args: argparse.Namespace) -> int:
         world = faulted.rig
         records = faulted.records
     else:
-        stages: list[Any] = []
+        world = build_sim_world(options, records=records, extra_cues=extra_cues, realtime=args.realtime)
         if args.display:
             from swarmplay_rt.display.feed import DisplayFeed
 
             feed = DisplayFeed.on_new_server(args.display_host, args.display_port)
-            extra_cues.append(feed)
-            stages.append(("display", feed.stage))
-        world = build_sim_world(
-            options,
-            records=records,
-            extra_cues=extra_cues,
-            on_event=feed.on_event if feed is not None else None,
-            extra_stages=stages,
-            realtime=args.realtime,
-        )
-        if feed is not None:
             feed.attach(world)
+            world.attach(cues=[feed], on_event=feed.on_event, stages=[("display", feed.stage)])
             print(feed.serve(), file=sys.stderr)
     freeze_after_startup()
     wall_start = time.perf_counter()

@@ -138,10 +138,11 @@ class StatusPrinter:
 def run(args: argparse.Namespace) -> int:
     _check(args)
     strategy = _strategy_spec(args)
-    from swarmplay_rt.app import SimOptions, build_hardware_rig, build_sim_world
-    from swarmplay_rt.match.cues import CueFanOut, LogCues
+    from swarmplay_rt.app import SimOptions, build_hardware_rig, build_sim_world, sim_clock
+    from swarmplay_rt.match.cues import LogCues
     from swarmplay_rt.match.match import MatchConfig
     from swarmplay_rt.match.records import JsonlRecords, MemoryRecords
+    from swarmplay_rt.rt.clock import WallClock
     from swarmplay_rt.rt.gc_policy import freeze_after_startup, restore
     from swarmplay_rt.sim.human import HumanConfig
 
@@ -163,34 +164,25 @@ def run(args: argparse.Namespace) -> int:
     )
     status = StatusPrinter(sys.stdout)
     feed = None
-    extra_cues: list[Any] = [status, LogCues()]
-    hooks: list[Any] = [status.on_event]
-    stages: list[Any] = []
     if args.display:
         from swarmplay_rt.display.feed import DisplayFeed
 
         feed = DisplayFeed.on_new_server(args.display_host, args.display_port)
-        extra_cues.append(feed)
-        hooks.append(feed.on_event)
-        stages.append(("display", feed.stage))
-
-    def on_event(name: str, session: Any, match: Any) -> None:
-        for hook in hooks:
-            hook(name, session, match)
 
     from swarmplay_rt.match.recovery import KioskGuards, OperatorLog, ResilientRecords
 
     operator = OperatorLog(sink=lambda line: print(line, flush=True))
-    clock_ref: list[Any] = []
+    clock = sim_clock(realtime=not args.fast) if args.sim else WallClock()
     records = ResilientRecords(
         JsonlRecords(args.records) if args.records else MemoryRecords(),
         operator=operator,
-        now_ns=lambda: clock_ref[0].now_ns() if clock_ref else 0,
+        now_ns=clock.now_ns,
     )
     if getattr(records.inner, "repaired_tail", False):
         operator.tell(
             0, f"the last record in {args.records} was cut short (kept as it is); appending after it"
         )
+    journal = None
     if args.records:
         from swarmplay_rt.match.recovery import GameJournal
 
@@ -198,47 +190,31 @@ def run(args: argparse.Namespace) -> int:
         left = journal.recover(records)
         if left is not None:
             operator.tell(0, f"game {left.get('game')} was cut off by a crash: recorded as interrupted")
-        hooks.append(journal.on_event)
-    guards = KioskGuards(operator)
-    state_ref: list[Any] = []
-    stages.append(guards.stage_entry())
+    saved_state = None
     if args.sim and args.sim_state is not None:
         from swarmplay_rt.sim.saved_state import load_sim_state
 
         saved_state = load_sim_state(args.sim_state) if args.sim_state.exists() else None
-        stages.append(("sim_state", lambda tick: state_ref[0].stage(tick) if state_ref else None))
-        hooks.append(
-            lambda name, session, match: state_ref[0].on_event(name, session, match) if state_ref else None
-        )
     try:
         if args.sim:
-            rig = build_sim_world(
-                options,
-                records=records,
-                extra_cues=[CueFanOut(extra_cues)],
-                on_event=on_event,
-                extra_stages=stages,
-                realtime=not args.fast,
-            )
+            rig = build_sim_world(options, records=records, clock=clock)
         else:
             source: str | int | None = args.camera_source
             if isinstance(source, str) and source.isdigit():
                 source = int(source)
-            rig = build_hardware_rig(
-                options,
-                args.calib,
-                camera_source=source,
-                records=records,
-                extra_cues=[CueFanOut(extra_cues)],
-                on_event=on_event,
-                extra_stages=stages,
-            )
+            rig = build_hardware_rig(options, args.calib, camera_source=source, records=records, clock=clock)
     except BaseException:
         records.close()
         raise
+    # What watches the session is attached in a fixed order: cues, event hooks and stages run in it.
+    rig.attach(cues=[status, LogCues()], on_event=status.on_event)
     if feed is not None:
         feed.attach(rig)
-    clock_ref.append(rig.clock)
+        rig.attach(cues=[feed], on_event=feed.on_event, stages=[("display", feed.stage)])
+    if journal is not None:
+        rig.add_event_hook(journal.on_event)
+    guards = KioskGuards(operator)
+    rig.add_stage(*guards.stage_entry())
     if rig.sim is not None:
         reader_calibration = rig.camera.calibration
     else:
@@ -248,13 +224,15 @@ def run(args: argparse.Namespace) -> int:
     from swarmplay_rt.vision.reader import BoardReader
 
     guards.bind(rig, BoardReader(reader_calibration))
+    state_writer = None
     if args.sim and args.sim_state is not None:
         from swarmplay_rt.sim.saved_state import SimStateWriter, restore_sim_state
 
         if saved_state is not None:
             for line in restore_sim_state(rig, saved_state):
                 operator.tell(0, f"resumed from {args.sim_state}: {line}")
-        state_ref.append(SimStateWriter(args.sim_state, rig))
+        state_writer = SimStateWriter(args.sim_state, rig)
+        rig.attach(on_event=state_writer.on_event, stages=[("sim_state", state_writer.stage)])
     try:
         if rig.hardware is not None and not _wait_ready(rig.hardware, args.connect_timeout):
             print("swarmplay kiosk: the radio links or the motion capture are not ready", file=sys.stderr)
@@ -273,8 +251,8 @@ def run(args: argparse.Namespace) -> int:
                 relay.stop()
     finally:
         records.close()
-        if state_ref:
-            state_ref[0].close()
+        if state_writer is not None:
+            state_writer.close()
         if feed is not None:
             feed.stop_serving()
         if rig.hardware is not None:

@@ -37,7 +37,10 @@ FaultHandler = Callable[[str, BaseException], None]
 
 
 class TickLoop:
-    """Runs `stages` every `period_ns` on `clock` until `max_ticks` or `should_stop()`."""
+    """Runs `stages` every `period_ns` on `clock` until `max_ticks` or `should_stop()`.
+
+    start_ns: the deadline of tick 0 (default: the clock's time when `run` is first called).
+    """
 
     def __init__(
         self,
@@ -48,6 +51,7 @@ class TickLoop:
         meter: Callable[[], int] = cpu_meter_ns,
         on_fault: FaultHandler | None = None,
         stats_capacity: int = 1 << 16,
+        start_ns: int | None = None,
     ) -> None:
         if period_ns <= 0:
             raise ValueError(f"the tick period must be positive, not {period_ns} ns")
@@ -59,9 +63,21 @@ class TickLoop:
         self._fns = tuple(fn for _, fn in stages)
         self._meter = meter
         self._on_fault = on_fault
+        self._stats_capacity = stats_capacity
         self.stats = LoopStats(self._names, stats_capacity)
-        self.t0_ns: int | None = None
+        self.t0_ns: int | None = start_ns
         self._next_index = 0
+
+    def add_stage(self, name: str, fn: StageFn) -> None:
+        """Append a stage (it runs after the others). Only before the first tick: a stage added later
+        would make the statistics of the ticks already run disagree with the stage list."""
+        if self.stats.ticks:
+            raise RuntimeError(f"stage {name!r} added after the loop has run")
+        if name in self._names:
+            raise ValueError(f"a stage named {name!r} is already in the loop")
+        self._names = (*self._names, name)
+        self._fns = (*self._fns, fn)
+        self.stats = LoopStats(self._names, self._stats_capacity)
 
     def run(self, max_ticks: int | None = None, should_stop: Callable[[], bool] | None = None) -> LoopStats:
         """Run ticks. Calling `run` again continues on the same phase: t0 is kept, and deadlines that

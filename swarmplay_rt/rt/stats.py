@@ -88,6 +88,14 @@ class LoopStats:
     def _window(self, series: np.ndarray) -> np.ndarray:
         return series[: min(self.ticks, self.capacity)]
 
+    def stage_series(self, name: str, last: int | None = None) -> np.ndarray:
+        """The compute times (ns) of stage `name` in tick order, the newest `last` (default: all kept)."""
+        i = self.stage_names.index(name)
+        kept = min(self.ticks, self.capacity)
+        n = kept if last is None else min(int(last), kept)
+        slots = (np.arange(self.ticks - n, self.ticks) % self.capacity) if n else np.zeros(0, dtype=np.int64)
+        return self._stage_ns[i, slots].copy()
+
     def stage(self, name: str) -> Summary:
         i = self.stage_names.index(name)
         window = self._window(self._stage_ns[i])

@@ -4,25 +4,36 @@
     run.stack.fly_to_cell(0, 9)
     run.until(lambda: run.stack.phase(0) is DronePhase.LANDED, timeout_s=20)
 
-Each tick: the clock moves to the next deadline (the physics integrates to it), the stack reads the
-latest mocap frame and link status, fills the setpoints, and the radio takes them. `FlightRun`
-also records the tracking error (reference against truth) of every airborne drone, and optionally
-a per-tick trace of one drone for plots. The measured CPU time of each `step` is kept in
-`step_ns` (perf_counter_ns), for benchmarks only.
+The ticks are run by the product's own loop (`rt.loop.TickLoop`) with the flight stages of the
+rig (`app/rig.py`) and one observing stage:
+  inputs    latest mocap frame and link status
+  flight    `FlightStack.step` -> setpoints
+  radio     hand the setpoints to the simulated radio
+  observe   the tracking error (reference against truth) of every airborne drone, and optionally
+            a per-tick trace of one drone for plots
+Tick k is due at (k + 1) periods after the clock's time at construction; the physics integrates
+to each deadline on the clock's listener. The loop meters every stage (`loop.stats`), and with
+`time_physics` the physics integration too (`physics_ns`, per tick), for the flight benchmark.
+Unlike the rig's loop, a stage that raises stops the run: a test must see the exception.
 """
 
 from __future__ import annotations
 
-import time
 from collections.abc import Callable
 
 import numpy as np
 
 from swarmplay_rt.arena import Arena
 from swarmplay_rt.flight.swarm import FlightStack
-from swarmplay_rt.ports import SetpointBatch
-from swarmplay_rt.rt.clock import SimClock
+from swarmplay_rt.ports import LinkStatus, MocapFrame, SetpointBatch
+from swarmplay_rt.rt.clock import SimClock, cpu_meter_ns
+from swarmplay_rt.rt.loop import Tick, TickLoop
 from swarmplay_rt.sim.world import SwarmSim
+from swarmplay_rt.units import NS_PER_S
+
+
+def _raise(stage: str, exc: BaseException) -> None:
+    raise exc
 
 
 class FlightRun:
@@ -34,43 +45,69 @@ class FlightRun:
         *,
         period_ns: int = 10_000_000,
         trace_drone: int | None = None,
-        measure: bool = False,
+        time_physics: bool = False,
         sim_options: dict | None = None,
     ) -> None:
         self.arena = arena
         self.period_ns = period_ns
         self.clock = SimClock()
         self.sim = SwarmSim(arena, n_drones, np.random.default_rng(seed), **(sim_options or {}))
-        self.clock.add_listener(self.sim.advance_to)
+        self.physics_ns: list[int] = []
+        self._physics_pending_ns = 0
+        self.clock.add_listener(self._timed_advance if time_physics else self.sim.advance_to)
         self.stack = FlightStack(arena, n_drones, period_ns=period_ns)
         self.out = SetpointBatch.zeros(n_drones)
+        self._frame: MocapFrame | None = None
+        self._link: LinkStatus | None = None
+        self._time_physics = time_physics
         self.sq_err_sum = 0.0
         self.err_count = 0
         self.max_err_m = 0.0
-        self.measure = measure
-        self.step_ns: list[int] = []
         self.trace_drone = trace_drone
         self.trace: list[tuple] = []
-        self.ticks = 0
+        self.loop = TickLoop(
+            self.clock,
+            [
+                ("inputs", self._inputs),
+                ("flight", self._flight),
+                ("radio", self._radio),
+                ("observe", self._observe),
+            ],
+            period_ns,
+            on_fault=_raise,
+            start_ns=self.clock.now_ns() + period_ns,
+        )
+
+    @property
+    def ticks(self) -> int:
+        return self.loop.stats.ticks
 
     @property
     def t_s(self) -> float:
-        return self.clock.now_ns() * 1e-9
+        return self.clock.now_ns() / NS_PER_S
 
-    def tick(self) -> None:
-        t = self.clock.now_ns() + self.period_ns
-        self.clock.sleep_until(t)
+    # -- the stages --------------------------------------------------------------------------
+
+    def _timed_advance(self, t_ns: int) -> None:
+        c0 = cpu_meter_ns()
+        self.sim.advance_to(t_ns)
+        self._physics_pending_ns += cpu_meter_ns() - c0
+
+    def _inputs(self, tick: Tick) -> None:
+        if self._time_physics:
+            self.physics_ns.append(self._physics_pending_ns)
+            self._physics_pending_ns = 0
+        self._frame = self.sim.mocap.latest()
+        self._link = self.sim.radio.link_status()
+
+    def _flight(self, tick: Tick) -> None:
+        self.stack.step(tick.start_ns, self._frame, self._link, self.out)
+
+    def _radio(self, tick: Tick) -> None:
+        self.sim.radio.submit(tick.start_ns, self.out)
+
+    def _observe(self, tick: Tick) -> None:
         sim, stack = self.sim, self.stack
-        frame = sim.mocap.latest()
-        link = sim.radio.link_status()
-        if self.measure:
-            c0 = time.perf_counter_ns()
-            stack.step(t, frame, link, self.out)
-            self.step_ns.append(time.perf_counter_ns() - c0)
-        else:
-            stack.step(t, frame, link, self.out)
-        sim.radio.submit(t, self.out)
-        self.ticks += 1
         tracked = stack.flying_mask & ~stack.blind & sim.airborne
         if tracked.any():
             e = np.linalg.norm(stack.ref_pos[tracked] - sim.positions_m[tracked], axis=1)
@@ -81,7 +118,7 @@ class FlightRun:
         if d is not None:
             self.trace.append(
                 (
-                    t,
+                    tick.start_ns,
                     stack.ref_pos[d].copy(),
                     stack.est.pos_m[d].copy(),
                     sim.positions_m[d].copy(),
@@ -89,18 +126,22 @@ class FlightRun:
                 )
             )
 
+    # -- running -----------------------------------------------------------------------------
+
+    def tick(self) -> None:
+        self.loop.run(max_ticks=1)
+
+    def run_ticks(self, n: int) -> None:
+        self.loop.run(max_ticks=n)
+
     def run_s(self, seconds: float) -> None:
-        for _ in range(round(seconds * 1e9 / self.period_ns)):
-            self.tick()
+        self.loop.run(max_ticks=round(seconds * NS_PER_S / self.period_ns))
 
     def until(self, done: Callable[[], bool], timeout_s: float = 60.0) -> bool:
         """Tick until done() holds (True) or timeout_s of simulated time passed (False)."""
-        end = self.clock.now_ns() + int(timeout_s * 1e9)
-        while not done():
-            if self.clock.now_ns() >= end:
-                return False
-            self.tick()
-        return True
+        end = self.clock.now_ns() + round(timeout_s * NS_PER_S)
+        self.loop.run(should_stop=lambda: done() or self.clock.now_ns() >= end)
+        return done()
 
     def rms_tracking_error_m(self) -> float:
         return float(np.sqrt(self.sq_err_sum / self.err_count)) if self.err_count else 0.0
