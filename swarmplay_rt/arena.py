@@ -1,8 +1,8 @@
 """The arena: board, cells, pads, altitudes, geofence, motion limits and separation (calib/arena.toml).
 
-World frame = mocap frame, metres, z up (DESIGN.md section 2). `load_arena(path)` reads and checks
-the TOML file; `arena_from_mapping(data)` checks an already-parsed mapping (tests and benchmarks
-build arenas that way). Every problem raises `InputError` naming the key and what was wrong.
+World frame = mocap frame, metres, z up (docs/ARCHITECTURE.md, conventions). `load_arena(path)`
+reads and checks the TOML file; `arena_from_mapping(data)` checks an already-parsed mapping (tests
+and benchmarks build arenas that way). Every problem raises `InputError` naming the key and what was wrong.
 """
 
 from __future__ import annotations
@@ -13,7 +13,7 @@ import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, NoReturn
 
 import numpy as np
 
@@ -67,7 +67,8 @@ class Arena:
         """Centre of cell 1..9 on the board surface (metres)."""
         if not 1 <= cell <= N_CELLS:
             raise InputError(f"cell must be 1..9, got {cell}", source=self.source)
-        return self.cells_m[cell - 1]
+        centre: np.ndarray = self.cells_m[cell - 1]
+        return centre
 
     def cruise_layers_m(self) -> np.ndarray:
         """Transit altitudes (metres): the cruise altitude, then one more every vertical separation
@@ -127,7 +128,10 @@ class Arena:
     def inside_geofence(self, p: np.ndarray, margin_m: float = 0.0) -> np.ndarray:
         """True where the point(s) p (..., 3) lie inside the geofence shrunk by margin_m."""
         p = np.asarray(p, dtype=float)
-        return np.all((p >= self.geofence_min_m + margin_m) & (p <= self.geofence_max_m - margin_m), axis=-1)
+        inside: np.ndarray = np.all(
+            (p >= self.geofence_min_m + margin_m) & (p <= self.geofence_max_m - margin_m), axis=-1
+        )
+        return inside
 
 
 def load_arena(path: str | Path = DEFAULT_ARENA_PATH) -> Arena:
@@ -281,7 +285,7 @@ class _Reader:
         self.data = data
         self.source = source
 
-    def fail(self, message: str) -> None:
+    def fail(self, message: str) -> NoReturn:
         raise InputError(message, source=self.source)
 
     def table(self, name: str) -> Mapping[str, Any]:

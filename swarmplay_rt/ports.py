@@ -3,7 +3,7 @@
 The tick loop talks only to these. Each has a real adapter (wall clock, cflib, motioncapture,
 cv2.VideoCapture, terminal, JSONL files) and a simulated one; the core never imports an adapter.
 
-Rules every adapter keeps (DESIGN.md section 4):
+Rules every adapter keeps (docs/ARCHITECTURE.md, the ports):
 - calls made from the tick thread never block: blocking work (radio sends, mocap waits, camera
   grabs) runs on the adapter's own thread and hands over the latest value only;
 - hand-overs are bounded (latest value wins), never unbounded queues;
@@ -13,9 +13,9 @@ Rules every adapter keeps (DESIGN.md section 4):
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from enum import IntEnum
+from enum import IntEnum, StrEnum
 from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
@@ -164,6 +164,81 @@ class CameraPort(Protocol):
         ...
 
     def close(self) -> None: ...
+
+
+# ---------------------------------------------------------------------------------------------
+# Board reading (vision) and its debounced verdicts: what the match learns of the board
+
+
+class CellState(StrEnum):
+    EMPTY = "empty"
+    HUMAN = "human"
+    DRONE = "drone"
+    UNKNOWN = "unknown"
+
+
+_CELL_VALUE = {CellState.EMPTY: 0, CellState.DRONE: 1, CellState.HUMAN: -1, CellState.UNKNOWN: None}
+
+
+@dataclass(frozen=True)
+class BoardReading:
+    """One frame's reading: a state and a confidence (0..1) per cell 1..9.
+
+    hand_over_board: a hand, an arm or something else covers part of the grid.
+    problem: why the frame could not be read at all (too dark, no grid in view, not an image), else None.
+    """
+
+    cells: tuple[CellState, ...]
+    confidence: tuple[float, ...]
+    hand_over_board: bool
+    problem: str | None = None
+
+    def as_values(self) -> tuple[int | None, ...]:
+        """Board values (0 empty, +1 drone, -1 human; None unknown) for cells 1..9."""
+        return tuple(_CELL_VALUE[c] for c in self.cells)
+
+    def to_json(self) -> dict[str, Any]:
+        return {
+            "cells": [c.value for c in self.cells],
+            "confidence": [round(float(c), 3) for c in self.confidence],
+            "hand_over_board": bool(self.hand_over_board),
+            "problem": self.problem,
+        }
+
+
+class Verdict(StrEnum):
+    WAITING = "waiting"  # not stable long enough yet, or cells unknown
+    HAND_OVER_BOARD = "hand_over_board"
+    CONSISTENT = "consistent"  # the stable reading matches the believed board
+    MOVE = "move"  # exactly one new O card on an empty cell: `cell`
+    ILLEGAL = "illegal"  # a stable change that is not one legal move: `reason`
+
+
+@dataclass(frozen=True)
+class DebounceResult:
+    verdict: Verdict
+    cell: int | None = None  # 1..9 for MOVE
+    reason: str | None = None  # for ILLEGAL (and why WAITING, when a cell is unknown)
+    stable_frames: int = 0
+    stable_ns: int = 0
+
+    @property
+    def is_move(self) -> bool:
+        return self.verdict is Verdict.MOVE
+
+
+class BoardReaderPort(Protocol):
+    def read(self, image: np.ndarray) -> BoardReading:
+        """Read the board in one camera image (turn boundaries only)."""
+        ...
+
+
+class DebouncerPort(Protocol):
+    def update(self, t_ns: int, reading: BoardReading, believed: Sequence[int]) -> DebounceResult:
+        """The verdict on the readings so far, against the board the match believes in."""
+        ...
+
+    def reset(self) -> None: ...
 
 
 # ---------------------------------------------------------------------------------------------

@@ -5,12 +5,14 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from types import SimpleNamespace
 
+import numpy as np
 import pytest
 
+from swarmplay_rt.flight import DronePhase
 from swarmplay_rt.game import board as rules
 from swarmplay_rt.match.cues import RecordedCues
 from swarmplay_rt.match.match import Match, MatchConfig, Phase, StrategySchedule, first_mover_for
-from swarmplay_rt.ports import CameraFrame
+from swarmplay_rt.ports import BoardReading, CameraFrame, CellState, DebounceResult, Verdict
 
 TICK_NS = 10_000_000
 
@@ -44,11 +46,13 @@ class FakeCamera:
         pass
 
 
+_STATE = {0: CellState.EMPTY, 1: CellState.DRONE, -1: CellState.HUMAN}
+
+
 class FakeReader:
     def read(self, image):
         cells, hand = image
-        words = {0: "empty", 1: "drone", -1: "human"}
-        return SimpleNamespace(cells=tuple(words[c] for c in cells), confidence=1.0, hand_over_board=hand)
+        return BoardReading(tuple(_STATE[c] for c in cells), (1.0,) * 9, hand)
 
 
 class FakeDebouncer:
@@ -57,79 +61,113 @@ class FakeDebouncer:
     def __init__(self) -> None:
         self._last = None
 
+    def reset(self) -> None:
+        self._last = None
+
     def update(self, t_ns, reading, believed):
         if reading.hand_over_board:
             self._last = None
-            return SimpleNamespace(kind="hand")
-        values = tuple({"empty": 0, "drone": 1, "human": -1}[c] for c in reading.cells)
+            return DebounceResult(Verdict.HAND_OVER_BOARD)
+        values = reading.as_values()
         stable = values == self._last
         self._last = values
         diff = [i + 1 for i in range(9) if values[i] != believed[i]]
         if not diff:
-            return SimpleNamespace(kind="consistent")
+            return DebounceResult(Verdict.CONSISTENT)
         if not stable:
-            return SimpleNamespace(kind="waiting")
+            return DebounceResult(Verdict.WAITING)
         if len(diff) == 1 and believed[diff[0] - 1] == 0 and values[diff[0] - 1] == -1:
-            return SimpleNamespace(kind="move", cell=diff[0])
-        return SimpleNamespace(kind="illegal", reason=f"cells {diff} do not match the game")
+            return DebounceResult(Verdict.MOVE, cell=diff[0])
+        return DebounceResult(Verdict.ILLEGAL, reason=f"cells {diff} do not match the game")
+
+
+IN_FLIGHT = (DronePhase.TAKING_OFF, DronePhase.RETURNING, DronePhase.LANDING_IN_PLACE)
 
 
 class FakeFlight:
-    """A drone takes `flight_ticks` ticks from take-off to landing; the return takes as long."""
+    """A drone takes `flight_ticks` ticks from take-off to landing; the return takes as long.
+    A FlightPort: phases are DronePhase members."""
 
     def __init__(self, world: World, n_drones: int = 5, flight_ticks: int = 30) -> None:
         self.world = world
         self.n = n_drones
         self.flight_ticks = flight_ticks
-        self.phases = ["on_pad"] * n_drones
+        self.phases = [DronePhase.ON_PAD] * n_drones
+        self.cell_of: list[int | None] = [None] * n_drones
+        self.takeoff_ns = np.zeros(n_drones, dtype=np.int64)
+        self.rest_z_pad = np.zeros(n_drones)
+        self.held = False
         self._until = [0] * n_drones
         self._target: list[int | None] = [None] * n_drones
         self.commands: list[tuple[int, str, int, int]] = []  # (t, what, drone, cell)
 
-    def fly_to_cell(self, drone: int, cell: int) -> None:
+    def fly_to_cell(self, drone: int, cell: int) -> bool:
         self.commands.append((self.world.t_ns, "fly", drone, cell))
         self.world.log.append((self.world.t_ns, f"fly {drone} {cell}"))
-        self.phases[drone] = "takeoff"
+        self.phases[drone] = DronePhase.TAKING_OFF
         self._until[drone] = self.world.t_ns + self.flight_ticks * TICK_NS
         self._target[drone] = cell
+        return True
 
-    def return_all_to_pads(self) -> None:
+    def return_to_pad(self, drone: int) -> bool:
+        if self.phases[drone] is not DronePhase.ON_PAD:
+            self.phases[drone] = DronePhase.RETURNING
+            self._until[drone] = self.world.t_ns + self.flight_ticks * TICK_NS
+            self._target[drone] = None
+            self.cell_of[drone] = None
+        return True
+
+    def return_all_to_pads(self) -> int:
         self.commands.append((self.world.t_ns, "return", -1, -1))
+        sent = 0
         for d in range(self.n):
-            if self.phases[d] == "on_cell":
-                self.phases[d] = "transit"
-                self._until[d] = self.world.t_ns + self.flight_ticks * TICK_NS
-                self._target[d] = None
+            if self.phases[d] is DronePhase.LANDED:
+                self.return_to_pad(d)
+                sent += 1
+        return sent
 
     def land_in_place(self, drone: int) -> None:
         self.commands.append((self.world.t_ns, "land", drone, -1))
-        self.phases[drone] = "landing"
+        self.phases[drone] = DronePhase.LANDING_IN_PLACE
         self._until[drone] = self.world.t_ns + 5 * TICK_NS
         self._target[drone] = 0
 
-    def choose_drone_for_cell(self, cell: int) -> int | None:
-        free = [d for d in range(self.n) if self.phases[d] == "on_pad"]
+    def choose_drone_for_cell(self, cell: int, exclude=()) -> int | None:
+        free = [d for d in range(self.n) if self.phases[d] is DronePhase.ON_PAD and d not in exclude]
         return free[0] if free else None
 
-    def phase(self, drone: int) -> str:
+    def set_takeoff_hold(self, held: bool) -> None:
+        self.held = held
+
+    def phase(self, drone: int) -> DronePhase:
         return self.phases[drone]
 
+    def flying(self, drone: int) -> bool:
+        return self.phases[drone] in IN_FLIGHT
+
+    def any_flying(self) -> bool:
+        return any(self.flying(d) for d in range(self.n))
+
+    def estimate(self, drone: int) -> np.ndarray:
+        return np.zeros(3)
+
     def all_on_pads(self) -> bool:
-        return all(p == "on_pad" for p in self.phases)
+        return all(p is DronePhase.ON_PAD for p in self.phases)
 
     def airborne(self) -> bool:
-        return any(p in ("takeoff", "transit", "landing") for p in self.phases)
+        return self.any_flying()
 
     def step(self, t_ns: int) -> None:
         for d in range(self.n):
-            if self.phases[d] in ("takeoff", "transit", "landing") and t_ns >= self._until[d]:
+            if self.phases[d] in IN_FLIGHT and t_ns >= self._until[d]:
                 target = self._target[d]
                 if target is None:
-                    self.phases[d] = "on_pad"
+                    self.phases[d] = DronePhase.ON_PAD
                 elif target == 0:
-                    self.phases[d] = "landed_in_place"
+                    self.phases[d] = DronePhase.DOWN
                 else:
-                    self.phases[d] = "on_cell"
+                    self.phases[d] = DronePhase.LANDED
+                    self.cell_of[d] = target
                     self.world.cells[target - 1] = 1
         if self.all_on_pads():
             self.world.cells = [c if c != 1 else 0 for c in self.world.cells]
@@ -365,7 +403,7 @@ def test_stop_lands_the_flying_drone_in_place():
 
 def test_no_free_drone_is_out_of_service():
     env = make_match("drones", [5])
-    env.flight.choose_drone_for_cell = lambda cell: None
+    env.flight.choose_drone_for_cell = lambda cell, exclude=(): None
     run(env)
     assert env.match.outcome == "out_of_service"
     assert env.cues.kinds()[-1] == "out_of_service"
@@ -373,7 +411,7 @@ def test_no_free_drone_is_out_of_service():
 
 def test_drones_missing_from_their_pads_is_out_of_service():
     env = make_match("drones", [5], return_timeout_ns=2_000_000_000)
-    env.flight.phases = ["fault"] * env.flight.n
+    env.flight.phases = [DronePhase.FAULT] * env.flight.n
     run(env)
     assert env.match.outcome == "out_of_service"
     assert "pads" in env.match.faults[-1].detail
@@ -474,7 +512,6 @@ def test_session_plays_on_when_a_record_cannot_be_written():
 
 def test_take_offs_are_held_exactly_while_a_hand_is_seen():
     env = make_match("human", [5, 9, 7, 4])
-    env.flight.hold_takeoffs = False
     held = []
     env.human.cells.clear()  # nobody plays: only a hand hovers over the board for 0.8 s
     for k in range(400):
@@ -483,6 +520,6 @@ def test_take_offs_are_held_exactly_while_a_hand_is_seen():
         env.match.tick(env.world.t_ns)
         env.flight.step(env.world.t_ns)
         if env.match.last_reading is not None:
-            held.append((env.match.last_reading.hand_over_board, env.flight.hold_takeoffs))
+            held.append((env.match.last_reading.hand_over_board, env.flight.held))
     assert any(hand for hand, _ in held) and not held[-1][0]
     assert all(hand == hold for hand, hold in held)

@@ -80,6 +80,7 @@ class Rig:
     human: SimHuman | None = None
     board: PhysicalBoard | None = None
     hardware: Any = None
+    guards: list[Any] = field(default_factory=list)  # the kiosk's guard stages (match.recovery), once bound
     landing_errors_m: list[float] = field(default_factory=list)
     stage_faults: list[tuple[int, str, str]] = field(default_factory=list)
     battery_swaps: int = 0

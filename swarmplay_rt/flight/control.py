@@ -25,7 +25,8 @@ GRAVITY_M_S2 = 9.81
 def _clip(x: np.ndarray, lo: float, hi: float, out: np.ndarray | None = None) -> np.ndarray:
     """np.clip without its Python-level overhead (a few microseconds a call on small arrays)."""
     out = np.maximum(x, lo, out=out)
-    return np.minimum(out, hi, out=out)
+    clipped: np.ndarray = np.minimum(out, hi, out=out)
+    return clipped
 
 
 THRUST_FULL = 65535.0

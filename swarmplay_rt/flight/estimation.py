@@ -239,10 +239,11 @@ class SwarmEstimator:
 
         accel_m_s2: (n, 3) the accelerations the drones were last commanded; when given, the
         extrapolation from the frame's capture time to t_ns uses them."""
-        new = frame is not None and frame.seq != self._last_seq
-        if new:
-            self._last_seq = frame.seq
-            target_ns = int(frame.timestamp_ns)
+        fresh = frame if frame is not None and frame.seq != self._last_seq else None
+        new = fresh is not None
+        if fresh is not None:
+            self._last_seq = fresh.seq
+            target_ns = int(fresh.timestamp_ns)
         else:
             target_ns = self.filter_t_ns + self.period_ns
             if target_ns > t_ns:
@@ -260,12 +261,12 @@ class SwarmEstimator:
             self._set_dt(dt_ns * 1e-9)
             self.filter_t_ns = target_ns
         us = None if input_accel_m_s2 is None else input_accel_m_s2[:, :, None]
-        if new:
-            seen_arr = frame.seen[: self.n] & np.logical_and.reduce(
-                np.isfinite(frame.positions_m[: self.n]), axis=1
+        if fresh is not None:
+            seen_arr = fresh.seen[: self.n] & np.logical_and.reduce(
+                np.isfinite(fresh.positions_m[: self.n]), axis=1
             )
             seen = seen_arr.tolist()
-            zs = np.asarray(frame.positions_m[: self.n], dtype=float)[:, :, None]  # (n, 3, 1) for filterpy
+            zs = np.asarray(fresh.positions_m[: self.n], dtype=float)[:, :, None]  # (n, 3, 1) for filterpy
         gate = self.gate_sigma
         init = self.initialised.tolist()
         fixed = self._fixed

@@ -1,10 +1,10 @@
 """Safety checks over the whole swarm, vectorised: which drones need a closer look this tick, and
 which must stop to keep their separation. Pure functions of arrays; the pipeline decides what to do.
 
-Behaviour the pipeline attaches (DESIGN.md section 7): tumble -> motors off; outside the geofence ->
-land in place, far outside -> motors off; link lost or battery critical -> land in place (the
-setpoint stream goes on); pose stale -> hold, lost -> land blind; separation -> the later-scheduled
-drone holds.
+Behaviour the pipeline attaches (docs/ARCHITECTURE.md, safety rules): tumble -> motors off;
+outside the geofence -> land in place, far outside -> motors off; link lost or battery critical ->
+land in place (the setpoint stream goes on); pose stale -> hold, lost -> land blind; separation ->
+the later-scheduled drone holds.
 """
 
 from __future__ import annotations
@@ -36,12 +36,13 @@ def raised_conditions(
 ) -> np.ndarray:
     """(n,) bool: tumble, outside the geofence, link lost or battery critical (NaN battery = unknown,
     not critical)."""
-    return (
+    raised: np.ndarray = (
         (tilt_rad > np.radians(limits.max_tilt_fault_deg))
         | ~arena.inside_geofence(pos_m)
         | ~link_ok
         | (battery_v < limits.critical_battery_v)
     )
+    return raised
 
 
 def separation_yield(
@@ -66,4 +67,5 @@ def separation_yield(
     later = (priority[:, None] > priority[None, :]) | (
         (priority[:, None] == priority[None, :]) & (rows[:, None] > rows[None, :])
     )
-    return (close & later).any(axis=1)
+    conflicts: np.ndarray = (close & later).any(axis=1)
+    return conflicts

@@ -185,17 +185,24 @@ class FlightStack:
 
     def estimate(self, drone: int) -> np.ndarray:
         """Estimated position (metres, world frame) now: a copy."""
-        return self.est.pos_m[self._check_drone(drone)].copy()
+        pos: np.ndarray = self.est.pos_m[self._check_drone(drone)].copy()
+        return pos
 
     def health(self, drone: int) -> Health:
         return Health(int(self.est.health[self._check_drone(drone)]))
 
     def reference(self, drone: int) -> np.ndarray:
-        return self.ref_pos[self._check_drone(drone)].copy()
+        ref: np.ndarray = self.ref_pos[self._check_drone(drone)].copy()
+        return ref
 
     def idle(self, drone: int) -> bool:
         """On its pad, motors off, nothing scheduled."""
         return self._phase[self._check_drone(drone)] is DronePhase.ON_PAD
+
+    def set_takeoff_hold(self, held: bool) -> None:
+        """The hand-over-board interlock (`hold_takeoffs`): while held nothing takes off, and a
+        drone descending onto the board climbs back to transit altitude and waits."""
+        self.hold_takeoffs = bool(held)
 
     def can_take_off(self) -> bool:
         return not self.hold_takeoffs
@@ -563,8 +570,9 @@ class FlightStack:
             self.hold[i] &= ~HOLD_HAND
 
         done = self.traj.step(i)
-        if self.plans[i] is not None and self.hold[i]:
-            self.plans[i].t0_s += self.period_s
+        plan = self.plans[i]
+        if plan is not None and self.hold[i]:
+            plan.t0_s += self.period_s
         seg = self.traj.segment[i]
         if seg is not None and seg.kind is SegmentKind.HOLD and not self.hold[i]:
             done = True  # the reason to hold is gone: carry on at once
@@ -594,6 +602,7 @@ class FlightStack:
         """During the touchdown: once mocap shows the drone stopped at its resting height for a few
         frames, the surface carries it and the motors go off."""
         seg = self.traj.segment[i]
+        assert seg is not None  # called during the touchdown segment
         if self.touchdown_since_ns[i] == 0:
             self.touchdown_since_ns[i] = t_ns
         rest_z = seg.target_m[2] + TOUCHDOWN_DEPTH_M

@@ -11,6 +11,7 @@ the same trajectories offline (Ruckig's `calculate`) for separation checks and f
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from enum import Enum
 
@@ -31,21 +32,31 @@ class SegmentKind(Enum):
     HOLD = "hold"  # brake and stay (a replanned stop)
 
 
+Vec3 = tuple[float, float, float]
+
+
+def vec3(values: Sequence[float]) -> Vec3:
+    """Three floats (x, y, z) as a tuple."""
+    x, y, z = values
+    return (float(x), float(y), float(z))
+
+
 @dataclass(frozen=True)
 class Segment:
     kind: SegmentKind
-    target_m: tuple[float, float, float]
-    max_velocity_m_s: tuple[float, float, float]
-    max_acceleration_m_s2: tuple[float, float, float]
-    max_jerk_m_s3: tuple[float, float, float]
+    target_m: Vec3
+    max_velocity_m_s: Vec3
+    max_acceleration_m_s2: Vec3
+    max_jerk_m_s3: Vec3
     onto_board: bool = False  # a descent / touchdown onto a board cell (held while a hand is there)
 
 
-def limits_of(arena: Arena, *, vz_max: float | None = None) -> tuple[tuple[float, ...], ...]:
+def limits_of(arena: Arena, *, vz_max: float | None = None) -> tuple[Vec3, Vec3, Vec3]:
+    """Velocity, acceleration and jerk limits (m/s, m/s2, m/s3 per axis), vertical speed capped."""
     v = arena.max_velocity_m_s.tolist()
     if vz_max is not None:
         v[2] = min(v[2], vz_max)
-    return tuple(v), tuple(arena.max_acceleration_m_s2.tolist()), tuple(arena.max_jerk_m_s3.tolist())
+    return vec3(v), vec3(arena.max_acceleration_m_s2.tolist()), vec3(arena.max_jerk_m_s3.tolist())
 
 
 def landing_plan(
@@ -107,7 +118,13 @@ def descend_in_place_plan(arena: Arena, pos_m: np.ndarray) -> list[Segment]:
     return segs
 
 
-def _input(seg: Segment, p: np.ndarray, v: np.ndarray, a: np.ndarray, inp: InputParameter) -> None:
+def _input(
+    seg: Segment,
+    p: np.ndarray | Sequence[float],
+    v: np.ndarray | Sequence[float],
+    a: np.ndarray | Sequence[float],
+    inp: InputParameter,
+) -> None:
     inp.current_position = p.tolist() if isinstance(p, np.ndarray) else list(p)
     inp.current_velocity = v.tolist() if isinstance(v, np.ndarray) else list(v)
     inp.current_acceleration = a.tolist() if isinstance(a, np.ndarray) else list(a)

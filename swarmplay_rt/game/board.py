@@ -2,7 +2,8 @@
 
 A board is nine values for cells 1..9 (row by row): 0 empty, +1 drone (X), -1 human (O). Its code is
 the base-3 number `sum(d_i * 3**i)` for cell `i + 1` with digit d = 0 empty, 1 drone, 2 human
-(DESIGN.md section 6), so the empty board is code 0 and there are `N_CODES = 3**9 = 19683` codes.
+(the policy file's format, docs/STRATEGY.md), so the empty board is code 0 and there are
+`N_CODES = 3**9 = 19683` codes.
 Every public function speaks cell numbers 1..9; indices 0..8 are used only inside the tables.
 
 All tables are computed once at import with numpy (a few milliseconds) and are read-only:
@@ -193,7 +194,8 @@ def encode(cells: Sequence[int]) -> int:
 
 def decode(code: int) -> np.ndarray:
     """The nine values 0/+1/-1 (int8, a fresh array) of cells 1..9 for a board code."""
-    return VALUES[_check_code(code)].copy()
+    values: np.ndarray = VALUES[_check_code(code)].copy()
+    return values
 
 
 def as_matrix(code: int) -> np.ndarray:

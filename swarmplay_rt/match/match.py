@@ -1,4 +1,4 @@
-"""One game of tic-tac-toe as a state machine stepped once per tick (DESIGN.md section 5).
+"""One game of tic-tac-toe as a state machine stepped once per tick (docs/MATCH.md).
 
     attract -> human_turn | drone_turn -> ... -> game_over -> returning -> clearing -> done
                       \\-> paused (illegal board) -/            (out_of_service from anywhere)
@@ -23,7 +23,16 @@ from typing import Any, Protocol
 
 from swarmplay_rt.game import board as rules
 from swarmplay_rt.match.cues import cue_text, result_text
-from swarmplay_rt.ports import CameraPort, Cue, CuePort
+from swarmplay_rt.match.flight_port import AIRBORNE, DronePhase, FlightPort
+from swarmplay_rt.ports import (
+    BoardReaderPort,
+    BoardReading,
+    CameraPort,
+    Cue,
+    CuePort,
+    DebouncerPort,
+    Verdict,
+)
 from swarmplay_rt.units import NS_PER_S
 
 
@@ -48,15 +57,8 @@ FRAME_TIMEOUT_INTERVALS = 4  # a requested frame not delivered within 4 camera i
 
 
 # ---------------------------------------------------------------------------------------------
-# What the match needs of its collaborators (implemented by vision, strategy and flight).
-
-
-class BoardReaderLike(Protocol):
-    def read(self, image: Any) -> Any: ...
-
-
-class DebouncerLike(Protocol):
-    def update(self, t_ns: int, reading: Any, believed: Any) -> Any: ...
+# What the match needs of its collaborators: the camera, reader and debouncer ports
+# (swarmplay_rt.ports), the flight port (match.flight_port) and a strategy.
 
 
 class StrategyLike(Protocol):
@@ -65,77 +67,28 @@ class StrategyLike(Protocol):
     def observe_game(self, outcome: str) -> None: ...
 
 
-class FlightLike(Protocol):
-    def fly_to_cell(self, drone: int, cell: int) -> Any: ...
-
-    def return_all_to_pads(self) -> Any: ...
-
-    def land_in_place(self, drone: int) -> Any: ...
-
-    def choose_drone_for_cell(self, cell: int) -> int | None: ...
-
-    def phase(self, drone: int) -> Any: ...
-
-    def all_on_pads(self) -> bool: ...
-
-
-# ---------------------------------------------------------------------------------------------
-# Adapters for the vision results (kept tolerant: plain strings, enums or small dataclasses).
-
-_CELL_WORDS = {"empty": 0, "drone": 1, "x": 1, "human": -1, "o": -1}
-
-
-def reading_cells(reading: Any) -> tuple[int | None, ...]:
+def reading_cells(reading: BoardReading) -> tuple[int | None, ...]:
     """The nine cells of a board reading as 0 / +1 / -1, None where the reader is unsure."""
-    out: list[int | None] = []
-    for value in reading.cells:
-        if isinstance(value, str):
-            out.append(_CELL_WORDS.get(value.lower()))
-        elif hasattr(value, "value") and not isinstance(value, int):
-            inner = value.value
-            out.append(_CELL_WORDS.get(inner.lower()) if isinstance(inner, str) else int(inner))
-        elif value in (0, 1, -1):
-            out.append(int(value))
-        else:
-            out.append(None)
-    return tuple(out)
+    return reading.as_values()
 
 
-def reading_is_empty(reading: Any) -> bool:
+def reading_is_empty(reading: BoardReading) -> bool:
     """The reading shows a clear board: nine empty cells and no hand."""
-    return not bool(reading.hand_over_board) and all(v == 0 for v in reading_cells(reading))
+    return not reading.hand_over_board and all(v == 0 for v in reading.as_values())
 
 
-def debounce_kind(result: Any) -> tuple[str, int | None, str]:
-    """(kind, cell, reason) of a Debouncer result; kind in move, illegal, waiting, hand, consistent."""
-    kind = getattr(result, "kind", None) or getattr(result, "verdict", None)
-    if kind is None:
-        kind = type(result).__name__
-    kind = str(getattr(kind, "value", kind)).lower()
-    for word in ("move", "illegal", "waiting", "hand", "consistent"):
-        if word in kind:
-            kind = word
-            break
-    cell = getattr(result, "cell", None)
-    reason = getattr(result, "reason", None) or ""
-    return kind, (int(cell) if cell is not None else None), str(reason)
+def phase_name(drone_phase: DronePhase) -> str:
+    """A flight phase as its lower-case name ("on_pad", "taking_off", "landed", "fault", ...)."""
+    return drone_phase.value
 
 
-def phase_name(drone_phase: Any) -> str:
-    """A flight phase as a lower-case name ("on_pad", "takeoff", "on_cell", "fault", ...)."""
-    name = getattr(drone_phase, "name", None) or getattr(drone_phase, "value", None) or drone_phase
-    return str(name).lower()
+LANDED_ON_CELL = (DronePhase.LANDED,)
+SWAPPABLE = (DronePhase.ON_PAD, DronePhase.DOWN)  # came down short of the cell, able to fly home
+FLIGHT_FAULTS = (DronePhase.FAULT, DronePhase.DOWN)
 
 
-LANDED_ON_CELL = ("on_cell", "landed_on_cell", "landed")
-SWAPPABLE = ("on_pad", "down")  # came down short of the cell, able to fly home
-FLIGHT_FAULTS = ("fault", "down", "crashed", "lost")
-AIRBORNE_WORDS = ("takeoff", "taking", "transit", "descend", "landing", "hold", "return", "climb", "fly")
-
-
-def is_airborne(drone_phase: Any) -> bool:
-    name = phase_name(drone_phase)
-    return any(word in name for word in AIRBORNE_WORDS)
+def is_airborne(drone_phase: DronePhase) -> bool:
+    return drone_phase in AIRBORNE
 
 
 # ---------------------------------------------------------------------------------------------
@@ -204,9 +157,9 @@ class Match:
         strategy_name: str,
         strategy: StrategyLike,
         camera: CameraPort,
-        reader: BoardReaderLike,
-        debouncer: DebouncerLike,
-        flight: FlightLike,
+        reader: BoardReaderPort,
+        debouncer: DebouncerPort,
+        flight: FlightPort,
         cues: CuePort,
         config: MatchConfig | None = None,
         on_event: Callable[[str, Match], None] | None = None,
@@ -234,7 +187,7 @@ class Match:
         self.counters = MatchCounters()
         self.outcome: str | None = None
         self.hand_over_board = False
-        self.last_reading: Any = None
+        self.last_reading: BoardReading | None = None
         self.last_frame_ns: int | None = None  # capture time of the frame last read
         self.last_cue: Cue | None = None
         self.heading: tuple[int, int] | None = None  # (drone 0-based, cell) while a drone moves
@@ -409,17 +362,17 @@ class Match:
             self._attract_drones_first(t_ns, reading)
             return
         result = self._debouncer.update(t_ns, reading, self.board)
-        kind, cell, reason = debounce_kind(result)
-        if kind == "hand":
+        verdict = result.verdict
+        if verdict is Verdict.HAND_OVER_BOARD:
             return
-        if kind == "move" and cell is not None:
+        if verdict is Verdict.MOVE and result.cell is not None:
             if self.phase == Phase.ATTRACT and not self._flight.all_on_pads():
                 self._pause(t_ns, "wait until the drones are back on their pads")
                 return
-            self._human_moved(t_ns, cell)
-        elif kind == "illegal":
-            self._pause(t_ns, reason or "the board does not match the game")
-        elif kind == "consistent":
+            self._human_moved(t_ns, result.cell)
+        elif verdict is Verdict.ILLEGAL:
+            self._pause(t_ns, result.reason or "the board does not match the game")
+        elif verdict is Verdict.CONSISTENT:
             if self.phase == Phase.PAUSED:
                 self._resume(t_ns)
             elif self.phase == Phase.ATTRACT:
@@ -431,7 +384,7 @@ class Match:
             return True
         return False
 
-    def _attract_drones_first(self, t_ns: int, reading: Any) -> None:
+    def _attract_drones_first(self, t_ns: int, reading: BoardReading) -> None:
         if reading_is_empty(reading) and self._flight.all_on_pads():
             self._streak += 1
             self._dirty_frames = 0
@@ -487,15 +440,10 @@ class Match:
             return  # the next tick commands it, on time
         cell = self._cell
         assert cell is not None
-        if self._benched:
-            drone = self._flight.choose_drone_for_cell(cell, exclude=frozenset(self._benched))
-        else:
-            drone = self._flight.choose_drone_for_cell(cell)
+        drone = self._flight.choose_drone_for_cell(cell, exclude=frozenset(self._benched))
         if drone is not None:
-            drone = int(drone)
             self._cue(t_ns, "drone_coming", drone=drone + 1, cell=cell)
-            accepted = self._flight.fly_to_cell(drone, cell)
-            if accepted is not False:
+            if self._flight.fly_to_cell(drone, cell):
                 self._drone = drone
                 self.heading = (drone, cell)
                 return
@@ -510,10 +458,11 @@ class Match:
             self._try_assign(t_ns)
             return
         assert self._cell is not None
-        name = phase_name(self._flight.phase(self._drone))
-        if name in LANDED_ON_CELL and not self._landed_on_target():
-            name = "down"  # landed in place on another cell: it never reached its own
-        if name in LANDED_ON_CELL:
+        phase = self._flight.phase(self._drone)
+        if phase in LANDED_ON_CELL and not self._landed_on_target():
+            phase = DronePhase.DOWN  # landed in place on another cell: it never reached its own
+        name = phase.value
+        if phase in LANDED_ON_CELL:
             self.code = rules.play(self.code, self._cell, rules.DRONE)
             self.counters.drone_moves += 1
             self.moves.append(MoveRecord("drones", self._cell, t_ns, self._drone + 1, self._decided_ns))
@@ -522,26 +471,27 @@ class Match:
             self._event("drone_move")
             if not self._maybe_game_over(t_ns):
                 self._begin_human_turn(t_ns)
-        elif name in SWAPPABLE and self.swaps < self.config.max_swaps:
-            self._swap(t_ns, name)
-        elif name in SWAPPABLE or any(word in name for word in FLIGHT_FAULTS):
+        elif phase in SWAPPABLE and self.swaps < self.config.max_swaps:
+            self._swap(t_ns, phase)
+        elif phase in SWAPPABLE or phase in FLIGHT_FAULTS:
             self.out_of_service(t_ns, f"drone {self._drone + 1} could not land on cell {self._cell} ({name})")
         elif t_ns - self._decided_ns > self.config.drone_move_timeout_ns:
             self.out_of_service(t_ns, f"drone {self._drone + 1} did not land on cell {self._cell} in time")
 
     def _landed_on_target(self) -> bool:
-        cell_of = getattr(self._flight, "cell_of", None)
-        return cell_of is None or self._drone is None or cell_of[self._drone] in (None, self._cell)
+        return self._drone is None or self._flight.cell_of[self._drone] in (None, self._cell)
 
-    def _swap(self, t_ns: int, name: str) -> None:
+    def _swap(self, t_ns: int, phase: DronePhase) -> None:
         """The drone came down short of its cell: send it home, bench it for this game, and let a
         spare fly the same move (the strategy is not asked again)."""
         drone, cell = self._drone, self._cell
         assert drone is not None and cell is not None
         self.swaps += 1
         self._benched.add(drone)
-        self._fault(t_ns, "swap", f"drone {drone + 1} came down short of cell {cell} ({name}); a spare flies")
-        if name != "on_pad":
+        self._fault(
+            t_ns, "swap", f"drone {drone + 1} came down short of cell {cell} ({phase.value}); a spare flies"
+        )
+        if phase is not DronePhase.ON_PAD:
             self._flight.return_to_pad(drone)
         self._drone = None
         self.heading = None
@@ -636,7 +586,7 @@ class Match:
 
     # -- helpers -----------------------------------------------------------------------------
 
-    def _poll_camera(self, t_ns: int) -> Any:
+    def _poll_camera(self, t_ns: int) -> BoardReading | None:
         """Ask for a frame at most every camera_interval_ns; read it in a later tick, once delivered.
 
         Requesting and reading in different ticks keeps each tick's share of the turn-boundary work
@@ -670,18 +620,13 @@ class Match:
     def _set_hand(self, hand: bool) -> None:
         if hand != self.hand_over_board:
             self.hand_over_board = hand
-            if hasattr(self._flight, "hold_takeoffs"):
-                self._flight.hold_takeoffs = hand  # nothing takes off or descends under a hand
+            self._flight.set_takeoff_hold(hand)  # nothing takes off or descends under a hand
 
     def _airborne(self, drone: int) -> bool:
-        flying = getattr(self._flight, "flying", None)
-        if flying is not None:
-            return bool(flying(drone))
-        return is_airborne(self._flight.phase(drone))
+        return self._flight.flying(drone)
 
     def _drones(self) -> range:
-        n = getattr(self._flight, "n", None)
-        return range(n) if isinstance(n, int) else range(0)
+        return range(self._flight.n)
 
     def _any_airborne(self) -> bool:
         if self._drone is not None and self._airborne(self._drone):
@@ -694,7 +639,7 @@ class Match:
         if self._drone is not None:
             drones.add(self._drone)
         for d in sorted(drones):
-            if self._airborne(d) or phase_name(self._flight.phase(d)) == "waiting":
+            if self._airborne(d) or self._flight.phase(d) is DronePhase.WAITING:
                 self._flight.land_in_place(d)
 
     def _fault(self, t_ns: int, kind: str, detail: str) -> None:

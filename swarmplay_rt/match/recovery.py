@@ -22,10 +22,17 @@ import contextlib
 import errno
 from collections import deque
 from collections.abc import Callable, Mapping
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
+from swarmplay_rt.match.flight_port import DronePhase, FlightPort
+from swarmplay_rt.match.match import Match, Phase
 from swarmplay_rt.match.records import format_record
+from swarmplay_rt.ports import BoardReaderPort, CameraPort, CuePort, RecordsPort
+from swarmplay_rt.rt.loop import Stage, Tick
 from swarmplay_rt.units import NS_PER_S
+
+if TYPE_CHECKING:
+    from swarmplay_rt.match.session import Session
 
 
 class OperatorLog:
@@ -131,11 +138,15 @@ def _oserror_text(exc: OSError) -> str:
 # Stages
 
 
-def _phase_value(phase: Any) -> str:
-    return str(getattr(phase, "value", phase))
-
-
-WATCHED_FLIGHT = ("waiting", "taking_off", "transit", "descending", "holding", "returning")
+# Flight phases during which a hand over the board matters (to or from the board, or about to go).
+WATCHED_FLIGHT = (
+    DronePhase.WAITING,
+    DronePhase.TAKING_OFF,
+    DronePhase.TRANSIT,
+    DronePhase.DESCENDING,
+    DronePhase.HOLDING,
+    DronePhase.RETURNING,
+)
 
 
 class HandGuard:
@@ -144,10 +155,10 @@ class HandGuard:
     def __init__(
         self,
         *,
-        camera: Any,
-        reader: Any,
-        flight: Any,
-        session: Any,
+        camera: CameraPort,
+        reader: BoardReaderPort,
+        flight: FlightPort,
+        session: Session,
         operator: OperatorLog | None = None,
         interval_ns: int = 250_000_000,
         clear_frames: int = 2,
@@ -170,12 +181,12 @@ class HandGuard:
 
     def _active(self) -> bool:
         match = self._session.match
-        if match is None or _phase_value(match.phase) not in ("drone_turn", "returning"):
+        if match is None or match.phase not in (Phase.DRONE_TURN, Phase.RETURNING):
             return False
         flight = self._flight
-        return any(_phase_value(flight.phase(d)) in WATCHED_FLIGHT for d in range(flight.n))
+        return any(flight.phase(d) in WATCHED_FLIGHT for d in range(flight.n))
 
-    def stage(self, tick: Any) -> None:
+    def stage(self, tick: Tick) -> None:
         t_ns = tick.start_ns
         if not self._active():
             self._pending = False
@@ -199,12 +210,12 @@ class HandGuard:
         self._last_seq = frame.seq
         self.frames_read += 1
         reading = self._reader.read(frame.image)
-        if bool(getattr(reading, "hand_over_board", False)):
+        if reading.hand_over_board:
             self._clear = 0
             if not self.holding:
                 self.holding = True
                 self.holds += 1
-                self._flight.hold_takeoffs = True
+                self._flight.set_takeoff_hold(True)
                 self._tell(t_ns, "a hand is over the board: the drones hold until it has gone")
         elif self.holding:
             self._clear += 1
@@ -215,8 +226,8 @@ class HandGuard:
         self.holding = False
         self._clear = 0
         match = self._session.match
-        if match is None or not bool(getattr(match, "hand_over_board", False)):
-            self._flight.hold_takeoffs = False
+        if match is None or not match.hand_over_board:
+            self._flight.set_takeoff_hold(False)
         self._tell(t_ns, "the board is clear of hands: the drones carry on")
 
     def _tell(self, t_ns: int, text: str) -> None:
@@ -231,7 +242,7 @@ class TakeoffWatchdog:
 
     def __init__(
         self,
-        flight: Any,
+        flight: FlightPort,
         *,
         operator: OperatorLog | None = None,
         timeout_ns: int = 1_000_000_000,
@@ -244,16 +255,16 @@ class TakeoffWatchdog:
         self.aborted: list[tuple[int, int]] = []
         self._done_for: dict[int, int] = {}
 
-    def stage(self, tick: Any) -> None:
+    def stage(self, tick: Tick) -> None:
         flight = self._flight
         t_ns = tick.start_ns
         for d in range(flight.n):
-            if _phase_value(flight.phase(d)) != "taking_off":
+            if flight.phase(d) is not DronePhase.TAKING_OFF:
                 continue
             started = int(flight.takeoff_ns[d])
             if t_ns - started < self.timeout_ns or self._done_for.get(d) == started:
                 continue
-            rise = float(flight.est.pos_m[d, 2] - flight.rest_z_pad[d])
+            rise = float(flight.estimate(d)[2] - flight.rest_z_pad[d])
             if rise >= self.min_rise_m:
                 continue
             self._done_for[d] = started
@@ -268,7 +279,7 @@ class TakeoffWatchdog:
 class CameraWatchdog:
     """Tell the operator when the board is watched but no readable frame came for `after_ns`."""
 
-    def __init__(self, session: Any, operator: OperatorLog, *, after_ns: int = 2 * NS_PER_S) -> None:
+    def __init__(self, session: Session, operator: OperatorLog, *, after_ns: int = 2 * NS_PER_S) -> None:
         self._session = session
         self._operator = operator
         self.after_ns = int(after_ns)
@@ -277,21 +288,22 @@ class CameraWatchdog:
         self._since_ns: int | None = None
         self._alarm = False
 
-    def stage(self, tick: Any) -> None:
+    def stage(self, tick: Tick) -> None:
         t_ns = tick.start_ns
         match = self._session.match
-        watching = match is not None and _phase_value(match.phase) in (
-            "attract",
-            "human_turn",
-            "paused",
-            "game_over",
-            "clearing",
+        watching = match is not None and match.phase in (
+            Phase.ATTRACT,
+            Phase.HUMAN_TURN,
+            Phase.PAUSED,
+            Phase.GAME_OVER,
+            Phase.CLEARING,
         )
         if not watching:
             self._since_ns = None
             return
+        assert match is not None  # watching
         reading = match.last_reading
-        readable = reading is not None and getattr(reading, "problem", None) is None
+        readable = reading is not None and reading.problem is None
         frames = match.counters.frames_read if readable else -1
         if frames != self._frames and readable:
             self._frames = frames
@@ -320,12 +332,13 @@ class KioskGuards:
 
     def __init__(self, operator: OperatorLog) -> None:
         self.operator = operator
-        self.items: list[Any] = []
+        self.items: list[HandGuard | TakeoffWatchdog | CameraWatchdog | StartupRecovery] = []
 
-    def stage_entry(self) -> tuple[str, Callable[[Any], None]]:
+    def stage_entry(self) -> Stage:
         return ("guards", self._stage)
 
-    def bind(self, rig: Any, reader: Any) -> None:
+    def bind(self, rig: Any, reader: BoardReaderPort) -> None:
+        """rig: the app layer's Rig (camera, flight, session, cues; its `guards` list is filled)."""
         self.items = [
             HandGuard(
                 camera=rig.camera,
@@ -340,7 +353,7 @@ class KioskGuards:
         ]
         rig.guards = self.items
 
-    def _stage(self, tick: Any) -> None:
+    def _stage(self, tick: Tick) -> None:
         for item in self.items:
             item.stage(tick)
 
@@ -354,9 +367,9 @@ class StartupRecovery:
 
     def __init__(
         self,
-        flight: Any,
-        session: Any,
-        cues: Any,
+        flight: FlightPort,
+        session: Session,
+        cues: CuePort,
         operator: OperatorLog | None = None,
         *,
         settle_ns: int = 300_000_000,
@@ -380,11 +393,11 @@ class StartupRecovery:
         self.stuck_after_ns = 30 * NS_PER_S
         self._stuck_told = False
         self.recoveries = 0  # games that began with drones away from their pads
-        self._match: Any = None
+        self._match: Match | None = None
         self._looked = False
         self._rearmed_ns = 0
 
-    def stage(self, tick: Any) -> None:
+    def stage(self, tick: Tick) -> None:
         t_ns = tick.start_ns
         match = self._session.match
         if match is not self._match:
@@ -400,17 +413,17 @@ class StartupRecovery:
             self._t0 = t_ns
         if t_ns - self._t0 < self.settle_ns:
             return  # the first mocap fixes place every drone
-        if match is None or _phase_value(match.phase) not in ("attract", "paused"):
+        if match is None or match.phase not in (Phase.ATTRACT, Phase.PAUSED):
             self.done = True  # the game has begun: the match is in charge
             return
         flight = self._flight
-        away = [d for d in range(flight.n) if _phase_value(flight.phase(d)) != "on_pad"]
+        away = [d for d in range(flight.n) if flight.phase(d) is not DronePhase.ON_PAD]
         if not self._looked and away:
             self._looked = True
             self.found = list(away)
             self.recoveries += 1
             for d in away:
-                cell = flight.cell_of[d] if hasattr(flight, "cell_of") else None
+                cell = flight.cell_of[d]
                 where = f"on cell {cell}" if cell is not None else "away from its pad"
                 self._tell(t_ns, f"drone {d + 1} was found {where} before the game: bringing it home")
         if away:
@@ -427,9 +440,7 @@ class StartupRecovery:
         reading = match.last_reading
         if reading is None:
             return
-        from swarmplay_rt.match.match import reading_cells
-
-        cards = [i + 1 for i, v in enumerate(reading_cells(reading)) if v == -1]
+        cards = [i + 1 for i, v in enumerate(reading.as_values()) if v == -1]
         if cards and t_ns >= self._next_cue_ns:
             from swarmplay_rt.match.cues import cue_text
             from swarmplay_rt.ports import Cue
@@ -437,7 +448,7 @@ class StartupRecovery:
             self.clear_cues += 1
             self._next_cue_ns = t_ns + self.cue_every_ns
             self._cues.cue(Cue(t_ns=t_ns, kind="clear_board", text=cue_text("clear_board")))
-        elif not cards and not bool(getattr(reading, "hand_over_board", False)):
+        elif not cards and not reading.hand_over_board:
             self.done = True
             if self.found or self.clear_cues:
                 self._tell(t_ns, "recovery done: drones home, board clear")
@@ -465,7 +476,7 @@ class GameJournal:
         self.writes = 0
         self.errors = 0
 
-    def on_event(self, name: str, session: Any, match: Any) -> None:
+    def on_event(self, name: str, session: Session, match: Match) -> None:
         if name == "game_recorded":
             self._remove()
         elif name in self.EVENTS and match is not None:
@@ -473,7 +484,7 @@ class GameJournal:
             record.update(match.record())
             self._write(format_record(record))
 
-    def recover(self, records: Any) -> dict[str, Any] | None:
+    def recover(self, records: RecordsPort) -> dict[str, Any] | None:
         """Append a game left behind by a crash to `records`; returns it (None when there was none)."""
         import json
 
@@ -482,7 +493,7 @@ class GameJournal:
         except OSError:
             return None
         try:
-            record = json.loads(text)
+            record: dict[str, Any] = json.loads(text)
         except json.JSONDecodeError:
             self._remove()
             return None

@@ -16,15 +16,15 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
+from swarmplay_rt.match.flight_port import FlightPort
 from swarmplay_rt.match.match import (
-    FlightLike,
     Match,
     MatchConfig,
     StrategyLike,
     StrategySchedule,
     first_mover_for,
 )
-from swarmplay_rt.ports import CameraPort, CuePort, RecordsPort
+from swarmplay_rt.ports import BoardReaderPort, CameraPort, CuePort, DebouncerPort, RecordsPort
 from swarmplay_rt.rt.gc_policy import collect_at_turn_boundary
 
 OUTCOME_KEYS = ("drones", "human", "draw")
@@ -60,9 +60,9 @@ class Session:
         config: SessionConfig,
         strategy_factory: Callable[[str], StrategyLike],
         camera: CameraPort,
-        reader: Any,
-        debouncer_factory: Callable[[], Any],
-        flight: FlightLike,
+        reader: BoardReaderPort,
+        debouncer_factory: Callable[[], DebouncerPort],
+        flight: FlightPort,
         cues: CuePort,
         records: RecordsPort,
         on_event: Callable[[str, Session, Match], None] | None = None,
@@ -212,8 +212,7 @@ class Session:
 
     def _settle(self, t_ns: int) -> None:
         """Before the session ends: wait until nothing flies, then stream motors-off a little longer."""
-        any_flying = getattr(self.flight, "any_flying", None)
-        if any_flying is not None and any_flying():
+        if self.flight.any_flying():
             self._drain_until_ns = None
             return
         if self._drain_until_ns is None:

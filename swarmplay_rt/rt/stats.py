@@ -94,7 +94,8 @@ class LoopStats:
         kept = min(self.ticks, self.capacity)
         n = kept if last is None else min(int(last), kept)
         slots = (np.arange(self.ticks - n, self.ticks) % self.capacity) if n else np.zeros(0, dtype=np.int64)
-        return self._stage_ns[i, slots].copy()
+        series: np.ndarray = self._stage_ns[i, slots].copy()
+        return series
 
     def stage(self, name: str) -> Summary:
         i = self.stage_names.index(name)

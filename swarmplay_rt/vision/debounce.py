@@ -12,33 +12,9 @@ with the board the match believes in (never changed here):
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
-from enum import StrEnum
 
 from swarmplay_rt.errors import InputError
-from swarmplay_rt.vision.reader import BoardReading, CellState
-
-
-class Verdict(StrEnum):
-    WAITING = "waiting"  # not stable long enough yet, or cells unknown
-    HAND_OVER_BOARD = "hand_over_board"
-    CONSISTENT = "consistent"  # the stable reading matches the believed board
-    MOVE = "move"  # exactly one new O card on an empty cell: `cell`
-    ILLEGAL = "illegal"  # a stable change that is not one legal move: `reason`
-
-
-@dataclass(frozen=True)
-class DebounceResult:
-    verdict: Verdict
-    cell: int | None = None  # 1..9 for MOVE
-    reason: str | None = None  # for ILLEGAL (and why WAITING, when a cell is unknown)
-    stable_frames: int = 0
-    stable_ns: int = 0
-
-    @property
-    def is_move(self) -> bool:
-        return self.verdict is Verdict.MOVE
-
+from swarmplay_rt.ports import BoardReading, CellState, DebounceResult, Verdict
 
 _WORD = {0: "empty", 1: "a drone", -1: "an O card"}
 

@@ -20,11 +20,11 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
-from enum import StrEnum
 
 import cv2
 import numpy as np
 
+from swarmplay_rt.ports import BoardReading, CellState
 from swarmplay_rt.vision.calibration import CameraCalibration
 from swarmplay_rt.vision.render import (
     CIRCLE_DIAMETER_M,
@@ -42,42 +42,6 @@ LINE_RATIO = 0.6  # a visible line is darker than this fraction of the bright si
 SEGMENT_VISIBLE = 0.9  # share of a segment's length that must show the line profile
 MIN_BOARD_GREY = 30.0
 COLOUR_SATURATION = 64  # of 255: skin and sleeves are above, white board and black ink far below
-
-
-class CellState(StrEnum):
-    EMPTY = "empty"
-    HUMAN = "human"
-    DRONE = "drone"
-    UNKNOWN = "unknown"
-
-
-@dataclass(frozen=True)
-class BoardReading:
-    """One frame's reading: a state and a confidence (0..1) per cell 1..9.
-
-    hand_over_board: a hand, an arm or something else covers part of the grid.
-    problem: why the frame could not be read at all (too dark, no grid in view, not an image), else None.
-    """
-
-    cells: tuple[CellState, ...]
-    confidence: tuple[float, ...]
-    hand_over_board: bool
-    problem: str | None = None
-
-    def as_values(self) -> tuple[int | None, ...]:
-        """Board values (0 empty, +1 drone, -1 human; None unknown) for cells 1..9."""
-        return tuple(_VALUE[c] for c in self.cells)
-
-    def to_json(self) -> dict:
-        return {
-            "cells": [c.value for c in self.cells],
-            "confidence": [round(float(c), 3) for c in self.confidence],
-            "hand_over_board": bool(self.hand_over_board),
-            "problem": self.problem,
-        }
-
-
-_VALUE = {CellState.EMPTY: 0, CellState.DRONE: 1, CellState.HUMAN: -1, CellState.UNKNOWN: None}
 
 
 def unreadable(problem: str) -> BoardReading:

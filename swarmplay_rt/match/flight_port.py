@@ -1,0 +1,96 @@
+"""What the match layer (match, session, the kiosk's guards) asks of the flight stack.
+
+`FlightStack` (swarmplay_rt.flight) implements it; the match tests drive the match with a small
+fake that does. Every member is required: the hand-over-board interlock (`set_takeoff_hold`) is a
+safety rule, so a flight stack without it does not type-check rather than silently flying under a
+hand. Phases are `DronePhase` members, compared by identity, never by their names.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Collection, Sequence
+from typing import TYPE_CHECKING, Protocol
+
+import numpy as np
+
+from swarmplay_rt.flight import DronePhase
+
+__all__ = ["AIRBORNE", "DronePhase", "FlightPort"]
+
+# Drones in the air (motors on, off the ground), whatever their mission.
+AIRBORNE = (
+    DronePhase.TAKING_OFF,
+    DronePhase.TRANSIT,
+    DronePhase.DESCENDING,
+    DronePhase.RETURNING,
+    DronePhase.HOLDING,
+    DronePhase.LANDING_IN_PLACE,
+)
+
+
+class FlightPort(Protocol):
+    """Drones are numbered 0..n-1, cells 1..9; positions in metres, world frame; times in ns."""
+
+    @property
+    def n(self) -> int:
+        """How many drones."""
+        ...
+
+    @property
+    def cell_of(self) -> Sequence[int | None]:
+        """The cell each drone rests on (None: not on a cell)."""
+        ...
+
+    @property
+    def takeoff_ns(self) -> np.ndarray:
+        """Loop time each drone's current take-off began (ns)."""
+        ...
+
+    @property
+    def rest_z_pad(self) -> np.ndarray:
+        """Each drone's resting height on its pad (metres)."""
+        ...
+
+    def phase(self, drone: int) -> DronePhase: ...
+
+    def flying(self, drone: int) -> bool:
+        """Motors on and off the ground."""
+        ...
+
+    def any_flying(self) -> bool: ...
+
+    def all_on_pads(self) -> bool: ...
+
+    def estimate(self, drone: int) -> np.ndarray:
+        """The estimated position now (metres, a copy)."""
+        ...
+
+    def choose_drone_for_cell(self, cell: int, exclude: Collection[int] = ()) -> int | None:
+        """The drone to fly to `cell` now (none of `exclude`), or None when none is ready."""
+        ...
+
+    def fly_to_cell(self, drone: int, cell: int) -> bool:
+        """Schedule the flight; False when it is refused (the drone cannot go now)."""
+        ...
+
+    def return_to_pad(self, drone: int) -> bool: ...
+
+    def return_all_to_pads(self) -> int:
+        """Send every drone not on its pad home; how many were sent."""
+        ...
+
+    def land_in_place(self, drone: int) -> None:
+        """Land where it is (a flight still waiting to start is cancelled)."""
+        ...
+
+    def set_takeoff_hold(self, held: bool) -> None:
+        """The hand-over-board interlock: while held nothing takes off, and a drone descending onto
+        the board climbs back to transit altitude and waits."""
+        ...
+
+
+if TYPE_CHECKING:  # the type checker proves the flight stack is a FlightPort
+    from swarmplay_rt.flight import FlightStack
+
+    def _flight_stack_is_a_flight_port(stack: FlightStack) -> FlightPort:
+        return stack
