@@ -4,13 +4,11 @@ from __future__ import annotations
 
 import pytest
 
-from swarmplay_rt.app import SimOptions, build_sim_world
 from swarmplay_rt.match.cues import RecordedCues
-from swarmplay_rt.sim.human import HumanConfig
 
 
-def test_hooks_attached_after_the_build_see_the_session_in_order() -> None:
-    rig = build_sim_world(SimOptions(seed=2, games=1, human=HumanConfig(think_s=(0.2, 0.4))))
+def test_hooks_attached_after_the_build_see_the_session_in_order(sim_rig) -> None:
+    rig = sim_rig(seed=2)
     seen: list[str] = []
     ticks: list[int] = []
     cues = RecordedCues()
@@ -24,10 +22,10 @@ def test_hooks_attached_after_the_build_see_the_session_in_order() -> None:
     assert rig.summary()["battery_swaps"] >= 0 and rig.landing_errors_m  # the rig's own hooks ran too
 
 
-def test_a_stage_cannot_join_a_loop_that_has_run() -> None:
-    rig = build_sim_world(SimOptions(seed=3, games=1))
+def test_a_stage_cannot_join_a_loop_that_has_run(sim_rig) -> None:
+    rig = sim_rig(seed=3)
     rig.run(max_ticks=3)
     with pytest.raises(RuntimeError, match="after the loop has run"):
         rig.add_stage("late", lambda tick: None)
     with pytest.raises(ValueError, match="already in the loop"):
-        build_sim_world(SimOptions(seed=3, games=1)).add_stage("flight", lambda tick: None)
+        sim_rig(seed=3).add_stage("flight", lambda tick: None)

@@ -5,17 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from swarmplay_rt.arena import load_arena
 from swarmplay_rt.errors import InputError
 from swarmplay_rt.events import Event, EventKind
 from swarmplay_rt.flight import DronePhase, FlightStack, Health
 from swarmplay_rt.ports import SetpointMode
 from swarmplay_rt.sim.runner import FlightRun
-
-
-@pytest.fixture(scope="module")
-def arena():
-    return load_arena()
 
 
 def test_one_flight_to_a_cell_and_home(arena):

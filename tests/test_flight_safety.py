@@ -6,18 +6,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from swarmplay_rt.arena import load_arena
 from swarmplay_rt.errors import InputError
 from swarmplay_rt.flight import DronePhase
 from swarmplay_rt.ports import SetpointMode
 from swarmplay_rt.sim.runner import FlightRun
 
 AIR = {DronePhase.TAKING_OFF, DronePhase.TRANSIT, DronePhase.DESCENDING, DronePhase.HOLDING}
-
-
-@pytest.fixture(scope="module")
-def arena():
-    return load_arena()
 
 
 def airborne_run(arena, seed=1, *, cell=5, until=DronePhase.TRANSIT, drone=0, then_s=0.8):

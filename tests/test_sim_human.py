@@ -6,8 +6,7 @@ import numpy as np
 
 from swarmplay_rt.ports import Cue
 from swarmplay_rt.sim.human import HumanConfig, PhysicalBoard, SimHuman
-
-MS = 1_000_000
+from swarmplay_rt.units import NS_PER_MS as MS
 
 
 def make(seed=0, drones=(), **config):

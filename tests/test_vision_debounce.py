@@ -5,11 +5,11 @@ from __future__ import annotations
 import pytest
 
 from swarmplay_rt.errors import InputError
+from swarmplay_rt.units import NS_PER_MS as MS
 from swarmplay_rt.vision.debounce import Debouncer, Verdict, describe_change
 from swarmplay_rt.vision.reader import BoardReading, CellState
 
 E, H, D, U = CellState.EMPTY, CellState.HUMAN, CellState.DRONE, CellState.UNKNOWN
-MS = 1_000_000
 
 
 def reading(cells: str, hand: bool = False) -> BoardReading:

@@ -1,4 +1,6 @@
-"""`swarmplay demo`: simulated games, headless, faster than real time (DESIGN.md section 6).
+"""`swarmplay demo`: simulated games, headless, faster than real time.
+
+Its JSON is a fixed contract (docs/ARCHITECTURE.md, contracts).
 
 The last line of standard output is one JSON object with `--json`; without it, a short summary.
 Same seed, same records (`--records FILE`), byte for byte.

@@ -4,7 +4,7 @@ Input is the bytes cflib's `send_setpoint` puts on the radio, decoded as the fir
 (sim.firmware, with its sources): attitude.roll and attitude.pitch in degrees (the firmware's own
 sign: pitch positive = nose up, so a positive cflib pitch, which cflib negates, is nose down),
 attitudeRate.yaw in degrees per second (counter-clockwise; cflib's yaw rate negated), thrust
-0..60000. The model (DESIGN.md section 8):
+0..60000. The model (docs/FLIGHT.md, the simulated rig):
 - mass 0.027-0.034 kg per drone (seeded), the same motors on all, so the thrust-to-weight ratio is
   about 2.2 on average and the hover thrust differs from drone to drone;
 - the onboard attitude loop tracks the roll/pitch set-points as a first-order lag, the motors as a

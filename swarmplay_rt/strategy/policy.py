@@ -1,4 +1,4 @@
-"""The policy file (`policy.npz`, DESIGN.md section 6): load, validate, save, greedy tables.
+"""The policy file (`policy.npz`, its format in docs/STRATEGY.md): load, validate, save, greedy tables.
 
 Format: `q` float (19683, 9), row = board code, column j = value of the drones playing cell j + 1,
 plus the scalar metadata arrays in `METADATA_FIELDS`. No object arrays: `np.load(path,

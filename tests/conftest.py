@@ -1,0 +1,37 @@
+"""Fixtures shared by the test modules.
+
+- `arena`: the shipped calib/arena.toml (one per module: an Arena holds arrays a test could touch).
+- `sim_rig`: builds simulated rigs (`app.build_sim_world`) with a quick simulated person, so a game
+  takes a few hundred simulated seconds at most; keyword arguments are SimOptions fields.
+
+The long tests carry the `slow` marker (registered in pyproject.toml): `pytest -q -m "not slow"`
+runs the fast subset.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+import pytest
+
+from swarmplay_rt.app import Rig, SimOptions, build_sim_world
+from swarmplay_rt.arena import Arena, load_arena
+from swarmplay_rt.sim.human import HumanConfig
+
+QUICK_PERSON = HumanConfig(think_s=(0.2, 0.4))  # seconds of thinking before each card
+
+
+@pytest.fixture(scope="module")
+def arena() -> Arena:
+    return load_arena()
+
+
+@pytest.fixture
+def sim_rig() -> Callable[..., Rig]:
+    def build(
+        *, seed: int = 0, games: int | None = 1, human: HumanConfig = QUICK_PERSON, **options: Any
+    ) -> Rig:
+        return build_sim_world(SimOptions(seed=seed, games=games, human=human, **options))
+
+    return build
