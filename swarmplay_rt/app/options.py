@@ -26,6 +26,10 @@ class SimOptions:
     camera_difficulty: str = "clean"
     match: MatchConfig = field(default_factory=MatchConfig)
     policy_path: str | None = None
+    # The adaptive strategy's target human win rate per visitor (None: its default, 0.3).
+    human_win_target: float | None = None
+    # A person waited for longer than this (seconds) is taken for a new visitor (app/visitors.py).
+    visitor_gap_s: float = 60.0
     telemetry_capacity: int = 1 << 14
     # Between games the attendant swaps the battery of every drone below this voltage (simulation).
     battery_swap_below_v: float = 3.85

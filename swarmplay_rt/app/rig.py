@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 
 from swarmplay_rt.app.options import SimOptions
+from swarmplay_rt.app.visitors import VisitorWatch
 from swarmplay_rt.match.cues import CueFanOut, RadioCues
 from swarmplay_rt.match.match import PHASE_CODES, Match, Phase
 from swarmplay_rt.match.records import MemoryRecords
@@ -58,6 +59,7 @@ class Rig:
     sim: Any = None
     human: SimHuman | None = None
     board: PhysicalBoard | None = None
+    visitors: VisitorWatch | None = None  # tells adaptive play when a new person has come
     hardware: Any = None
     landing_errors_m: list[float] = field(default_factory=list)
     stage_faults: list[tuple[int, str, str]] = field(default_factory=list)
@@ -96,13 +98,21 @@ class Rig:
         }
 
 
-def strategy_factory(seed: int, policy_path: str | None) -> Callable[[str], Any]:
-    """Seeded strategies by name; "rl" and "adaptive" read the policy file (None: policy.npz)."""
+def strategy_factory(
+    seed: int, policy_path: str | None, human_win_target: float | None = None
+) -> Callable[[str], Any]:
+    """Seeded strategies by name; "rl" and "adaptive" read the policy file (None: policy.npz);
+    "adaptive" aims at `human_win_target` (None: its default)."""
     from swarmplay_rt.strategy import make_strategy
 
     def factory(name: str) -> Any:
         policy = policy_path if name in ("rl", "adaptive") else None
-        return make_strategy(name, seed=seed * 7919 + sum(map(ord, name)), policy=policy)
+        options = (
+            {}
+            if name != "adaptive" or human_win_target is None
+            else {"target_human_win_rate": human_win_target}
+        )
+        return make_strategy(name, seed=seed * 7919 + sum(map(ord, name)), policy=policy, **options)
 
     return factory
 
@@ -135,8 +145,10 @@ def assemble(
     records = records if records is not None else MemoryRecords()
     context = LoopContext(options.n_drones)
     rig_ref: list[Rig] = []
+    visitors = VisitorWatch(clock.now_ns, options.visitor_gap_s)
 
     def session_event(name: str, session: Session, match: Match) -> None:
+        visitors.on_event(name, session, match)
         if name == "drone_move" and match.moves:
             move = match.moves[-1]
             assert move.drone is not None
@@ -155,7 +167,7 @@ def assemble(
             record_extra=record_extra,
             resume_after_out_of_service=options.resume_after_out_of_service,
         ),
-        strategy_factory=strategy_factory(int(options.seed), options.policy_path),
+        strategy_factory=strategy_factory(int(options.seed), options.policy_path, options.human_win_target),
         camera=camera,
         reader=reader,
         debouncer_factory=Debouncer,
@@ -219,6 +231,7 @@ def assemble(
         records=records,
         human=human,
     )
+    rig.visitors = visitors
     rig_ref.append(rig)
     session.warm_up()
     return rig

@@ -40,6 +40,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default="rl",
         help="drone strategy: rl, ib, adaptive, minimax, random, or alternate (rl/ib every two games)",
     )
+    parser.add_argument(
+        "--human-win-target",
+        type=float,
+        metavar="P",
+        help="with --strategy adaptive: the human win rate to aim at per visitor, 0..1 (default 0.3)",
+    )
     parser.add_argument("--first-mover", default="alternate", help="alternate (default), human or drones")
     parser.add_argument(
         "--drones", type=int, metavar="N", help="number of drones (default 5; 7 with --faults, for spares)"
@@ -74,6 +80,9 @@ def _check(args: argparse.Namespace) -> None:
         raise InputError(f"--games must be at least 1, got {args.games}")
     if args.strategy not in STRATEGIES:
         raise InputError(f"--strategy must be one of {', '.join(STRATEGIES)}, got {args.strategy!r}")
+    from swarmplay_rt.strategy.adaptive import check_human_win_target
+
+    check_human_win_target(args.human_win_target, adaptive=args.strategy == "adaptive")
     if args.first_mover not in FIRST_MOVERS:
         raise InputError(f"--first-mover must be one of {', '.join(FIRST_MOVERS)}, got {args.first_mover!r}")
     if args.human_skill not in SKILLS:
@@ -112,6 +121,7 @@ def run(args: argparse.Namespace) -> int:
         n_drones=args.drones,
         first_mover=args.first_mover,
         strategy=args.strategy,
+        human_win_target=args.human_win_target,
         human=HumanConfig(
             skill=args.human_skill, think_s=(0.5 * think, 1.5 * think), mistake_rate=args.mistakes
         ),

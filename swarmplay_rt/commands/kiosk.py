@@ -39,6 +39,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--strategy", default="rl", help="the strategy of the fixed schedule (default rl)")
     parser.add_argument("--policy", metavar="FILE", help="policy file for rl / adaptive (default policy.npz)")
     parser.add_argument(
+        "--human-win-target",
+        type=float,
+        metavar="P",
+        help="with --strategy adaptive: the human win rate to aim at per visitor, 0..1 (default 0.3)",
+    )
+    parser.add_argument(
         "--records", type=Path, metavar="FILE", help="append the game records (JSONL) to FILE"
     )
     parser.add_argument("--display", action="store_true", help="serve the visitor and operator pages")
@@ -88,6 +94,9 @@ def _strategy_spec(args: argparse.Namespace) -> str:
 
 
 def _check(args: argparse.Namespace) -> None:
+    from swarmplay_rt.strategy.adaptive import check_human_win_target
+
+    check_human_win_target(args.human_win_target, adaptive=_strategy_spec(args) == "adaptive")
     if args.max_games is not None and args.max_games < 1:
         raise InputError(f"--max-games must be at least 1, got {args.max_games}")
     if args.first_mover not in FIRST_MOVERS:
@@ -156,6 +165,7 @@ def run(args: argparse.Namespace) -> int:
             skill=args.human_skill, think_s=(0.5 * think, 1.5 * think), mistake_rate=args.mistakes
         ),
         policy_path=args.policy,
+        human_win_target=args.human_win_target,
         resume_after_out_of_service=3,  # unattended: a fresh game after a fault, unless it keeps failing
         match=MatchConfig(
             abandon_after_ns=round(args.abandon_after * 1e9) if args.abandon_after > 0 else None

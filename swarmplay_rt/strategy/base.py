@@ -9,8 +9,8 @@ Names (`STRATEGY_NAMES`):
   the board is looked up with roles swapped (the table is trained for both first movers).
 - "ib": Improved Basic, the paper's Algorithm 1 (seeded).
 - "minimax": perfect play, tie-break documented in `swarmplay_rt.strategy.minimax`.
-- "adaptive": the Q table made weaker on purpose, steered game by game toward a target human win
-  rate (options: see `AdaptiveStrategy`).
+- "adaptive": the Q table made weaker on purpose, aimed game by game at a target human win rate
+  for each visitor (options: see `AdaptiveStrategy`; `new_visitor()` starts afresh).
 - "random": a uniformly random legal cell (seeded).
 """
 
