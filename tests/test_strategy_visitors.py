@@ -39,3 +39,19 @@ def test_a_long_wait_for_the_person_starts_a_new_visitor() -> None:
     # (a person opens and plays at least three cards), so the record holds only the game's end
     assert rig.visitors is not None and rig.visitors.visitors >= 4
     assert strategy.games == 1  # type: ignore[attr-defined]
+
+
+def test_each_study_participant_is_a_new_visitor() -> None:
+    rig = build_sim_world(
+        SimOptions(
+            seed=6,
+            games=3,
+            strategy="adaptive",
+            games_per_visitor=2,
+            human=HumanConfig(skill="ib", think_s=(0.2, 0.4)),
+        )
+    )
+    rig.run()
+    strategy = rig.session.strategy("adaptive")
+    assert rig.visitors is not None and rig.visitors.visitors == 2
+    assert strategy.games == 1  # type: ignore[attr-defined]  # the second participant's first game

@@ -30,6 +30,8 @@ class SimOptions:
     human_win_target: float | None = None
     # A person waited for longer than this (seconds) is taken for a new visitor (app/visitors.py).
     visitor_gap_s: float = 60.0
+    # A study's participants play this many games each; each is a new visitor (None: not a study).
+    games_per_visitor: int | None = None
     telemetry_capacity: int = 1 << 14
     # Between games the attendant swaps the battery of every drone below this voltage (simulation).
     battery_swap_below_v: float = 3.85

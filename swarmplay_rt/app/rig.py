@@ -145,7 +145,7 @@ def assemble(
     records = records if records is not None else MemoryRecords()
     context = LoopContext(options.n_drones)
     rig_ref: list[Rig] = []
-    visitors = VisitorWatch(clock.now_ns, options.visitor_gap_s)
+    visitors = VisitorWatch(clock.now_ns, options.visitor_gap_s, options.games_per_visitor)
 
     def session_event(name: str, session: Session, match: Match) -> None:
         visitors.on_event(name, session, match)

@@ -6,7 +6,8 @@ A session's games are one visitor's until one of these says otherwise:
   taken for a new visitor, and the strategy forgets the last one before the drones' reply;
 - a game ended without a result (abandoned, out of service, interrupted): the next game is a new
   visitor's;
-- the operator (or a study's "next participant" step) says so: `new_visitor()`.
+- a study's next participant starts (game p N + 1 with N `games_per_visitor` games each);
+- the operator says so: `new_visitor()`.
 """
 
 from __future__ import annotations
@@ -28,8 +29,11 @@ _RESULTS = ("drones", "human", "draw")
 class VisitorWatch:
     """Session events in, `new_visitor()` calls on the session's adaptive strategies out."""
 
-    def __init__(self, now_ns: Callable[[], int], gap_s: float = VISITOR_GAP_S) -> None:
+    def __init__(
+        self, now_ns: Callable[[], int], gap_s: float = VISITOR_GAP_S, games_per_visitor: int | None = None
+    ) -> None:
         self._now_ns = now_ns
+        self._games_per_visitor = games_per_visitor
         self._gap_ns = round(gap_s * NS_PER_S)
         self._waiting_since: int | None = None
         self._strategies: list[AdaptiveStrategy] = []
@@ -49,8 +53,15 @@ class VisitorWatch:
             if self._waiting_since is not None and now - self._waiting_since > self._gap_ns:
                 self.new_visitor()
             self._waiting_since = None
-        elif name == "game_recorded" and match.outcome not in _RESULTS:
+        elif self._visit_ends(name, match):
             self.new_visitor()
+
+    def _visit_ends(self, name: str, match: Match) -> bool:
+        """A game without a result was recorded, or a study's next participant starts a game."""
+        if name == "game_recorded":
+            return match.outcome not in _RESULTS
+        n = self._games_per_visitor
+        return name == "start" and n is not None and match.game > 1 and (match.game - 1) % n == 0
 
     def new_visitor(self) -> None:
         """A new person: every adaptive strategy of the session starts again from its prior."""

@@ -182,6 +182,12 @@ class AdaptiveStrategy:
         probs[self._worst[key]] = probs.get(self._worst[key], 0.0) + worst_p
         return sorted((i + 1, p) for i, p in probs.items())
 
+    def scores(self, code: int, player: int) -> tuple[float | None, ...]:
+        """The Q row it ranks its moves by (the greedy and the worst move are read from it)."""
+        from swarmplay_rt.strategy.simple import q_row_scores
+
+        return q_row_scores(self.policy.q, code, player)
+
     def observe_game(self, outcome: str) -> None:
         if outcome not in OUTCOMES:
             raise InputError(f"game outcome must be 'drones', 'human' or 'draw', got {outcome!r}")
