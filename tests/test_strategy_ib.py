@@ -95,3 +95,38 @@ def test_distribution_sums_to_one_on_every_reachable_board() -> None:
         dist = ib.distribution(code, player)
         assert sum(p for _, p in dist) == pytest.approx(1.0)
         assert all(c in b.legal_cells(code) for c, _ in dist)
+
+
+def test_the_other_reading_of_the_random_factor_blocks_half_the_time() -> None:
+    from swarmplay_rt.errors import InputError
+    from swarmplay_rt.strategy import make_strategy
+
+    code = _code([H, H, 0, 0, X, 0, 0, 0, X])  # the human threatens 3; the drones cannot win
+    free = b.legal_cells(code)
+    block = ImprovedBasic(random_factor="block")
+    dist = dict(block.distribution(code, X))
+    assert dist[3] == pytest.approx(0.5 + 0.5 / len(free))
+    assert sum(dist.values()) == pytest.approx(1.0)
+    assert set(dist) == set(free)
+    assert dict(ImprovedBasic().distribution(code, X)) == {3: 1.0}  # the default always blocks
+    drawn = Counter(block.choose(code, X) for _ in range(4000))
+    assert 0.5 < drawn[3] / 4000 < 0.65
+    with pytest.raises(InputError, match="random factor"):
+        ImprovedBasic(random_factor="sometimes")
+    assert make_strategy("ib", seed=0, random_factor="block").random_factor == "block"  # type: ignore[attr-defined]
+    with pytest.raises(InputError):
+        make_strategy("ib", seed=0, target_human_win_rate=0.3)
+
+
+def test_exact_odds_of_both_readings_against_a_perfect_person() -> None:
+    """The figures of docs/STRATEGY.md (tools/ib_readings.py): a perfect person who opens beats the
+    default reading in 43.75% of games, the block reading in 79.5%; neither ever beats the person."""
+    from swarmplay_rt.strategy.evaluate import outcome_probabilities
+    from swarmplay_rt.strategy.minimax import MinimaxStrategy
+
+    perfect = MinimaxStrategy().distribution
+    develop = outcome_probabilities(ImprovedBasic().distribution, perfect, "human")
+    block = outcome_probabilities(ImprovedBasic(random_factor="block").distribution, perfect, "human")
+    assert develop.human == pytest.approx(0.4375, abs=5e-4)
+    assert block.human == pytest.approx(0.795, abs=5e-3)
+    assert develop.drones == block.drones == 0.0

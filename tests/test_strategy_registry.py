@@ -46,6 +46,8 @@ def test_unknown_names_and_bad_options_are_refused(tmp_path) -> None:
     with pytest.raises(InputError, match="unknown strategy"):
         make_strategy("genius", seed=0)
     with pytest.raises(InputError, match="no options"):
+        make_strategy("minimax", seed=0, temperature=2)
+    with pytest.raises(InputError, match="only random_factor"):
         make_strategy("ib", seed=0, temperature=2)
     with pytest.raises(InputError, match="not found"):
         make_strategy("rl", seed=0, policy=tmp_path / "none.npz")

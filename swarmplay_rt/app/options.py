@@ -28,6 +28,8 @@ class SimOptions:
     policy_path: str | None = None
     # The adaptive strategy's target human win rate per visitor (None: its default, 0.3).
     human_win_target: float | None = None
+    # Improved Basic's reading of the paper's random factor, "develop" or "block" (docs/STRATEGY.md).
+    ib_random_factor: str = "develop"
     # A person waited for longer than this (seconds) is taken for a new visitor (app/visitors.py).
     visitor_gap_s: float = 60.0
     # A study's participants play this many games each; each is a new visitor (None: not a study).

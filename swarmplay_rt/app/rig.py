@@ -99,19 +99,23 @@ class Rig:
 
 
 def strategy_factory(
-    seed: int, policy_path: str | None, human_win_target: float | None = None
+    seed: int,
+    policy_path: str | None,
+    human_win_target: float | None = None,
+    ib_random_factor: str = "develop",
 ) -> Callable[[str], Any]:
     """Seeded strategies by name; "rl" and "adaptive" read the policy file (None: policy.npz);
-    "adaptive" aims at `human_win_target` (None: its default)."""
+    "adaptive" aims at `human_win_target` (None: its default); "ib" reads its random factor as
+    `ib_random_factor`."""
     from swarmplay_rt.strategy import make_strategy
 
     def factory(name: str) -> Any:
         policy = policy_path if name in ("rl", "adaptive") else None
-        options = (
-            {}
-            if name != "adaptive" or human_win_target is None
-            else {"target_human_win_rate": human_win_target}
-        )
+        options: dict[str, object] = {}
+        if name == "adaptive" and human_win_target is not None:
+            options["target_human_win_rate"] = human_win_target
+        if name == "ib" and ib_random_factor != "develop":
+            options["random_factor"] = ib_random_factor
         return make_strategy(name, seed=seed * 7919 + sum(map(ord, name)), policy=policy, **options)
 
     return factory
@@ -167,7 +171,9 @@ def assemble(
             record_extra=record_extra,
             resume_after_out_of_service=options.resume_after_out_of_service,
         ),
-        strategy_factory=strategy_factory(int(options.seed), options.policy_path, options.human_win_target),
+        strategy_factory=strategy_factory(
+            int(options.seed), options.policy_path, options.human_win_target, options.ib_random_factor
+        ),
         camera=camera,
         reader=reader,
         debouncer_factory=Debouncer,

@@ -46,6 +46,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         metavar="P",
         help="with --strategy adaptive: the human win rate to aim at per visitor, 0..1 (default 0.3)",
     )
+    parser.add_argument(
+        "--ib-random-factor",
+        choices=("develop", "block"),
+        default="develop",
+        help="the drones' Improved Basic: the 50%% random move only where Algorithm 1 lists it "
+        "(develop, default) or also instead of half the blocks (block)",
+    )
     parser.add_argument("--first-mover", default="alternate", help="alternate (default), human or drones")
     parser.add_argument(
         "--drones", type=int, metavar="N", help="number of drones (default 5; 7 with --faults, for spares)"
@@ -126,6 +133,7 @@ def run(args: argparse.Namespace) -> int:
         first_mover=args.first_mover,
         strategy=args.strategy,
         human_win_target=args.human_win_target,
+        ib_random_factor=args.ib_random_factor,
         human=HumanConfig(
             skill=args.human_skill, think_s=(0.5 * think, 1.5 * think), mistake_rate=args.mistakes
         ),

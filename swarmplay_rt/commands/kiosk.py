@@ -47,6 +47,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="with --strategy adaptive: the human win rate to aim at per visitor, 0..1 (default 0.3)",
     )
     parser.add_argument(
+        "--ib-random-factor",
+        choices=("develop", "block"),
+        default="develop",
+        help="the drones' Improved Basic: the 50%% random move only where Algorithm 1 lists it "
+        "(develop, default) or also instead of half the blocks (block)",
+    )
+    parser.add_argument(
         "--records", type=Path, metavar="FILE", help="append the game records (JSONL) to FILE"
     )
     parser.add_argument("--display", action="store_true", help="serve the visitor and operator pages")
@@ -232,6 +239,7 @@ def run(args: argparse.Namespace) -> int:
         ),
         policy_path=args.policy,
         human_win_target=args.human_win_target,
+        ib_random_factor=args.ib_random_factor,
         games_per_visitor=plan.matches if plan is not None else None,  # a study: each participant afresh
         resume_after_out_of_service=3,  # unattended: a fresh game after a fault, unless it keeps failing
         match=MatchConfig(

@@ -7,7 +7,8 @@ not over and always returns a legal cell; for "rl" and "minimax" it is one list 
 Names (`STRATEGY_NAMES`):
 - "rl": greedy play of the shipped Q table (`policy.npz`, or `policy=` a path). For the human side
   the board is looked up with roles swapped (the table is trained for both first movers).
-- "ib": Improved Basic, the paper's Algorithm 1 (seeded).
+- "ib": Improved Basic, the paper's Algorithm 1 (seeded; `random_factor="block"` for the other
+  reading of its random factor).
 - "minimax": perfect play, tie-break documented in `swarmplay_rt.strategy.minimax`.
 - "adaptive": the Q table made weaker on purpose, aimed game by game at a target human win rate
   for each visitor (options: see `AdaptiveStrategy`; `new_visitor()` starts afresh).
@@ -97,7 +98,8 @@ def make_strategy(
     """Build the strategy called `name` (one of STRATEGY_NAMES), seeded.
 
     `policy` (for "rl" and "adaptive"): a path to a policy file, an already loaded Policy, or None
-    for the shipped `policy.npz`. Extra `options` go to the strategy's constructor (adaptive only).
+    for the shipped `policy.npz`. Extra `options` go to the strategy's constructor (adaptive: see
+    `AdaptiveStrategy`; ib: `random_factor`, the reading of the paper's random factor).
     """
     from swarmplay_rt.strategy.adaptive import AdaptiveStrategy
     from swarmplay_rt.strategy.improved_basic import ImprovedBasic
@@ -106,10 +108,13 @@ def make_strategy(
 
     if name not in STRATEGY_NAMES:
         raise InputError(f"unknown strategy '{name}'; choose one of {', '.join(STRATEGY_NAMES)}")
-    if options and name != "adaptive":
+    if options and name not in ("adaptive", "ib"):
         raise InputError(f"strategy '{name}' takes no options (got {', '.join(sorted(options))})")
     if name == "ib":
-        return ImprovedBasic(seed=seed)
+        unknown = sorted(set(options) - {"random_factor"})
+        if unknown:
+            raise InputError(f"strategy 'ib' takes only random_factor (got {', '.join(unknown)})")
+        return ImprovedBasic(seed=seed, **options)  # type: ignore[arg-type]
     if name == "minimax":
         return MinimaxStrategy(seed=seed)
     if name == "random":
