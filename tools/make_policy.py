@@ -1,10 +1,11 @@
 """Regenerate the shipped policy.npz with its documented recipe and check its guarantees.
 
-    /work/venv/bin/python tools/make_policy.py [--out policy.npz]
+    python tools/make_policy.py [--out policy.npz]
 
 Same as `swarmplay train --algo ql --curriculum "<recipe>" --seed 0 --out policy.npz` (the recipe
-is in swarmplay_rt/strategy/recipe.py), followed by `swarmplay eval`: exits 1 if the new table can
-be beaten or misses the win rates against a uniformly random person (>= 99% / >= 90%).
+is in swarmplay_rt/strategy/recipe.py), followed by `swarmplay eval`: exits 1 if the new table is
+not fit to ship (`shipping_verdict`: beatable by an exhaustive adversary for either first mover, or
+untrained) or misses the win rates against a uniformly random person (>= 99% / >= 90%).
 """
 
 from __future__ import annotations
@@ -32,7 +33,7 @@ def main() -> int:
     print(format_report(report), end="")
     random_first = report["vs_random"]["drones"]["drones"]  # type: ignore[index]
     random_second = report["vs_random"]["human"]["drones"]  # type: ignore[index]
-    ok = bool(report["never_loses"]) and random_first >= 0.99 and random_second >= 0.90
+    ok = bool(report["fit_to_ship"]) and random_first >= 0.99 and random_second >= 0.90
     print("guarantees met" if ok else "GUARANTEES NOT MET")
     return 0 if ok else 1
 
