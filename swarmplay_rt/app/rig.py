@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 
 from swarmplay_rt.app.options import SimOptions
+from swarmplay_rt.app.visitors import VisitorWatch
 from swarmplay_rt.match.cues import CueFanOut, RadioCues
 from swarmplay_rt.match.match import PHASE_CODES, Match, Phase
 from swarmplay_rt.match.records import MemoryRecords
@@ -79,6 +80,7 @@ class Rig:
     sim: Any = None
     human: SimHuman | None = None
     board: PhysicalBoard | None = None
+    visitors: VisitorWatch | None = None  # tells adaptive play when a new person has come
     hardware: Any = None
     guards: list[Any] = field(default_factory=list)  # the kiosk's guard stages (match.recovery), once bound
     landing_errors_m: list[float] = field(default_factory=list)
@@ -142,13 +144,25 @@ class Rig:
         }
 
 
-def strategy_factory(seed: int, policy_path: str | None) -> Callable[[str], Any]:
-    """Seeded strategies by name; "rl" and "adaptive" read the policy file (None: policy.npz)."""
+def strategy_factory(
+    seed: int,
+    policy_path: str | None,
+    human_win_target: float | None = None,
+    ib_random_factor: str = "develop",
+) -> Callable[[str], Any]:
+    """Seeded strategies by name; "rl" and "adaptive" read the policy file (None: policy.npz);
+    "adaptive" aims at `human_win_target` (None: its default); "ib" reads its random factor as
+    `ib_random_factor`."""
     from swarmplay_rt.strategy import make_strategy
 
     def factory(name: str) -> Any:
         policy = policy_path if name in ("rl", "adaptive") else None
-        return make_strategy(name, seed=seed * 7919 + sum(map(ord, name)), policy=policy)
+        options: dict[str, object] = {}
+        if name == "adaptive" and human_win_target is not None:
+            options["target_human_win_rate"] = human_win_target
+        if name == "ib" and ib_random_factor != "develop":
+            options["random_factor"] = ib_random_factor
+        return make_strategy(name, seed=seed * 7919 + sum(map(ord, name)), policy=policy, **options)
 
     return factory
 
@@ -184,6 +198,8 @@ def assemble(
     landing_errors_m: list[float] = []
     stage_faults: list[tuple[int, str, str]] = []
     rest_xy = resting_xy if resting_xy is not None else (lambda d: flight.estimate(d)[:2])
+    visitors = VisitorWatch(clock.now_ns, options.visitor_gap_s, options.games_per_visitor)
+    events.hooks.append(visitors.on_event)
 
     def landing_error(name: str, session: Session, match: Match) -> None:
         if name == "drone_move" and match.moves:
@@ -203,7 +219,9 @@ def assemble(
             record_extra=record_extra,
             resume_after_out_of_service=options.resume_after_out_of_service,
         ),
-        strategy_factory=strategy_factory(int(options.seed), options.policy_path),
+        strategy_factory=strategy_factory(
+            int(options.seed), options.policy_path, options.human_win_target, options.ib_random_factor
+        ),
         camera=camera,
         reader=reader,
         debouncer_factory=Debouncer,
@@ -269,5 +287,6 @@ def assemble(
         landing_errors_m=landing_errors_m,
         stage_faults=stage_faults,
     )
+    rig.visitors = visitors
     session.warm_up()
     return rig

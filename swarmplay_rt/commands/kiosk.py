@@ -41,6 +41,19 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--strategy", default="rl", help="the strategy of the fixed schedule (default rl)")
     parser.add_argument("--policy", metavar="FILE", help="policy file for rl / adaptive (default policy.npz)")
     parser.add_argument(
+        "--human-win-target",
+        type=float,
+        metavar="P",
+        help="with --strategy adaptive: the human win rate to aim at per visitor, 0..1 (default 0.3)",
+    )
+    parser.add_argument(
+        "--ib-random-factor",
+        choices=("develop", "block"),
+        default="develop",
+        help="the drones' Improved Basic: the 50%% random move only where Algorithm 1 lists it "
+        "(develop, default) or also instead of half the blocks (block)",
+    )
+    parser.add_argument(
         "--records", type=Path, metavar="FILE", help="append the game records (JSONL) to FILE"
     )
     parser.add_argument("--display", action="store_true", help="serve the visitor and operator pages")
@@ -201,6 +214,9 @@ def run(args: argparse.Namespace) -> int:
     _check(args)
     plan = _study_plan(args)
     strategy = _strategy_spec(args, plan)
+    from swarmplay_rt.strategy.adaptive import check_human_win_target
+
+    check_human_win_target(args.human_win_target, adaptive="adaptive" in strategy.split(","))
     surveys_path = _surveys_path(args)
     if surveys_path is not None and not args.display:
         raise InputError("--surveys asks its questionnaire on the survey page: add --display")
@@ -223,6 +239,9 @@ def run(args: argparse.Namespace) -> int:
             skill=args.human_skill, think_s=(0.5 * think, 1.5 * think), mistake_rate=args.mistakes
         ),
         policy_path=args.policy,
+        human_win_target=args.human_win_target,
+        ib_random_factor=args.ib_random_factor,
+        games_per_visitor=plan.matches if plan is not None else None,  # a study: each participant afresh
         resume_after_out_of_service=3,  # unattended: a fresh game after a fault, unless it keeps failing
         match=MatchConfig(
             abandon_after_ns=round(args.abandon_after * 1e9) if args.abandon_after > 0 else None
