@@ -1,4 +1,6 @@
-"""`swarmplay demo`: simulated games, headless, faster than real time (DESIGN.md section 6).
+"""`swarmplay demo`: simulated games, headless, faster than real time.
+
+Its JSON is a fixed contract (docs/ARCHITECTURE.md, contracts).
 
 The last line of standard output is one JSON object with `--json`; without it, a short summary.
 Same seed, same records (`--records FILE`), byte for byte.
@@ -11,7 +13,6 @@ import json
 import sys
 import time
 from pathlib import Path
-from typing import Any
 
 from swarmplay_rt.errors import InputError
 
@@ -40,6 +41,19 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default="rl",
         help="drone strategy: rl, ib, adaptive, minimax, random, or alternate (rl/ib every two games)",
     )
+    parser.add_argument(
+        "--human-win-target",
+        type=float,
+        metavar="P",
+        help="with --strategy adaptive: the human win rate to aim at per visitor, 0..1 (default 0.3)",
+    )
+    parser.add_argument(
+        "--ib-random-factor",
+        choices=("develop", "block"),
+        default="develop",
+        help="the drones' Improved Basic: the 50%% random move only where Algorithm 1 lists it "
+        "(develop, default) or also instead of half the blocks (block)",
+    )
     parser.add_argument("--first-mover", default="alternate", help="alternate (default), human or drones")
     parser.add_argument(
         "--drones", type=int, metavar="N", help="number of drones (default 5; 7 with --faults, for spares)"
@@ -62,6 +76,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--display-port", type=int, default=8321, metavar="P", help="display port (8321)")
     parser.add_argument("--display-host", default="127.0.0.1", metavar="HOST", help="display address")
+    parser.add_argument("--lang", default="en", metavar="LANG", help="language of the visitor page: en, de")
     parser.add_argument(
         "--disturb",
         metavar="NAME=VALUE[,...]",
@@ -80,6 +95,9 @@ def _check(args: argparse.Namespace) -> None:
         raise InputError(f"--games must be at least 1, got {args.games}")
     if args.strategy not in STRATEGIES:
         raise InputError(f"--strategy must be one of {', '.join(STRATEGIES)}, got {args.strategy!r}")
+    from swarmplay_rt.strategy.adaptive import check_human_win_target
+
+    check_human_win_target(args.human_win_target, adaptive=args.strategy == "adaptive")
     if args.first_mover not in FIRST_MOVERS:
         raise InputError(f"--first-mover must be one of {', '.join(FIRST_MOVERS)}, got {args.first_mover!r}")
     if args.human_skill not in SKILLS:
@@ -95,6 +113,9 @@ def _check(args: argparse.Namespace) -> None:
         raise InputError(f"--think must not be negative, got {args.think}")
     if not 0 <= args.display_port <= 65535:
         raise InputError(f"--display-port must be 0..65535, got {args.display_port}")
+    from swarmplay_rt.display.messages import check_language
+
+    check_language(args.lang)
     if args.display and args.faults is not None:
         raise InputError("--display and --faults cannot be combined; watch faults with swarmplay kiosk --sim")
     args.disturbances = None
@@ -110,11 +131,11 @@ def _check(args: argparse.Namespace) -> None:
 
 def run(args: argparse.Namespace) -> int:
     _check(args)
+    from swarmplay_rt.app import SimOptions, build_sim_world
     from swarmplay_rt.match.cues import TerminalCues
-    from swarmplay_rt.match.human_sim import HumanConfig
     from swarmplay_rt.match.records import JsonlRecords, MemoryRecords
-    from swarmplay_rt.match.wiring import SimOptions, build_sim_world
     from swarmplay_rt.rt.gc_policy import freeze_after_startup, restore
+    from swarmplay_rt.sim.human import HumanConfig
 
     think = max(0.0, args.think)
     options = SimOptions(
@@ -123,6 +144,8 @@ def run(args: argparse.Namespace) -> int:
         n_drones=args.drones,
         first_mover=args.first_mover,
         strategy=args.strategy,
+        human_win_target=args.human_win_target,
+        ib_random_factor=args.ib_random_factor,
         human=HumanConfig(
             skill=args.human_skill, think_s=(0.5 * think, 1.5 * think), mistake_rate=args.mistakes
         ),
@@ -145,23 +168,13 @@ def run(args: argparse.Namespace) -> int:
         world = faulted.rig
         records = faulted.records
     else:
-        stages: list[Any] = []
+        world = build_sim_world(options, records=records, extra_cues=extra_cues, realtime=args.realtime)
         if args.display:
-            from swarmplay_rt.match.display_feed import DisplayFeed
+            from swarmplay_rt.display.feed import DisplayFeed
 
-            feed = DisplayFeed.on_new_server(args.display_host, args.display_port)
-            extra_cues.append(feed)
-            stages.append(("display", feed.stage))
-        world = build_sim_world(
-            options,
-            records=records,
-            extra_cues=extra_cues,
-            on_event=feed.on_event if feed is not None else None,
-            extra_stages=stages,
-            realtime=args.realtime,
-        )
-        if feed is not None:
+            feed = DisplayFeed.on_new_server(args.display_host, args.display_port, lang=args.lang)
             feed.attach(world)
+            world.attach(cues=[feed], on_event=feed.on_event, stages=[("display", feed.stage)])
             print(feed.serve(), file=sys.stderr)
     freeze_after_startup()
     wall_start = time.perf_counter()

@@ -4,10 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from swarmplay_rt.match.human_sim import HumanConfig, PhysicalBoard, SimHuman
 from swarmplay_rt.ports import Cue
-
-MS = 1_000_000
+from swarmplay_rt.sim.human import HumanConfig, PhysicalBoard, SimHuman
+from swarmplay_rt.units import NS_PER_MS as MS
 
 
 def make(seed=0, drones=(), **config):
