@@ -50,6 +50,20 @@ def test_compensated_thrust_holds_with_the_battery_until_it_cannot_supply_the_vo
     assert thrust_fraction(command, 4.1, 3.7, 1.0, True) < full
 
 
+def test_the_array_thrust_equals_the_float_thrust():
+    from swarmplay_rt.sim.physics import thrust_fractions
+
+    rng = np.random.default_rng(0)
+    cmd = rng.uniform(0, 65535, 200)
+    cmd[:10] = 0.0
+    cmd[10:20] = 500.0  # below the compensated minimum
+    vf, sv, gain = rng.uniform(2.8, 4.2, 200), rng.uniform(2.8, 4.2, 200), rng.uniform(0.95, 1.05, 200)
+    for comp in (True, False):
+        arr = thrust_fractions(cmd, vf, sv, gain, comp)
+        one = [thrust_fraction(*args, comp) for args in zip(cmd, vf, sv, gain, strict=True)]
+        assert np.allclose(arr, one, rtol=1e-12, atol=0.0)
+
+
 def test_ground_effect_adds_thrust_near_a_surface_and_fades_within_rotor_radii():
     near = float(cf.ground_effect_factor(np.array(0.0))[()])
     assert 1.03 < near < 1.2
@@ -63,6 +77,16 @@ def test_downwash_takes_thrust_from_a_drone_below_and_not_beside():
     assert float(below) > 2.0  # close to the rotors' induced velocity (about 4 m/s)
     assert float(beside) < 0.05 * float(below)
     assert float(cf.downwash_thrust_factor(below, np.array(upper))) < 0.8
+
+
+def test_the_float_downwash_equals_the_array_one():
+    for dz, dr, t in ((0.2, 0.0, 0.3), (0.7, 0.05, 0.25), (0.05, 0.1, 0.4), (-0.1, 0.0, 0.3)):
+        arr = float(cf.downwash_velocity_m_s(np.array(dz), np.array(dr), np.array(t)))
+        assert cf.downwash_velocity_one(dz, dr, t) == pytest.approx(arr, rel=1e-12, abs=1e-15)
+        w = max(arr, 0.0)
+        assert cf.downwash_thrust_factor_one(w, t) == pytest.approx(
+            float(cf.downwash_thrust_factor(np.array(w), np.array(t))), rel=1e-12
+        )
 
 
 def test_per_drone_variation_is_seeded_and_within_its_ranges():

@@ -126,6 +126,26 @@ def downwash_velocity_m_s(dz_m: np.ndarray, dr_m: np.ndarray, upper_thrust_n: np
     return centre * np.exp(-math.log(2.0) * (dr_m / half_width) ** 2) * (dz_m > 0.0)
 
 
+def downwash_velocity_one(dz_m: float, dr_m: float, upper_thrust_n: float) -> float:
+    """`downwash_velocity_m_s` of one point, in plain floats."""
+    if dz_m <= 0.0:
+        return 0.0
+    d_jet = 4.0 * ROTOR_RADIUS_M
+    area = 4.0 * math.pi * ROTOR_RADIUS_M**2
+    w_exit = math.sqrt(max(upper_thrust_n, 0.0) / (2.0 * AIR_DENSITY_KG_M3 * area))
+    dz = max(dz_m, 1e-3)
+    centre = w_exit * min(1.0, 6.2 * d_jet / dz)
+    half_width = max(0.5 * d_jet, 0.1 * dz)
+    return centre * math.exp(-math.log(2.0) * (dr_m / half_width) ** 2)
+
+
+def downwash_thrust_factor_one(inflow_m_s: float, own_thrust_n: float) -> float:
+    """`downwash_thrust_factor` of one drone, in plain floats."""
+    area = 4.0 * math.pi * ROTOR_RADIUS_M**2
+    v_i = max(math.sqrt(max(own_thrust_n, 0.0) / (2.0 * AIR_DENSITY_KG_M3 * area)), 0.5)
+    return min(max(1.0 - inflow_m_s / (2.0 * v_i), 0.3), 1.0)
+
+
 def downwash_thrust_factor(inflow_m_s: np.ndarray, own_thrust_n: np.ndarray) -> np.ndarray:
     """Thrust multiplier of a drone whose rotors take in air moving down at inflow_m_s: at fixed
     rotor speed the thrust falls with the extra inflow, about 1 - w / (2 v_i) for small w

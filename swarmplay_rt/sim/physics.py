@@ -91,6 +91,26 @@ def thrust_fraction(
     return gain * per_motor / cf.THRUST_MAX_N
 
 
+def thrust_fractions(
+    command: np.ndarray, vbat_filtered: np.ndarray, supply_v: np.ndarray, gain: np.ndarray, compensated: bool
+) -> np.ndarray:
+    """`thrust_fraction` for arrays of drones (the same steps, vectorised)."""
+    c0, c1, c2, c3 = cf.VMOTOR2THRUST
+    if compensated:
+        wanted = command / THRUST_MAX_RAW * cf.THRUST_MAX_N
+        v = np.full_like(wanted, 3.0)
+        for _ in range(6):
+            v -= (c0 + v * (c1 + v * (c2 + v * c3)) - wanted) / (c1 + v * (2.0 * c2 + v * 3.0 * c3))
+        pwm = np.minimum(v / np.maximum(vbat_filtered, 2.0), 1.0)
+        off = (command <= 0.0) | (wanted < cf.THRUST_MIN_N)
+    else:
+        pwm = np.minimum(command / THRUST_MAX_RAW, 1.0)
+        off = command <= 0.0
+    v_motor = pwm * supply_v
+    per_motor = np.maximum(c0 + v_motor * (c1 + v_motor * (c2 + v_motor * c3)), 0.0)
+    return np.where(off, 0.0, gain * per_motor / cf.THRUST_MAX_N)
+
+
 class QuadrotorPhysics:
     """State and integrator of the swarm. All arrays have the drone axis first.
 
@@ -264,6 +284,9 @@ class QuadrotorPhysics:
         It also decides which drones need integrating in the period: a drone resting on a surface,
         level, stopped, motors stopped and commanded to stay so is at a fixed point of `step` (every
         step would give back its state bit for bit), so `advance` leaves it out."""
+        if self.n > SCALAR_MAX_DRONES:
+            self._latch_many(t_ns)
+            return
         sp_time = self.sp_time_ns.tolist()
         sp_thrust = self.sp_thrust.tolist()
         estopped = self.estopped.tolist()
@@ -292,10 +315,24 @@ class QuadrotorPhysics:
         self._cmd_att[:] = cmd_att
         self._cmd_thrust[:] = cmd_thrust
         self._torque[:] = torque
-        if self.n <= SCALAR_MAX_DRONES:
-            self._rest_few(cmd_thrust, tf)
-        else:
-            self._rest_many()
+        self._rest_few(cmd_thrust, tf)
+        if self.active.size:
+            self._update_thrust_to_acc()
+
+    def _latch_many(self, t_ns: int) -> None:
+        """`latch_commands` in arrays (many drones)."""
+        age = t_ns - self.sp_time_ns
+        self.estopped |= (age > WDT_SHUTDOWN_NS) & (self.sp_thrust > 0.0)
+        fly = age <= WDT_STABILIZE_NS
+        np.multiply(np.radians(self._sp_att), fly[:, None], out=self._cmd_att)
+        self._cmd_att[:, :2] += self.trim_rad
+        c = thrust_fractions(
+            self.sp_thrust, self.vbat_filtered, self.supply_v, self.thrust_gain, self.thrust_compensation
+        )
+        c[self.estopped] = 0.0
+        self._cmd_thrust[:] = c
+        np.logical_or(c > 0.0, self.thrust_frac > 0.0, out=self._torque)
+        self._rest_many()
         if self.active.size:
             self._update_thrust_to_acc()
 
@@ -361,10 +398,10 @@ class QuadrotorPhysics:
                     and abs(dx) < DOWNWASH_REACH_M[0]
                     and abs(dy) < DOWNWASH_REACH_M[1]
                 ):
-                    inflow += float(cf.downwash_velocity_m_s(dz, math.hypot(dx, dy), tf[j] * FULL_THRUST_N))
+                    inflow += cf.downwash_velocity_one(dz, math.hypot(dx, dy), tf[j] * FULL_THRUST_N)
             down = 1.0
             if inflow:
-                down = float(cf.downwash_thrust_factor(inflow, max(tf[i], 0.2) * FULL_THRUST_N))
+                down = cf.downwash_thrust_factor_one(inflow, max(tf[i], 0.2) * FULL_THRUST_N)
             self.ground_factor[i] = ground
             self.downwash_factor[i] = down
             self._thrust_to_acc[i] = FULL_THRUST_N * ground * down / mass[i]
