@@ -206,3 +206,13 @@ def test_same_seed_same_disturbed_flight():
         return rig.sim.positions_m.tobytes() + rig.sim.mocap.latest().positions_m.tobytes()
 
     assert fly() == fly()
+
+
+def test_the_demo_rig_is_built_with_the_disturbances():
+    from swarmplay_rt.app import SimOptions, build_sim_world
+
+    rig = build_sim_world(SimOptions(seed=1, games=1, disturbances=Disturbances(mass_g=40.0, radio_loss=0.2)))
+    assert rig.sim.physics.mass_kg == pytest.approx([0.040] * rig.sim.n)
+    assert rig.sim.radio.loss_prob == 0.2
+    plain = build_sim_world(SimOptions(seed=1, games=1))
+    assert plain.sim.disturbances.asked() == {} and plain.sim.radio.loss_prob == 0.0
