@@ -78,7 +78,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "(RECORDS.surveys.jsonl); without --study the survey follows every game",
     )
     sim = parser.add_argument_group("simulation (--sim)")
-    sim.add_argument("--seed", type=int, default=0, metavar="S", help="seed of the simulation (default 0)")
+    sim.add_argument(
+        "--seed",
+        type=int,
+        default=0,
+        metavar="S",
+        help="seed of the simulation and of --study's assignment (default 0)",
+    )
     sim.add_argument("--drones", type=int, default=5, metavar="N", help="number of simulated drones (5)")
     sim.add_argument(
         "--human-skill", default="learning", help="simulated person: random, ib, perfect, learning"

@@ -34,7 +34,9 @@ from typing import Any
 from urllib.parse import urlsplit
 
 from swarmplay_rt.study.questions import AGE_BANDS, EXPERIENCE, page_text
-from swarmplay_rt.study.records import check_answers, iso_utc_ms, make_record
+from swarmplay_rt.study.records import PlayedGame, check_answers, iso_utc_ms, make_record
+
+__all__ = ["PlayedGame", "PostRefusedError", "SurveyDesk"]
 
 _log = logging.getLogger("swarmplay.survey")
 
@@ -46,16 +48,6 @@ RATE_WINDOW_S = 60.0
 RATE_PER_CLIENT = 6
 RATE_TOTAL = 30
 SUBMISSION_KEYS = frozenset({"token", "answers", "experience", "age_band"})
-
-
-@dataclass(frozen=True, slots=True)
-class PlayedGame:
-    """A finished game a survey asks about (as in its game record)."""
-
-    game: int | str
-    strategy: str
-    first_mover: str
-    outcome: str
 
 
 @dataclass(frozen=True, slots=True)

@@ -14,8 +14,8 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
-from swarmplay_rt.display.survey import PlayedGame
 from swarmplay_rt.study.assign import DEFAULT_GROUPS, GroupAssignment
+from swarmplay_rt.study.records import PlayedGame
 
 PLANNED_PARTICIPANTS = 5000
 """Participants written into the strategy schedule when the kiosk runs on (it repeats after them)."""

@@ -39,6 +39,16 @@ def iso_utc_ms(epoch_ms: int) -> str:
     return datetime.fromtimestamp(seconds, tz=UTC).strftime("%Y-%m-%dT%H:%M:%S") + f".{ms:03d}Z"
 
 
+@dataclass(frozen=True, slots=True)
+class PlayedGame:
+    """A finished game a survey asks about (as in its game record)."""
+
+    game: int | str
+    strategy: str
+    first_mover: str
+    outcome: str
+
+
 def check_answers(answers: Any) -> dict[str, int]:
     """The answers of a record or a submission, checked: known keys, integers 1..5. Raises ValueError."""
     if not isinstance(answers, Mapping):
