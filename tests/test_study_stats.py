@@ -12,7 +12,13 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy import stats as sps
 
-from swarmplay_rt.study.stats import anova_two_way, chi2_independence, describe, study_statistics
+from swarmplay_rt.study.stats import (
+    anova_two_way,
+    chi2_independence,
+    describe,
+    repeated_lines,
+    study_statistics,
+)
 
 T_975_3 = 3.182446305284263  # Student t, 97.5th percentile, 3 degrees of freedom (printed tables: 3.182)
 
@@ -123,6 +129,34 @@ def test_one_submission_for_two_games_is_one_participant() -> None:
     lines[1]["game"] = 2
     result = study_statistics(lines)
     assert result["participants"] == 2 and result["answers"] == 3
+    # The respondent's answer counts once in the descriptives, as in the paper (n = respondents).
+    excitement = result["metrics"]["excitement"]
+    assert excitement["by_strategy"]["rl"]["n"] == 1 and excitement["by_strategy"]["rl"]["counts"] == [
+        0,
+        0,
+        0,
+        0,
+        1,
+    ]
+    assert repeated_lines(lines) == 1
+
+
+def test_the_anova_takes_every_game_and_the_descriptives_every_respondent() -> None:
+    # Each HAND line answered twice more, for two further games with the other first mover.
+    lines = []
+    for line in HAND:
+        lines.append(line)
+        again = dict(line, game=line["game"] + 100)
+        lines.append(again)
+    result = study_statistics(lines)["metrics"]["excitement"]
+    assert result["by_strategy"]["rl"]["n"] == 4  # as without the repeats
+    assert (
+        result["by_strategy"]["rl"]["ci95"]
+        == study_statistics(HAND)["metrics"]["excitement"]["by_strategy"]["rl"]["ci95"]
+    )
+    assert result["chi2_strategy"] == study_statistics(HAND)["metrics"]["excitement"]["chi2_strategy"]
+    # The ANOVA sees 16 lines: the same sums of squares doubled, residual df 12 instead of 4.
+    assert result["anova"]["strategy"]["F"] == pytest.approx((2 * 6.125) / (2 * 1.5 / 12))
 
 
 def test_describe_small_samples() -> None:

@@ -39,7 +39,7 @@ def run(args: argparse.Namespace) -> int:
         ) from None
     from swarmplay_rt.study.records import read_surveys
     from swarmplay_rt.study.report import format_study, tidy_csv
-    from swarmplay_rt.study.stats import study_statistics
+    from swarmplay_rt.study.stats import repeated_lines, study_statistics
 
     read = read_surveys(args.surveys)
     for number in read.torn_lines:
@@ -72,7 +72,7 @@ def run(args: argparse.Namespace) -> int:
             result = {**result, "table_ii": table}
         print(json.dumps(result, sort_keys=True, allow_nan=False))
         return 0
-    print(format_study(result), end="")
+    print(format_study(result, repeated_lines(read.records)), end="")
     if table is not None:
         from swarmplay_rt.match.report import format_table_ii
 

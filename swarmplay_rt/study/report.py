@@ -46,8 +46,9 @@ def _share(stat: Mapping[str, Any], levels: Sequence[int]) -> float | None:
     return 100.0 * sum(stat["counts"][level - 1] for level in levels) / stat["n"]
 
 
-def format_study(result: Mapping[str, Any]) -> str:
-    """The results as prose first (the paper's results paragraph), then one table per metric."""
+def format_study(result: Mapping[str, Any], repeated_lines: int = 0) -> str:
+    """The results as prose first (the paper's results paragraph), then one table per metric.
+    repeated_lines: lines that repeat a submission's answers for a further game (see stats)."""
     metrics = result["metrics"]
     strategies = list(metrics[METRICS[0]]["by_strategy"]) if result["answers"] else []
     if not strategies:
@@ -59,8 +60,8 @@ def format_study(result: Mapping[str, Any]) -> str:
     )
     paragraphs = [
         f"{result['participants']} participant(s) answered the questionnaire for {result['answers']} game(s) "
-        f"(excitement answered in {per}). Every answer is on a 5-point Likert scale; n counts the games "
-        "answered for."
+        f"(respondents answering excitement: {per}). Every answer is on a 5-point Likert scale; "
+        "the means, confidence intervals and chi-square tests count each respondent's answer once."
     ]
     chis = [
         f"{LABELS[m].lower()} ({_chi(metrics[m]['chi2_strategy'])})"
@@ -124,7 +125,19 @@ def format_study(result: Mapping[str, Any]) -> str:
             text += " (a statistically significant difference between the strategies)"
         anovas.append(text)
     if anovas:
-        paragraphs.append("The two-way ANOVA (strategy x first mover, type II): " + "; ".join(anovas) + ".")
+        caveat = ""
+        if repeated_lines:
+            caveat = (
+                f" Caution: {repeated_lines} of its {result['answers']} lines repeat a participant's one set "
+                "of answers for a further game, so its lines are not independent and the first mover cannot "
+                "show an effect; ask after every game (--matches 1) to study the first mover."
+            )
+        paragraphs.append(
+            "The two-way ANOVA (strategy x first mover, type II, one observation per game): "
+            + "; ".join(anovas)
+            + "."
+            + caveat
+        )
     lines = [_wrap(p) for p in paragraphs]
     lines.append(_table(metrics, strategies))
     return "\n\n".join(lines) + "\n"

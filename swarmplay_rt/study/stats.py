@@ -1,7 +1,12 @@
 """The statistics of `swarmplay study`, exactly as DESIGN.md section 6 defines them.
 
-Every survey line is one observation (a participant's answers for one game they played), so a
-metric's n counts the games answered for; `participants` counts submissions (distinct `t`).
+A participant who played N games answers once, and the answers are written once per game (lines
+sharing `t`). The descriptives and the chi-square tests count each answer once: one observation per
+submission (the lines of one `t` with the same strategy, experience and answers), so n is the number
+of respondents as in the paper (10 per group, not 20), and no answer is counted twice. The ANOVA
+needs the first mover, a property of a game, so it takes every line; when a submission covers
+several games its lines repeat one answer (`repeated_lines`; the text warns).
+`participants` counts submissions (distinct `t`), `answers` the lines.
 - per metric and strategy: n, mean, sd (ddof 1), ci95 = mean +- t(0.975, n-1) sd / sqrt(n) and the
   counts of answers 1..5 (sd and ci95 null below two answers, mean null with none);
 - chi2_strategy: chi-square test of independence without continuity correction on the
@@ -125,12 +130,35 @@ def participants(records: Iterable[Mapping[str, Any]]) -> int:
     return len({r["t"] for r in records})
 
 
+def _key(record: Mapping[str, Any]) -> tuple[Any, ...]:
+    return (record["t"], record["strategy"], record["experience"], tuple(sorted(record["answers"].items())))
+
+
+def repeated_lines(records: Sequence[Mapping[str, Any]]) -> int:
+    """Lines that repeat a submission's answers for a further game of the same participant."""
+    return len(records) - len(observations(records))
+
+
+def observations(records: Sequence[Mapping[str, Any]]) -> list[Mapping[str, Any]]:
+    """One line per submission: the first of the lines that share t, strategy, experience, answers."""
+    seen: set[tuple[Any, ...]] = set()
+    kept = []
+    for record in records:
+        key = _key(record)
+        if key not in seen:
+            seen.add(key)
+            kept.append(record)
+    return kept
+
+
 def study_statistics(records: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
     """The `swarmplay study --json` object (DESIGN.md section 6) of checked survey records."""
     strategies = strategies_of(records)
+    once = observations(records)
     metrics: dict[str, Any] = {}
     for metric in METRICS:
-        answered = [r for r in records if metric in r["answers"]]
+        answered = [r for r in once if metric in r["answers"]]
+        every_line = [r for r in records if metric in r["answers"]]
         by_strategy = {
             s: describe([r["answers"][metric] for r in answered if r["strategy"] == s]) for s in strategies
         }
@@ -138,13 +166,13 @@ def study_statistics(records: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
             "by_strategy": by_strategy,
             "chi2_strategy": chi2_independence(_answer_table(answered, metric, "strategy", strategies)),
             "anova": anova_two_way(
-                [(str(r["strategy"]), str(r["first_mover"]), int(r["answers"][metric])) for r in answered]
+                [(str(r["strategy"]), str(r["first_mover"]), int(r["answers"][metric])) for r in every_line]
             ),
         }
     chi2_experience = {
         s: {
             metric: chi2_independence(
-                _answer_table([r for r in records if r["strategy"] == s], metric, "experience", EXPERIENCE)
+                _answer_table([r for r in once if r["strategy"] == s], metric, "experience", EXPERIENCE)
             )
             for metric in METRICS
         }
