@@ -185,7 +185,7 @@ def test_operator_page_shows_rig_health_and_offers_no_controls(
             strategy="q_table",
             first_mover="human",
             drones=(
-                DroneStatus(0, "on_cell", 3.95, 0.98, True, 3.0, (0.25, -0.5, 0.0)),
+                DroneStatus(0, "landed", 3.95, 0.98, True, 3.0, (0.25, -0.5, 0.0)),
                 DroneStatus(1, "transit", 3.25, 0.62, True, 150.0, (0.0, 0.1, 0.4)),
                 DroneStatus(2, "on_pad", float("nan"), 0.0, False, float("inf"), None),
             ),
@@ -201,14 +201,16 @@ def test_operator_page_shows_rig_health_and_offers_no_controls(
         "Array.from(document.querySelectorAll('#op-drones tr')).map(r =>"
         " Array.from(r.cells).map(c => c.textContent + '|' + (c.dataset.level || '')))"
     )
-    assert rows[0][:6] == ["1|", "on_cell|", "3.95 V|ok", "ok|ok", "98 %|ok", "3 ms|ok"]
+    assert rows[0][:6] == ["1|", "on its cell|", "3.95 V|ok", "ok|ok", "98 %|ok", "3 ms|ok"]
+    assert rows[1][1] == "flying|"
     assert rows[1][2:6] == ["3.25 V|bad", "ok|ok", "62 %|warn", "150 ms|bad"]
     assert rows[2][2:7] == ["?|unknown", "lost|bad", "0 %|bad", "?|bad", "-|"]
     assert _text(browser, "op-loop-p99") == "1.80 ms"
     assert _text(browser, "op-loop-max") == "12.50 ms"
     assert _text(browser, "op-loop-overruns") == "2"
     assert _text(browser, "op-hand") == "HAND OVER THE BOARD"
-    assert _text(browser, "op-camera-age") == "41 ms"
+    assert _text(browser, "op-camera-age") == "41 ms (not read while drones fly)"
+    assert _text(browser, "op-phase") == "drones' turn: a drone flies its move"
     assert browser.evaluate(
         "document.querySelector('#op-camera-cells [data-value=\"unknown\"]').textContent"
     ) == ("9 unknown")
@@ -458,3 +460,103 @@ def test_blocked_audio_shows_the_hint_until_a_tap_unlocks_it(server: DisplayServ
         page.click(500, 400)
         page.wait_for("window.SwarmplaySounds.state() === 'running'")
         page.wait_for("document.getElementById('sound-hint').hidden")
+
+
+def test_each_ending_has_its_own_look_and_the_winning_line_is_drawn(
+    browser: HeadlessChromium, server: DisplayServer
+) -> None:
+    boards = {
+        "human": ((-1, 1, 1, 0, -1, 1, 0, 0, -1), (1, 5, 9)),
+        "drones": ((1, -1, 0, 1, -1, 0, 1, 0, 0), (1, 4, 7)),
+        "draw": ((1, -1, 1, 1, -1, -1, -1, 1, 1), None),
+    }
+    looks = {}
+    for seq, (outcome, (board, line)) in enumerate(boards.items(), start=1):
+        server.publish(
+            DisplaySnapshot(
+                seq=seq,
+                t_ns=seq,
+                board=board,
+                phase="game_over",
+                outcome=outcome,
+                winning_line=line,
+                cue_kind="result",
+                cue_seq=seq,
+            )
+        )
+        if seq == 1:
+            browser.open(server.url())
+        _wait_seq(browser, seq)
+        looks[outcome] = browser.evaluate(
+            "[getComputedStyle(document.getElementById('cue-text')).color,"
+            " getComputedStyle(document.getElementById('cue')).backgroundColor,"
+            " getComputedStyle(document.getElementById('celebration')).display,"
+            " document.getElementById('win-line').classList.contains('shown'),"
+            " Array.from(document.querySelectorAll('.cell.win')).map(c => Number(c.dataset.cell))]"
+        )
+        assert looks[outcome][3] == (line is not None)
+        assert looks[outcome][4] == (list(line) if line else [])
+    person = browser.evaluate("getComputedStyle(document.querySelector('.legend-o')).color")
+    assert looks["human"][0] == person  # "You win" in the person's colour, with a celebration
+    assert looks["human"][2] == "block" and looks["drones"][2] == looks["draw"][2] == "none"
+    assert len({tuple(v[:2]) for v in looks.values()}) == 3  # three endings, three looks
+
+
+def test_reduced_motion_stops_the_pulse_and_the_celebration(server: DisplayServer) -> None:
+    server.publish(
+        DisplaySnapshot(
+            seq=1,
+            t_ns=0,
+            turn="drones",
+            phase="drone_turn",
+            heading_cell=2,
+            heading_drone=1,
+            heading_state="coming",
+            board=(0, 0, 0, 0, -1, 0, 0, 0, 0),
+        )
+    )
+    with HeadlessChromium(width=1024, height=768, timeout_s=15.0) as page:
+        page.send(
+            "Emulation.setEmulatedMedia",
+            {"features": [{"name": "prefers-reduced-motion", "value": "reduce"}]},
+        )
+        page.open(server.url())
+        _wait_seq(page, 1)
+        assert (
+            page.evaluate("getComputedStyle(document.querySelector('.cell.heading')).animationName") == "none"
+        )
+    with HeadlessChromium(width=1024, height=768, timeout_s=15.0) as page:
+        page.open(server.url())
+        _wait_seq(page, 1)
+        assert (
+            page.evaluate("getComputedStyle(document.querySelector('.cell.heading')).animationName")
+            == "pulse"
+        )
+
+
+@pytest.mark.parametrize(("width", "height"), VIEWPORTS)
+def test_the_attract_screen_fits_each_layout(width: int, height: int) -> None:
+    with DisplayServer(port=0, lang="de") as display:
+        display.publish(
+            DisplaySnapshot(
+                seq=1,
+                t_ns=0,
+                phase="attract",
+                turn="human",
+                first_mover="human",
+                tally={"drones": 1234, "human": 567, "draw": 890, "games": 2691},
+            )
+        )
+        with HeadlessChromium(width=width, height=height, timeout_s=15.0) as page:
+            page.open(display.url())
+            _wait_seq(page, 1)
+            assert page.evaluate("document.body.dataset.attract") == "true"
+            boxes = page.evaluate(
+                "Array.from(document.querySelectorAll("
+                "'.attract-title, .steps li, .attract-cue, .attract-tally')).map(n => {"
+                " const r = n.getBoundingClientRect(); return [r.left, r.top, r.right, r.bottom]; })"
+            )
+            assert len(boxes) == 6
+            for left, top, right, bottom in boxes:
+                assert left >= 0 and top >= 0 and right <= width + 0.5 and bottom <= height + 0.5
+            assert "1234" in page.evaluate("document.getElementById('attract-tally').textContent")

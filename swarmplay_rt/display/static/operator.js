@@ -9,6 +9,40 @@
   const MOCAP_STALE_MS = 100; // the loop holds, then lands, a drone whose pose is older
   const MOCAP_WARN_MS = 20;
   const TICK_MS = 10;
+  // The camera is read only while the game waits on the board (never while a drone flies), so a
+  // frame a few seconds old during a drone's move is expected; in a board watch it is not.
+  const WATCH_PHASES = ["attract", "human_turn", "paused", "game_over", "clearing"];
+  const FRAME_STALE_MS = 1000;
+  const MATCH_WORDS = {
+    starting: "starting up",
+    attract: "waiting for the first move",
+    human_turn: "visitor's turn: watching the board",
+    drone_turn: "drones' turn: a drone flies its move",
+    paused: "paused: the board needs fixing",
+    game_over: "game over: waiting for hands off the board",
+    returning: "drones flying home to their pads",
+    clearing: "waiting for the O cards to be cleared",
+    done: "game finished",
+    stopping: "stopping: landing every drone",
+    out_of_service: "OUT OF SERVICE",
+  };
+  const DRONE_WORDS = {
+    on_pad: "on its pad",
+    waiting: "cleared to fly, about to take off",
+    taking_off: "taking off",
+    transit: "flying",
+    descending: "descending onto its cell",
+    landed: "on its cell",
+    returning: "flying home",
+    holding: "holding in the air",
+    landing_in_place: "landing where it is",
+    down: "down away from pad and cells",
+    fault: "FAULT: motors off",
+  };
+
+  function words(table, name) {
+    return table[name] !== undefined ? table[name] : String(name).replace(/_/g, " ");
+  }
 
   function byId(id) {
     return document.getElementById(id);
@@ -58,7 +92,8 @@
       const row = document.createElement("tr");
       row.dataset.drone = String(d.number);
       cell(row, String(d.number));
-      cell(row, d.phase, d.phase === "fault" ? "bad" : "");
+      cell(row, words(DRONE_WORDS, d.phase), d.phase === "fault" || d.phase === "down" ? "bad" :
+        d.phase === "holding" ? "warn" : "");
       cell(row, num(d.battery_v, 2, " V"), batteryLevel(d.battery_v));
       cell(row, d.link_ok ? "ok" : "lost", d.link_ok ? "ok" : "bad");
       cell(row, d.link_quality === null ? "?" : Math.round(d.link_quality * 100) + " %",
@@ -86,7 +121,7 @@
     list.replaceChildren.apply(list, rows);
   }
 
-  function renderCamera(camera) {
+  function renderCamera(camera, phase) {
     const hand = byId("op-hand");
     hand.dataset.hand = String(camera.hand_over_board);
     hand.textContent = camera.hand_over_board ? "HAND OVER THE BOARD" : "no hand";
@@ -98,7 +133,17 @@
       return div;
     });
     grid.replaceChildren.apply(grid, cells);
-    setText("op-camera-age", camera.cells === null ? "no reading" : num(camera.frame_age_ms, 0, " ms"));
+    const age = byId("op-camera-age");
+    if (camera.cells === null) {
+      age.textContent = "no reading yet";
+      level(age, "unknown");
+    } else {
+      const watching = WATCH_PHASES.indexOf(phase) >= 0;
+      const ms = camera.frame_age_ms;
+      const shown = ms === null ? "?" : ms >= 1000 ? (ms / 1000).toFixed(1) + " s" : ms.toFixed(0) + " ms";
+      age.textContent = shown + (watching ? " (watching the board)" : " (not read while drones fly)");
+      level(age, watching && (ms === null || ms > FRAME_STALE_MS) ? "bad" : "ok");
+    }
   }
 
   function formatRecord(record) {
@@ -109,8 +154,8 @@
   }
 
   function render(snap) {
-    setText("op-phase", snap.phase);
-    setText("op-turn", snap.turn);
+    setText("op-phase", words(MATCH_WORDS, snap.phase));
+    setText("op-turn", snap.turn === "human" ? "visitor" : snap.turn === "drones" ? "drones" : "nobody");
     setText("op-seq", String(snap.seq));
     setText("op-time", (snap.t_ns / 1e9).toFixed(2));
     setText("op-cue", snap.cue_text ? snap.cue_kind + ": " + snap.cue_text : "-");
@@ -132,7 +177,7 @@
     setText("op-loop-overruns", String(loop.overruns));
     setText("op-loop-ticks", String(loop.ticks));
     renderDrones(snap.drones);
-    renderCamera(snap.camera);
+    renderCamera(snap.camera, snap.phase);
     renderLog("op-faults", snap.faults, function (f) { return f; });
     renderLog("op-records", snap.last_records, formatRecord);
   }

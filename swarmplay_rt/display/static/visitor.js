@@ -169,7 +169,7 @@
     text("attract-cue", cue);
     const box = document.getElementById("cue");
     box.dataset.kind = snap.cue_kind || "";
-    box.dataset.outcome = decided(snap) ? snap.outcome : "";
+    box.dataset.outcome = decided(snap) && snap.cue_kind !== "clear_board" ? snap.outcome : "";
     box.classList.toggle("empty", cue === "");
     const tally = snap.tally || {};
     ["drones", "human", "draw", "games"].forEach(function (key) {
