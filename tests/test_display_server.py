@@ -470,3 +470,48 @@ def test_every_language_has_every_text_with_the_same_placeholders() -> None:
         body = _get(_port(display), "/static/messages.js")[2].decode()
         assert "Drohne {drone} kommt zu Feld {cell}" in body
         assert json.loads(_get(_port(display), "/api/snapshot")[2])["lang"] == "de"
+
+
+def test_stop_first_hands_the_last_snapshot_to_open_streams() -> None:
+    display = DisplayServer(port=0)
+    port = display.start()
+    with socket.create_connection(("127.0.0.1", port), timeout=5) as sock:
+        sock.sendall(b"GET /api/events HTTP/1.0\r\n\r\n")
+        assert sock.recv(12) == b"HTTP/1.0 200"
+        display.publish(_snap(77, cue_text="final tally"))
+        display.stop()  # at once: the session just ended
+        received = b""
+        while chunk := sock.recv(65536):
+            received += chunk
+    assert b"id: 77\n" in received and b"final tally" in received
+
+
+def test_publishing_never_waits_for_a_wedged_server_thread(monkeypatch: pytest.MonkeyPatch) -> None:
+    import threading
+
+    release = threading.Event()
+    entered = threading.Event()
+    with DisplayServer(port=0) as display:
+        original = display.snapshot_json
+
+        def wedged(snapshot: DisplaySnapshot | None = None) -> bytes:
+            entered.set()
+            release.wait(30)  # the server thread is stuck (a huge snapshot, a slow machine)
+            return original(snapshot)
+
+        monkeypatch.setattr(display, "snapshot_json", wedged)
+        idle = [socket.create_connection(("127.0.0.1", _port(display)), timeout=5) for _ in range(50)]
+        poll = threading.Thread(target=_raw, args=(_port(display), b"GET /api/snapshot HTTP/1.0\r\n\r\n"))
+        poll.start()
+        try:
+            assert entered.wait(10)
+            published = threading.Thread(target=lambda: [display.publish(_snap(i)) for i in range(1000)])
+            published.start()
+            published.join(10)  # an anti-hang guard: publish is an assignment, it cannot wait
+            assert not published.is_alive()
+            assert display.latest.seq == 999
+        finally:
+            release.set()
+            poll.join(10)
+            for sock in idle:
+                sock.close()

@@ -318,8 +318,16 @@ class DisplayServer:
         _log.info("display at %s", self.url())
         return self.bound_port
 
-    def stop(self) -> None:
-        """Stop serving and close every connection (event streams end at once). Idempotent."""
+    def stop(self, *, drain_s: float = 1.0) -> None:
+        """Stop serving and close every connection. Idempotent.
+
+        Open event streams first get the latest snapshot (waiting up to `drain_s` seconds for them
+        to take it), so the last thing a session published (its final tally) reaches the screens.
+        """
+        if self._thread is not None and drain_s > 0:
+            deadline = time.monotonic() + drain_s
+            while time.monotonic() < deadline and not self._drained():
+                time.sleep(SSE_POLL_S)
         self.stopping = True
         thread, self._thread = self._thread, None
         if thread is not None:
@@ -328,6 +336,10 @@ class DisplayServer:
         if listener is not None:
             with contextlib.suppress(OSError):
                 listener.close()
+
+    def _drained(self) -> bool:
+        latest = self.latest.seq
+        return all(c.last_seq == latest and not c.out for c in list(self._conns.values()) if c.stream)
 
     def __enter__(self) -> DisplayServer:
         self.start()
