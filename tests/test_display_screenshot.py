@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import importlib.util
-import struct
 import sys
 from pathlib import Path
 from types import ModuleType
@@ -24,25 +23,55 @@ def _load_tool() -> ModuleType:
     return module
 
 
+def _pixels_near(image, rgb: tuple[int, int, int], tolerance: int = 30) -> int:
+    """How many pixels of a BGR image are within `tolerance` of the colour rgb in every channel."""
+    import numpy as np
+
+    target = np.array(rgb[::-1], dtype=np.int16)
+    return int((np.abs(image.astype(np.int16) - target) <= tolerance).all(axis=2).sum())
+
+
+X_BLUE = (0x37, 0xB6, 0xFF)  # the drones' colour in display.css
+O_AMBER = (0xFF, 0xB0, 0x20)  # the person's colour
+HEADING_GREEN = (0x7C, 0xFF, 0x6B)  # the heading cell and the flying drone's path
+
+
 @pytest.mark.browser
 @pytest.mark.skipif(
     find_chromium() is None, reason="no Chromium on PATH (Debian package: apt-get install chromium)"
 )
-def test_the_tool_saves_a_png_of_each_page_at_the_asked_size(tmp_path: Path) -> None:
+def test_the_tool_photographs_the_moments_of_a_simulated_game(tmp_path: Path) -> None:
+    import cv2
+
     tool = _load_tool()
-    assert tool.main(["--out-dir", str(tmp_path), "--width", "800", "--height", "450"]) == 0
-    for page in ("visitor", "operator"):
-        data = (tmp_path / f"{page}.png").read_bytes()
-        assert data[:8] == b"\x89PNG\r\n\x1a\n"
-        width, height = struct.unpack(">II", data[16:24])
-        assert (width, height) == (800, 450)
+    assert tool.main(["--out-dir", str(tmp_path)]) == 0
+    for name, _scene, _page, width, height, _lang in tool.SHOTS:
+        image = cv2.imread(str(tmp_path / name))
+        assert image is not None, name
+        assert image.shape[:2] == (height, width), name
+        assert image.std() > 20, f"{name} is nearly blank"
+    flight = cv2.imread(str(tmp_path / "visitor.png"))
+    # marks of both sides on the board and the highlighted target cell of the flying drone
+    assert _pixels_near(flight, X_BLUE) > 5000
+    assert _pixels_near(flight, O_AMBER) > 5000
+    assert _pixels_near(flight, HEADING_GREEN) > 2000
+    result = cv2.imread(str(tmp_path / "visitor-result.png"))
+    attract = cv2.imread(str(tmp_path / "visitor-attract.png"))
+    assert _pixels_near(attract, HEADING_GREEN) < _pixels_near(flight, HEADING_GREEN) / 4  # no heading cell
+    assert not (result == flight[:768, :1366]).all()
 
 
-def test_the_sample_snapshot_is_a_plausible_mid_game() -> None:
-    snap = _load_tool().sample_snapshot()
-    assert snap.board[snap.heading_cell - 1] == 0  # the drone heads to an empty cell
-    assert snap.turn == "drones"
-    assert snap.tally["games"] == sum(snap.tally[k] for k in ("drones", "human", "draw"))
+def test_the_scenes_are_taken_from_the_game_the_feed_published() -> None:
+    tool = _load_tool()
+    snapshots = tool.game_snapshots(6)
+    picked = tool.scenes(snapshots)
+    flying = picked["flying"]
+    assert flying in snapshots and picked["result"] in snapshots
+    assert flying.board[flying.heading_cell - 1] == 0  # the drone heads to an empty cell
+    assert flying.move_scores is not None and flying.move_scores[flying.heading_cell - 1] is not None
+    result = picked["result"]
+    assert result.tally["games"] == tool.SAMPLE_TALLY["games"] + 1  # counted with its result
+    assert picked["attract"].board == (0,) * 9
 
 
 def test_a_browser_that_cannot_start_says_so_and_leaves_nothing_behind(tmp_path: Path) -> None:

@@ -160,7 +160,8 @@
     setText("op-time", (snap.t_ns / 1e9).toFixed(2));
     setText("op-cue", snap.cue_text ? snap.cue_kind + ": " + snap.cue_text : "-");
     setText("op-heading", snap.heading_cell === null ? "-" :
-      "drone " + snap.heading_drone + " to cell " + snap.heading_cell);
+      "drone " + snap.heading_drone + " to cell " + snap.heading_cell +
+      (snap.heading_state ? " (" + snap.heading_state.replace("_", " ") + ")" : ""));
     setText("op-first", snap.first_mover || "-");
     setText("op-strategy", snap.strategy || "-");
     const t = snap.tally || {};
