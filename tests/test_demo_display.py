@@ -75,3 +75,28 @@ def test_the_drone_coming_warning_is_published_in_the_tick_that_raises_it() -> N
     for t_ns in cue_times:
         shown = [s for s in server.published if s.t_ns == t_ns and s.cue_kind == "drone_coming"]
         assert shown, f"the warning raised at {t_ns} ns was not on the screen in that tick"
+
+
+def test_the_kiosks_tally_survives_a_restart_through_its_records(tmp_path, monkeypatch, capsys) -> None:
+    from swarmplay_rt.display.server import DisplayServer
+
+    published: list = []
+    original = DisplayServer.publish
+
+    def recording(self: DisplayServer, snapshot: object) -> None:
+        published.append(snapshot)
+        original(self, snapshot)
+
+    monkeypatch.setattr(DisplayServer, "publish", recording)
+    records = tmp_path / "games.jsonl"
+    argv = ["kiosk", "--sim", "--fast", "--max-games", "1", "--records", str(records), "--display"]
+    argv += ["--display-port", "0", "--think", "0.3", "--lang", "de"]
+    for run in (1, 2):
+        published.clear()
+        assert main(argv) in (0, 1)
+        capsys.readouterr()
+        outcome = json.loads(records.read_text().splitlines()[-1])["outcome"]
+        assert published[0].tally["games"] == run - 1  # read back from the records at start-up
+        if outcome in ("drones", "human", "draw"):
+            decided = next(s for s in published if s.outcome is not None)
+            assert decided.tally["games"] == run  # and this game counted with its result

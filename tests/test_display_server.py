@@ -515,3 +515,16 @@ def test_publishing_never_waits_for_a_wedged_server_thread(monkeypatch: pytest.M
             poll.join(10)
             for sock in idle:
                 sock.close()
+
+
+def test_a_client_that_half_closes_after_its_request_still_gets_the_whole_page(server: DisplayServer) -> None:
+    big = b"x" * 3_000_000  # larger than the socket buffers: the answer goes out over many writes
+    server.static_files["/static/big.js"] = (big, "text/javascript; charset=utf-8")
+    with socket.create_connection(("127.0.0.1", _port(server)), timeout=10) as sock:
+        sock.sendall(b"GET /static/big.js HTTP/1.0\r\n\r\n")
+        sock.shutdown(socket.SHUT_WR)
+        time.sleep(0.2)  # let the server see the end of the request before anything is read
+        received = bytearray()
+        while chunk := sock.recv(1 << 16):
+            received += chunk
+    assert received.endswith(big)

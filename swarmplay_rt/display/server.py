@@ -223,6 +223,7 @@ class _Conn:
     stall_pings: int = 0
     last_unsent: int = 0
     last_seq: int | None = None
+    peer_done: bool = False  # the client shut its sending side: finish writing, read no more
 
 
 class DisplayServer:
@@ -449,6 +450,11 @@ class DisplayServer:
             self._close(conn)
             return
         if not data:
+            if conn.answered and conn.out and not conn.stream:
+                conn.peer_done = True  # a half-close after the request: the answer still goes out
+                assert self._selector is not None
+                self._selector.modify(conn.sock, selectors.EVENT_WRITE, conn)
+                return
             self._close(conn)  # the peer closed: a closed tab frees its stream at once
             return
         if conn.answered:
@@ -606,7 +612,8 @@ class DisplayServer:
         if conn.out:
             if conn.write_since is None:
                 conn.write_since = time.monotonic()
-            selector.modify(conn.sock, selectors.EVENT_READ | selectors.EVENT_WRITE, conn)
+            events = selectors.EVENT_WRITE if conn.peer_done else selectors.EVENT_READ | selectors.EVENT_WRITE
+            selector.modify(conn.sock, events, conn)
             if conn.stream and len(conn.out) > STREAM_BUFFER_BYTES:
                 self._close(conn)  # a reader this far behind is not reading
         else:
