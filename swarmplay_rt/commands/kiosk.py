@@ -88,20 +88,30 @@ def _strategy_spec(args: argparse.Namespace) -> str:
 
 
 def _check(args: argparse.Namespace) -> None:
-    if args.max_games is not None and args.max_games < 1:
-        raise InputError(f"--max-games must be at least 1, got {args.max_games}")
+    from swarmplay_rt.commands import _validate as valid
+
+    if args.max_games is not None:
+        valid.count("--max-games", args.max_games, 1, 1_000_000_000)
+    valid.seed("--seed", args.seed)
     if args.first_mover not in FIRST_MOVERS:
         raise InputError(f"--first-mover must be one of {', '.join(FIRST_MOVERS)}, got {args.first_mover!r}")
     if args.human_skill not in SKILLS:
         raise InputError(f"--human-skill must be one of {', '.join(SKILLS)}, got {args.human_skill!r}")
     if args.sim and args.drones < (4 if args.first_mover == "human" else 5):
         raise InputError(f"--drones {args.drones} is too few to finish a game")
-    if not 0.0 <= args.mistakes <= 1.0:
+    if args.sim:
+        pads = valid.pads_in_arena()
+        if args.drones > pads:
+            raise InputError(f"--drones {args.drones} is more than the {pads} pads of the arena")
+    if not (0.0 <= args.mistakes <= 1.0):  # NaN fails too
         raise InputError(f"--mistakes is a probability 0..1, got {args.mistakes}")
-    if args.abandon_after < 0:
-        raise InputError(f"--abandon-after must not be negative, got {args.abandon_after}")
-    if not 0 <= args.display_port <= 65535:
-        raise InputError(f"--display-port must be 0..65535, got {args.display_port}")
+    valid.number("--think", args.think, 0.0, 600.0)
+    valid.number("--abandon-after", args.abandon_after, 0.0, 86_400.0)
+    valid.number("--connect-timeout", args.connect_timeout, 0.1, 3600.0)
+    if args.display:
+        valid.free_port("--display-port", args.display_host, args.display_port)
+    else:
+        valid.count("--display-port", args.display_port, 0, 65535)
 
 
 class StatusPrinter:
@@ -182,22 +192,29 @@ def run(args: argparse.Namespace) -> int:
 
     operator = OperatorLog(sink=lambda line: print(line, flush=True))
     clock_ref: list[Any] = []
+    from swarmplay_rt.match.records import RecordsHistory, restore_history, tally_from_records
+
+    history = restore_history(args.records) if args.records else RecordsHistory(frozenset(), {}, ())
     records = ResilientRecords(
         JsonlRecords(args.records) if args.records else MemoryRecords(),
         operator=operator,
         now_ns=lambda: clock_ref[0].now_ns() if clock_ref else 0,
+        recorded=history.games,
+        spill=lambda line: print(f"unwritten record: {line}", file=sys.stderr, flush=True),
     )
-    if getattr(records.inner, "repaired_tail", False):
-        operator.tell(
-            0, f"the last record in {args.records} was cut short (kept as it is); appending after it"
-        )
+    if history.truncated_lines:
+        lines = ", ".join(str(n) for n in history.truncated_lines)
+        operator.tell(0, f"{args.records}: line(s) {lines} cut short by a crash (kept as they are, skipped)")
+    next_game = history.next_game
+    tally = dict(tally_from_records(()), **history.tally)
     if args.records:
         from swarmplay_rt.match.recovery import GameJournal
 
-        journal = GameJournal(Path(f"{args.records}.game"))
-        left = journal.recover(records)
-        if left is not None:
-            operator.tell(0, f"game {left.get('game')} was cut off by a crash: recorded as interrupted")
+        journal = GameJournal(Path(f"{args.records}.game"), records, operator)
+        recovered = journal.recover(history.games)
+        for key, count in tally_from_records(recovered).items():
+            tally[key] += count
+        next_game = max([next_game, journal.last_begun() + 1, *(int(r["game"]) + 1 for r in recovered)])
         hooks.append(journal.on_event)
     guards = KioskGuards(operator)
     state_ref: list[Any] = []
@@ -236,6 +253,7 @@ def run(args: argparse.Namespace) -> int:
     except BaseException:
         records.close()
         raise
+    rig.session.continue_from(next_game, tally)
     if feed is not None:
         feed.attach(rig)
     clock_ref.append(rig.clock)

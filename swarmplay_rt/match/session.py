@@ -84,6 +84,7 @@ class Session:
         self._record_stamp = record_stamp  # e.g. the wall-clock date on the real rig (never in simulation)
 
         self.match: Match | None = None
+        self.first_game = 1  # the id of this session's first game (see `continue_from`)
         self.games_started = 0
         self.games_finished = 0
         self.tally = {"drones": 0, "human": 0, "draw": 0, "games": 0}
@@ -107,6 +108,16 @@ class Session:
     @property
     def stop_requested(self) -> bool:
         return self._stop_requested
+
+    def continue_from(self, next_game: int, tally: Mapping[str, int]) -> None:
+        """Carry on from the records of earlier sessions (a kiosk restarted): game ids go on from
+        `next_game`, so they stay unique in the records, and the tally starts at `tally`. Called
+        before the first game."""
+        if self.games_started:
+            raise RuntimeError("continue_from must be called before the first game")
+        self.first_game = max(1, int(next_game))
+        for key in self.tally:
+            self.tally[key] = int(tally.get(key, 0))
 
     def should_stop(self) -> bool:
         return self.done
@@ -154,7 +165,7 @@ class Session:
         index = self.games_started
         name = self._schedule.name_for(index)
         self.match = Match(
-            game=index + 1,
+            game=self.first_game + index,
             first_mover=first_mover_for(self.config.first_mover, index),
             strategy_name=name,
             strategy=self.strategy(name),
