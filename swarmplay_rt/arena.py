@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import functools
 import math
-import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -17,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from swarmplay_rt import bounded
 from swarmplay_rt.errors import InputError
 
 DEFAULT_ARENA_PATH = Path(__file__).resolve().parent.parent / "calib" / "arena.toml"
@@ -133,15 +133,10 @@ class Arena:
 def load_arena(path: str | Path = DEFAULT_ARENA_PATH) -> Arena:
     """Read and check an arena TOML file. Raises InputError on any problem."""
     path = Path(path)
-    try:
-        with path.open("rb") as f:
-            data = tomllib.load(f)
-    except FileNotFoundError:
-        raise InputError("arena file not found", source=str(path)) from None
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(f"not valid TOML ({exc})", source=str(path)) from None
-    except OSError as exc:
-        raise InputError(f"cannot read arena file ({exc.strerror})", source=str(path)) from None
+    if not path.exists():
+        raise InputError("arena file not found", source=str(path))
+    # Bounded: a regular file of at most 256 KiB, UTF-8, nested at most 32 deep (bounded.py).
+    data = bounded.load_toml(path, "arena file")
     return arena_from_mapping(data, source=str(path))
 
 

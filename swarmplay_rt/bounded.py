@@ -213,7 +213,7 @@ def load_toml(path: str | os.PathLike[str], what: str, max_bytes: int = 256 * KI
         raise InputError(f"the {what} is nested more than {MAX_DEPTH} deep", source=source)
     bad = _first_bad_number(data)
     if bad is not None:
-        raise InputError(f"{bad[0]} = {bad[1]} is not a usable number", source=source)
+        raise InputError(f"{bad[0]} = {bad[1]} is not a finite 64-bit number", source=source)
     return data
 
 
@@ -247,6 +247,7 @@ def load_npz(
     it is decompressed (a zip bomb, a header claiming 10^12 values, a corrupt member: InputError).
     Object arrays are refused (`allow_pickle=False`)."""
     import io
+    import struct
     import zipfile
     import zlib
 
@@ -276,7 +277,19 @@ def load_npz(
                 arrays[name.removesuffix(".npy")] = _npy_array(raw, name, max_member_bytes, source, np)
     except InputError:
         raise
-    except (zipfile.BadZipFile, zlib.error, EOFError, NotImplementedError, RuntimeError) as exc:
+    except (
+        zipfile.BadZipFile,
+        zlib.error,
+        EOFError,
+        NotImplementedError,  # an unknown compression method
+        RuntimeError,  # an encrypted member
+        ValueError,  # zipfile's own "negative seek value" on a corrupt directory
+        OSError,
+        OverflowError,
+        struct.error,
+        KeyError,
+        IndexError,
+    ) as exc:
         raise InputError(f"the {what} is not a readable .npz archive ({exc})", source=source) from exc
     return arrays
 

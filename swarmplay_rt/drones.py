@@ -11,12 +11,12 @@ the field, in operator words.
 from __future__ import annotations
 
 import re
-import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from swarmplay_rt import bounded
 from swarmplay_rt.errors import InputError
 
 FORMAT_VERSION = 1
@@ -97,18 +97,11 @@ def load_drones(path: Path | str) -> DronesConfig:
     """Read and check calib/drones.toml. Raises InputError if it is missing or wrong."""
     path = Path(path)
     source = str(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
+    if not path.exists():
         raise InputError(
             "file not found (copy calib/drones.toml from the repository and edit it)", source=source
-        ) from None
-    except OSError as exc:
-        raise InputError(f"cannot be read ({exc.strerror})", source=source) from None
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(f"is not valid TOML ({exc})", source=source) from None
+        )
+    data = bounded.load_toml(path, "drones file")  # bounded: size, UTF-8, depth (bounded.py)
     return parse_drones(data, source=source)
 
 

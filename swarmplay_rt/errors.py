@@ -11,4 +11,5 @@ class InputError(Exception):
 
     def __init__(self, message: str, *, source: str | None = None) -> None:
         self.source = source
+        message = " ".join(message.split())  # always one line, whatever a library's message holds
         super().__init__(f"{source}: {message}" if source else message)

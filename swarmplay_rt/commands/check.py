@@ -99,9 +99,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from swarmplay_rt.commands import _validate as valid
     from swarmplay_rt.errors import InputError
 
-    if args.timeout is not None and not 0 < args.timeout <= 600:
+    valid.seed("--seed", args.seed)
+    if args.timeout is not None and not 0 < args.timeout <= 600:  # NaN fails too
         raise InputError(f"--timeout must be between 0 and 600 seconds, not {args.timeout}")
     calib_dir = Path(args.calib)
     if not calib_dir.is_dir():

@@ -70,8 +70,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _check(args: argparse.Namespace) -> None:
-    if args.games < 1:
-        raise InputError(f"--games must be at least 1, got {args.games}")
+    from swarmplay_rt.commands import _validate as valid
+
+    valid.count("--games", args.games, 1, 1_000_000)
+    valid.seed("--seed", args.seed)
     if args.strategy not in STRATEGIES:
         raise InputError(f"--strategy must be one of {', '.join(STRATEGIES)}, got {args.strategy!r}")
     if args.first_mover not in FIRST_MOVERS:
@@ -83,12 +85,16 @@ def _check(args: argparse.Namespace) -> None:
     needed = 4 if args.first_mover == "human" else 5
     if args.drones < needed:
         raise InputError(f"--drones must be at least {needed} to finish a game ({args.drones} given)")
-    if not 0.0 <= args.mistakes <= 1.0:
+    pads = valid.pads_in_arena()
+    if args.drones > pads:
+        raise InputError(f"--drones {args.drones} is more than the {pads} pads of the arena")
+    if not (0.0 <= args.mistakes <= 1.0):  # NaN fails too
         raise InputError(f"--mistakes is a probability 0..1, got {args.mistakes}")
-    if args.think < 0:
-        raise InputError(f"--think must not be negative, got {args.think}")
-    if not 0 <= args.display_port <= 65535:
-        raise InputError(f"--display-port must be 0..65535, got {args.display_port}")
+    valid.number("--think", args.think, 0.0, 600.0)
+    if args.display:
+        valid.free_port("--display-port", args.display_host, args.display_port)
+    else:
+        valid.count("--display-port", args.display_port, 0, 65535)
     if args.display and args.faults is not None:
         raise InputError("--display and --faults cannot be combined; watch faults with swarmplay kiosk --sim")
     if args.faults is not None:

@@ -37,17 +37,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def load_image(path: Path):
-    """The image as BGR uint8; InputError when the file is missing or is not an image."""
-    import cv2
-    import numpy as np
+    """The image as BGR uint8; InputError when the file is missing, is not a PNG, JPEG or BMP
+    image, or its header claims more pixels than a camera frame has (checked before decoding)."""
+    from swarmplay_rt import bounded
 
-    if not path.is_file():
+    if not path.exists():
         raise InputError("image file not found", source=str(path))
-    data = np.fromfile(str(path), dtype=np.uint8)
-    image = cv2.imdecode(data, cv2.IMREAD_COLOR) if data.size else None
-    if image is None:
-        raise InputError("not an image OpenCV can decode (PNG, JPEG, BMP, TIFF, ...)", source=str(path))
-    return image
+    return bounded.read_image(path)
 
 
 def resolve_calibration(args: argparse.Namespace, image) -> tuple[object, str]:

@@ -5,7 +5,9 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 from pathlib import Path
+from typing import Any
 
 NAME = "report"
 HELP = "print outcomes by first mover and strategy, and average game times, from game records"
@@ -19,13 +21,25 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--json", action="store_true", help="print the table as one JSON object")
 
 
+def finite(value: Any) -> Any:
+    """The table with every NaN or infinite figure (an average over no games) as null: the JSON
+    printed is always valid JSON."""
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, dict):
+        return {k: finite(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [finite(v) for v in value]
+    return value
+
+
 def run(args: argparse.Namespace) -> int:
     from swarmplay_rt.match.records import load_records
     from swarmplay_rt.match.report import format_table_ii, table_ii
 
     table = table_ii(load_records(args.records))
     if args.json:
-        print(json.dumps(table, sort_keys=True))
+        print(json.dumps(finite(table), sort_keys=True, allow_nan=False))
     else:
         print(format_table_ii(table), end="")
     return 0

@@ -60,8 +60,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     import numpy as np
 
+    from swarmplay_rt.commands import _validate as valid
     from swarmplay_rt.strategy import td
     from swarmplay_rt.strategy.policy import save_policy
+
+    valid.seed("--seed", args.seed)
+    valid.count("--episodes", args.episodes, 1, 100_000_000)
+    for option in ("alpha", "gamma", "epsilon", "reward_win", "reward_loss", "reward_draw_first"):
+        valid.number(f"--{option.replace('_', '-')}", getattr(args, option), -1e6, 1e6)
+    valid.number("--reward-draw-second", args.reward_draw_second, -1e6, 1e6)
 
     config = td.TrainConfig(
         algo=args.algo,

@@ -137,10 +137,10 @@ def parse_fault_names(text: str) -> tuple[str, ...]:
     valid = ", ".join(FAULTS)
     if not names:
         raise InputError(f"--faults needs fault names or 'all' (valid: {valid})")
-    if "all" in names:
-        names = list(FAULTS)
-    unknown = [n for n in names if n not in FAULTS]
+    unknown = [n for n in names if n not in FAULTS and n != "all"]
     if unknown:
         raise InputError(f"unknown fault {unknown[0]!r}; valid faults: {valid}, or all")
+    if "all" in names:
+        names = list(FAULTS)
     chosen = [spec.name for spec in FAULT_LIST if spec.name in names]
     return tuple(sorted(chosen, key=lambda n: FAULTS[n].ends_session))

@@ -148,12 +148,18 @@ def load_policy(path: str | Path | None = None) -> Policy:
     source = str(resolved)
     if not resolved.is_file():
         raise InputError("policy file not found", source=source)
-    try:
-        with np.load(resolved, allow_pickle=False) as npz:
-            data = {name: npz[name] for name in npz.files}
-    except (ValueError, OSError, zipfile.BadZipFile, EOFError, KeyError) as exc:
-        raise InputError(f"not a readable .npz policy file ({exc})", source=source) from exc
+    from swarmplay_rt import bounded
+
+    # Every member's declared size and array header are checked before it is decompressed: a
+    # zip bomb or a header claiming 10^12 values is refused, not allocated (bounded.py).
+    data = bounded.load_npz(
+        resolved, max_bytes=MAX_POLICY_BYTES, max_member_bytes=MAX_POLICY_BYTES, what="policy file"
+    )
     return validate_arrays(data, source=source)
+
+
+# A policy table is 19683 x 9 values: 1.4 MB as float64; the archive and each member at most 8 MiB.
+MAX_POLICY_BYTES = 8 * 1024 * 1024
 
 
 def policy_arrays(q: np.ndarray, metadata: Mapping[str, object], *, dtype: type = np.float32) -> dict:

@@ -285,8 +285,8 @@ def calibration_from_dict(data: dict[str, Any]) -> CameraCalibration:
     image = _table(data, "image")
     assert image is not None
     width, height = image.get("width"), image.get("height")
-    if not all(isinstance(v, int) and not isinstance(v, bool) and v > 0 for v in (width, height)):
-        raise InputError(f"[image] width and height must be positive whole pixels, got {width!r}, {height!r}")
+    if not all(isinstance(v, int) and not isinstance(v, bool) and 0 < v <= 16384 for v in (width, height)):
+        raise InputError(f"[image] width and height must be whole pixels 1..16384, got {width!r}, {height!r}")
     grid = _table(data, "grid")
     assert grid is not None
     corners = grid.get("corners_px")
@@ -323,16 +323,11 @@ def calibration_from_dict(data: dict[str, Any]) -> CameraCalibration:
 def load_calibration(path: str | Path) -> CameraCalibration:
     """Read and validate a camera file; InputError (naming the file) when anything is wrong."""
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise InputError("camera calibration file not found", source=str(path)) from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputError(f"cannot read the camera calibration file ({exc})", source=str(path)) from None
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(f"not valid TOML ({exc})", source=str(path)) from None
+    if not path.exists():
+        raise InputError("camera calibration file not found", source=str(path))
+    from swarmplay_rt import bounded
+
+    data = bounded.load_toml(path, "camera calibration file")  # bounded: size, UTF-8, depth
     try:
         return calibration_from_dict(data)
     except InputError as exc:
