@@ -2,7 +2,9 @@
 
 Runs until SIGINT / SIGTERM (every flying drone lands, records are flushed, exit 0) or --max-games.
 One status line per event on standard output; `--records FILE` appends one JSON line per game;
-`--display` serves the visitor and operator pages.
+`--display` serves the visitor and operator pages. `--study` runs the paper's user study: each
+participant is assigned to a group (balanced blocks, seeded), plays `--matches` games against that
+group's strategy, then answers the questionnaire on the survey page (`/survey`, for a tablet).
 """
 
 from __future__ import annotations
@@ -44,6 +46,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--display", action="store_true", help="serve the visitor and operator pages")
     parser.add_argument("--display-port", type=int, default=8321, metavar="P", help="display port (8321)")
     parser.add_argument("--display-host", default="127.0.0.1", metavar="HOST", help="display address")
+    parser.add_argument("--lang", default="en", metavar="LANG", help="language of the visitor page: en, de")
     parser.add_argument(
         "--calib", type=Path, default=Path("calib"), metavar="DIR", help="rig calibration files"
     )
@@ -57,6 +60,23 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument(
         "--connect-timeout", type=float, default=30.0, metavar="S", help="wait this long for radio and mocap"
+    )
+    study = parser.add_argument_group("user study (with --display)")
+    study.add_argument(
+        "--study",
+        action="store_true",
+        help="assign each participant to a group, play --matches games, then ask the questionnaire",
+    )
+    study.add_argument(
+        "--groups", default="rl,ib", metavar="S,S", help="the study's groups, strategies (default rl,ib)"
+    )
+    study.add_argument("--matches", type=int, default=2, metavar="N", help="games per participant (2)")
+    study.add_argument(
+        "--surveys",
+        type=Path,
+        metavar="FILE",
+        help="append the survey answers (JSONL) to FILE; with --records the default is beside it "
+        "(RECORDS.surveys.jsonl); without --study the survey follows every game",
     )
     sim = parser.add_argument_group("simulation (--sim)")
     sim.add_argument("--seed", type=int, default=0, metavar="S", help="seed of the simulation (default 0)")
@@ -75,7 +95,46 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
 
 
-def _strategy_spec(args: argparse.Namespace) -> str:
+def _study_plan(args: argparse.Namespace) -> Any:
+    """The study's plan, or None outside study mode. Raises InputError on bad study options."""
+    if not args.study:
+        return None
+    if not args.display:
+        raise InputError("--study asks its questionnaire on the survey page: add --display")
+    if args.schedule != "fixed":
+        raise InputError("--study chooses each participant's strategy: drop --schedule")
+    if args.first_mover != "alternate":
+        raise InputError("--study alternates the first mover: drop --first-mover")
+    if args.matches < 1:
+        raise InputError(f"--matches must be at least 1, got {args.matches}")
+    groups = tuple(g.strip() for g in args.groups.split(",") if g.strip())
+    if not groups:
+        raise InputError("--groups names no strategy")
+    for group in groups:
+        if group not in STRATEGIES:
+            raise InputError(f"--groups: {group!r} is not a strategy ({', '.join(STRATEGIES)})")
+    if len(set(groups)) != len(groups):
+        raise InputError(f"--groups names a strategy twice: {args.groups}")
+    if args.surveys is None and args.records is None:
+        raise InputError(
+            "--study stores the answers beside the records: add --records FILE or --surveys FILE"
+        )
+    from swarmplay_rt.study.mode import StudyPlan
+
+    return StudyPlan(groups=groups, matches=args.matches, seed=args.seed)
+
+
+def _surveys_path(args: argparse.Namespace) -> Path | None:
+    if args.surveys is not None:
+        return args.surveys
+    if args.study and args.records is not None:
+        return args.records.with_name(args.records.stem + ".surveys.jsonl")
+    return None
+
+
+def _strategy_spec(args: argparse.Namespace, plan: Any = None) -> str:
+    if plan is not None:
+        return plan.strategy_schedule(args.max_games)
     if args.schedule not in SCHEDULES:
         raise InputError(f"--schedule must be one of {', '.join(SCHEDULES)}, got {args.schedule!r}")
     if args.schedule == "alternate":
@@ -112,6 +171,9 @@ def _check(args: argparse.Namespace) -> None:
         valid.free_port("--display-port", args.display_host, args.display_port)
     else:
         valid.count("--display-port", args.display_port, 0, 65535)
+    from swarmplay_rt.display.messages import check_language
+
+    check_language(args.lang)
 
 
 class StatusPrinter:
@@ -147,13 +209,17 @@ class StatusPrinter:
 
 def run(args: argparse.Namespace) -> int:
     _check(args)
-    strategy = _strategy_spec(args)
+    plan = _study_plan(args)
+    strategy = _strategy_spec(args, plan)
+    surveys_path = _surveys_path(args)
+    if surveys_path is not None and not args.display:
+        raise InputError("--surveys asks its questionnaire on the survey page: add --display")
+    from swarmplay_rt.app import SimOptions, build_hardware_rig, build_sim_world
     from swarmplay_rt.match.cues import CueFanOut, LogCues
-    from swarmplay_rt.match.human_sim import HumanConfig
     from swarmplay_rt.match.match import MatchConfig
     from swarmplay_rt.match.records import JsonlRecords, MemoryRecords
-    from swarmplay_rt.match.wiring import SimOptions, build_hardware_rig, build_sim_world
     from swarmplay_rt.rt.gc_policy import freeze_after_startup, restore
+    from swarmplay_rt.sim.human import HumanConfig
 
     think = max(0.0, args.think)
     options = SimOptions(
@@ -177,12 +243,24 @@ def run(args: argparse.Namespace) -> int:
     hooks: list[Any] = [status.on_event]
     stages: list[Any] = []
     if args.display:
-        from swarmplay_rt.match.display_feed import DisplayFeed
+        from swarmplay_rt.display.feed import DisplayFeed
 
-        feed = DisplayFeed.on_new_server(args.display_host, args.display_port)
+        feed = DisplayFeed.on_new_server(
+            args.display_host, args.display_port, lang=args.lang, records=args.records
+        )
         extra_cues.append(feed)
         hooks.append(feed.on_event)
         stages.append(("display", feed.stage))
+    surveys = None
+    if feed is not None and surveys_path is not None:
+        from swarmplay_rt.display.survey import SurveyDesk
+        from swarmplay_rt.match.records import JsonlRecords as SurveyWriter
+        from swarmplay_rt.study.mode import SurveyRounds
+
+        surveys = SurveyWriter(surveys_path)
+        rounds = SurveyRounds(SurveyDesk(surveys), plan=plan, tell=lambda text: print(text, flush=True))
+        feed._server.attach_survey(rounds.desk)
+        hooks.append(rounds.on_event)
 
     def on_event(name: str, session: Any, match: Any) -> None:
         for hook in hooks:
@@ -220,7 +298,7 @@ def run(args: argparse.Namespace) -> int:
     state_ref: list[Any] = []
     stages.append(guards.stage_entry())
     if args.sim and args.sim_state is not None:
-        from swarmplay_rt.match.sim_state import load_sim_state
+        from swarmplay_rt.sim.saved_state import load_sim_state
 
         saved_state = load_sim_state(args.sim_state) if args.sim_state.exists() else None
         stages.append(("sim_state", lambda tick: state_ref[0].stage(tick) if state_ref else None))
@@ -252,6 +330,8 @@ def run(args: argparse.Namespace) -> int:
             )
     except BaseException:
         records.close()
+        if surveys is not None:
+            surveys.close()
         raise
     rig.session.continue_from(next_game, tally)
     if feed is not None:
@@ -267,7 +347,7 @@ def run(args: argparse.Namespace) -> int:
 
     guards.bind(rig, BoardReader(reader_calibration))
     if args.sim and args.sim_state is not None:
-        from swarmplay_rt.match.sim_state import SimStateWriter, restore_sim_state
+        from swarmplay_rt.sim.saved_state import SimStateWriter, restore_sim_state
 
         if saved_state is not None:
             for line in restore_sim_state(rig, saved_state):
@@ -279,6 +359,8 @@ def run(args: argparse.Namespace) -> int:
             return 1
         if feed is not None:
             print(feed.serve())
+            if surveys is not None:
+                print(f"survey page: {feed._server.url('survey')} (answers to {surveys_path})")
         previous = _install_stop_handlers(rig.session.request_stop)
         relay = _MessageRelay(rig.hardware) if rig.hardware is not None else None
         freeze_after_startup()
@@ -295,6 +377,8 @@ def run(args: argparse.Namespace) -> int:
             state_ref[0].close()
         if feed is not None:
             feed.stop_serving()
+        if surveys is not None:
+            surveys.close()  # after the server: no post is writing any more
         if rig.hardware is not None:
             rig.hardware.close()
     tally = rig.session.tally
