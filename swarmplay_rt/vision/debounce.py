@@ -1,7 +1,10 @@
 """Debounce board readings across frames into one verdict the match can act on.
 
 A reading counts only after the same nine cells have been read for `min_frames` frames spanning
-at least `min_stable_ns`, with no hand over the board and no unknown cell. Then it is compared
+at least `min_stable_ns`, with no hand over the board and no unknown cell. A cell the match
+believes holds a drone (it saw the drone land there in the motion capture) is taken as that drone
+when the camera cannot tell: an odd-looking drone never stalls the game, and an O card or an
+empty cell read there is still a contradiction. Then it is compared
 with the board the match believes in (never changed here):
 - the same board: consistent;
 - exactly one new O card on a cell the match believes empty: a move on that cell;
@@ -12,7 +15,7 @@ with the board the match believes in (never changed here):
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from enum import StrEnum
 
 from swarmplay_rt.errors import InputError
@@ -101,6 +104,19 @@ class Debouncer:
         self.min_stable_ns = int(min_stable_ns)
         self.reset()
 
+    @staticmethod
+    def with_drones_believed(reading: BoardReading, believed: Sequence[int]) -> BoardReading:
+        """The reading with each unknown cell where the match has a drone (the motion capture saw it
+        land there) taken as that drone: the camera only has to show that no O card lies there.
+        An O seen there, or an empty cell, still counts against the belief."""
+        if reading.problem is not None or CellState.UNKNOWN not in reading.cells:
+            return reading
+        cells = tuple(
+            CellState.DRONE if c is CellState.UNKNOWN and believed[i] == 1 else c
+            for i, c in enumerate(reading.cells)
+        )
+        return replace(reading, cells=cells)
+
     def reset(self) -> None:
         self._candidate: tuple[CellState, ...] | None = None
         self._since_ns = 0
@@ -113,6 +129,7 @@ class Debouncer:
         if reading.hand_over_board:
             self.reset()
             return DebounceResult(Verdict.HAND_OVER_BOARD)
+        reading = self.with_drones_believed(reading, believed)
         if reading.problem is not None or CellState.UNKNOWN in reading.cells:
             self.reset()
             unknown = [i + 1 for i, c in enumerate(reading.cells) if c is CellState.UNKNOWN]

@@ -1,47 +1,46 @@
 """The board reader: one camera image in, a reading of the nine cells out (pure, never raises).
 
-Pipeline (all per-cell work happens on a small top-down image, so a 1080p frame costs little more
-than a 480p one):
-1. warp: one `cv2.remap` through the calibration (lens distortion and homography) to a canonical
-   top-down image of the grid, 300 px per metre plus a thin margin;
-2. illumination: divide by a background estimate (a max filter of a quarter-size copy, blurred),
-   so light gradients and soft shadows leave white board at about 1.0 and ink near 0.1;
-3. grid lines: every one of the 24 cell-edge segments must show the dark-line-between-bright
-   profile with no coloured (skin, sleeve) pixel on it; a segment that does not is covered (a
-   hand or an arm: they always come in over an edge), which makes its cells unknown and sets
-   `hand_over_board`;
-4. per cell, inside the lines: dark blobs (contours filled, as in the paper) classified by shape:
-   an O card is one round blob of the printed circle's size (filled or a ring: the filled
-   contour counts), a drone a small non-round blob with four arms around its centre, empty has
-   no ink; anything else is unknown.
+Everything is measured relative to the cell, so no card size, mark size, line width or drone
+look is assumed:
+1. warp: one `cv2.remap` through the calibration (lens and homography) to a top-down image of
+   the grid, 80 pixels per cell, with half a cell of margin around it;
+2. illumination: divide by the local white (a max filter wider than a cell, blurred), so light
+   gradients and soft shadows leave the board at about 1.0 and any dark ink near 0.1-0.3, on any
+   light card (white, grey, kraft);
+3. grid lines: ink in a band around each line that runs on along the line for half a cell is line,
+   and is taken out (a mark that overlaps a line keeps the rest of its outline);
+4. hands: an arm crossing the grid's outer edge (`hands`): its cells are unknown and the flag set;
+5. cells: the ink blobs whose centres lie in a cell are that cell's content, judged by
+   `marks`: one round mark is an O, a compact object with arms a drone, no ink is empty,
+   anything else unknown;
+6. the board as last confirmed: at calibration (`confirm`) and whenever a cell has read the
+   same for `confirm_frames` frames with no hand over the board, the cell's look is kept; a cell
+   that looks the same as then keeps its state, so only changed cells are judged anew.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, replace
 from enum import StrEnum
 
 import cv2
 import numpy as np
 
+from swarmplay_rt.vision import hands, marks
 from swarmplay_rt.vision.calibration import CameraCalibration
-from swarmplay_rt.vision.render import (
-    CIRCLE_DIAMETER_M,
-    DRONE_ARM_WIDTH_M,
-    DRONE_BODY_M,
-    MOTOR_RADIUS_M,
-    MOTOR_TO_MOTOR_M,
-)
 
-CANONICAL_PX_PER_M = 300.0
-MARGIN_PX = 12
-CELL_INSET_PX = 10  # from a line's centre to the cell crop (line half width, blur, calibration error)
-DARK_RATIO = 0.5  # ink: darker than half the local white
-LINE_RATIO = 0.6  # a visible line is darker than this fraction of the bright side(s)
-SEGMENT_VISIBLE = 0.9  # share of a segment's length that must show the line profile
+CELL_PX = 80
+MARGIN_PX = 50  # half a cell (up to 1.25 wide high) around the grid: hands are seen coming in
+INK = 0.5  # ink: darker than half the local white
+LINE_BAND = 0.07  # of a cell each side of a line's centre: lines up to 20 mm on 0.28 m cells, plus error
+LINE_RUN = 0.45  # of a cell: ink running on this long along a line's band is the line
 MIN_BOARD_GREY = 30.0
-COLOUR_SATURATION = 64  # of 255: skin and sleeves are above, white board and black ink far below
+COLOUR_SATURATION = 70  # of 255: skin and sleeves are above, white board and black ink far below
+THUMB = 12  # a cell's look, kept as THUMB x THUMB of the normalised image
+SAME_MEAN = 0.035  # mean absolute change of a cell's look still counted as unchanged
+SAME_MAX = 0.22
 
 
 class CellState(StrEnum):
@@ -103,12 +102,13 @@ def as_bgr_or_grey(image: object) -> tuple[np.ndarray | None, str | None]:
 
 @dataclass(frozen=True)
 class CanonicalGeometry:
-    """Where the grid lines and cells are in the canonical top-down image."""
+    """Where the grid lines and cells are in the top-down image (pixels; px_per_m along x)."""
 
     width: int
     height: int
     cell_w: float
     cell_h: float
+    px_per_m: float
 
     def line_x(self, k: int) -> float:
         return MARGIN_PX + k * self.cell_w - 0.5
@@ -116,59 +116,85 @@ class CanonicalGeometry:
     def line_y(self, k: int) -> float:
         return MARGIN_PX + k * self.cell_h - 0.5
 
+    def cell_box(self, cell: int, inset: float = 0.0) -> tuple[int, int, int, int]:
+        """(x0, y0, x1, y1) of 0-based `cell`, `inset` (share of a cell) in from its lines."""
+        r, c = divmod(cell, 3)
+        dx, dy = inset * self.cell_w, inset * self.cell_h
+        return (
+            round(self.line_x(c) + dx),
+            round(self.line_y(r) + dy),
+            round(self.line_x(c + 1) - dx),
+            round(self.line_y(r + 1) - dy),
+        )
+
 
 def canonical_geometry(cal: CameraCalibration) -> CanonicalGeometry:
     gw, gh = cal.grid_size_m
-    s = CANONICAL_PX_PER_M
+    s = 3 * CELL_PX / gw
     return CanonicalGeometry(
-        width=round(gw * s) + 2 * MARGIN_PX,
+        width=3 * CELL_PX + 2 * MARGIN_PX,
         height=round(gh * s) + 2 * MARGIN_PX,
-        cell_w=gw * s / 3,
+        cell_w=float(CELL_PX),
         cell_h=gh * s / 3,
+        px_per_m=s,
     )
 
 
-def canonical_maps(cal: CameraCalibration, geo: CanonicalGeometry) -> tuple[np.ndarray, np.ndarray]:
-    """Fixed-point remap tables: canonical pixel -> raw image pixel (through lens and homography)."""
-    s = CANONICAL_PX_PER_M
+def canonical_maps(
+    cal: CameraCalibration, geo: CanonicalGeometry
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Fixed-point remap tables (canonical pixel -> raw image pixel) and where they fall in the image."""
+    s = geo.px_per_m
     u = (np.arange(geo.width, dtype=np.float64) + 0.5 - MARGIN_PX) / s
     v = (np.arange(geo.height, dtype=np.float64) + 0.5 - MARGIN_PX) / s
     gx, gy = np.meshgrid(u, v)
     raw = cal.project(np.stack([gx, gy], axis=-1)).astype(np.float32)
-    return cv2.convertMaps(np.ascontiguousarray(raw[..., 0]), np.ascontiguousarray(raw[..., 1]), cv2.CV_16SC2)
+    w, h = cal.image_size
+    valid = (raw[..., 0] >= 0) & (raw[..., 0] <= w - 1) & (raw[..., 1] >= 0) & (raw[..., 1] <= h - 1)
+    m1, m2 = cv2.convertMaps(
+        np.ascontiguousarray(raw[..., 0]), np.ascontiguousarray(raw[..., 1]), cv2.CV_16SC2
+    )
+    return m1, m2, valid
+
+
+@dataclass
+class _CellMemory:
+    """A cell's look and state when last confirmed, and the streak towards the next confirmation."""
+
+    look: np.ndarray | None = None
+    state: CellState | None = None
+    candidate: CellState | None = None
+    streak: int = 0
 
 
 class BoardReader:
     """Reads boards seen through one calibration. Frames of another size are read through the
     calibration scaled to that size (same field of view).
 
-    circle_diameter_m / motor_to_motor_m: the printed circle on the O cards and the drones'
-    motor spacing, if the real pieces differ from the defaults (0.15 m, 0.092 m).
+    confirm_frames: frames a cell must read the same, no hand over the board, before its look is
+    kept as confirmed (0: only `confirm` sets it).
     """
 
-    def __init__(
-        self,
-        calibration: CameraCalibration,
-        *,
-        circle_diameter_m: float = CIRCLE_DIAMETER_M,
-        motor_to_motor_m: float = MOTOR_TO_MOTOR_M,
-    ) -> None:
+    def __init__(self, calibration: CameraCalibration, *, confirm_frames: int = 3) -> None:
         self.calibration = calibration
         self.geometry = canonical_geometry(calibration)
-        self._maps: dict[tuple[int, int], tuple[np.ndarray, np.ndarray]] = {}
-        s = CANONICAL_PX_PER_M
-        self._o_area_px = math.pi * (circle_diameter_m / 2 * s) ** 2
-        self._drone_arm_px = motor_to_motor_m / 2 * s
-        # the dark parts of a Crazyflie seen from above: body, four arms, four motors (about 280 px)
-        body_w, body_h = DRONE_BODY_M
-        self._drone_area_px = (
-            body_w * body_h + 4 * (motor_to_motor_m / 2 * DRONE_ARM_WIDTH_M + math.pi * MOTOR_RADIUS_M**2)
-        ) * (s * s)
-        self._lines = _grid_lines(self.geometry)
-        # two rings between the body's corners and the motors: each crosses the four arms
-        self._arm_probes = tuple(_ring_offsets(f * self._drone_arm_px, 48) for f in (0.55, 0.75))
+        self.confirm_frames = int(confirm_frames)
+        self._maps: dict[tuple[int, int], tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+        self._memory = [_CellMemory() for _ in range(9)]
+        geo = self.geometry
+        self._open_h = cv2.getStructuringElement(cv2.MORPH_RECT, (round(LINE_RUN * geo.cell_w), 1))
+        self._open_v = cv2.getStructuringElement(cv2.MORPH_RECT, (1, round(LINE_RUN * geo.cell_h)))
+        self._cell_px = math.sqrt(geo.cell_w * geo.cell_h)
+        self._bands = np.zeros((geo.height, geo.width), bool)
+        bh, bw = round(LINE_BAND * geo.cell_h) + 1, round(LINE_BAND * geo.cell_w) + 1
+        for k in range(4):
+            y, x = round(geo.line_y(k)), round(geo.line_x(k))
+            self._bands[y - bh - 1 : y + bh + 2] = True
+            self._bands[:, x - bw - 1 : x + bw + 2] = True
 
-    def _maps_for(self, size: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
+    # -- warp -------------------------------------------------------------------------------
+
+    def _maps_for(self, size: tuple[int, int]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         maps = self._maps.get(size)
         if maps is None:
             cal = (
@@ -182,6 +208,12 @@ class BoardReader:
             self._maps[size] = maps
         return maps
 
+    def _warp(self, frame: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(top-down frame as given, its grey version, where it lies in the image)."""
+        m1, m2, valid = self._maps_for((frame.shape[1], frame.shape[0]))
+        top = cv2.remap(frame, m1, m2, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+        return top, (cv2.cvtColor(top, cv2.COLOR_BGR2GRAY) if top.ndim == 3 else top), valid
+
     def canonical(self, image: np.ndarray) -> np.ndarray:
         """The grey top-down image of the grid (uint8), for inspection and tools."""
         frame, problem = as_bgr_or_grey(image)
@@ -191,13 +223,42 @@ class BoardReader:
 
     def top_down_normalised(self, image: np.ndarray) -> np.ndarray:
         """The top-down grey image divided by the local white (float32, board ~1, ink ~0.1)."""
-        return _normalise(self.canonical(image))
+        return self._normalise(self.canonical(image))
 
-    def _warp(self, frame: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(top-down frame as given, grey or BGR; its grey version) of a checked frame."""
-        maps = self._maps_for((frame.shape[1], frame.shape[0]))
-        top = cv2.remap(frame, maps[0], maps[1], cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT)
-        return top, (cv2.cvtColor(top, cv2.COLOR_BGR2GRAY) if top.ndim == 3 else top)
+    def _normalise(self, grey: np.ndarray) -> np.ndarray:
+        h, w = grey.shape
+        small = cv2.resize(grey, (w // 4, h // 4), interpolation=cv2.INTER_AREA)
+        k = round(1.3 * self.geometry.cell_w / 4) | 1  # wider than any mark and most cards
+        small = cv2.dilate(small, cv2.getStructuringElement(cv2.MORPH_RECT, (k, k)))
+        small = cv2.blur(small, (5, 5))
+        background = cv2.resize(small, (w, h), interpolation=cv2.INTER_LINEAR).astype(np.float32)
+        np.maximum(background, 8.0, out=background)
+        return grey.astype(np.float32) / background
+
+    # -- the board as last confirmed -------------------------------------------------------------
+
+    def _looks(self, norm: np.ndarray) -> list[np.ndarray]:
+        out = []
+        for cell in range(9):
+            x0, y0, x1, y1 = self.geometry.cell_box(cell, 0.1)
+            out.append(cv2.resize(norm[y0:y1, x0:x1], (THUMB, THUMB), interpolation=cv2.INTER_AREA))
+        return out
+
+    def confirm(self, image: np.ndarray, cells: Sequence[CellState | str] = (CellState.EMPTY,) * 9) -> None:
+        """Keep `image` as the board in the given state (the empty board at calibration)."""
+        frame, problem = as_bgr_or_grey(image)
+        if frame is None:
+            raise ValueError(problem)
+        looks = self._looks(self._normalise(self._warp(frame)[1]))
+        for memory, look, state in zip(self._memory, looks, cells, strict=True):
+            memory.look, memory.state = look, CellState(state)
+            memory.candidate, memory.streak = None, 0
+
+    def forget(self) -> None:
+        """Drop every confirmed look (a new game on a cleared board, or the camera moved)."""
+        self._memory = [_CellMemory() for _ in range(9)]
+
+    # -- reading ------------------------------------------------------------------------------
 
     def read(self, image: np.ndarray) -> BoardReading:
         try:
@@ -209,193 +270,215 @@ class BoardReader:
         frame, problem = as_bgr_or_grey(image)
         if frame is None:
             return unreadable(problem or "not an image")
-        top, grey = self._warp(frame)
+        top, grey, valid = self._warp(frame)
         geo = self.geometry
         inner = grey[MARGIN_PX : geo.height - MARGIN_PX, MARGIN_PX : geo.width - MARGIN_PX]
         level = float(np.percentile(inner[::4, ::4], 90))
         if level < MIN_BOARD_GREY:
             return unreadable("the image is too dark to see the board")
-        norm = _normalise(grey)
-        visible = self.visible_segments(norm, _colourful(top) if top.ndim == 3 else None)
-        seen = int(visible.sum())
-        if seen < 12:
-            # part of the grid in view: something large covers the rest (a person leaning over);
-            # none of it: the camera moved, is covered, or the calibration is for another view
+        norm = self._normalise(grey)
+        ink = ((norm < INK) & valid).astype(np.uint8)
+        lines = self._line_mask(ink)
+        seen = self._inner_segments_seen(lines)
+        crossing = hands.crossings(top, valid, geo, level)
+        colourful = _colourful(top) if top.ndim == 3 else None
+        covered: set[int] = set()
+        if crossing:
+            covered = hands.covered_cells(self._foreign(top, norm, lines, valid), crossing, geo)
+        if seen < 4:
+            # part of the grid in view under something large (a person leaning over), or none of it
             reading = unreadable(
-                "most of the grid is hidden or out of view (someone over the board, the camera moved "
-                "or covered, or the calibration is wrong)"
+                "the grid is hidden or not where the calibration says (someone over the board, the "
+                "camera moved or covered, or the calibration is for another view)"
             )
-            return replace(reading, hand_over_board=seen >= 3)
-        covered = _covered_cells(~visible)
+            grid = (slice(MARGIN_PX, geo.height - MARGIN_PX), slice(MARGIN_PX, geo.width - MARGIN_PX))
+            tinted = float(np.mean(_colourful(top)[grid])) if top.ndim == 3 else 0.0  # skin, clothes
+            return replace(reading, hand_over_board=tinted > 0.3)
+        blobs = ink & ~cv2.dilate(lines, np.ones((3, 3), np.uint8))
+        _, labels, stats, centroids = cv2.connectedComponentsWithStats(blobs, connectivity=8)
+        owner = self._owners(stats, centroids, labels, lines)
+        looks = self._looks(norm)
         states: list[CellState] = []
         confidence: list[float] = []
         for cell in range(9):
-            state, conf = self._classify_cell(norm, cell)
             if cell in covered:
-                state, conf = CellState.UNKNOWN, 0.0
+                states.append(CellState.UNKNOWN)
+                confidence.append(0.0)
+                continue
+            memory = self._memory[cell]
+            if memory.look is not None and memory.state is not None and _same(memory.look, looks[cell]):
+                states.append(memory.state)
+                confidence.append(1.0)
+                continue
+            state, conf = self._classify(labels, stats, owner[cell], colourful)
             states.append(state)
             confidence.append(conf)
-        return BoardReading(tuple(states), tuple(confidence), bool(covered))
+        if not covered:
+            self._remember(looks, states)
+        else:
+            for memory in self._memory:
+                memory.candidate, memory.streak = None, 0
+        return BoardReading(tuple(states), tuple(confidence), bool(crossing))
 
-    # -- grid lines ---------------------------------------------------------------------------
+    def _line_mask(self, ink: np.ndarray) -> np.ndarray:
+        """Grid-line ink: in a line's band, running on along it, and thin across it (a mark that
+        lies over the band is thick there: a card covers the line under its mark); the crossings."""
+        geo = self.geometry
+        lines = np.zeros_like(ink)
+        bh, bw = round(LINE_BAND * geo.cell_h) + 1, round(LINE_BAND * geo.cell_w) + 1
+        across_v = cv2.getStructuringElement(cv2.MORPH_RECT, (1, 2 * bh + 4))
+        across_h = cv2.getStructuringElement(cv2.MORPH_RECT, (2 * bw + 4, 1))
+        for k in range(4):
+            y = round(geo.line_y(k))
+            wide = ink[y - 2 * bh - 4 : y + 2 * bh + 5]
+            thick = cv2.morphologyEx(wide, cv2.MORPH_OPEN, across_v)[bh + 4 : bh + 4 + 2 * bh + 1]
+            band = ink[y - bh : y + bh + 1]
+            run = cv2.morphologyEx(band, cv2.MORPH_OPEN, self._open_h) & ~thick
+            lines[y - bh : y + bh + 1] |= _at_the_line(run, 1)
+            x = round(geo.line_x(k))
+            wide = np.ascontiguousarray(ink[:, x - 2 * bw - 4 : x + 2 * bw + 5])
+            thick = cv2.morphologyEx(wide, cv2.MORPH_OPEN, across_h)[:, bw + 4 : bw + 4 + 2 * bw + 1]
+            band = np.ascontiguousarray(ink[:, x - bw : x + bw + 1])
+            run = cv2.morphologyEx(band, cv2.MORPH_OPEN, self._open_v) & ~thick
+            lines[:, x - bw : x + bw + 1] |= _at_the_line(run, 0)
+        for k in range(4):  # crossings: thick both ways by construction
+            y = round(geo.line_y(k))
+            for j in range(4):
+                x = round(geo.line_x(j))
+                lines[y - bh : y + bh + 1, x - bw : x + bw + 1] |= ink[
+                    y - bh : y + bh + 1, x - bw : x + bw + 1
+                ]
+        return lines
+
+    def _inner_segments_seen(self, lines: np.ndarray) -> int:
+        """Of the 12 inner line segments (between cells), how many show their line over 60%."""
+        geo = self.geometry
+        seen = 0
+        bh, bw = round(LINE_BAND * geo.cell_h) + 1, round(LINE_BAND * geo.cell_w) + 1
+        for k in (1, 2):
+            y = round(geo.line_y(k))
+            row = lines[y - bh : y + bh + 1].any(axis=0)
+            x = round(geo.line_x(k))
+            col = lines[:, x - bw : x + bw + 1].any(axis=1)
+            for j in range(3):
+                x0, x1 = round(geo.line_x(j)), round(geo.line_x(j + 1))
+                y0, y1 = round(geo.line_y(j)), round(geo.line_y(j + 1))
+                seen += int(np.count_nonzero(row[x0:x1]) >= 0.6 * (x1 - x0))
+                seen += int(np.count_nonzero(col[y0:y1]) >= 0.6 * (y1 - y0))
+        return seen
 
     def visible_segments(self, norm: np.ndarray, colourful: np.ndarray | None = None) -> np.ndarray:
-        """(24,) bool: segments 0..11 horizontal (line k, column j at 3k+j), 12..23 vertical.
-
-        Along a visible segment every position shows a dark centre between bright sides, and no
-        coloured pixel lies on the line or its sides: board, lines and ink are grey, skin and
-        most sleeves are not (a dark sleeve's edge on a line would look like a line; the skin
-        beside it gives it away).
-        """
+        """(24,) bool: segments 0..11 horizontal (line k, column j at 3k+j), 12..23 vertical,
+        each showing its line over 60% of its length."""
+        geo = self.geometry
+        lines = self._line_mask((norm < INK).astype(np.uint8))
         out = np.zeros(24, bool)
-        views = (norm, norm.T)
-        colour_views = (colourful, colourful.T) if colourful is not None else None
-        for index, line in enumerate(self._lines):
-            view = views[line.transposed]
-            y = line.across
-            centre = view[y - 3 : y + 4].min(axis=0)
-            before = (view[y - 9] + view[y - 8] + view[y - 7]) * np.float32(1 / 3)
-            after = (view[y + 7] + view[y + 8] + view[y + 9]) * np.float32(1 / 3)
-            if line.outer_side:
-                bright = after if line.outer_side < 0 else before
-            else:
-                bright = np.minimum(before, after)
-            ok = (centre < LINE_RATIO * bright) & (bright > 0.55)
-            if colour_views is not None:  # not beyond a frame line: a wooden table may be coloured
-                lo = y - 3 if line.outer_side < 0 else y - 9
-                hi = y + 4 if line.outer_side > 0 else y + 10
-                ok &= ~colour_views[line.transposed][lo:hi].any(axis=0)
-            for j, (lo, hi) in enumerate(line.segments):
-                out[index * 3 + j] = np.count_nonzero(ok[lo:hi]) >= SEGMENT_VISIBLE * (hi - lo)
+        bh, bw = round(LINE_BAND * geo.cell_h) + 1, round(LINE_BAND * geo.cell_w) + 1
+        for k in range(4):
+            y = round(geo.line_y(k))
+            row = lines[max(0, y - bh) : y + bh + 1].any(axis=0)
+            x = round(geo.line_x(k))
+            col = lines[:, max(0, x - bw) : x + bw + 1].any(axis=1)
+            for j in range(3):
+                x0, x1 = round(geo.line_x(j)), round(geo.line_x(j + 1))
+                y0, y1 = round(geo.line_y(j)), round(geo.line_y(j + 1))
+                out[3 * k + j] = np.count_nonzero(row[x0:x1]) >= 0.6 * (x1 - x0)
+                out[12 + 3 * k + j] = np.count_nonzero(col[y0:y1]) >= 0.6 * (y1 - y0)
         return out
 
-    # -- cells ------------------------------------------------------------------------------
+    def _foreign(self, top: np.ndarray, norm: np.ndarray, lines: np.ndarray, valid: np.ndarray) -> np.ndarray:
+        """Not white board: coloured, dark or grey (lines left out), for following a hand inward."""
+        out = (norm < 0.78) | (norm > 1.25)
+        if top.ndim == 3:
+            out |= _colourful(top)
+        out &= valid
+        out &= ~cv2.dilate(lines, np.ones((5, 5), np.uint8)).astype(bool)
+        return out
 
-    def _cell_crop(self, norm: np.ndarray, cell: int) -> np.ndarray:
+    def _owners(
+        self, stats: np.ndarray, centroids: np.ndarray, labels: np.ndarray, lines: np.ndarray
+    ) -> list[list[int]]:
+        """Per cell, the blobs (label numbers) whose centre lies in it; not the floor beyond the
+        board (it reaches the image's margin, where no mark does) nor pieces of a line (blobs
+        lying mostly in a line's band, cut off where a card covers the line)."""
         geo = self.geometry
-        r, c = divmod(cell, 3)
-        x0 = round(geo.line_x(c) + CELL_INSET_PX)
-        x1 = round(geo.line_x(c + 1) - CELL_INSET_PX)
-        y0 = round(geo.line_y(r) + CELL_INSET_PX)
-        y1 = round(geo.line_y(r + 1) - CELL_INSET_PX)
-        return norm[y0:y1, x0:x1]
+        min_area = 0.1 * marks.MIN_INK_SHARE * geo.cell_w * geo.cell_h
+        in_band = np.bincount(labels[self._bands], minlength=len(stats))
+        owner: list[list[int]] = [[] for _ in range(9)]
+        h, w = labels.shape
+        for label in range(1, len(stats)):
+            x, y, bw, bh, area = (int(v) for v in stats[label])
+            if area < min_area or x <= 0 or y <= 0 or x + bw >= w or y + bh >= h:
+                continue
+            if in_band[label] >= 0.8 * area:
+                continue
+            cx, cy = centroids[label]
+            c = math.floor((cx - geo.line_x(0)) / geo.cell_w)
+            r = math.floor((cy - geo.line_y(0)) / geo.cell_h)
+            if 0 <= r < 3 and 0 <= c < 3:
+                owner[r * 3 + c].append(label)
+        return owner
 
-    def _classify_cell(self, norm: np.ndarray, cell: int) -> tuple[CellState, float]:
-        """State and confidence of one cell from its ink; ink reaching the cell's edge is unknown
-        (something lies across it: a card pushed onto the line, a drone landed far off centre)."""
-        crop = self._cell_crop(norm, cell)
-        dark = (crop < DARK_RATIO).astype(np.uint8)
-        h, w = dark.shape
-        ink = int(dark.sum())
-        if ink < 20:
-            return CellState.EMPTY, float(1.0 - ink / 20.0)
-        contours, _ = cv2.findContours(dark, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
-        blobs = [c for c in contours if cv2.contourArea(c) >= 12.0 or len(c) >= 12]
-        if not blobs:
-            return CellState.EMPTY, 0.6
-        biggest = max(blobs, key=cv2.contourArea)
-        x, y, bw, bh = cv2.boundingRect(biggest)
-        touches = x <= 0 or y <= 0 or x + bw >= w or y + bh >= h
-        if touches and cv2.contourArea(biggest) > 30:
-            return CellState.UNKNOWN, 0.0
-        area = cv2.contourArea(biggest)
-        perimeter = cv2.arcLength(biggest, True)
-        circularity = 4.0 * math.pi * area / max(perimeter * perimeter, 1e-9)
-        other_ink = sum(cv2.contourArea(c) for c in blobs if c is not biggest)
-        size_fit = area / self._o_area_px
-        if 0.55 <= size_fit <= 1.6 and circularity >= 0.72 and other_ink < 0.15 * area:
-            conf = min(1.0, (circularity - 0.72) / 0.15 + 0.5) * min(1.0, 1.0 - abs(size_fit - 1.0) / 0.6)
-            return CellState.HUMAN, float(max(0.05, conf))
-        arm = self._drone_arm_px
-        drone_area = self._drone_area_px
-        if 0.3 * drone_area <= area <= 2.5 * drone_area and circularity < 0.7 and other_ink < 0.5 * area:
-            m = cv2.moments(biggest)
-            if m["m00"] <= 0:
-                return CellState.UNKNOWN, 0.0
-            cx, cy = m["m10"] / m["m00"], m["m01"] / m["m00"]
-            arms = [_dark_runs(dark, cx, cy, probe) for probe in self._arm_probes]
-            reach = float(np.max(np.hypot(biggest[:, 0, 0] - cx, biggest[:, 0, 1] - cy)))
-            if any(3 <= n <= 5 for n in arms) and 0.6 * arm <= reach <= 1.5 * arm:
-                return CellState.DRONE, 1.0 if 4 in arms else 0.6
+    def _classify(
+        self, labels: np.ndarray, stats: np.ndarray, blobs: list[int], colourful: np.ndarray | None
+    ) -> tuple[CellState, float]:
+        geo = self.geometry
+        area = sum(int(stats[b, cv2.CC_STAT_AREA]) for b in blobs)
+        if area < marks.MIN_INK_SHARE * geo.cell_w * geo.cell_h:
+            return CellState.EMPTY, 1.0 - area / (marks.MIN_INK_SHARE * geo.cell_w * geo.cell_h)
+        x0 = min(int(stats[b, cv2.CC_STAT_LEFT]) for b in blobs)
+        y0 = min(int(stats[b, cv2.CC_STAT_TOP]) for b in blobs)
+        x1 = max(int(stats[b, cv2.CC_STAT_LEFT] + stats[b, cv2.CC_STAT_WIDTH]) for b in blobs)
+        y1 = max(int(stats[b, cv2.CC_STAT_TOP] + stats[b, cv2.CC_STAT_HEIGHT]) for b in blobs)
+        crop = labels[y0:y1, x0:x1]
+        ys, xs = np.nonzero(np.isin(crop, blobs))
+        shape = marks.measure(xs, ys, self._cell_px)
+        if marks.is_o(shape):
+            return CellState.HUMAN, float(min(1.0, shape.round_directions / marks.SECTORS))
+        largest = max(int(stats[b, cv2.CC_STAT_AREA]) for b in blobs)
+        # skin or a coloured card among the dark parts: fingers over a card, never a drone
+        tinted = colourful is not None and np.count_nonzero(colourful[y0:y1, x0:x1]) > 0.1 * crop.size
+        if marks.is_drone(shape) and largest >= marks.DRONE_ONE_PIECE * area and not tinted:
+            return CellState.DRONE, 0.8
         return CellState.UNKNOWN, 0.0
+
+    def _remember(self, looks: list[np.ndarray], states: Iterable[CellState]) -> None:
+        if self.confirm_frames <= 0:
+            return
+        for memory, look, state in zip(self._memory, looks, states, strict=True):
+            if state is CellState.UNKNOWN:
+                memory.candidate, memory.streak = None, 0
+                continue
+            if state is memory.candidate:
+                memory.streak += 1
+            else:
+                memory.candidate, memory.streak = state, 1
+            if memory.streak >= self.confirm_frames:
+                memory.look, memory.state = look, state
+
+
+def _at_the_line(run: np.ndarray, along: int) -> np.ndarray:
+    """Only the rows (columns) of a band where the line itself runs: a ring's edge that touches
+    the band runs along it too, but curves across it, so it fills other rows less."""
+    counts = run.sum(axis=along, dtype=np.int32)
+    top = int(counts.max()) if counts.size else 0
+    if top == 0:
+        return run
+    keep = counts >= 0.4 * top
+    keep = keep | np.roll(keep, 1) | np.roll(keep, -1)
+    return run & (keep[None, :] if along == 0 else keep[:, None]).astype(run.dtype)
+
+
+def _same(a: np.ndarray, b: np.ndarray) -> bool:
+    diff = np.abs(a - b)
+    return float(diff.mean()) <= SAME_MEAN and float(diff.max()) <= SAME_MAX
 
 
 def _colourful(top_bgr: np.ndarray) -> np.ndarray:
-    """Pixels clearly coloured and not dark (skin, sleeves); the board, its lines and the ink are grey."""
+    """Pixels clearly coloured and not dark (skin, sleeves, kraft); the board, lines and ink are grey."""
     hsv = cv2.cvtColor(top_bgr, cv2.COLOR_BGR2HSV)
-    return (hsv[..., 1] > COLOUR_SATURATION) & (hsv[..., 2] > 80)
+    return (hsv[..., 1] > COLOUR_SATURATION) & (hsv[..., 2] > 60)
 
 
-def _normalise(grey: np.ndarray) -> np.ndarray:
-    """Grey / local white: a max filter on a quarter-size copy (wider than an O card), blurred."""
-    h, w = grey.shape
-    small = cv2.resize(grey, (w // 4, h // 4), interpolation=cv2.INTER_AREA)
-    small = cv2.dilate(small, cv2.getStructuringElement(cv2.MORPH_RECT, (15, 15)))
-    small = cv2.blur(small, (7, 7))
-    background = cv2.resize(small, (w, h), interpolation=cv2.INTER_LINEAR).astype(np.float32)
-    np.maximum(background, 8.0, out=background)
-    return grey.astype(np.float32) / background
-
-
-@dataclass(frozen=True)
-class GridLine:
-    """One of the 8 grid lines in the canonical image: where it is across, and its 3 segments along.
-
-    transposed: a vertical line (read on the transposed image, so rows always run across a line).
-    outer: a frame line, checked against its inner side only (the white margin outside it may be
-    narrow). segments: (start, stop) pixel ranges along the line, the crossings left out.
-    """
-
-    transposed: bool
-    across: int
-    outer_side: int  # -1: the side before the line is outside the grid, +1: after, 0: inner line
-    segments: tuple[tuple[int, int], ...]
-
-
-def _grid_lines(geo: CanonicalGeometry) -> tuple[GridLine, ...]:
-    end_gap = 6  # skip where the crossing line passes through the side samples
-    lines = []
-    for transposed in (False, True):
-        for k in range(4):
-            across = round(geo.line_x(k) if transposed else geo.line_y(k))
-            bounds = [geo.line_y(j) if transposed else geo.line_x(j) for j in range(4)]
-            segments = tuple((round(bounds[j] + end_gap), round(bounds[j + 1] - end_gap)) for j in range(3))
-            outer = -1 if k == 0 else (1 if k == 3 else 0)
-            lines.append(GridLine(transposed, across, outer, segments))
-    return tuple(lines)
-
-
-def _covered_cells(covered_segments: np.ndarray) -> set[int]:
-    """0-based cells beside any covered segment."""
-    cells: set[int] = set()
-    for index in np.flatnonzero(covered_segments):
-        if index < 12:
-            k, j = divmod(int(index), 3)  # horizontal line k, column j
-            if k > 0:
-                cells.add((k - 1) * 3 + j)
-            if k < 3:
-                cells.add(k * 3 + j)
-        else:
-            k, j = divmod(int(index) - 12, 3)  # vertical line k, row j
-            if k > 0:
-                cells.add(j * 3 + k - 1)
-            if k < 3:
-                cells.add(j * 3 + k)
-    return cells
-
-
-def _ring_offsets(radius: float, n: int) -> np.ndarray:
-    t = np.linspace(0.0, 2.0 * math.pi, n, endpoint=False)
-    return np.column_stack([radius * np.cos(t), radius * np.sin(t)])
-
-
-def _dark_runs(dark: np.ndarray, cx: float, cy: float, offsets: np.ndarray) -> int:
-    """How many separate dark arcs a circle around (cx, cy) crosses (a drone's X gives 4)."""
-    h, w = dark.shape
-    xs = np.clip(np.round(cx + offsets[:, 0]).astype(int), 0, w - 1)
-    ys = np.clip(np.round(cy + offsets[:, 1]).astype(int), 0, h - 1)
-    samples = dark[ys, xs] != 0
-    if samples.all() or not samples.any():
-        return 0
-    starts = np.count_nonzero(samples[1:] & ~samples[:-1])
-    return int(starts + (samples[0] and not samples[-1]))
+def with_problem(reading: BoardReading, problem: str) -> BoardReading:
+    return replace(reading, problem=problem)

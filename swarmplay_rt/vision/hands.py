@@ -1,0 +1,136 @@
+"""A hand or an arm over the board: something that comes in over the grid's edge from outside.
+
+A person's arm always reaches in from beyond the board, so it crosses the grid's outer edge and
+goes on outward; a card, even one pushed over an outer line, ends a short way out. Along each
+outer edge three bands are read: inside the grid (7-17% of a cell in), just outside (12-22% out)
+and further out (32-45% out). In each band the colour along the edge is compared with the band's
+own running median over 1.3 cells (the board margin or the floor beyond it, whichever is there,
+changes slowly along an edge; an arm is at most a third of a cell wide). Where all three bands
+differ at the same place over 15% of a cell or more, an arm crosses the edge.
+The cells it covers: every cell reached by the non-board region connected to the crossing (cards
+and drones it touches included: under a hand nothing is read).
+"""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+from numpy.lib.stride_tricks import sliding_window_view
+
+BIN_PX = 4
+BANDS = ((-0.17, -0.07), (0.12, 0.22), (0.32, 0.45))  # cells outward from the edge (negative: inside)
+DEVIATION = 0.16  # of the board's grey level, in any colour channel, inside the grid
+OUTER_DEVIATION = 0.1  # outside: an arm over a floor of nearly its own shade
+MIN_RUN = 0.15  # of a cell along the edge
+WINDOW_CELLS = 1.3  # running median window along the edge
+
+
+def _profile(top: np.ndarray, valid: np.ndarray, rows: slice, cols: slice, transposed: bool):
+    """Mean colour per bin along an edge band, and whether the band is in the image there."""
+    region = top[cols, rows] if transposed else top[rows, cols]
+    ok = valid[cols, rows] if transposed else valid[rows, cols]
+    axis = 1 if transposed else 0
+    prof = region.astype(np.float32).mean(axis=axis)
+    good = ok.all(axis=axis)
+    n = len(prof) // BIN_PX
+    prof = prof[: n * BIN_PX].reshape(n, BIN_PX, -1).mean(axis=1)
+    good = good[: n * BIN_PX].reshape(n, BIN_PX).all(axis=1)
+    return prof, good
+
+
+def _deviates(prof: np.ndarray, good: np.ndarray, window: int, threshold: float) -> np.ndarray:
+    """Bins that differ from the running median along the edge (windows kept inside the edge,
+    so an arm at an edge's end is compared with the board beside it, not with itself)."""
+    n = len(prof)
+    window = max(3, min(window, n))
+    full = np.median(sliding_window_view(prof, window, axis=0), axis=-1)  # (n - window + 1, channels)
+    index = np.clip(np.arange(n) - window // 2, 0, n - window)
+    return (np.abs(prof - full[index]).max(axis=1) > threshold) & good
+
+
+def crossings(top: np.ndarray, valid: np.ndarray, geo, level: float) -> list[tuple[int, int, int]]:
+    """Where an arm crosses the grid's outer edge: (edge 0 top / 1 bottom / 2 left / 3 right,
+    first and last canonical pixel along the edge)."""
+    if top.ndim == 2:
+        top = top[..., None]
+    out = []
+    cw, ch = geo.cell_w, geo.cell_h
+    for edge in range(4):
+        transposed = edge >= 2
+        cell = cw if transposed else ch
+        along_cell = ch if transposed else cw
+        pos = geo.line_x(0 if edge == 2 else 3) if transposed else geo.line_y(0 if edge == 0 else 3)
+        outward = -1 if edge in (0, 2) else 1
+        a0 = round(geo.line_y(0) if transposed else geo.line_x(0))
+        a1 = round(geo.line_y(3) if transposed else geo.line_x(3))
+        devs = []
+        for index, (lo, hi) in enumerate(BANDS):
+            p0, p1 = pos + outward * lo * cell, pos + outward * hi * cell
+            limit = geo.width if transposed else geo.height
+            r0, r1 = max(0, round(min(p0, p1))), min(limit, round(max(p0, p1)) + 1)
+            if r1 <= r0:
+                return []
+            prof, good = _profile(top, valid, slice(r0, r1), slice(a0, a1), transposed)
+            threshold = DEVIATION if index == 0 else OUTER_DEVIATION
+            dev = _deviates(prof, good, round(WINDOW_CELLS * along_cell / BIN_PX), threshold * level)
+            if index == len(BANDS) - 1:
+                dev |= ~good  # the image may end before the farthest band: the nearer ones decide
+            devs.append(dev)
+        hits = devs[0] & devs[1] & devs[2]
+        assert hits is not None
+        min_bins = max(2, round(MIN_RUN * along_cell / BIN_PX))
+        k = 0
+        while k < len(hits):
+            if hits[k]:
+                j = k
+                while j < len(hits) and hits[j]:
+                    j += 1
+                if j - k >= min_bins:
+                    out.append((edge, a0 + k * BIN_PX, a0 + j * BIN_PX))
+                k = j
+            else:
+                k += 1
+    return out
+
+
+def covered_cells(
+    foreign: np.ndarray, found: list[tuple[int, int, int]], geo, *, min_share: float = 0.02
+) -> set[int]:
+    """0-based cells reached by the foreign region connected to any crossing."""
+    _, labels = cv2.connectedComponents(foreign.astype(np.uint8), connectivity=8)
+    hit: set[int] = set()
+    for edge, lo, hi in found:
+        if edge in (0, 1):
+            y = (
+                round(geo.line_y(0) + 0.1 * geo.cell_h)
+                if edge == 0
+                else round(geo.line_y(3) - 0.1 * geo.cell_h)
+            )
+            ids = labels[max(0, y - 3) : y + 4, lo:hi]
+        else:
+            x = (
+                round(geo.line_x(0) + 0.1 * geo.cell_w)
+                if edge == 2
+                else round(geo.line_x(3) - 0.1 * geo.cell_w)
+            )
+            ids = labels[lo:hi, max(0, x - 3) : x + 4]
+        hit.update(int(v) for v in np.unique(ids) if v != 0)
+        # the cell at the crossing itself, whatever its colours
+        mid = (lo + hi) / 2
+        if edge in (0, 1):
+            c = int(np.clip((mid - geo.line_x(0)) // geo.cell_w, 0, 2))
+            hit_cell = (0 if edge == 0 else 6) + c
+        else:
+            r = int(np.clip((mid - geo.line_y(0)) // geo.cell_h, 0, 2))
+            hit_cell = r * 3 + (0 if edge == 2 else 2)
+        hit.add(-1 - hit_cell)
+    cells = {-1 - v for v in hit if v < 0}
+    region = np.isin(labels, [v for v in hit if v > 0]) if any(v > 0 for v in hit) else None
+    if region is not None:
+        for cell in range(9):
+            r, c = divmod(cell, 3)
+            y0, y1 = round(geo.line_y(r)), round(geo.line_y(r + 1))
+            x0, x1 = round(geo.line_x(c)), round(geo.line_x(c + 1))
+            if np.count_nonzero(region[y0:y1, x0:x1]) >= min_share * (y1 - y0) * (x1 - x0):
+                cells.add(cell)
+    return cells
