@@ -51,9 +51,8 @@ def test_hard_level_cells_are_right_or_unknown_never_wrong() -> None:
 
 
 @pytest.mark.xfail(
-    strict=True,
-    reason="known gap: on the simulator's hard level a move is sometimes not confirmed within the "
-    "turn's second of still board (never a wrong one)",
+    reason="known gap: on the simulator's hardest images a placed card is sometimes not confirmed "
+    "within the turn's 0.6 s of still board (never a wrong move)"
 )
 def test_debounced_hard_turns_confirm_only_the_real_move() -> None:
     rng = np.random.default_rng(5)

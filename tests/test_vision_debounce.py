@@ -40,17 +40,28 @@ def test_enough_time_but_too_few_frames_waits() -> None:
     assert deb.update(2100 * MS, new, (0,) * 9).cell == 1
 
 
-def test_a_hand_or_an_unknown_cell_restarts_the_count() -> None:
+def test_a_hand_restarts_the_count_and_an_unknown_frame_is_passed_over() -> None:
     deb = Debouncer(min_frames=2, min_stable_ns=300 * MS)
     believed = (0,) * 9
     new = reading("eeeeeeeeh")
     assert deb.update(0, new, believed).verdict is Verdict.WAITING
     assert deb.update(200 * MS, reading("eeeeeeeeu", hand=True), believed).verdict is Verdict.HAND_OVER_BOARD
-    assert deb.update(400 * MS, new, believed).verdict is Verdict.WAITING
+    assert deb.update(400 * MS, new, believed).verdict is Verdict.WAITING  # the count starts again here
     assert deb.update(500 * MS, reading("eeeeeeeeu"), believed).verdict is Verdict.WAITING
-    assert deb.update(600 * MS, new, believed).verdict is Verdict.WAITING
-    assert deb.update(800 * MS, new, believed).verdict is Verdict.WAITING
-    assert deb.update(900 * MS, new, believed).cell == 9
+    assert deb.update(600 * MS, new, believed).verdict is Verdict.WAITING  # 200 ms since 400
+    assert deb.update(700 * MS, new, believed).cell == 9  # 300 ms: the unknown frame did not restart it
+
+
+def test_an_unknown_cell_where_a_drone_landed_is_that_drone() -> None:
+    deb = Debouncer(min_frames=2, min_stable_ns=100 * MS)
+    believed = (1, 0, 0, 0, 0, 0, 0, 0, 0)
+    assert deb.update(0, reading("ueeeeeeeh"), believed).verdict is Verdict.WAITING
+    result = deb.update(200 * MS, reading("ueeeeeeeh"), believed)
+    assert result.cell == 9  # the drone's cell did not stall the move
+    deb = Debouncer(min_frames=1, min_stable_ns=0)
+    assert deb.update(0, reading("ueeeeeeee"), (0,) * 9).verdict is Verdict.WAITING  # no drone there
+    illegal = deb.update(0, reading("heeeeeeee"), believed)
+    assert illegal.verdict is Verdict.ILLEGAL  # an O seen on the drone's cell still counts
 
 
 def test_a_flickering_reading_never_confirms() -> None:

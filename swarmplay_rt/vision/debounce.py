@@ -92,7 +92,8 @@ class Debouncer:
 
     min_frames: frames with the identical reading needed; min_stable_ns: time they must span
     (nanoseconds on the loop's clock, measured from the first frame of the run to the current one).
-    A hand over the board, an unknown cell or a change of reading starts the count again.
+    A hand over the board or a change of reading starts the count again; a frame with an unknown
+    cell is passed over (it neither counts nor restarts).
     """
 
     def __init__(self, min_frames: int = 3, min_stable_ns: int = 500_000_000) -> None:
@@ -131,10 +132,10 @@ class Debouncer:
             return DebounceResult(Verdict.HAND_OVER_BOARD)
         reading = self.with_drones_believed(reading, believed)
         if reading.problem is not None or CellState.UNKNOWN in reading.cells:
-            self.reset()
+            # an unreadable frame (glare, blur) neither counts nor starts the count again; a hand does
             unknown = [i + 1 for i, c in enumerate(reading.cells) if c is CellState.UNKNOWN]
             why = reading.problem or f"cells {_cells(unknown)} cannot be read"
-            return DebounceResult(Verdict.WAITING, reason=why)
+            return DebounceResult(Verdict.WAITING, reason=why, stable_frames=self._frames)
         if reading.cells != self._candidate or t_ns < self._since_ns:
             self._candidate = reading.cells
             self._since_ns = int(t_ns)

@@ -22,6 +22,7 @@ BANDS = ((-0.17, -0.07), (0.12, 0.22), (0.32, 0.45))  # cells outward from the e
 DEVIATION = 0.16  # of the board's grey level, in any colour channel, inside the grid
 OUTER_DEVIATION = 0.1  # outside: an arm over a floor of nearly its own shade
 MIN_RUN = 0.15  # of a cell along the edge
+END_TRIM = 0.08  # of a cell at each end of an edge
 WINDOW_CELLS = 1.3  # running median window along the edge
 
 
@@ -61,9 +62,11 @@ def crossings(top: np.ndarray, valid: np.ndarray, geo, level: float) -> list[tup
         along_cell = ch if transposed else cw
         pos = geo.line_x(0 if edge == 2 else 3) if transposed else geo.line_y(0 if edge == 0 else 3)
         outward = -1 if edge in (0, 2) else 1
-        a0 = round(geo.line_y(0) if transposed else geo.line_x(0))
-        a1 = round(geo.line_y(3) if transposed else geo.line_x(3))
-        devs = []
+        # along the edge, short of the corners (where the frame's other line crosses band A)
+        trim = END_TRIM * along_cell
+        a0 = round((geo.line_y(0) if transposed else geo.line_x(0)) + trim)
+        a1 = round((geo.line_y(3) if transposed else geo.line_x(3)) - trim)
+        devs, profiles = [], []
         for index, (lo, hi) in enumerate(BANDS):
             p0, p1 = pos + outward * lo * cell, pos + outward * hi * cell
             limit = geo.width if transposed else geo.height
@@ -76,6 +79,7 @@ def crossings(top: np.ndarray, valid: np.ndarray, geo, level: float) -> list[tup
             if index == len(BANDS) - 1:
                 dev |= ~good  # the image may end before the farthest band: the nearer ones decide
             devs.append(dev)
+            profiles.append(prof)
         hits = devs[0] & devs[1] & devs[2]
         assert hits is not None
         min_bins = max(2, round(MIN_RUN * along_cell / BIN_PX))
@@ -85,12 +89,24 @@ def crossings(top: np.ndarray, valid: np.ndarray, geo, level: float) -> list[tup
                 j = k
                 while j < len(hits) and hits[j]:
                     j += 1
-                if j - k >= min_bins:
+                if j - k >= min_bins and _sharp(profiles[1:], k, j, OUTER_DEVIATION * level):
                     out.append((edge, a0 + k * BIN_PX, a0 + j * BIN_PX))
                 k = j
             else:
                 k += 1
     return out
+
+
+def _sharp(profiles: list[np.ndarray], k: int, j: int, threshold: float) -> bool:
+    """An arm's sides are sharp; a shadow's fade over a third of a cell or more. True when, in an
+    outer band, the colour changes by the threshold within two bins at either end of the run."""
+    for prof in profiles:
+        n = len(prof)
+        if k - 2 >= 0 and float(np.abs(prof[k] - prof[k - 2]).max()) > threshold:
+            return True
+        if j + 1 < n and float(np.abs(prof[j - 1] - prof[j + 1]).max()) > threshold:
+            return True
+    return False
 
 
 def covered_cells(

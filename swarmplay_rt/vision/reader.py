@@ -226,6 +226,10 @@ class BoardReader:
         return self._normalise(self.canonical(image))
 
     def _normalise(self, grey: np.ndarray) -> np.ndarray:
+        return grey.astype(np.float32) / self._white(grey)
+
+    def _white(self, grey: np.ndarray) -> np.ndarray:
+        """The local white (float32): a max filter of a quarter-size copy, wider than a cell, blurred."""
         h, w = grey.shape
         small = cv2.resize(grey, (w // 4, h // 4), interpolation=cv2.INTER_AREA)
         k = round(1.3 * self.geometry.cell_w / 4) | 1  # wider than any mark and most cards
@@ -233,7 +237,7 @@ class BoardReader:
         small = cv2.blur(small, (5, 5))
         background = cv2.resize(small, (w, h), interpolation=cv2.INTER_LINEAR).astype(np.float32)
         np.maximum(background, 8.0, out=background)
-        return grey.astype(np.float32) / background
+        return background
 
     # -- the board as last confirmed -------------------------------------------------------------
 
@@ -276,11 +280,14 @@ class BoardReader:
         level = float(np.percentile(inner[::4, ::4], 90))
         if level < MIN_BOARD_GREY:
             return unreadable("the image is too dark to see the board")
-        norm = self._normalise(grey)
+        white = self._white(grey)
+        norm = grey.astype(np.float32) / white
         ink = ((norm < INK) & valid).astype(np.uint8)
         lines = self._line_mask(ink)
         seen = self._inner_segments_seen(lines)
-        crossing = hands.crossings(top, valid, geo, level)
+        # colours under the local white: a soft shadow over board and floor alike divides out
+        even = top.astype(np.float32) * (255.0 / white)[..., None] if top.ndim == 3 else norm * 255.0
+        crossing = hands.crossings(even, valid, geo, 255.0)
         colourful = _colourful(top) if top.ndim == 3 else None
         covered: set[int] = set()
         if crossing:
