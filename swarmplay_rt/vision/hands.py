@@ -26,12 +26,13 @@ END_TRIM = 0.08  # of a cell at each end of an edge
 WINDOW_CELLS = 1.3  # running median window along the edge
 
 
-def _profile(top: np.ndarray, valid: np.ndarray, rows: slice, cols: slice, transposed: bool):
-    """Mean colour per bin along an edge band, and whether the band is in the image there."""
-    region = top[cols, rows] if transposed else top[rows, cols]
-    ok = valid[cols, rows] if transposed else valid[rows, cols]
-    axis = 1 if transposed else 0
-    prof = region.astype(np.float32).mean(axis=axis)
+def _profile(top: np.ndarray, white: np.ndarray, valid: np.ndarray, where: tuple[slice, slice]):
+    """Mean colour under the local white (x 255) per bin along an edge band, and whether the band
+    is in the image there. Under the local white a soft shadow over board and floor divides out."""
+    region = top[where].astype(np.float32) * (255.0 / white[where])[..., None]
+    ok = valid[where]
+    axis = 1 if where[1].stop - where[1].start < where[0].stop - where[0].start else 0
+    prof = region.mean(axis=axis)
     good = ok.all(axis=axis)
     n = len(prof) // BIN_PX
     prof = prof[: n * BIN_PX].reshape(n, BIN_PX, -1).mean(axis=1)
@@ -49,11 +50,12 @@ def _deviates(prof: np.ndarray, good: np.ndarray, window: int, threshold: float)
     return (np.abs(prof - full[index]).max(axis=1) > threshold) & good
 
 
-def crossings(top: np.ndarray, valid: np.ndarray, geo, level: float) -> list[tuple[int, int, int]]:
+def crossings(top: np.ndarray, white: np.ndarray, valid: np.ndarray, geo) -> list[tuple[int, int, int]]:
     """Where an arm crosses the grid's outer edge: (edge 0 top / 1 bottom / 2 left / 3 right,
     first and last canonical pixel along the edge)."""
     if top.ndim == 2:
         top = top[..., None]
+    level = 255.0  # colours are under the local white
     out = []
     cw, ch = geo.cell_w, geo.cell_h
     for edge in range(4):
@@ -66,6 +68,7 @@ def crossings(top: np.ndarray, valid: np.ndarray, geo, level: float) -> list[tup
         trim = END_TRIM * along_cell
         a0 = round((geo.line_y(0) if transposed else geo.line_x(0)) + trim)
         a1 = round((geo.line_y(3) if transposed else geo.line_x(3)) - trim)
+        min_bins = max(2, round(MIN_RUN * along_cell / BIN_PX))
         devs, profiles = [], []
         for index, (lo, hi) in enumerate(BANDS):
             p0, p1 = pos + outward * lo * cell, pos + outward * hi * cell
@@ -73,16 +76,22 @@ def crossings(top: np.ndarray, valid: np.ndarray, geo, level: float) -> list[tup
             r0, r1 = max(0, round(min(p0, p1))), min(limit, round(max(p0, p1)) + 1)
             if r1 <= r0:
                 return []
-            prof, good = _profile(top, valid, slice(r0, r1), slice(a0, a1), transposed)
+            where = (slice(a0, a1), slice(r0, r1)) if transposed else (slice(r0, r1), slice(a0, a1))
+            prof, good = _profile(top, white, valid, where)
             threshold = DEVIATION if index == 0 else OUTER_DEVIATION
             dev = _deviates(prof, good, round(WINDOW_CELLS * along_cell / BIN_PX), threshold * level)
+            quiet = index == 0 and not _has_run(
+                dev & ~_perpendicular_lines(len(dev), a0, geo, transposed), min_bins
+            )
+            if quiet:
+                break  # nothing comes in over this edge: the outer bands need no look
             if index == len(BANDS) - 1:
                 dev |= ~good  # the image may end before the farthest band: the nearer ones decide
             devs.append(dev)
             profiles.append(prof)
+        if len(devs) < len(BANDS):
+            continue
         hits = devs[0] & devs[1] & devs[2]
-        assert hits is not None
-        min_bins = max(2, round(MIN_RUN * along_cell / BIN_PX))
         k = 0
         while k < len(hits):
             if hits[k]:
@@ -94,6 +103,24 @@ def crossings(top: np.ndarray, valid: np.ndarray, geo, level: float) -> list[tup
                 k = j
             else:
                 k += 1
+    return out
+
+
+def _has_run(flags: np.ndarray, length: int) -> bool:
+    if length <= 1:
+        return bool(flags.any())
+    run = np.convolve(flags.astype(np.int32), np.ones(length, np.int32), mode="valid")
+    return bool((run >= length).any())
+
+
+def _perpendicular_lines(n: int, a0: int, geo, transposed: bool) -> np.ndarray:
+    """Bins of an edge's inner band where the two inner grid lines cross it (they always differ)."""
+    out = np.zeros(n, bool)
+    half = 0.08 * (geo.cell_h if transposed else geo.cell_w)
+    for k in (1, 2):
+        at = geo.line_y(k) if transposed else geo.line_x(k)
+        lo, hi = int((at - half - a0) // BIN_PX), int((at + half - a0) // BIN_PX) + 1
+        out[max(0, lo) : max(0, hi)] = True
     return out
 
 

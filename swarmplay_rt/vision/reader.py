@@ -285,10 +285,7 @@ class BoardReader:
         ink = ((norm < INK) & valid).astype(np.uint8)
         lines = self._line_mask(ink)
         seen = self._inner_segments_seen(lines)
-        # colours under the local white: a soft shadow over board and floor alike divides out
-        even = top.astype(np.float32) * (255.0 / white)[..., None] if top.ndim == 3 else norm * 255.0
-        crossing = hands.crossings(even, valid, geo, 255.0)
-        colourful = _colourful(top) if top.ndim == 3 else None
+        crossing = hands.crossings(top, white, valid, geo)
         covered: set[int] = set()
         if crossing:
             covered = hands.covered_cells(self._foreign(top, norm, lines, valid), crossing, geo)
@@ -317,7 +314,7 @@ class BoardReader:
                 states.append(memory.state)
                 confidence.append(1.0)
                 continue
-            state, conf = self._classify(labels, stats, owner[cell], colourful)
+            state, conf = self._classify(labels, stats, owner[cell], top)
             states.append(state)
             confidence.append(conf)
         if not covered:
@@ -333,21 +330,22 @@ class BoardReader:
         geo = self.geometry
         lines = np.zeros_like(ink)
         bh, bw = round(LINE_BAND * geo.cell_h) + 1, round(LINE_BAND * geo.cell_w) + 1
-        across_v = cv2.getStructuringElement(cv2.MORPH_RECT, (1, 2 * bh + 4))
-        across_h = cv2.getStructuringElement(cv2.MORPH_RECT, (2 * bw + 4, 1))
+        # whole-image openings once: long runs along each direction, thick ink across it
+        run_h = cv2.morphologyEx(ink, cv2.MORPH_OPEN, self._open_h)
+        run_v = cv2.morphologyEx(ink, cv2.MORPH_OPEN, self._open_v)
+        thick_v = cv2.morphologyEx(
+            ink, cv2.MORPH_OPEN, cv2.getStructuringElement(cv2.MORPH_RECT, (1, 2 * bh + 4))
+        )
+        thick_h = cv2.morphologyEx(
+            ink, cv2.MORPH_OPEN, cv2.getStructuringElement(cv2.MORPH_RECT, (2 * bw + 4, 1))
+        )
         for k in range(4):
             y = round(geo.line_y(k))
-            wide = ink[y - 2 * bh - 4 : y + 2 * bh + 5]
-            thick = cv2.morphologyEx(wide, cv2.MORPH_OPEN, across_v)[bh + 4 : bh + 4 + 2 * bh + 1]
-            band = ink[y - bh : y + bh + 1]
-            run = cv2.morphologyEx(band, cv2.MORPH_OPEN, self._open_h) & ~thick
-            lines[y - bh : y + bh + 1] |= _at_the_line(run, 1)
+            rows = slice(y - bh, y + bh + 1)
+            lines[rows] |= _at_the_line(run_h[rows] & ~thick_v[rows], 1)
             x = round(geo.line_x(k))
-            wide = np.ascontiguousarray(ink[:, x - 2 * bw - 4 : x + 2 * bw + 5])
-            thick = cv2.morphologyEx(wide, cv2.MORPH_OPEN, across_h)[:, bw + 4 : bw + 4 + 2 * bw + 1]
-            band = np.ascontiguousarray(ink[:, x - bw : x + bw + 1])
-            run = cv2.morphologyEx(band, cv2.MORPH_OPEN, self._open_v) & ~thick
-            lines[:, x - bw : x + bw + 1] |= _at_the_line(run, 0)
+            cols = slice(x - bw, x + bw + 1)
+            lines[:, cols] |= _at_the_line(run_v[:, cols] & ~thick_h[:, cols], 0)
         for k in range(4):  # crossings: thick both ways by construction
             y = round(geo.line_y(k))
             for j in range(4):
@@ -411,23 +409,20 @@ class BoardReader:
         geo = self.geometry
         min_area = 0.1 * marks.MIN_INK_SHARE * geo.cell_w * geo.cell_h
         in_band = np.bincount(labels[self._bands], minlength=len(stats))
-        owner: list[list[int]] = [[] for _ in range(9)]
         h, w = labels.shape
-        for label in range(1, len(stats)):
-            x, y, bw, bh, area = (int(v) for v in stats[label])
-            if area < min_area or x <= 0 or y <= 0 or x + bw >= w or y + bh >= h:
-                continue
-            if in_band[label] >= 0.8 * area:
-                continue
-            cx, cy = centroids[label]
-            c = math.floor((cx - geo.line_x(0)) / geo.cell_w)
-            r = math.floor((cy - geo.line_y(0)) / geo.cell_h)
-            if 0 <= r < 3 and 0 <= c < 3:
-                owner[r * 3 + c].append(label)
+        x, y, bw, bh, area = (stats[:, i] for i in range(5))
+        keep = (area >= min_area) & (x > 0) & (y > 0) & (x + bw < w) & (y + bh < h) & (in_band < 0.8 * area)
+        keep[0] = False  # the background
+        c = np.floor((centroids[:, 0] - geo.line_x(0)) / geo.cell_w)
+        r = np.floor((centroids[:, 1] - geo.line_y(0)) / geo.cell_h)
+        keep &= (c >= 0) & (c < 3) & (r >= 0) & (r < 3)
+        owner: list[list[int]] = [[] for _ in range(9)]
+        for label in np.flatnonzero(keep):
+            owner[int(r[label]) * 3 + int(c[label])].append(int(label))
         return owner
 
     def _classify(
-        self, labels: np.ndarray, stats: np.ndarray, blobs: list[int], colourful: np.ndarray | None
+        self, labels: np.ndarray, stats: np.ndarray, blobs: list[int], top: np.ndarray
     ) -> tuple[CellState, float]:
         geo = self.geometry
         area = sum(int(stats[b, cv2.CC_STAT_AREA]) for b in blobs)
@@ -444,7 +439,7 @@ class BoardReader:
             return CellState.HUMAN, float(min(1.0, shape.round_directions / marks.SECTORS))
         largest = max(int(stats[b, cv2.CC_STAT_AREA]) for b in blobs)
         # skin or a coloured card among the dark parts: fingers over a card, never a drone
-        tinted = colourful is not None and np.count_nonzero(colourful[y0:y1, x0:x1]) > 0.1 * crop.size
+        tinted = top.ndim == 3 and np.count_nonzero(_colourful(top[y0:y1, x0:x1])) > 0.1 * crop.size
         if marks.is_drone(shape) and largest >= marks.DRONE_ONE_PIECE * area and not tinted:
             return CellState.DRONE, 0.8
         return CellState.UNKNOWN, 0.0
