@@ -6,6 +6,7 @@ from __future__ import annotations
 import statistics
 import time
 from collections.abc import Callable
+from pathlib import Path
 
 import numpy as np
 
@@ -136,7 +137,50 @@ def _timed_reads(reps: int) -> dict:
     return out
 
 
-def run(quick: bool) -> dict:
+def recorded(directory: Path) -> dict:
+    """The reader on a labelled recording of the rig: cells right / unknown / wrong, hands."""
+    from swarmplay_rt.errors import InputError
+    from swarmplay_rt.vision.calibration import load_calibration
+    from swarmplay_rt.vision.recording import labelled_images
+
+    camera_file = directory / "camera.toml"
+    if not camera_file.is_file():
+        camera_file = Path("calib/camera.toml")
+    calibration = load_calibration(camera_file)
+    reader = BoardReader(calibration, confirm_frames=0)
+    out = {
+        "directory": str(directory),
+        "camera": str(camera_file),
+        "frames": 0,
+        "right": 0,
+        "unknown": 0,
+        "wrong": 0,
+        "hands": 0,
+        "hands_flagged": 0,
+        "false_hand_flags": 0,
+        "wrong_frames": [],
+    }
+    for name, image, label in labelled_images(directory):
+        reading = reader.read(image)
+        out["frames"] += 1
+        wrong = False
+        for state, truth in zip(reading.cells, label["cells"], strict=True):
+            key = "right" if state.value == truth else ("unknown" if state.value == "unknown" else "wrong")
+            out[key] += 1
+            wrong |= key == "wrong"
+        if wrong:
+            out["wrong_frames"].append(name)
+        out["hands"] += label["hand"]
+        out["hands_flagged"] += label["hand"] and reading.hand_over_board
+        out["false_hand_flags"] += (not label["hand"]) and reading.hand_over_board
+    if out["frames"] == 0:
+        raise InputError("no labelled frames; run `swarmplay label DIR` first", source=str(directory))
+    return out
+
+
+def run(quick: bool, images: Path | None = None) -> dict:
+    if images is not None:
+        return {"recorded": recorded(images)}
     size = (640, 480) if quick else (1280, 720)
     return {
         "image_size": list(size),
@@ -147,6 +191,14 @@ def run(quick: bool) -> dict:
 
 
 def markdown(result: dict) -> str:
+    if "recorded" in result:
+        r = result["recorded"]
+        cells = r["right"] + r["unknown"] + r["wrong"]
+        return (
+            f"Labelled rig frames in `{r['directory']}` (camera file `{r['camera']}`): {r['frames']} frames, "
+            f"{cells} cells: {r['right']} right, {r['unknown']} unknown, {r['wrong']} wrong; hands flagged "
+            f"{r['hands_flagged']} of {r['hands']}, {r['false_hand_flags']} false hand flags."
+        )
     w, h = result["image_size"]
     lines = [
         f"Synthetic images at {w}x{h} (`swarmplay_rt.vision.dataset`, seeded), every reader on the same",

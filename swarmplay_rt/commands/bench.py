@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import inspect
 import json
 import os
 import pkgutil
@@ -29,6 +30,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--quick", action="store_true", help="small sizes, for a smoke run (seconds)")
     parser.add_argument("--write", metavar="FILE", type=Path, help="write the figures as Markdown to FILE")
     parser.add_argument("--list", action="store_true", help="list the sections and exit")
+    parser.add_argument(
+        "--images",
+        metavar="DIR",
+        type=Path,
+        help="vision: score the reader on a labelled recording (record-camera, then label) instead",
+    )
 
 
 def sections() -> dict[str, ModuleType]:
@@ -67,7 +74,10 @@ def run(args: argparse.Namespace) -> int:
     for name, module in chosen.items():
         if not args.json:
             print(f"running {name} ...", file=sys.stderr, flush=True)
-        results[name] = module.run(quick=args.quick)
+        if args.images is not None and "images" in inspect.signature(module.run).parameters:
+            results[name] = module.run(quick=args.quick, images=args.images)
+        else:
+            results[name] = module.run(quick=args.quick)
     if args.write is not None:
         command = "swarmplay bench" + (" --quick" if args.quick else "")
         if args.only:
