@@ -11,7 +11,6 @@ Yaw is held at 0 with a proportional yaw-rate command.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -140,69 +139,3 @@ class SwarmPositionController:
         _clip(
             -g.yaw_gain_per_s * np.degrees(yaw_rad), -g.max_yaw_rate_dps, g.max_yaw_rate_dps, out=yaw_rate_dps
         )
-
-    def compute_rows(
-        self,
-        rows: list[int],
-        *,
-        dt_s: float,
-        ref_p: np.ndarray,
-        ref_v: np.ndarray,
-        ref_a: np.ndarray,
-        ref_j: np.ndarray,
-        est_p: np.ndarray,
-        est_v: np.ndarray,
-        yaw_rad: np.ndarray,
-        integrate: np.ndarray,
-        roll_deg: np.ndarray,
-        pitch_deg: np.ndarray,
-        yaw_rate_dps: np.ndarray,
-        thrust: np.ndarray,
-    ) -> None:
-        """`compute` for the given drones only, in plain floats: for a few drones a tenth of the
-        cost of the array version (whose every numpy call costs microseconds), same law. The
-        other rows of the outputs, integrals and acc_cmd are left as they were."""
-        g = self.g
-        grav = GRAVITY_M_S2
-        lim_xy, lim_z = g.integral_limit_xy_m_s2, g.integral_limit_z_m_s2
-        int_xy, int_z, acc = self.int_xy, self.int_z, self.acc_cmd
-        for i in rows:
-            rpx, rpy, rpz = ref_p[i].tolist()
-            rvx, rvy, rvz = ref_v[i].tolist()
-            rax, ray, raz = ref_a[i].tolist()
-            rjx, rjy, rjz = ref_j[i].tolist()
-            px, py, pz = est_p[i].tolist()
-            vx, vy, vz = est_v[i].tolist()
-            epx, epy, epz = rpx - px, rpy - py, rpz - pz
-            evx, evy, evz = rvx - vx, rvy - vy, rvz - vz
-            m = dt_s if integrate[i] else 0.0
-            ix, iy = int_xy[i].tolist()
-            ix = min(max(ix + g.ki_xy * m * epx, -lim_xy), lim_xy)
-            iy = min(max(iy + g.ki_xy * m * epy, -lim_xy), lim_xy)
-            iz = min(max(float(int_z[i]) + g.ki_z * m * epz, -lim_z), lim_z)
-            int_xy[i] = (ix, iy)
-            int_z[i] = iz
-            ax = rax + g.attitude_lag_s * rjx + g.drag_ff_per_s * rvx + g.kp_xy * epx + g.kd_xy * evx + ix
-            ay = ray + g.attitude_lag_s * rjy + g.drag_ff_per_s * rvy + g.kp_xy * epy + g.kd_xy * evy + iy
-            az = raz + g.motor_lag_s * rjz + g.drag_ff_per_s * rvz + g.kp_z * epz + g.kd_z * evz
-            fz = min(max(grav + az, 0.3 * grav), 1.8 * grav)
-            ah = math.hypot(ax, ay)
-            lim = fz * self.tan_max_tilt
-            if ah > lim:
-                scale = lim / max(ah, 1e-9)
-                ax *= scale
-                ay *= scale
-            acc[i] = (ax, ay, fz - grav)
-            yaw = float(yaw_rad[i])
-            cy, sy = math.cos(yaw), math.sin(yaw)
-            abx = cy * ax + sy * ay
-            aby = -sy * ax + cy * ay
-            f = math.sqrt(abx * abx + aby * aby + fz * fz)
-            pitch_deg[i] = math.degrees(math.atan2(-abx, fz))
-            roll_deg[i] = math.degrees(math.asin(min(max(-aby / f, -1.0), 1.0)))
-            hover = g.hover_thrust_frac * (1.0 + iz / grav)
-            frac = min(max(hover * f / grav, g.min_thrust_frac), g.max_thrust_frac)
-            thrust[i] = int(frac * THRUST_FULL)
-            yaw_rate_dps[i] = min(
-                max(-g.yaw_gain_per_s * math.degrees(yaw), -g.max_yaw_rate_dps), g.max_yaw_rate_dps
-            )

@@ -1,5 +1,6 @@
-"""Safety checks over the whole swarm, vectorised: which drones need a closer look this tick, and
-which must stop to keep their separation. Pure functions of arrays; the pipeline decides what to do.
+"""Safety conditions over the whole swarm, vectorised and written once: which conditions are raised
+for each drone this tick (bit flags), and which drones must stop to keep their separation. Pure
+functions of arrays; the supervisor decides what to do.
 
 Behaviour the pipeline attaches (DESIGN.md section 7): tumble -> motors off; outside the geofence ->
 land in place, far outside -> motors off; link lost or battery critical -> land in place (the
@@ -25,7 +26,19 @@ class SafetyLimits:
     lookahead_s: float = 0.3  # the separation guard looks this far ahead along the references
 
 
-def raised_conditions(
+# Safety conditions (bit flags), in order of severity.
+TUMBLE = 1  # tilted past max_tilt_fault_deg: motors off
+FENCE_BREACH = 2  # beyond the geofence by geofence_hard_margin_m: motors off
+OUTSIDE_FENCE = 4  # outside the geofence: land in place
+LINK_LOST = 8  # the radio reports the link down: land in place (the firmware would too)
+BATTERY_CRITICAL = 16  # below critical_battery_v: land in place
+POSE_LOST = 32  # no mocap fix for long: land blind
+POSE_STALE = 64  # no fresh mocap fix: hold on the prediction
+# Any of these takes over the drone's flight.
+TAKE_OVER = TUMBLE | FENCE_BREACH | OUTSIDE_FENCE | LINK_LOST | BATTERY_CRITICAL
+
+
+def condition_flags(
     arena: Arena,
     limits: SafetyLimits,
     *,
@@ -33,15 +46,18 @@ def raised_conditions(
     tilt_rad: np.ndarray,
     link_ok: np.ndarray,
     battery_v: np.ndarray,
+    health: np.ndarray,
 ) -> np.ndarray:
-    """(n,) bool: tumble, outside the geofence, link lost or battery critical (NaN battery = unknown,
-    not critical)."""
-    return (
-        (tilt_rad > np.radians(limits.max_tilt_fault_deg))
-        | ~arena.inside_geofence(pos_m)
-        | ~link_ok
-        | (battery_v < limits.critical_battery_v)
-    )
+    """(n,) int64: the safety conditions raised per drone, as the flags above (NaN battery =
+    unknown, not critical; health as `estimation.Health`: 1 coasting, 2 lost)."""
+    flags = (tilt_rad > np.radians(limits.max_tilt_fault_deg)) * TUMBLE
+    flags |= ~arena.inside_geofence(pos_m, -limits.geofence_hard_margin_m) * FENCE_BREACH
+    flags |= ~arena.inside_geofence(pos_m) * OUTSIDE_FENCE
+    flags |= ~link_ok * LINK_LOST
+    flags |= (battery_v < limits.critical_battery_v) * BATTERY_CRITICAL
+    flags |= (health == 2) * POSE_LOST
+    flags |= (health == 1) * POSE_STALE
+    return flags
 
 
 def separation_yield(

@@ -1,0 +1,285 @@
+"""The mission phase machine: take-off, one trajectory step, the next segment, touchdown.
+
+A flight is a list of trajectory segments (climb, transit, descent, touchdown) flown one after
+the other by the drone's Ruckig follower. `MissionMachine` starts a scheduled flight when its
+time comes, steps the follower once per tick, moves to the next segment, confirms the touchdown
+from mocap and leaves the drone LANDED, ON_PAD or DOWN. It also carries the changes of plan the
+supervisor and the commands ask for: hold in the air, replan from the current reference, land in
+place, set down, fault.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from swarmplay_rt.events import EventKind
+from swarmplay_rt.flight.control import SwarmPositionController
+from swarmplay_rt.flight.estimation import Health, SwarmEstimator
+from swarmplay_rt.flight.scheduling import Scheduler
+from swarmplay_rt.flight.state import (
+    HOLD_HAND,
+    HOLD_KIND,
+    HOLD_TEXT,
+    MISSION_CELL,
+    MISSION_HERE,
+    MISSION_PAD,
+    DronePhase,
+    SwarmState,
+)
+from swarmplay_rt.flight.trajectory import (
+    TOUCHDOWN_DEPTH_M,
+    Segment,
+    SegmentKind,
+    TrajectoryFollower,
+    descend_in_place_plan,
+    limits_of,
+)
+
+# Touchdown: this many frames at rest at the resting height confirm it.
+CONFIRM_FRAMES = 3
+# A touchdown not confirmed after this long, but low enough, counts as landed.
+TOUCHDOWN_TIMEOUT_NS = 3_000_000_000
+
+_SEGMENT_PHASE = {
+    SegmentKind.CLIMB: DronePhase.TAKING_OFF,
+    SegmentKind.TRANSIT: DronePhase.TRANSIT,
+    SegmentKind.DESCENT: DronePhase.DESCENDING,
+    SegmentKind.TOUCHDOWN: DronePhase.DESCENDING,
+}
+
+
+class MissionMachine:
+    def __init__(
+        self,
+        state: SwarmState,
+        est: SwarmEstimator,
+        *,
+        traj: TrajectoryFollower,
+        ctrl: SwarmPositionController,
+        scheduler: Scheduler,
+        period_s: float,
+    ) -> None:
+        self.s = state
+        self.est = est
+        self.traj = traj
+        self.ctrl = ctrl
+        self.scheduler = scheduler
+        self.period_s = period_s
+
+    # ------------------------------------------------------------------------------------------
+    # Grounded drones
+
+    def grounded_step(self, i: int, t_ns: int, health: int) -> None:
+        s = self.s
+        ph = s.phase[i]
+        if ph is DronePhase.WAITING:
+            self._try_take_off(i, t_ns)
+        elif ph is DronePhase.ON_PAD and not s.seen_once[i] and health != Health.LOST:
+            self._first_fix(i)
+
+    def _try_take_off(self, i: int, t_ns: int) -> None:
+        s = self.s
+        if s.hold_takeoffs or t_ns < s.start_after_ns[i]:
+            return
+        if self.est.health[i] != Health.FRESH or not s.link_ok[i]:
+            return
+        if not self.scheduler.clear_to_start(i, t_ns):
+            return
+        seg = s.segs[i].pop(0)
+        self.ctrl.reset(i)
+        self.traj.start(i, seg, from_rest_at=self.est.pos_m[i])
+        s.cell_of[i] = None
+        s.phase[i] = self.phase_for(i, seg)
+        s.confirm[i] = 0
+        s.takeoff_ns[i] = t_ns
+        s.event(i, EventKind.TAKE_OFF, "take-off")
+
+    def _first_fix(self, i: int) -> None:
+        s = self.s
+        s.seen_once[i] = True
+        p = self.est.pos_m[i]
+        s.ref_pos[i] = p
+        if not s.near_pad(i, p):
+            s.phase[i] = s.resting_phase(i, p)
+            s.event(i, EventKind.FOUND_AWAY, "found away from its pad")
+
+    # ------------------------------------------------------------------------------------------
+    # Flying drones
+
+    def follow(self, i: int, t_ns: int) -> None:
+        """One trajectory step, and the move to the next segment or the landing."""
+        s = self.s
+        done = self.traj.step(i)
+        if s.plans[i] is not None and s.hold[i]:
+            s.plans[i].t0_s += self.period_s
+        seg = self.traj.segment[i]
+        if seg is not None and seg.kind is SegmentKind.HOLD and not s.hold[i]:
+            done = True  # the reason to hold is gone: carry on at once
+        if seg is not None and seg.kind is SegmentKind.TOUCHDOWN and not s.segs[i] and not s.hold[i]:
+            self._confirm_landing(i, t_ns)
+            return
+        if not done:
+            return
+        if s.hold[i]:
+            s.phase[i] = DronePhase.HOLDING
+            return
+        if s.segs[i]:
+            nxt = s.segs[i][0]
+            if s.hold_takeoffs and nxt.onto_board:
+                s.phase[i] = DronePhase.HOLDING
+                return
+            s.segs[i].pop(0)
+            self.traj.start(i, nxt)
+            s.phase[i] = self.phase_for(i, nxt)
+            if nxt.kind is SegmentKind.TOUCHDOWN:
+                s.touchdown_since_ns[i] = 0
+            return
+        # Finished something that does not end on the ground (a hold with nothing after it).
+        s.phase[i] = DronePhase.HOLDING
+
+    def _confirm_landing(self, i: int, t_ns: int) -> None:
+        """During the touchdown: once mocap shows the drone stopped at its resting height for a few
+        frames, the surface carries it and the motors go off."""
+        s = self.s
+        seg = self.traj.segment[i]
+        assert seg is not None
+        if s.touchdown_since_ns[i] == 0:
+            s.touchdown_since_ns[i] = t_ns
+        rest_z = seg.target_m[2] + TOUCHDOWN_DEPTH_M
+        p, v = self.est.pos_m[i], self.est.vel_m_s[i]
+        on_ground = p[2] < rest_z + 0.01 and abs(v[2]) < 0.08 and float(np.hypot(v[0], v[1])) < 0.08
+        s.confirm[i] = s.confirm[i] + 1 if on_ground else 0
+        waited = t_ns - s.touchdown_since_ns[i]
+        if s.confirm[i] >= CONFIRM_FRAMES or (waited > TOUCHDOWN_TIMEOUT_NS and p[2] < rest_z + 0.03):
+            self._landed(i, t_ns)
+
+    def _landed(self, i: int, t_ns: int) -> None:
+        s = self.s
+        self.traj.stop(i)
+        s.plans[i] = None
+        self.ctrl.reset(i)
+        s.confirm[i] = 0
+        s.hold[i] = 0
+        s.mission_end_ns[i] = t_ns
+        p = self.est.pos_m[i]
+        mission = s.mission[i]
+        s.mission[i] = None
+        if mission == MISSION_CELL:
+            s.cell_of[i] = s.goal_cell[i]
+            s.goal_cell[i] = None
+            s.phase[i] = DronePhase.LANDED
+            s.event(i, EventKind.LANDED_ON_CELL, f"landed on cell {s.cell_of[i]}")
+            return
+        s.goal_cell[i] = None
+        s.phase[i] = s.resting_phase(i, p)
+        if s.phase[i] is DronePhase.ON_PAD:
+            s.event(i, EventKind.HOME_ON_PAD, "home on its pad")
+        elif s.phase[i] is DronePhase.LANDED:
+            s.event(i, EventKind.LANDED_ON_CELL, f"landed on cell {s.cell_of[i]}")
+        else:
+            s.event(i, EventKind.LANDED_AWAY, "landed away from its pad")
+
+    def phase_for(self, i: int, seg: Segment) -> DronePhase:
+        if seg.kind is SegmentKind.HOLD:
+            return DronePhase.HOLDING
+        m = self.s.mission[i]
+        if m == MISSION_PAD:
+            return DronePhase.RETURNING
+        if m == MISSION_HERE:
+            return DronePhase.LANDING_IN_PLACE
+        return _SEGMENT_PHASE[seg.kind]
+
+    # ------------------------------------------------------------------------------------------
+    # Changes of plan
+
+    def hold(self, i: int, reason: int) -> None:
+        """Stop in the air; the interrupted segment resumes when every hold reason is gone."""
+        s = self.s
+        s.hold[i] |= reason
+        cur = self.traj.segment[i]
+        if cur is not None and cur.kind is not SegmentKind.HOLD:
+            s.segs[i].insert(0, cur)
+        if cur is None or cur.kind is not SegmentKind.HOLD:
+            v, a, j = limits_of(s.arena)
+            self.traj.start(i, Segment(SegmentKind.HOLD, self._stop_point(i), v, a, j))
+            s.phase[i] = DronePhase.HOLDING
+            s.event(i, HOLD_KIND[reason], f"holding ({HOLD_TEXT[reason]})")
+
+    def hold_for_hand(self, i: int) -> None:
+        """A hand is over the board: climb back to the transit altitude above the cell and wait."""
+        s = self.s
+        s.hold[i] |= HOLD_HAND
+        plan = s.plans[i]
+        z = plan.layer_z_m if plan is not None else float(self.scheduler.layers_m[0])
+        x, y = float(s.ref_pos[i, 0]), float(s.ref_pos[i, 1])
+        v, a, j = limits_of(s.arena)
+        s.segs[i] = list(s.final_segs[i])
+        self.traj.start(i, Segment(SegmentKind.HOLD, (x, y, z), v, a, j))
+        s.phase[i] = DronePhase.HOLDING
+        s.event(i, EventKind.HOLD_HAND, "holding at altitude: hand over the board")
+
+    def _stop_point(self, i: int) -> tuple[float, float, float]:
+        """Where the reference can come to rest soon from its current state (a braking target)."""
+        v = self.s.ref_vel[i]
+        a = self.s.arena.max_acceleration_m_s2
+        p = self.s.ref_pos[i] + v * np.abs(v) / (2.0 * a)
+        return (float(p[0]), float(p[1]), float(p[2]))
+
+    def begin_in_air(self, i: int, segs: list[Segment], mission: str) -> None:
+        """Replace whatever the drone was flying with segs, from its current reference state."""
+        s = self.s
+        if (
+            len(segs) > 1
+            and segs[0].kind is SegmentKind.CLIMB
+            and abs(s.ref_pos[i, 2] - segs[0].target_m[2]) < 0.05
+        ):
+            segs = segs[1:]  # already at the transit altitude: turn towards the new goal at once
+        s.mission[i] = mission
+        s.hold[i] = 0
+        first, rest = segs[0], segs[1:]
+        s.segs[i] = list(rest)
+        s.final_segs[i] = list(segs[-2:]) if len(segs) >= 2 else list(segs)
+        self.traj.start(i, first)
+        s.phase[i] = self.phase_for(i, first)
+        plan = s.plans[i]
+        if plan is not None:
+            try:
+                s.plans[i] = self.scheduler.planned(
+                    i, s.ref_pos[i].copy(), segs, plan.layer_z_m, s.t_ns * 1e-9
+                )
+            except ValueError:
+                s.plans[i] = None  # the guard still keeps it apart from the others
+        s.mission_start_ns[i] = s.t_ns
+        s.event(i, EventKind.REPLANNED, f"replanned ({mission})")
+
+    def land_in_place(self, i: int) -> None:
+        """Straight down from the current reference to the surface below it."""
+        self.begin_in_air(i, descend_in_place_plan(self.s.arena, self.s.ref_pos[i]), MISSION_HERE)
+
+    def cancel_wait(self, i: int) -> None:
+        s = self.s
+        s.plans[i] = None
+        s.segs[i] = []
+        s.mission[i] = None
+        s.goal_cell[i] = None
+        s.phase[i] = DronePhase.ON_PAD if s.near_pad(i, self.est.pos_m[i]) else DronePhase.DOWN
+        if s.cell_of[i] is not None:
+            s.phase[i] = DronePhase.LANDED
+
+    def fault(self, i: int, reason: str, kind: EventKind = EventKind.FAULT) -> None:
+        """Motors off for good (until `FlightStack.clear_fault`)."""
+        s = self.s
+        s.phase[i] = DronePhase.FAULT
+        s.fault_reason[i] = reason
+        self.traj.stop(i)
+        s.clear_mission(i)
+        s.blind[i] = False
+        s.event(i, kind, f"fault: {reason}")
+
+    def set_down(self, i: int, why: str) -> None:
+        s = self.s
+        s.blind[i] = False
+        self.traj.stop(i)
+        s.clear_mission(i)
+        s.phase[i] = DronePhase.DOWN
+        s.event(i, EventKind.SET_DOWN, why)

@@ -1,0 +1,172 @@
+"""Assignment and scheduling: which drone answers a cell, and when each flight may start.
+
+`Scheduler.choose_drone_for_cell` picks the drone; `Scheduler.schedule` plans a flight on every
+transit layer, checks the candidates against every other planned flight and every resting drone
+(`separation.first_clear_start`) and records the earliest clear one; `Scheduler.clear_to_start`
+checks a flight again when its take-off slipped (a hand held it).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Collection
+
+import numpy as np
+
+from swarmplay_rt.events import EventKind
+from swarmplay_rt.flight.estimation import Health, SwarmEstimator
+from swarmplay_rt.flight.separation import DT_S, PlannedFlight, first_clear_start
+from swarmplay_rt.flight.state import DronePhase, SwarmState
+from swarmplay_rt.flight.trajectory import Segment, SegmentKind, landing_plan, plan_duration_s, sample_plan
+from swarmplay_rt.units import NS_PER_S
+
+# A take-off this much later than planned (a hand held it) is checked against the plans again.
+RECHECK_SLIP_S = 0.2
+# Planned flights keep this much more than the configured separation (tracking error).
+PLAN_MARGIN_H_M = 0.04
+PLAN_MARGIN_V_M = 0.1
+# A start that is no longer clear is tried again this much later.
+RETRY_START_NS = 250_000_000
+
+
+class Scheduler:
+    def __init__(self, state: SwarmState, est: SwarmEstimator, min_battery_v: float) -> None:
+        self.s = state
+        self.est = est
+        self.min_battery_v = min_battery_v
+        self.layers_m = state.arena.cruise_layers_m()
+
+    def choose_drone_for_cell(self, cell: int, exclude: Collection[int] = ()) -> int | None:
+        """Nearest idle drone on its pad with a fresh pose, a link and enough battery (unknown
+        battery counts, after every drone with a known good one); never one in `exclude`."""
+        s, est = self.s, self.est
+        target = s.arena.cell_center(cell)
+        best: tuple[int, float, int] | None = None
+        for i in range(s.n):
+            if i in exclude:
+                continue
+            if s.phase[i] is not DronePhase.ON_PAD or est.health[i] != Health.FRESH:
+                continue
+            if not s.link_ok[i] or not s.near_pad(i, est.pos_m[i]):
+                continue
+            v = s.battery_v[i]
+            if np.isfinite(v) and v < self.min_battery_v:
+                continue
+            rank = 0 if np.isfinite(v) else 1
+            d = float(np.hypot(*(est.pos_m[i, :2] - target[:2])))
+            key = (rank, d, i)
+            if best is None or key < best:
+                best = key
+        return None if best is None else best[2]
+
+    def start_point(self, i: int) -> np.ndarray:
+        """Where a grounded drone's next flight starts: its estimate once seen, else its pad."""
+        return self.est.pos_m[i].copy() if self.s.seen_once[i] else self.s.ref_pos[i].copy()
+
+    def schedule(
+        self,
+        i: int,
+        start: np.ndarray,
+        goal_surface: np.ndarray,
+        *,
+        goal_on_board: bool,
+        start_on_board: bool,
+        mission: str,
+    ) -> bool:
+        """Plan drone i's flight from start to goal_surface on the first clear layer and start
+        time; the drone then WAITs for it. False (and nothing changed) if none is clear."""
+        s = self.s
+        now_s = s.t_ns * 1e-9
+        cands = []
+        for z in self.layers_m:
+            segs = landing_plan(
+                s.arena,
+                start,
+                goal_surface,
+                float(z),
+                goal_on_board=goal_on_board,
+                start_on_board=start_on_board,
+            )
+            try:
+                cands.append((segs, self.planned(i, start, segs, float(z), now_s)))
+            except ValueError as exc:  # Ruckig refused this layer's plan: try the others
+                s.event(i, EventKind.NO_PLAN, f"no plan at layer {float(z):.2f} m ({exc})")
+        if not cands:
+            return False
+        found = first_clear_start(
+            [c[1] for c in cands], self._others(i), self._static_positions(i), *self.plan_sep(), now_s=now_s
+        )
+        if found is None:
+            s.event(i, EventKind.NO_CLEAR_START, "no clear start found")
+            return False
+        k, t0 = found
+        segs, plan = cands[k]
+        s.plans[i] = plan
+        s.segs[i] = list(segs)
+        s.final_segs[i] = list(segs[2:])
+        s.mission[i] = mission
+        s.start_after_ns[i] = round(t0 * NS_PER_S)
+        s.mission_start_ns[i] = s.t_ns
+        s.mission_end_ns[i] = 0
+        # The time-optimal reference: the same path flown rest to rest, touching down at the resting height.
+        exact = landing_plan(
+            s.arena, start, goal_surface, plan.layer_z_m, goal_on_board=goal_on_board, touchdown_depth_m=0.0
+        )
+        try:
+            s.planned_duration_s[i] = plan_duration_s(start, exact)
+        except ValueError:
+            s.planned_duration_s[i] = np.nan
+        s.phase[i] = DronePhase.WAITING
+        s.event(
+            i,
+            EventKind.SCHEDULED,
+            f"scheduled ({mission}) at layer {plan.layer_z_m:.2f} m, start in {t0 - now_s:.2f} s",
+        )
+        return True
+
+    def clear_to_start(self, i: int, t_ns: int) -> bool:
+        """At its take-off: is the drone's flight still clear of the others? A flight whose start
+        slipped is checked again; one no longer clear is retried a little later."""
+        s = self.s
+        plan = s.plans[i]
+        now_s = t_ns * 1e-9
+        if plan is None:
+            return True
+        if now_s - plan.t0_s > RECHECK_SLIP_S:
+            found = first_clear_start(
+                [plan],
+                self._others(i),
+                self._static_positions(i),
+                *self.plan_sep(),
+                now_s=now_s,
+                max_delay_s=0.0,
+            )
+            if found is None:
+                s.start_after_ns[i] = t_ns + RETRY_START_NS
+                plan.t0_s = now_s + RETRY_START_NS / NS_PER_S
+                return False
+        plan.t0_s = now_s  # the others' checks see the flight as it really starts
+        return True
+
+    def planned(self, i: int, start: np.ndarray, segs: list[Segment], z: float, t0_s: float) -> PlannedFlight:
+        samples = sample_plan(start, segs, DT_S)
+        level = [seg for seg in segs if seg.kind is SegmentKind.TRANSIT]
+        end = (level[0] if level else segs[-1]).target_m[:2]
+        transit = np.array([start[:2], end], dtype=float)
+        return PlannedFlight(drone=i, t0_s=t0_s, samples_m=samples, layer_z_m=z, transit_xy=transit)
+
+    def plan_sep(self) -> tuple[float, float]:
+        """Separations the plans keep: the configured ones plus a margin for tracking error."""
+        a = self.s.arena
+        return a.separation_horizontal_m + PLAN_MARGIN_H_M, a.separation_vertical_m + PLAN_MARGIN_V_M
+
+    def _others(self, i: int) -> list[PlannedFlight]:
+        return [p for j, p in enumerate(self.s.plans) if p is not None and j != i]
+
+    def _static_positions(self, exclude: int) -> np.ndarray:
+        s = self.s
+        rows = [
+            self.est.pos_m[j] if s.seen_once[j] else s.ref_pos[j]
+            for j in range(s.n)
+            if j != exclude and s.plans[j] is None  # resting, or flying without a recorded plan
+        ]
+        return np.array(rows) if rows else np.zeros((0, 3))

@@ -1,0 +1,257 @@
+"""The supervisor: every safety rule of the flight step, in one place.
+
+It works like the Crazyflie firmware's supervisor in its stabilizer loop (crazyflie-firmware
+src/modules/src/stabilizer.c, `stabilizerTask`: `supervisorUpdate` looks at the situation,
+`supervisorOverrideSetpoint` changes the setpoint in exceptional conditions, and
+`supervisorAreMotorsAllowedToRun` gates the motors at the very end):
+- `update`: the conditions of every drone as bit flags (`safety.condition_flags`, written once);
+- `take_over`: per flying drone, before its trajectory step, the reaction to its flags in order of
+  severity: tumble or far outside the geofence -> motors off (FAULT); outside the geofence, link
+  lost or battery critical -> land in place; pose lost -> blind landing; pose stale -> hold;
+  a hand over the board -> climb back and wait above the cell;
+- `keep_apart`: the separation guard behind the planned separation (the later-scheduled drone
+  holds);
+- `override`: the one point where setpoints are overridden after the controller: blind landings
+  fly level just under hover thrust, and every drone not flying gets motors off;
+- `fail_safe`: what the step sends if it failed (everything airborne lands blind).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from swarmplay_rt.events import EventKind
+from swarmplay_rt.flight.control import THRUST_FULL, SwarmPositionController
+from swarmplay_rt.flight.estimation import Health, SwarmEstimator
+from swarmplay_rt.flight.missions import MissionMachine
+from swarmplay_rt.flight.safety import (
+    BATTERY_CRITICAL,
+    FENCE_BREACH,
+    LINK_LOST,
+    OUTSIDE_FENCE,
+    POSE_LOST,
+    POSE_STALE,
+    TAKE_OVER,
+    TUMBLE,
+    SafetyLimits,
+    condition_flags,
+    separation_yield,
+)
+from swarmplay_rt.flight.state import (
+    GROUNDED,
+    HOLD_HAND,
+    HOLD_POSE,
+    HOLD_SEPARATION,
+    MISSION_HERE,
+    DronePhase,
+    SwarmState,
+)
+from swarmplay_rt.flight.trajectory import SegmentKind, descend_in_place_plan
+from swarmplay_rt.ports import SetpointBatch, SetpointMode
+
+# Blind landing: this fraction of the learned hover thrust sinks the drone at about
+# BLIND_SINK_M_S2; the motors stop after the fall from the last known height plus a margin.
+BLIND_THRUST_OF_HOVER = 0.97
+BLIND_SINK_M_S2 = 0.3
+BLIND_MARGIN_S = 0.7
+# If even the fail-safe fails: level, about hover thrust of a light drone.
+LAST_RESORT_THRUST_FRAC = 0.42
+BLIND_MAX_THRUST_FRAC = 0.9
+# Segments that bring a drone down onto the board (held while a hand is over it).
+_DOWNWARD = (SegmentKind.DESCENT, SegmentKind.TOUCHDOWN)
+
+
+class Supervisor:
+    def __init__(
+        self,
+        state: SwarmState,
+        est: SwarmEstimator,
+        ctrl: SwarmPositionController,
+        missions: MissionMachine,
+        limits: SafetyLimits,
+    ) -> None:
+        self.s = state
+        self.est = est
+        self.ctrl = ctrl
+        self.missions = missions
+        self.limits = limits
+        self.flags = np.zeros(state.n, dtype=np.int64)
+
+    def update(self) -> list[int]:
+        """This tick's conditions per drone (bit flags of `safety`)."""
+        s = self.s
+        self.flags = condition_flags(
+            s.arena,
+            self.limits,
+            pos_m=self.est.pos_m,
+            tilt_rad=s.tilt_rad,
+            link_ok=s.link_ok,
+            battery_v=s.battery_v,
+            health=self.est.health,
+        )
+        return self.flags.tolist()
+
+    def take_over(self, i: int, t_ns: int, flags: int, health: int) -> bool:
+        """React to a flying drone's conditions; True if its flight was taken over this tick (the
+        mission machine then leaves it alone)."""
+        s, m = self.s, self.missions
+        if s.blind[i]:
+            if health == Health.FRESH:
+                self._end_blind(i)
+            elif t_ns >= s.blind_until_ns[i]:
+                m.set_down(i, "landed blind (no pose)")
+            return True
+        if flags & POSE_LOST:
+            self._start_blind(i, t_ns)
+            return True
+        if flags & TAKE_OVER and self._act(i, flags):
+            return True
+        self._holds(i, flags)
+        return False
+
+    def _act(self, i: int, flags: int) -> bool:
+        s, m = self.s, self.missions
+        if flags & TUMBLE:
+            m.fault(i, "tumble")
+            return True
+        if flags & FENCE_BREACH:
+            m.fault(i, "geofence breach")
+            return True
+        if s.mission[i] == MISSION_HERE:
+            return False  # already landing in place
+        if flags & OUTSIDE_FENCE:
+            s.event(i, EventKind.GEOFENCE_LAND, "outside the geofence: landing in place")
+        elif flags & LINK_LOST:
+            s.event(i, EventKind.LINK_LOST_LAND, "link lost: landing in place")
+        elif flags & BATTERY_CRITICAL:
+            s.event(i, EventKind.BATTERY_LAND, "battery critical: landing in place")
+        else:
+            return False
+        m.land_in_place(i)
+        return True
+
+    def _holds(self, i: int, flags: int) -> None:
+        """Hold on a stale pose; climb back and wait while a hand is over the board."""
+        s, m = self.s, self.missions
+        if flags & POSE_STALE:
+            if not s.hold[i] & HOLD_POSE:
+                m.hold(i, HOLD_POSE)
+        elif s.hold[i] & HOLD_POSE:
+            s.hold[i] &= ~HOLD_POSE
+        if s.hold_takeoffs:
+            seg = m.traj.segment[i]
+            if (
+                seg is not None
+                and seg.onto_board
+                and seg.kind in (SegmentKind.DESCENT, SegmentKind.TOUCHDOWN)
+            ):
+                m.hold_for_hand(i)
+        elif s.hold[i] & HOLD_HAND:
+            s.hold[i] &= ~HOLD_HAND
+
+    def _start_blind(self, i: int, t_ns: int) -> None:
+        """Pose lost in the air: level, slightly less than hover thrust, motors off after the time
+        a fall from the last known height takes at that rate (plus a margin)."""
+        s = self.s
+        s.blind[i] = True
+        s.phase[i] = DronePhase.LANDING_IN_PLACE
+        s.mission[i] = MISSION_HERE
+        self.missions.traj.stop(i)
+        p = self.est.pos_m[i]
+        h = max(float(p[2] - s.arena.surface_z(p[None, :2])[0]), 0.0)
+        s.blind_until_ns[i] = t_ns + int((np.sqrt(2.0 * h / BLIND_SINK_M_S2) + BLIND_MARGIN_S) * 1e9)
+        s.event(i, EventKind.POSE_LOST_BLIND, "pose lost: landing blind")
+
+    def _end_blind(self, i: int) -> None:
+        """The pose is back during a blind landing: descend in place on it."""
+        s = self.s
+        s.blind[i] = False
+        p = self.est.pos_m[i]
+        s.ref_pos[i] = p
+        s.ref_vel[i] = 0.0
+        s.ref_acc[i] = 0.0
+        self.ctrl.int_xy[i] = 0.0
+        self.missions.begin_in_air(i, descend_in_place_plan(s.arena, p), MISSION_HERE)
+
+    def keep_apart(self, closed: np.ndarray) -> None:
+        """Last line behind the planned separation: if two airborne references (looked ahead) come
+        inside both separations, the later-scheduled drone stops until they are clear.
+        closed: the drones flying on their pose (not blind)."""
+        s = self.s
+        idx = closed.nonzero()[0]
+        held = s.hold
+        if idx.size < 2:  # nobody to keep apart from
+            for i in idx.tolist():
+                held[i] &= ~HOLD_SEPARATION
+            return
+        want = separation_yield(
+            s.ref_pos[idx],
+            s.ref_vel[idx],
+            s.mission_start_ns[idx],
+            h_sep_m=s.arena.separation_horizontal_m,
+            v_sep_m=s.arena.separation_vertical_m,
+            lookahead_s=self.limits.lookahead_s,
+        )
+        for k, i in enumerate(idx.tolist()):
+            has = bool(held[i] & HOLD_SEPARATION)
+            if want[k] and not has:
+                self.missions.hold(i, HOLD_SEPARATION)
+            elif has and not want[k]:
+                held[i] &= ~HOLD_SEPARATION
+
+    def override(
+        self,
+        flying: list[bool],
+        *,
+        roll_deg: np.ndarray,
+        pitch_deg: np.ndarray,
+        yaw_rate_dps: np.ndarray,
+        thrust: np.ndarray,
+        out: SetpointBatch,
+    ) -> None:
+        """The controller's setpoints into `out`, overridden where the supervisor says: blind
+        landings level at just under hover thrust, motors off for every drone not flying."""
+        b = self.s.blind
+        if np.count_nonzero(b):
+            roll_deg[b] = 0.0
+            pitch_deg[b] = 0.0
+            yaw_rate_dps[b] = 0.0
+            thrust[b] = self._blind_thrust(b)
+        out.mode.fill(SetpointMode.MOTORS_OFF)
+        out.roll_deg.fill(0.0)
+        out.pitch_deg.fill(0.0)
+        out.yaw_rate_dps.fill(0.0)
+        out.thrust.fill(0)
+        fly = int(SetpointMode.FLY)
+        for i, up in enumerate(flying):
+            if up:
+                out.mode[i] = fly
+                out.roll_deg[i] = roll_deg[i]
+                out.pitch_deg[i] = pitch_deg[i]
+                out.yaw_rate_dps[i] = yaw_rate_dps[i]
+                out.thrust[i] = thrust[i]
+
+    def _blind_thrust(self, b: np.ndarray) -> np.ndarray:
+        hover = self.ctrl.hover_thrust_frac()[b]
+        frac = np.clip(hover * BLIND_THRUST_OF_HOVER, 0.1, BLIND_MAX_THRUST_FRAC)
+        return (frac * THRUST_FULL).astype(np.uint16)
+
+    def fail_safe(self, t_ns: int, out: SetpointBatch) -> None:
+        """The step failed: every airborne drone lands blind; the stream goes on."""
+        s = self.s
+        try:
+            for i in range(s.n):
+                if s.phase[i] not in GROUNDED and not s.blind[i]:
+                    self._start_blind(i, t_ns)
+            flying = np.array([p not in GROUNDED for p in s.phase])
+            out.mode[:] = np.where(flying, SetpointMode.FLY, SetpointMode.MOTORS_OFF)
+            out.roll_deg[:] = 0.0
+            out.pitch_deg[:] = 0.0
+            out.yaw_rate_dps[:] = 0.0
+            out.thrust[:] = np.where(flying & s.blind, self._blind_thrust(np.ones(s.n, dtype=bool)), 0)
+        except Exception:
+            out.mode[:] = SetpointMode.FLY
+            out.roll_deg[:] = 0.0
+            out.pitch_deg[:] = 0.0
+            out.yaw_rate_dps[:] = 0.0
+            out.thrust[:] = int(LAST_RESORT_THRUST_FRAC * THRUST_FULL)
