@@ -2,8 +2,18 @@
 
 Desired acceleration = trajectory feed-forward (acceleration, jerk times the attitude lag, drag)
 + Kp (r - p) + Kd (v_r - v) + Ki * integral (x, y).
-The vertical integral is the hover-thrust estimate (it absorbs mass and battery differences).
-Anti-windup: integrals are clamped and run only while the drone is airborne. The acceleration is
+Two integrators per drone, both kept from flight to flight (they learn the drone and the room,
+not the flight):
+- vertical: the hover thrust itself (fraction of full thrust), learned from the height error. A
+  Crazyflie 2.x hovers at 36k-50k of 65535 (0.55-0.76) depending on mass and battery (J. Förster,
+  "System Identification of the Crazyflie 2.0 Nano Quadrocopter", ETH Zurich 2015; the firmware's
+  own hover thrust, crazyflie-firmware position_controller_pid.c `thrustBase` 36000), so it may
+  range up to 0.85 of full thrust;
+- horizontal: the acceleration that trim bias and steady draft take away, learned from the
+  position error while the reference is not accelerating hard (tracking lag in a manoeuvre is
+  not a disturbance and would wind it up). Its poles with Kp and Kd are at -2, -2, -1 /s: a trim
+  or draft error is gone about a second into the flight, before the descent.
+Anti-windup: both are bounded and run only while the drone is airborne, clear of surfaces. The acceleration is
 turned into a tilted thrust vector: tilt limited to `max_tilt_deg`, thrust to [min, max]; the
 result is what cflib's `send_setpoint` carries, in cflib's meaning (crazyflie-firmware
 crtp_commander_rpyt.c, position_controller_pid.c:251-252; cflib negates pitch on the wire): a
@@ -34,20 +44,25 @@ THRUST_FULL = 65535.0
 class PidGains:
     kp_xy: float = 8.0
     kd_xy: float = 5.0
-    ki_xy: float = 1.0
+    ki_xy: float = 4.0
     kp_z: float = 12.0
     kd_z: float = 6.5
-    ki_z: float = 20.0
+    # Hover-thrust learning rate: fraction of full thrust per metre of height error per second.
+    ki_hover_per_m_s: float = 0.93
     # The onboard attitude loop lags the set-point by about this much; the trajectory's jerk
     # times it is fed forward so the tilt leads by the same amount.
     attitude_lag_s: float = 0.03
     motor_lag_s: float = 0.015  # the same for the vertical axis and the motors' lag
     # Air drag grows with speed; this much of the reference velocity is fed forward (1/s).
     drag_ff_per_s: float = 0.15
-    integral_limit_xy_m_s2: float = 1.0
-    integral_limit_z_m_s2: float = 3.0
+    integral_limit_xy_m_s2: float = 1.5  # about 8 degrees of trim, or a strong draft
+    # The horizontal integrator learns only while the reference accelerates less than this.
+    integrate_xy_below_acc_m_s2: float = 0.5
     max_tilt_deg: float = 20.0
+    # First guess of the hover thrust before a drone has flown; learned from there.
     hover_thrust_frac: float = 1.0 / 2.2
+    min_hover_thrust_frac: float = 0.2
+    max_hover_thrust_frac: float = 0.85
     min_thrust_frac: float = 0.15
     max_thrust_frac: float = 0.95
     yaw_gain_per_s: float = 2.0
@@ -57,21 +72,29 @@ class PidGains:
 class SwarmPositionController:
     def __init__(self, n_drones: int, gains: PidGains | None = None) -> None:
         self.n = n = n_drones
-        self.g = gains or PidGains()
+        self.g = g = gains or PidGains()
         self.int_xy = np.zeros((n, 2))
-        self.int_z = np.zeros(n)
-        self._a = np.zeros((n, 3))
+        self.hover = np.full(n, g.hover_thrust_frac)
         self.acc_cmd = np.zeros((n, 3))
-        self.tan_max_tilt = np.tan(np.radians(self.g.max_tilt_deg))
-
-    def reset(self, drone: int) -> None:
-        """Clear the horizontal integral; the vertical one is the drone's learned hover thrust and
-        carries over from flight to flight."""
-        self.int_xy[drone] = 0.0
+        self.tan_max_tilt = float(np.tan(np.radians(g.max_tilt_deg)))
+        # Gains per axis (x, y, z), so one array expression serves all three.
+        self._kp = np.array([g.kp_xy, g.kp_xy, g.kp_z])
+        self._kd = np.array([g.kd_xy, g.kd_xy, g.kd_z])
+        self._lag = np.array([g.attitude_lag_s, g.attitude_lag_s, g.motor_lag_s])
+        self._a = np.zeros((n, 3))
+        self._tmp = np.zeros((n, 3))
 
     def hover_thrust_frac(self) -> np.ndarray:
         """Current hover-thrust estimate per drone, fraction of full thrust."""
-        return self.g.hover_thrust_frac * (1.0 + self.int_z / GRAVITY_M_S2)
+        return self.hover
+
+    def set_hover_thrust_frac(self, frac: np.ndarray) -> None:
+        _clip(
+            np.asarray(frac, dtype=float),
+            self.g.min_hover_thrust_frac,
+            self.g.max_hover_thrust_frac,
+            self.hover,
+        )
 
     def compute(
         self,
@@ -90,54 +113,47 @@ class SwarmPositionController:
         yaw_rate_dps: np.ndarray,
         thrust: np.ndarray,
     ) -> None:
-        """Fill the setpoint arrays for every drone (callers pick the rows they fly)."""
+        """Fill the setpoint arrays for every drone (callers pick the rows they fly); the
+        integrators of the drones in `integrate` learn."""
         g = self.g
         ep = ref_p - est_p
-        ev = ref_v - est_v
-        m = integrate.astype(float) * dt_s
-        self.int_xy += (g.ki_xy * m)[:, None] * ep[:, :2]
-        self.int_z += g.ki_z * m * ep[:, 2]
-        _clip(self.int_xy, -g.integral_limit_xy_m_s2, g.integral_limit_xy_m_s2, out=self.int_xy)
-        _clip(self.int_z, -g.integral_limit_z_m_s2, g.integral_limit_z_m_s2, out=self.int_z)
         a = self._a
-        a[:, :2] = (
-            ref_a[:, :2]
-            + g.attitude_lag_s * ref_j[:, :2]
-            + g.drag_ff_per_s * ref_v[:, :2]
-            + g.kp_xy * ep[:, :2]
-            + g.kd_xy * ev[:, :2]
-            + self.int_xy
-        )
-        a[:, 2] = (
-            ref_a[:, 2]
-            + g.motor_lag_s * ref_j[:, 2]
-            + g.drag_ff_per_s * ref_v[:, 2]
-            + g.kp_z * ep[:, 2]
-            + g.kd_z * ev[:, 2]
-        )
+        np.multiply(self._kp, ep, out=a)
+        tmp = self._tmp
+        np.subtract(ref_v, est_v, out=tmp)
+        tmp *= self._kd
+        a += tmp
+        np.multiply(self._lag, ref_j, out=tmp)
+        a += tmp
+        a += ref_a
+        a += g.drag_ff_per_s * ref_v
+        m = integrate * dt_s
+        self.hover += (g.ki_hover_per_m_s * m) * ep[:, 2]
+        _clip(self.hover, g.min_hover_thrust_frac, g.max_hover_thrust_frac, out=self.hover)
+        calm = np.hypot(ref_a[:, 0], ref_a[:, 1]) < g.integrate_xy_below_acc_m_s2
+        self.int_xy += ((g.ki_xy * m) * calm)[:, None] * ep[:, :2]
+        _clip(self.int_xy, -g.integral_limit_xy_m_s2, g.integral_limit_xy_m_s2, out=self.int_xy)
+        a[:, :2] += self.int_xy
         # Vertical: total specific force along world z, bounded so the drone neither free-falls nor
-        # saturates; the integral scales the hover thrust.
+        # saturates.
         fz = _clip(GRAVITY_M_S2 + a[:, 2], 0.3 * GRAVITY_M_S2, 1.8 * GRAVITY_M_S2)
         # Horizontal: limit the tilt.
         ax, ay = a[:, 0], a[:, 1]
         ah = np.hypot(ax, ay)
-        lim = fz * self.tan_max_tilt
-        scale = np.where(ah > lim, lim / np.maximum(ah, 1e-9), 1.0)
-        ax = ax * scale
-        ay = ay * scale
+        scale = np.minimum(fz * self.tan_max_tilt / np.maximum(ah, 1e-9), 1.0)
+        ax *= scale
+        ay *= scale
         # What was asked of the drone (world frame, after the limits), for latency compensation.
         acc = self.acc_cmd
-        acc[:, 0] = ax
-        acc[:, 1] = ay
+        acc[:, :2] = a[:, :2]
         acc[:, 2] = fz - GRAVITY_M_S2
         cy, sy = np.cos(yaw_rad), np.sin(yaw_rad)
         abx = cy * ax + sy * ay
-        aby = -sy * ax + cy * ay
+        aby = cy * ay - sy * ax
         f = np.sqrt(abx * abx + aby * aby + fz * fz)
         np.degrees(np.arctan2(abx, fz), out=pitch_deg)
         np.degrees(np.arcsin(_clip(-aby / f, -1.0, 1.0)), out=roll_deg)
-        hover = self.hover_thrust_frac()
-        frac = _clip(hover * f / GRAVITY_M_S2, g.min_thrust_frac, g.max_thrust_frac)
+        frac = _clip(self.hover * f / GRAVITY_M_S2, g.min_thrust_frac, g.max_thrust_frac)
         thrust[:] = (frac * THRUST_FULL).astype(np.uint16)
         _clip(
             g.yaw_gain_per_s * np.degrees(yaw_rad), -g.max_yaw_rate_dps, g.max_yaw_rate_dps, out=yaw_rate_dps

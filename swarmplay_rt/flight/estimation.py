@@ -5,12 +5,19 @@ commanded acceleration as control input (filterpy's B u) and white acceleration 
 command does not explain, tuned for 100 Hz mocap. Each tick:
 - all filters are predicted to the newest frame's capture time (F and Q are shared, preallocated
   arrays, rewritten only when the step length changes);
-- a drone seen in a new frame with a finite pose is updated; an innovation whose Mahalanobis
-  distance exceeds the gate is an outlier and the update is undone (the filter keeps its prior);
+- a drone seen in a new frame with a finite pose is updated; an innovation y whose squared
+  Mahalanobis distance y' S^-1 y on the innovation covariance S exceeds the chi-square gate (3
+  degrees of freedom) is an outlier and the update is undone (the filter keeps its prior, and its
+  covariance grows);
+- the measurement noise R follows the mocap's own statistics: the innovations' mean square is
+  compared with the filter's own S (innovation-based adaptive estimation, R. K. Mehra, "On the
+  identification of variances and adaptive Kalman filtering", IEEE TAC 15(2), 1970) and R is
+  doubled or halved when they disagree by more than a factor of two;
 - NaN poses count as missing; through dropouts the filter only predicts and its covariance grows.
 Health: FRESH while the last accepted fix is at most `coast_after_ns` old, then COASTING, and LOST
 after `lost_after_ns` (or before the first fix). A drone rejecting `reset_after_rejects` fixes in a
-row is re-initialised on the measurement (the filter, not the world, was wrong).
+row whose measurements agree with each other (a bump, not an outlier) is re-acquired on them:
+position from the last, velocity from the run of rejected ones (not zero).
 `pos_m` / `vel_m_s` are the estimates extrapolated to the tick time (compensating the mocap latency).
 """
 
@@ -22,6 +29,20 @@ import numpy as np
 from filterpy.kalman import KalmanFilter
 
 from swarmplay_rt.ports import MocapFrame
+
+# Chi-square gate on the squared Mahalanobis distance of a 3-D innovation: its 1 - 1e-5 quantile
+# for 3 degrees of freedom (a genuine fix is gated out once in 100 000).
+GATE_CHI2_3DOF = 25.90
+# Measurement-noise adaptation: running mean square over about 1 / alpha fixes; R doubles when it
+# is above NOISE_RATIO_UP times the filter's innovation variance, halves below NOISE_RATIO_DOWN;
+# R stays between 1 mm (below it the velocity estimate gets noisy under the constant-velocity
+# model) and 3 cm standard deviation.
+NOISE_EWMA_ALPHA = 0.02
+NOISE_SAMPLE_CLIP = 25.0
+NOISE_RATIO_UP = 2.0
+NOISE_RATIO_DOWN = 0.4
+MIN_MEAS_VAR_M2 = 0.001**2
+MAX_MEAS_VAR_M2 = 0.03**2
 
 
 class Health(IntEnum):
@@ -38,10 +59,11 @@ class SwarmEstimator:
         period_ns: int = 10_000_000,
         accel_noise_m_s2: float = 4.0,
         meas_noise_m: float = 0.001,
-        gate_sigma: float = 6.0,
+        gate_chi2: float = GATE_CHI2_3DOF,
+        adapt_noise: bool = True,
         coast_after_ns: int = 100_000_000,
         lost_after_ns: int = 300_000_000,
-        reset_after_rejects: int = 10,
+        reset_after_rejects: int = 5,
         max_extrapolation_ns: int = 30_000_000,
         use_steady_state: bool = True,
         converge_updates: int = 20,
@@ -52,7 +74,17 @@ class SwarmEstimator:
         self.dt_tolerance_ns = int(dt_tolerance_ns)
         self.accel_var = accel_noise_m_s2**2
         self.meas_var = meas_noise_m**2
-        self.gate_sigma = gate_sigma
+        self.gate_chi2 = gate_chi2
+        self.adapt_noise = adapt_noise
+        # Per drone: the measurement variance in use (per axis, m^2), the innovations' running
+        # mean square (per axis) and the filter's own innovation variance (per axis) to compare.
+        self.meas_var_m2 = np.full(n_drones, self.meas_var)
+        self.innov_ms = np.full(n_drones, np.nan)
+        self._s_axis = np.full(n_drones, np.nan)
+        self._innov_sq = np.full(n_drones, np.nan)
+        # The run of rejected fixes (for re-acquisition): the first one and its time.
+        self._rej_first_z = np.zeros((n_drones, 3))
+        self._rej_first_ns = np.zeros(n_drones, dtype=np.int64)
         self.coast_after_ns = coast_after_ns
         self.lost_after_ns = lost_after_ns
         self.reset_after_rejects = reset_after_rejects
@@ -65,7 +97,6 @@ class SwarmEstimator:
         self._set_dt(period_ns * 1e-9)
         H = np.zeros((3, 6))
         H[:, :3] = np.eye(3)
-        R = np.eye(3) * self.meas_var
         self.filters: list[KalmanFilter] = []
         for _ in range(n):
             kf = KalmanFilter(dim_x=6, dim_z=3)
@@ -73,7 +104,7 @@ class SwarmEstimator:
             kf.Q = self._Q
             kf.B = self._B
             kf.H = H
-            kf.R = R
+            kf.R = np.eye(3) * self.meas_var
             self.filters.append(kf)
         self.initialised = np.zeros(n, dtype=bool)
         self.filter_t_ns = 0
@@ -106,6 +137,51 @@ class SwarmEstimator:
         self._steady_dt_s = self._dt_s
         self._fixed = np.zeros(n, dtype=bool)
 
+    def _rejected(self, i: int, z: np.ndarray, t_ns: int) -> None:
+        """A fix was gated out. A run of them that agree with each other is the drone itself,
+        moved by something the model does not know (a bump): re-acquire it, with the run's
+        velocity. A run that does not agree (outliers, a swapped marker) starts again."""
+        self.outliers_rejected += 1
+        k = int(self.rejects_in_row[i])
+        self.rejects_in_row[i] = k + 1
+        if k == 0:
+            self._rej_first_z[i] = z
+            self._rej_first_ns[i] = t_ns
+            return
+        if k + 1 < self.reset_after_rejects:
+            return
+        dt_s = (t_ns - int(self._rej_first_ns[i])) * 1e-9
+        vel = (z - self._rej_first_z[i]) / dt_s if dt_s > 0.0 else None
+        self.reset(i, z, t_ns, vel)
+
+    def _adapt_noise(self) -> None:
+        """Compare the innovations' mean square with the filter's own innovation variance and
+        move R by factors of two towards the mocap's real noise."""
+        sq = self._innov_sq
+        got = np.isfinite(sq) & np.isfinite(self._s_axis)
+        if not np.count_nonzero(got):
+            return
+        # A sample is clipped to a few times the expected size, so a single outlier moves little.
+        sample = np.minimum(sq[got] / 3.0, NOISE_SAMPLE_CLIP * self._s_axis[got])
+        ms = self.innov_ms[got]
+        ms = np.where(np.isnan(ms), sample, ms + NOISE_EWMA_ALPHA * (sample - ms))
+        self.innov_ms[got] = ms
+        ratio = ms / self._s_axis[got]
+        change = (ratio > NOISE_RATIO_UP) | (ratio < NOISE_RATIO_DOWN)
+        if not np.count_nonzero(change):
+            return
+        for i, r in zip(got.nonzero()[0][change].tolist(), ratio[change].tolist(), strict=True):
+            var = float(self.meas_var_m2[i]) * (2.0 if r > 1.0 else 0.5)
+            var = min(max(var, MIN_MEAS_VAR_M2), MAX_MEAS_VAR_M2)
+            if var == self.meas_var_m2[i]:
+                continue
+            self.meas_var_m2[i] = var
+            self.filters[i].R = np.eye(3) * var
+            self.innov_ms[i] = np.nan
+            self._s_axis[i] = np.nan
+            if self.steady[i]:
+                self._leave_steady(i)  # a new R: the gain converges again
+
     def _set_dt(self, dt_s: float) -> None:
         if dt_s == self._dt_s:
             return
@@ -122,10 +198,13 @@ class SwarmEstimator:
             Q[k, k + 3] = Q[k + 3, k] = q * dt_s**3 / 2.0
             Q[k + 3, k + 3] = q * dt_s**2
 
-    def reset(self, drone: int, pos_m: np.ndarray, t_ns: int) -> None:
+    def reset(self, drone: int, pos_m: np.ndarray, t_ns: int, vel_m_s: np.ndarray | None = None) -> None:
+        """Start the filter again on a measurement (and a velocity, if one is known)."""
         kf = self.filters[drone]
         kf.x = np.zeros((6, 1))
         kf.x[:3, 0] = pos_m
+        if vel_m_s is not None:
+            kf.x[3:, 0] = vel_m_s
         kf.P = np.diag([1e-4, 1e-4, 1e-4, 0.05, 0.05, 0.05])
         self.initialised[drone] = True
         self.last_fix_ns[drone] = t_ns
@@ -145,6 +224,7 @@ class SwarmEstimator:
             kf = self.filters[i]
             self._K[i] = kf.K
             self._SI[i] = kf.SI
+            self._s_axis[i] = float(np.trace(kf.S)) / 3.0
             self._steady_key = b""  # new gains: gather again
             self._X[:, i] = kf.x[:, 0]
             kf.x = self._X[:, i : i + 1]
@@ -180,7 +260,13 @@ class SwarmEstimator:
             y[~ok] = 0.0
         yc = y[:, :, None]
         d2 = np.add.reduce(yc * (s_inv @ yc), axis=(1, 2))
-        accept = ok & (d2 <= self.gate_sigma * self.gate_sigma)
+        accept = ok & (d2 <= self.gate_chi2)
+        sq = self._innov_sq
+        if every:
+            np.add.reduce(y * y, axis=1, out=sq)
+            sq[~ok] = np.nan
+        else:
+            sq[rows] = np.where(ok, np.add.reduce(y * y, axis=1), np.nan)
         every_accepted = np.count_nonzero(accept) == k
         if not every_accepted:
             yc = yc * accept[:, None, None]
@@ -204,10 +290,7 @@ class SwarmEstimator:
             elif seen[i]:
                 # An outlier: the state keeps its prediction, the covariance grows again.
                 self._leave_steady(i, predict_p=True)
-                self.outliers_rejected += 1
-                self.rejects_in_row[i] += 1
-                if self.rejects_in_row[i] >= self.reset_after_rejects:
-                    self.reset(i, zs[i, :, 0], target_ns)
+                self._rejected(i, zs[i, :, 0], target_ns)
             else:
                 self._leave_steady(i, predict_p=True)  # a dropout: the covariance must grow
 
@@ -266,8 +349,10 @@ class SwarmEstimator:
             )
             seen = seen_arr.tolist()
             zs = np.asarray(frame.positions_m[: self.n], dtype=float)[:, :, None]  # (n, 3, 1) for filterpy
-        gate = self.gate_sigma
+        gate = self.gate_chi2
         init = self.initialised.tolist()
+        if new and self.adapt_noise:
+            self._innov_sq.fill(np.nan)
         fixed = self._fixed
         fixed.fill(False)
         steady = self.steady
@@ -302,17 +387,18 @@ class SwarmEstimator:
                     kf.update_steadystate(zs[i])
                 else:
                     kf.update(zs[i])
-                if kf.mahalanobis > gate:
+                yi = kf.y[:, 0]
+                self._innov_sq[i] = float(yi @ yi)
+                if not st:
+                    self._s_axis[i] = float(np.trace(kf.S)) / 3.0
+                if kf.mahalanobis * kf.mahalanobis > gate:
                     kf.x = kf.x_prior
                     if st:
                         st = self._leave_steady(i, predict_p=do_predict)
                     else:
                         kf.P = kf.P_prior
-                    self.outliers_rejected += 1
-                    self.rejects_in_row[i] += 1
                     self.regular_updates[i] = 0
-                    if self.rejects_in_row[i] >= self.reset_after_rejects:
-                        self.reset(i, zs[i, :, 0], target_ns)
+                    self._rejected(i, zs[i, :, 0], target_ns)
                 else:
                     self.rejects_in_row[i] = 0
                     fixed[i] = True
@@ -325,6 +411,8 @@ class SwarmEstimator:
                 self.regular_updates[i] = 0
             if not self._steady_mask[i]:
                 X[:, i] = kf.x[:, 0]
+        if new and self.adapt_noise:
+            self._adapt_noise()
         all_fixed = np.count_nonzero(fixed) == self.n
         if all_fixed:
             self.last_fix_ns.fill(target_ns)

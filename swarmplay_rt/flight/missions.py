@@ -10,10 +10,11 @@ place, set down, fault.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from swarmplay_rt.events import EventKind
-from swarmplay_rt.flight.control import SwarmPositionController
 from swarmplay_rt.flight.estimation import Health, SwarmEstimator
 from swarmplay_rt.flight.scheduling import Scheduler
 from swarmplay_rt.flight.state import (
@@ -37,8 +38,19 @@ from swarmplay_rt.flight.trajectory import (
 
 # Touchdown: this many frames at rest at the resting height confirm it.
 CONFIRM_FRAMES = 3
-# A touchdown not confirmed after this long, but low enough, counts as landed.
+# A touchdown not confirmed after this long, but within this of the resting height, counts as landed.
 TOUCHDOWN_TIMEOUT_NS = 3_000_000_000
+TOUCHDOWN_TIMEOUT_HEIGHT_M = 0.015
+# The touchdown starts once the drone is this close to its spot horizontally (metres) and this
+# slow (m/s); after TOUCHDOWN_ALIGN_TIMEOUT_NS it starts anyway.
+TOUCHDOWN_ALIGN_M = 0.008
+TOUCHDOWN_ALIGN_SPEED_M_S = 0.05
+TOUCHDOWN_ALIGN_TIMEOUT_NS = 1_500_000_000
+# A drone on the surface: below its resting height plus this, slower than LANDED_SPEED_M_S.
+LANDED_HEIGHT_M = 0.01
+# Pushed this far off the spot (metres) during the touchdown, before touching: align again.
+TOUCHDOWN_ABORT_M = 0.02
+LANDED_SPEED_M_S = 0.08
 
 _SEGMENT_PHASE = {
     SegmentKind.CLIMB: DronePhase.TAKING_OFF,
@@ -55,14 +67,12 @@ class MissionMachine:
         est: SwarmEstimator,
         *,
         traj: TrajectoryFollower,
-        ctrl: SwarmPositionController,
         scheduler: Scheduler,
         period_s: float,
     ) -> None:
         self.s = state
         self.est = est
         self.traj = traj
-        self.ctrl = ctrl
         self.scheduler = scheduler
         self.period_s = period_s
 
@@ -86,7 +96,6 @@ class MissionMachine:
         if not self.scheduler.clear_to_start(i, t_ns):
             return
         seg = s.segs[i].pop(0)
-        self.ctrl.reset(i)
         self.traj.start(i, seg, from_rest_at=self.est.pos_m[i])
         s.cell_of[i] = None
         s.phase[i] = self.phase_for(i, seg)
@@ -128,6 +137,8 @@ class MissionMachine:
             if s.hold_takeoffs and nxt.onto_board:
                 s.phase[i] = DronePhase.HOLDING
                 return
+            if nxt.kind is SegmentKind.TOUCHDOWN and not self._aligned(i, nxt, t_ns):
+                return
             s.segs[i].pop(0)
             self.traj.start(i, nxt)
             s.phase[i] = self.phase_for(i, nxt)
@@ -136,6 +147,20 @@ class MissionMachine:
             return
         # Finished something that does not end on the ground (a hold with nothing after it).
         s.phase[i] = DronePhase.HOLDING
+
+    def _aligned(self, i: int, touchdown: Segment, t_ns: int) -> bool:
+        """Above the spot, slow: the touchdown may start (the integrators have had time to take
+        out trim and draft). Waits at most TOUCHDOWN_ALIGN_TIMEOUT_NS."""
+        s = self.s
+        if s.touchdown_since_ns[i] == 0:
+            s.touchdown_since_ns[i] = t_ns  # the wait starts
+        p, v = self.est.pos_m[i], self.est.vel_m_s[i]
+        off = math.hypot(p[0] - touchdown.target_m[0], p[1] - touchdown.target_m[1])
+        slow = math.hypot(v[0], v[1]) < TOUCHDOWN_ALIGN_SPEED_M_S
+        if (off < TOUCHDOWN_ALIGN_M and slow) or t_ns - s.touchdown_since_ns[i] > TOUCHDOWN_ALIGN_TIMEOUT_NS:
+            s.touchdown_since_ns[i] = 0
+            return True
+        return False
 
     def _confirm_landing(self, i: int, t_ns: int) -> None:
         """During the touchdown: once mocap shows the drone stopped at its resting height for a few
@@ -147,17 +172,33 @@ class MissionMachine:
             s.touchdown_since_ns[i] = t_ns
         rest_z = seg.target_m[2] + TOUCHDOWN_DEPTH_M
         p, v = self.est.pos_m[i], self.est.vel_m_s[i]
-        on_ground = p[2] < rest_z + 0.01 and abs(v[2]) < 0.08 and float(np.hypot(v[0], v[1])) < 0.08
+        off = math.hypot(p[0] - seg.target_m[0], p[1] - seg.target_m[1])
+        if off > TOUCHDOWN_ABORT_M and p[2] > rest_z + LANDED_HEIGHT_M:
+            self._realign(i, seg)  # pushed off the spot before touching: up, over it, again
+            return
+        slow = abs(v[2]) < LANDED_SPEED_M_S and float(np.hypot(v[0], v[1])) < LANDED_SPEED_M_S
+        on_ground = p[2] < rest_z + LANDED_HEIGHT_M and slow
         s.confirm[i] = s.confirm[i] + 1 if on_ground else 0
         waited = t_ns - s.touchdown_since_ns[i]
-        if s.confirm[i] >= CONFIRM_FRAMES or (waited > TOUCHDOWN_TIMEOUT_NS and p[2] < rest_z + 0.03):
+        low = p[2] < rest_z + TOUCHDOWN_TIMEOUT_HEIGHT_M
+        if s.confirm[i] >= CONFIRM_FRAMES or (waited > TOUCHDOWN_TIMEOUT_NS and low):
             self._landed(i, t_ns)
+
+    def _realign(self, i: int, touchdown: Segment) -> None:
+        """Back up to the touchdown height above the spot; the touchdown follows once aligned."""
+        s = self.s
+        x, y, z = touchdown.target_m
+        v, a, j = limits_of(s.arena)
+        up = z + TOUCHDOWN_DEPTH_M + s.arena.touchdown_height_m
+        s.segs[i].insert(0, touchdown)
+        self.traj.start(i, Segment(SegmentKind.DESCENT, (x, y, up), v, a, j, onto_board=touchdown.onto_board))
+        s.touchdown_since_ns[i] = 0
+        s.confirm[i] = 0
 
     def _landed(self, i: int, t_ns: int) -> None:
         s = self.s
         self.traj.stop(i)
         s.plans[i] = None
-        self.ctrl.reset(i)
         s.confirm[i] = 0
         s.hold[i] = 0
         s.mission_end_ns[i] = t_ns

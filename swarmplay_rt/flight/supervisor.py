@@ -170,7 +170,6 @@ class Supervisor:
         s.ref_pos[i] = p
         s.ref_vel[i] = 0.0
         s.ref_acc[i] = 0.0
-        self.ctrl.int_xy[i] = 0.0
         self.missions.begin_in_air(i, descend_in_place_plan(s.arena, p), MISSION_HERE)
 
     def keep_apart(self, closed: np.ndarray) -> None:

@@ -84,7 +84,7 @@ class FlightStack:
         )
         self.scheduler = Scheduler(st, self.est, lim.min_battery_v)
         self.missions = MissionMachine(
-            st, self.est, traj=self.traj, ctrl=self.ctrl, scheduler=self.scheduler, period_s=self.period_s
+            st, self.est, traj=self.traj, scheduler=self.scheduler, period_s=self.period_s
         )
         self.supervisor = Supervisor(st, self.est, self.ctrl, self.missions, lim)
         # The per-drone state, under the names callers and tools read.
@@ -294,7 +294,7 @@ class FlightStack:
             raise InputError(
                 f"hover thrust must be a fraction of full thrust in (0.1, 0.9), got {f.tolist()}"
             )
-        self.ctrl.int_z[:] = (f / self.ctrl.g.hover_thrust_frac - 1.0) * 9.81
+        self.ctrl.set_hover_thrust_frac(f)
 
     def clear_fault(self, drone: int) -> bool:
         """Accept a drone in FAULT again once mocap shows it resting (after an e-stop, say); it

@@ -1,0 +1,153 @@
+"""Landings that hold when the drone is not the nominal one: heavy on a tired battery, trimmed
+off level, pushed by a draft, seen through a noisy mocap. The disturbances are applied to the
+simulated world here (the controller is not told about them)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from swarmplay_rt.arena import load_arena
+from swarmplay_rt.flight import DronePhase
+from swarmplay_rt.flight.control import SwarmPositionController
+from swarmplay_rt.flight.estimation import SwarmEstimator
+from swarmplay_rt.ports import MocapFrame
+from swarmplay_rt.sim.runner import FlightRun
+
+
+@pytest.fixture(scope="module")
+def arena():
+    return load_arena()
+
+
+def _trim(run: FlightRun, bias_deg: np.ndarray) -> None:
+    """Every setpoint reaching a drone's firmware flies this much off level (roll, pitch)."""
+    ph = run.sim.physics
+    receive = ph.receive
+
+    def trimmed(t_ns: int, drone: int, payload: bytes) -> None:
+        receive(t_ns, drone, payload)
+        if ph.sp_thrust[drone] > 0:
+            ph.sp_roll_deg[drone] += bias_deg[drone, 0]
+            ph.sp_pitch_deg[drone] += bias_deg[drone, 1]
+
+    ph.receive = trimmed
+    ph.receive_batch = lambda t_ns, payloads: [
+        trimmed(t_ns, i, p) for i, p in enumerate(payloads) if p is not None
+    ]
+
+
+def _out_and_back(run: FlightRun, drone: int, cell: int, tick=None) -> tuple[float, float]:
+    """Fly drone to cell and home; the horizontal landing errors (metres) on the cell and the pad."""
+    s, arena = run.stack, run.arena
+    assert s.fly_to_cell(drone, cell)
+    step = tick or run.tick
+    for _ in range(3000):
+        step()
+        if s.phase(drone) is DronePhase.LANDED:
+            break
+    assert s.phase(drone) is DronePhase.LANDED
+    on_cell = float(np.hypot(*(run.sim.positions_m[drone, :2] - arena.cell_center(cell)[:2])))
+    assert s.return_to_pad(drone)
+    for _ in range(3000):
+        step()
+        if s.phase(drone) is DronePhase.ON_PAD:
+            break
+    assert s.phase(drone) is DronePhase.ON_PAD
+    on_pad = float(np.hypot(*(run.sim.positions_m[drone, :2] - arena.pads_m[drone, :2])))
+    return on_cell, on_pad
+
+
+def test_hover_thrust_is_learned_above_the_old_clamp_on_a_heavy_drone(arena):
+    # 44 g on an empty battery: it needs about three quarters of full thrust to hover.
+    run = FlightRun(arena, 1, seed=2, sim_options={"physics_options": {"mass_range_kg": (0.044, 0.044)}})
+    run.sim.battery_v[:] = 3.45
+    run.run_s(0.3)
+    errors = _out_and_back(run, 0, 5)
+    ph = run.sim.physics
+    true_hover = float(ph.mass_kg[0] * 9.81 / (ph.max_thrust_n * ph.thrust_scale[0]))
+    assert true_hover > 0.7
+    assert run.stack.hover_thrust()[0] == pytest.approx(true_hover, rel=0.05)
+    assert max(errors) < 0.01
+    assert run.sim.collisions == 0 and run.sim.geofence_violations == 0
+
+
+def test_set_hover_thrust_is_kept_up_to_085_and_bounded_there():
+    ctrl = SwarmPositionController(1)
+    ctrl.set_hover_thrust_frac(np.array([0.72]))
+    z = np.zeros((1, 3))
+    out = {k: np.zeros(1) for k in ("roll_deg", "pitch_deg", "yaw_rate_dps")}
+    thrust = np.zeros(1, dtype=np.uint16)
+    kw = dict(ref_v=z, ref_a=z, ref_j=z, est_v=z, yaw_rad=np.zeros(1), thrust=thrust, **out)
+    ctrl.compute(dt_s=0.01, ref_p=z, est_p=z, integrate=np.ones(1, dtype=bool), **kw)
+    assert ctrl.hover_thrust_frac()[0] == pytest.approx(0.72)
+    assert thrust[0] == int(0.72 * 65535)
+    low = np.array([[0.0, 0.0, -0.5]])  # half a metre below its reference, for a long time
+    for _ in range(2000):
+        ctrl.compute(dt_s=0.01, ref_p=z, est_p=low, integrate=np.ones(1, dtype=bool), **kw)
+    assert ctrl.hover_thrust_frac()[0] == pytest.approx(0.85)
+
+
+def test_trim_bias_is_learned_and_kept_so_landings_stay_within_a_centimetre(arena):
+    run = FlightRun(arena, 2, seed=4)
+    # 2 degrees off level in different directions: about 0.34 m/s^2 sideways.
+    _trim(run, np.array([[2.0, 0.0], [-1.2, 1.6]]))
+    run.run_s(0.3)
+    first = _out_and_back(run, 0, 9) + _out_and_back(run, 1, 1)
+    learned = run.stack.ctrl.int_xy.copy()
+    # The learned correction is kept from flight to flight, and points against the trim.
+    assert np.all(np.hypot(learned[:, 0], learned[:, 1]) > 0.25)
+    second = _out_and_back(run, 0, 3) + _out_and_back(run, 1, 7)
+    assert max(first + second) < 0.01
+
+
+def test_a_steady_draft_does_not_move_the_landings(arena):
+    run = FlightRun(arena, 1, seed=6)
+    draft = np.array([0.35, -0.35, 0.0])  # 0.5 m/s^2
+    run.run_s(0.3)
+
+    def tick():
+        run.tick()
+        air = run.sim.airborne
+        run.sim.physics.vel_m_s[air] += draft * run.period_ns * 1e-9
+
+    errors = _out_and_back(run, 0, 9, tick) + _out_and_back(run, 0, 7, tick)
+    assert max(errors) < 0.01
+
+
+def test_five_mm_mocap_noise_neither_freezes_nor_refuses_a_take_off(arena):
+    run = FlightRun(arena, 3, seed=8, sim_options={"mocap_options": {"noise_m": 0.005}})
+    run.run_s(1.0)
+    s = run.stack
+    for d, cell in enumerate((9, 5, 1)):
+        assert s.fly_to_cell(d, cell)
+    assert run.until(lambda: all(s.phase(d) is DronePhase.LANDED for d in range(3)), timeout_s=30)
+    # The filter took the noise on: it rejects a handful of fixes, not half of them.
+    assert s.est.outliers_rejected < 0.01 * 3 * run.ticks
+    assert np.all(np.sqrt(s.est.meas_var_m2) >= 0.004)
+    for d, cell in enumerate((9, 5, 1)):
+        assert np.hypot(*(run.sim.positions_m[d, :2] - arena.cell_center(cell)[:2])) < 0.03
+
+
+def test_a_bump_is_re_acquired_with_its_velocity():
+    est = SwarmEstimator(1)
+    period = 10_000_000
+    p = np.array([0.0, 0.0, 0.7])
+    v = np.zeros(3)
+    for k in range(1, 300):
+        if k == 150:
+            v = np.array([1.0, 0.0, 0.0])  # a gust: 1 m/s sideways at once
+        p = p + v * 0.01
+        frame = MocapFrame(
+            timestamp_ns=k * period,
+            seq=k,
+            positions_m=p[None, :].copy(),
+            quaternions_xyzw=np.array([[0.0, 0.0, 0.0, 1.0]]),
+            seen=np.ones(1, dtype=bool),
+        )
+        est.step(k * period, frame)
+        if k == 160:
+            # Ten frames on: the filter follows the drone at its new speed, not from rest.
+            assert est.vel_m_s[0, 0] == pytest.approx(1.0, abs=0.15)
+            assert np.hypot(*(est.pos_m[0, :2] - p[:2])) < 0.02
+    assert est.health[0] == 0
