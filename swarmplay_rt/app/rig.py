@@ -60,6 +60,9 @@ class Rig:
     board: PhysicalBoard | None = None
     hardware: Any = None
     landing_errors_m: list[float] = field(default_factory=list)
+    # Per answering drone move: hand off the board -> touchdown, and "drone coming" cue -> lift-off (s).
+    response_s: list[float] = field(default_factory=list)
+    warning_lead_s: list[float] = field(default_factory=list)
     stage_faults: list[tuple[int, str, str]] = field(default_factory=list)
     battery_swaps: int = 0
 
@@ -93,6 +96,9 @@ class Rig:
             "sim_time_s": round(self.clock.now_ns() / NS_PER_S, 3) if sim is not None else None,
             "out_of_service": self.session.out_of_service,
             "battery_swaps": self.battery_swaps,
+            "response_s_p50": round(float(np.median(self.response_s)), 3) if self.response_s else None,
+            "response_s_max": round(max(self.response_s), 3) if self.response_s else None,
+            "warning_lead_s_min": round(min(self.warning_lead_s), 3) if self.warning_lead_s else None,
         }
 
 
@@ -135,6 +141,8 @@ def assemble(
     records = records if records is not None else MemoryRecords()
     context = LoopContext(options.n_drones)
     rig_ref: list[Rig] = []
+    timing = _ResponseTiming(options.n_drones)
+    cues.add(timing)
 
     def session_event(name: str, session: Session, match: Match) -> None:
         if name == "drone_move" and match.moves:
@@ -142,6 +150,7 @@ def assemble(
             assert move.drone is not None
             centre = arena.cell_center(move.cell)[:2]
             rig_ref[0].landing_errors_m.append(float(np.hypot(*(resting_xy(move.drone - 1) - centre))))
+            timing.drone_move(rig_ref[0], match, flight)
         if on_event is not None:
             on_event(name, session, match)
 
@@ -190,6 +199,7 @@ def assemble(
 
         def human_stage(tick: Any) -> None:
             person.step(tick.start_ns)
+            timing.watch_hand(tick.start_ns, person.board.hand_cell)
 
         stages.append(("human", human_stage))
     stages += [
@@ -222,3 +232,32 @@ def assemble(
     rig_ref.append(rig)
     session.warm_up()
     return rig
+
+
+class _ResponseTiming:
+    """The demo's response figures (DESIGN.md section 6): from the person's hand leaving the board
+    after placing a card to the answering drone's touchdown, and from each "drone coming" cue to
+    that drone's lift-off. A cue sink and a watcher of the simulated board."""
+
+    def __init__(self, n_drones: int) -> None:
+        self.hand_left_ns: int | None = None
+        self._hand: int | None = None
+        self.coming_ns = [0] * n_drones
+
+    def cue(self, cue: Any) -> None:
+        if cue.kind == "drone_coming" and cue.drone is not None:
+            self.coming_ns[cue.drone - 1] = cue.t_ns
+
+    def watch_hand(self, t_ns: int, hand_cell: int | None) -> None:
+        if self._hand is not None and hand_cell is None:
+            self.hand_left_ns = t_ns
+        self._hand = hand_cell
+
+    def drone_move(self, rig: Rig, match: Match, flight: Any) -> None:
+        move = match.moves[-1]
+        d = move.drone - 1
+        touchdown_ns = int(flight.mission_end_ns[d])
+        rig.warning_lead_s.append((int(flight.takeoff_ns[d]) - self.coming_ns[d]) / NS_PER_S)
+        answered = len(match.moves) >= 2 and match.moves[-2].player == "human"
+        if answered and self.hand_left_ns is not None and self.hand_left_ns <= match.moves[-2].t_ns:
+            rig.response_s.append((touchdown_ns - self.hand_left_ns) / NS_PER_S)

@@ -50,7 +50,11 @@ TOUCHDOWN_ALIGN_TIMEOUT_NS = 1_500_000_000
 LANDED_HEIGHT_M = 0.01
 # Pushed this far off the spot (metres) during the touchdown, before touching: align again.
 TOUCHDOWN_ABORT_M = 0.02
+MAX_REALIGNS = 3
 LANDED_SPEED_M_S = 0.08
+
+# A blended climb counts as transit once the reference is this close below the transit altitude.
+CLIMBED_M = 0.05
 
 _SEGMENT_PHASE = {
     SegmentKind.CLIMB: DronePhase.TAKING_OFF,
@@ -75,6 +79,7 @@ class MissionMachine:
         self.traj = traj
         self.scheduler = scheduler
         self.period_s = period_s
+        self._realigns = [0] * state.n  # touchdowns started again in this flight
 
     # ------------------------------------------------------------------------------------------
     # Grounded drones
@@ -101,6 +106,7 @@ class MissionMachine:
         s.phase[i] = self.phase_for(i, seg)
         s.confirm[i] = 0
         s.takeoff_ns[i] = t_ns
+        self._realigns[i] = 0
         s.event(i, EventKind.TAKE_OFF, "take-off")
 
     def _first_fix(self, i: int) -> None:
@@ -122,6 +128,9 @@ class MissionMachine:
         if s.plans[i] is not None and s.hold[i]:
             s.plans[i].t0_s += self.period_s
         seg = self.traj.segment[i]
+        climbing = seg is not None and seg.blended and s.phase[i] is DronePhase.TAKING_OFF
+        if climbing and s.ref_pos[i, 2] > seg.target_m[2] - CLIMBED_M:
+            s.phase[i] = DronePhase.TRANSIT  # up at the transit altitude, still moving
         if seg is not None and seg.kind is SegmentKind.HOLD and not s.hold[i]:
             done = True  # the reason to hold is gone: carry on at once
         if seg is not None and seg.kind is SegmentKind.TOUCHDOWN and not s.segs[i] and not s.hold[i]:
@@ -173,7 +182,7 @@ class MissionMachine:
         rest_z = seg.target_m[2] + TOUCHDOWN_DEPTH_M
         p, v = self.est.pos_m[i], self.est.vel_m_s[i]
         off = math.hypot(p[0] - seg.target_m[0], p[1] - seg.target_m[1])
-        if off > TOUCHDOWN_ABORT_M and p[2] > rest_z + LANDED_HEIGHT_M:
+        if off > TOUCHDOWN_ABORT_M and p[2] > rest_z + LANDED_HEIGHT_M and self._realigns[i] < MAX_REALIGNS:
             self._realign(i, seg)  # pushed off the spot before touching: up, over it, again
             return
         slow = abs(v[2]) < LANDED_SPEED_M_S and float(np.hypot(v[0], v[1])) < LANDED_SPEED_M_S
@@ -194,6 +203,7 @@ class MissionMachine:
         self.traj.start(i, Segment(SegmentKind.DESCENT, (x, y, up), v, a, j, onto_board=touchdown.onto_board))
         s.touchdown_since_ns[i] = 0
         s.confirm[i] = 0
+        self._realigns[i] += 1
 
     def _landed(self, i: int, t_ns: int) -> None:
         s = self.s
@@ -294,8 +304,11 @@ class MissionMachine:
         s.event(i, EventKind.REPLANNED, f"replanned ({mission})")
 
     def land_in_place(self, i: int) -> None:
-        """Straight down from the current reference to the surface below it."""
-        self.begin_in_air(i, descend_in_place_plan(self.s.arena, self.s.ref_pos[i]), MISSION_HERE)
+        """Straight down onto the surface below where the drone is (its estimate: a drone that did
+        not follow its reference, one that never lifted off say, lands where it really is)."""
+        s = self.s
+        here = np.array([self.est.pos_m[i, 0], self.est.pos_m[i, 1], s.ref_pos[i, 2]])
+        self.begin_in_air(i, descend_in_place_plan(s.arena, here), MISSION_HERE)
 
     def cancel_wait(self, i: int) -> None:
         s = self.s

@@ -8,6 +8,7 @@ checks a flight again when its take-off slipped (a hand held it).
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Collection
 
 import numpy as np
@@ -15,7 +16,7 @@ import numpy as np
 from swarmplay_rt.events import EventKind
 from swarmplay_rt.flight.estimation import Health, SwarmEstimator
 from swarmplay_rt.flight.separation import DT_S, PlannedFlight, first_clear_start
-from swarmplay_rt.flight.state import DronePhase, SwarmState
+from swarmplay_rt.flight.state import MISSION_CELL, DronePhase, SwarmState
 from swarmplay_rt.flight.trajectory import Segment, SegmentKind, landing_plan, plan_duration_s, sample_plan
 from swarmplay_rt.units import NS_PER_S
 
@@ -26,6 +27,10 @@ PLAN_MARGIN_H_M = 0.04
 PLAN_MARGIN_V_M = 0.1
 # A start that is no longer clear is tried again this much later.
 RETRY_START_NS = 250_000_000
+# A flight to a cell lifts off no sooner than this after it was commanded: the match cues "drone
+# coming" when it commands the flight, and a person needs that long to see the cue before the
+# drone moves.
+TAKEOFF_WARNING_S = 0.81
 
 
 class Scheduler:
@@ -77,7 +82,9 @@ class Scheduler:
         s = self.s
         now_s = s.t_ns * 1e-9
         cands = []
-        for z in self.layers_m:
+        # Per layer, lowest first: the blended flight (climbing while it moves), then the one that
+        # climbs straight up first (clear of more, slower); the earliest clear start wins.
+        for z, blended in itertools.product(self.layers_m, (True, False)):
             segs = landing_plan(
                 s.arena,
                 start,
@@ -85,6 +92,7 @@ class Scheduler:
                 float(z),
                 goal_on_board=goal_on_board,
                 start_on_board=start_on_board,
+                blended=blended,
             )
             try:
                 cands.append((segs, self.planned(i, start, segs, float(z), now_s)))
@@ -92,8 +100,13 @@ class Scheduler:
                 s.event(i, EventKind.NO_PLAN, f"no plan at layer {float(z):.2f} m ({exc})")
         if not cands:
             return False
+        earliest_s = now_s + (TAKEOFF_WARNING_S if mission == MISSION_CELL else 0.0)
         found = first_clear_start(
-            [c[1] for c in cands], self._others(i), self._static_positions(i), *self.plan_sep(), now_s=now_s
+            [c[1] for c in cands],
+            self._others(i),
+            self._static_positions(i),
+            *self.plan_sep(),
+            now_s=earliest_s,
         )
         if found is None:
             s.event(i, EventKind.NO_CLEAR_START, "no clear start found")
@@ -102,14 +115,20 @@ class Scheduler:
         segs, plan = cands[k]
         s.plans[i] = plan
         s.segs[i] = list(segs)
-        s.final_segs[i] = list(segs[2:])
+        s.final_segs[i] = [seg for seg in segs if seg.kind in (SegmentKind.DESCENT, SegmentKind.TOUCHDOWN)]
         s.mission[i] = mission
         s.start_after_ns[i] = round(t0 * NS_PER_S)
         s.mission_start_ns[i] = s.t_ns
         s.mission_end_ns[i] = 0
         # The time-optimal reference: the same path flown rest to rest, touching down at the resting height.
         exact = landing_plan(
-            s.arena, start, goal_surface, plan.layer_z_m, goal_on_board=goal_on_board, touchdown_depth_m=0.0
+            s.arena,
+            start,
+            goal_surface,
+            plan.layer_z_m,
+            goal_on_board=goal_on_board,
+            touchdown_depth_m=0.0,
+            blended=segs[0].blended,
         )
         try:
             s.planned_duration_s[i] = plan_duration_s(start, exact)

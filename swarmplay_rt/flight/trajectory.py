@@ -1,7 +1,11 @@
 """Jerk-limited, time-optimal trajectories with Ruckig, stepped online once per tick.
 
 A flight is a short list of `Segment`s flown rest to rest: climb straight up to a transit altitude,
-transit level, descend, and touch down slowly. Each drone owns one `Ruckig(3, 0.01)` instance; a
+transit level, descend, and touch down slowly. A blended flight climbs while it moves: one segment
+takes it from the ground to the transit altitude over its goal, each axis time-optimal on its own
+(Ruckig's `Synchronization.No`: the climb is over well before the transit), so it does not stop at
+the corner; the planner flies it where separation allows and falls back to the corners elsewhere.
+Each drone owns one `Ruckig(3, 0.01)` instance; a
 segment is started by setting the Ruckig target, and every tick `TrajectoryFollower.step` advances
 it by one period and writes the reference position, velocity and acceleration into shared arrays.
 Replanning (a changed target, a hold) just sets a new target from the current reference state:
@@ -15,7 +19,7 @@ from dataclasses import dataclass
 from enum import Enum
 
 import numpy as np
-from ruckig import InputParameter, OutputParameter, Result, Ruckig, Trajectory
+from ruckig import InputParameter, OutputParameter, Result, Ruckig, Synchronization, Trajectory
 
 from swarmplay_rt.arena import Arena
 
@@ -39,6 +43,7 @@ class Segment:
     max_acceleration_m_s2: tuple[float, float, float]
     max_jerk_m_s3: tuple[float, float, float]
     onto_board: bool = False  # a descent / touchdown onto a board cell (held while a hand is there)
+    blended: bool = False  # a climb that also transits, each axis on its own time-optimal profile
 
 
 def limits_of(arena: Arena, *, vz_max: float | None = None) -> tuple[tuple[float, ...], ...]:
@@ -57,8 +62,10 @@ def landing_plan(
     goal_on_board: bool,
     start_on_board: bool = False,
     touchdown_depth_m: float = TOUCHDOWN_DEPTH_M,
+    blended: bool = False,
 ) -> list[Segment]:
-    """Climb from start to transit_z, transit over the goal, descend, touch down on the goal.
+    """Climb from start to transit_z, transit over the goal, descend, touch down on the goal
+    (blended: climb and transit in one segment).
 
     goal_surface_m: the point on the surface to land on (a cell centre, a pad centre).
     """
@@ -67,9 +74,19 @@ def landing_plan(
     rest_z = float(goal_surface_m[2]) + arena.rest_offset_m
     gx, gy = float(goal_surface_m[0]), float(goal_surface_m[1])
     sx, sy = float(start_m[0]), float(start_m[1])
+    if blended:
+        flight = [
+            Segment(
+                SegmentKind.CLIMB, (gx, gy, transit_z_m), v, a, j, onto_board=start_on_board, blended=True
+            )
+        ]
+    else:
+        flight = [
+            Segment(SegmentKind.CLIMB, (sx, sy, transit_z_m), v, a, j, onto_board=start_on_board),
+            Segment(SegmentKind.TRANSIT, (gx, gy, transit_z_m), v, a, j),
+        ]
     segs = [
-        Segment(SegmentKind.CLIMB, (sx, sy, transit_z_m), v, a, j, onto_board=start_on_board),
-        Segment(SegmentKind.TRANSIT, (gx, gy, transit_z_m), v, a, j),
+        *flight,
         Segment(
             SegmentKind.DESCENT,
             (gx, gy, rest_z + arena.touchdown_height_m),
@@ -117,6 +134,7 @@ def _input(seg: Segment, p: np.ndarray, v: np.ndarray, a: np.ndarray, inp: Input
     inp.max_velocity = list(seg.max_velocity_m_s)
     inp.max_acceleration = list(seg.max_acceleration_m_s2)
     inp.max_jerk = list(seg.max_jerk_m_s3)
+    inp.synchronization = Synchronization.No if seg.blended else Synchronization.Time
 
 
 def segment_trajectories(start_m: np.ndarray, segments: list[Segment]) -> list[Trajectory]:
