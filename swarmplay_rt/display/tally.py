@@ -1,14 +1,14 @@
 """The session's tally read back from the game records, so that a restart does not reset it.
 
-Reads the records file (JSONL, one game per line, as `match.records.JsonlRecords` writes it) and
-counts the decided games; lines that are not a record (a line cut short by a crash, a blank one)
-are skipped, as the records reader does.
+The kiosk itself carries its tally on from the records (`Session.continue_from`), so its feed
+needs no base; this is for a display started beside records written by another run.
 """
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
+
+from swarmplay_rt.match.records import restore_history
 
 OUTCOMES = ("drones", "human", "draw")
 
@@ -18,22 +18,11 @@ def empty_tally() -> dict[str, int]:
 
 
 def tally_from_records(path: str | Path) -> dict[str, int]:
-    """drones / human / draw / games counted over the records in `path`; all 0 if it is absent."""
-    tally = empty_tally()
-    try:
-        text = Path(path).read_text(encoding="utf-8", errors="replace")
-    except FileNotFoundError:
-        return tally
-    for line in text.splitlines():
-        try:
-            record = json.loads(line)
-        except ValueError:
-            continue
-        outcome = record.get("outcome") if isinstance(record, dict) else None
-        if outcome in OUTCOMES:
-            tally[outcome] += 1
-            tally["games"] += 1
-    return tally
+    """drones / human / draw / games counted over the records in `path`; all 0 if it is absent.
+
+    Read with the records' own bounded reader (`match.records.restore_history`): a torn last line
+    is skipped as the kiosk skips it; a file that is not a records file raises `InputError`."""
+    return dict(restore_history(path).tally)
 
 
 def add_tallies(a: dict[str, int], b: dict[str, int]) -> dict[str, int]:
