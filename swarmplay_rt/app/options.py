@@ -5,6 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from swarmplay_rt.match.match import MatchConfig
+from swarmplay_rt.sim.disturbances import Disturbances
 from swarmplay_rt.sim.human import HumanConfig
 
 
@@ -40,3 +41,5 @@ class SimOptions:
     physics_dt_ns: int = 1_000_000  # 1 kHz: 10 physics steps per tick, 15 per motor time constant
     # Fresh games after a game that went out of service, in a row, before the session ends (kiosk).
     resume_after_out_of_service: int = 0
+    # Disturbances of the simulated rig (`--disturb`; None: the default rig).
+    disturbances: Disturbances | None = None

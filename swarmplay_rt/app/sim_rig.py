@@ -86,7 +86,11 @@ def build_sim_world(
     clock = clock if clock is not None else sim_clock(realtime=realtime)
     arena = load_arena()
     sim = SwarmSim(
-        arena, options.n_drones, np.random.default_rng(sim_seed), physics_dt_ns=options.physics_dt_ns
+        arena,
+        options.n_drones,
+        np.random.default_rng(sim_seed),
+        physics_dt_ns=options.physics_dt_ns,
+        disturbances=options.disturbances,
     )
     clock.add_listener(sim.advance_to)
     board = PhysicalBoard()
@@ -129,6 +133,7 @@ def build_sim_world(
             low = np.flatnonzero(sim.battery_v < options.battery_swap_below_v)
             sim.battery_v[low] = BATTERY_FULL_V  # in place: the simulated radio reads the same array
             rig.battery_swaps += int(low.size)
+            sim.new_game()  # a draft, if any, blows from a new direction
 
     rig.add_event_hook(attendant)
     rig.attach(cues=extra_cues, on_event=on_event, stages=extra_stages)

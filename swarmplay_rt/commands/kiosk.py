@@ -107,6 +107,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     sim.add_argument("--mistakes", type=float, default=0.05, metavar="P", help="chance of a misplaced card")
     sim.add_argument("--fast", action="store_true", help="run the simulation as fast as it goes")
     sim.add_argument(
+        "--disturb",
+        metavar="NAME=VALUE[,...]",
+        help="disturb the simulated rig: trim_deg, draft_m_s2, gust_m_s, mocap_noise_mm, mocap_latency_ms, "
+        "radio_loss, radio_latency_ms, mass_g, battery_v (see docs/FLIGHT.md)",
+    )
+    sim.add_argument(
         "--sim-state",
         type=Path,
         metavar="FILE",
@@ -190,6 +196,13 @@ def _check(args: argparse.Namespace) -> None:
         valid.free_port("--display-port", args.display_host, args.display_port)
     else:
         valid.count("--display-port", args.display_port, 0, 65535)
+    args.disturbances = None
+    if args.disturb is not None:
+        if not args.sim:
+            raise InputError("--disturb disturbs the simulated rig: it needs --sim")
+        from swarmplay_rt.sim.disturbances import parse_disturbances
+
+        args.disturbances = parse_disturbances(args.disturb)
     from swarmplay_rt.display.messages import check_language
 
     check_language(args.lang)
@@ -255,6 +268,7 @@ def run(args: argparse.Namespace) -> int:
             skill=args.human_skill, think_s=(0.5 * think, 1.5 * think), mistake_rate=args.mistakes
         ),
         policy_path=args.policy,
+        disturbances=args.disturbances,
         human_win_target=args.human_win_target,
         ib_random_factor=args.ib_random_factor,
         games_per_visitor=plan.matches if plan is not None else None,  # a study: each participant afresh
