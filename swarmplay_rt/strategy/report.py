@@ -2,10 +2,15 @@
 
 from __future__ import annotations
 
-from swarmplay_rt.strategy.evaluate import exhaustive_adversary, outcome_probabilities, uniform_random
+from swarmplay_rt.strategy.evaluate import (
+    exhaustive_adversary,
+    outcome_probabilities,
+    shipping_verdict,
+    uniform_random,
+)
 from swarmplay_rt.strategy.improved_basic import ImprovedBasic
 from swarmplay_rt.strategy.minimax import MinimaxStrategy
-from swarmplay_rt.strategy.policy import Policy
+from swarmplay_rt.strategy.policy import Policy, recipe_of
 from swarmplay_rt.strategy.simple import PolicyStrategy
 
 FIRST_MOVERS = ("drones", "human")
@@ -17,7 +22,11 @@ def policy_report(policy: Policy) -> dict[str, object]:
     drones = PolicyStrategy(policy)
     ib = ImprovedBasic(seed=0)
     perfect = MinimaxStrategy()
-    report: dict[str, object] = {"source": policy.source, "metadata": dict(policy.metadata)}
+    report: dict[str, object] = {
+        "source": policy.source,
+        "metadata": dict(policy.metadata),
+        "recipe": recipe_of(policy),
+    }
     adversary = {}
     for opponent_name, opponent in (
         ("random", uniform_random),
@@ -31,6 +40,9 @@ def policy_report(policy: Policy) -> dict[str, object]:
         adversary[fm] = exhaustive_adversary(drones.choose, fm).as_dict()
     report["adversary"] = adversary
     report["never_loses"] = not any(a["human_can_force_win"] for a in adversary.values())
+    verdict = shipping_verdict(policy.q, episodes=int(policy.metadata["episodes"]))  # type: ignore[call-overload]
+    report["fit_to_ship"] = verdict.ok
+    report["verdict"] = verdict.reason or "fit to ship"
     reference = {
         fm: outcome_probabilities(perfect.distribution, uniform_random, fm).as_dict() for fm in FIRST_MOVERS
     }
@@ -40,7 +52,10 @@ def policy_report(policy: Policy) -> dict[str, object]:
 
 def format_report(report: dict[str, object]) -> str:
     meta: dict = report["metadata"]  # type: ignore[assignment]
-    lines = [f"policy {report['source']} ({meta['algorithm']}, {meta['episodes']} episodes)"]
+    lines = [
+        f"policy {report['source']} ({meta['algorithm']}, {meta['episodes']} episodes, seed {meta['seed']})"
+    ]
+    lines.extend(format_recipe(report.get("recipe")))  # type: ignore[arg-type]
     adversary = report["adversary"]
     for fm in FIRST_MOVERS:
         a = adversary[fm]  # type: ignore[index]
@@ -56,4 +71,22 @@ def format_report(report: dict[str, object]) -> str:
                 f"loss {p['human']:.2%}"
             )
     lines.append(f"  never loses: {report['never_loses']}")
+    lines.append(f"  verdict: {report['verdict']}")
     return "\n".join(lines) + "\n"
+
+
+def format_recipe(recipe: dict | None) -> list[str]:
+    """The recorded training recipe, one line for the shared settings and one per phase."""
+    if recipe is None:
+        return ["  recipe: not recorded in this file (written before recipes were recorded)"]
+    lines = [
+        f"  recipe: {recipe['algorithm']}, gamma {recipe['gamma']:g}, rewards win {recipe['reward_win']:g} "
+        f"loss {recipe['reward_loss']:g} draw {recipe['reward_draw_first']:g} moving first / "
+        f"{recipe['reward_draw_second']:g} second"
+    ]
+    for k, p in enumerate(recipe["phases"], start=1):
+        lines.append(
+            f"  phase {k}: {p['episodes']} episodes vs {p['opponent']}, seed {p['seed']}, epsilon "
+            f"{p['epsilon']:g}, rate {p['rate']}, first mover {p['first_mover']}, learner {p['side']}"
+        )
+    return lines
