@@ -2,6 +2,10 @@
 
 Modules:
 - match: the state machine of one game, stepped once per tick (`Match.tick`).
+- config: a game's phases, timing (MatchConfig), moves, faults and counters.
+- game_record: one game as its record.
+- flight_port: FlightPort, what the match layer asks of the flight stack.
+- schedule: who moves first and which strategy plays, game after game.
 - session: game after game (first-mover and strategy schedules, records, shutdown).
 - cues: cue sinks (log, terminal, Crazyflie LED ring and buzzer parameters).
 - records: the JSONL game records and their deterministic formatting.

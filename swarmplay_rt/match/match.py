@@ -16,14 +16,23 @@ camera read (human cards), never from the simulation's truth.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
-from enum import StrEnum
+from collections.abc import Callable
 from typing import Any, Protocol
 
 from swarmplay_rt.game import board as rules
+from swarmplay_rt.match.config import (
+    FINAL_PHASES,
+    PHASE_CODES,
+    MatchConfig,
+    MatchCounters,
+    MatchFault,
+    MoveRecord,
+    Phase,
+)
 from swarmplay_rt.match.cues import cue_text, result_text
 from swarmplay_rt.match.flight_port import AIRBORNE, DronePhase, FlightPort
+from swarmplay_rt.match.game_record import game_record
+from swarmplay_rt.match.schedule import StrategySchedule, first_mover_for
 from swarmplay_rt.ports import (
     BoardReaderPort,
     BoardReading,
@@ -33,26 +42,25 @@ from swarmplay_rt.ports import (
     DebouncerPort,
     Verdict,
 )
-from swarmplay_rt.units import NS_PER_S
 
+__all__ = [
+    "FINAL_PHASES",
+    "PHASE_CODES",
+    "Match",
+    "MatchConfig",
+    "MatchCounters",
+    "MatchFault",
+    "MoveRecord",
+    "Phase",
+    "StrategyLike",
+    "StrategySchedule",
+    "first_mover_for",
+    "is_airborne",
+    "phase_name",
+    "reading_cells",
+    "reading_is_empty",
+]
 
-class Phase(StrEnum):
-    ATTRACT = "attract"
-    HUMAN_TURN = "human_turn"
-    DRONE_TURN = "drone_turn"
-    PAUSED = "paused"
-    GAME_OVER = "game_over"
-    RETURNING = "returning"
-    CLEARING = "clearing"
-    DONE = "done"
-    STOPPING = "stopping"
-    OUT_OF_SERVICE = "out_of_service"
-
-
-PHASE_CODES = {phase: i for i, phase in enumerate(Phase)}
-"""A small integer per phase, for the telemetry ring."""
-
-FINAL_PHASES = (Phase.DONE, Phase.OUT_OF_SERVICE)
 FRAME_TIMEOUT_INTERVALS = 4  # a requested frame not delivered within 4 camera intervals is asked for again
 
 
@@ -92,58 +100,6 @@ def is_airborne(drone_phase: DronePhase) -> bool:
 
 
 # ---------------------------------------------------------------------------------------------
-
-
-@dataclass(frozen=True, slots=True)
-class MatchConfig:
-    """Timing of one game. Times in integer nanoseconds of the loop's clock."""
-
-    # At most one frame every 250 ms while the board is watched: the debouncer's default (three
-    # identical readings spanning half a second) then confirms a move on the third frame.
-    camera_interval_ns: int = 250_000_000
-    clear_frames: int = 3  # consecutive readings that must agree before the board counts as clear
-    no_hand_frames: int = 2  # consecutive hand-free readings before the drones go back to their pads
-    drone_move_timeout_ns: int = 30 * NS_PER_S
-    assign_timeout_ns: int = 5 * NS_PER_S  # a drone must become ready to fly within this
-    return_timeout_ns: int = 60 * NS_PER_S
-    # Turn-boundary work that has used more than this much of its tick (on the loop's clock) defers
-    # the flight command it leads to by one tick, so a take-off never starts in an overrunning tick
-    # and the setpoint stream from take-off on has no gap.
-    late_work_ns: int = 5_000_000
-    # A person who leaves in the middle of a game: after this long without a move (or with the board
-    # left illegal) the game is abandoned, the drones go home and the board is cleared. None: wait.
-    abandon_after_ns: int | None = None
-    clear_reminder_ns: int = 20 * NS_PER_S  # "please clear the board" again while it is not clear
-    # A drone that comes down before reaching its cell (take-off aborted, landed in place on a lost
-    # pose or link) is sent home and a spare flies the move instead, at most this often per game.
-    max_swaps: int = 3
-
-
-@dataclass(slots=True)
-class MoveRecord:
-    player: str  # "human" or "drones"
-    cell: int
-    t_ns: int  # when the move was confirmed (human) or the drone's landing confirmed (drones)
-    drone: int | None = None  # 1-based drone number for drone moves
-    decided_ns: int | None = None  # when the lookup was made (drone moves)
-
-
-@dataclass(slots=True)
-class MatchFault:
-    t_ns: int
-    kind: str
-    detail: str
-
-
-@dataclass(slots=True)
-class MatchCounters:
-    """What the timing analysis checks: work done at turn boundaries, per game."""
-
-    frames_requested: int = 0
-    frames_read: int = 0
-    frames_while_flying: int = 0
-    lookups: int = 0
-    drone_moves: int = 0
 
 
 class Match:
@@ -284,44 +240,7 @@ class Match:
 
     def record(self) -> dict[str, Any]:
         """The game record (times in seconds from the start cue on the loop's clock)."""
-        t0 = self.started_ns or 0
-
-        def rel(t: int | None) -> float | None:
-            return None if t is None else (t - t0) / NS_PER_S
-
-        moves = []
-        for m in self.moves:
-            entry: dict[str, Any] = {"player": m.player, "cell": m.cell, "t_s": rel(m.t_ns)}
-            if m.drone is not None:
-                entry["drone"] = m.drone
-                entry["decided_s"] = rel(m.decided_ns)
-            moves.append(entry)
-        durations: dict[str, Any] = {
-            "game_s": rel(self.result_ns),
-            "human_s": self.human_ns / NS_PER_S,
-            "drones_s": self.drones_ns / NS_PER_S,
-            "total_s": rel(self.finished_ns),
-        }
-        if self.result_ns is not None and self.returned_ns is not None:
-            durations["return_s"] = (self.returned_ns - self.result_ns) / NS_PER_S
-        if self.returned_ns is not None and self.finished_ns is not None:
-            durations["clear_s"] = (self.finished_ns - self.returned_ns) / NS_PER_S
-        return {
-            "game": self.game,
-            "first_mover": self.first_mover,
-            "strategy": self.strategy_name,
-            "start_s": t0 / NS_PER_S,  # loop time of the start cue
-            "outcome": self.outcome,
-            "board": rules.format_board(self.code),
-            "moves": moves,
-            "durations": durations,
-            "faults": [{"t_s": rel(f.t_ns), "kind": f.kind, "detail": f.detail} for f in self.faults],
-            "counters": {
-                "frames_read": self.counters.frames_read,
-                "lookups": self.counters.lookups,
-                "drone_moves": self.counters.drone_moves,
-            },
-        }
+        return game_record(self)
 
     # -- phases ------------------------------------------------------------------------------
 
@@ -662,32 +581,3 @@ class Match:
     def _event(self, name: str) -> None:
         if self._on_event is not None:
             self._on_event(name, self)
-
-
-def first_mover_for(schedule: str, game_index: int) -> str:
-    """Who starts game `game_index` (0-based): "alternate" starts with the drones."""
-    if schedule == "alternate":
-        return "drones" if game_index % 2 == 0 else "human"
-    if schedule in rules.FIRST_MOVERS:
-        return schedule
-    raise ValueError(f"first mover must be alternate, human or drones, not {schedule!r}")
-
-
-@dataclass(slots=True)
-class StrategySchedule:
-    """Which strategy plays game i. "alternate" switches between RL and IB every two games, so each
-    strategy meets both first movers when the first mover alternates (the paper's study design)."""
-
-    names: Sequence[str] = field(default_factory=lambda: ("rl",))
-    games_per_block: int = 1
-
-    @classmethod
-    def parse(cls, schedule: str) -> StrategySchedule:
-        if schedule == "alternate":
-            return cls(("rl", "ib"), 2)
-        if "," in schedule:
-            return cls(tuple(s.strip() for s in schedule.split(",") if s.strip()), 1)
-        return cls((schedule,), 1)
-
-    def name_for(self, game_index: int) -> str:
-        return self.names[(game_index // self.games_per_block) % len(self.names)]
