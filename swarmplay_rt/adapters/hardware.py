@@ -38,7 +38,7 @@ class HardwarePorts:
 
     radio: Any  # swarmplay_rt.adapters.cflib_radio.CflibRadio (a RadioPort)
     mocap: Any  # swarmplay_rt.adapters.mocap_motioncapture.MotionCaptureMocap (a MocapPort)
-    camera: CameraPort
+    camera: CameraPort | None  # None only in `swarmplay check`, where a missing camera is a finding
     drones: DronesConfig
     arena: Any = None  # swarmplay_rt.arena.Arena
     _closed: bool = field(default=False, repr=False)

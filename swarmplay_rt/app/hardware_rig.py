@@ -46,6 +46,7 @@ def build_hardware_rig(
     clock = clock if clock is not None else WallClock()
     calibration = load_calibration(Path(calib_dir) / "camera.toml")
     ports = build_hardware_ports(Path(calib_dir), clock, camera_source=camera_source)
+    assert ports.camera is not None  # build_hardware_ports raises when the camera does not open
     try:
         if ports.n_drones != options.n_drones:
             options = replace(options, n_drones=ports.n_drones)

@@ -15,7 +15,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -30,13 +30,22 @@ from swarmplay_rt.rt.loop import Stage, StageFn, Tick, TickLoop
 from swarmplay_rt.sim.human import PhysicalBoard, SimHuman
 from swarmplay_rt.units import NS_PER_S
 
+if TYPE_CHECKING:
+    from swarmplay_rt.adapters.hardware import HardwarePorts
+    from swarmplay_rt.arena import Arena
+    from swarmplay_rt.flight import FlightStack
+    from swarmplay_rt.ports import BoardReaderPort, CameraPort, Clock, LinkStatus, MocapPort, RadioPort
+    from swarmplay_rt.rt.stats import LoopStats
+    from swarmplay_rt.sim import SwarmSim
+    from swarmplay_rt.strategy import Strategy
+
 
 class LoopContext:
     """The per-tick values stages hand to each other (mocap frame, link status, setpoints)."""
 
     def __init__(self, n_drones: int) -> None:
         self.frame: MocapFrame | None = None
-        self.link: Any = None
+        self.link: LinkStatus | None = None
         self.setpoints = SetpointBatch.zeros(n_drones)
 
 
@@ -65,10 +74,10 @@ class Rig:
     """
 
     options: SimOptions
-    clock: Any
-    arena: Any
-    camera: Any
-    flight: Any
+    clock: Clock  # rt.clock.SimClock (simulation) or WallClock
+    arena: Arena
+    camera: CameraPort
+    flight: FlightStack
     session: Session
     loop: TickLoop
     telemetry: TelemetryRing
@@ -76,10 +85,10 @@ class Rig:
     cues: CueFanOut
     records: RecordsPort
     events: EventHooks = field(default_factory=EventHooks)
-    sim: Any = None
+    sim: SwarmSim | None = None
     human: SimHuman | None = None
     board: PhysicalBoard | None = None
-    hardware: Any = None
+    hardware: HardwarePorts | None = None
     guards: list[Any] = field(default_factory=list)  # the kiosk's guard stages (match.recovery), once bound
     landing_errors_m: list[float] = field(default_factory=list)
     stage_faults: list[tuple[int, str, str]] = field(default_factory=list)
@@ -109,7 +118,7 @@ class Rig:
         for name, fn in stages:
             self.add_stage(name, fn)
 
-    def run(self, max_ticks: int | None = None) -> Any:
+    def run(self, max_ticks: int | None = None) -> LoopStats:
         return self.loop.run(max_ticks=max_ticks, should_stop=self.session.should_stop)
 
     def summary(self) -> dict[str, Any]:
@@ -142,11 +151,11 @@ class Rig:
         }
 
 
-def strategy_factory(seed: int, policy_path: str | None) -> Callable[[str], Any]:
+def strategy_factory(seed: int, policy_path: str | None) -> Callable[[str], Strategy]:
     """Seeded strategies by name; "rl" and "adaptive" read the policy file (None: policy.npz)."""
     from swarmplay_rt.strategy import make_strategy
 
-    def factory(name: str) -> Any:
+    def factory(name: str) -> Strategy:
         policy = policy_path if name in ("rl", "adaptive") else None
         return make_strategy(name, seed=seed * 7919 + sum(map(ord, name)), policy=policy)
 
@@ -156,12 +165,12 @@ def strategy_factory(seed: int, policy_path: str | None) -> Callable[[str], Any]
 def assemble(
     options: SimOptions,
     *,
-    clock: Any,
-    arena: Any,
-    mocap: Any,
-    radio: Any,
-    camera: Any,
-    reader: Any,
+    clock: Clock,
+    arena: Arena,
+    mocap: MocapPort,
+    radio: RadioPort,
+    camera: CameraPort,
+    reader: BoardReaderPort,
     records: RecordsPort | None,
     record_extra: dict[str, Any],
     resting_xy: Callable[[int], np.ndarray] | None = None,
