@@ -41,6 +41,19 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default="rl",
         help="drone strategy: rl, ib, adaptive, minimax, random, or alternate (rl/ib every two games)",
     )
+    parser.add_argument(
+        "--human-win-target",
+        type=float,
+        metavar="P",
+        help="with --strategy adaptive: the human win rate to aim at per visitor, 0..1 (default 0.3)",
+    )
+    parser.add_argument(
+        "--ib-random-factor",
+        choices=("develop", "block"),
+        default="develop",
+        help="the drones' Improved Basic: the 50%% random move only where Algorithm 1 lists it "
+        "(develop, default) or also instead of half the blocks (block)",
+    )
     parser.add_argument("--first-mover", default="alternate", help="alternate (default), human or drones")
     parser.add_argument(
         "--drones", type=int, metavar="N", help="number of drones (default 5; 7 with --faults, for spares)"
@@ -72,10 +85,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _check(args: argparse.Namespace) -> None:
-    if args.games < 1:
-        raise InputError(f"--games must be at least 1, got {args.games}")
+    from swarmplay_rt.commands import _validate as valid
+
+    valid.count("--games", args.games, 1, 1_000_000)
+    valid.seed("--seed", args.seed)
     if args.strategy not in STRATEGIES:
         raise InputError(f"--strategy must be one of {', '.join(STRATEGIES)}, got {args.strategy!r}")
+    from swarmplay_rt.strategy.adaptive import check_human_win_target
+
+    check_human_win_target(args.human_win_target, adaptive=args.strategy == "adaptive")
     if args.first_mover not in FIRST_MOVERS:
         raise InputError(f"--first-mover must be one of {', '.join(FIRST_MOVERS)}, got {args.first_mover!r}")
     if args.human_skill not in SKILLS:
@@ -85,12 +103,16 @@ def _check(args: argparse.Namespace) -> None:
     needed = 4 if args.first_mover == "human" else 5
     if args.drones < needed:
         raise InputError(f"--drones must be at least {needed} to finish a game ({args.drones} given)")
-    if not 0.0 <= args.mistakes <= 1.0:
+    pads = valid.pads_in_arena()
+    if args.drones > pads:
+        raise InputError(f"--drones {args.drones} is more than the {pads} pads of the arena")
+    if not (0.0 <= args.mistakes <= 1.0):  # NaN fails too
         raise InputError(f"--mistakes is a probability 0..1, got {args.mistakes}")
-    if args.think < 0:
-        raise InputError(f"--think must not be negative, got {args.think}")
-    if not 0 <= args.display_port <= 65535:
-        raise InputError(f"--display-port must be 0..65535, got {args.display_port}")
+    valid.number("--think", args.think, 0.0, 600.0)
+    if args.display:
+        valid.free_port("--display-port", args.display_host, args.display_port)
+    else:
+        valid.count("--display-port", args.display_port, 0, 65535)
     from swarmplay_rt.display.messages import check_language
 
     check_language(args.lang)
@@ -117,6 +139,8 @@ def run(args: argparse.Namespace) -> int:
         n_drones=args.drones,
         first_mover=args.first_mover,
         strategy=args.strategy,
+        human_win_target=args.human_win_target,
+        ib_random_factor=args.ib_random_factor,
         human=HumanConfig(
             skill=args.human_skill, think_s=(0.5 * think, 1.5 * think), mistake_rate=args.mistakes
         ),
