@@ -32,7 +32,13 @@ from swarmplay_rt.sim.human import PhysicalBoard, SimHuman
 from swarmplay_rt.units import NS_PER_S
 
 if TYPE_CHECKING:
+    from swarmplay_rt.adapters.hardware import HardwarePorts
+    from swarmplay_rt.arena import Arena
     from swarmplay_rt.flight import FlightStack
+    from swarmplay_rt.ports import BoardReaderPort, CameraPort, Clock, LinkStatus, MocapPort, RadioPort
+    from swarmplay_rt.rt.stats import LoopStats
+    from swarmplay_rt.sim import SwarmSim
+    from swarmplay_rt.strategy import Strategy
 
 
 class LoopContext:
@@ -40,7 +46,7 @@ class LoopContext:
 
     def __init__(self, n_drones: int) -> None:
         self.frame: MocapFrame | None = None
-        self.link: Any = None
+        self.link: LinkStatus | None = None
         self.setpoints = SetpointBatch.zeros(n_drones)
 
 
@@ -69,10 +75,10 @@ class Rig:
     """
 
     options: SimOptions
-    clock: Any
-    arena: Any
-    camera: Any
-    flight: Any
+    clock: Clock  # rt.clock.SimClock (simulation) or WallClock
+    arena: Arena
+    camera: CameraPort
+    flight: FlightStack
     session: Session
     loop: TickLoop
     telemetry: TelemetryRing
@@ -80,11 +86,11 @@ class Rig:
     cues: CueFanOut
     records: RecordsPort
     events: EventHooks = field(default_factory=EventHooks)
-    sim: Any = None
+    sim: SwarmSim | None = None
     human: SimHuman | None = None
     board: PhysicalBoard | None = None
     visitors: VisitorWatch | None = None  # tells adaptive play when a new person has come
-    hardware: Any = None
+    hardware: HardwarePorts | None = None
     guards: list[Any] = field(default_factory=list)  # the kiosk's guard stages (match.recovery), once bound
     landing_errors_m: list[float] = field(default_factory=list)
     # Per answering drone move: hand off the board -> touchdown, and "drone coming" cue -> lift-off (s).
@@ -117,7 +123,7 @@ class Rig:
         for name, fn in stages:
             self.add_stage(name, fn)
 
-    def run(self, max_ticks: int | None = None) -> Any:
+    def run(self, max_ticks: int | None = None) -> LoopStats:
         return self.loop.run(max_ticks=max_ticks, should_stop=self.session.should_stop)
 
     def summary(self) -> dict[str, Any]:
@@ -158,13 +164,13 @@ def strategy_factory(
     policy_path: str | None,
     human_win_target: float | None = None,
     ib_random_factor: str = "develop",
-) -> Callable[[str], Any]:
+) -> Callable[[str], Strategy]:
     """Seeded strategies by name; "rl" and "adaptive" read the policy file (None: policy.npz);
     "adaptive" aims at `human_win_target` (None: its default); "ib" reads its random factor as
     `ib_random_factor`."""
     from swarmplay_rt.strategy import make_strategy
 
-    def factory(name: str) -> Any:
+    def factory(name: str) -> Strategy:
         policy = policy_path if name in ("rl", "adaptive") else None
         options: dict[str, object] = {}
         if name == "adaptive" and human_win_target is not None:
@@ -179,12 +185,12 @@ def strategy_factory(
 def assemble(
     options: SimOptions,
     *,
-    clock: Any,
-    arena: Any,
-    mocap: Any,
-    radio: Any,
-    camera: Any,
-    reader: Any,
+    clock: Clock,
+    arena: Arena,
+    mocap: MocapPort,
+    radio: RadioPort,
+    camera: CameraPort,
+    reader: BoardReaderPort,
     records: RecordsPort | None,
     record_extra: dict[str, Any],
     resting_xy: Callable[[int], np.ndarray] | None = None,
@@ -330,6 +336,8 @@ class _ResponseTiming:
 
     def drone_move(self, match: Match, flight: FlightStack) -> None:
         move = match.moves[-1]
+        if move.drone is None:
+            return
         d = move.drone - 1
         touchdown_ns = int(flight.mission_end_ns[d])
         self.warning_lead_s.append((int(flight.takeoff_ns[d]) - self.coming_ns[d]) / NS_PER_S)

@@ -282,7 +282,8 @@ def run(args: argparse.Namespace) -> int:
     if args.display:
         from swarmplay_rt.display.feed import DisplayFeed
 
-        # No base tally for the feed: the session carries the tally on from the records itself.
+        # No records for the feed's own tally: the session continues the records' tally
+        # (`continue_from` below), and the feed shows the session's.
         feed = DisplayFeed.on_new_server(args.display_host, args.display_port, lang=args.lang)
     surveys = None
     rounds = None

@@ -6,7 +6,7 @@
   told once per outage, and the buffer is retried at every later append and at close.
 - `HandGuard`: a loop stage that watches the board for a hand while drones fly to or from it (the
   match reads the camera only while it waits on the board). A hand holds take-offs and makes a
-  descending drone climb back to transit altitude (`FlightStack.hold_takeoffs`), until the board
+  descending drone climb back to transit altitude (`FlightPort.set_takeoff_hold`), until the board
   has been seen hand-free twice.
 - `TakeoffWatchdog`: a loop stage that aborts a take-off the motion capture does not see happen
   (motors that do not spin up): the drone is set down on its pad and the operator is told.
