@@ -130,3 +130,24 @@ def test_operator_page_shows_the_groups_counts(browser: HeadlessChromium, served
     assert "Group RL3 participant(s)" in text and "Group IB2 participant(s)" in text
     assert "Surveys answered0" in text
     assert browser.exceptions == []
+
+
+def test_the_page_speaks_the_kiosks_language(browser: HeadlessChromium, tmp_path: Path) -> None:
+    writer = JsonlRecords(tmp_path / "s.jsonl")
+    desk = SurveyDesk(writer, lang="de")
+    server = DisplayServer(port=0, lang="de")
+    server.attach_survey(desk)
+    server.start()
+    try:
+        browser.exceptions.clear()
+        browser.open(server.url("survey"))
+        desk.open([PlayedGame(1, "rl", "drones", "draw")])
+        browser.wait_for("document.body.dataset.view === 'form'", timeout_s=10.0)
+        assert browser.evaluate("document.documentElement.lang") == "de"
+        first = browser.evaluate("document.querySelector('#questions .question legend').textContent")
+        assert "Wie hat dir das Spiel gefallen?" in first
+        assert browser.evaluate("document.getElementById('submit').textContent") == "Antworten senden"
+        assert browser.exceptions == []
+    finally:
+        server.stop()
+        writer.close()

@@ -254,7 +254,9 @@ def run(args: argparse.Namespace) -> int:
         from swarmplay_rt.study.mode import SurveyRounds
 
         surveys = SurveyWriter(surveys_path)
-        rounds = SurveyRounds(SurveyDesk(surveys), plan=plan, tell=lambda text: print(text, flush=True))
+        rounds = SurveyRounds(
+            SurveyDesk(surveys, lang=args.lang), plan=plan, tell=lambda text: print(text, flush=True)
+        )
         feed._server.attach_survey(rounds.desk)
         hooks.append(rounds.on_event)
 

@@ -81,6 +81,7 @@ class SurveyDesk:
     token_factory: a new one-time token (secrets.token_urlsafe by default).
     epoch_ms: the wall clock in milliseconds for the records' `t` (injected for tests).
     monotonic_s: the clock of the rate limit.
+    lang: the page's language (`study.questions.LANGUAGES`; the display's `--lang`).
     """
 
     def __init__(
@@ -90,10 +91,12 @@ class SurveyDesk:
         token_factory: Callable[[], str] | None = None,
         epoch_ms: Callable[[], int] | None = None,
         monotonic_s: Callable[[], float] = time.monotonic,
+        lang: str = "en",
     ) -> None:
         import secrets
 
         self._writer = writer
+        self.lang = lang
         self._token_factory = token_factory or (lambda: secrets.token_urlsafe(18))
         self._epoch_ms = epoch_ms or (lambda: time.time_ns() // 1_000_000)
         self._monotonic_s = monotonic_s
@@ -124,7 +127,7 @@ class SurveyDesk:
     def pending(self) -> dict[str, Any]:
         """What `GET /api/survey` answers: the open survey's token and games, and the questions."""
         current = self._open
-        body: dict[str, Any] = {"open": False, **page_text(), "age_bands": list(AGE_BANDS)}
+        body: dict[str, Any] = {"open": False, **page_text(self.lang)}
         if current is not None and current.token not in self._answered:
             body.update({"open": True, "token": current.token, "games": [g.game for g in current.games]})
         return body

@@ -36,7 +36,16 @@
     return button;
   }
 
+  let ui = {}; // the page's texts in the kiosk's language
+
   function build(info) {
+    ui = info.ui || {};
+    document.documentElement.lang = info.language || "en";
+    if (ui.title) document.title = ui.title;
+    document.querySelectorAll("[data-text]").forEach(function (node) {
+      const text = ui[node.dataset.text];
+      if (text) node.textContent = text;
+    });
     const holder = byId("questions");
     info.questions.forEach(function (q) {
       const box = document.createElement("fieldset");
@@ -80,7 +89,7 @@
     const age = byId("age-choices");
     info.age_bands.forEach(function (band) {
       age.appendChild(
-        choiceButton(band, band, age, function (value) {
+        choiceButton(band.label, band.key, age, function (value) {
           extra.age_band = value;
         })
       );
@@ -135,7 +144,7 @@
   byId("form").addEventListener("submit", function (event) {
     event.preventDefault();
     if (Object.keys(picked).length === 0) {
-      fail("Please answer at least one question.");
+      fail(ui.none_answered || "Please answer at least one question.");
       return;
     }
     byId("submit").disabled = true;
@@ -156,14 +165,14 @@
           }, THANKS_MS);
         } else if (r.status === 409) {
           done = token;
-          fail("These answers were sent already, thank you.");
+          fail(ui.sent_already || "These answers were sent already, thank you.");
           window.setTimeout(function () { show("waiting"); }, THANKS_MS);
         } else {
-          fail("The answers could not be sent; please try again.");
+          fail(ui.send_failed || "The answers could not be sent; please try again.");
         }
       })
       .catch(function () {
-        fail("The answers could not be sent; please try again.");
+        fail(ui.send_failed || "The answers could not be sent; please try again.");
       });
   });
 
