@@ -31,11 +31,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     try:
+        import pandas  # noqa: F401
         import scipy  # noqa: F401
         import statsmodels  # noqa: F401
     except ImportError as exc:
         raise InputError(
-            f"needs scipy and statsmodels ({exc.name} is missing): pip install -e '.[study]'"
+            f"needs scipy, statsmodels and pandas ({exc.name} is missing): pip install -e '.[study]'"
         ) from None
     from swarmplay_rt.study.records import read_surveys
     from swarmplay_rt.study.report import format_study, tidy_csv
@@ -56,7 +57,9 @@ def run(args: argparse.Namespace) -> int:
         table = table_ii(load_records(args.records))
     if args.csv is not None:
         _write(args.csv, tidy_csv(read.records))
-    if args.plot is not None:
+    if args.plot is not None and not read.records:
+        print(f"swarmplay study: no answers to chart; {args.plot} not written", file=sys.stderr)
+    elif args.plot is not None:
         try:
             from swarmplay_rt.study.plot import likert_chart
         except ImportError:
