@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import http.client
 import json
+import os
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
@@ -274,3 +275,84 @@ def test_a_rebound_name_is_refused_even_when_origin_and_host_agree(tmp_path: Pat
     finally:
         server.stop()
         writer.close()
+
+
+@pytest.fixture
+def small_disk(tmp_path: Path) -> Iterator[Path]:
+    """A real 8 KiB tmpfs (needs the right to mount; skipped without it)."""
+    import subprocess
+
+    mount_point = tmp_path / "disk"
+    mount_point.mkdir()
+    done = subprocess.run(
+        ["mount", "-t", "tmpfs", "-o", "size=8k", "tmpfs", str(mount_point)], capture_output=True, check=False
+    )
+    if done.returncode != 0:
+        pytest.skip("cannot mount a tmpfs here (needs root)")
+    try:
+        yield mount_point
+    finally:
+        subprocess.run(["umount", str(mount_point)], check=False)
+
+
+def test_a_full_disk_refuses_the_answers_and_keeps_the_token(small_disk: Path) -> None:
+    path = small_disk / "surveys.jsonl"
+    writer = JsonlRecords(path)
+    desk = SurveyDesk(writer)
+    server = DisplayServer(port=0)
+    server.attach_survey(desk)
+    server.start()
+    filler = small_disk / "filler"
+    try:
+        fd = os.open(filler, os.O_WRONLY | os.O_CREAT)
+        try:  # fill the disk to the last byte
+            while os.write(fd, b"x" * 512):
+                pass
+        except OSError:
+            pass
+        finally:
+            os.close(fd)
+        token = desk.open(GAMES)
+        status, body = _post(server, {"token": token, "answers": ANSWERS})
+        assert status == 503 and b"could not store" in body
+        assert path.read_bytes() == b""  # no partial line behind
+        assert _pending(server)["open"] is True  # the participant can send again
+        filler.unlink()
+        assert _post(server, {"token": token, "answers": ANSWERS})[0] == 200
+        assert [r["game"] for r in read_surveys(path).records] == [7, 8]
+    finally:
+        server.stop()
+        writer.close()
+
+
+class _FailingOnce:
+    """A writer whose second append fails once (the disk filled between the two games' lines)."""
+
+    def __init__(self, inner: JsonlRecords) -> None:
+        self.inner = inner
+        self.calls = 0
+
+    def append(self, record: Any) -> None:
+        self.calls += 1
+        if self.calls == 2:
+            raise OSError(28, "No space left on device")
+        self.inner.append(record)
+
+
+def test_a_write_failing_between_two_games_lines_is_finished_on_retry(tmp_path: Path) -> None:
+    path = tmp_path / "surveys.jsonl"
+    inner = JsonlRecords(path)
+    desk = SurveyDesk(_FailingOnce(inner), epoch_ms=iter([1_000, 2_000, 3_000]).__next__)
+    server = DisplayServer(port=0)
+    server.attach_survey(desk)
+    server.start()
+    try:
+        token = desk.open(GAMES)
+        assert _post(server, {"token": token, "answers": ANSWERS})[0] == 503
+        assert _post(server, {"token": token, "answers": {"excitement": 1}})[0] == 200
+        records = read_surveys(path).records
+        assert [r["game"] for r in records] == [7, 8]  # each game once
+        assert records[0]["t"] == records[1]["t"] and records[1]["answers"] == ANSWERS
+    finally:
+        server.stop()
+        inner.close()

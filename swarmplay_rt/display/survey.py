@@ -107,6 +107,7 @@ class SurveyDesk:
         self._posts: dict[str, deque[float]] = {}
         self._all_posts: deque[float] = deque()
         self._last_t_ms = 0
+        self._partial: tuple[str, list[dict[str, Any]], int] | None = None
         self.submitted = 0
         self.study_status: Mapping[str, Any] | None = None
         """What the operator page shows of a study (groups' counts); set by study mode."""
@@ -233,29 +234,39 @@ class SurveyDesk:
                 raise PostRefusedError(HTTPStatus.CONFLICT, "no open survey with this token")
             if token in self._answered:
                 raise PostRefusedError(HTTPStatus.CONFLICT, "this survey was answered already")
-            t_ms = max(self._epoch_ms(), self._last_t_ms + 1)  # one submission, one t
-            t = iso_utc_ms(t_ms)
-            records = [
-                make_record(
-                    t=t,
-                    game=g.game,
-                    strategy=g.strategy,
-                    first_mover=g.first_mover,
-                    outcome=g.outcome,
-                    experience=experience,
-                    answers=answers,
-                )
-                for g in current.games
-            ]
+            partial = self._partial
+            if partial is not None and partial[0] == token:
+                # A retry after a write failed part-way: finish the lines already made (same t,
+                # same answers), so no game is written twice and none is missing.
+                records, written = partial[1], partial[2]
+            else:
+                t_ms = max(self._epoch_ms(), self._last_t_ms + 1)  # one submission, one t
+                self._last_t_ms = t_ms
+                t = iso_utc_ms(t_ms)
+                records = [
+                    make_record(
+                        t=t,
+                        game=g.game,
+                        strategy=g.strategy,
+                        first_mover=g.first_mover,
+                        outcome=g.outcome,
+                        experience=experience,
+                        answers=answers,
+                    )
+                    for g in current.games
+                ]
+                written = 0
             try:
-                for record in records:
-                    self._writer.append(record)
+                while written < len(records):
+                    self._writer.append(records[written])
+                    written += 1
             except Exception:  # a full disk: the participant is told, the kiosk plays on
                 _log.exception("could not write a survey record")
+                self._partial = (token, records, written)
                 raise PostRefusedError(
                     HTTPStatus.SERVICE_UNAVAILABLE, "could not store the answers"
                 ) from None
-            self._last_t_ms = t_ms
+            self._partial = None
             if len(self._answered_order) == self._answered_order.maxlen:
                 self._answered.discard(self._answered_order[0])
             self._answered_order.append(token)
