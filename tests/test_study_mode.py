@@ -84,6 +84,7 @@ class _Tablet:
         self.statuses.append(int(status))
 
 
+@pytest.mark.slow  # four (two) simulated games: 10-20 s on two cores
 def test_study_session_plays_groups_alternates_first_mover_and_asks_after_the_last_match(
     tmp_path: Path,
 ) -> None:
@@ -160,6 +161,7 @@ def test_kiosk_study_options_checked(
     assert message in err and err.count("\n") == 1
 
 
+@pytest.mark.slow  # four (two) simulated games: 10-20 s on two cores
 def test_kiosk_study_serves_the_survey_and_opens_it_after_the_participants_games(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
