@@ -206,3 +206,32 @@ def test_torn_line_before_later_ones_after_a_restart(
     captured = capsys.readouterr()
     assert json.loads(captured.out.strip().splitlines()[-1])["answers"] == 2
     assert "line 2 was cut short" in captured.err
+
+
+# Answer sets consistent with what the paper reports for its 10 + 10 respondents (two games each):
+# Turing test RL 95% CI (3.82, 4.78), IB (2.32, 4.68); Excitement RL mean 4.6 with 70% 5s, IB 3.9
+# with 30% 5s. The paper gives only those summaries; these sets are one way to have them.
+PAPER_LIKE = {
+    "rl": {"turing": [5, 5, 5, 5, 4, 4, 4, 4, 4, 3], "excitement": [5, 5, 5, 5, 5, 5, 5, 4, 4, 3]},
+    "ib": {"turing": [5, 5, 5, 5, 5, 3, 2, 2, 2, 1], "excitement": [5, 5, 5, 4, 4, 4, 3, 3, 3, 3]},
+}
+
+
+def test_the_papers_figures_from_answers_consistent_with_them(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    lines = []
+    for p in range(20):
+        strategy = "rl" if p < 10 else "ib"
+        answers = {m: PAPER_LIKE[strategy][m][p % 10] for m in ("turing", "excitement")}
+        for game, first_mover in ((2 * p + 1, "drones"), (2 * p + 2, "human")):  # answered once for two
+            lines.append(_survey(p, strategy, first_mover, answers, game=game))
+    surveys = _write(tmp_path / "surveys.jsonl", lines)
+    assert main(["study", str(surveys)]) == 0
+    text = " ".join(capsys.readouterr().out.split())
+    assert "20 participant(s) answered the questionnaire for 40 game(s)" in text
+    assert "Turing test: mean score RL 4.30, 95% CI (3.82, 4.78)" in text
+    assert "IB 3.50, 95% CI (2.32, 4.68)" in text
+    assert "Excitement: mean score RL 4.60, 95% CI" in text and "70% put 5" in text
+    assert "IB 3.90, 95% CI" in text and "30% put 5" in text
+    assert "Caution: 20 of its 40 lines repeat" in text
