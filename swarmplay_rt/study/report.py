@@ -129,8 +129,9 @@ def format_study(result: Mapping[str, Any], repeated_lines: int = 0) -> str:
         if repeated_lines:
             caveat = (
                 f" Caution: {repeated_lines} of its {result['answers']} lines repeat a participant's one set "
-                "of answers for a further game, so its lines are not independent and the first mover cannot "
-                "show an effect; ask after every game (--matches 1) to study the first mover."
+                "of answers for a further game, so its lines are not independent: the strategy's F is "
+                "overstated and the first mover cannot show an effect. Ask after every game (--matches 1) "
+                "to study the first mover."
             )
         paragraphs.append(
             "The two-way ANOVA (strategy x first mover, type II, one observation per game): "
