@@ -43,7 +43,7 @@ def _chi(stat: Mapping[str, Any]) -> str:
 def _share(stat: Mapping[str, Any], levels: Sequence[int]) -> float | None:
     if not stat["n"]:
         return None
-    return 100.0 * sum(stat["counts"][level - 1] for level in levels) / stat["n"]
+    return 100.0 * sum(int(stat["counts"][level - 1]) for level in levels) / int(stat["n"])
 
 
 def format_study(result: Mapping[str, Any], repeated_lines: int = 0) -> str:
