@@ -267,6 +267,7 @@ class SurveyDesk:
                     HTTPStatus.SERVICE_UNAVAILABLE, "could not store the answers"
                 ) from None
             self._partial = None
+            _log.info("survey answered for game(s) %s", ", ".join(str(r["game"]) for r in records))
             if len(self._answered_order) == self._answered_order.maxlen:
                 self._answered.discard(self._answered_order[0])
             self._answered_order.append(token)
