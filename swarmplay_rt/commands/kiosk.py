@@ -293,7 +293,9 @@ def run(args: argparse.Namespace) -> int:
         from swarmplay_rt.study.mode import SurveyRounds
 
         surveys = SurveyWriter(surveys_path)
-        rounds = SurveyRounds(SurveyDesk(surveys), plan=plan, tell=lambda text: print(text, flush=True))
+        rounds = SurveyRounds(
+            SurveyDesk(surveys, lang=args.lang), plan=plan, tell=lambda text: print(text, flush=True)
+        )
         feed._server.attach_survey(rounds.desk)
 
     from swarmplay_rt.match.recovery import KioskGuards, OperatorLog, ResilientRecords

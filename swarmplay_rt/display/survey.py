@@ -81,6 +81,7 @@ class SurveyDesk:
     token_factory: a new one-time token (secrets.token_urlsafe by default).
     epoch_ms: the wall clock in milliseconds for the records' `t` (injected for tests).
     monotonic_s: the clock of the rate limit.
+    lang: the page's language (`study.questions.LANGUAGES`; the display's `--lang`).
     """
 
     def __init__(
@@ -90,10 +91,12 @@ class SurveyDesk:
         token_factory: Callable[[], str] | None = None,
         epoch_ms: Callable[[], int] | None = None,
         monotonic_s: Callable[[], float] = time.monotonic,
+        lang: str = "en",
     ) -> None:
         import secrets
 
         self._writer = writer
+        self.lang = lang
         self._token_factory = token_factory or (lambda: secrets.token_urlsafe(18))
         self._epoch_ms = epoch_ms or (lambda: time.time_ns() // 1_000_000)
         self._monotonic_s = monotonic_s
@@ -104,6 +107,7 @@ class SurveyDesk:
         self._posts: dict[str, deque[float]] = {}
         self._all_posts: deque[float] = deque()
         self._last_t_ms = 0
+        self._partial: tuple[str, list[dict[str, Any]], int] | None = None
         self.submitted = 0
         self.study_status: Mapping[str, Any] | None = None
         """What the operator page shows of a study (groups' counts); set by study mode."""
@@ -124,7 +128,7 @@ class SurveyDesk:
     def pending(self) -> dict[str, Any]:
         """What `GET /api/survey` answers: the open survey's token and games, and the questions."""
         current = self._open
-        body: dict[str, Any] = {"open": False, **page_text(), "age_bands": list(AGE_BANDS)}
+        body: dict[str, Any] = {"open": False, **page_text(self.lang)}
         if current is not None and current.token not in self._answered:
             body.update({"open": True, "token": current.token, "games": [g.game for g in current.games]})
         return body
@@ -230,29 +234,40 @@ class SurveyDesk:
                 raise PostRefusedError(HTTPStatus.CONFLICT, "no open survey with this token")
             if token in self._answered:
                 raise PostRefusedError(HTTPStatus.CONFLICT, "this survey was answered already")
-            t_ms = max(self._epoch_ms(), self._last_t_ms + 1)  # one submission, one t
-            t = iso_utc_ms(t_ms)
-            records = [
-                make_record(
-                    t=t,
-                    game=g.game,
-                    strategy=g.strategy,
-                    first_mover=g.first_mover,
-                    outcome=g.outcome,
-                    experience=experience,
-                    answers=answers,
-                )
-                for g in current.games
-            ]
+            partial = self._partial
+            if partial is not None and partial[0] == token:
+                # A retry after a write failed part-way: finish the lines already made (same t,
+                # same answers), so no game is written twice and none is missing.
+                records, written = partial[1], partial[2]
+            else:
+                t_ms = max(self._epoch_ms(), self._last_t_ms + 1)  # one submission, one t
+                self._last_t_ms = t_ms
+                t = iso_utc_ms(t_ms)
+                records = [
+                    make_record(
+                        t=t,
+                        game=g.game,
+                        strategy=g.strategy,
+                        first_mover=g.first_mover,
+                        outcome=g.outcome,
+                        experience=experience,
+                        answers=answers,
+                    )
+                    for g in current.games
+                ]
+                written = 0
             try:
-                for record in records:
-                    self._writer.append(record)
+                while written < len(records):
+                    self._writer.append(records[written])
+                    written += 1
             except Exception:  # a full disk: the participant is told, the kiosk plays on
                 _log.exception("could not write a survey record")
+                self._partial = (token, records, written)
                 raise PostRefusedError(
                     HTTPStatus.SERVICE_UNAVAILABLE, "could not store the answers"
                 ) from None
-            self._last_t_ms = t_ms
+            self._partial = None
+            _log.info("survey answered for game(s) %s", ", ".join(str(r["game"]) for r in records))
             if len(self._answered_order) == self._answered_order.maxlen:
                 self._answered.discard(self._answered_order[0])
             self._answered_order.append(token)

@@ -43,7 +43,7 @@ def _chi(stat: Mapping[str, Any]) -> str:
 def _share(stat: Mapping[str, Any], levels: Sequence[int]) -> float | None:
     if not stat["n"]:
         return None
-    return 100.0 * sum(stat["counts"][level - 1] for level in levels) / stat["n"]
+    return 100.0 * sum(int(stat["counts"][level - 1]) for level in levels) / int(stat["n"])
 
 
 def format_study(result: Mapping[str, Any], repeated_lines: int = 0) -> str:
@@ -129,8 +129,9 @@ def format_study(result: Mapping[str, Any], repeated_lines: int = 0) -> str:
         if repeated_lines:
             caveat = (
                 f" Caution: {repeated_lines} of its {result['answers']} lines repeat a participant's one set "
-                "of answers for a further game, so its lines are not independent and the first mover cannot "
-                "show an effect; ask after every game (--matches 1) to study the first mover."
+                "of answers for a further game, so its lines are not independent: the strategy's F is "
+                "overstated and the first mover cannot show an effect. Ask after every game (--matches 1) "
+                "to study the first mover."
             )
         paragraphs.append(
             "The two-way ANOVA (strategy x first mover, type II, one observation per game): "
