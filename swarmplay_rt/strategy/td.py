@@ -329,13 +329,18 @@ def q_rule(
     def move(view: int, side: int) -> int:
         acts = legal[view]
         row = Q[view]
-        greedy = max(acts, key=row.__getitem__)
-        a = acts[int(rnd() * len(acts))] if rnd() < eps else greedy
         last = rows[side]
-        if last is not None:
-            nxt = row[a] if sarsa else row[greedy]
-            i = moves[side]
-            last[i] += alpha * (gamma * nxt - last[i])
+        if rnd() < eps:  # explore; the greedy move is looked for only when Q-learning bootstraps
+            a = acts[int(rnd() * len(acts))]
+            if last is not None:
+                nxt = row[a] if sarsa else max(map(row.__getitem__, acts))
+                i = moves[side]
+                last[i] += alpha * (gamma * nxt - last[i])
+        else:
+            a = max(acts, key=row.__getitem__)
+            if last is not None:
+                i = moves[side]
+                last[i] += alpha * (gamma * row[a] - last[i])
         rows[side] = row
         moves[side] = a
         return view + p1[a]
@@ -358,11 +363,14 @@ def q_rule(
     def move_visits(view: int, side: int) -> int:
         acts = legal[view]
         row = Q[view]
-        greedy = max(acts, key=row.__getitem__)
-        a = acts[int(rnd() * len(acts))] if rnd() < eps else greedy
+        if rnd() < eps:
+            a = acts[int(rnd() * len(acts))]
+            nxt = row[a] if sarsa else max(map(row.__getitem__, acts))
+        else:
+            a = max(acts, key=row.__getitem__)
+            nxt = row[a]
         last = rows[side]
         if last is not None:
-            nxt = row[a] if sarsa else row[greedy]
             i = moves[side]
             n_row = counts[views[side]]
             n = n_row[i] + 1
@@ -465,20 +473,27 @@ def _run_episodes(
     for k, first in enumerate(firsts):
         tracked = 0 if first else 1
         opp = None if opponents is None else opponents[k]
+        rule_0 = opp is None or first  # side 0 (who opens) plays by the rule
+        rule_1 = opp is None or not first
         view = 0
-        side = 0
+        # two plies per pass, side 0 then side 1, so no side bookkeeping per ply
         while True:
-            after = move(view, side) if opp is None or side == tracked else view + p1[opp(view)]
+            after = move(view, 0) if rule_0 else view + p1[opp(view)]  # type: ignore[misc]
             if terminal[after]:
-                won = winner[after] == 1
-                mover_r = r_win if won else (r_first if side == 0 else r_second)
-                other_r = r_loss if won else (r_second if side == 0 else r_first)
-                finish(side, mover_r, other_r)
-                rewards[offset + k] = mover_r if side == tracked else other_r
-                outcomes[offset + k] = (1 if side == tracked else -1) if won else 0
+                side = 0
                 break
             view = swap[after]
-            side = 1 - side
+            after = move(view, 1) if rule_1 else view + p1[opp(view)]  # type: ignore[misc]
+            if terminal[after]:
+                side = 1
+                break
+            view = swap[after]
+        won = winner[after] == 1
+        mover_r = r_win if won else (r_first if side == 0 else r_second)
+        other_r = r_loss if won else (r_second if side == 0 else r_first)
+        finish(side, mover_r, other_r)
+        rewards[offset + k] = mover_r if side == tracked else other_r
+        outcomes[offset + k] = (1 if side == tracked else -1) if won else 0
 
 
 @dataclass(frozen=True)
