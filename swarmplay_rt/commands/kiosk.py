@@ -92,7 +92,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "(RECORDS.surveys.jsonl); without --study the survey follows every game",
     )
     sim = parser.add_argument_group("simulation (--sim)")
-    sim.add_argument("--seed", type=int, default=0, metavar="S", help="seed of the simulation (default 0)")
+    sim.add_argument(
+        "--seed",
+        type=int,
+        default=0,
+        metavar="S",
+        help="seed of the simulation and of --study's assignment (default 0)",
+    )
     sim.add_argument("--drones", type=int, default=5, metavar="N", help="number of simulated drones (5)")
     sim.add_argument(
         "--human-skill", default="learning", help="simulated person: random, ib, perfect, learning"
@@ -160,20 +166,30 @@ def _strategy_spec(args: argparse.Namespace, plan: Any = None) -> str:
 
 
 def _check(args: argparse.Namespace) -> None:
-    if args.max_games is not None and args.max_games < 1:
-        raise InputError(f"--max-games must be at least 1, got {args.max_games}")
+    from swarmplay_rt.commands import _validate as valid
+
+    if args.max_games is not None:
+        valid.count("--max-games", args.max_games, 1, 1_000_000_000)
+    valid.seed("--seed", args.seed)
     if args.first_mover not in FIRST_MOVERS:
         raise InputError(f"--first-mover must be one of {', '.join(FIRST_MOVERS)}, got {args.first_mover!r}")
     if args.human_skill not in SKILLS:
         raise InputError(f"--human-skill must be one of {', '.join(SKILLS)}, got {args.human_skill!r}")
     if args.sim and args.drones < (4 if args.first_mover == "human" else 5):
         raise InputError(f"--drones {args.drones} is too few to finish a game")
-    if not 0.0 <= args.mistakes <= 1.0:
+    if args.sim:
+        pads = valid.pads_in_arena()
+        if args.drones > pads:
+            raise InputError(f"--drones {args.drones} is more than the {pads} pads of the arena")
+    if not (0.0 <= args.mistakes <= 1.0):  # NaN fails too
         raise InputError(f"--mistakes is a probability 0..1, got {args.mistakes}")
-    if args.abandon_after < 0:
-        raise InputError(f"--abandon-after must not be negative, got {args.abandon_after}")
-    if not 0 <= args.display_port <= 65535:
-        raise InputError(f"--display-port must be 0..65535, got {args.display_port}")
+    valid.number("--think", args.think, 0.0, 600.0)
+    valid.number("--abandon-after", args.abandon_after, 0.0, 86_400.0)
+    valid.number("--connect-timeout", args.connect_timeout, 0.1, 3600.0)
+    if args.display:
+        valid.free_port("--display-port", args.display_host, args.display_port)
+    else:
+        valid.count("--display-port", args.display_port, 0, 65535)
     from swarmplay_rt.display.messages import check_language
 
     check_language(args.lang)
@@ -220,10 +236,11 @@ def run(args: argparse.Namespace) -> int:
     surveys_path = _surveys_path(args)
     if surveys_path is not None and not args.display:
         raise InputError("--surveys asks its questionnaire on the survey page: add --display")
-    from swarmplay_rt.app import SimOptions, build_hardware_rig, build_sim_world
-    from swarmplay_rt.match.cues import CueFanOut, LogCues
+    from swarmplay_rt.app import SimOptions, build_hardware_rig, build_sim_world, sim_clock
+    from swarmplay_rt.match.cues import LogCues
     from swarmplay_rt.match.match import MatchConfig
     from swarmplay_rt.match.records import JsonlRecords, MemoryRecords
+    from swarmplay_rt.rt.clock import WallClock
     from swarmplay_rt.rt.gc_policy import freeze_after_startup, restore
     from swarmplay_rt.sim.human import HumanConfig
 
@@ -248,19 +265,14 @@ def run(args: argparse.Namespace) -> int:
     )
     status = StatusPrinter(sys.stdout)
     feed = None
-    extra_cues: list[Any] = [status, LogCues()]
-    hooks: list[Any] = [status.on_event]
-    stages: list[Any] = []
     if args.display:
         from swarmplay_rt.display.feed import DisplayFeed
 
         feed = DisplayFeed.on_new_server(
             args.display_host, args.display_port, lang=args.lang, records=args.records
         )
-        extra_cues.append(feed)
-        hooks.append(feed.on_event)
-        stages.append(("display", feed.stage))
     surveys = None
+    rounds = None
     if feed is not None and surveys_path is not None:
         from swarmplay_rt.display.survey import SurveyDesk
         from swarmplay_rt.match.records import JsonlRecords as SurveyWriter
@@ -269,75 +281,65 @@ def run(args: argparse.Namespace) -> int:
         surveys = SurveyWriter(surveys_path)
         rounds = SurveyRounds(SurveyDesk(surveys), plan=plan, tell=lambda text: print(text, flush=True))
         feed._server.attach_survey(rounds.desk)
-        hooks.append(rounds.on_event)
-
-    def on_event(name: str, session: Any, match: Any) -> None:
-        for hook in hooks:
-            hook(name, session, match)
 
     from swarmplay_rt.match.recovery import KioskGuards, OperatorLog, ResilientRecords
 
     operator = OperatorLog(sink=lambda line: print(line, flush=True))
-    clock_ref: list[Any] = []
+    clock = sim_clock(realtime=not args.fast) if args.sim else WallClock()
+    from swarmplay_rt.match.records import RecordsHistory, restore_history, tally_from_records
+
+    history = restore_history(args.records) if args.records else RecordsHistory(frozenset(), {}, ())
     records = ResilientRecords(
         JsonlRecords(args.records) if args.records else MemoryRecords(),
         operator=operator,
-        now_ns=lambda: clock_ref[0].now_ns() if clock_ref else 0,
+        now_ns=clock.now_ns,
+        recorded=history.games,
+        spill=lambda line: print(f"unwritten record: {line}", file=sys.stderr, flush=True),
     )
-    if getattr(records.inner, "repaired_tail", False):
-        operator.tell(
-            0, f"the last record in {args.records} was cut short (kept as it is); appending after it"
-        )
+    if history.truncated_lines:
+        lines = ", ".join(str(n) for n in history.truncated_lines)
+        operator.tell(0, f"{args.records}: line(s) {lines} cut short by a crash (kept as they are, skipped)")
+    next_game = history.next_game
+    tally = dict(tally_from_records(()), **history.tally)
+    journal = None
     if args.records:
         from swarmplay_rt.match.recovery import GameJournal
 
-        journal = GameJournal(Path(f"{args.records}.game"))
-        left = journal.recover(records)
-        if left is not None:
-            operator.tell(0, f"game {left.get('game')} was cut off by a crash: recorded as interrupted")
-        hooks.append(journal.on_event)
-    guards = KioskGuards(operator)
-    state_ref: list[Any] = []
-    stages.append(guards.stage_entry())
+        journal = GameJournal(Path(f"{args.records}.game"), records, operator)
+        recovered = journal.recover(history.games)
+        for key, count in tally_from_records(recovered).items():
+            tally[key] += count
+        next_game = max([next_game, journal.last_begun() + 1, *(int(r["game"]) + 1 for r in recovered)])
+    saved_state = None
     if args.sim and args.sim_state is not None:
         from swarmplay_rt.sim.saved_state import load_sim_state
 
         saved_state = load_sim_state(args.sim_state) if args.sim_state.exists() else None
-        stages.append(("sim_state", lambda tick: state_ref[0].stage(tick) if state_ref else None))
-        hooks.append(
-            lambda name, session, match: state_ref[0].on_event(name, session, match) if state_ref else None
-        )
     try:
         if args.sim:
-            rig = build_sim_world(
-                options,
-                records=records,
-                extra_cues=[CueFanOut(extra_cues)],
-                on_event=on_event,
-                extra_stages=stages,
-                realtime=not args.fast,
-            )
+            rig = build_sim_world(options, records=records, clock=clock)
         else:
             source: str | int | None = args.camera_source
             if isinstance(source, str) and source.isdigit():
                 source = int(source)
-            rig = build_hardware_rig(
-                options,
-                args.calib,
-                camera_source=source,
-                records=records,
-                extra_cues=[CueFanOut(extra_cues)],
-                on_event=on_event,
-                extra_stages=stages,
-            )
+            rig = build_hardware_rig(options, args.calib, camera_source=source, records=records, clock=clock)
     except BaseException:
         records.close()
         if surveys is not None:
             surveys.close()
         raise
+    rig.session.continue_from(next_game, tally)
+    # What watches the session is attached in a fixed order: cues, event hooks and stages run in it.
+    rig.attach(cues=[status, LogCues()], on_event=status.on_event)
     if feed is not None:
         feed.attach(rig)
-    clock_ref.append(rig.clock)
+        rig.attach(cues=[feed], on_event=feed.on_event, stages=[("display", feed.stage)])
+    if rounds is not None:
+        rig.add_event_hook(rounds.on_event)
+    if journal is not None:
+        rig.add_event_hook(journal.on_event)
+    guards = KioskGuards(operator)
+    rig.add_stage(*guards.stage_entry())
     if rig.sim is not None:
         reader_calibration = rig.camera.calibration
     else:
@@ -347,13 +349,15 @@ def run(args: argparse.Namespace) -> int:
     from swarmplay_rt.vision.reader import BoardReader
 
     guards.bind(rig, BoardReader(reader_calibration))
+    state_writer = None
     if args.sim and args.sim_state is not None:
         from swarmplay_rt.sim.saved_state import SimStateWriter, restore_sim_state
 
         if saved_state is not None:
             for line in restore_sim_state(rig, saved_state):
                 operator.tell(0, f"resumed from {args.sim_state}: {line}")
-        state_ref.append(SimStateWriter(args.sim_state, rig))
+        state_writer = SimStateWriter(args.sim_state, rig)
+        rig.attach(on_event=state_writer.on_event, stages=[("sim_state", state_writer.stage)])
     try:
         if rig.hardware is not None and not _wait_ready(rig.hardware, args.connect_timeout):
             print("swarmplay kiosk: the radio links or the motion capture are not ready", file=sys.stderr)
@@ -374,8 +378,8 @@ def run(args: argparse.Namespace) -> int:
                 relay.stop()
     finally:
         records.close()
-        if state_ref:
-            state_ref[0].close()
+        if state_writer is not None:
+            state_writer.close()
         if feed is not None:
             feed.stop_serving()
         if surveys is not None:
