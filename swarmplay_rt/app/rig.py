@@ -15,7 +15,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -30,6 +30,9 @@ from swarmplay_rt.ports import CuePort, MocapFrame, RecordsPort, SetpointBatch
 from swarmplay_rt.rt.loop import Stage, StageFn, Tick, TickLoop
 from swarmplay_rt.sim.human import PhysicalBoard, SimHuman
 from swarmplay_rt.units import NS_PER_S
+
+if TYPE_CHECKING:
+    from swarmplay_rt.flight import FlightStack
 
 
 class LoopContext:
@@ -84,6 +87,9 @@ class Rig:
     hardware: Any = None
     guards: list[Any] = field(default_factory=list)  # the kiosk's guard stages (match.recovery), once bound
     landing_errors_m: list[float] = field(default_factory=list)
+    # Per answering drone move: hand off the board -> touchdown, and "drone coming" cue -> lift-off (s).
+    response_s: list[float] = field(default_factory=list)
+    warning_lead_s: list[float] = field(default_factory=list)
     stage_faults: list[tuple[int, str, str]] = field(default_factory=list)
     battery_swaps: int = 0
 
@@ -141,6 +147,9 @@ class Rig:
             "sim_time_s": round(self.clock.now_ns() / NS_PER_S, 3) if sim is not None else None,
             "out_of_service": self.session.out_of_service,
             "battery_swaps": self.battery_swaps,
+            "response_s_p50": round(float(np.median(self.response_s)), 3) if self.response_s else None,
+            "response_s_max": round(max(self.response_s), 3) if self.response_s else None,
+            "warning_lead_s_min": round(min(self.warning_lead_s), 3) if self.warning_lead_s else None,
         }
 
 
@@ -200,6 +209,8 @@ def assemble(
     rest_xy = resting_xy if resting_xy is not None else (lambda d: flight.estimate(d)[:2])
     visitors = VisitorWatch(clock.now_ns, options.visitor_gap_s, options.games_per_visitor)
     events.hooks.append(visitors.on_event)
+    timing = _ResponseTiming(options.n_drones)
+    cues.add(timing)
 
     def landing_error(name: str, session: Session, match: Match) -> None:
         if name == "drone_move" and match.moves:
@@ -207,6 +218,7 @@ def assemble(
             assert move.drone is not None
             centre = arena.cell_center(move.cell)[:2]
             landing_errors_m.append(float(np.hypot(*(rest_xy(move.drone - 1) - centre))))
+            timing.drone_move(match, flight)
 
     events.hooks.append(landing_error)
     session = Session(
@@ -256,6 +268,7 @@ def assemble(
 
         def human_stage(tick: Tick) -> None:
             person.step(tick.start_ns)
+            timing.watch_hand(tick.start_ns, person.board.hand_cell)
 
         stages.append(("human", human_stage))
     stages += [
@@ -285,8 +298,41 @@ def assemble(
         events=events,
         human=human,
         landing_errors_m=landing_errors_m,
+        response_s=timing.response_s,
+        warning_lead_s=timing.warning_lead_s,
         stage_faults=stage_faults,
     )
     rig.visitors = visitors
     session.warm_up()
     return rig
+
+
+class _ResponseTiming:
+    """The demo's response figures (DESIGN.md section 6): from the person's hand leaving the board
+    after placing a card to the answering drone's touchdown, and from each "drone coming" cue to
+    that drone's lift-off. A cue sink and a watcher of the simulated board."""
+
+    def __init__(self, n_drones: int) -> None:
+        self.hand_left_ns: int | None = None
+        self._hand: int | None = None
+        self.coming_ns = [0] * n_drones
+        self.response_s: list[float] = []
+        self.warning_lead_s: list[float] = []
+
+    def cue(self, cue: Any) -> None:
+        if cue.kind == "drone_coming" and cue.drone is not None:
+            self.coming_ns[cue.drone - 1] = cue.t_ns
+
+    def watch_hand(self, t_ns: int, hand_cell: int | None) -> None:
+        if self._hand is not None and hand_cell is None:
+            self.hand_left_ns = t_ns
+        self._hand = hand_cell
+
+    def drone_move(self, match: Match, flight: FlightStack) -> None:
+        move = match.moves[-1]
+        d = move.drone - 1
+        touchdown_ns = int(flight.mission_end_ns[d])
+        self.warning_lead_s.append((int(flight.takeoff_ns[d]) - self.coming_ns[d]) / NS_PER_S)
+        answered = len(match.moves) >= 2 and match.moves[-2].player == "human"
+        if answered and self.hand_left_ns is not None and self.hand_left_ns <= match.moves[-2].t_ns:
+            self.response_s.append((touchdown_ns - self.hand_left_ns) / NS_PER_S)
