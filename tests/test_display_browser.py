@@ -560,3 +560,31 @@ def test_the_attract_screen_fits_each_layout(width: int, height: int) -> None:
             for left, top, right, bottom in boxes:
                 assert left >= 0 and top >= 0 and right <= width + 0.5 and bottom <= height + 0.5
             assert "1234" in page.evaluate("document.getElementById('attract-tally').textContent")
+
+
+def test_the_arena_view_puts_each_drone_where_the_snapshot_says(played_game: dict[str, Any]) -> None:
+    snap = _layout_scenes(played_game)["flying"]
+    arena = snap.arena
+    with DisplayServer(port=0) as display, HeadlessChromium(width=1366, height=768, timeout_s=15.0) as page:
+        page.send(
+            "Emulation.setEmulatedMedia",
+            {"features": [{"name": "prefers-reduced-motion", "value": "reduce"}]},
+        )
+        display.publish(snap)
+        page.open(display.url())
+        _wait_seq(page, snap.seq)
+        board, circles, paths = page.evaluate(
+            "(() => { const box = e => { const r = e.getBoundingClientRect();"
+            " return [r.left, r.top, r.width, r.height]; };"
+            " return [box(document.querySelector('.a-board')),"
+            " Array.from(document.querySelectorAll('.a-drone circle')).map(box),"
+            " Array.from(document.querySelectorAll('.a-path')).map(p => p.points.numberOfItems)]; })()"
+        )
+    (cx, cy), (sx, sy) = arena["board_center_m"], arena["board_size_m"]
+    assert len(circles) == len(snap.drones)
+    for drone, (left, top, width, height) in zip(snap.drones, circles, strict=True):
+        x = cx - sx / 2 + (left + width / 2 - board[0]) / board[2] * sx
+        y = cy + sy / 2 - (top + height / 2 - board[1]) / board[3] * sy
+        assert abs(x - drone.position_m[0]) < 0.02 and abs(y - drone.position_m[1]) < 0.02, drone.number
+    assert paths == [len(d.path_m) for d in snap.drones]
+    assert any(paths)

@@ -55,6 +55,7 @@ def arena_geometry(arena: Any, n_drones: int) -> dict[str, Any] | None:
         "cells_m": [[float(c[0]), float(c[1])] for c in arena.cells_m],
         "pads_m": [[float(p[0]), float(p[1])] for p in arena.pads_m[:n_drones]],
         "pad_radius_m": float(arena.pad_radius_m),
+        "cruise_altitude_m": float(arena.cruise_altitude_m),
         "bounds_m": [float(v) for v in (*arena.geofence_min_m[:2], *arena.geofence_max_m[:2])],
     }
 

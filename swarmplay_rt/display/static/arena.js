@@ -69,7 +69,10 @@ window.SwarmplayArena = (function () {
     snap.drones.forEach(function (d, i) {
       const item = drones[i];
       if (d.position_m && d.position_m[0] !== null) {
-        item.g.style.transform = "translate(" + d.position_m[0] + "px, " + (-d.position_m[1]) + "px)";
+        // seen from above, a drone higher up looks bigger: up to 1.6 times at the cruise altitude
+        const z = Math.max(0, Math.min(1, (d.position_m[2] || 0) / snap.arena.cruise_altitude_m));
+        item.g.style.transform = "translate(" + d.position_m[0] + "px, " + (-d.position_m[1]) + "px) scale(" +
+          (1 + 0.6 * z).toFixed(3) + ")";
       }
       item.g.dataset.phase = d.phase;
       item.g.classList.toggle("heading", snap.heading_drone === d.number);
