@@ -1,22 +1,22 @@
 """The arena: board, cells, pads, altitudes, geofence, motion limits and separation (calib/arena.toml).
 
-World frame = mocap frame, metres, z up (DESIGN.md section 2). `load_arena(path)` reads and checks
-the TOML file; `arena_from_mapping(data)` checks an already-parsed mapping (tests and benchmarks
-build arenas that way). Every problem raises `InputError` naming the key and what was wrong.
+World frame = mocap frame, metres, z up (docs/ARCHITECTURE.md, conventions). `load_arena(path)`
+reads and checks the TOML file; `arena_from_mapping(data)` checks an already-parsed mapping (tests
+and benchmarks build arenas that way). Every problem raises `InputError` naming the key and what was wrong.
 """
 
 from __future__ import annotations
 
 import functools
 import math
-import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, NoReturn
 
 import numpy as np
 
+from swarmplay_rt import bounded
 from swarmplay_rt.errors import InputError
 
 DEFAULT_ARENA_PATH = Path(__file__).resolve().parent.parent / "calib" / "arena.toml"
@@ -67,7 +67,8 @@ class Arena:
         """Centre of cell 1..9 on the board surface (metres)."""
         if not 1 <= cell <= N_CELLS:
             raise InputError(f"cell must be 1..9, got {cell}", source=self.source)
-        return self.cells_m[cell - 1]
+        centre: np.ndarray = self.cells_m[cell - 1]
+        return centre
 
     def cruise_layers_m(self) -> np.ndarray:
         """Transit altitudes (metres): the cruise altitude, then one more every vertical separation
@@ -127,21 +128,19 @@ class Arena:
     def inside_geofence(self, p: np.ndarray, margin_m: float = 0.0) -> np.ndarray:
         """True where the point(s) p (..., 3) lie inside the geofence shrunk by margin_m."""
         p = np.asarray(p, dtype=float)
-        return np.all((p >= self.geofence_min_m + margin_m) & (p <= self.geofence_max_m - margin_m), axis=-1)
+        inside: np.ndarray = np.all(
+            (p >= self.geofence_min_m + margin_m) & (p <= self.geofence_max_m - margin_m), axis=-1
+        )
+        return inside
 
 
 def load_arena(path: str | Path = DEFAULT_ARENA_PATH) -> Arena:
     """Read and check an arena TOML file. Raises InputError on any problem."""
     path = Path(path)
-    try:
-        with path.open("rb") as f:
-            data = tomllib.load(f)
-    except FileNotFoundError:
-        raise InputError("arena file not found", source=str(path)) from None
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(f"not valid TOML ({exc})", source=str(path)) from None
-    except OSError as exc:
-        raise InputError(f"cannot read arena file ({exc.strerror})", source=str(path)) from None
+    if not path.exists():
+        raise InputError("arena file not found", source=str(path))
+    # Bounded: a regular file of at most 256 KiB, UTF-8, nested at most 32 deep (bounded.py).
+    data = bounded.load_toml(path, "arena file")
     return arena_from_mapping(data, source=str(path))
 
 
@@ -281,7 +280,7 @@ class _Reader:
         self.data = data
         self.source = source
 
-    def fail(self, message: str) -> None:
+    def fail(self, message: str) -> NoReturn:
         raise InputError(message, source=self.source)
 
     def table(self, name: str) -> Mapping[str, Any]:

@@ -1,4 +1,6 @@
-"""`swarmplay demo`: simulated games, headless, faster than real time (DESIGN.md section 6).
+"""`swarmplay demo`: simulated games, headless, faster than real time.
+
+Its JSON is a fixed contract (docs/ARCHITECTURE.md, contracts).
 
 The last line of standard output is one JSON object with `--json`; without it, a short summary.
 Same seed, same records (`--records FILE`), byte for byte.
@@ -11,7 +13,6 @@ import json
 import sys
 import time
 from pathlib import Path
-from typing import Any
 
 from swarmplay_rt.errors import InputError
 
@@ -39,6 +40,19 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--strategy",
         default="rl",
         help="drone strategy: rl, ib, adaptive, minimax, random, or alternate (rl/ib every two games)",
+    )
+    parser.add_argument(
+        "--human-win-target",
+        type=float,
+        metavar="P",
+        help="with --strategy adaptive: the human win rate to aim at per visitor, 0..1 (default 0.3)",
+    )
+    parser.add_argument(
+        "--ib-random-factor",
+        choices=("develop", "block"),
+        default="develop",
+        help="the drones' Improved Basic: the 50%% random move only where Algorithm 1 lists it "
+        "(develop, default) or also instead of half the blocks (block)",
     )
     parser.add_argument("--first-mover", default="alternate", help="alternate (default), human or drones")
     parser.add_argument(
@@ -71,10 +85,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _check(args: argparse.Namespace) -> None:
-    if args.games < 1:
-        raise InputError(f"--games must be at least 1, got {args.games}")
+    from swarmplay_rt.commands import _validate as valid
+
+    valid.count("--games", args.games, 1, 1_000_000)
+    valid.seed("--seed", args.seed)
     if args.strategy not in STRATEGIES:
         raise InputError(f"--strategy must be one of {', '.join(STRATEGIES)}, got {args.strategy!r}")
+    from swarmplay_rt.strategy.adaptive import check_human_win_target
+
+    check_human_win_target(args.human_win_target, adaptive=args.strategy == "adaptive")
     if args.first_mover not in FIRST_MOVERS:
         raise InputError(f"--first-mover must be one of {', '.join(FIRST_MOVERS)}, got {args.first_mover!r}")
     if args.human_skill not in SKILLS:
@@ -84,12 +103,16 @@ def _check(args: argparse.Namespace) -> None:
     needed = 4 if args.first_mover == "human" else 5
     if args.drones < needed:
         raise InputError(f"--drones must be at least {needed} to finish a game ({args.drones} given)")
-    if not 0.0 <= args.mistakes <= 1.0:
+    pads = valid.pads_in_arena()
+    if args.drones > pads:
+        raise InputError(f"--drones {args.drones} is more than the {pads} pads of the arena")
+    if not (0.0 <= args.mistakes <= 1.0):  # NaN fails too
         raise InputError(f"--mistakes is a probability 0..1, got {args.mistakes}")
-    if args.think < 0:
-        raise InputError(f"--think must not be negative, got {args.think}")
-    if not 0 <= args.display_port <= 65535:
-        raise InputError(f"--display-port must be 0..65535, got {args.display_port}")
+    valid.number("--think", args.think, 0.0, 600.0)
+    if args.display:
+        valid.free_port("--display-port", args.display_host, args.display_port)
+    else:
+        valid.count("--display-port", args.display_port, 0, 65535)
     from swarmplay_rt.display.messages import check_language
 
     check_language(args.lang)
@@ -116,6 +139,8 @@ def run(args: argparse.Namespace) -> int:
         n_drones=args.drones,
         first_mover=args.first_mover,
         strategy=args.strategy,
+        human_win_target=args.human_win_target,
+        ib_random_factor=args.ib_random_factor,
         human=HumanConfig(
             skill=args.human_skill, think_s=(0.5 * think, 1.5 * think), mistake_rate=args.mistakes
         ),
@@ -137,23 +162,13 @@ def run(args: argparse.Namespace) -> int:
         world = faulted.rig
         records = faulted.records
     else:
-        stages: list[Any] = []
+        world = build_sim_world(options, records=records, extra_cues=extra_cues, realtime=args.realtime)
         if args.display:
             from swarmplay_rt.display.feed import DisplayFeed
 
             feed = DisplayFeed.on_new_server(args.display_host, args.display_port, lang=args.lang)
-            extra_cues.append(feed)
-            stages.append(("display", feed.stage))
-        world = build_sim_world(
-            options,
-            records=records,
-            extra_cues=extra_cues,
-            on_event=feed.on_event if feed is not None else None,
-            extra_stages=stages,
-            realtime=args.realtime,
-        )
-        if feed is not None:
             feed.attach(world)
+            world.attach(cues=[feed], on_event=feed.on_event, stages=[("display", feed.stage)])
             print(feed.serve(), file=sys.stderr)
     freeze_after_startup()
     wall_start = time.perf_counter()

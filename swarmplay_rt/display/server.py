@@ -19,7 +19,9 @@ Endpoints (GET and HEAD; other methods 405 unless a route allows them):
   `/static/messages.js` is the visitor texts of the chosen language (`display.messages`);
 - `/api/snapshot`: the latest snapshot as JSON, with the server's `boot_id`;
 - `/api/events`: server-sent events, one `snapshot` event per new snapshot plus a `ping` now and then;
-- more pages through `add_route(path, handler)` (a handler takes a `Request`, returns a `Response`).
+- more pages through `add_route(path, handler)` (a handler takes a `Request`, returns a `Response`);
+- with a survey desk attached (`attach_survey`, the kiosk's questionnaire): `/survey`, the tablet's
+  page; `GET /api/survey` and `/api/study`; and the server's one input, `POST /api/survey`.
 
 Defences, for a page that strangers' phones could reach if it were ever bound to a public address:
 loopback by default (and then only loopback Host headers, against DNS rebinding), a bounded
@@ -41,7 +43,7 @@ import socket
 import termios
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass, field
 from http import HTTPStatus
 from importlib import resources
@@ -49,6 +51,7 @@ from urllib.parse import urlsplit
 
 from swarmplay_rt.display.messages import DEFAULT_LANGUAGE, messages_script
 from swarmplay_rt.display.snapshot import DisplaySnapshot
+from swarmplay_rt.display.survey import MAX_BODY_BYTES, SurveyDesk
 
 _log = logging.getLogger("swarmplay.display")
 
@@ -84,7 +87,7 @@ STREAM_MAX_AGE_S = 600.0
 STREAM_BUFFER_BYTES = 256 * 1024
 """Bytes an event stream may have waiting in the server for a slow reader before it is closed."""
 
-PAGES = {"visitor": "/", "operator": "/operator"}
+PAGES = {"visitor": "/", "operator": "/operator", "survey": "/survey"}
 
 _CONTENT_TYPES = {
     ".html": "text/html; charset=utf-8",
@@ -115,6 +118,7 @@ class Request:
     query: str
     headers: dict[str, str]
     body: bytes = b""
+    client: str = ""  # the peer's address, for per-client limits
 
 
 @dataclass(frozen=True, slots=True)
@@ -147,6 +151,29 @@ def _load_static(lang: str) -> dict[str, tuple[bytes, str]]:
     files["/visitor"] = files["/static/visitor.html"]
     files["/operator"] = files["/static/operator.html"]
     return files
+
+
+class _CaselessHeaders(Mapping[str, str]):
+    """The request's headers (stored lower-case) looked up by any spelling of their names."""
+
+    def __init__(self, headers: dict[str, str]) -> None:
+        self._headers = headers
+
+    def __getitem__(self, name: str) -> str:
+        return self._headers[name.lower()]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._headers)
+
+    def __len__(self) -> int:
+        return len(self._headers)
+
+
+def _peer_address(sock: socket.socket) -> str:
+    try:
+        return str(sock.getpeername()[0])
+    except OSError:
+        return ""
 
 
 def _is_loopback(host: str) -> bool:
@@ -291,6 +318,28 @@ class DisplayServer:
         if not path.startswith("/"):
             raise ValueError(f"a route path starts with '/', got {path!r}")
         self.routes[path] = _Route(handler, tuple(m.upper() for m in methods), int(max_body))
+
+    def attach_survey(self, desk: SurveyDesk) -> None:
+        """Serve the survey page and take its answers through `desk` (the server's one input).
+
+        `/survey` is the tablet's page; `GET /api/survey` the questionnaire waiting to be answered,
+        `POST /api/survey` the answers (checked by the desk: same origin, type, size, rate, a one-time
+        token); `GET /api/study` the study's group counts for the operator page.
+        """
+        page = self.static_files.get("/static/survey.html")
+        if page is not None:
+            self.static_files["/survey"] = page
+
+        def survey_api(request: Request) -> Response:
+            if request.method == "POST":
+                status, body = desk.handle_post(
+                    _CaselessHeaders(request.headers), lambda size: request.body[:size], request.client
+                )
+                return Response(int(status), body, "application/json")
+            return Response(200, desk.pending_json(), "application/json")
+
+        self.add_route("/api/survey", survey_api, methods=("GET", "HEAD", "POST"), max_body=MAX_BODY_BYTES)
+        self.add_route("/api/study", lambda _r: Response(200, desk.study_json(), "application/json"))
 
     # --- lifecycle ------------------------------------------------------------------------
 
@@ -504,7 +553,10 @@ class DisplayServer:
             self._answer(conn, _error_bytes(HTTPStatus.FORBIDDEN, method))
             return
         length_text = headers.get("content-length", "0") or "0"
-        if "transfer-encoding" in headers or not length_text.isdigit() or int(length_text) > max_body:
+        if "transfer-encoding" in headers:  # chunked bodies are not taken: send a Content-Length
+            self._answer(conn, _error_bytes(HTTPStatus.LENGTH_REQUIRED, method))
+            return
+        if not length_text.isdigit() or int(length_text) > max_body:
             self._answer(conn, _error_bytes(HTTPStatus.REQUEST_ENTITY_TOO_LARGE, method))
             return
         length = int(length_text)
@@ -512,7 +564,12 @@ class DisplayServer:
         if len(inbox) - body_start < length:
             return  # the body is still coming (within the same head deadline)
         request = Request(
-            method, split.path, split.query, headers, bytes(inbox[body_start : body_start + length])
+            method,
+            split.path,
+            split.query,
+            headers,
+            bytes(inbox[body_start : body_start + length]),
+            _peer_address(conn.sock),
         )
         conn.inbox = bytearray()
         self._dispatch(conn, request, route)

@@ -16,15 +16,15 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
+from swarmplay_rt.match.flight_port import FlightPort
 from swarmplay_rt.match.match import (
-    FlightLike,
     Match,
     MatchConfig,
     StrategyLike,
     StrategySchedule,
     first_mover_for,
 )
-from swarmplay_rt.ports import CameraPort, CuePort, RecordsPort
+from swarmplay_rt.ports import BoardReaderPort, CameraPort, CuePort, DebouncerPort, RecordsPort
 from swarmplay_rt.rt.gc_policy import collect_at_turn_boundary
 
 OUTCOME_KEYS = ("drones", "human", "draw")
@@ -60,9 +60,9 @@ class Session:
         config: SessionConfig,
         strategy_factory: Callable[[str], StrategyLike],
         camera: CameraPort,
-        reader: Any,
-        debouncer_factory: Callable[[], Any],
-        flight: FlightLike,
+        reader: BoardReaderPort,
+        debouncer_factory: Callable[[], DebouncerPort],
+        flight: FlightPort,
         cues: CuePort,
         records: RecordsPort,
         on_event: Callable[[str, Session, Match], None] | None = None,
@@ -84,6 +84,7 @@ class Session:
         self._record_stamp = record_stamp  # e.g. the wall-clock date on the real rig (never in simulation)
 
         self.match: Match | None = None
+        self.first_game = 1  # the id of this session's first game (see `continue_from`)
         self.games_started = 0
         self.games_finished = 0
         self.tally = {"drones": 0, "human": 0, "draw": 0, "games": 0}
@@ -107,6 +108,16 @@ class Session:
     @property
     def stop_requested(self) -> bool:
         return self._stop_requested
+
+    def continue_from(self, next_game: int, tally: Mapping[str, int]) -> None:
+        """Carry on from the records of earlier sessions (a kiosk restarted): game ids go on from
+        `next_game`, so they stay unique in the records, and the tally starts at `tally`. Called
+        before the first game."""
+        if self.games_started:
+            raise RuntimeError("continue_from must be called before the first game")
+        self.first_game = max(1, int(next_game))
+        for key in self.tally:
+            self.tally[key] = int(tally.get(key, 0))
 
     def should_stop(self) -> bool:
         return self.done
@@ -154,7 +165,7 @@ class Session:
         index = self.games_started
         name = self._schedule.name_for(index)
         self.match = Match(
-            game=index + 1,
+            game=self.first_game + index,
             first_mover=first_mover_for(self.config.first_mover, index),
             strategy_name=name,
             strategy=self.strategy(name),
@@ -212,8 +223,7 @@ class Session:
 
     def _settle(self, t_ns: int) -> None:
         """Before the session ends: wait until nothing flies, then stream motors-off a little longer."""
-        any_flying = getattr(self.flight, "any_flying", None)
-        if any_flying is not None and any_flying():
+        if self.flight.any_flying():
             self._drain_until_ns = None
             return
         if self._drain_until_ns is None:

@@ -1,4 +1,4 @@
-"""The policy file (`policy.npz`, DESIGN.md section 6): load, validate, save, greedy tables.
+"""The policy file (`policy.npz`, its format in docs/STRATEGY.md): load, validate, save, greedy tables.
 
 Format: `q` float (19683, 9), row = board code, column j = value of the drones playing cell j + 1,
 plus the scalar metadata arrays in `METADATA_FIELDS`. No object arrays: `np.load(path,
@@ -37,8 +37,14 @@ METADATA_FIELDS: tuple[str, ...] = (
     "seed",
     "opponent",
 )
+# Optional beside the contract's fields (files written before it lack it): `recipe`, one text scalar
+# holding a JSON object with every parameter of the training run, phase by phase (see
+# `strategy.td.TrainResult.recipe`). The contract's `alpha`, `epsilon` and `opponent` are those of
+# the run as a whole (the first phase's rates, the curriculum's text); `recipe` says what each phase
+# really used.
+OPTIONAL_FIELDS: tuple[str, ...] = ("recipe",)
 _INT_FIELDS = ("format_version", "episodes", "seed")
-_STR_FIELDS = ("algorithm", "opponent")
+_STR_FIELDS = ("algorithm", "opponent", "recipe")
 _FLOAT_FIELDS = (
     "alpha",
     "gamma",
@@ -128,6 +134,11 @@ def validate_arrays(data: Mapping[str, np.ndarray], source: str = "<memory>") ->
     if missing:
         raise InputError(f"missing metadata array(s): {', '.join(missing)}", source=source)
     metadata = {name: _scalar(data, name, source) for name in METADATA_FIELDS}
+    for name in OPTIONAL_FIELDS:
+        if name in data:
+            metadata[name] = _scalar(data, name, source)
+    if "recipe" in metadata:
+        _check_recipe(str(metadata["recipe"]), source)
     if metadata["format_version"] != FORMAT_VERSION:
         raise InputError(
             f"format_version {metadata['format_version']} is not supported (expected {FORMAT_VERSION})",
@@ -142,24 +153,49 @@ def validate_arrays(data: Mapping[str, np.ndarray], source: str = "<memory>") ->
     return Policy(q=q, metadata=metadata, source=source)
 
 
+def _check_recipe(text: str, source: str) -> None:
+    import json
+
+    try:
+        recipe = json.loads(text)
+    except ValueError as exc:
+        raise InputError(f"metadata 'recipe' is not JSON ({exc})", source=source) from exc
+    if not isinstance(recipe, dict) or not isinstance(recipe.get("phases"), list):
+        raise InputError("metadata 'recipe' is not an object with a list of phases", source=source)
+
+
+def recipe_of(policy: Policy) -> dict[str, object] | None:
+    """The training recipe recorded in a policy file (None for files that do not record one)."""
+    import json
+
+    text = policy.metadata.get("recipe")
+    return None if text is None else json.loads(str(text))
+
+
 def load_policy(path: str | Path | None = None) -> Policy:
     """Read and validate a policy file (`allow_pickle=False`); None means the shipped `policy.npz`."""
     resolved = default_policy_path() if path is None else Path(path)
     source = str(resolved)
     if not resolved.is_file():
         raise InputError("policy file not found", source=source)
-    try:
-        with np.load(resolved, allow_pickle=False) as npz:
-            data = {name: npz[name] for name in npz.files}
-    except (ValueError, OSError, zipfile.BadZipFile, EOFError, KeyError) as exc:
-        raise InputError(f"not a readable .npz policy file ({exc})", source=source) from exc
+    from swarmplay_rt import bounded
+
+    # Every member's declared size and array header are checked before it is decompressed: a
+    # zip bomb or a header claiming 10^12 values is refused, not allocated (bounded.py).
+    data = bounded.load_npz(
+        resolved, max_bytes=MAX_POLICY_BYTES, max_member_bytes=MAX_POLICY_BYTES, what="policy file"
+    )
     return validate_arrays(data, source=source)
+
+
+# A policy table is 19683 x 9 values: 1.4 MB as float64; the archive and each member at most 8 MiB.
+MAX_POLICY_BYTES = 8 * 1024 * 1024
 
 
 def policy_arrays(q: np.ndarray, metadata: Mapping[str, object], *, dtype: type = np.float32) -> dict:
     """The arrays of a policy file: `q` in `dtype` and one scalar array per metadata field."""
     arrays: dict[str, np.ndarray] = {"q": np.asarray(q, dtype=dtype)}
-    for name in METADATA_FIELDS:
+    for name in METADATA_FIELDS + tuple(n for n in OPTIONAL_FIELDS if n in metadata):
         value = metadata[name]
         if name in _STR_FIELDS:
             arrays[name] = np.array(str(value))
