@@ -4,14 +4,12 @@ from __future__ import annotations
 
 import itertools
 import json
-from pathlib import Path
 
 import pytest
 
 from swarmplay_rt.app import SimOptions, build_sim_world
 from swarmplay_rt.display.explain import move_reason, winning_line
 from swarmplay_rt.display.feed import FLYING_PERIOD_NS, DisplayFeed
-from swarmplay_rt.display.tally import tally_from_records
 from swarmplay_rt.game import board as rules
 from swarmplay_rt.sim.human import HumanConfig
 from swarmplay_rt.units import NS_PER_MS
@@ -123,14 +121,6 @@ def test_reasons_and_winning_lines() -> None:
     assert move_reason(rules.encode([0, 0, 0, 0, -1, 0, 0, 0, 0]), 1)["kind"] == "best"
     assert winning_line(rules.encode([-1, 1, 1, 0, -1, 1, 0, 0, -1])) == (1, 5, 9)
     assert winning_line(code) is None
-
-
-def test_the_tally_is_read_back_from_the_records(tmp_path: Path) -> None:
-    path = tmp_path / "records.jsonl"
-    assert tally_from_records(path) == {"drones": 0, "human": 0, "draw": 0, "games": 0}
-    lines = [{"outcome": "drones"}, {"outcome": "human"}, {"outcome": "interrupted"}, {"outcome": "draw"}]
-    path.write_text("\n".join(json.dumps(r) for r in lines) + '\n{"outcome": "dro', encoding="utf-8")
-    assert tally_from_records(path) == {"drones": 1, "human": 1, "draw": 1, "games": 3}
 
 
 def test_each_strategy_scores_the_free_cells_its_own_way() -> None:

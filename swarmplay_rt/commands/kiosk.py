@@ -268,9 +268,7 @@ def run(args: argparse.Namespace) -> int:
     if args.display:
         from swarmplay_rt.display.feed import DisplayFeed
 
-        feed = DisplayFeed.on_new_server(
-            args.display_host, args.display_port, lang=args.lang, records=args.records
-        )
+        feed = DisplayFeed.on_new_server(args.display_host, args.display_port, lang=args.lang)
     surveys = None
     rounds = None
     if feed is not None and surveys_path is not None:

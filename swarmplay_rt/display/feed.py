@@ -7,8 +7,8 @@ small allocations; handing it over is one reference assignment in `DisplayServer
 loop never waits on browsers.
 
 The tally shown counts a game in the very snapshot that first carries its result (the session
-counts it only once the board is cleared), on top of the tally read back from the records at
-start-up, so a restart does not reset it.
+counts it only once the board is cleared); the session's tally itself starts from the records of
+earlier sessions (`Session.continue_from`, the kiosk's `--records`), so a restart does not reset it.
 """
 
 from __future__ import annotations
@@ -16,13 +16,11 @@ from __future__ import annotations
 import math
 from collections import deque
 from collections.abc import Mapping
-from pathlib import Path
 from types import MappingProxyType
 from typing import Any
 
 from swarmplay_rt.display.explain import move_reason, winning_line
 from swarmplay_rt.display.snapshot import CameraStatus, DisplaySnapshot, DroneStatus, LoopStatus
-from swarmplay_rt.display.tally import OUTCOMES, add_tallies, empty_tally, tally_from_records
 from swarmplay_rt.game import board as rules
 from swarmplay_rt.match.match import Match, Phase, phase_name, reading_cells
 from swarmplay_rt.ports import Cue
@@ -43,6 +41,8 @@ _HEADING_STATES = {
     "landing_in_place": "landing",
 }
 _DECIDED_PHASES = (Phase.GAME_OVER, Phase.RETURNING, Phase.CLEARING, Phase.DONE)
+TALLY_KEYS = ("drones", "human", "draw", "games")
+OUTCOMES = ("drones", "human", "draw")
 
 
 def arena_geometry(arena: Any, n_drones: int) -> dict[str, Any] | None:
@@ -83,7 +83,7 @@ class DisplayFeed:
         self._last_records: deque[dict[str, Any]] = deque(maxlen=5)
         self._last_match: Match | None = None
         self._tick_summary: Any = None
-        self.base_tally = dict(base_tally) if base_tally is not None else empty_tally()
+        self.base_tally = {key: int((base_tally or {}).get(key, 0)) for key in TALLY_KEYS}
         self._scores: tuple[float | None, ...] | None = None
         self._reason: dict[str, Any] | None = None
         self._heading_phase: tuple[int, str] | None = None
@@ -93,18 +93,14 @@ class DisplayFeed:
             self.attach(rig)
 
     @classmethod
-    def on_new_server(
-        cls, host: str, port: int, *, lang: str = "en", records: str | Path | None = None
-    ) -> DisplayFeed:
+    def on_new_server(cls, host: str, port: int, *, lang: str = "en") -> DisplayFeed:
         """A feed on a new DisplayServer at host:port, not serving yet: `attach` the rig, then `serve`.
 
-        lang: the visitor page's language (`display.messages.LANGUAGES`). records: the records file
-        the tally is read back from (a restart keeps counting).
+        lang: the visitor page's language (`display.messages.LANGUAGES`).
         """
         from swarmplay_rt.display.server import DisplayServer
 
-        base = tally_from_records(records) if records is not None else None
-        return cls(DisplayServer(host, port, lang=lang), None, base_tally=base)
+        return cls(DisplayServer(host, port, lang=lang), None)
 
     @property
     def server(self) -> Any:
@@ -192,9 +188,12 @@ class DisplayFeed:
         self._server.publish(self.snapshot(t_ns))
 
     def tally(self) -> dict[str, int]:
-        """The records' tally, the session's, and the game in play once its result is known."""
+        """The session's tally (from earlier records on), and the game in play once decided.
+
+        base_tally: games counted elsewhere (a figure's made-up history), added on top.
+        """
         session = self._rig.session
-        tally = add_tallies(self.base_tally, session.tally)
+        tally = {key: self.base_tally[key] + int(session.tally.get(key, 0)) for key in TALLY_KEYS}
         match = session.match
         if match is not None and match.result_ns is not None and match.outcome in OUTCOMES:
             tally[match.outcome] += 1
