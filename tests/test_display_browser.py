@@ -342,7 +342,11 @@ def test_the_warning_leads_the_lift_off_by_at_least_0_8_s(played_game: dict[str,
     for s in published:
         if s.heading_state == "taking_off":
             shown = [
-                e for e in log if by_seq[e["seq"]].cue_seq == s.cue_seq and e["heading_cell"] is not None
+                e
+                for e in log
+                if e["seq"] in by_seq
+                and by_seq[e["seq"]].cue_seq == s.cue_seq
+                and e["heading_cell"] is not None
             ]
             assert shown and shown[0]["t_ns"] < s.t_ns  # the page showed the intention before lift-off
     for s in published:
