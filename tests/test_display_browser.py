@@ -411,7 +411,8 @@ def test_each_layout_keeps_every_area_on_screen_apart_and_its_text_inside(
                         )
                         assert apart, (where, a[0], b[0])
                 overflowing = page.evaluate(
-                    "Array.from(document.querySelectorAll('.fit')).filter(n => n.scrollWidth >"
+                    "Array.from(document.querySelectorAll('.fit, .tally div, .cue'))"
+                    ".filter(n => n.scrollWidth >"
                     " n.clientWidth + 1 || n.scrollHeight > n.clientHeight + 1)"
                     ".map(n => n.id || n.textContent)"
                 )
