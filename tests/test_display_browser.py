@@ -8,6 +8,7 @@ installed (Debian: apt-get install chromium).
 from __future__ import annotations
 
 import dataclasses
+import importlib.util
 import itertools
 import json
 import time
@@ -330,14 +331,22 @@ def test_the_page_follows_the_flight_at_10_hz_on_the_simulated_clock(played_game
     assert any(d.path_m for e in flying for d in by_seq[e["seq"]].drones)
 
 
-@pytest.mark.xfail(reason="the take-off delay after the cue is the flight stack's to add", strict=False)
+@pytest.mark.xfail(
+    importlib.util.find_spec("swarmplay_rt.flight.scheduling") is None,
+    reason="the take-off delay after the cue is the flight stack's (swarmplay_rt.flight.scheduling) to add",
+    strict=True,
+)
 def test_the_warning_leads_the_lift_off_by_at_least_0_8_s(played_game: dict[str, Any]) -> None:
     published, log = played_game["published"], played_game["log"]
     by_seq = {s.seq: s for s in published}
     for s in published:
         if s.heading_state == "taking_off":
             shown = [
-                e for e in log if by_seq[e["seq"]].cue_seq == s.cue_seq and e["heading_cell"] is not None
+                e
+                for e in log
+                if e["seq"] in by_seq
+                and by_seq[e["seq"]].cue_seq == s.cue_seq
+                and e["heading_cell"] is not None
             ]
             assert shown and shown[0]["t_ns"] < s.t_ns  # the page showed the intention before lift-off
     for s in published:
@@ -402,7 +411,8 @@ def test_each_layout_keeps_every_area_on_screen_apart_and_its_text_inside(
                         )
                         assert apart, (where, a[0], b[0])
                 overflowing = page.evaluate(
-                    "Array.from(document.querySelectorAll('.fit')).filter(n => n.scrollWidth >"
+                    "Array.from(document.querySelectorAll('.fit, .tally div, .cue'))"
+                    ".filter(n => n.scrollWidth >"
                     " n.clientWidth + 1 || n.scrollHeight > n.clientHeight + 1)"
                     ".map(n => n.id || n.textContent)"
                 )
@@ -560,3 +570,31 @@ def test_the_attract_screen_fits_each_layout(width: int, height: int) -> None:
             for left, top, right, bottom in boxes:
                 assert left >= 0 and top >= 0 and right <= width + 0.5 and bottom <= height + 0.5
             assert "1234" in page.evaluate("document.getElementById('attract-tally').textContent")
+
+
+def test_the_arena_view_puts_each_drone_where_the_snapshot_says(played_game: dict[str, Any]) -> None:
+    snap = _layout_scenes(played_game)["flying"]
+    arena = snap.arena
+    with DisplayServer(port=0) as display, HeadlessChromium(width=1366, height=768, timeout_s=15.0) as page:
+        page.send(
+            "Emulation.setEmulatedMedia",
+            {"features": [{"name": "prefers-reduced-motion", "value": "reduce"}]},
+        )
+        display.publish(snap)
+        page.open(display.url())
+        _wait_seq(page, snap.seq)
+        board, circles, paths = page.evaluate(
+            "(() => { const box = e => { const r = e.getBoundingClientRect();"
+            " return [r.left, r.top, r.width, r.height]; };"
+            " return [box(document.querySelector('.a-board')),"
+            " Array.from(document.querySelectorAll('.a-drone circle')).map(box),"
+            " Array.from(document.querySelectorAll('.a-path')).map(p => p.points.numberOfItems)]; })()"
+        )
+    (cx, cy), (sx, sy) = arena["board_center_m"], arena["board_size_m"]
+    assert len(circles) == len(snap.drones)
+    for drone, (left, top, width, height) in zip(snap.drones, circles, strict=True):
+        x = cx - sx / 2 + (left + width / 2 - board[0]) / board[2] * sx
+        y = cy + sy / 2 - (top + height / 2 - board[1]) / board[3] * sy
+        assert abs(x - drone.position_m[0]) < 0.02 and abs(y - drone.position_m[1]) < 0.02, drone.number
+    assert paths == [len(d.path_m) for d in snap.drones]
+    assert any(paths)
