@@ -131,4 +131,3 @@ def test_someone_leaning_over_most_of_the_board_is_a_hand_and_all_unknown() -> N
     reading = READER.read(image)
     assert reading.hand_over_board
     assert reading.cells == (CellState.UNKNOWN,) * 9
-    assert reading.problem

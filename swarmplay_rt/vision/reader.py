@@ -35,8 +35,9 @@ CELL_PX = 80
 MARGIN_PX = 50  # half a cell (up to 1.25 wide high) around the grid: hands are seen coming in
 INK = 0.5  # ink: darker than half the local white
 LINE_BAND = 0.07  # of a cell each side of a line's centre: lines up to 20 mm on 0.28 m cells, plus error
-LINE_RUN = 0.45  # of a cell: ink running on this long along a line's band is the line
+LINE_RUN = 0.7  # of a cell: ink running on this long along a line's band is the line
 MIN_BOARD_GREY = 30.0
+MIN_SEGMENTS = 3  # of the 24 cell-edge segments, showing their line where the calibration says
 COLOUR_SATURATION = 70  # of 255: skin and sleeves are above, white board and black ink far below
 THUMB = 12  # a cell's look, kept as THUMB x THUMB of the normalised image
 SAME_MEAN = 0.035  # mean absolute change of a cell's look still counted as unchanged
@@ -284,12 +285,12 @@ class BoardReader:
         norm = grey.astype(np.float32) / white
         ink = ((norm < INK) & valid).astype(np.uint8)
         lines = self._line_mask(ink)
-        seen = self._inner_segments_seen(lines)
+        seen = int(self._segments(lines).sum())  # cards may hide most lines, a wrong view all
         crossing = hands.crossings(top, white, valid, geo)
         covered: set[int] = set()
         if crossing:
             covered = hands.covered_cells(self._foreign(top, norm, lines, valid), crossing, geo)
-        if seen < 4:
+        if seen < MIN_SEGMENTS:
             # part of the grid in view under something large (a person leaning over), or none of it
             reading = unreadable(
                 "the grid is hidden or not where the calibration says (someone over the board, the "
@@ -342,10 +343,10 @@ class BoardReader:
         for k in range(4):
             y = round(geo.line_y(k))
             rows = slice(y - bh, y + bh + 1)
-            lines[rows] |= _at_the_line(run_h[rows] & ~thick_v[rows], 1)
+            lines[rows] |= _at_the_line(run_h[rows] & ~thick_v[rows], 1, geo.cell_w)
             x = round(geo.line_x(k))
             cols = slice(x - bw, x + bw + 1)
-            lines[:, cols] |= _at_the_line(run_v[:, cols] & ~thick_h[:, cols], 0)
+            lines[:, cols] |= _at_the_line(run_v[:, cols] & ~thick_h[:, cols], 0, geo.cell_h)
         for k in range(4):  # crossings: thick both ways by construction
             y = round(geo.line_y(k))
             for j in range(4):
@@ -355,28 +356,13 @@ class BoardReader:
                 ]
         return lines
 
-    def _inner_segments_seen(self, lines: np.ndarray) -> int:
-        """Of the 12 inner line segments (between cells), how many show their line over 60%."""
-        geo = self.geometry
-        seen = 0
-        bh, bw = round(LINE_BAND * geo.cell_h) + 1, round(LINE_BAND * geo.cell_w) + 1
-        for k in (1, 2):
-            y = round(geo.line_y(k))
-            row = lines[y - bh : y + bh + 1].any(axis=0)
-            x = round(geo.line_x(k))
-            col = lines[:, x - bw : x + bw + 1].any(axis=1)
-            for j in range(3):
-                x0, x1 = round(geo.line_x(j)), round(geo.line_x(j + 1))
-                y0, y1 = round(geo.line_y(j)), round(geo.line_y(j + 1))
-                seen += int(np.count_nonzero(row[x0:x1]) >= 0.6 * (x1 - x0))
-                seen += int(np.count_nonzero(col[y0:y1]) >= 0.6 * (y1 - y0))
-        return seen
-
     def visible_segments(self, norm: np.ndarray, colourful: np.ndarray | None = None) -> np.ndarray:
         """(24,) bool: segments 0..11 horizontal (line k, column j at 3k+j), 12..23 vertical,
         each showing its line over 60% of its length."""
+        return self._segments(self._line_mask((norm < INK).astype(np.uint8)))
+
+    def _segments(self, lines: np.ndarray) -> np.ndarray:
         geo = self.geometry
-        lines = self._line_mask((norm < INK).astype(np.uint8))
         out = np.zeros(24, bool)
         bh, bw = round(LINE_BAND * geo.cell_h) + 1, round(LINE_BAND * geo.cell_w) + 1
         for k in range(4):
@@ -459,13 +445,14 @@ class BoardReader:
                 memory.look, memory.state = look, state
 
 
-def _at_the_line(run: np.ndarray, along: int) -> np.ndarray:
+def _at_the_line(run: np.ndarray, along: int, cell_px: float) -> np.ndarray:
     """Only the rows (columns) of a band where the line itself runs: a ring's edge that touches
-    the band runs along it too, but curves across it, so it fills other rows less."""
+    the band runs along it too, but curves across it, so it fills other rows less. No line at all
+    where less than 0.6 of a cell of one shows (a borderless grid has no frame)."""
     counts = run.sum(axis=along, dtype=np.int32)
     top = int(counts.max()) if counts.size else 0
-    if top == 0:
-        return run
+    if top < 0.6 * cell_px:
+        return np.zeros_like(run)
     keep = counts >= 0.4 * top
     keep = keep | np.roll(keep, 1) | np.roll(keep, -1)
     return run & (keep[None, :] if along == 0 else keep[:, None]).astype(run.dtype)
