@@ -22,7 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 
 SECTORS = 24
-MIN_INK_SHARE = 0.006  # of the cell's area: less is dust, noise or a thin line's fringe
+MIN_INK_SHARE = 0.003  # of the cell's area: less is dust, noise or a thin line's fringe
 O_RADIUS = (0.14, 0.53)  # of the cell's size (geometric mean of width and height)
 DRONE_RADIUS = (0.08, 0.42)
 O_ROUND_SHARE = 21  # directions (of 24) whose farthest ink is within 15% of R

@@ -302,6 +302,10 @@ class BoardReader:
         blobs = ink & ~cv2.dilate(lines, np.ones((3, 3), np.uint8))
         _, labels, stats, centroids = cv2.connectedComponentsWithStats(blobs, connectivity=8)
         owner = self._owners(stats, centroids, labels, lines)
+        reaching = self._reaching_in(labels, stats)  # a dark arm from beyond the board
+        if reaching:
+            covered |= reaching
+            crossing = crossing or [(-1, 0, 0)]
         looks = self._looks(norm)
         states: list[CellState] = []
         confidence: list[float] = []
@@ -385,6 +389,24 @@ class BoardReader:
         out &= valid
         out &= ~cv2.dilate(lines, np.ones((5, 5), np.uint8)).astype(bool)
         return out
+
+    def _reaching_in(self, labels: np.ndarray, stats: np.ndarray) -> set[int]:
+        """0-based cells into which dark ink reaches from the edge of the view: a dark arm or sleeve
+        (the floor and the grid's frame stop at the grid's edge; a card's mark never gets that far)."""
+        h, w = labels.shape
+        x, y, bw, bh = stats[:, 0], stats[:, 1], stats[:, 2], stats[:, 3]
+        edge = np.flatnonzero((x <= 0) | (y <= 0) | (x + bw >= w) | (y + bh >= h))
+        edge = edge[edge > 0]
+        if edge.size == 0:
+            return set()
+        geo = self.geometry
+        cells: set[int] = set()
+        for cell in range(9):
+            x0, y0, x1, y1 = geo.cell_box(cell, 0.15)
+            inside = np.isin(labels[y0:y1, x0:x1], edge)
+            if np.count_nonzero(inside) >= 0.02 * (x1 - x0) * (y1 - y0):
+                cells.add(cell)
+        return cells
 
     def _owners(
         self, stats: np.ndarray, centroids: np.ndarray, labels: np.ndarray, lines: np.ndarray
