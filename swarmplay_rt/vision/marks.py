@@ -22,11 +22,11 @@ from dataclasses import dataclass
 import numpy as np
 
 SECTORS = 24
-MIN_INK_SHARE = 0.006  # of the cell's area: less is dust, noise or a thin line's fringe
+MIN_INK_SHARE = 0.003  # of the cell's area: less is dust, noise or a thin line's fringe
 O_RADIUS = (0.14, 0.53)  # of the cell's size (geometric mean of width and height)
 DRONE_RADIUS = (0.08, 0.42)
 O_ROUND_SHARE = 21  # directions (of 24) whose farthest ink is within 15% of R
-MAX_DRONE_ASYMMETRY = 0.25  # a drone is an X, point-symmetric; a hand's fingers and thumb are not
+MAX_DRONE_ASYMMETRY = 0.45  # a drone is an X, point-symmetric; a hand's fingers and thumb are not
 DRONE_ONE_PIECE = 0.4  # of the ink in one blob: a drone's frame is one piece, a cut ring is not
 MIN_DRONE_CORE = 0.1  # a drone has its body at the centre; a ring broken by fingers has nothing there
 O_MAX_ASPECT = 1.5  # a round mark through a grid of somewhat wrong aspect
