@@ -250,6 +250,7 @@ class _Conn:
     stall_pings: int = 0
     last_unsent: int = 0
     last_seq: int | None = None
+    peer_done: bool = False  # the client shut its sending side: finish writing, read no more
 
 
 class DisplayServer:
@@ -367,8 +368,16 @@ class DisplayServer:
         _log.info("display at %s", self.url())
         return self.bound_port
 
-    def stop(self) -> None:
-        """Stop serving and close every connection (event streams end at once). Idempotent."""
+    def stop(self, *, drain_s: float = 1.0) -> None:
+        """Stop serving and close every connection. Idempotent.
+
+        Open event streams first get the latest snapshot (waiting up to `drain_s` seconds for them
+        to take it), so the last thing a session published (its final tally) reaches the screens.
+        """
+        if self._thread is not None and drain_s > 0:
+            deadline = time.monotonic() + drain_s
+            while time.monotonic() < deadline and not self._drained():
+                time.sleep(SSE_POLL_S)
         self.stopping = True
         thread, self._thread = self._thread, None
         if thread is not None:
@@ -377,6 +386,10 @@ class DisplayServer:
         if listener is not None:
             with contextlib.suppress(OSError):
                 listener.close()
+
+    def _drained(self) -> bool:
+        latest = self.latest.seq
+        return all(c.last_seq == latest and not c.out for c in list(self._conns.values()) if c.stream)
 
     def __enter__(self) -> DisplayServer:
         self.start()
@@ -486,6 +499,11 @@ class DisplayServer:
             self._close(conn)
             return
         if not data:
+            if conn.answered and conn.out and not conn.stream:
+                conn.peer_done = True  # a half-close after the request: the answer still goes out
+                assert self._selector is not None
+                self._selector.modify(conn.sock, selectors.EVENT_WRITE, conn)
+                return
             self._close(conn)  # the peer closed: a closed tab frees its stream at once
             return
         if conn.answered:
@@ -651,7 +669,8 @@ class DisplayServer:
         if conn.out:
             if conn.write_since is None:
                 conn.write_since = time.monotonic()
-            selector.modify(conn.sock, selectors.EVENT_READ | selectors.EVENT_WRITE, conn)
+            events = selectors.EVENT_WRITE if conn.peer_done else selectors.EVENT_READ | selectors.EVENT_WRITE
+            selector.modify(conn.sock, events, conn)
             if conn.stream and len(conn.out) > STREAM_BUFFER_BYTES:
                 self._close(conn)  # a reader this far behind is not reading
         else:

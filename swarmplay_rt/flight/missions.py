@@ -125,11 +125,12 @@ class MissionMachine:
         """One trajectory step, and the move to the next segment or the landing."""
         s = self.s
         done = self.traj.step(i)
-        if s.plans[i] is not None and s.hold[i]:
-            s.plans[i].t0_s += self.period_s
+        plan = s.plans[i]
+        if plan is not None and s.hold[i]:
+            plan.t0_s += self.period_s
         seg = self.traj.segment[i]
         climbing = seg is not None and seg.blended and s.phase[i] is DronePhase.TAKING_OFF
-        if climbing and s.ref_pos[i, 2] > seg.target_m[2] - CLIMBED_M:
+        if climbing and seg is not None and s.ref_pos[i, 2] > seg.target_m[2] - CLIMBED_M:
             s.phase[i] = DronePhase.TRANSIT  # up at the transit altitude, still moving
         if seg is not None and seg.kind is SegmentKind.HOLD and not s.hold[i]:
             done = True  # the reason to hold is gone: carry on at once

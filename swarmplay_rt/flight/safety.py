@@ -50,7 +50,7 @@ def condition_flags(
 ) -> np.ndarray:
     """(n,) int64: the safety conditions raised per drone, as the flags above (NaN battery =
     unknown, not critical; health as `estimation.Health`: 1 coasting, 2 lost)."""
-    flags = (tilt_rad > np.radians(limits.max_tilt_fault_deg)) * TUMBLE
+    flags: np.ndarray = (tilt_rad > np.radians(limits.max_tilt_fault_deg)) * TUMBLE
     flags |= ~arena.inside_geofence(pos_m, -limits.geofence_hard_margin_m) * FENCE_BREACH
     flags |= ~arena.inside_geofence(pos_m) * OUTSIDE_FENCE
     flags |= ~link_ok * LINK_LOST
@@ -82,4 +82,5 @@ def separation_yield(
     later = (priority[:, None] > priority[None, :]) | (
         (priority[:, None] == priority[None, :]) & (rows[:, None] > rows[None, :])
     )
-    return (close & later).any(axis=1)
+    conflicts: np.ndarray = (close & later).any(axis=1)
+    return conflicts

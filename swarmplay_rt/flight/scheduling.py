@@ -65,7 +65,8 @@ class Scheduler:
 
     def start_point(self, i: int) -> np.ndarray:
         """Where a grounded drone's next flight starts: its estimate once seen, else its pad."""
-        return self.est.pos_m[i].copy() if self.s.seen_once[i] else self.s.ref_pos[i].copy()
+        start: np.ndarray = self.est.pos_m[i] if self.s.seen_once[i] else self.s.ref_pos[i]
+        return start.copy()
 
     def schedule(
         self,

@@ -233,7 +233,8 @@ class Supervisor:
     def _blind_thrust(self, b: np.ndarray) -> np.ndarray:
         hover = self.ctrl.hover_thrust_frac()[b]
         frac = np.clip(hover * BLIND_THRUST_OF_HOVER, 0.1, BLIND_MAX_THRUST_FRAC)
-        return (frac * THRUST_FULL).astype(np.uint16)
+        thrust: np.ndarray = (frac * THRUST_FULL).astype(np.uint16)
+        return thrust
 
     def fail_safe(self, t_ns: int, out: SetpointBatch) -> None:
         """The step failed: every airborne drone lands blind; the stream goes on."""

@@ -147,17 +147,24 @@ class FlightStack:
 
     def estimate(self, drone: int) -> np.ndarray:
         """Estimated position (metres, world frame) now: a copy."""
-        return self.est.pos_m[self._check_drone(drone)].copy()
+        pos: np.ndarray = self.est.pos_m[self._check_drone(drone)].copy()
+        return pos
 
     def health(self, drone: int) -> Health:
         return Health(int(self.est.health[self._check_drone(drone)]))
 
     def reference(self, drone: int) -> np.ndarray:
-        return self.ref_pos[self._check_drone(drone)].copy()
+        ref: np.ndarray = self.ref_pos[self._check_drone(drone)].copy()
+        return ref
 
     def idle(self, drone: int) -> bool:
         """On its pad, motors off, nothing scheduled."""
         return self.state.phase[self._check_drone(drone)] is DronePhase.ON_PAD
+
+    def set_takeoff_hold(self, held: bool) -> None:
+        """The hand-over-board interlock (`hold_takeoffs`): while held nothing takes off, and a
+        drone descending onto the board climbs back to transit altitude and waits."""
+        self.hold_takeoffs = bool(held)
 
     def can_take_off(self) -> bool:
         return not self.hold_takeoffs
