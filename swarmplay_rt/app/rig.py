@@ -26,7 +26,7 @@ from swarmplay_rt.match.match import PHASE_CODES, Match, Phase
 from swarmplay_rt.match.records import MemoryRecords
 from swarmplay_rt.match.session import Session, SessionConfig
 from swarmplay_rt.match.telemetry import TelemetryRing
-from swarmplay_rt.ports import CuePort, MocapFrame, RecordsPort, SetpointBatch
+from swarmplay_rt.ports import Cue, CuePort, MocapFrame, RecordsPort, SetpointBatch
 from swarmplay_rt.rt.loop import Stage, StageFn, Tick, TickLoop
 from swarmplay_rt.sim.human import PhysicalBoard, SimHuman
 from swarmplay_rt.units import NS_PER_S
@@ -325,7 +325,7 @@ class _ResponseTiming:
         self.response_s: list[float] = []
         self.warning_lead_s: list[float] = []
 
-    def cue(self, cue: Any) -> None:
+    def cue(self, cue: Cue) -> None:
         if cue.kind == "drone_coming" and cue.drone is not None:
             self.coming_ns[cue.drone - 1] = cue.t_ns
 

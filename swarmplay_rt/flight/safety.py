@@ -2,10 +2,10 @@
 for each drone this tick (bit flags), and which drones must stop to keep their separation. Pure
 functions of arrays; the supervisor decides what to do.
 
-Behaviour the pipeline attaches (docs/ARCHITECTURE.md, safety rules): tumble -> motors off;
-outside the geofence -> land in place, far outside -> motors off; link lost or battery critical ->
-land in place (the setpoint stream goes on); pose stale -> hold, lost -> land blind; separation ->
-the later-scheduled drone holds.
+Behaviour the pipeline attaches (DESIGN.md section 7): tumble -> motors off; outside the geofence ->
+land in place, far outside -> motors off; link lost or battery critical -> land in place (the
+setpoint stream goes on); pose stale -> hold, lost -> land blind; separation -> the later-scheduled
+drone holds.
 """
 
 from __future__ import annotations
