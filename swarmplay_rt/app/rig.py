@@ -15,7 +15,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -26,10 +26,19 @@ from swarmplay_rt.match.match import PHASE_CODES, Match, Phase
 from swarmplay_rt.match.records import MemoryRecords
 from swarmplay_rt.match.session import Session, SessionConfig
 from swarmplay_rt.match.telemetry import TelemetryRing
-from swarmplay_rt.ports import CuePort, MocapFrame, RecordsPort, SetpointBatch
+from swarmplay_rt.ports import Cue, CuePort, MocapFrame, RecordsPort, SetpointBatch
 from swarmplay_rt.rt.loop import Stage, StageFn, Tick, TickLoop
 from swarmplay_rt.sim.human import PhysicalBoard, SimHuman
 from swarmplay_rt.units import NS_PER_S
+
+if TYPE_CHECKING:
+    from swarmplay_rt.adapters.hardware import HardwarePorts
+    from swarmplay_rt.arena import Arena
+    from swarmplay_rt.flight import FlightStack
+    from swarmplay_rt.ports import BoardReaderPort, CameraPort, Clock, LinkStatus, MocapPort, RadioPort
+    from swarmplay_rt.rt.stats import LoopStats
+    from swarmplay_rt.sim import SwarmSim
+    from swarmplay_rt.strategy import Strategy
 
 
 class LoopContext:
@@ -37,7 +46,7 @@ class LoopContext:
 
     def __init__(self, n_drones: int) -> None:
         self.frame: MocapFrame | None = None
-        self.link: Any = None
+        self.link: LinkStatus | None = None
         self.setpoints = SetpointBatch.zeros(n_drones)
 
 
@@ -66,10 +75,10 @@ class Rig:
     """
 
     options: SimOptions
-    clock: Any
-    arena: Any
-    camera: Any
-    flight: Any
+    clock: Clock  # rt.clock.SimClock (simulation) or WallClock
+    arena: Arena
+    camera: CameraPort
+    flight: FlightStack
     session: Session
     loop: TickLoop
     telemetry: TelemetryRing
@@ -77,13 +86,16 @@ class Rig:
     cues: CueFanOut
     records: RecordsPort
     events: EventHooks = field(default_factory=EventHooks)
-    sim: Any = None
+    sim: SwarmSim | None = None
     human: SimHuman | None = None
     board: PhysicalBoard | None = None
     visitors: VisitorWatch | None = None  # tells adaptive play when a new person has come
-    hardware: Any = None
+    hardware: HardwarePorts | None = None
     guards: list[Any] = field(default_factory=list)  # the kiosk's guard stages (match.recovery), once bound
     landing_errors_m: list[float] = field(default_factory=list)
+    # Per answering drone move: hand off the board -> touchdown, and "drone coming" cue -> lift-off (s).
+    response_s: list[float] = field(default_factory=list)
+    warning_lead_s: list[float] = field(default_factory=list)
     stage_faults: list[tuple[int, str, str]] = field(default_factory=list)
     battery_swaps: int = 0
 
@@ -111,7 +123,7 @@ class Rig:
         for name, fn in stages:
             self.add_stage(name, fn)
 
-    def run(self, max_ticks: int | None = None) -> Any:
+    def run(self, max_ticks: int | None = None) -> LoopStats:
         return self.loop.run(max_ticks=max_ticks, should_stop=self.session.should_stop)
 
     def summary(self) -> dict[str, Any]:
@@ -141,6 +153,9 @@ class Rig:
             "sim_time_s": round(self.clock.now_ns() / NS_PER_S, 3) if sim is not None else None,
             "out_of_service": self.session.out_of_service,
             "battery_swaps": self.battery_swaps,
+            "response_s_p50": round(float(np.median(self.response_s)), 3) if self.response_s else None,
+            "response_s_max": round(max(self.response_s), 3) if self.response_s else None,
+            "warning_lead_s_min": round(min(self.warning_lead_s), 3) if self.warning_lead_s else None,
         }
 
 
@@ -149,13 +164,13 @@ def strategy_factory(
     policy_path: str | None,
     human_win_target: float | None = None,
     ib_random_factor: str = "develop",
-) -> Callable[[str], Any]:
+) -> Callable[[str], Strategy]:
     """Seeded strategies by name; "rl" and "adaptive" read the policy file (None: policy.npz);
     "adaptive" aims at `human_win_target` (None: its default); "ib" reads its random factor as
     `ib_random_factor`."""
     from swarmplay_rt.strategy import make_strategy
 
-    def factory(name: str) -> Any:
+    def factory(name: str) -> Strategy:
         policy = policy_path if name in ("rl", "adaptive") else None
         options: dict[str, object] = {}
         if name == "adaptive" and human_win_target is not None:
@@ -170,12 +185,12 @@ def strategy_factory(
 def assemble(
     options: SimOptions,
     *,
-    clock: Any,
-    arena: Any,
-    mocap: Any,
-    radio: Any,
-    camera: Any,
-    reader: Any,
+    clock: Clock,
+    arena: Arena,
+    mocap: MocapPort,
+    radio: RadioPort,
+    camera: CameraPort,
+    reader: BoardReaderPort,
     records: RecordsPort | None,
     record_extra: dict[str, Any],
     resting_xy: Callable[[int], np.ndarray] | None = None,
@@ -200,6 +215,8 @@ def assemble(
     rest_xy = resting_xy if resting_xy is not None else (lambda d: flight.estimate(d)[:2])
     visitors = VisitorWatch(clock.now_ns, options.visitor_gap_s, options.games_per_visitor)
     events.hooks.append(visitors.on_event)
+    timing = _ResponseTiming(options.n_drones)
+    cues.add(timing)
 
     def landing_error(name: str, session: Session, match: Match) -> None:
         if name == "drone_move" and match.moves:
@@ -207,6 +224,7 @@ def assemble(
             assert move.drone is not None
             centre = arena.cell_center(move.cell)[:2]
             landing_errors_m.append(float(np.hypot(*(rest_xy(move.drone - 1) - centre))))
+            timing.drone_move(match, flight)
 
     events.hooks.append(landing_error)
     session = Session(
@@ -256,6 +274,7 @@ def assemble(
 
         def human_stage(tick: Tick) -> None:
             person.step(tick.start_ns)
+            timing.watch_hand(tick.start_ns, person.board.hand_cell)
 
         stages.append(("human", human_stage))
     stages += [
@@ -285,8 +304,43 @@ def assemble(
         events=events,
         human=human,
         landing_errors_m=landing_errors_m,
+        response_s=timing.response_s,
+        warning_lead_s=timing.warning_lead_s,
         stage_faults=stage_faults,
     )
     rig.visitors = visitors
     session.warm_up()
     return rig
+
+
+class _ResponseTiming:
+    """The demo's response figures (DESIGN.md section 6): from the person's hand leaving the board
+    after placing a card to the answering drone's touchdown, and from each "drone coming" cue to
+    that drone's lift-off. A cue sink and a watcher of the simulated board."""
+
+    def __init__(self, n_drones: int) -> None:
+        self.hand_left_ns: int | None = None
+        self._hand: int | None = None
+        self.coming_ns = [0] * n_drones
+        self.response_s: list[float] = []
+        self.warning_lead_s: list[float] = []
+
+    def cue(self, cue: Cue) -> None:
+        if cue.kind == "drone_coming" and cue.drone is not None:
+            self.coming_ns[cue.drone - 1] = cue.t_ns
+
+    def watch_hand(self, t_ns: int, hand_cell: int | None) -> None:
+        if self._hand is not None and hand_cell is None:
+            self.hand_left_ns = t_ns
+        self._hand = hand_cell
+
+    def drone_move(self, match: Match, flight: FlightStack) -> None:
+        move = match.moves[-1]
+        if move.drone is None:
+            return
+        d = move.drone - 1
+        touchdown_ns = int(flight.mission_end_ns[d])
+        self.warning_lead_s.append((int(flight.takeoff_ns[d]) - self.coming_ns[d]) / NS_PER_S)
+        answered = len(match.moves) >= 2 and match.moves[-2].player == "human"
+        if answered and self.hand_left_ns is not None and self.hand_left_ns <= match.moves[-2].t_ns:
+            self.response_s.append((touchdown_ns - self.hand_left_ns) / NS_PER_S)
