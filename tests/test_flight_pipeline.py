@@ -36,7 +36,7 @@ def test_one_flight_to_a_cell_and_home(arena):
     assert modes_ok
     err = np.hypot(*(run.sim.positions_m[1, :2] - arena.cell_center(9)[:2]))
     assert err < 0.03
-    run.run_s(0.1)
+    run.run_s(0.5)  # rotors of 30-50 ms spin down in about 0.1-0.2 s
     assert not run.sim.motors_on[1]
     assert run.out.mode[1] == SetpointMode.MOTORS_OFF
     assert not s.all_on_pads()

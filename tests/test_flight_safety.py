@@ -79,7 +79,7 @@ def test_lost_link_lands_in_place(arena):
     run.sim.radio.link_up[0] = True
     assert run.until(lambda: not run.stack.flying(0), timeout_s=10)
     assert run.stack.phase(0) in (DronePhase.DOWN, DronePhase.LANDED)
-    run.run_s(0.1)
+    run.run_s(0.5)  # rotors of 30-50 ms spin down in about 0.1-0.2 s
     assert not run.sim.motors_on[0]
 
 
