@@ -15,7 +15,8 @@ look is assumed:
    anything else unknown;
 6. the board as last confirmed: at calibration (`confirm`) and whenever a cell has read the
    same for `confirm_frames` frames with no hand over the board, the cell's look is kept; a cell
-   that looks the same as then keeps its state, so only changed cells are judged anew.
+   that looks the same as then, where no O or drone is clearly seen now, keeps its confirmed
+   state (a piece the shape test cannot name, a drone of light parts that shows little ink).
 """
 
 from __future__ import annotations
@@ -314,12 +315,19 @@ class BoardReader:
                 states.append(CellState.UNKNOWN)
                 confidence.append(0.0)
                 continue
-            memory = self._memory[cell]
-            if memory.look is not None and memory.state is not None and _same(memory.look, looks[cell]):
-                states.append(memory.state)
-                confidence.append(1.0)
-                continue
             state, conf = self._classify(labels, stats, owner[cell], top)
+            memory = self._memory[cell]
+            if (
+                memory.look is not None
+                and memory.state is not None
+                and state is not CellState.HUMAN
+                and state is not CellState.DRONE
+                and state is not memory.state
+                and _same(memory.look, looks[cell])
+            ):
+                # the cell looks as when it was confirmed and nothing clear is seen: still so
+                # (a piece the shape test cannot name, a drone of light parts that shows little ink)
+                state, conf = memory.state, 0.9
             states.append(state)
             confidence.append(conf)
         if not covered:
