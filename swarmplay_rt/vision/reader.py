@@ -24,11 +24,11 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, replace
-from enum import StrEnum
 
 import cv2
 import numpy as np
 
+from swarmplay_rt.ports import BoardReading, CellState
 from swarmplay_rt.vision import hands, marks
 from swarmplay_rt.vision.calibration import CameraCalibration
 
@@ -43,42 +43,6 @@ COLOUR_SATURATION = 70  # of 255: skin and sleeves are above, white board and bl
 THUMB = 12  # a cell's look, kept as THUMB x THUMB of the normalised image
 SAME_MEAN = 0.035  # mean absolute change of a cell's look still counted as unchanged
 SAME_MAX = 0.22
-
-
-class CellState(StrEnum):
-    EMPTY = "empty"
-    HUMAN = "human"
-    DRONE = "drone"
-    UNKNOWN = "unknown"
-
-
-@dataclass(frozen=True)
-class BoardReading:
-    """One frame's reading: a state and a confidence (0..1) per cell 1..9.
-
-    hand_over_board: a hand, an arm or something else covers part of the grid.
-    problem: why the frame could not be read at all (too dark, no grid in view, not an image), else None.
-    """
-
-    cells: tuple[CellState, ...]
-    confidence: tuple[float, ...]
-    hand_over_board: bool
-    problem: str | None = None
-
-    def as_values(self) -> tuple[int | None, ...]:
-        """Board values (0 empty, +1 drone, -1 human; None unknown) for cells 1..9."""
-        return tuple(_VALUE[c] for c in self.cells)
-
-    def to_json(self) -> dict:
-        return {
-            "cells": [c.value for c in self.cells],
-            "confidence": [round(float(c), 3) for c in self.confidence],
-            "hand_over_board": bool(self.hand_over_board),
-            "problem": self.problem,
-        }
-
-
-_VALUE = {CellState.EMPTY: 0, CellState.DRONE: 1, CellState.HUMAN: -1, CellState.UNKNOWN: None}
 
 
 def unreadable(problem: str) -> BoardReading:
