@@ -102,3 +102,27 @@ def test_the_board_model_is_seeded() -> None:
     ia, _ = render_world(a, np.random.default_rng(1))
     ib, _ = render_world(b, np.random.default_rng(1))
     assert ia.tobytes() == ib.tobytes()
+
+
+def test_calibrate_camera_keeps_the_empty_board_and_read_board_starts_from_it(tmp_path: Path, capsys) -> None:
+    rng = np.random.default_rng([2, 12])
+    world = random_world(rng, "clean", (1280, 720), cells=(1, -1, 0, 0, 1, -1, -1, 0, 0))
+    empty, _ = render_world(empty_twin(world), rng)
+    played, _ = render_world(world, rng)
+    cv2.imwrite(str(tmp_path / "empty.png"), empty)
+    cv2.imwrite(str(tmp_path / "played.png"), played)
+    size = ",".join(str(v) for v in world.camera.grid_size_m)
+    camera = tmp_path / "camera.toml"
+    assert (
+        main(["calibrate-camera", str(tmp_path / "empty.png"), "--out", str(camera), "--grid-size-m", size])
+        == 0
+    )
+    capsys.readouterr()
+    assert (tmp_path / "camera.empty.png").is_file()
+    assert main(["read-board", str(tmp_path / "played.png"), "--json", "--calib", str(camera)]) == 0
+    cells = json.loads(capsys.readouterr().out.strip().splitlines()[-1])["cells"]
+    assert all(c in (WORDS[v], "unknown") for c, v in zip(cells, world.cells, strict=True))
+    assert sum(c == WORDS[v] for c, v in zip(cells, world.cells, strict=True)) >= 8
+    assert (
+        main(["read-board", str(tmp_path / "played.png"), "--reference", str(tmp_path / "nothing.png")]) == 2
+    )

@@ -41,7 +41,7 @@ def build_hardware_rig(
     from swarmplay_rt.adapters.hardware import build_hardware_ports
     from swarmplay_rt.rt.clock import WallClock
     from swarmplay_rt.vision.calibration import load_calibration
-    from swarmplay_rt.vision.reader import BoardReader
+    from swarmplay_rt.vision.reader import reader_for
 
     clock = clock if clock is not None else WallClock()
     calibration = load_calibration(Path(calib_dir) / "camera.toml")
@@ -57,7 +57,7 @@ def build_hardware_rig(
             mocap=ports.mocap,
             radio=ports.radio,
             camera=ports.camera,
-            reader=BoardReader(calibration),
+            reader=reader_for(calibration, Path(calib_dir) / "camera.toml"),
             records=records,
             record_extra={"clock": "wall"},
             record_stamp=_utc_stamp,

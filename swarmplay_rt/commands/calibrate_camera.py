@@ -68,6 +68,21 @@ def _lens(text: str | None):
     return Lens(*values[:4], dist=tuple(values[4:]))
 
 
+def _keep_empty_photo(image, out: Path) -> None:
+    """The empty board beside the camera file: the reader starts from it as the confirmed board."""
+    import cv2
+
+    from swarmplay_rt.vision.reader import empty_board_photo
+
+    path = empty_board_photo(out)
+    ok, data = cv2.imencode(".png", image)
+    try:
+        if ok:
+            path.write_bytes(data.tobytes())
+    except OSError as exc:
+        raise InputError(f"cannot write the empty board's photo ({exc})", source=str(path)) from None
+
+
 def run(args: argparse.Namespace) -> int:
     from swarmplay_rt.commands.read_board import load_image
     from swarmplay_rt.vision.calibration import calibration_from_corners, parse_corners, save_calibration
@@ -85,6 +100,7 @@ def run(args: argparse.Namespace) -> int:
         cal, segments = found.calibration, found.visible_segments
         how = f"found automatically ({segments} of 24 grid line segments seen)"
     save_calibration(cal, args.out, comment=f"From {args.image.name}: {how}.")
+    _keep_empty_photo(image, args.out)
     result = {
         "out": str(args.out),
         "image_size": list(cal.image_size),

@@ -30,6 +30,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--baseline", action="store_true", help="use the seed paper's density-threshold pipeline"
     )
+    parser.add_argument(
+        "--reference",
+        type=Path,
+        metavar="IMAGE",
+        help="a photo of the same board empty, taken as the confirmed board (default: the one "
+        "calibrate-camera kept beside --calib FILE, if any)",
+    )
     parser.epilog = (
         "Without --calib or --corners the grid is found in the image itself; where it cannot be, "
         f"{DEFAULT_CALIBRATION} is used. Exit 2 when the image or the calibration cannot be read."
@@ -65,11 +72,16 @@ def resolve_calibration(args: argparse.Namespace, image) -> tuple[object, str]:
 
 def run(args: argparse.Namespace) -> int:
     from swarmplay_rt.vision.baseline import BaselineReader
-    from swarmplay_rt.vision.reader import BoardReader
+    from swarmplay_rt.vision.reader import reader_for
 
     image = load_image(args.image)
     calibration, source = resolve_calibration(args, image)
-    reader = BaselineReader(calibration) if args.baseline else BoardReader(calibration)
+    if args.baseline:
+        reader = BaselineReader(calibration)
+    else:
+        reader = reader_for(calibration, args.calib)
+        if args.reference is not None:
+            reader.confirm(load_image(args.reference))
     reading = reader.read(image)
     if args.json:
         out = reading.to_json()

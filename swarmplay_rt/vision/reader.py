@@ -24,6 +24,7 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, replace
+from pathlib import Path
 
 import cv2
 import numpy as np
@@ -465,3 +466,19 @@ def _colourful(top_bgr: np.ndarray) -> np.ndarray:
 
 def with_problem(reading: BoardReading, problem: str) -> BoardReading:
     return replace(reading, problem=problem)
+
+
+def empty_board_photo(camera_file: Path) -> Path:
+    """Where calibrate-camera keeps the photo of the empty board beside the camera file."""
+    return camera_file.with_suffix(".empty.png")
+
+
+def reader_for(calibration: CameraCalibration, camera_file: Path | None = None) -> BoardReader:
+    """A reader that starts from the empty board as confirmed, when calibrate-camera kept its photo."""
+    reader = BoardReader(calibration)
+    photo = empty_board_photo(camera_file) if camera_file is not None else None
+    if photo is not None and photo.is_file():
+        image = cv2.imdecode(np.fromfile(str(photo), dtype=np.uint8), cv2.IMREAD_COLOR)
+        if image is not None:
+            reader.confirm(image)
+    return reader
