@@ -3,7 +3,7 @@
 Everything is measured relative to the cell, so no card size, mark size, line width or drone
 look is assumed:
 1. warp: one `cv2.remap` through the calibration (lens and homography) to a top-down image of
-   the grid, 80 pixels per cell, with half a cell of margin around it;
+   the grid, 60 pixels per cell, with half a cell of margin around it;
 2. illumination: divide by the local white (a max filter wider than a cell, blurred), so light
    gradients and soft shadows leave the board at about 1.0 and any dark ink near 0.1-0.3, on any
    light card (white, grey, kraft);
@@ -33,8 +33,8 @@ from swarmplay_rt.ports import BoardReading, CellState
 from swarmplay_rt.vision import hands, marks
 from swarmplay_rt.vision.calibration import CameraCalibration
 
-CELL_PX = 80
-MARGIN_PX = 50  # half a cell (up to 1.25 wide high) around the grid: hands are seen coming in
+CELL_PX = 60  # enough for a drone's 7 mm arms on a 0.35 m cell (1.2 px), and fast
+MARGIN_PX = 38  # half a cell (up to 1.25 wide high) around the grid: hands are seen coming in
 INK = 0.5  # ink: darker than half the local white
 LINE_BAND = 0.07  # of a cell each side of a line's centre: lines up to 20 mm on 0.28 m cells, plus error
 LINE_RUN = 0.7  # of a cell: ink running on this long along a line's band is the line
@@ -373,11 +373,13 @@ class BoardReader:
         if edge.size == 0:
             return set()
         geo = self.geometry
+        from_edge = np.zeros(len(stats), bool)
+        from_edge[edge] = True
+        reaching = from_edge[labels]
         cells: set[int] = set()
         for cell in range(9):
             x0, y0, x1, y1 = geo.cell_box(cell, 0.15)
-            inside = np.isin(labels[y0:y1, x0:x1], edge)
-            if np.count_nonzero(inside) >= 0.02 * (x1 - x0) * (y1 - y0):
+            if np.count_nonzero(reaching[y0:y1, x0:x1]) >= 0.02 * (x1 - x0) * (y1 - y0):
                 cells.add(cell)
         return cells
 
@@ -414,7 +416,7 @@ class BoardReader:
         x1 = max(int(stats[b, cv2.CC_STAT_LEFT] + stats[b, cv2.CC_STAT_WIDTH]) for b in blobs)
         y1 = max(int(stats[b, cv2.CC_STAT_TOP] + stats[b, cv2.CC_STAT_HEIGHT]) for b in blobs)
         crop = labels[y0:y1, x0:x1]
-        ys, xs = np.nonzero(np.isin(crop, blobs))
+        ys, xs = np.nonzero(np.isin(crop, blobs) if len(blobs) > 1 else crop == blobs[0])
         shape = marks.measure(xs, ys, self._cell_px)
         if marks.is_o(shape):
             return CellState.HUMAN, float(min(1.0, shape.round_directions / marks.SECTORS))
