@@ -217,8 +217,13 @@ def test_anova_matches_the_definition_on_unbalanced_data(
     got = anova_two_way(rows)
     expected = _anova_by_definition(rows)
     y = np.array([r[2] for r in rows], dtype=float)
-    if np.isclose(_rss(np.column_stack([np.ones_like(y)]), y)[0], 0.0) or got["strategy"]["F"] is None:
-        return  # every answer the same or no residual variance: nothing to test
+    cells = [rl_d, rl_h, ib_d, ib_h]
+    within = sum(float(np.sum((np.array(c, dtype=float) - np.mean(c)) ** 2)) for c in cells)
+    total = float(np.sum((y - y.mean()) ** 2))
+    if within <= 1e-9 * max(total, 1.0) or got["strategy"]["F"] is None:
+        # Every answer the same, or no residual variance within the cells (F is then a ratio of
+        # rounding errors): nothing to compare.
+        return
     df_resid = len(rows) - 4
     for term, f_value in expected.items():
         assert got[term]["F"] == pytest.approx(f_value, rel=1e-6, abs=1e-9)
