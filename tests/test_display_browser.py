@@ -8,7 +8,6 @@ installed (Debian: apt-get install chromium).
 from __future__ import annotations
 
 import dataclasses
-import importlib.util
 import itertools
 import json
 import time
@@ -331,11 +330,6 @@ def test_the_page_follows_the_flight_at_10_hz_on_the_simulated_clock(played_game
     assert any(d.path_m for e in flying for d in by_seq[e["seq"]].drones)
 
 
-@pytest.mark.xfail(
-    importlib.util.find_spec("swarmplay_rt.flight.scheduling") is None,
-    reason="the take-off delay after the cue is the flight stack's (swarmplay_rt.flight.scheduling) to add",
-    strict=True,
-)
 def test_the_warning_leads_the_lift_off_by_at_least_0_8_s(played_game: dict[str, Any]) -> None:
     published, log = played_game["published"], played_game["log"]
     by_seq = {s.seq: s for s in published}
