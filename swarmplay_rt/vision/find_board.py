@@ -24,6 +24,7 @@ from swarmplay_rt.errors import InputError
 from swarmplay_rt.vision.calibration import DEFAULT_GRID_SIZE_M, CameraCalibration, Lens, quad_problem
 from swarmplay_rt.vision.reader import MARGIN_PX, BoardReader, as_bgr_or_grey
 
+LINE_INKS = (0.5, 0.7)  # of the local white: the reader's ink, and fainter (thin blurred lines) too
 MIN_INNER_SEGMENTS = 10  # of 12: the four inner lines, which every grid has, bordered or not
 IMAGE_CORNERS = {
     "top-left": (0.0, 0.0),
@@ -76,7 +77,10 @@ def _score(grey: np.ndarray, cal: CameraCalibration) -> tuple[int, int]:
     """(inner, outer): how many of the 12 inner and 12 outer cell-edge segments show a grid line
     where `cal` says they are (a borderless grid has no outer ones)."""
     reader = BoardReader(cal)
-    seen = reader.visible_segments(reader.top_down_normalised(grey))
+    norm = reader.top_down_normalised(grey)
+    seen = np.zeros(24, bool)
+    for ink in LINE_INKS:
+        seen |= reader.visible_segments(norm, ink=ink)
     outer = [3 * k + j for k in (0, 3) for j in range(3)]
     outer += [12 + i for i in outer]
     inner = [i for i in range(24) if i not in outer]

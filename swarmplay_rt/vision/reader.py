@@ -333,10 +333,10 @@ class BoardReader:
                 ]
         return lines
 
-    def visible_segments(self, norm: np.ndarray, colourful: np.ndarray | None = None) -> np.ndarray:
+    def visible_segments(self, norm: np.ndarray, ink: float = INK) -> np.ndarray:
         """(24,) bool: segments 0..11 horizontal (line k, column j at 3k+j), 12..23 vertical,
-        each showing its line over 60% of its length."""
-        return self._segments(self._line_mask((norm < INK).astype(np.uint8)))
+        each showing its line (darker than `ink` of the local white) over 60% of its length."""
+        return self._segments(self._line_mask((norm < ink).astype(np.uint8)))
 
     def _segments(self, lines: np.ndarray) -> np.ndarray:
         geo = self.geometry
