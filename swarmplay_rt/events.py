@@ -42,8 +42,21 @@ class EventKind(Enum):
     MATCH_PHASE = "match_phase"
     HUMAN_MOVE = "human_move"
     DRONE_MOVE = "drone_move"
-    ILLEGAL_BOARD = "illegal_board"
+    ILLEGAL_BOARD = "illegal_board"  # the game pauses with a fix_board cue
+    MATCH_RESUMED = "match_resumed"  # the board is legal again: play goes on
     GAME_OVER = "game_over"
+    GAME_RECORDED = "game_recorded"  # the game's record went to the records port
+    SESSION_STOPPED = "session_stopped"  # a stop request ended the session (everything landed)
+    # --- the kiosk's guards and the operator channel ---
+    HAND_HOLD = "hand_hold"  # the hand guard holds every take-off and descent
+    HAND_CLEAR = "hand_clear"
+    TAKEOFF_ABORTED = "takeoff_aborted"  # a take-off the motion capture did not see happen
+    CAMERA_SILENT = "camera_silent"  # no readable frame for a while, the game waits
+    CAMERA_BACK = "camera_back"
+    RECORDS_FAILING = "records_failing"  # a record could not be written; it waits in memory
+    RECORDS_WRITTEN_AGAIN = "records_written_again"  # every waiting record is written
+    RECORD_DROPPED = "record_dropped"
+    CANNOT_FLY_HOME = "cannot_fly_home"  # no clear flight home for a while: a person must carry it
 
 
 class Event(NamedTuple):

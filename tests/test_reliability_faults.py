@@ -58,8 +58,10 @@ def test_nothing_unsafe_and_no_record_lost(all_faults):
     assert read.truncated_lines == []
     assert len(read.records) == summary["games"]
     assert [r["game"] for r in read.records] == list(range(1, summary["games"] + 1))
-    # The stop came in flight: the last game is the interrupted one, recorded.
-    assert read.records[-1]["outcome"] == "interrupted"
+    # The stop came in flight: that game is recorded as interrupted, and play went on (restarted,
+    # as the service manager does) to the games asked.
+    assert [r["outcome"] for r in read.records].count("interrupted") == 1
+    assert summary["games"] == summary["games_asked"] == 12
     kinds = {f["kind"] for r in read.records for f in r["faults"]}
     assert {"swap", "illegal_board", "interrupted"} <= kinds
 
@@ -86,3 +88,58 @@ def test_same_seed_same_faults_same_records(tmp_path, capsys):
     capsys.readouterr()
     assert paths[0].read_bytes() == paths[1].read_bytes()
     assert b"illegal_board" in paths[0].read_bytes()
+
+
+def test_a_fault_that_never_fired_fails_the_run(capsys):
+    """One game is too short for all 19 faults: those that never fired are not survived (they were
+    not tried), the JSON names them, and the run exits 1."""
+    code = cli.main(["demo", "--games", "1", "--seed", "1", "--faults", "all", "--json"])
+    summary = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert code == 1
+    assert summary["games"] == summary["games_asked"] == 1
+    unfired = [f for f in summary["faults"] if not f["fired"]]
+    assert unfired and len(summary["faults"]) == len(FAULTS)
+    assert all(not f["survived"] and f["why_not"] for f in unfired)
+    assert set(summary["faults_not_fired"]) == {f["name"] for f in unfired}
+    assert summary["faults_survived"] < len(FAULTS)
+
+
+def test_all_with_an_unknown_name_is_refused(capsys):
+    assert cli.main(["demo", "--faults", "all,bogus"]) == 2
+    assert "bogus" in capsys.readouterr().err
+
+
+class _Events:
+    """The part of the injector a judgement reads: its merged typed events and the match phase."""
+
+    def __init__(self, events, phase="drone_turn"):
+        self.events = events
+        self.phase = phase
+
+    def match_phase(self):
+        return self.phase
+
+
+def _judge_link_loss(events, phase="drone_turn"):
+    from swarmplay_rt.faults.injector import FaultRun
+    from swarmplay_rt.faults.kinds import RadioLinkLost
+
+    run = FaultRun("radio_link_lost", arm_ns=0, fired_ns=1_000, drone=2)
+    return RadioLinkLost(_Events(events, phase), run).judge(10_000)  # type: ignore[arg-type]
+
+
+def test_link_loss_is_survived_only_as_defined_sent_home_and_a_spare_flies():
+    from swarmplay_rt.events import Event
+    from swarmplay_rt.events import EventKind as K
+
+    landed = Event(2_000, 2, K.LINK_LOST_LAND)
+    home = Event(6_000, 2, K.HOME_ON_PAD)
+    spare = Event(5_000, 4, K.DRONE_MOVE)
+    itself = Event(5_000, 2, K.DRONE_MOVE)
+    ok = _judge_link_loss([landed, spare, home])
+    assert ok is not None and ok[0]
+    bad = _judge_link_loss([landed, itself])  # came down on its own cell: not the definition
+    assert bad is not None and not bad[0] and "itself" in bad[1]
+    assert _judge_link_loss([landed, spare]) is None  # not home yet: undecided
+    never = _judge_link_loss([landed], phase="game_over")
+    assert never is not None and not never[0]

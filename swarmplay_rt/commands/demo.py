@@ -178,6 +178,7 @@ def run(args: argparse.Namespace) -> int:
     summary["wall_time_s"] = round(wall_s, 3)
     summary["speedup"] = round(summary["sim_time_s"] / wall_s, 1) if wall_s > 0 else None
     summary["seed"] = args.seed
+    summary["games_asked"] = args.games
     failed_faults = 0
     if faulted is not None:
         verdicts = faulted.judge()
@@ -190,7 +191,8 @@ def run(args: argparse.Namespace) -> int:
         summary["records_unwritten"] = len(faulted.records.pending)
         summary["records_dropped"] = faulted.records.dropped
         summary["operator_messages"] = faulted.operator.count
-        failed_faults = sum(v.fired and not v.survived for v in verdicts)
+        # Strict: a fault asked for that never fired was not survived, it was not tried.
+        failed_faults = sum(not v.survived for v in verdicts)
     if args.telemetry:
         world.telemetry.save(args.telemetry)
     if args.json:

@@ -1,7 +1,9 @@
 """The fault catalogue: every fault the simulation can inject, and the safe behaviour it must cause.
 
-A fault is *survived* when all of these hold (checked by `swarmplay_rt.faults.injector`):
-1. it fired: its trigger condition came true after its seeded arming time and it was applied;
+A fault is *survived* when all of these hold (its class in `kinds.py` judges 2 from typed events,
+`run.py` the rest):
+1. it fired: its trigger condition came true after its seeded arming time and it was applied (a
+   fault asked for that never fired is not survived: it was not tried, and the run exits 1);
 2. its defined safe behaviour (`FaultSpec.behaviour`) was observed within its observation window;
 3. no exception escaped: no loop stage fault and no flight-stack internal error during the run;
 4. zero collisions and zero geofence violations in the simulated truth during the run;
@@ -39,7 +41,8 @@ FAULT_LIST: tuple[FaultSpec, ...] = (
     FaultSpec(
         "mocap_lost_one",
         "the motion capture loses a drone flying over the board for 0.8 s (past the 0.3 s lost limit)",
-        "land in place: the drone descends blind, then is sent home; the game goes on with a spare",
+        "land in place: the drone descends blind; seen again while still in the air it is replanned "
+        "and flies on to its own cell, else it comes down, is sent home and a spare flies the move",
     ),
     FaultSpec(
         "mocap_outlier",
@@ -54,7 +57,8 @@ FAULT_LIST: tuple[FaultSpec, ...] = (
     FaultSpec(
         "radio_link_lost",
         "the radio link of a drone flying over the board drops for 0.4 s",
-        "land in place: the drone lands where it is, then is sent home; the game goes on with a spare",
+        "land in place: the drone lands where it is (off its cell), then is sent home (flown, or "
+        "carried by the attendant when no clear flight exists); a spare flies the move",
     ),
     FaultSpec(
         "battery_low",
@@ -120,7 +124,8 @@ FAULT_LIST: tuple[FaultSpec, ...] = (
     FaultSpec(
         "sigterm_in_flight",
         "the stop signal (SIGTERM) arrives while a drone flies",
-        "land in place: every flying drone lands, the interrupted game is recorded, the session ends",
+        "land in place: every flying drone lands, motors off, the interrupted game is recorded, the "
+        "session ends; restarted (as the service manager does), play goes on to the games asked",
         ends_session=True,
     ),
 )

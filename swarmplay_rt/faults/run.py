@@ -13,7 +13,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
-from swarmplay_rt.faults.injector import FaultInjector
+from swarmplay_rt.events import EventKind
+from swarmplay_rt.faults.injector import FaultInjector, _Tap
 from swarmplay_rt.match.recovery import KioskGuards, OperatorLog, ResilientRecords
 
 
@@ -39,6 +40,28 @@ class FaultVerdict:
         }
 
 
+class SimAttendant:
+    """The exhibition's attendant in the simulation: told that a drone cannot fly home from where
+    it came down (CANNOT_FLY_HOME, from the match or the start-up recovery), they put it back on its
+    pad by hand. The only help a faulted run gets; `moves` lists the drones carried (0-based)."""
+
+    def __init__(self, rig: Any, operator: OperatorLog) -> None:
+        self._rig = rig
+        self._taps = [_Tap(rig.session.events), _Tap(operator.events)]
+        self.moves: list[int] = []
+
+    def stage(self, tick: Any) -> None:
+        for tap in self._taps:
+            for ev in tap.fresh():
+                if (
+                    ev.kind is EventKind.CANNOT_FLY_HOME
+                    and ev.drone >= 0
+                    and not self._rig.flight.flying(ev.drone)
+                ):
+                    self._rig.sim.place_drone(ev.drone, self._rig.arena.pads_m[ev.drone, :2])
+                    self.moves.append(ev.drone)
+
+
 @dataclass
 class FaultedWorld:
     rig: Any
@@ -46,6 +69,7 @@ class FaultedWorld:
     guards: KioskGuards
     operator: OperatorLog
     records: ResilientRecords
+    attendant: SimAttendant | None = None
 
     def run(self, max_ticks: int | None = None) -> None:
         try:
@@ -92,14 +116,15 @@ class FaultedWorld:
             )
         ended_cleanly = session.done and not rig.flight.any_flying()
         verdicts = []
+        events = self.injector.events
         for run in self.injector.runs:
             why = list(problems)
             if not run.fired:
-                why.append("never fired (its trigger did not come)")
+                why.append("never fired (its trigger did not come): it was not tried, so not survived")
             elif not run.observed:
                 why.append(f"the defined behaviour was not observed ({run.detail})")
             end = run.ended_ns if run.ended_ns is not None else run.fired_ns
-            later = end is not None and any(t > end for t, _ in self.injector.events)
+            later = end is not None and any(ev.t_ns > end for ev in events)
             if run.fired and not (later or ended_cleanly):
                 why.append("the session neither kept playing nor ended cleanly")
             verdicts.append(
@@ -113,6 +138,19 @@ class FaultedWorld:
                     fired_s=None if run.fired_ns is None else round(run.fired_ns / 1e9, 2),
                 )
             )
+        armed = {run.name for run in self.injector.runs}
+        for name in self.injector.names:
+            if name not in armed:  # the run ended before this fault's turn came
+                verdicts.append(
+                    FaultVerdict(
+                        name=name,
+                        fired=False,
+                        observed=False,
+                        survived=False,
+                        detail="",
+                        why_not=[*problems, "never armed: the run ended before its turn (play more games)"],
+                    )
+                )
         return verdicts
 
 
@@ -148,15 +186,28 @@ def build_faulted_world(
         if on_event is not None:
             on_event(name, session, match)
 
+    attendant_ref: list[SimAttendant] = []
     rig = build_sim_world(
         options,
         records=resilient,
         extra_cues=[injector, *extra_cues],
         on_event=hook,
-        extra_stages=[guards.stage_entry(), ("faults", injector.stage)],
+        extra_stages=[
+            guards.stage_entry(),
+            ("faults", injector.stage),
+            ("attendant", lambda tick: attendant_ref[0].stage(tick) if attendant_ref else None),
+        ],
         realtime=realtime,
     )
     clock_ref.append(rig.clock)
     guards.bind(rig, BoardReader(rig.camera.calibration))
-    injector.attach(rig)
-    return FaultedWorld(rig=rig, injector=injector, guards=guards, operator=operator, records=resilient)
+    injector.attach(rig, operator)
+    attendant_ref.append(SimAttendant(rig, operator))
+    return FaultedWorld(
+        rig=rig,
+        injector=injector,
+        guards=guards,
+        operator=operator,
+        records=resilient,
+        attendant=attendant_ref[0],
+    )

@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import gc
 import os
-import re
 import time
 from collections.abc import Callable
 from typing import Any
@@ -95,22 +94,6 @@ def run_soak(
         # cell unreadable, a person who walked away) is abandoned and the drones go home.
         match=MatchConfig(abandon_after_ns=KIOSK_ABANDON_AFTER_NS),
     )
-    attendant_moves: list[int] = []
-
-    def attendant(line: str) -> None:
-        """The exhibition's attendant answers the operator channel: a drone that cannot fly home
-        from where it came down is put back on its pad by hand (the only help the soak gives)."""
-        match = re.search(r"drone\(s\) ([\d, ]+) cannot fly home", line)
-        if match is None or not ref:
-            return
-        rig = ref[0].rig
-        for text in match.group(1).split(","):
-            d = int(text) - 1
-            if rig.flight.flying(d):
-                continue
-            rig.sim.place_drone(d, rig.arena.pads_m[d, :2])
-            attendant_moves.append(d)
-
     world = build_faulted_world(
         options,
         SOAK_FAULTS,
@@ -118,7 +101,6 @@ def run_soak(
         on_event=on_event,
         fault_gap_s=fault_gap_s,
         repeat_faults=True,
-        operator_sink=attendant,
     )
     ref.append(world)
     freeze_after_startup()
@@ -185,7 +167,7 @@ def run_soak(
             "p50_tick_ms_at_quartiles": [round(s["p50_tick_ms"], 3) for s in deciles] if samples else [],
         },
         "operator_messages": world.operator.count,
-        "attendant_moves": len(attendant_moves),
+        "attendant_moves": len(world.attendant.moves) if world.attendant is not None else 0,
         "sim_time_s": summary["sim_time_s"],
         "wall_time_s": round(wall_s, 1),
         "seed": seed,

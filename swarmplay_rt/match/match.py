@@ -16,11 +16,13 @@ camera read (human cards), never from the simulation's truth.
 
 from __future__ import annotations
 
+from collections import deque
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from enum import StrEnum
 from typing import Any, Protocol
 
+from swarmplay_rt.events import Event, EventKind
 from swarmplay_rt.game import board as rules
 from swarmplay_rt.match.cues import cue_text, result_text
 from swarmplay_rt.ports import CameraPort, Cue, CuePort
@@ -128,6 +130,8 @@ def phase_name(drone_phase: Any) -> str:
 
 
 LANDED_ON_CELL = ("on_cell", "landed_on_cell", "landed")
+# Cues that ask a person to put a hand over the board: never given while a drone flies.
+REACH_CUES = ("your_turn", "clear_board", "fix_board")
 SWAPPABLE = ("on_pad", "down")  # came down short of the cell, able to fly home
 FLIGHT_FAULTS = ("fault", "down", "crashed", "lost")
 AIRBORNE_WORDS = ("takeoff", "taking", "transit", "descend", "landing", "hold", "return", "climb", "fly")
@@ -164,6 +168,9 @@ class MatchConfig:
     # A drone that comes down before reaching its cell (take-off aborted, landed in place on a lost
     # pose or link) is sent home and a spare flies the move instead, at most this often per game.
     max_swaps: int = 3
+    # A benched drone with no clear flight home for this long is reported (CANNOT_FLY_HOME) for a
+    # person to carry home; the match keeps trying to fly it home meanwhile.
+    home_by_hand_after_ns: int = 10 * NS_PER_S
 
 
 @dataclass(slots=True)
@@ -210,6 +217,7 @@ class Match:
         cues: CuePort,
         config: MatchConfig | None = None,
         on_event: Callable[[str, Match], None] | None = None,
+        events: deque[Event] | None = None,
         camera_not_before_ns: int = 0,
         now_ns: Callable[[], int] | None = None,
     ) -> None:
@@ -226,6 +234,7 @@ class Match:
         self._cues = cues
         self.config = config or MatchConfig()
         self._on_event = on_event
+        self.events = events  # a bounded ring of typed events, shared across games (the session's)
 
         self.phase = Phase.ATTRACT
         self.code = 0  # the believed board
@@ -261,6 +270,9 @@ class Match:
         self._cell: int | None = None
         self._decided_ns = 0
         self._benched: set[int] = set()  # drones that failed in this game (0-based): never chosen again
+        self._homeward: dict[int, int] = {}  # benched drones still to be sent home -> since (ns)
+        self._homeward_next_ns = 0
+        self._held_cue: tuple[str, int | None, int | None, str] | None = None  # see _cue
         self.swaps = 0
         self._dirty_frames = 0
         self._last_clear_cue_ns = 0
@@ -294,6 +306,12 @@ class Match:
         """Advance the game by one tick at loop time t_ns. Bounded work; never blocks."""
         if self.started_ns is None:
             self._start(t_ns)
+        if self._homeward and t_ns >= self._homeward_next_ns:
+            self._send_benched_home(t_ns)
+        if self._held_cue is not None and not self._any_airborne():
+            kind, drone, cell, detail = self._held_cue
+            self._held_cue = None
+            self._cue(t_ns, kind, drone=drone, cell=cell, detail=detail)
         phase = self.phase
         if phase == Phase.DRONE_TURN:
             self._tick_drone_turn(t_ns)
@@ -541,12 +559,25 @@ class Match:
         self.swaps += 1
         self._benched.add(drone)
         self._fault(t_ns, "swap", f"drone {drone + 1} came down short of cell {cell} ({name}); a spare flies")
-        if name != "on_pad":
-            self._flight.return_to_pad(drone)
+        if name != "on_pad" and not self._flight.return_to_pad(drone):
+            self._homeward[drone] = t_ns  # no clear flight home now (a spare about to fly): retried
         self._drone = None
         self.heading = None
         self._decided_ns = t_ns  # the spare gets its own assignment and flight time
         self._try_assign(t_ns)
+
+    def _send_benched_home(self, t_ns: int) -> None:
+        """A drone that came down short of its cell goes home as soon as a clear flight exists."""
+        self._homeward_next_ns = t_ns + NS_PER_S
+        for drone, since in sorted(self._homeward.items()):
+            if self._flight.return_to_pad(drone):
+                del self._homeward[drone]
+            elif t_ns - since >= self.config.home_by_hand_after_ns and since >= 0:
+                self._homeward[drone] = -1  # said once: a person must carry it home
+                if self.events is not None:
+                    self.events.append(
+                        Event(int(t_ns), drone, EventKind.CANNOT_FLY_HOME, f"drone {drone + 1}")
+                    )
 
     def _maybe_game_over(self, t_ns: int) -> bool:
         outcome = rules.outcome(self.code)
@@ -623,9 +654,11 @@ class Match:
             self._paused_reason = reason
             self._fault(t_ns, "illegal_board", reason)
             self._cue(t_ns, "fix_board", detail=reason)
+            self._event("illegal_board")
 
     def _resume(self, t_ns: int) -> None:
         self._paused_reason = ""
+        self._event("resumed")
         if self._resume_phase == Phase.ATTRACT:
             self._enter(Phase.ATTRACT, t_ns)
             if self.first_mover == "human":
@@ -703,6 +736,11 @@ class Match:
     def _cue(
         self, t_ns: int, kind: str, *, drone: int | None = None, cell: int | None = None, detail: str = ""
     ) -> None:
+        if kind in REACH_CUES and self._any_airborne():
+            # Never ask a person to reach over the board while a drone flies (a drone flying home
+            # after a restart, a benched drone on its way to its pad): said once nothing flies.
+            self._held_cue = (kind, drone, cell, detail)
+            return
         self._cue_text(
             t_ns, kind, cue_text(kind, drone=drone, cell=cell, detail=detail), drone=drone, cell=cell
         )
@@ -715,8 +753,26 @@ class Match:
         self._cues.cue(cue)
 
     def _event(self, name: str) -> None:
+        if self.events is not None:
+            kind = _EVENT_KINDS.get(name, EventKind.MATCH_PHASE)
+            drone = -1
+            if kind is EventKind.DRONE_MOVE and self.moves and self.moves[-1].drone is not None:
+                drone = self.moves[-1].drone - 1
+            t_ns = self._now_ns() if self._now_ns is not None else self._entered_ns
+            self.events.append(Event(int(t_ns), drone, kind, f"game {self.game}: {name}"))
         if self._on_event is not None:
             self._on_event(name, self)
+
+
+# The typed kind of each hook name the match raises (any other name is a phase entered).
+_EVENT_KINDS = {
+    "start": EventKind.MATCH_START,
+    "human_move": EventKind.HUMAN_MOVE,
+    "drone_move": EventKind.DRONE_MOVE,
+    "game_over": EventKind.GAME_OVER,
+    "illegal_board": EventKind.ILLEGAL_BOARD,
+    "resumed": EventKind.MATCH_RESUMED,
+}
 
 
 def first_mover_for(schedule: str, game_index: int) -> str:

@@ -25,20 +25,26 @@ from collections.abc import Callable, Iterable, Mapping
 from typing import Any
 
 from swarmplay_rt.crashpoints import crash_point
+from swarmplay_rt.events import Event, EventKind
 from swarmplay_rt.match.records import format_record
 from swarmplay_rt.units import NS_PER_S
 
 
 class OperatorLog:
-    """The operator channel: bounded, newest messages kept; an optional sink sees each at once."""
+    """The operator channel: bounded, newest messages kept; an optional sink sees each at once.
+    A message that reports a guard's action carries its `EventKind`, kept in `events` (typed, for
+    faults and tools to judge; the words are for people and may change)."""
 
     def __init__(self, capacity: int = 256, sink: Callable[[str], None] | None = None) -> None:
         self.messages: deque[tuple[int, str]] = deque(maxlen=capacity)
+        self.events: deque[Event] = deque(maxlen=capacity)
         self.count = 0
         self._sink = sink
 
-    def tell(self, t_ns: int, text: str) -> None:
+    def tell(self, t_ns: int, text: str, kind: EventKind | None = None, drone: int = -1) -> None:
         self.messages.append((int(t_ns), text))
+        if kind is not None:
+            self.events.append(Event(int(t_ns), int(drone), kind, text))
         self.count += 1
         if self._sink is not None:
             with contextlib.suppress(Exception):  # a broken terminal never stops play
@@ -99,7 +105,10 @@ class ResilientRecords:
         if len(self.pending) >= self.capacity:
             self.pending.popleft()
             self.dropped += 1
-            self._tell(f"records buffer full: the oldest unwritten record was dropped ({self.dropped})")
+            self._tell(
+                f"records buffer full: the oldest unwritten record was dropped ({self.dropped})",
+                EventKind.RECORD_DROPPED,
+            )
         self.pending.append(dict(record))
         self.retry()
 
@@ -124,7 +133,8 @@ class ResilientRecords:
                     self.outages += 1
                     self._tell(
                         f"records cannot be written ({self.last_error}); "
-                        f"keeping them in memory and retrying at each game"
+                        f"keeping them in memory and retrying at each game",
+                        EventKind.RECORDS_FAILING,
                     )
                 return False
             self.pending.popleft()
@@ -137,7 +147,10 @@ class ResilientRecords:
                     callback(record)
         if self._failing:
             self._failing = False
-            self._tell(f"records are written again; nothing was lost ({self.written} written)")
+            self._tell(
+                f"records are written again; nothing was lost ({self.written} written)",
+                EventKind.RECORDS_WRITTEN_AGAIN,
+            )
         return True
 
     def close(self) -> None:
@@ -157,9 +170,9 @@ class ResilientRecords:
         except OSError as exc:
             self._tell(f"closing the records file failed ({_oserror_text(exc)})")
 
-    def _tell(self, text: str) -> None:
+    def _tell(self, text: str, kind: EventKind | None = None) -> None:
         if self.operator is not None:
-            self.operator.tell(self._now_ns(), text)
+            self.operator.tell(self._now_ns(), text, kind)
 
 
 def _game_of(record: Mapping[str, Any]) -> int | None:
@@ -215,9 +228,8 @@ class HandGuard:
         self._clear = 0
 
     def _active(self) -> bool:
-        match = self._session.match
-        if match is None or _phase_value(match.phase) not in ("drone_turn", "returning"):
-            return False
+        """On whenever a drone flies, in every phase of the match and between games (drones
+        brought home at a restart fly in the attract phase, before any game)."""
         flight = self._flight
         return any(_phase_value(flight.phase(d)) in WATCHED_FLIGHT for d in range(flight.n))
 
@@ -251,7 +263,9 @@ class HandGuard:
                 self.holding = True
                 self.holds += 1
                 self._flight.hold_takeoffs = True
-                self._tell(t_ns, "a hand is over the board: the drones hold until it has gone")
+                self._tell(
+                    t_ns, "a hand is over the board: the drones hold until it has gone", EventKind.HAND_HOLD
+                )
         elif self.holding:
             self._clear += 1
             if self._clear >= self.clear_frames:
@@ -263,11 +277,11 @@ class HandGuard:
         match = self._session.match
         if match is None or not bool(getattr(match, "hand_over_board", False)):
             self._flight.hold_takeoffs = False
-        self._tell(t_ns, "the board is clear of hands: the drones carry on")
+        self._tell(t_ns, "the board is clear of hands: the drones carry on", EventKind.HAND_CLEAR)
 
-    def _tell(self, t_ns: int, text: str) -> None:
+    def _tell(self, t_ns: int, text: str, kind: EventKind | None = None) -> None:
         if self._operator is not None:
-            self._operator.tell(t_ns, text)
+            self._operator.tell(t_ns, text, kind)
 
 
 class TakeoffWatchdog:
@@ -307,7 +321,10 @@ class TakeoffWatchdog:
             flight.land_in_place(d)
             if self._operator is not None:
                 self._operator.tell(
-                    t_ns, f"drone {d + 1} did not take off (rose {rise * 100:.0f} cm): take-off aborted"
+                    t_ns,
+                    f"drone {d + 1} did not take off (rose {rise * 100:.0f} cm): take-off aborted",
+                    EventKind.TAKEOFF_ABORTED,
+                    d,
                 )
 
 
@@ -344,7 +361,7 @@ class CameraWatchdog:
             self._since_ns = t_ns
             if self._alarm:
                 self._alarm = False
-                self._operator.tell(t_ns, "the camera delivers readable frames again")
+                self._operator.tell(t_ns, "the camera delivers readable frames again", EventKind.CAMERA_BACK)
             return
         if self._since_ns is None:
             self._since_ns = t_ns
@@ -352,7 +369,9 @@ class CameraWatchdog:
             self._alarm = True
             self.alarms += 1
             self._operator.tell(
-                t_ns, f"no readable camera frame for {self.after_ns / NS_PER_S:.0f} s: the game waits"
+                t_ns,
+                f"no readable camera frame for {self.after_ns / NS_PER_S:.0f} s: the game waits",
+                EventKind.CAMERA_SILENT,
             )
 
 
@@ -469,6 +488,8 @@ class StartupRecovery:
                 self._tell(
                     t_ns, f"drone(s) {where} cannot fly home from where they are: put them on their pads"
                 )
+                for d in away:
+                    self._event(t_ns, EventKind.CANNOT_FLY_HOME, d)
             return
         reading = match.last_reading
         if reading is None:
@@ -491,6 +512,10 @@ class StartupRecovery:
     def _tell(self, t_ns: int, text: str) -> None:
         if self._operator is not None:
             self._operator.tell(t_ns, text)
+
+    def _event(self, t_ns: int, kind: EventKind, drone: int) -> None:
+        if self._operator is not None:
+            self._operator.events.append(Event(int(t_ns), int(drone), kind, f"drone {drone + 1}"))
 
 
 class GameJournal:

@@ -12,10 +12,12 @@ is recorded and `done` becomes True, which is what the loop's `should_stop` look
 from __future__ import annotations
 
 import logging
+from collections import deque
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
+from swarmplay_rt.events import Event, EventKind
 from swarmplay_rt.match.match import (
     FlightLike,
     Match,
@@ -84,6 +86,8 @@ class Session:
         self._record_stamp = record_stamp  # e.g. the wall-clock date on the real rig (never in simulation)
 
         self.match: Match | None = None
+        # Typed events of the matches and the session, newest kept (faults and tools judge these).
+        self.events: deque[Event] = deque(maxlen=512)
         self.first_game = 1  # the id of this session's first game (see `continue_from`)
         self.games_started = 0
         self.games_finished = 0
@@ -176,6 +180,7 @@ class Session:
             cues=self._cues,
             config=self.config.match,
             on_event=self._match_event,
+            events=self.events,
             camera_not_before_ns=self._camera_not_before_ns,
             now_ns=self._now_ns,
         )
@@ -207,6 +212,14 @@ class Session:
         )
         self.match = None
         self._camera_not_before_ns = match.next_frame_ns
+        self.events.append(
+            Event(
+                int(match.finished_ns or 0),
+                -1,
+                EventKind.GAME_RECORDED,
+                f"game {match.game}: {match.outcome}",
+            )
+        )
         self._event("game_recorded", match)
         if match.outcome == "out_of_service":
             self.out_of_service_games += 1
@@ -230,6 +243,19 @@ class Session:
         if self._drain_until_ns is None:
             self._drain_until_ns = t_ns + self.config.stop_drain_ns
         self.done = t_ns >= self._drain_until_ns
+        if self.done:
+            self.events.append(Event(int(t_ns), -1, EventKind.SESSION_STOPPED, "the session ended"))
+
+    def resume(self) -> None:
+        """Play on after an orderly stop, as a kiosk restarted by its service manager does: the next
+        game starts (its id the next one). Only once the session is done."""
+        if not self.done:
+            raise RuntimeError("resume only a session that has stopped")
+        self.done = False
+        self._stop_requested = False
+        self._settling = False
+        self._drain_until_ns = None
+        self.out_of_service = False
 
     def _match_event(self, name: str, match: Match) -> None:
         self._event(name, match)
