@@ -116,6 +116,7 @@ def run(args: argparse.Namespace) -> int:
         rows = run_checks(rig, policy_path=args.policy, timeouts=timeouts)
     finally:
         close()
+    rows += preflight_rows(calib_dir, args.policy, sim=args.sim)
     code = exit_code(rows)
     if args.json:
         print(json.dumps(report_dict(rows, mode="sim" if args.sim else "hardware", code=code)))
@@ -543,6 +544,22 @@ def camera_drift_px(calibration: Any, image: Any) -> float | None:
     reference = np.asarray(expected.corners_px, dtype=float)
     # The finder numbers the corners from the image's top-left; compare under every rotation.
     return float(min(np.linalg.norm(np.roll(corners, k, axis=0) - reference, axis=1).max() for k in range(4)))
+
+
+def preflight_rows(calib_dir: Path, policy_path: str | None, *, sim: bool) -> list[CheckRow]:
+    """The preflight findings (app/preflight.py) over the files this check loaded, as rows."""
+    from swarmplay_rt.adapters.hardware import load_rig_files
+    from swarmplay_rt.app.preflight import preflight
+    from swarmplay_rt.errors import InputError
+    from swarmplay_rt.strategy.policy import load_policy
+
+    drones, arena = load_rig_files(calib_dir)
+    try:
+        policy = load_policy(policy_path)
+    except InputError:
+        policy = None  # the policy row already says why
+    findings = preflight(arena, drones, _camera_calibration(calib_dir, sim=sim), policy)
+    return [CheckRow(f.check, f.item, f.ok, f.detail, f.fix) for f in findings]
 
 
 def _policy_row(policy_path: str | None) -> CheckRow:
