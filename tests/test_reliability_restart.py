@@ -5,7 +5,6 @@ records stay readable. And a kiosk started with drones on cells and cards on the
 from __future__ import annotations
 
 import json
-import os
 import signal
 import subprocess
 import sys
@@ -132,7 +131,6 @@ def test_the_systemd_unit_restarts_the_kiosk():
     assert "Restart=always" in unit
     assert "swarmplay kiosk" in unit
     assert "KillSignal=SIGTERM" in unit  # the orderly stop: drones land, records flushed
-    assert os.path.basename("tools/swarmplay-kiosk.service") == "swarmplay-kiosk.service"
 
 
 def test_sigterm_in_flight_lands_everything_and_records_the_game(tmp_path):
