@@ -200,7 +200,7 @@ class MocapLost(SentHomeSpareFlies):
                         f"drone {d + 1}: pose lost, landing blind; seen again in the air, "
                         "flew on to its cell",
                     )
-                return None
+                # Not on its cell (yet): it may still come down elsewhere, go home, a spare flying.
         return super().judge(t_ns)
 
 
