@@ -6,18 +6,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from swarmplay_rt.arena import load_arena
 from swarmplay_rt.errors import InputError
 from swarmplay_rt.flight import DronePhase
 from swarmplay_rt.ports import SetpointMode
 from swarmplay_rt.sim.runner import FlightRun
 
 AIR = {DronePhase.TAKING_OFF, DronePhase.TRANSIT, DronePhase.DESCENDING, DronePhase.HOLDING}
-
-
-@pytest.fixture(scope="module")
-def arena():
-    return load_arena()
 
 
 def airborne_run(arena, seed=1, *, cell=5, until=DronePhase.TRANSIT, drone=0, then_s=0.8):
@@ -85,7 +79,7 @@ def test_lost_link_lands_in_place(arena):
     run.sim.radio.link_up[0] = True
     assert run.until(lambda: not run.stack.flying(0), timeout_s=10)
     assert run.stack.phase(0) in (DronePhase.DOWN, DronePhase.LANDED)
-    run.run_s(0.1)
+    run.run_s(0.5)  # rotors of 30-50 ms spin down in about 0.1-0.2 s
     assert not run.sim.motors_on[0]
 
 

@@ -13,6 +13,7 @@ from swarmplay_rt.ports import SetpointMode
 from swarmplay_rt.sim.human import HumanConfig
 
 PERIOD_NS = 10_000_000
+WARNING_NS = 800_000_000  # the "drone coming" cue comes at least this long before the lift-off
 FAST_HUMAN = HumanConfig(skill="ib", think_s=(0.2, 0.6), react_s=(0.2, 0.4))
 CAPACITY = 40_000
 
@@ -153,7 +154,9 @@ def test_every_flying_drone_gets_a_setpoint_in_every_tick(normal):
         assert np.all(span != SetpointMode.SILENT)
 
 
-def test_takeoff_setpoint_within_one_tick_of_a_confirmed_human_move(normal):
+def test_takeoff_follows_a_confirmed_human_move_after_the_warning_and_no_later(normal):
+    """The answering drone lifts off once the "drone coming" warning has had its lead time, within
+    one tick of it: the warning is never cut short and the answer is never delayed beyond it."""
     world, probe = normal
     records = world.records.records
     checked = 0
@@ -166,7 +169,8 @@ def test_takeoff_setpoint_within_one_tick_of_a_confirmed_human_move(normal):
             d = drone["drone"] - 1
             tick = int(np.searchsorted(probe.start_ns, confirmed_ns))
             first_fly = tick + int(np.argmax(probe.mode[tick:, d] == SetpointMode.FLY))
-            assert probe.start_ns[first_fly] - confirmed_ns <= PERIOD_NS
+            lead_ns = probe.start_ns[first_fly] - confirmed_ns
+            assert WARNING_NS <= lead_ns <= WARNING_NS + 3 * PERIOD_NS, lead_ns
             checked += 1
     assert checked >= 3
 

@@ -15,20 +15,30 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from swarmplay_rt.app.options import SimOptions
+from swarmplay_rt.app.visitors import VisitorWatch
 from swarmplay_rt.match.cues import CueFanOut, RadioCues
 from swarmplay_rt.match.match import PHASE_CODES, Match, Phase
 from swarmplay_rt.match.records import MemoryRecords
 from swarmplay_rt.match.session import Session, SessionConfig
 from swarmplay_rt.match.telemetry import TelemetryRing
-from swarmplay_rt.ports import CuePort, MocapFrame, RecordsPort, SetpointBatch
-from swarmplay_rt.rt.loop import Stage, TickLoop
+from swarmplay_rt.ports import Cue, CuePort, MocapFrame, RecordsPort, SetpointBatch
+from swarmplay_rt.rt.loop import Stage, StageFn, Tick, TickLoop
 from swarmplay_rt.sim.human import PhysicalBoard, SimHuman
 from swarmplay_rt.units import NS_PER_S
+
+if TYPE_CHECKING:
+    from swarmplay_rt.adapters.hardware import HardwarePorts
+    from swarmplay_rt.arena import Arena
+    from swarmplay_rt.flight import FlightStack
+    from swarmplay_rt.ports import BoardReaderPort, CameraPort, Clock, LinkStatus, MocapPort, RadioPort
+    from swarmplay_rt.rt.stats import LoopStats
+    from swarmplay_rt.sim import SwarmSim
+    from swarmplay_rt.strategy import Strategy
 
 
 class LoopContext:
@@ -36,34 +46,84 @@ class LoopContext:
 
     def __init__(self, n_drones: int) -> None:
         self.frame: MocapFrame | None = None
-        self.link: Any = None
+        self.link: LinkStatus | None = None
         self.setpoints = SetpointBatch.zeros(n_drones)
+
+
+SessionHook = Callable[[str, Session, Match], None]
+
+
+class EventHooks:
+    """The session's event hook: calls every attached hook in the order they were attached."""
+
+    def __init__(self) -> None:
+        self.hooks: list[SessionHook] = []
+
+    def __call__(self, name: str, session: Session, match: Match) -> None:
+        for hook in self.hooks:
+            hook(name, session, match)
 
 
 @dataclass
 class Rig:
-    """The loop and everything it drives: simulated (sim, human, board set) or the real rig (hardware)."""
+    """The loop and everything it drives: simulated (sim, human, board set) or the real rig (hardware).
+
+    Built by `build_sim_world` or `build_hardware_rig`; what watches or extends it (the display feed,
+    the kiosk's guards, a fault injector) is attached afterwards, before the first `run`:
+    `add_cues(sink)`, `add_event_hook(hook)`, `add_stage(name, fn)` (stages run after telemetry,
+    in the order they were added).
+    """
 
     options: SimOptions
-    clock: Any
-    arena: Any
-    camera: Any
-    flight: Any
+    clock: Clock  # rt.clock.SimClock (simulation) or WallClock
+    arena: Arena
+    camera: CameraPort
+    flight: FlightStack
     session: Session
     loop: TickLoop
     telemetry: TelemetryRing
     context: LoopContext
     cues: CueFanOut
     records: RecordsPort
-    sim: Any = None
+    events: EventHooks = field(default_factory=EventHooks)
+    sim: SwarmSim | None = None
     human: SimHuman | None = None
     board: PhysicalBoard | None = None
-    hardware: Any = None
+    visitors: VisitorWatch | None = None  # tells adaptive play when a new person has come
+    hardware: HardwarePorts | None = None
+    guards: list[Any] = field(default_factory=list)  # the kiosk's guard stages (match.recovery), once bound
     landing_errors_m: list[float] = field(default_factory=list)
+    # Per answering drone move: hand off the board -> touchdown, and "drone coming" cue -> lift-off (s).
+    response_s: list[float] = field(default_factory=list)
+    warning_lead_s: list[float] = field(default_factory=list)
     stage_faults: list[tuple[int, str, str]] = field(default_factory=list)
     battery_swaps: int = 0
 
-    def run(self, max_ticks: int | None = None) -> Any:
+    def add_cues(self, sink: CuePort) -> None:
+        self.cues.add(sink)
+
+    def add_event_hook(self, hook: SessionHook) -> None:
+        self.events.hooks.append(hook)
+
+    def add_stage(self, name: str, fn: StageFn) -> None:
+        self.loop.add_stage(name, fn)
+
+    def attach(
+        self,
+        *,
+        cues: Sequence[CuePort] = (),
+        on_event: SessionHook | None = None,
+        stages: Sequence[Stage] = (),
+    ) -> None:
+        """Attach several at once: cue sinks, one event hook, loop stages (in that order)."""
+        for sink in cues:
+            self.add_cues(sink)
+        if on_event is not None:
+            self.add_event_hook(on_event)
+        for name, fn in stages:
+            self.add_stage(name, fn)
+
+    def run(self, max_ticks: int | None = None) -> LoopStats:
         return self.loop.run(max_ticks=max_ticks, should_stop=self.session.should_stop)
 
     def summary(self) -> dict[str, Any]:
@@ -93,16 +153,31 @@ class Rig:
             "sim_time_s": round(self.clock.now_ns() / NS_PER_S, 3) if sim is not None else None,
             "out_of_service": self.session.out_of_service,
             "battery_swaps": self.battery_swaps,
+            "response_s_p50": round(float(np.median(self.response_s)), 3) if self.response_s else None,
+            "response_s_max": round(max(self.response_s), 3) if self.response_s else None,
+            "warning_lead_s_min": round(min(self.warning_lead_s), 3) if self.warning_lead_s else None,
         }
 
 
-def strategy_factory(seed: int, policy_path: str | None) -> Callable[[str], Any]:
-    """Seeded strategies by name; "rl" and "adaptive" read the policy file (None: policy.npz)."""
+def strategy_factory(
+    seed: int,
+    policy_path: str | None,
+    human_win_target: float | None = None,
+    ib_random_factor: str = "develop",
+) -> Callable[[str], Strategy]:
+    """Seeded strategies by name; "rl" and "adaptive" read the policy file (None: policy.npz);
+    "adaptive" aims at `human_win_target` (None: its default); "ib" reads its random factor as
+    `ib_random_factor`."""
     from swarmplay_rt.strategy import make_strategy
 
-    def factory(name: str) -> Any:
+    def factory(name: str) -> Strategy:
         policy = policy_path if name in ("rl", "adaptive") else None
-        return make_strategy(name, seed=seed * 7919 + sum(map(ord, name)), policy=policy)
+        options: dict[str, object] = {}
+        if name == "adaptive" and human_win_target is not None:
+            options["target_human_win_rate"] = human_win_target
+        if name == "ib" and ib_random_factor != "develop":
+            options["random_factor"] = ib_random_factor
+        return make_strategy(name, seed=seed * 7919 + sum(map(ord, name)), policy=policy, **options)
 
     return factory
 
@@ -110,41 +185,48 @@ def strategy_factory(seed: int, policy_path: str | None) -> Callable[[str], Any]
 def assemble(
     options: SimOptions,
     *,
-    clock: Any,
-    arena: Any,
-    mocap: Any,
-    radio: Any,
-    camera: Any,
-    reader: Any,
+    clock: Clock,
+    arena: Arena,
+    mocap: MocapPort,
+    radio: RadioPort,
+    camera: CameraPort,
+    reader: BoardReaderPort,
     records: RecordsPort | None,
-    extra_cues: Sequence[CuePort],
-    on_event: Callable[[str, Session, Match], None] | None,
-    extra_stages: Sequence[Stage],
     record_extra: dict[str, Any],
-    resting_xy: Callable[[int], np.ndarray],
+    resting_xy: Callable[[int], np.ndarray] | None = None,
     human: SimHuman | None = None,
-    first_cues: Sequence[CuePort] = (),
     record_stamp: Callable[[], dict[str, Any]] | None = None,
 ) -> Rig:
-    """Wire ports, flight, session, telemetry and the loop (the same for the simulation and the rig)."""
+    """Wire ports, flight, session, telemetry and the loop (the same for the simulation and the rig).
+
+    resting_xy(d): where drone d rests (metres, world x y), for the landing errors; None: the flight
+    stack's estimate. The simulated person, when there is one, hears the cues first after the radio.
+    """
     from swarmplay_rt.flight import FlightStack
     from swarmplay_rt.vision.debounce import Debouncer
 
     flight = FlightStack(arena, options.n_drones)
-    cues = CueFanOut([RadioCues(radio, options.n_drones), *first_cues, *extra_cues])
+    cues = CueFanOut([RadioCues(radio, options.n_drones), *([human] if human is not None else [])])
     records = records if records is not None else MemoryRecords()
     context = LoopContext(options.n_drones)
-    rig_ref: list[Rig] = []
+    events = EventHooks()
+    landing_errors_m: list[float] = []
+    stage_faults: list[tuple[int, str, str]] = []
+    rest_xy = resting_xy if resting_xy is not None else (lambda d: flight.estimate(d)[:2])
+    visitors = VisitorWatch(clock.now_ns, options.visitor_gap_s, options.games_per_visitor)
+    events.hooks.append(visitors.on_event)
+    timing = _ResponseTiming(options.n_drones)
+    cues.add(timing)
 
-    def session_event(name: str, session: Session, match: Match) -> None:
+    def landing_error(name: str, session: Session, match: Match) -> None:
         if name == "drone_move" and match.moves:
             move = match.moves[-1]
             assert move.drone is not None
             centre = arena.cell_center(move.cell)[:2]
-            rig_ref[0].landing_errors_m.append(float(np.hypot(*(resting_xy(move.drone - 1) - centre))))
-        if on_event is not None:
-            on_event(name, session, match)
+            landing_errors_m.append(float(np.hypot(*(rest_xy(move.drone - 1) - centre))))
+            timing.drone_move(match, flight)
 
+    events.hooks.append(landing_error)
     session = Session(
         config=SessionConfig(
             first_mover=options.first_mover,
@@ -155,31 +237,33 @@ def assemble(
             record_extra=record_extra,
             resume_after_out_of_service=options.resume_after_out_of_service,
         ),
-        strategy_factory=strategy_factory(int(options.seed), options.policy_path),
+        strategy_factory=strategy_factory(
+            int(options.seed), options.policy_path, options.human_win_target, options.ib_random_factor
+        ),
         camera=camera,
         reader=reader,
         debouncer_factory=Debouncer,
         flight=flight,
         cues=cues,
         records=records,
-        on_event=session_event,
+        on_event=events,
         now_ns=clock.now_ns,
         record_stamp=record_stamp,
     )
     telemetry = TelemetryRing(options.n_drones, options.telemetry_capacity)
     setpoints = context.setpoints
 
-    def inputs(tick: Any) -> None:
+    def inputs(tick: Tick) -> None:
         context.frame = mocap.latest()
         context.link = radio.link_status()
 
-    def flight_stage(tick: Any) -> None:
+    def flight_stage(tick: Tick) -> None:
         flight.step(tick.start_ns, context.frame, context.link, setpoints)
 
-    def radio_stage(tick: Any) -> None:
+    def radio_stage(tick: Tick) -> None:
         radio.submit(tick.start_ns, setpoints)
 
-    def telemetry_stage(tick: Any) -> None:
+    def telemetry_stage(tick: Tick) -> None:
         match = session.match
         phase = PHASE_CODES[match.phase] if match is not None else PHASE_CODES[Phase.DONE]
         telemetry.record(tick.start_ns, tick.index, phase, setpoints, context.frame)
@@ -188,8 +272,9 @@ def assemble(
     if human is not None:
         person = human
 
-        def human_stage(tick: Any) -> None:
+        def human_stage(tick: Tick) -> None:
             person.step(tick.start_ns)
+            timing.watch_hand(tick.start_ns, person.board.hand_cell)
 
         stages.append(("human", human_stage))
     stages += [
@@ -197,11 +282,10 @@ def assemble(
         ("flight", flight_stage),
         ("radio", radio_stage),
         ("telemetry", telemetry_stage),
-        *extra_stages,
     ]
 
     def on_fault(stage: str, exc: BaseException) -> None:
-        rig_ref[0].stage_faults.append((clock.now_ns(), stage, f"{type(exc).__name__}: {exc}"))
+        stage_faults.append((clock.now_ns(), stage, f"{type(exc).__name__}: {exc}"))
         if stage == "match" and session.match is not None:
             session.match.out_of_service(clock.now_ns(), f"internal error in the game logic ({exc})")
 
@@ -217,8 +301,46 @@ def assemble(
         context=context,
         cues=cues,
         records=records,
+        events=events,
         human=human,
+        landing_errors_m=landing_errors_m,
+        response_s=timing.response_s,
+        warning_lead_s=timing.warning_lead_s,
+        stage_faults=stage_faults,
     )
-    rig_ref.append(rig)
+    rig.visitors = visitors
     session.warm_up()
     return rig
+
+
+class _ResponseTiming:
+    """The demo's response figures (DESIGN.md section 6): from the person's hand leaving the board
+    after placing a card to the answering drone's touchdown, and from each "drone coming" cue to
+    that drone's lift-off. A cue sink and a watcher of the simulated board."""
+
+    def __init__(self, n_drones: int) -> None:
+        self.hand_left_ns: int | None = None
+        self._hand: int | None = None
+        self.coming_ns = [0] * n_drones
+        self.response_s: list[float] = []
+        self.warning_lead_s: list[float] = []
+
+    def cue(self, cue: Cue) -> None:
+        if cue.kind == "drone_coming" and cue.drone is not None:
+            self.coming_ns[cue.drone - 1] = cue.t_ns
+
+    def watch_hand(self, t_ns: int, hand_cell: int | None) -> None:
+        if self._hand is not None and hand_cell is None:
+            self.hand_left_ns = t_ns
+        self._hand = hand_cell
+
+    def drone_move(self, match: Match, flight: FlightStack) -> None:
+        move = match.moves[-1]
+        if move.drone is None:
+            return
+        d = move.drone - 1
+        touchdown_ns = int(flight.mission_end_ns[d])
+        self.warning_lead_s.append((int(flight.takeoff_ns[d]) - self.coming_ns[d]) / NS_PER_S)
+        answered = len(match.moves) >= 2 and match.moves[-2].player == "human"
+        if answered and self.hand_left_ns is not None and self.hand_left_ns <= match.moves[-2].t_ns:
+            self.response_s.append((touchdown_ns - self.hand_left_ns) / NS_PER_S)

@@ -1,4 +1,6 @@
-"""`swarmplay demo`: simulated games, headless, faster than real time (DESIGN.md section 6).
+"""`swarmplay demo`: simulated games, headless, faster than real time.
+
+Its JSON is a fixed contract (docs/ARCHITECTURE.md, contracts).
 
 The last line of standard output is one JSON object with `--json`; without it, a short summary.
 Same seed, same records (`--records FILE`), byte for byte.
@@ -11,7 +13,6 @@ import json
 import sys
 import time
 from pathlib import Path
-from typing import Any
 
 from swarmplay_rt.errors import InputError
 
@@ -40,6 +41,19 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default="rl",
         help="drone strategy: rl, ib, adaptive, minimax, random, or alternate (rl/ib every two games)",
     )
+    parser.add_argument(
+        "--human-win-target",
+        type=float,
+        metavar="P",
+        help="with --strategy adaptive: the human win rate to aim at per visitor, 0..1 (default 0.3)",
+    )
+    parser.add_argument(
+        "--ib-random-factor",
+        choices=("develop", "block"),
+        default="develop",
+        help="the drones' Improved Basic: the 50%% random move only where Algorithm 1 lists it "
+        "(develop, default) or also instead of half the blocks (block)",
+    )
     parser.add_argument("--first-mover", default="alternate", help="alternate (default), human or drones")
     parser.add_argument(
         "--drones", type=int, metavar="N", help="number of drones (default 5; 7 with --faults, for spares)"
@@ -64,6 +78,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--display-host", default="127.0.0.1", metavar="HOST", help="display address")
     parser.add_argument("--lang", default="en", metavar="LANG", help="language of the visitor page: en, de")
     parser.add_argument(
+        "--disturb",
+        metavar="NAME=VALUE[,...]",
+        help="disturb the simulated rig: trim_deg, draft_m_s2, gust_m_s, mocap_noise_mm, mocap_latency_ms, "
+        "radio_loss, radio_latency_ms, mass_g, battery_v (see docs/FLIGHT.md)",
+    )
+    parser.add_argument(
         "--faults",
         metavar="NAME[,NAME...]|all",
         help="inject faults at seeded times, one after the other (see docs/RELIABILITY.md)",
@@ -77,6 +97,9 @@ def _check(args: argparse.Namespace) -> None:
     valid.seed("--seed", args.seed)
     if args.strategy not in STRATEGIES:
         raise InputError(f"--strategy must be one of {', '.join(STRATEGIES)}, got {args.strategy!r}")
+    from swarmplay_rt.strategy.adaptive import check_human_win_target
+
+    check_human_win_target(args.human_win_target, adaptive=args.strategy == "adaptive")
     if args.first_mover not in FIRST_MOVERS:
         raise InputError(f"--first-mover must be one of {', '.join(FIRST_MOVERS)}, got {args.first_mover!r}")
     if args.human_skill not in SKILLS:
@@ -101,6 +124,11 @@ def _check(args: argparse.Namespace) -> None:
     check_language(args.lang)
     if args.display and args.faults is not None:
         raise InputError("--display and --faults cannot be combined; watch faults with swarmplay kiosk --sim")
+    args.disturbances = None
+    if args.disturb is not None:
+        from swarmplay_rt.sim.disturbances import parse_disturbances
+
+        args.disturbances = parse_disturbances(args.disturb)
     if args.faults is not None:
         from swarmplay_rt.faults import parse_fault_names
 
@@ -122,9 +150,12 @@ def run(args: argparse.Namespace) -> int:
         n_drones=args.drones,
         first_mover=args.first_mover,
         strategy=args.strategy,
+        human_win_target=args.human_win_target,
+        ib_random_factor=args.ib_random_factor,
         human=HumanConfig(
             skill=args.human_skill, think_s=(0.5 * think, 1.5 * think), mistake_rate=args.mistakes
         ),
+        disturbances=args.disturbances,
     )
     records = JsonlRecords(args.records, truncate=True) if args.records else MemoryRecords()
     extra_cues = [TerminalCues(sys.stderr)] if args.cues else []
@@ -143,23 +174,13 @@ def run(args: argparse.Namespace) -> int:
         world = faulted.rig
         records = faulted.records
     else:
-        stages: list[Any] = []
+        world = build_sim_world(options, records=records, extra_cues=extra_cues, realtime=args.realtime)
         if args.display:
             from swarmplay_rt.display.feed import DisplayFeed
 
             feed = DisplayFeed.on_new_server(args.display_host, args.display_port, lang=args.lang)
-            extra_cues.append(feed)
-            stages.append(("display", feed.stage))
-        world = build_sim_world(
-            options,
-            records=records,
-            extra_cues=extra_cues,
-            on_event=feed.on_event if feed is not None else None,
-            extra_stages=stages,
-            realtime=args.realtime,
-        )
-        if feed is not None:
             feed.attach(world)
+            world.attach(cues=[feed], on_event=feed.on_event, stages=[("display", feed.stage)])
             print(feed.serve(), file=sys.stderr)
     freeze_after_startup()
     wall_start = time.perf_counter()
@@ -179,6 +200,8 @@ def run(args: argparse.Namespace) -> int:
     summary["speedup"] = round(summary["sim_time_s"] / wall_s, 1) if wall_s > 0 else None
     summary["seed"] = args.seed
     summary["games_asked"] = args.games
+    if args.disturbances is not None:
+        summary["disturbances"] = args.disturbances.asked()
     failed_faults = 0
     if faulted is not None:
         verdicts = faulted.judge()

@@ -41,6 +41,19 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--strategy", default="rl", help="the strategy of the fixed schedule (default rl)")
     parser.add_argument("--policy", metavar="FILE", help="policy file for rl / adaptive (default policy.npz)")
     parser.add_argument(
+        "--human-win-target",
+        type=float,
+        metavar="P",
+        help="with --strategy adaptive: the human win rate to aim at per visitor, 0..1 (default 0.3)",
+    )
+    parser.add_argument(
+        "--ib-random-factor",
+        choices=("develop", "block"),
+        default="develop",
+        help="the drones' Improved Basic: the 50%% random move only where Algorithm 1 lists it "
+        "(develop, default) or also instead of half the blocks (block)",
+    )
+    parser.add_argument(
         "--records", type=Path, metavar="FILE", help="append the game records (JSONL) to FILE"
     )
     parser.add_argument("--display", action="store_true", help="serve the visitor and operator pages")
@@ -79,7 +92,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "(RECORDS.surveys.jsonl); without --study the survey follows every game",
     )
     sim = parser.add_argument_group("simulation (--sim)")
-    sim.add_argument("--seed", type=int, default=0, metavar="S", help="seed of the simulation (default 0)")
+    sim.add_argument(
+        "--seed",
+        type=int,
+        default=0,
+        metavar="S",
+        help="seed of the simulation and of --study's assignment (default 0)",
+    )
     sim.add_argument("--drones", type=int, default=5, metavar="N", help="number of simulated drones (5)")
     sim.add_argument(
         "--human-skill", default="learning", help="simulated person: random, ib, perfect, learning"
@@ -87,6 +106,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     sim.add_argument("--think", type=float, default=3.0, metavar="S", help="mean thinking time, seconds (3)")
     sim.add_argument("--mistakes", type=float, default=0.05, metavar="P", help="chance of a misplaced card")
     sim.add_argument("--fast", action="store_true", help="run the simulation as fast as it goes")
+    sim.add_argument(
+        "--disturb",
+        metavar="NAME=VALUE[,...]",
+        help="disturb the simulated rig: trim_deg, draft_m_s2, gust_m_s, mocap_noise_mm, mocap_latency_ms, "
+        "radio_loss, radio_latency_ms, mass_g, battery_v (see docs/FLIGHT.md)",
+    )
     sim.add_argument(
         "--sim-state",
         type=Path,
@@ -171,6 +196,13 @@ def _check(args: argparse.Namespace) -> None:
         valid.free_port("--display-port", args.display_host, args.display_port)
     else:
         valid.count("--display-port", args.display_port, 0, 65535)
+    args.disturbances = None
+    if args.disturb is not None:
+        if not args.sim:
+            raise InputError("--disturb disturbs the simulated rig: it needs --sim")
+        from swarmplay_rt.sim.disturbances import parse_disturbances
+
+        args.disturbances = parse_disturbances(args.disturb)
     from swarmplay_rt.display.messages import check_language
 
     check_language(args.lang)
@@ -211,13 +243,17 @@ def run(args: argparse.Namespace) -> int:
     _check(args)
     plan = _study_plan(args)
     strategy = _strategy_spec(args, plan)
+    from swarmplay_rt.strategy.adaptive import check_human_win_target
+
+    check_human_win_target(args.human_win_target, adaptive="adaptive" in strategy.split(","))
     surveys_path = _surveys_path(args)
     if surveys_path is not None and not args.display:
         raise InputError("--surveys asks its questionnaire on the survey page: add --display")
-    from swarmplay_rt.app import SimOptions, build_hardware_rig, build_sim_world
-    from swarmplay_rt.match.cues import CueFanOut, LogCues
+    from swarmplay_rt.app import SimOptions, build_hardware_rig, build_sim_world, sim_clock
+    from swarmplay_rt.match.cues import LogCues
     from swarmplay_rt.match.match import MatchConfig
     from swarmplay_rt.match.records import JsonlRecords, MemoryRecords
+    from swarmplay_rt.rt.clock import WallClock
     from swarmplay_rt.rt.gc_policy import freeze_after_startup, restore
     from swarmplay_rt.sim.human import HumanConfig
 
@@ -232,6 +268,10 @@ def run(args: argparse.Namespace) -> int:
             skill=args.human_skill, think_s=(0.5 * think, 1.5 * think), mistake_rate=args.mistakes
         ),
         policy_path=args.policy,
+        disturbances=args.disturbances,
+        human_win_target=args.human_win_target,
+        ib_random_factor=args.ib_random_factor,
+        games_per_visitor=plan.matches if plan is not None else None,  # a study: each participant afresh
         resume_after_out_of_service=3,  # unattended: a fresh game after a fault, unless it keeps failing
         match=MatchConfig(
             abandon_after_ns=round(args.abandon_after * 1e9) if args.abandon_after > 0 else None
@@ -239,44 +279,36 @@ def run(args: argparse.Namespace) -> int:
     )
     status = StatusPrinter(sys.stdout)
     feed = None
-    extra_cues: list[Any] = [status, LogCues()]
-    hooks: list[Any] = [status.on_event]
-    stages: list[Any] = []
     if args.display:
         from swarmplay_rt.display.feed import DisplayFeed
 
-        feed = DisplayFeed.on_new_server(
-            args.display_host, args.display_port, lang=args.lang, records=args.records
-        )
-        extra_cues.append(feed)
-        hooks.append(feed.on_event)
-        stages.append(("display", feed.stage))
+        # No records for the feed's own tally: the session continues the records' tally
+        # (`continue_from` below), and the feed shows the session's.
+        feed = DisplayFeed.on_new_server(args.display_host, args.display_port, lang=args.lang)
     surveys = None
+    rounds = None
     if feed is not None and surveys_path is not None:
         from swarmplay_rt.display.survey import SurveyDesk
         from swarmplay_rt.match.records import JsonlRecords as SurveyWriter
         from swarmplay_rt.study.mode import SurveyRounds
 
         surveys = SurveyWriter(surveys_path)
-        rounds = SurveyRounds(SurveyDesk(surveys), plan=plan, tell=lambda text: print(text, flush=True))
+        rounds = SurveyRounds(
+            SurveyDesk(surveys, lang=args.lang), plan=plan, tell=lambda text: print(text, flush=True)
+        )
         feed._server.attach_survey(rounds.desk)
-        hooks.append(rounds.on_event)
-
-    def on_event(name: str, session: Any, match: Any) -> None:
-        for hook in hooks:
-            hook(name, session, match)
 
     from swarmplay_rt.match.recovery import KioskGuards, OperatorLog, ResilientRecords
 
     operator = OperatorLog(sink=lambda line: print(line, flush=True))
-    clock_ref: list[Any] = []
+    clock = sim_clock(realtime=not args.fast) if args.sim else WallClock()
     from swarmplay_rt.match.records import RecordsHistory, restore_history, tally_from_records
 
     history = restore_history(args.records) if args.records else RecordsHistory(frozenset(), {}, ())
     records = ResilientRecords(
         JsonlRecords(args.records) if args.records else MemoryRecords(),
         operator=operator,
-        now_ns=lambda: clock_ref[0].now_ns() if clock_ref else 0,
+        now_ns=clock.now_ns,
         recorded=history.games,
         spill=lambda line: print(f"unwritten record: {line}", file=sys.stderr, flush=True),
     )
@@ -285,6 +317,7 @@ def run(args: argparse.Namespace) -> int:
         operator.tell(0, f"{args.records}: line(s) {lines} cut short by a crash (kept as they are, skipped)")
     next_game = history.next_game
     tally = dict(tally_from_records(()), **history.tally)
+    journal = None
     if args.records:
         from swarmplay_rt.match.recovery import GameJournal
 
@@ -293,50 +326,36 @@ def run(args: argparse.Namespace) -> int:
         for key, count in tally_from_records(recovered).items():
             tally[key] += count
         next_game = max([next_game, journal.last_begun() + 1, *(int(r["game"]) + 1 for r in recovered)])
-        hooks.append(journal.on_event)
-    guards = KioskGuards(operator)
-    state_ref: list[Any] = []
-    stages.append(guards.stage_entry())
+    saved_state = None
     if args.sim and args.sim_state is not None:
         from swarmplay_rt.sim.saved_state import load_sim_state
 
         saved_state = load_sim_state(args.sim_state) if args.sim_state.exists() else None
-        stages.append(("sim_state", lambda tick: state_ref[0].stage(tick) if state_ref else None))
-        hooks.append(
-            lambda name, session, match: state_ref[0].on_event(name, session, match) if state_ref else None
-        )
     try:
         if args.sim:
-            rig = build_sim_world(
-                options,
-                records=records,
-                extra_cues=[CueFanOut(extra_cues)],
-                on_event=on_event,
-                extra_stages=stages,
-                realtime=not args.fast,
-            )
+            rig = build_sim_world(options, records=records, clock=clock)
         else:
             source: str | int | None = args.camera_source
             if isinstance(source, str) and source.isdigit():
                 source = int(source)
-            rig = build_hardware_rig(
-                options,
-                args.calib,
-                camera_source=source,
-                records=records,
-                extra_cues=[CueFanOut(extra_cues)],
-                on_event=on_event,
-                extra_stages=stages,
-            )
+            rig = build_hardware_rig(options, args.calib, camera_source=source, records=records, clock=clock)
     except BaseException:
         records.close()
         if surveys is not None:
             surveys.close()
         raise
     rig.session.continue_from(next_game, tally)
+    # What watches the session is attached in a fixed order: cues, event hooks and stages run in it.
+    rig.attach(cues=[status, LogCues()], on_event=status.on_event)
     if feed is not None:
         feed.attach(rig)
-    clock_ref.append(rig.clock)
+        rig.attach(cues=[feed], on_event=feed.on_event, stages=[("display", feed.stage)])
+    if rounds is not None:
+        rig.add_event_hook(rounds.on_event)
+    if journal is not None:
+        rig.add_event_hook(journal.on_event)
+    guards = KioskGuards(operator)
+    rig.add_stage(*guards.stage_entry())
     if rig.sim is not None:
         reader_calibration = rig.camera.calibration
     else:
@@ -346,13 +365,15 @@ def run(args: argparse.Namespace) -> int:
     from swarmplay_rt.vision.reader import BoardReader
 
     guards.bind(rig, BoardReader(reader_calibration))
+    state_writer = None
     if args.sim and args.sim_state is not None:
         from swarmplay_rt.sim.saved_state import SimStateWriter, restore_sim_state
 
         if saved_state is not None:
             for line in restore_sim_state(rig, saved_state):
                 operator.tell(0, f"resumed from {args.sim_state}: {line}")
-        state_ref.append(SimStateWriter(args.sim_state, rig))
+        state_writer = SimStateWriter(args.sim_state, rig)
+        rig.attach(on_event=state_writer.on_event, stages=[("sim_state", state_writer.stage)])
     try:
         if rig.hardware is not None and not _wait_ready(rig.hardware, args.connect_timeout):
             print("swarmplay kiosk: the radio links or the motion capture are not ready", file=sys.stderr)
@@ -373,8 +394,8 @@ def run(args: argparse.Namespace) -> int:
                 relay.stop()
     finally:
         records.close()
-        if state_ref:
-            state_ref[0].close()
+        if state_writer is not None:
+            state_writer.close()
         if feed is not None:
             feed.stop_serving()
         if surveys is not None:

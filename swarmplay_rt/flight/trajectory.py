@@ -1,7 +1,11 @@
 """Jerk-limited, time-optimal trajectories with Ruckig, stepped online once per tick.
 
 A flight is a short list of `Segment`s flown rest to rest: climb straight up to a transit altitude,
-transit level, descend, and touch down slowly. Each drone owns one `Ruckig(3, 0.01)` instance; a
+transit level, descend, and touch down slowly. A blended flight climbs while it moves: one segment
+takes it from the ground to the transit altitude over its goal, each axis time-optimal on its own
+(Ruckig's `Synchronization.No`: the climb is over well before the transit), so it does not stop at
+the corner; the planner flies it where separation allows and falls back to the corners elsewhere.
+Each drone owns one `Ruckig(3, 0.01)` instance; a
 segment is started by setting the Ruckig target, and every tick `TrajectoryFollower.step` advances
 it by one period and writes the reference position, velocity and acceleration into shared arrays.
 Replanning (a changed target, a hold) just sets a new target from the current reference state:
@@ -11,11 +15,12 @@ the same trajectories offline (Ruckig's `calculate`) for separation checks and f
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from enum import Enum
 
 import numpy as np
-from ruckig import InputParameter, OutputParameter, Result, Ruckig, Trajectory
+from ruckig import InputParameter, OutputParameter, Result, Ruckig, Synchronization, Trajectory
 
 from swarmplay_rt.arena import Arena
 
@@ -31,21 +36,32 @@ class SegmentKind(Enum):
     HOLD = "hold"  # brake and stay (a replanned stop)
 
 
+Vec3 = tuple[float, float, float]
+
+
+def vec3(values: Sequence[float]) -> Vec3:
+    """Three floats (x, y, z) as a tuple."""
+    x, y, z = values
+    return (float(x), float(y), float(z))
+
+
 @dataclass(frozen=True)
 class Segment:
     kind: SegmentKind
-    target_m: tuple[float, float, float]
-    max_velocity_m_s: tuple[float, float, float]
-    max_acceleration_m_s2: tuple[float, float, float]
-    max_jerk_m_s3: tuple[float, float, float]
+    target_m: Vec3
+    max_velocity_m_s: Vec3
+    max_acceleration_m_s2: Vec3
+    max_jerk_m_s3: Vec3
     onto_board: bool = False  # a descent / touchdown onto a board cell (held while a hand is there)
+    blended: bool = False  # a climb that also transits, each axis on its own time-optimal profile
 
 
-def limits_of(arena: Arena, *, vz_max: float | None = None) -> tuple[tuple[float, ...], ...]:
+def limits_of(arena: Arena, *, vz_max: float | None = None) -> tuple[Vec3, Vec3, Vec3]:
+    """Velocity, acceleration and jerk limits (m/s, m/s2, m/s3 per axis), vertical speed capped."""
     v = arena.max_velocity_m_s.tolist()
     if vz_max is not None:
         v[2] = min(v[2], vz_max)
-    return tuple(v), tuple(arena.max_acceleration_m_s2.tolist()), tuple(arena.max_jerk_m_s3.tolist())
+    return vec3(v), vec3(arena.max_acceleration_m_s2.tolist()), vec3(arena.max_jerk_m_s3.tolist())
 
 
 def landing_plan(
@@ -57,8 +73,10 @@ def landing_plan(
     goal_on_board: bool,
     start_on_board: bool = False,
     touchdown_depth_m: float = TOUCHDOWN_DEPTH_M,
+    blended: bool = False,
 ) -> list[Segment]:
-    """Climb from start to transit_z, transit over the goal, descend, touch down on the goal.
+    """Climb from start to transit_z, transit over the goal, descend, touch down on the goal
+    (blended: climb and transit in one segment).
 
     goal_surface_m: the point on the surface to land on (a cell centre, a pad centre).
     """
@@ -67,9 +85,19 @@ def landing_plan(
     rest_z = float(goal_surface_m[2]) + arena.rest_offset_m
     gx, gy = float(goal_surface_m[0]), float(goal_surface_m[1])
     sx, sy = float(start_m[0]), float(start_m[1])
+    if blended:
+        flight = [
+            Segment(
+                SegmentKind.CLIMB, (gx, gy, transit_z_m), v, a, j, onto_board=start_on_board, blended=True
+            )
+        ]
+    else:
+        flight = [
+            Segment(SegmentKind.CLIMB, (sx, sy, transit_z_m), v, a, j, onto_board=start_on_board),
+            Segment(SegmentKind.TRANSIT, (gx, gy, transit_z_m), v, a, j),
+        ]
     segs = [
-        Segment(SegmentKind.CLIMB, (sx, sy, transit_z_m), v, a, j, onto_board=start_on_board),
-        Segment(SegmentKind.TRANSIT, (gx, gy, transit_z_m), v, a, j),
+        *flight,
         Segment(
             SegmentKind.DESCENT,
             (gx, gy, rest_z + arena.touchdown_height_m),
@@ -107,7 +135,13 @@ def descend_in_place_plan(arena: Arena, pos_m: np.ndarray) -> list[Segment]:
     return segs
 
 
-def _input(seg: Segment, p: np.ndarray, v: np.ndarray, a: np.ndarray, inp: InputParameter) -> None:
+def _input(
+    seg: Segment,
+    p: np.ndarray | Sequence[float],
+    v: np.ndarray | Sequence[float],
+    a: np.ndarray | Sequence[float],
+    inp: InputParameter,
+) -> None:
     inp.current_position = p.tolist() if isinstance(p, np.ndarray) else list(p)
     inp.current_velocity = v.tolist() if isinstance(v, np.ndarray) else list(v)
     inp.current_acceleration = a.tolist() if isinstance(a, np.ndarray) else list(a)
@@ -117,6 +151,7 @@ def _input(seg: Segment, p: np.ndarray, v: np.ndarray, a: np.ndarray, inp: Input
     inp.max_velocity = list(seg.max_velocity_m_s)
     inp.max_acceleration = list(seg.max_acceleration_m_s2)
     inp.max_jerk = list(seg.max_jerk_m_s3)
+    inp.synchronization = Synchronization.No if seg.blended else Synchronization.Time
 
 
 def segment_trajectories(start_m: np.ndarray, segments: list[Segment]) -> list[Trajectory]:
