@@ -1,7 +1,7 @@
 """Writes RELIABILITY.md: faults tried and survived, bad inputs tried and rejected, games soaked and
 records lost.
 
-    python tools/reliability_table.py                     # fault matrix + bad inputs + soak figures
+    python tools/reliability_table.py                     # faults, bad inputs, kills, full disk, soak
     python tools/reliability_table.py --soak-games 500    # also run the full soak now (about 15 min)
 
 The fault matrix is `swarmplay demo --faults all` (run here); the bad inputs are the cases of
@@ -39,8 +39,21 @@ def fault_matrix() -> dict:
     return summary
 
 
+BAD_INPUT_TESTS = ("test_reliability_inputs.py", "test_reliability_bad_inputs.py", "test_reliability_fuzz.py")
+KILL_TESTS = ("test_reliability_records_faults.py",)
+
+
 def bad_inputs() -> list[tuple[str, str]]:
-    """(case, outcome) for every case of the bad-input suite, run now."""
+    """(case, outcome) for every case of the bad-input suites, run now."""
+    return pytest_cases(BAD_INPUT_TESTS, passed="rejected")
+
+
+def kills() -> list[tuple[str, str]]:
+    """(case, outcome) of the SIGKILL and real-full-disk tests of the records, run now."""
+    return pytest_cases(KILL_TESTS, passed="survived")
+
+
+def pytest_cases(files: tuple[str, ...], *, passed: str) -> list[tuple[str, str]]:
     with tempfile.TemporaryDirectory() as tmp:
         report = Path(tmp) / "inputs.xml"
         subprocess.run(
@@ -52,7 +65,7 @@ def bad_inputs() -> list[tuple[str, str]]:
                 "-p",
                 "no:cacheprovider",
                 f"--junitxml={report}",
-                str(REPO / "tests" / "test_reliability_inputs.py"),
+                *(str(REPO / "tests" / name) for name in files),
             ],
             cwd=REPO,
             capture_output=True,
@@ -61,23 +74,98 @@ def bad_inputs() -> list[tuple[str, str]]:
         cases = []
         for case in ET.parse(report).getroot().iter("testcase"):
             failed = case.find("failure") is not None or case.find("error") is not None
+            skipped = case.find("skipped")
             name = case.get("name", "?")
             if "[" in name:  # a parametrised case: its id says what the bad input is
                 name = name[name.index("[") + 1 : -1]
             else:
                 name = name.removeprefix("test_").replace("_", " ")
-            cases.append((name, "failed" if failed else "rejected"))
+            if skipped is not None:
+                outcome = "skipped: " + skipped.get("message", "")
+            else:
+                outcome = "failed" if failed else passed
+            cases.append((name, outcome))
     return cases
+
+
+FULL_DISK_GAMES = 8
+
+
+def full_disk() -> dict:
+    """The kiosk on a real 64 KiB tmpfs, full when it starts and freed after three games: games
+    lost and duplicated in the records (needs root to mount; else not run)."""
+    import errno
+    import os
+    import re
+
+    from swarmplay_rt.match.records import read_records
+
+    if os.geteuid() != 0:
+        return {"run": False, "why": "mounting a tmpfs needs root"}
+    with tempfile.TemporaryDirectory() as tmp:
+        mount = Path(tmp) / "small"
+        mount.mkdir()
+        subprocess.run(["mount", "-t", "tmpfs", "-o", "size=64k", "tmpfs", str(mount)], check=True)
+        try:
+            filler = mount / "filler"
+            with open(filler, "wb", buffering=0) as f:
+                for size in (4096, 512, 64, 1):
+                    while True:
+                        try:
+                            if f.write(b"x" * size) < size:
+                                break
+                        except OSError as exc:
+                            assert exc.errno == errno.ENOSPC
+                            break
+            records = mount / "r.jsonl"
+            argv = [sys.executable, "-u", "-m", "swarmplay_rt", "kiosk", "--sim", "--fast", "--max-games"]
+            argv += [str(FULL_DISK_GAMES), "--records", str(records), "--seed", "2", "--think", "1"]
+            proc = subprocess.Popen(argv, stdout=subprocess.PIPE, text=True, cwd=REPO)
+            assert proc.stdout is not None
+            over = 0
+            out = []
+            for line in proc.stdout:
+                out.append(line)
+                if re.search(r"game over\s+game \d+", line):
+                    over += 1
+                    if over == 3:
+                        filler.unlink()
+            code = proc.wait(timeout=600)
+            games = [r["game"] for r in read_records(records).records]
+            text = "".join(out)
+            return {
+                "run": True,
+                "command": " ".join(["swarmplay", *argv[4:]]).replace(str(records), "T/r.jsonl"),
+                "exit_code": code,
+                "games_asked": FULL_DISK_GAMES,
+                "games_recorded": len(set(games)),
+                "lost": len(set(range(1, FULL_DISK_GAMES + 1)) - set(games)),
+                "duplicated": len(games) - len(set(games)),
+                "operator_told": "records cannot be written (ENOSPC" in text,
+                "written_again": "records are written again" in text,
+            }
+        finally:
+            subprocess.run(["umount", "-l", str(mount)], check=False)
 
 
 def _cell(text: object) -> str:
     return str(text).replace("|", "/").replace("\n", " ")
 
 
-def render(matrix: dict, inputs: list[tuple[str, str]], soak: dict | None, command: str) -> str:
+def render(
+    matrix: dict,
+    inputs: list[tuple[str, str]],
+    soak: dict | None,
+    command: str,
+    *,
+    killed: list[tuple[str, str]] | None = None,
+    disk: dict | None = None,
+) -> str:
     verdicts = {v["name"]: v for v in matrix["faults"]}
     survived = sum(v["survived"] for v in verdicts.values())
     rejected = sum(outcome == "rejected" for _, outcome in inputs)
+    killed = killed or []
+    kills_ok = sum(outcome == "survived" for _, outcome in killed)
     lines = [
         "# Reliability",
         "",
@@ -87,7 +175,13 @@ def render(matrix: dict, inputs: list[tuple[str, str]], soak: dict | None, comma
         "|---|---|---|---|",
         f"| faults (survived) | {len(verdicts)} | {survived} | |",
         f"| bad inputs (rejected with exit 2 / a safe state) | {len(inputs)} | {rejected} | |",
+        f"| records under SIGKILL and a real full disk (survived) | {len(killed)} | {kills_ok} | |",
     ]
+    if disk and disk.get("run"):
+        lines.append(
+            f"| games on a real full disk (64 KiB tmpfs), recorded once | {disk['games_asked']} "
+            f"| {disk['games_recorded']} | {disk['lost']} lost, {disk['duplicated']} duplicated |"
+        )
     if soak:
         lost = soak["records_lost"]
         lines.append(f"| soak games (recorded) | {soak['games']} | {soak['records']} | {lost} records |")
@@ -130,12 +224,40 @@ def render(matrix: dict, inputs: list[tuple[str, str]], soak: dict | None, comma
         )
     lines += [
         "",
-        "## Bad inputs (`pytest tests/test_reliability_inputs.py`)",
+        f"## Bad inputs (`pytest {' '.join('tests/' + n for n in BAD_INPUT_TESTS)}`)",
+        "",
+        "Each case through the real CLI: one line on standard error naming what was wrong and where,",
+        "exit code 2 (`check`: exit 1 with its table for a rig that loads but cannot fly), no",
+        "traceback, bounded memory; the fuzz cases mutate the real files and command-line numbers.",
         "",
         "| case | outcome |",
         "|---|---|",
     ]
     lines += [f"| {_cell(case)} | {outcome} |" for case, outcome in inputs]
+    lines += [
+        "",
+        "## Records under kills and a real full disk "
+        f"(`pytest {' '.join('tests/' + n for n in KILL_TESTS)}`)",
+        "",
+        "A real SIGKILL at every step of writing a record (a crash point between the system calls,",
+        "`SWARMPLAY_CRASH_AT=NAME:N`), then a restart: every finished game is in the records exactly",
+        "once, the game cut off once, numbering unbroken, nothing torn dropped silently. The tmpfs",
+        "cases mount a real 64 KiB tmpfs (root) and fill it during a real kiosk run.",
+        "",
+        "| case | outcome |",
+        "|---|---|",
+    ]
+    lines += [f"| {_cell(case)} | {outcome} |" for case, outcome in killed]
+    if disk and disk.get("run"):
+        lines += [
+            "",
+            f"Full disk, measured by this tool: `{disk['command']}` on a 64 KiB tmpfs filled before the",
+            f"start and freed after game 3: exit {disk['exit_code']}, {disk['games_recorded']} of "
+            f"{disk['games_asked']} games recorded, {disk['lost']} lost, {disk['duplicated']} duplicated; "
+            f"the operator was told: {disk['operator_told']}; written again: {disk['written_again']}.",
+        ]
+    elif disk:
+        lines += ["", f"Full disk: not run here ({disk['why']})."]
     if soak:
         m, loop = soak["memory"], soak["loop"]
         lines += [
@@ -195,9 +317,16 @@ def main(argv: list[str] | None = None) -> int:
         soak = json.loads(SOAK_FILE.read_text())
     matrix = fault_matrix()
     inputs = bad_inputs()
-    args.out.write_text(render(matrix, inputs, soak, command))
+    killed = kills()
+    disk = full_disk()
+    args.out.write_text(render(matrix, inputs, soak, command, killed=killed, disk=disk))
     print(f"wrote {args.out}")
-    all_good = matrix["faults_survived"] == len(FAULTS) and all(o == "rejected" for _, o in inputs)
+    all_good = (
+        matrix["faults_survived"] == len(FAULTS)
+        and all(o == "rejected" for _, o in inputs)
+        and all(o == "survived" for _, o in killed)
+        and (not disk.get("run") or (disk["lost"] == 0 and disk["duplicated"] == 0))
+    )
     return 0 if all_good else 1
 
 

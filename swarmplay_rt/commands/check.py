@@ -106,6 +106,7 @@ def run(args: argparse.Namespace) -> int:
         rows = run_checks(rig, policy_path=args.policy, timeouts=timeouts)
     finally:
         close()
+    rows += preflight_rows(calib_dir, args.policy, sim=args.sim)
     code = exit_code(rows)
     if args.json:
         print(json.dumps(report_dict(rows, mode="sim" if args.sim else "hardware", code=code)))
@@ -428,6 +429,31 @@ def camera_drift_px(calibration: Any, image: Any) -> float | None:
     reference = np.asarray(expected.corners_px, dtype=float)
     # The finder numbers the corners from the image's top-left; compare under every rotation.
     return float(min(np.linalg.norm(np.roll(corners, k, axis=0) - reference, axis=1).max() for k in range(4)))
+
+
+def preflight_rows(calib_dir: Path, policy_path: str | None, *, sim: bool) -> list[CheckRow]:
+    """The preflight findings (app/preflight.py) over the files this check loaded, as rows."""
+    from swarmplay_rt.adapters.hardware import load_rig_files
+    from swarmplay_rt.app.preflight import preflight
+    from swarmplay_rt.errors import InputError
+    from swarmplay_rt.strategy.policy import load_policy
+
+    drones, arena = load_rig_files(calib_dir)
+    try:
+        policy = load_policy(policy_path)
+    except InputError:
+        policy = None  # the policy row already says why
+    camera_file = calib_dir / "camera.toml"
+    if camera_file.is_file() or not sim:
+        from swarmplay_rt.vision.calibration import load_calibration
+
+        camera = load_calibration(camera_file)
+    else:
+        from swarmplay_rt.vision.camera_model import default_sim_calibration
+
+        camera = default_sim_calibration()
+    findings = preflight(arena, drones, camera, policy)
+    return [CheckRow(f.check, f.item, f.ok, f.detail, f.fix) for f in findings]
 
 
 def _policy_row(policy_path: str | None) -> CheckRow:

@@ -51,6 +51,9 @@ class MatchConfig:
     # A drone that comes down before reaching its cell (take-off aborted, landed in place on a lost
     # pose or link) is sent home and a spare flies the move instead, at most this often per game.
     max_swaps: int = 3
+    # A benched drone with no clear flight home for this long is reported (CANNOT_FLY_HOME) for a
+    # person to carry home; the match keeps trying to fly it home meanwhile.
+    home_by_hand_after_ns: int = 10 * NS_PER_S
 
 
 @dataclass(slots=True)
