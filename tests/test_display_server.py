@@ -250,7 +250,7 @@ def test_a_failing_request_answers_500_without_a_traceback(server: DisplayServer
     @dataclasses.dataclass(frozen=True)
     class BrokenSnapshot(DisplaySnapshot):
         def to_json_dict(self) -> dict[str, Any]:
-            raise RuntimeError("secret detail in /work/main/swarmplay_rt/display/server.py")
+            raise RuntimeError("secret detail in /srv/kiosk/swarmplay_rt/display/server.py")
 
     server.publish(BrokenSnapshot(seq=1, t_ns=0))
     status, headers, body = _get(_port(server), "/api/snapshot")

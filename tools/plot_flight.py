@@ -1,6 +1,6 @@
 """Plot one simulated flight: reference, estimate and truth per axis, to a PNG.
 
-    /work/venv/bin/python tools/plot_flight.py --cell 9 --drone 0 --seed 1 --out docs/figures/flight_cell9.png
+    .venv/bin/python tools/plot_flight.py --cell 9 --drone 0 --seed 1 --out docs/figures/flight_cell9.png
 
 A drone takes off from its pad, flies to the cell, lands, and flies home; the figure shows x, y, z
 over time (reference from Ruckig, the Kalman estimate, the simulated truth), the tracking error

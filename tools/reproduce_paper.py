@@ -5,7 +5,7 @@ for the figure's opponent) and docs/figures/reproduction.json, and prints the Ma
 seconds per 10K episodes, reward per episode and win rate while learning, for every training
 opponent (several seeds each; medians of times, means of the rest).
 
-    /work/venv/bin/python tools/reproduce_paper.py [--episodes 50000] [--seeds 3]
+    .venv/bin/python tools/reproduce_paper.py [--episodes 50000] [--seeds 3]
         [--opponents random,ib,minimax,self] [--figure-opponents self,random]
 
 matplotlib is used here only (the package never imports it).
