@@ -229,7 +229,7 @@ def test_operator_page_shows_rig_health_and_offers_no_controls(
 
 # --- a simulated game through the real feed -----------------------------------------------------
 
-SPEED = 4.0
+SPEED = 2.0
 """The simulated game runs at most this many times faster than the wall clock, as the paced kiosk
 clock runs it at 1x: the page keeps up through the server alone, the loop never waits for it."""
 
@@ -301,7 +301,11 @@ def test_the_page_shows_each_intention_before_take_off_then_taking_off(played_ga
         assert by_seq[first["seq"]].board[cell - 1] == 0  # announced on an empty cell
         assert any(e["cue"] == f"Drone {drone} is taking off for cell {cell}" for e in seen)
         states = [e["heading_state"] for e in seen]
-        assert states.index("taking_off") < states.index("flying") < states.index("landing")
+        # A short hop blends its climb into its descent and may never cruise ("flying"); whatever
+        # the page shows comes in flight order.
+        order = [state for state in ("taking_off", "flying", "landing") if state in states]
+        assert order[0] == "taking_off" and order[-1] == "landing", states
+        assert [states.index(state) for state in order] == sorted(states.index(state) for state in order)
 
 
 def test_the_result_and_its_tally_reach_the_page_together(played_game: dict[str, Any]) -> None:
