@@ -200,6 +200,7 @@ def check_pads(arena: Any, n_drones: int) -> list[Finding]:
 
 def check_policy(policy: Any) -> list[Finding]:
     from swarmplay_rt.strategy.evaluate import shipping_verdict
+    from swarmplay_rt.strategy.recipe import REGENERATE_COMMAND
 
     if policy is None:
         return []
@@ -213,7 +214,7 @@ def check_policy(policy: Any) -> list[Finding]:
             "play",
             False,
             verdict.reason,
-            "train a table that cannot be beaten (see swarmplay eval)",
+            f"regenerate the shipped table: `{REGENERATE_COMMAND}`",
         )
     ]
 
