@@ -408,12 +408,10 @@ class FlightStack:
         if not np.count_nonzero(closed):
             return
         est = self.est
-        integrate, above = self._integrate, self._integrate_above_surface_m
-        integrate.fill(False)
-        surface_at, z = self.arena.surface_z_at, est.pos_m[:, 2].tolist()
-        for i in closed.nonzero()[0].tolist():
-            x, y = self.ref_pos[i, :2].tolist()
-            integrate[i] = z[i] > surface_at(x, y) + above
+        floor = self.arena.surface_z(self.ref_pos[:, :2])
+        floor += self._integrate_above_surface_m
+        np.greater(est.pos_m[:, 2], floor, out=self._integrate)
+        self._integrate &= closed
         self.ctrl.compute(
             dt_s=self.period_s,
             ref_p=self.ref_pos,
