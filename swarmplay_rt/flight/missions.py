@@ -38,10 +38,9 @@ from swarmplay_rt.flight.trajectory import (
 
 # Touchdown: this many frames at rest at the resting height confirm it.
 CONFIRM_FRAMES = 3
-# A touchdown not confirmed after this long, stopped within this of the resting height, counts as
-# landed (the reference is below the surface: nothing but a surface holds the drone there).
+# A touchdown not confirmed after this long, but within this of the resting height, counts as landed.
 TOUCHDOWN_TIMEOUT_NS = 3_000_000_000
-TOUCHDOWN_TIMEOUT_HEIGHT_M = 0.05
+TOUCHDOWN_TIMEOUT_HEIGHT_M = 0.015
 # The touchdown starts once the drone is this close to its spot horizontally (metres) and this
 # slow (m/s); after TOUCHDOWN_ALIGN_TIMEOUT_NS it starts anyway.
 TOUCHDOWN_ALIGN_M = 0.008
@@ -50,7 +49,7 @@ TOUCHDOWN_ALIGN_TIMEOUT_NS = 1_500_000_000
 # A drone on the surface: below its resting height plus this, slower than LANDED_SPEED_M_S.
 LANDED_HEIGHT_M = 0.01
 # Pushed this far off the spot (metres) during the touchdown, before touching: align again.
-TOUCHDOWN_ABORT_M = 0.03
+TOUCHDOWN_ABORT_M = 0.02
 MAX_REALIGNS = 3
 LANDED_SPEED_M_S = 0.08
 
@@ -107,7 +106,6 @@ class MissionMachine:
         s.phase[i] = self.phase_for(i, seg)
         s.confirm[i] = 0
         s.takeoff_ns[i] = t_ns
-        s.touchdown_since_ns[i] = 0
         self._realigns[i] = 0
         s.event(i, EventKind.TAKE_OFF, "take-off")
 
@@ -192,10 +190,8 @@ class MissionMachine:
         on_ground = p[2] < rest_z + LANDED_HEIGHT_M and slow
         s.confirm[i] = s.confirm[i] + 1 if on_ground else 0
         waited = t_ns - s.touchdown_since_ns[i]
-        # Still held up after the timeout, stopped, though the reference pushes it down: it rests
-        # on something (a pad's or the board's edge).
-        held_up = slow and p[2] < rest_z + TOUCHDOWN_TIMEOUT_HEIGHT_M
-        if s.confirm[i] >= CONFIRM_FRAMES or (waited > TOUCHDOWN_TIMEOUT_NS and held_up):
+        low = p[2] < rest_z + TOUCHDOWN_TIMEOUT_HEIGHT_M
+        if s.confirm[i] >= CONFIRM_FRAMES or (waited > TOUCHDOWN_TIMEOUT_NS and low):
             self._landed(i, t_ns)
 
     def _realign(self, i: int, touchdown: Segment) -> None:
@@ -306,8 +302,6 @@ class MissionMachine:
             except ValueError:
                 s.plans[i] = None  # the guard still keeps it apart from the others
         s.mission_start_ns[i] = s.t_ns
-        self._realigns[i] = 0
-        s.touchdown_since_ns[i] = 0
         s.event(i, EventKind.REPLANNED, f"replanned ({mission})")
 
     def land_in_place(self, i: int) -> None:

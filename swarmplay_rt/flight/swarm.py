@@ -48,10 +48,6 @@ from swarmplay_rt.ports import LinkStatus, MocapFrame, SetpointBatch
 
 __all__ = ["DronePhase", "FlightStack"]
 
-# The integrators learn until the touchdown: while the drone is higher above its resting height
-# over the surface below its reference than the touchdown height less this margin.
-INTEGRATE_BELOW_TOUCHDOWN_M = 0.01
-
 
 class FlightStack:
     """The flight pipeline for n drones in an arena. See the module docstring."""
@@ -110,10 +106,9 @@ class FlightStack:
         self.flying_mask = st.flying_mask
         self.events = st.events
         self.internal_errors = 0
-        # The integrators learn only clear of the surface below (no wind-up against the ground).
-        self._integrate_above_surface_m = (
-            arena.rest_offset_m + arena.touchdown_height_m - INTEGRATE_BELOW_TOUCHDOWN_M
-        )
+        # The integrators learn only clear of every surface (no wind-up against the ground).
+        surfaces = [arena.board_surface_z_m, float(arena.pads_m[:, 2].max()), 0.0]
+        self._integrate_above_z = max(surfaces) + arena.rest_offset_m + 0.03
         self._integrate = np.zeros(n, dtype=bool)
         self._acc_prev = np.zeros((n, 3))
         self._roll = np.zeros(n)
@@ -408,9 +403,7 @@ class FlightStack:
         if not np.count_nonzero(closed):
             return
         est = self.est
-        floor = self.arena.surface_z(self.ref_pos[:, :2])
-        floor += self._integrate_above_surface_m
-        np.greater(est.pos_m[:, 2], floor, out=self._integrate)
+        np.greater(est.pos_m[:, 2], self._integrate_above_z, out=self._integrate)
         self._integrate &= closed
         self.ctrl.compute(
             dt_s=self.period_s,
