@@ -360,3 +360,34 @@ def test_safety_accounting_in_arrays_equals_the_float_version(monkeypatch):
     arrays = run()
     assert floats == arrays
     assert floats[0] == 1 and floats[1] > 0
+
+
+def test_skipping_the_latch_of_a_swarm_at_rest_changes_no_number():
+    """The shortcut of `latch_commands` for a swarm that stays at rest, against the full latch every
+    period: the same states bit for bit, through rest, a push at rest (which must wake the drone),
+    flight and landing."""
+
+    def run(shortcut: bool) -> list[np.ndarray]:
+        b = Bench(n=3, seed=4)
+        ph = b.sim.physics
+        if not shortcut:
+            ph._still_at_rest = lambda: False
+        b.sim.schedule_fault("gust", 1, 700_000_000, magnitude=0.3)
+        got = []
+        for seconds, mode, thrust in (
+            (0.5, SetpointMode.MOTORS_OFF, 0),
+            (0.5, SetpointMode.MOTORS_OFF, 0),
+            (0.4, SetpointMode.FLY, 48000),
+            (2.5, SetpointMode.MOTORS_OFF, 0),
+        ):
+            b.send(seconds, mode, thrust=thrust)
+            frame = b.sim.mocap.latest()
+            got += [a.copy() for a in (ph.pos_m, ph.vel_m_s, ph.att_rad, ph.thrust_frac, ph.in_contact)]
+            got += [ph.estopped.copy(), frame.positions_m.copy(), frame.quaternions_xyzw.copy()]
+        return got
+
+    fast, full = run(True), run(False)
+    assert len(fast) == len(full)
+    for a, b in zip(fast, full, strict=True):
+        assert np.array_equal(a, b, equal_nan=a.dtype.kind == "f")
+    assert not np.array_equal(fast[0], fast[8])  # the push moved the resting drone

@@ -40,7 +40,7 @@ class SimMocap:
         self.dropout_prob = dropout_prob
         self.burst_prob = burst_prob
         self.outlier_prob = outlier_prob
-        self._dropped = np.zeros(n_drones, dtype=bool)
+        self._dropped = [False] * n_drones  # per body: in a dropout
         # Fault injection: bodies forced unseen (occlusion, a marker lost).
         self.blocked = np.zeros(n_drones, dtype=bool)
         self.latency_ns = int(latency_ns)
@@ -57,20 +57,27 @@ class SimMocap:
         n = self.n
         rng = self.rng
         pos = pos_m + rng.normal(0.0, self.noise_m, size=(n, 3))
-        draw = rng.random((3, n))  # dropout continues, dropout starts, outlier
-        self._dropped = (self._dropped & (draw[0] < self.burst_prob)) | (draw[1] < self.dropout_prob)
-        outlier = draw[2] < self.outlier_prob
-        if np.count_nonzero(outlier):
+        # Dropout continues, dropout starts, outlier: the same draws, compared in plain floats.
+        cont, start, wild = rng.random((3, n)).tolist()
+        burst, drop = self.burst_prob, self.dropout_prob
+        dropped = [
+            (was and c < burst) or s < drop for was, c, s in zip(self._dropped, cont, start, strict=True)
+        ]
+        self._dropped = dropped
+        if any(w < self.outlier_prob for w in wild):
+            outlier = np.array(wild) < self.outlier_prob
             offs = rng.uniform(0.05, 0.3, size=(n, 3)) * rng.choice([-1.0, 1.0], size=(n, 3))
             pos[outlier] += offs[outlier]
-        unseen = self._dropped | self.blocked
+        unseen = [d or b for d, b in zip(dropped, self.blocked.tolist(), strict=True)]
         quat = self._quaternions(att_rad)
-        if np.count_nonzero(unseen):
-            pos[unseen] = np.nan
-            quat[unseen] = np.nan
+        if any(unseen):
+            mask = np.array(unseen, dtype=bool)
+            pos[mask] = np.nan
+            quat[mask] = np.nan
+        seen = np.array([not u for u in unseen], dtype=bool)
         self._seq += 1
         pending = self._pending
-        pending.append((t_ns, self._seq, pos, quat, ~unseen))
+        pending.append((t_ns, self._seq, pos, quat, seen))
         due = None
         while pending and pending[0][0] + self.latency_ns <= t_ns:
             due = pending.popleft()

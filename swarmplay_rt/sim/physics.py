@@ -177,7 +177,8 @@ class QuadrotorPhysics:
         self._cmd_thrust = np.zeros(n)  # target thrust fraction of the period
         self._torque = np.zeros(n, dtype=bool)  # motors turning: the attitude loop acts
         self._thrust_to_acc = np.zeros(n)
-        self._floor_xy = np.full((n, 2), np.nan)
+        # (x, y) each drone's floor was last looked up at (plain floats: compared every period).
+        self._floor_xy: list[list[float]] = [[math.nan, math.nan] for _ in range(n)]
         self._power_cache: dict[tuple[float, int], tuple[np.ndarray, ...]] = {}
         self.drag_per_s = np.zeros((n, 3))
         self.set_mass(self.mass_kg)
@@ -205,7 +206,7 @@ class QuadrotorPhysics:
         self.thrust_frac[drone] = 0.0
         self.in_contact[drone] = True
         self._floor_z[drone] = floor
-        self._floor_xy[drone] = xyz[:2]
+        self._floor_xy[drone] = [float(xyz[0]), float(xyz[1])]
 
     def receive(self, t_ns: int, drone: int, payload: bytes) -> None:
         """One cflib setpoint packet (the payload of header 0x3C) reaching a drone's firmware:
@@ -287,6 +288,8 @@ class QuadrotorPhysics:
         if self.n > SCALAR_MAX_DRONES:
             self._latch_many(t_ns)
             return
+        if self.active.size == 0 and self._still_at_rest():
+            return
         sp_time = self.sp_time_ns.tolist()
         sp_thrust = self.sp_thrust.tolist()
         estopped = self.estopped.tolist()
@@ -318,6 +321,21 @@ class QuadrotorPhysics:
         self._rest_few(cmd_thrust, tf)
         if self.active.size:
             self._update_thrust_to_acc()
+
+    def _still_at_rest(self) -> bool:
+        """Every drone rested through the last period and still does, commanded to stay so: the
+        latch would change nothing that is read (estopped needs thrust, the commanded thrust stays
+        0, the motors off; the attitude targets of a resting drone are not read, and are latched
+        afresh when one wakes). A few array reductions against a loop over the drones."""
+        return not (
+            self.sp_thrust.any()
+            or self.thrust_frac.any()
+            or self.vel_m_s.any()
+            or self.att_rate_rad_s.any()
+            or self.att_rad[:, :2].any()
+            or not self.in_contact.all()
+            or not np.array_equal(self.pos_m[:, 2], self._floor_z)
+        )
 
     def _latch_many(self, t_ns: int) -> None:
         """`latch_commands` in arrays (many drones)."""
@@ -694,10 +712,12 @@ class QuadrotorPhysics:
         only at pad and board edges, which a drone crosses in far more than a tick), for the
         drones that moved since."""
         xy = self.pos_m[:, :2].tolist()
-        seen = self._floor_xy.tolist()
+        seen = self._floor_xy
+        if xy == seen:  # nobody moved (NaN before the first time: never equal)
+            return
         surface = self.arena.surface_z_at
         offset = self.arena.rest_offset_m
-        for i, (x, y) in enumerate(xy):
-            if seen[i] != [x, y]:  # NaN before the first time: never equal
-                self._floor_z[i] = surface(x, y) + offset
-                self._floor_xy[i] = (x, y)
+        for i, here in enumerate(xy):
+            if seen[i] != here:
+                self._floor_z[i] = surface(*here) + offset
+                seen[i] = here

@@ -256,6 +256,8 @@ class SwarmSim:
         phys = self.physics
         pos = phys.pos_m.tolist()
         last = self._accounted_pos
+        if not phys.active.size and pos == last:  # nobody moved: nothing new to account
+            return
         active = set(phys.active.tolist())
         rows = [i for i in range(self.n) if i in active or pos[i] != last[i]]  # NaN at first: unequal
         if not rows:
