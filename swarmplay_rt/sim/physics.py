@@ -185,6 +185,9 @@ class QuadrotorPhysics:
         # Set by latch_commands: drones at a fixed point of the integration, and the others.
         self.resting = np.zeros(n, dtype=bool)
         self.active = np.arange(n)
+        # The bytes of n, 2n, 3n float zeros and of n True: what `_still_at_rest` compares with.
+        self._zero_bytes = {k: bytes(8 * k * n) for k in (1, 2, 3)}
+        self._all_true_bytes = np.ones(n, dtype=bool).tobytes()
 
     def set_mass(self, mass_kg: np.ndarray | float) -> None:
         """Drone masses (kg) and what follows from them: the rotor drag at hover (Förster's linear
@@ -326,15 +329,18 @@ class QuadrotorPhysics:
         """Every drone rested through the last period and still does, commanded to stay so: the
         latch would change nothing that is read (estopped needs thrust, the commanded thrust stays
         0, the motors off; the attitude targets of a resting drone are not read, and are latched
-        afresh when one wakes). A few array reductions against a loop over the drones."""
-        return not (
-            self.sp_thrust.any()
-            or self.thrust_frac.any()
-            or self.vel_m_s.any()
-            or self.att_rate_rad_s.any()
-            or self.att_rad[:, :2].any()
-            or not self.in_contact.all()
-            or not np.array_equal(self.pos_m[:, 2], self._floor_z)
+        afresh when one wakes)."""
+        # Compared as bytes (a fraction of a numpy reduction's cost): all +0.0, all True. A -0.0
+        # reads as moving and takes the full latch, which is never wrong.
+        zeros = self._zero_bytes
+        return (
+            self.sp_thrust.tobytes() == zeros[1]
+            and self.thrust_frac.tobytes() == zeros[1]
+            and self.vel_m_s.tobytes() == zeros[3]
+            and self.att_rate_rad_s.tobytes() == zeros[2]
+            and self.att_rad[:, :2].tobytes() == zeros[2]
+            and self.in_contact.tobytes() == self._all_true_bytes
+            and self.pos_m[:, 2].tobytes() == self._floor_z.tobytes()
         )
 
     def _latch_many(self, t_ns: int) -> None:
