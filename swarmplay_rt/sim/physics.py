@@ -177,13 +177,17 @@ class QuadrotorPhysics:
         self._cmd_thrust = np.zeros(n)  # target thrust fraction of the period
         self._torque = np.zeros(n, dtype=bool)  # motors turning: the attitude loop acts
         self._thrust_to_acc = np.zeros(n)
-        self._floor_xy = np.full((n, 2), np.nan)
+        # (x, y) each drone's floor was last looked up at (plain floats: compared every period).
+        self._floor_xy: list[list[float]] = [[math.nan, math.nan] for _ in range(n)]
         self._power_cache: dict[tuple[float, int], tuple[np.ndarray, ...]] = {}
         self.drag_per_s = np.zeros((n, 3))
         self.set_mass(self.mass_kg)
         # Set by latch_commands: drones at a fixed point of the integration, and the others.
         self.resting = np.zeros(n, dtype=bool)
         self.active = np.arange(n)
+        # The bytes of n, 2n, 3n float zeros and of n True: what `_still_at_rest` compares with.
+        self._zero_bytes = {k: bytes(8 * k * n) for k in (1, 2, 3)}
+        self._all_true_bytes = np.ones(n, dtype=bool).tobytes()
 
     def set_mass(self, mass_kg: np.ndarray | float) -> None:
         """Drone masses (kg) and what follows from them: the rotor drag at hover (Förster's linear
@@ -205,7 +209,7 @@ class QuadrotorPhysics:
         self.thrust_frac[drone] = 0.0
         self.in_contact[drone] = True
         self._floor_z[drone] = floor
-        self._floor_xy[drone] = xyz[:2]
+        self._floor_xy[drone] = [float(xyz[0]), float(xyz[1])]
 
     def receive(self, t_ns: int, drone: int, payload: bytes) -> None:
         """One cflib setpoint packet (the payload of header 0x3C) reaching a drone's firmware:
@@ -287,6 +291,8 @@ class QuadrotorPhysics:
         if self.n > SCALAR_MAX_DRONES:
             self._latch_many(t_ns)
             return
+        if self.active.size == 0 and self._still_at_rest():
+            return
         sp_time = self.sp_time_ns.tolist()
         sp_thrust = self.sp_thrust.tolist()
         estopped = self.estopped.tolist()
@@ -318,6 +324,24 @@ class QuadrotorPhysics:
         self._rest_few(cmd_thrust, tf)
         if self.active.size:
             self._update_thrust_to_acc()
+
+    def _still_at_rest(self) -> bool:
+        """Every drone rested through the last period and still does, commanded to stay so: the
+        latch would change nothing that is read (estopped needs thrust, the commanded thrust stays
+        0, the motors off; the attitude targets of a resting drone are not read, and are latched
+        afresh when one wakes)."""
+        # Compared as bytes (a fraction of a numpy reduction's cost): all +0.0, all True. A -0.0
+        # reads as moving and takes the full latch, which is never wrong.
+        zeros = self._zero_bytes
+        return (
+            self.sp_thrust.tobytes() == zeros[1]
+            and self.thrust_frac.tobytes() == zeros[1]
+            and self.vel_m_s.tobytes() == zeros[3]
+            and self.att_rate_rad_s.tobytes() == zeros[2]
+            and self.att_rad[:, :2].tobytes() == zeros[2]
+            and self.in_contact.tobytes() == self._all_true_bytes
+            and self.pos_m[:, 2].tobytes() == self._floor_z.tobytes()
+        )
 
     def _latch_many(self, t_ns: int) -> None:
         """`latch_commands` in arrays (many drones)."""
@@ -694,10 +718,12 @@ class QuadrotorPhysics:
         only at pad and board edges, which a drone crosses in far more than a tick), for the
         drones that moved since."""
         xy = self.pos_m[:, :2].tolist()
-        seen = self._floor_xy.tolist()
+        seen = self._floor_xy
+        if xy == seen:  # nobody moved (NaN before the first time: never equal)
+            return
         surface = self.arena.surface_z_at
         offset = self.arena.rest_offset_m
-        for i, (x, y) in enumerate(xy):
-            if seen[i] != [x, y]:  # NaN before the first time: never equal
-                self._floor_z[i] = surface(x, y) + offset
-                self._floor_xy[i] = (x, y)
+        for i, here in enumerate(xy):
+            if seen[i] != here:
+                self._floor_z[i] = surface(*here) + offset
+                seen[i] = here
