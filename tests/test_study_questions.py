@@ -10,7 +10,7 @@ import pytest
 from swarmplay_rt.display.messages import LANGUAGES as DISPLAY_LANGUAGES
 from swarmplay_rt.study.questions import LANGUAGES, METRICS, QUESTIONS, TRANSLATIONS, UI_TEXT, page_text
 
-# The paper's source is kept beside the repository (../shared/paper/, as DESIGN.md is): look in
+# The paper's source, where it is checked out beside the repository (../shared/paper/): look in
 # the folders above the repository for it.
 PAPER_CANDIDATES = [
     folder / "shared" / "paper" / "swarmplay-paper.tex" for folder in Path(__file__).resolve().parents

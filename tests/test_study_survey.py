@@ -1,5 +1,5 @@
 """The survey desk behind the display server's one POST endpoint, over real sockets: what it
-stores (DESIGN.md survey records, through the records' writer) and every post it refuses."""
+stores (survey records, through the records' writer) and every post it refuses."""
 
 from __future__ import annotations
 

@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 # The 2.4 GHz ISM band ends at 2483.5 MHz and Crazyradio channel c is 2400 + c MHz (nRF24LU1+
-# datasheet; DESIGN.md section 9): channels 0..83. The radio can tune to 125, the band cannot.
+# datasheet): channels 0..83. The radio can tune to 125, the band cannot.
 ISM_LAST_CHANNEL = 83
 # What the flight stack keeps clear under the ceiling: arena.cruise_layers_m() stops 0.2 m below it.
 CEILING_MARGIN_M = 0.2

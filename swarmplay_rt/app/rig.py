@@ -314,7 +314,7 @@ def assemble(
 
 
 class _ResponseTiming:
-    """The demo's response figures (DESIGN.md section 6): from the person's hand leaving the board
+    """The demo's response figures (a fixed contract): from the person's hand leaving the board
     after placing a card to the answering drone's touchdown, and from each "drone coming" cue to
     that drone's lift-off. A cue sink and a watcher of the simulated board."""
 

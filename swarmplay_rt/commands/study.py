@@ -1,7 +1,7 @@
 """`swarmplay study SURVEYS`: the statistics of the paper's user study from survey records.
 
 Per metric and strategy n, mean, sd, 95% CI and answer counts; chi-square by strategy; chi-square
-by experience within each strategy; two-way ANOVA strategy x first mover (DESIGN.md section 6).
+by experience within each strategy; two-way ANOVA strategy x first mover (a fixed contract).
 The text reads like the paper's results paragraph; `--json` prints the figures as one JSON object
 (its last line); `--csv FILE` writes a tidy table; `--plot FILE.png` a Likert chart (the `plot`
 extra); `--records FILE` adds the paper's Table II from the game records.

@@ -4,7 +4,7 @@ After a game (in study mode after a participant's last match) the kiosk opens a 
 games just played (`SurveyDesk.open`, on the tick thread: one reference assignment, no lock, no
 I/O). The survey page (`/survey`) polls `GET /api/survey`, shows the seven questions with a one-time
 token, and posts the answers to `POST /api/survey`; the desk checks them and writes one survey record
-per game (DESIGN.md section 6) with the records' writer, on the server's thread.
+per game (the contracts of docs/ARCHITECTURE.md) with the records' writer, on the server's thread.
 
 A post is refused unless all of these hold (the status in brackets):
 - same origin: an `Origin` header naming this server's own Host, by IP address or `localhost`

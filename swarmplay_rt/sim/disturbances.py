@@ -1,6 +1,6 @@
 """Disturbances of the simulated rig, on demand: `--disturb NAME=VALUE[,NAME=VALUE...]`.
 
-Names (DESIGN.md section 6), units and accepted ranges are in `KNOWN`. Without a name the simulated
+Names (a fixed contract), units and accepted ranges are in `KNOWN`. Without a name the simulated
 rig keeps its default: the per-drone variation of sim.crazyflie_model, mocap noise 0.5 mm and one
 frame (10 ms) of latency, a lossless radio without latency, a full battery.
 

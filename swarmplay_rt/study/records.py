@@ -1,4 +1,4 @@
-"""Survey records (DESIGN.md section 6): one JSON line per participant and game.
+"""Survey records (the contracts of docs/ARCHITECTURE.md): one JSON line per participant and game.
 
     {"survey_version": 1, "t": "2026-05-01T14:03:12.250Z", "game": 7, "strategy": "rl",
      "first_mover": "drones", "outcome": "draw", "experience": "several" | null,

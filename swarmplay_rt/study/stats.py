@@ -1,4 +1,4 @@
-"""The statistics of `swarmplay study`, exactly as DESIGN.md section 6 defines them.
+"""The statistics of `swarmplay study`, exactly as the contracts of docs/ARCHITECTURE.md defines them.
 
 A participant who played N games answers once, and the answers are written once per game (lines
 sharing `t`). The descriptives and the chi-square tests count each answer once: one observation per
@@ -152,7 +152,7 @@ def observations(records: Sequence[Mapping[str, Any]]) -> list[Mapping[str, Any]
 
 
 def study_statistics(records: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
-    """The `swarmplay study --json` object (DESIGN.md section 6) of checked survey records."""
+    """The `swarmplay study --json` object (a fixed contract) of checked survey records."""
     strategies = strategies_of(records)
     once = observations(records)
     metrics: dict[str, Any] = {}
