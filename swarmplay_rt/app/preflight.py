@@ -78,7 +78,7 @@ def check_radio(drones: Any) -> list[Finding]:
         if channel > ISM_LAST_CHANNEL:
             findings.append(
                 Finding(
-                    "radio",
+                    "radio plan",
                     f"drone {spec.number}",
                     False,
                     f"channel {channel} is {2400 + channel} MHz, outside the 2.4 GHz ISM band "
@@ -90,7 +90,7 @@ def check_radio(drones: Any) -> list[Finding]:
         if other != spec.number:
             findings.append(
                 Finding(
-                    "radio",
+                    "radio plan",
                     f"drone {spec.number}",
                     False,
                     f"{spec.uri} reaches the same Crazyflie as drone {other} "
@@ -100,7 +100,7 @@ def check_radio(drones: Any) -> list[Finding]:
             )
     if not findings:
         findings.append(
-            Finding("radio", "addresses", True, f"{len(drones.drones)} distinct, all in the band")
+            Finding("radio plan", "addresses", True, f"{len(drones.drones)} distinct, all in the band")
         )
     return findings
 
@@ -114,14 +114,14 @@ def check_rigid_bodies(drones: Any) -> list[Finding]:
         if other != spec.number:
             findings.append(
                 Finding(
-                    "rigid body",
+                    "rigid body names",
                     f"drone {spec.number}",
                     False,
                     f"{spec.rigid_body!r} is drone {other}'s body under another spelling",
                     "name each drone's own object of the mocap software",
                 )
             )
-    return findings or [Finding("rigid body", "names", True, f"{len(by_name)} distinct")]
+    return findings or [Finding("rigid body names", "distinct", True, f"{len(by_name)} distinct")]
 
 
 def expected_cells_m(arena: Any, camera: Any) -> np.ndarray:
