@@ -35,6 +35,11 @@ class MatchConfig:
     # At most one frame every 250 ms while the board is watched: the debouncer's default (three
     # identical readings spanning half a second) then confirms a move on the third frame.
     camera_interval_ns: int = 250_000_000
+    # A drone reported landed (mocap: within 1 cm of its resting height, slow) can still be settling
+    # with its propellers spinning down, a few millimetres above the board, for up to ~0.16 s
+    # (simulated identified model, `swarmplay demo --games 1 --seed 5`): no frame is taken before
+    # this long after a landing, so the camera never looks while a drone is still in the air.
+    landing_settle_ns: int = 250_000_000
     clear_frames: int = 3  # consecutive readings that must agree before the board counts as clear
     no_hand_frames: int = 2  # consecutive hand-free readings before the drones go back to their pads
     drone_move_timeout_ns: int = 30 * NS_PER_S

@@ -403,6 +403,7 @@ class Match:
             self.moves.append(MoveRecord("drones", self._cell, t_ns, self._drone + 1, self._decided_ns))
             self.drones_ns += t_ns - self._decided_ns
             self.heading = None
+            self._settle_before_next_frame(t_ns)
             self._event("drone_move")
             if not self._maybe_game_over(t_ns):
                 self._begin_human_turn(t_ns)
@@ -487,6 +488,7 @@ class Match:
 
     def _tick_returning(self, t_ns: int) -> None:
         if self._flight.all_on_pads():
+            self._settle_before_next_frame(t_ns)
             self.returned_ns = t_ns
             self._enter(Phase.CLEARING, t_ns)
             if rules.COUNT_HUMAN[self.code] > 0:
@@ -566,6 +568,10 @@ class Match:
         self.last_reading = reading
         self.last_frame_ns = frame.timestamp_ns
         return reading
+
+    def _settle_before_next_frame(self, t_ns: int) -> None:
+        """A drone has just been reported landed: the next frame waits until it has settled."""
+        self._next_frame_ns = max(self._next_frame_ns, t_ns + self.config.landing_settle_ns)
 
     def _set_hand(self, hand: bool) -> None:
         if hand != self.hand_over_board:
