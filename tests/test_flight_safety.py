@@ -86,7 +86,9 @@ def test_lost_link_lands_in_place(arena):
 def test_critical_battery_lands_in_place_and_low_battery_is_not_chosen(arena):
     run = airborne_run(arena)
     run.sim.battery_v[0] = 3.2
-    run.run_s(0.05)
+    run.run_s(0.3)  # a sag shorter than the hold (0.5 s) is not acted on
+    assert run.stack.phase(0) is not DronePhase.LANDING_IN_PLACE
+    run.run_s(0.3)
     assert run.stack.phase(0) is DronePhase.LANDING_IN_PLACE
     assert run.until(lambda: not run.stack.flying(0), timeout_s=10)
     run.sim.battery_v[1] = 3.5

@@ -51,17 +51,23 @@ class PidGains:
     # Hover-thrust learning rate: fraction of full thrust per metre of height error per second.
     ki_hover_per_m_s: float = 0.93
     # The onboard attitude loop lags the set-point by about this much; the trajectory's jerk
-    # times it is fed forward so the tilt leads by the same amount.
-    attitude_lag_s: float = 0.03
-    motor_lag_s: float = 0.015  # the same for the vertical axis and the motors' lag
+    # times it is fed forward so the tilt leads by the same amount. The firmware's cascaded
+    # angle/rate PID (platform_defaults_cf2.h:96-118, angle kp 6 /s) answers a step like a
+    # second-order lag of wn 15 rad/s, zeta 1.06 (the port in sim/attitude_loop.py,
+    # tools/fit_attitude_loop.py): its mean delay 2 zeta / wn is 0.14 s, 63 % in about 0.15 s.
+    attitude_lag_s: float = 0.14
+    # The same for the vertical axis: the motors' first-order lag, 30-50 ms on a Crazyflie 2.x.
+    motor_lag_s: float = 0.04
     # Air drag grows with speed; this much of the reference velocity is fed forward (1/s).
     drag_ff_per_s: float = 0.15
     integral_limit_xy_m_s2: float = 1.5  # about 8 degrees of trim, or a strong draft
     # The horizontal integrator learns only while the reference accelerates less than this.
     integrate_xy_below_acc_m_s2: float = 0.5
     max_tilt_deg: float = 20.0
-    # First guess of the hover thrust before a drone has flown; learned from there.
-    hover_thrust_frac: float = 1.0 / 2.2
+    # First guess of the hover thrust before a drone has flown; learned from there. The
+    # firmware's own hover thrust, position_controller_pid.c `thrustBase` 36000 of 65535 (a
+    # lower guess leaves a fresh drone 0.2 m under its take-off reference while it learns).
+    hover_thrust_frac: float = 36000.0 / THRUST_FULL
     min_hover_thrust_frac: float = 0.2
     max_hover_thrust_frac: float = 0.85
     min_thrust_frac: float = 0.15

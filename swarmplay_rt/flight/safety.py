@@ -20,7 +20,11 @@ from swarmplay_rt.arena import Arena
 @dataclass(frozen=True)
 class SafetyLimits:
     min_battery_v: float = 3.7  # below this a drone is not chosen for a flight
-    critical_battery_v: float = 3.35  # below this a flying drone lands where it is
+    critical_battery_v: float = 3.35  # below this a flying drone lands where it is, once it has
+    # stayed below for `critical_battery_hold_s`: the voltage under load sags for the take-off
+    # surge alone, and the firmware too only acts on a low voltage that lasts (pm_stm32f4.c
+    # PM_BAT_CRITICAL_LOW_TIMEOUT, 5 s).
+    critical_battery_hold_s: float = 0.5
     max_tilt_fault_deg: float = 60.0  # more tilt than this is a tumble
     geofence_hard_margin_m: float = 0.3  # this far outside the geofence the motors stop
     lookahead_s: float = 0.3  # the separation guard looks this far ahead along the references

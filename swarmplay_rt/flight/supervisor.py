@@ -69,6 +69,8 @@ class Supervisor:
         ctrl: SwarmPositionController,
         missions: MissionMachine,
         limits: SafetyLimits,
+        *,
+        period_s: float = 0.01,
     ) -> None:
         self.s = state
         self.est = est
@@ -76,6 +78,9 @@ class Supervisor:
         self.missions = missions
         self.limits = limits
         self.flags = np.zeros(state.n, dtype=np.int64)
+        # Ticks each drone's battery has read critical in a row; the flag counts after the hold.
+        self._low_ticks = np.zeros(state.n, dtype=np.int64)
+        self._hold_ticks = max(1, round(limits.critical_battery_hold_s / period_s))
 
     def update(self) -> list[int]:
         """This tick's conditions per drone (bit flags of `safety`)."""
@@ -89,6 +94,10 @@ class Supervisor:
             battery_v=s.battery_v,
             health=self.est.health,
         )
+        low = (self.flags & BATTERY_CRITICAL) != 0
+        self._low_ticks += low
+        self._low_ticks *= low
+        self.flags &= ~((self._low_ticks < self._hold_ticks) * BATTERY_CRITICAL)
         return self.flags.tolist()
 
     def take_over(self, i: int, t_ns: int, flags: int, health: int) -> bool:

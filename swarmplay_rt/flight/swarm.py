@@ -86,7 +86,7 @@ class FlightStack:
         self.missions = MissionMachine(
             st, self.est, traj=self.traj, scheduler=self.scheduler, period_s=self.period_s
         )
-        self.supervisor = Supervisor(st, self.est, self.ctrl, self.missions, lim)
+        self.supervisor = Supervisor(st, self.est, self.ctrl, self.missions, lim, period_s=self.period_s)
         # The per-drone state, under the names callers and tools read.
         self.ref_pos, self.ref_vel, self.ref_acc, self.ref_jerk = (
             st.ref_pos,
