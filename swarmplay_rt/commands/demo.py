@@ -14,6 +14,7 @@ import sys
 import time
 from pathlib import Path
 
+from swarmplay_rt.commands._strategy_options import add_strategy_tuning
 from swarmplay_rt.errors import InputError
 
 NAME = "demo"
@@ -41,19 +42,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default="rl",
         help="drone strategy: rl, ib, adaptive, minimax, random, or alternate (rl/ib every two games)",
     )
-    parser.add_argument(
-        "--human-win-target",
-        type=float,
-        metavar="P",
-        help="with --strategy adaptive: the human win rate to aim at per visitor, 0..1 (default 0.3)",
-    )
-    parser.add_argument(
-        "--ib-random-factor",
-        choices=("develop", "block"),
-        default="develop",
-        help="the drones' Improved Basic: the 50%% random move only where Algorithm 1 lists it "
-        "(develop, default) or also instead of half the blocks (block)",
-    )
+    add_strategy_tuning(parser)
     parser.add_argument("--first-mover", default="alternate", help="alternate (default), human or drones")
     parser.add_argument(
         "--drones", type=int, metavar="N", help="number of drones (default 5; 7 with --faults, for spares)"

@@ -16,6 +16,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+from swarmplay_rt.commands._strategy_options import add_strategy_tuning
 from swarmplay_rt.errors import InputError
 
 NAME = "kiosk"
@@ -40,19 +41,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--strategy", default="rl", help="the strategy of the fixed schedule (default rl)")
     parser.add_argument("--policy", metavar="FILE", help="policy file for rl / adaptive (default policy.npz)")
-    parser.add_argument(
-        "--human-win-target",
-        type=float,
-        metavar="P",
-        help="with --strategy adaptive: the human win rate to aim at per visitor, 0..1 (default 0.3)",
-    )
-    parser.add_argument(
-        "--ib-random-factor",
-        choices=("develop", "block"),
-        default="develop",
-        help="the drones' Improved Basic: the 50%% random move only where Algorithm 1 lists it "
-        "(develop, default) or also instead of half the blocks (block)",
-    )
+    add_strategy_tuning(parser)
     parser.add_argument(
         "--records", type=Path, metavar="FILE", help="append the game records (JSONL) to FILE"
     )
