@@ -135,11 +135,15 @@ class SimStateWriter:
         while True:
             self._wake.wait()
             self._wake.clear()
+            # Read the stop flag with the snapshot, under one lock: `close` hands over its final
+            # snapshot before it sets the flag, so a thread that sees the flag also holds that
+            # snapshot, and a write still in progress when `close` is called is never the last.
             with self._lock:
                 state, self._latest = self._latest, None
+                stopping = self._stop
             if state is not None:
                 self._write(state)
-            if self._stop:
+            if stopping:
                 return
 
     def _write(self, state: dict[str, Any]) -> None:
@@ -154,6 +158,7 @@ class SimStateWriter:
     def close(self) -> None:
         """Write the final state and stop the thread."""
         self._hand_over()
-        self._stop = True
+        with self._lock:
+            self._stop = True
         self._wake.set()
         self._thread.join(timeout=5.0)
