@@ -250,9 +250,6 @@ def test_camera_device_table(tmp_path: Path) -> None:
         camera_device_settings(tmp_path)
 
 
-@pytest.mark.xfail(
-    reason="known gap: the board's edge in the shifted view passes for an arm, so it is told as covered"
-)
 def test_a_moved_camera_is_told_with_how_far(tmp_path: Path) -> None:
     from swarmplay_rt.vision.calibration import CameraCalibration
 

@@ -361,8 +361,25 @@ def _camera_rows(rig: ProbeRig, frame: Any) -> list[CheckRow]:
         )
         return rows
     reading = rig.reader.read(image)
+    cells = [c.value for c in reading.cells]
+    clear = reading.problem is None and not reading.hand_over_board and all(c == "empty" for c in cells)
+    drift = camera_drift_px(rig.reader.calibration, image)
+    limit = MAX_DRIFT_SHARE * image.shape[1]
+    if not clear and drift is not None and drift > limit:
+        # A moved camera shows the board's edge and lines where the calibration puts none: the
+        # reader may then see an arm or pieces; the grid found elsewhere says what really happened.
+        rows.append(
+            CheckRow(
+                "board",
+                "grid",
+                False,
+                f"the grid is {drift:.0f} px from its calibrated place (the camera or the board moved)",
+                "put the camera back, or photograph the empty board and re-run "
+                "`swarmplay calibrate-camera` (docs/HARDWARE.md, step 4)",
+            )
+        )
+        return rows
     if reading.problem is not None:
-        drift = camera_drift_px(rig.reader.calibration, image)
         moved = f"; the grid is {drift:.0f} px from its calibrated place" if drift is not None else ""
         rows.append(
             CheckRow(
@@ -375,7 +392,6 @@ def _camera_rows(rig: ProbeRig, frame: Any) -> list[CheckRow]:
             )
         )
         return rows
-    cells = [c.value for c in reading.cells]
     if reading.hand_over_board:
         rows.append(
             CheckRow("board", "grid", False, "something covers the board", "clear the board and step back")
@@ -391,23 +407,20 @@ def _camera_rows(rig: ProbeRig, frame: Any) -> list[CheckRow]:
                 "remove the O cards and drones from the board before the first game",
             )
         )
-    else:
-        drift = camera_drift_px(rig.reader.calibration, image)
-        limit = MAX_DRIFT_SHARE * image.shape[1]
-        if drift is not None and drift > limit:
-            rows.append(
-                CheckRow(
-                    "board",
-                    "grid",
-                    False,
-                    f"grid found {drift:.0f} px away from where calib/camera.toml puts it",
-                    "the camera (or the board) has moved: put it back, or photograph the empty board and "
-                    "re-run `swarmplay calibrate-camera` (docs/HARDWARE.md, step 4)",
-                )
+    elif drift is not None and drift > limit:
+        rows.append(
+            CheckRow(
+                "board",
+                "grid",
+                False,
+                f"grid found {drift:.0f} px away from where calib/camera.toml puts it",
+                "the camera (or the board) has moved: put it back, or photograph the empty board and "
+                "re-run `swarmplay calibrate-camera` (docs/HARDWARE.md, step 4)",
             )
-        else:
-            where = f", within {drift:.1f} px of the calibration" if drift is not None else ""
-            rows.append(CheckRow("board", "grid", True, f"grid found, all nine cells empty{where}"))
+        )
+    else:
+        where = f", within {drift:.1f} px of the calibration" if drift is not None else ""
+        rows.append(CheckRow("board", "grid", True, f"grid found, all nine cells empty{where}"))
     return rows
 
 
