@@ -435,7 +435,9 @@ def camera_drift_px(calibration: Any, image: Any) -> float | None:
     size = (int(image.shape[1]), int(image.shape[0]))
     expected = calibration if tuple(calibration.image_size) == size else calibration.scaled_to(size)
     try:
-        found = find_board(image, grid_size_m=tuple(expected.grid_size_m), lens=expected.lens)
+        found = find_board(
+            image, grid_size_m=tuple(expected.grid_size_m), lens=expected.lens, max_line_error=None
+        )
     except InputError:
         return None
     corners = np.asarray(found.calibration.corners_px, dtype=float)

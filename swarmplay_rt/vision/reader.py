@@ -44,6 +44,8 @@ COLOUR_SATURATION = 70  # of 255: skin and sleeves are above, white board and bl
 THUMB = 12  # a cell's look, kept as THUMB x THUMB of the normalised image
 SAME_MEAN = 0.035  # mean absolute change of a cell's look still counted as unchanged
 SAME_MAX = 0.22
+EMPTY_INSET = 0.12  # of a cell: the middle of a cell, clear of the lines' fringes
+EMPTY_MAX_INK = 0.02  # of that middle: more ink there and the cell is not empty
 
 
 def unreadable(problem: str) -> BoardReading:
@@ -281,6 +283,8 @@ class BoardReader:
                 confidence.append(0.0)
                 continue
             state, conf = self._classify(labels, stats, owner[cell], top)
+            if state is CellState.EMPTY and _holds_ink(blobs, geo.cell_box(cell, EMPTY_INSET)):
+                state, conf = CellState.UNKNOWN, 0.0  # a mark merged into a neighbour's blob
             memory = self._memory[cell]
             if (
                 memory.look is not None
@@ -453,6 +457,13 @@ def _at_the_line(run: np.ndarray, along: int, cell_px: float) -> np.ndarray:
     keep = counts >= 0.4 * top
     keep = keep | np.roll(keep, 1) | np.roll(keep, -1)
     return run & (keep[None, :] if along == 0 else keep[:, None]).astype(run.dtype)
+
+
+def _holds_ink(blobs: np.ndarray, box: tuple[int, int, int, int]) -> bool:
+    """Ink that is not grid line over EMPTY_MAX_INK of a cell's middle: never an empty cell, even
+    when the blob's centre lies in the next cell (two touching marks read as one blob)."""
+    x0, y0, x1, y1 = box
+    return np.count_nonzero(blobs[y0:y1, x0:x1]) > EMPTY_MAX_INK * (x1 - x0) * (y1 - y0)
 
 
 def _same(a: np.ndarray, b: np.ndarray) -> bool:
