@@ -2,10 +2,12 @@
 
 A person's arm always reaches in from beyond the board, so it crosses the grid's outer edge and
 goes on outward; a card, even one pushed over an outer line, ends a short way out. Along each
-outer edge three bands are read: inside the grid (7-17% of a cell in), just outside (12-22% out)
-and further out (32-45% out). In each band the colour along the edge is compared with the band's
-own running median over 1.3 cells (the board margin or the floor beyond it, whichever is there,
-changes slowly along an edge; an arm is at most a third of a cell wide). Where all three bands
+outer edge four bands are read: inside the grid (7-17% of a cell in), just outside (12-22% out),
+further out (32-45% out) and furthest (50-60% out, where a card pushed over the edge has ended;
+an arm slanting in crosses it up to 0.3 of a cell further along). In each band the colour along
+the edge is compared with the band's own running median over 1.3 cells (the board margin or the
+floor beyond it, whichever is there, changes slowly along an edge; an arm is at most a third of a
+cell wide). Where all four bands
 differ at the same place over 15% of a cell or more, an arm crosses the edge.
 The cells it covers: every cell reached by the non-board region connected to the crossing (cards
 and drones it touches included: under a hand nothing is read).
@@ -18,12 +20,21 @@ import numpy as np
 from numpy.lib.stride_tricks import sliding_window_view
 
 BIN_PX = 4
-BANDS = ((-0.17, -0.07), (0.12, 0.22), (0.32, 0.45))  # cells outward from the edge (negative: inside)
+BANDS = (
+    (-0.17, -0.07),
+    (0.12, 0.22),
+    (0.32, 0.45),
+    (0.5, 0.6),
+)  # cells outward from the edge (negative: inside)
 DEVIATION = 0.16  # of the board's grey level, in any colour channel, inside the grid
 OUTER_DEVIATION = 0.1  # outside: an arm over a floor of nearly its own shade
 MIN_RUN = 0.15  # of a cell along the edge
 END_TRIM = 0.08  # of a cell at each end of an edge
+SLANT_ALONG = 0.3  # of a cell: how far along the edge a slanting arm moves across the outer bands
 WINDOW_CELLS = 1.3  # running median window along the edge
+STILL_FRAMES = 10  # frames in a row a crossing keeps every colour before it counts as lying there
+STILL_CHANGE = 0.04  # of the local white, in any channel of any band: more is motion (noise is ~1%)
+STILL_MARGIN_BINS = 2  # motion beside a crossing counts for it (an arm's side, its shadow)
 
 
 def _profile(top: np.ndarray, white: np.ndarray, valid: np.ndarray, where: tuple[slice, slice]):
@@ -50,6 +61,32 @@ def _deviates(prof: np.ndarray, good: np.ndarray, window: int, threshold: float)
     return (np.abs(prof - full[index]).max(axis=1) > threshold) & good
 
 
+def _edge_bands(geo) -> list[tuple[int, int, list[tuple[slice, slice]]]]:
+    """Per outer edge (0 top, 1 bottom, 2 left, 3 right): the first canonical pixel along it and
+    the regions of its bands (rows, columns). Along the edge short of the corners (where the
+    frame's other line crosses band A); empty when the view is too small for the bands."""
+    out = []
+    for edge in range(4):
+        transposed = edge >= 2
+        cell = geo.cell_w if transposed else geo.cell_h
+        along_cell = geo.cell_h if transposed else geo.cell_w
+        pos = geo.line_x(0 if edge == 2 else 3) if transposed else geo.line_y(0 if edge == 0 else 3)
+        outward = -1 if edge in (0, 2) else 1
+        trim = END_TRIM * along_cell
+        a0 = round((geo.line_y(0) if transposed else geo.line_x(0)) + trim)
+        a1 = round((geo.line_y(3) if transposed else geo.line_x(3)) - trim)
+        regions = []
+        for lo, hi in BANDS:
+            p0, p1 = pos + outward * lo * cell, pos + outward * hi * cell
+            limit = geo.width if transposed else geo.height
+            r0, r1 = max(0, round(min(p0, p1))), min(limit, round(max(p0, p1)) + 1)
+            if r1 <= r0:
+                return []
+            regions.append((slice(a0, a1), slice(r0, r1)) if transposed else (slice(r0, r1), slice(a0, a1)))
+        out.append((edge, a0, regions))
+    return out
+
+
 def crossings(top: np.ndarray, white: np.ndarray, valid: np.ndarray, geo) -> list[tuple[int, int, int]]:
     """Where an arm crosses the grid's outer edge: (edge 0 top / 1 bottom / 2 left / 3 right,
     first and last canonical pixel along the edge)."""
@@ -57,26 +94,13 @@ def crossings(top: np.ndarray, white: np.ndarray, valid: np.ndarray, geo) -> lis
         top = top[..., None]
     level = 255.0  # colours are under the local white
     out = []
-    cw, ch = geo.cell_w, geo.cell_h
-    for edge in range(4):
+    for edge, a0, regions in _edge_bands(geo):
         transposed = edge >= 2
-        cell = cw if transposed else ch
-        along_cell = ch if transposed else cw
-        pos = geo.line_x(0 if edge == 2 else 3) if transposed else geo.line_y(0 if edge == 0 else 3)
-        outward = -1 if edge in (0, 2) else 1
-        # along the edge, short of the corners (where the frame's other line crosses band A)
-        trim = END_TRIM * along_cell
-        a0 = round((geo.line_y(0) if transposed else geo.line_x(0)) + trim)
-        a1 = round((geo.line_y(3) if transposed else geo.line_x(3)) - trim)
+        cell = geo.cell_w if transposed else geo.cell_h
+        along_cell = geo.cell_h if transposed else geo.cell_w
         min_bins = max(2, round(MIN_RUN * along_cell / BIN_PX))
         devs, profiles = [], []
-        for index, (lo, hi) in enumerate(BANDS):
-            p0, p1 = pos + outward * lo * cell, pos + outward * hi * cell
-            limit = geo.width if transposed else geo.height
-            r0, r1 = max(0, round(min(p0, p1))), min(limit, round(max(p0, p1)) + 1)
-            if r1 <= r0:
-                return []
-            where = (slice(a0, a1), slice(r0, r1)) if transposed else (slice(r0, r1), slice(a0, a1))
+        for index, where in enumerate(regions):
             prof, good = _profile(top, white, valid, where)
             threshold = DEVIATION if index == 0 else OUTER_DEVIATION
             dev = _deviates(prof, good, round(WINDOW_CELLS * along_cell / BIN_PX), threshold * level)
@@ -85,13 +109,16 @@ def crossings(top: np.ndarray, white: np.ndarray, valid: np.ndarray, geo) -> lis
             )
             if quiet:
                 break  # nothing comes in over this edge: the outer bands need no look
+            if index >= 2:
+                dev |= ~good  # the image may end before the far bands: the nearer ones decide
             if index == len(BANDS) - 1:
-                dev |= ~good  # the image may end before the farthest band: the nearer ones decide
+                # an arm slanting in (up to 30 degrees) crosses the farthest band further along
+                dev = _widened(dev, round(SLANT_ALONG * cell / BIN_PX))
             devs.append(dev)
             profiles.append(prof)
         if len(devs) < len(BANDS):
             continue
-        hits = devs[0] & devs[1] & devs[2]
+        hits = np.logical_and.reduce(devs)
         k = 0
         while k < len(hits):
             if hits[k]:
@@ -104,6 +131,58 @@ def crossings(top: np.ndarray, white: np.ndarray, valid: np.ndarray, geo) -> lis
             else:
                 k += 1
     return out
+
+
+class EdgeWatch:
+    """The motion cue, for a reader that sees a sequence of frames: an arm moves between frames, a
+    card lying over the grid's edge does not. A crossing where every band along the edge has kept
+    its colours (within STILL_CHANGE) for STILL_FRAMES frames in a row is a thing lying there, and
+    is dropped; anything that changes there counts it again from nothing. Bounded state: one
+    profile per edge band and one counter per bin."""
+
+    def __init__(self, still_frames: int = STILL_FRAMES) -> None:
+        self.still_frames = int(still_frames)
+        self._previous: list[np.ndarray] | None = None
+        self._still: list[np.ndarray] | None = None
+
+    def forget(self) -> None:
+        self._previous = self._still = None
+
+    def crossings(
+        self, top: np.ndarray, white: np.ndarray, valid: np.ndarray, geo
+    ) -> list[tuple[int, int, int]]:
+        found = crossings(top, white, valid, geo)
+        if self.still_frames <= 0:
+            return found
+        colour = top if top.ndim == 3 else top[..., None]
+        now = []
+        for _, _, regions in _edge_bands(geo):
+            now.append(np.stack([_profile(colour, white, valid, where)[0] for where in regions]))
+        if self._previous is None or any(
+            a.shape != b.shape for a, b in zip(now, self._previous, strict=True)
+        ):
+            self._still = [np.zeros(p.shape[1], np.int32) for p in now]
+        else:
+            assert self._still is not None
+            for edge, (p, q) in enumerate(zip(now, self._previous, strict=True)):
+                moved = (np.abs(p - q).max(axis=(0, 2)) > STILL_CHANGE * 255.0).astype(np.int32)
+                moved = _widened(moved, STILL_MARGIN_BINS)
+                self._still[edge] = np.where(moved, 0, self._still[edge] + 1)
+        self._previous = now
+        bands = _edge_bands(geo)
+        kept = []
+        for edge, lo, hi in found:
+            a0 = bands[edge][1]
+            still = self._still[edge][max(0, (lo - a0) // BIN_PX) : max(1, (hi - a0) // BIN_PX)]
+            if still.size == 0 or int(still.min()) < self.still_frames:
+                kept.append((edge, lo, hi))
+        return kept
+
+
+def _widened(flags: np.ndarray, bins: int) -> np.ndarray:
+    if bins <= 0:
+        return flags.astype(bool)
+    return np.convolve(flags.astype(np.int32), np.ones(2 * bins + 1, np.int32), mode="same") > 0
 
 
 def _has_run(flags: np.ndarray, length: int) -> bool:

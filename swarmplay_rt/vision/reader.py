@@ -150,6 +150,7 @@ class BoardReader:
         self.confirm_frames = int(confirm_frames)
         self._maps: dict[tuple[int, int], tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
         self._memory = [_CellMemory() for _ in range(9)]
+        self._edges = hands.EdgeWatch()  # frame to frame: an arm moves, a card over the edge does not
         geo = self.geometry
         self._open_h = cv2.getStructuringElement(cv2.MORPH_RECT, (round(LINE_RUN * geo.cell_w), 1))
         self._open_v = cv2.getStructuringElement(cv2.MORPH_RECT, (1, round(LINE_RUN * geo.cell_h)))
@@ -230,6 +231,7 @@ class BoardReader:
     def forget(self) -> None:
         """Drop every confirmed look (a new game on a cleared board, or the camera moved)."""
         self._memory = [_CellMemory() for _ in range(9)]
+        self._edges.forget()
 
     # -- reading ------------------------------------------------------------------------------
 
@@ -254,7 +256,7 @@ class BoardReader:
         ink = ((norm < INK) & valid).astype(np.uint8)
         lines = self._line_mask(ink)
         seen = int(self._segments(lines).sum())  # cards may hide most lines, a wrong view all
-        crossing = hands.crossings(top, white, valid, geo)
+        crossing = self._edges.crossings(top, white, valid, geo)
         covered: set[int] = set()
         if crossing:
             covered = hands.covered_cells(self._foreign(top, norm, lines, valid), crossing, geo)
