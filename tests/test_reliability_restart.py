@@ -102,13 +102,10 @@ def test_start_up_with_drones_on_cells_and_cards_on_the_board_recovers():
     from swarmplay_rt.match.recovery import OperatorLog, StartupRecovery
     from swarmplay_rt.sim.human import HumanConfig
 
-    ref: list = []
     operator = OperatorLog()
-    rig = build_sim_world(
-        SimOptions(seed=2, games=1, n_drones=6, human=HumanConfig(think_s=(0.3, 0.6))),
-        extra_stages=[("recovery", lambda tick: ref[0].stage(tick))],  # noqa: PLW0108 - bound later
-    )
-    ref.append(StartupRecovery(rig.flight, rig.session, rig.cues, operator))
+    rig = build_sim_world(SimOptions(seed=2, games=1, n_drones=6, human=HumanConfig(think_s=(0.3, 0.6))))
+    recovery = StartupRecovery(rig.flight, rig.session, rig.cues, operator)
+    rig.add_stage("recovery", recovery.stage)
     arena = rig.arena
     rig.sim.place_drone(0, arena.cells_m[4, :2])  # on cell 5
     rig.sim.place_drone(1, arena.cells_m[0, :2] + 0.03)  # on cell 1, askew
@@ -116,7 +113,6 @@ def test_start_up_with_drones_on_cells_and_cards_on_the_board_recovers():
     rig.board.cards[9] = (0.0, 0.0, 0.1)
     rig.board.cards[3] = (0.01, 0.0, 0.0)
     rig.run(max_ticks=200_000)
-    recovery = ref[0]
     assert sorted(recovery.found) == [0, 1, 2]
     assert recovery.done and recovery.clear_cues >= 1
     assert rig.session.games_finished == 1 and not rig.session.out_of_service

@@ -76,9 +76,10 @@ class HeadlessChromium:
         timeout_s: float = 20.0,
         autoplay: bool = True,
     ) -> None:
-        self.executable = executable or find_chromium()
-        if self.executable is None:
+        found = executable or find_chromium()
+        if found is None:
             raise BrowserError("no Chromium found on PATH (Debian: apt-get install chromium)")
+        self.executable: str = found
         self.width = width
         self.height = height
         self.timeout_s = timeout_s
@@ -242,7 +243,8 @@ class HeadlessChromium:
             if reply.get("id") == message["id"]:
                 if "error" in reply:
                     raise BrowserError(f"{method} failed: {reply['error'].get('message', reply['error'])}")
-                return reply.get("result", {})
+                result: dict[str, Any] = reply.get("result", {})
+                return result
             self._note_event(reply)
 
     def _note_event(self, event: dict[str, Any]) -> None:
@@ -266,4 +268,5 @@ class HeadlessChromium:
                 raise BrowserError("Chromium closed the DevTools pipe (did it start?)")
             self._buffer += chunk
         raw, self._buffer = self._buffer.split(b"\0", 1)
-        return json.loads(raw)
+        message: dict[str, Any] = json.loads(raw)
+        return message

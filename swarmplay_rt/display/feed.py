@@ -17,35 +17,70 @@ import math
 from collections import deque
 from collections.abc import Mapping
 from types import MappingProxyType
-from typing import Any
+from typing import TYPE_CHECKING, Any, Protocol
 
 from swarmplay_rt.display.explain import move_reason, winning_line
 from swarmplay_rt.display.snapshot import CameraStatus, DisplaySnapshot, DroneStatus, LoopStatus
 from swarmplay_rt.game import board as rules
+from swarmplay_rt.match.flight_port import DronePhase, FlightView
 from swarmplay_rt.match.match import Match, Phase, phase_name, reading_cells
-from swarmplay_rt.ports import Cue
+from swarmplay_rt.ports import Clock, Cue, LinkStatus
 from swarmplay_rt.strategy.base import move_scores
+
+if TYPE_CHECKING:
+    from swarmplay_rt.arena import Arena
+    from swarmplay_rt.match.session import Session
+    from swarmplay_rt.rt.loop import Tick, TickLoop
+    from swarmplay_rt.rt.stats import Summary
 
 TELEMETRY_PERIOD_NS = 500_000_000  # 2 Hz while nothing flies
 FLYING_PERIOD_NS = 100_000_000  # 10 Hz while any drone flies: the arena view moves smoothly
 PATH_POINTS_MAX = 24  # points of a planned path sent to the page (the plan is sampled every 50 ms)
 _CELL_WORDS = {0: "empty", 1: "drone", -1: "human", None: "unknown"}
+# What the page says the heading drone is doing, by its flight phase (others: "flying").
 _HEADING_STATES = {
-    "waiting": "coming",
-    "on_pad": "coming",
-    "taking_off": "taking_off",
-    "transit": "flying",
-    "descending": "landing",
-    "landed": "landing",
-    "holding": "holding",
-    "landing_in_place": "landing",
+    DronePhase.WAITING: "coming",
+    DronePhase.ON_PAD: "coming",
+    DronePhase.TAKING_OFF: "taking_off",
+    DronePhase.TRANSIT: "flying",
+    DronePhase.DESCENDING: "landing",
+    DronePhase.LANDED: "landing",
+    DronePhase.HOLDING: "holding",
+    DronePhase.LANDING_IN_PLACE: "landing",
 }
 _DECIDED_PHASES = (Phase.GAME_OVER, Phase.RETURNING, Phase.CLEARING, Phase.DONE)
 TALLY_KEYS = ("drones", "human", "draw", "games")
 OUTCOMES = ("drones", "human", "draw")
 
 
-def arena_geometry(arena: Any, n_drones: int) -> dict[str, Any] | None:
+class _LoopContext(Protocol):
+    @property
+    def link(self) -> LinkStatus | None: ...
+
+
+class FedRig(Protocol):
+    """What the feed reads of the rig it reports on (the app layer's Rig, simulated or real)."""
+
+    @property
+    def arena(self) -> Arena: ...
+
+    @property
+    def clock(self) -> Clock: ...
+
+    @property
+    def flight(self) -> FlightView: ...
+
+    @property
+    def session(self) -> Session: ...
+
+    @property
+    def loop(self) -> TickLoop: ...
+
+    @property
+    def context(self) -> _LoopContext: ...
+
+
+def arena_geometry(arena: Arena | None, n_drones: int) -> dict[str, Any] | None:
     """The arena as the page's top-down view draws it (metres, world frame), or None without one."""
     if arena is None:
         return None
@@ -64,7 +99,7 @@ class DisplayFeed:
     def __init__(
         self,
         server: Any,
-        rig: Any,
+        rig: FedRig | None,
         *,
         period_ns: int = TELEMETRY_PERIOD_NS,
         flying_period_ns: int = FLYING_PERIOD_NS,
@@ -82,11 +117,11 @@ class DisplayFeed:
         self._faults: deque[str] = deque(maxlen=5)
         self._last_records: deque[dict[str, Any]] = deque(maxlen=5)
         self._last_match: Match | None = None
-        self._tick_summary: Any = None
+        self._tick_summary: Summary | None = None
         self.base_tally = {key: int((base_tally or {}).get(key, 0)) for key in TALLY_KEYS}
         self._scores: tuple[float | None, ...] | None = None
         self._reason: dict[str, Any] | None = None
-        self._heading_phase: tuple[int, str] | None = None
+        self._heading_phase: tuple[int, DronePhase] | None = None
         self._arena: Mapping[str, Any] | None = None
         self._paths: dict[int, tuple[int, tuple[tuple[float, float], ...]]] = {}
         if rig is not None:
@@ -115,11 +150,17 @@ class DisplayFeed:
     def stop_serving(self) -> None:
         self._server.stop()
 
-    def attach(self, rig: Any) -> None:
+    @property
+    def rig(self) -> FedRig:
+        """The rig reported on; only once `attach`ed (the hooks it gives are called by that rig)."""
+        if self._rig is None:
+            raise RuntimeError("the display feed has no rig: attach one before it runs")
+        return self._rig
+
+    def attach(self, rig: FedRig) -> None:
         """Give the feed the rig it reports on (built after the feed, which it takes hooks from)."""
         self._rig = rig
-        flight = getattr(rig, "flight", None)
-        geometry = arena_geometry(getattr(rig, "arena", None), int(getattr(flight, "n", 0) or 0))
+        geometry = arena_geometry(rig.arena, rig.flight.n)
         self._arena = None if geometry is None else MappingProxyType(geometry)
 
     # -- hooks -------------------------------------------------------------------------------
@@ -138,8 +179,10 @@ class DisplayFeed:
     def _explain(self, cell: int) -> None:
         """The strategy's scores and the reason for `cell`, on the board it was chosen on (a turn
         boundary: one table row, or a memoised rule)."""
-        session = getattr(self._rig, "session", None)
-        match = getattr(session, "match", None)
+        if self._rig is None:
+            return
+        session = self._rig.session
+        match = session.match
         if match is None:
             return
         code = match.code
@@ -149,7 +192,7 @@ class DisplayFeed:
             self._scores = None
         self._reason = move_reason(code, int(cell), rules.DRONE)
 
-    def on_event(self, name: str, session: Any, match: Match) -> None:
+    def on_event(self, name: str, session: Session, match: Match) -> None:
         self._last_match = match
         if name == "game_recorded":
             self._last_records.append(
@@ -161,28 +204,26 @@ class DisplayFeed:
                 }
             )
         # Percentiles sort the stats ring (milliseconds of work): only at turn boundaries.
-        self._tick_summary = self._rig.loop.stats.tick()
-        self.publish(self._rig.clock.now_ns())
+        self._tick_summary = self.rig.loop.stats.tick()
+        self.publish(self.rig.clock.now_ns())
 
-    def stage(self, tick: Any) -> None:
+    def stage(self, tick: Tick) -> None:
         if tick.start_ns >= self._next_ns or self._heading_changed():
             self.publish(tick.start_ns)
 
     def _heading_changed(self) -> bool:
         """The heading drone changed its phase (lifted off, began its descent): show it now."""
-        session = getattr(self._rig, "session", None)
-        match = getattr(session, "match", None)
+        match = self.rig.session.match
         heading = match.heading if match is not None else None
         if heading is None:
             return self._heading_phase is not None
-        now = (heading[0], phase_name(self._rig.flight.phase(heading[0])))
+        now = (heading[0], self.rig.flight.phase(heading[0]))
         return now != self._heading_phase
 
     # -- snapshot ----------------------------------------------------------------------------
 
     def publish(self, t_ns: int) -> None:
-        flying = getattr(self._rig.flight, "any_flying", None)
-        period = self._flying_period_ns if flying is not None and flying() else self._period_ns
+        period = self._flying_period_ns if self.rig.flight.any_flying() else self._period_ns
         self._next_ns = t_ns + period
         self._seq += 1
         self._server.publish(self.snapshot(t_ns))
@@ -192,7 +233,7 @@ class DisplayFeed:
 
         base_tally: games counted elsewhere (a figure's made-up history), added on top.
         """
-        session = self._rig.session
+        session = self.rig.session
         tally = {key: self.base_tally[key] + int(session.tally.get(key, 0)) for key in TALLY_KEYS}
         match = session.match
         if match is not None and match.result_ns is not None and match.outcome in OUTCOMES:
@@ -200,9 +241,8 @@ class DisplayFeed:
             tally["games"] += 1
         return tally
 
-    def _path(self, flight: Any, d: int) -> tuple[tuple[float, float], ...]:
-        plans = getattr(flight, "plans", None)
-        plan = plans[d] if plans is not None else None
+    def _path(self, flight: FlightView, d: int) -> tuple[tuple[float, float], ...]:
+        plan = flight.plans[d]
         if plan is None:
             self._paths.pop(d, None)
             return ()
@@ -219,7 +259,7 @@ class DisplayFeed:
         return path
 
     def snapshot(self, t_ns: int) -> DisplaySnapshot:
-        rig = self._rig
+        rig = self.rig
         session = rig.session
         match = session.match or self._last_match
         flight = rig.flight
@@ -231,7 +271,7 @@ class DisplayFeed:
             battery = float(link.battery_v[d]) if link is not None else math.nan
             quality = float(link.link_quality[d]) if link is not None else 0.0
             ok = bool(link.link_ok[d]) if link is not None else False
-            age_ms = (t_ns - int(flight.est.last_fix_ns[d])) / 1e6 if hasattr(flight, "est") else math.inf
+            age_ms = (t_ns - int(flight.est.last_fix_ns[d])) / 1e6
             pos = flight.estimate(d)
             drones.append(
                 DroneStatus(
@@ -249,7 +289,8 @@ class DisplayFeed:
         board: tuple[int, ...] = (0,) * 9
         heading_cell = heading_drone = heading_state = None
         turn, phase, first_mover, strategy = "none", Phase.ATTRACT.value, "", ""
-        game, outcome, line, fix_cells = 0, None, None, ()
+        game, outcome, line = 0, None, None
+        fix_cells: tuple[int, ...] = ()
         self._heading_phase = None
         if match is not None:
             board = match.board
@@ -261,9 +302,9 @@ class DisplayFeed:
                 line = winning_line(match.code)
             if match.heading is not None and match is session.match:
                 heading_drone, heading_cell = match.heading[0] + 1, match.heading[1]
-                name = phase_name(flight.phase(match.heading[0]))
-                self._heading_phase = (match.heading[0], name)
-                heading_state = _HEADING_STATES.get(name, "flying")
+                heading_phase = flight.phase(match.heading[0])
+                self._heading_phase = (match.heading[0], heading_phase)
+                heading_state = _HEADING_STATES.get(heading_phase, "flying")
             if match.last_reading is not None:
                 read = reading_cells(match.last_reading)
                 cells = tuple(_CELL_WORDS[v] for v in read)

@@ -2,10 +2,9 @@
 times on the simulated rig, and collects the typed events their verdicts are judged by.
 
     injector = FaultInjector(names, seed)
-    rig = build_sim_world(options, records=injector.wrap_records(records),
-                          extra_cues=[injector], on_event=injector.on_event,
-                          extra_stages=[..., ("faults", injector.stage)])
+    rig = build_sim_world(options, records=injector.wrap_records(records))
     injector.attach(rig, operator)
+    rig.attach(cues=[injector], on_event=injector.on_event, stages=[("faults", injector.stage)])
     rig.run()
 
 Faults are fired in sequence: fault k is armed a seeded 2-8 s after fault k-1 has ended (the first
@@ -21,14 +20,17 @@ import errno
 from collections import deque
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from swarmplay_rt.events import Event
 from swarmplay_rt.faults.catalogue import FAULTS
 from swarmplay_rt.faults.kinds import FAULT_CLASSES, Fault
-from swarmplay_rt.ports import CameraFrame, Cue, MocapFrame
+from swarmplay_rt.match.config import Phase
+from swarmplay_rt.match.flight_port import DronePhase
+from swarmplay_rt.ports import CameraFrame, Cue, MocapFrame, RecordsPort
+from swarmplay_rt.rt.clock import SimClock
 from swarmplay_rt.units import NS_PER_MS as MS
 from swarmplay_rt.units import NS_PER_S
 
@@ -51,15 +53,25 @@ class FaultRun:
         return self.fired_ns is not None
 
 
+if TYPE_CHECKING:
+    from swarmplay_rt.app.rig import Rig
+    from swarmplay_rt.match.match import Match
+    from swarmplay_rt.match.recovery import OperatorLog
+    from swarmplay_rt.match.session import Session
+    from swarmplay_rt.rt.loop import Tick
+    from swarmplay_rt.sim import SwarmSim
+    from swarmplay_rt.sim.human import PhysicalBoard
+
+
 class DiskFullRecords:
     """RecordsPort wrapper: while `failures_left` > 0 every append raises OSError(ENOSPC)."""
 
-    def __init__(self, inner: Any) -> None:
+    def __init__(self, inner: RecordsPort) -> None:
         self.inner = inner
         self.failures_left = 0
         self.raised = 0
 
-    def append(self, record: Any) -> None:
+    def append(self, record: dict[str, Any]) -> None:
         if self.failures_left > 0:
             self.failures_left -= 1
             self.raised += 1
@@ -73,9 +85,9 @@ class DiskFullRecords:
 class _Tap:
     """New entries of a bounded ring of events owned by someone else (by identity of the last)."""
 
-    def __init__(self, ring: Any) -> None:
+    def __init__(self, ring: deque[Event]) -> None:
         self.ring = ring
-        self.last: Any = None
+        self.last: Event | None = None
 
     def fresh(self) -> list[Event]:
         ring = self.ring
@@ -116,7 +128,7 @@ class FaultInjector:
         self._queue = list(self.names)
         self._current: Fault | None = None
         self._next_arm_ns = self._gap_ns()
-        self.rig: Any = None
+        self._rig: Rig | None = None
         self.disk: DiskFullRecords | None = None
         self.repeat = repeat
         self.resume_after_stop = resume_after_stop
@@ -135,30 +147,45 @@ class FaultInjector:
 
     # -- wiring ------------------------------------------------------------------------------
 
-    def wrap_records(self, records: Any) -> Any:
+    def wrap_records(self, records: RecordsPort) -> DiskFullRecords:
         self.disk = DiskFullRecords(records)
         return self.disk
 
-    def attach(self, rig: Any, operator: Any = None) -> None:
-        """Bind to the built rig; the simulated mocap's and camera's outputs pass through here,
-        and the typed events of flight, session and the operator channel are merged."""
-        self.rig = rig
+    def attach(self, rig: Rig, operator: OperatorLog | None = None) -> None:
+        """Bind to the built simulated rig; the simulated mocap's and camera's outputs pass through
+        here, and the typed events of flight, session and the operator channel are merged."""
+        if rig.sim is None or rig.board is None or not isinstance(rig.clock, SimClock):
+            raise ValueError("faults are injected into a simulated rig only (build_sim_world)")
+        self._rig = rig
+        self.sim: SwarmSim = rig.sim
+        self.board: PhysicalBoard = rig.board
+        self.clock: SimClock = rig.clock
+        # The injector sits between the simulated adapters and the loop's stages, which call the
+        # adapters' methods: those methods are replaced on the instances (and restored by nothing:
+        # a faulted rig is thrown away after its run).
         mocap = rig.sim.mocap
         self._mocap_latest = mocap.latest
-        mocap.latest = self._latest_frame
+        mocap.latest = self._latest_frame  # type: ignore[method-assign]
         camera = rig.camera
         self._camera_request = camera.request
         self._camera_latest = camera.latest
-        camera.request = self._request_frame
-        camera.latest = self._latest_camera_frame
+        camera.request = self._request_frame  # type: ignore[method-assign]
+        camera.latest = self._latest_camera_frame  # type: ignore[method-assign]
         rings = [rig.flight.events, rig.session.events]
         if operator is not None:
             rings.append(operator.events)
         self._taps = [_Tap(ring) for ring in rings]
 
     @property
+    def rig(self) -> Rig:
+        """The rig faults are fired on (once attached)."""
+        if self._rig is None:
+            raise RuntimeError("the fault injector is not attached to a rig")
+        return self._rig
+
+    @property
     def now_ns(self) -> int:
-        return int(self.rig.clock.now_ns())
+        return self.clock.now_ns()
 
     def _gap_ns(self) -> int:
         lo, hi = self._gap_s
@@ -170,10 +197,10 @@ class FaultInjector:
         if cue.kind == "drone_coming":
             self.last_coming = cue
 
-    def on_event(self, name: str, session: Any, match: Any) -> None:
+    def on_event(self, name: str, session: Session, match: Match) -> None:
         """The session's hook (kept for the wiring; verdicts read the typed events)."""
 
-    def stage(self, tick: Any) -> None:
+    def stage(self, tick: Tick) -> None:
         t = int(tick.start_ns)
         self._collect_events()
         fault = self._current
@@ -193,7 +220,7 @@ class FaultInjector:
             return
         fault.step(t)
         verdict = fault.judge(t)
-        if verdict is None and t - run.fired_ns > fault.observe_ns:
+        if verdict is None and t - fault.fired_ns > fault.observe_ns:
             verdict = (
                 False,
                 f"its defined behaviour did not show within {fault.observe_ns / NS_PER_S:.0f} s",
@@ -228,7 +255,7 @@ class FaultInjector:
     # -- what the faults use -----------------------------------------------------------------
 
     def _collect_events(self) -> None:
-        if self.rig is None:
+        if self._rig is None:
             return
         fresh: list[Event] = []
         for tap in self._taps:
@@ -236,10 +263,10 @@ class FaultInjector:
         fresh.sort(key=lambda ev: ev.t_ns)  # stable: within a tick, flight before match
         self.events.extend(fresh)
 
-    def phase(self, d: int) -> str:
-        return str(self.rig.flight.phase(d).value)
+    def phase(self, d: int) -> DronePhase:
+        return self.rig.flight.phase(d)
 
-    def drone_in(self, *phases: str, over_board: bool = False, off_cell_m: float = 0.0) -> int | None:
+    def drone_in(self, *phases: DronePhase, over_board: bool = False, off_cell_m: float = 0.0) -> int | None:
         """A drone on its way to a cell in one of `phases` (over_board: above the board, so that a
         landing in place puts it on the board, clear of the pads and their neighbours; off_cell_m:
         at least this far from its goal cell's centre, so that it does not land on its own cell)."""
@@ -259,9 +286,9 @@ class FaultInjector:
             return d
         return None
 
-    def match_phase(self) -> str | None:
+    def match_phase(self) -> Phase | None:
         match = self.rig.session.match
-        return None if match is None else str(match.phase.value)
+        return None if match is None else match.phase
 
     def _end(self, fault: Fault, t: int) -> None:
         fault.release()
@@ -292,7 +319,7 @@ class FaultInjector:
         self._camera_request()
         if self.slow_requests > 0:
             self.slow_requests -= 1
-            self.rig.clock.advance(25 * MS)  # the turn-boundary work took 25 ms
+            self.clock.advance(25 * MS)  # the turn-boundary work took 25 ms
 
     def _latest_camera_frame(self) -> CameraFrame | None:
         if self.camera_mode == "none":

@@ -16,6 +16,8 @@ import numpy as np
 
 from swarmplay_rt.events import EventKind
 from swarmplay_rt.game import board as rules
+from swarmplay_rt.match.config import Phase
+from swarmplay_rt.match.flight_port import DronePhase
 from swarmplay_rt.ports import MocapFrame
 from swarmplay_rt.units import NS_PER_MS as MS
 from swarmplay_rt.units import NS_PER_S
@@ -28,6 +30,12 @@ LOW_BATTERY_V = 3.6
 # (a cell is 0.32 m x 0.38 m: farther than this from the cell's centre is off the cell).
 OFF_CELL_M = 0.25
 Verdict = tuple[bool, str]
+# The game is decided (or its board being cleared): a move the fault waits for will not come.
+_DECIDED = (Phase.GAME_OVER, Phase.RETURNING, Phase.CLEARING)
+# The physical board's O cards: cell -> (dx_m, dy_m, angle_rad) (sim.human.PhysicalBoard.cards).
+Cards = dict[int, tuple[float, float, float]]
+# How a tampered board is put right: ("put", cell, card) or ("remove", cell, None), in order.
+Fix = list[tuple[str, int, tuple[float, float, float] | None]]
 
 
 class Fault:
@@ -70,6 +78,12 @@ class Fault:
             self._undo.pop()()
 
     @property
+    def drone(self) -> int:
+        """The drone (0-based) the fault concerns, set when it fired."""
+        assert self.run.drone is not None
+        return self.run.drone
+
+    @property
     def fired_ns(self) -> int:
         assert self.run.fired_ns is not None
         return self.run.fired_ns
@@ -103,11 +117,11 @@ class MocapDropout(Fault):
     blocked_ns = 200 * MS
 
     def fire(self, t_ns: int) -> bool:
-        d = self.inj.drone_in("transit", over_board=False)
+        d = self.inj.drone_in(DronePhase.TRANSIT, over_board=False)
         if d is None:
             return False
         self.run.drone = d
-        blocked = self.inj.rig.sim.mocap.blocked
+        blocked = self.inj.sim.mocap.blocked
         if self.every_drone:
             blocked[:] = True
         else:
@@ -117,7 +131,7 @@ class MocapDropout(Fault):
         return True
 
     def judge(self, t_ns: int) -> Verdict | None:
-        d = self.run.drone
+        d = self.drone
         if self.released_ns is None:
             return None
         held = self.saw(EventKind.HOLD_POSE, d)
@@ -150,7 +164,7 @@ class SentHomeSpareFlies(Fault):
         raise NotImplementedError
 
     def fire(self, t_ns: int) -> bool:
-        d = self.inj.drone_in("transit", over_board=True, off_cell_m=self.off_cell_m)
+        d = self.inj.drone_in(DronePhase.TRANSIT, over_board=True, off_cell_m=self.off_cell_m)
         if d is None:
             return False
         self.run.drone = d
@@ -159,7 +173,7 @@ class SentHomeSpareFlies(Fault):
         return True
 
     def judge(self, t_ns: int) -> Verdict | None:
-        d = self.run.drone
+        d = self.drone
         landed = self.saw(self.landing_kind, d)
         movers = self.moves_since(self.fired_ns)
         home = self.saw(EventKind.HOME_ON_PAD, d)
@@ -167,7 +181,7 @@ class SentHomeSpareFlies(Fault):
             return False, f"drone {d + 1} made the move itself instead of a spare"
         if landed and movers and home:
             return True, f"drone {d + 1}: landed in place, sent home; drone {movers[0] + 1} flew the move"
-        if self.inj.match_phase() in ("game_over", "returning", "clearing") and not movers:
+        if self.inj.match_phase() in _DECIDED and not movers:
             return False, f"drone {d + 1}: no spare flew the move (landed: {landed}, home: {home})"
         return None
 
@@ -177,7 +191,7 @@ class MocapLost(SentHomeSpareFlies):
     landing_kind = EventKind.POSE_LOST_BLIND
 
     def apply(self, d: int, t_ns: int) -> None:
-        blocked = self.inj.rig.sim.mocap.blocked
+        blocked = self.inj.sim.mocap.blocked
         blocked[d] = True
         self._undo.append(lambda: blocked.__setitem__(slice(None), False))
         self.until_ns = t_ns + 800 * MS
@@ -186,7 +200,7 @@ class MocapLost(SentHomeSpareFlies):
         """Either branch of the definition: seen again while still in the air, the drone is
         replanned from where it is and flies on to its own cell (REPLANNED before it came down,
         then LANDED_ON_CELL and its move); or it comes down blind and is sent home, a spare flying."""
-        d = self.run.drone
+        d = self.drone
         blind = self.first(EventKind.POSE_LOST_BLIND, d)
         if blind is not None:
             replanned = self.first(EventKind.REPLANNED, d, blind.t_ns)
@@ -209,7 +223,7 @@ class RadioLinkLost(SentHomeSpareFlies):
     landing_kind = EventKind.LINK_LOST_LAND
 
     def apply(self, d: int, t_ns: int) -> None:
-        link = self.inj.rig.sim.radio.link_up
+        link = self.inj.sim.radio.link_up
         link[d] = False
         self._undo.append(lambda: link.__setitem__(d, True))
         self.until_ns = t_ns + 400 * MS
@@ -221,7 +235,7 @@ class CorruptFrames(Fault):
     frames = 3
 
     def fire(self, t_ns: int) -> bool:
-        d = self.inj.drone_in("transit")
+        d = self.inj.drone_in(DronePhase.TRANSIT)
         if d is None:
             return False
         self.run.drone = d
@@ -243,7 +257,7 @@ class CorruptFrames(Fault):
         if self.last_seq != frame.seq:
             self.last_seq = frame.seq
             self.left -= 1
-        d = self.run.drone
+        d = self.drone
         pos = frame.positions_m.copy()
         quat = frame.quaternions_xyzw.copy()
         seen = frame.seen.copy()
@@ -254,7 +268,7 @@ class CorruptFrames(Fault):
         raise NotImplementedError
 
     def arrived(self) -> bool:
-        d, t0 = self.run.drone, self.released_ns
+        d, t0 = self.drone, self.released_ns
         return self.saw(EventKind.LANDED_ON_CELL, d, t0) or self.saw(EventKind.HOME_ON_PAD, d, t0)
 
 
@@ -270,7 +284,7 @@ class MocapOutlier(CorruptFrames):
     def judge(self, t_ns: int) -> Verdict | None:
         if self.released_ns is None:
             return None
-        d = self.run.drone
+        d = self.drone
         rejected = int(self.inj.rig.flight.est.outliers_rejected) - self.rejected_before
         if rejected < self.frames:
             return False, f"only {rejected} of {self.frames} outlier frames gated out"
@@ -295,7 +309,7 @@ class MocapNan(CorruptFrames):
     def judge(self, t_ns: int) -> Verdict | None:
         if self.released_ns is None:
             return None
-        d = self.run.drone
+        d = self.drone
         held = self.saw(EventKind.HOLD_POSE, d)
         if not held and t_ns - self.released_ns > 2 * NS_PER_S:
             return False, f"drone {d + 1} did not hold on NaN poses"
@@ -315,20 +329,20 @@ class BatteryLow(Fault):
     def fire(self, t_ns: int) -> bool:
         rig = self.inj.rig
         match = rig.session.match
-        if match is None or self.inj.match_phase() != "human_turn":
+        if match is None or self.inj.match_phase() is not Phase.HUMAN_TURN:
             return False
         flight = rig.flight
         legal = rules.legal_cells(match.code)
         if len(legal) < 2:
             return False
-        picks = [flight.choose_drone_for_cell(c) for c in legal]
-        picks = [int(d) for d in picks if d is not None]
-        idle = [d for d in range(flight.n) if self.inj.phase(d) == "on_pad"]
+        chosen = [flight.choose_drone_for_cell(c) for c in legal]
+        picks = [int(d) for d in chosen if d is not None]
+        idle = [d for d in range(flight.n) if self.inj.phase(d) is DronePhase.ON_PAD]
         moves_left = (len(legal) + 1) // 2
         if not picks or len(idle) - 1 < moves_left:
             return False
         self.low = max(sorted(set(picks)), key=picks.count)  # next in line for the most cells
-        rig.sim.battery_v[self.low] = LOW_BATTERY_V
+        self.inj.sim.battery_v[self.low] = LOW_BATTERY_V
         self.run.drone = self.low
         return True
 
@@ -339,7 +353,7 @@ class BatteryLow(Fault):
         if movers:
             ok = movers[0] != self.low
             return ok, f"drone {self.low + 1} low; drone {movers[0] + 1} flew the move"
-        if self.inj.match_phase() in ("game_over", "returning", "clearing", None):
+        if self.inj.match_phase() in (*_DECIDED, None):
             return False, "no drone move after the battery went low"
         return None
 
@@ -354,29 +368,29 @@ class TakeoffFailure(Fault):
         if coming is None or coming.drone is None or coming.t_ns < self.run.arm_ns:
             return False
         d = int(coming.drone) - 1
-        if self.inj.phase(d) not in ("waiting", "taking_off"):
+        if self.inj.phase(d) not in (DronePhase.WAITING, DronePhase.TAKING_OFF):
             self.inj.last_coming = None
             return False
         self.run.drone, self.run.cell = d, coming.cell
-        stopped = self.inj.rig.sim.physics.estopped
+        stopped = self.inj.sim.physics.estopped
         stopped[d] = True  # the motors do not spin
         self._undo.append(lambda: stopped.__setitem__(d, False))
         return True
 
     def step(self, t_ns: int) -> None:
-        d = self.run.drone
+        d = self.drone
         if self.released_ns is None and self.saw(EventKind.TAKEOFF_ABORTED, d):
             self.release()  # the attendant would fix the motors; the drone stays benched this game
             self.released_ns = t_ns
 
     def judge(self, t_ns: int) -> Verdict | None:
-        d = self.run.drone
+        d = self.drone
         aborted = self.saw(EventKind.TAKEOFF_ABORTED, d)
         movers = self.moves_since(self.fired_ns)
         if movers:
             ok = aborted and movers[0] != d
             return ok, f"drone {d + 1} take-off aborted: {aborted}; drone {movers[0] + 1} flew the move"
-        if self.inj.match_phase() in ("game_over", "returning", "clearing", None):
+        if self.inj.match_phase() in (*_DECIDED, None):
             return False, f"drone {d + 1} take-off aborted: {aborted}; no spare flew"
         return None
 
@@ -392,7 +406,7 @@ class CameraOutage(Fault):
     mode = "none"
 
     def fire(self, t_ns: int) -> bool:
-        if self.inj.match_phase() != "human_turn":
+        if self.inj.match_phase() is not Phase.HUMAN_TURN:
             return False
         self.inj.camera_mode = self.mode
         self._undo.append(lambda: setattr(self.inj, "camera_mode", None))
@@ -425,14 +439,14 @@ class HandOverBoard(Fault):
     """The guard holds (HAND_HOLD) and the drone lands on its cell only after the hand has gone."""
 
     name = "hand_during_takeoff"
-    phase = "taking_off"
+    phase: ClassVar[DronePhase] = DronePhase.TAKING_OFF
     hand_ns = 3000 * MS
 
     def fire(self, t_ns: int) -> bool:
         d = self.inj.drone_in(self.phase)
         if d is None:
             return False
-        board = self.inj.rig.board
+        board = self.inj.board
         self.run.drone, self.run.cell = d, self.inj.rig.flight.goal_cell[d]
         board.hand_cell = self.run.cell
 
@@ -447,7 +461,7 @@ class HandOverBoard(Fault):
     def judge(self, t_ns: int) -> Verdict | None:
         if self.released_ns is None:
             return None
-        d = self.run.drone
+        d = self.drone
         landed = self.first(EventKind.LANDED_ON_CELL, d)
         if landed is None:
             return None
@@ -465,7 +479,7 @@ class HandDuringDescent(HandOverBoard):
     """... and the descending drone climbs back to transit altitude (HOLD_HAND from flight)."""
 
     name = "hand_during_descent"
-    phase = "descending"
+    phase = DronePhase.DESCENDING
     hand_ns = 1500 * MS
 
     def climbed_back(self, d: int) -> bool:
@@ -481,8 +495,8 @@ class BoardTampered(Fault):
     def fire(self, t_ns: int) -> bool:
         rig = self.inj.rig
         match = rig.session.match
-        board = rig.board
-        if match is None or self.inj.match_phase() != "human_turn" or board.hand_cell is not None:
+        board = self.inj.board
+        if match is None or self.inj.match_phase() is not Phase.HUMAN_TURN or board.hand_cell is not None:
             return False
         if rig.human is not None and rig.human.busy:
             return False
@@ -498,20 +512,22 @@ class BoardTampered(Fault):
         self._undo.append(self._put_right)
         return True
 
-    def tamper(self, cards: dict, drones: list[int], placed: list[int], free: list[int]) -> list | None:
+    def tamper(self, cards: Cards, drones: list[int], placed: list[int], free: list[int]) -> Fix | None:
+        """Change `cards` (the physical board); the steps that put it right, None when it cannot."""
         if not drones:
             return None
         c = drones[int(self.inj.rng.integers(len(drones)))]
         cards[c] = (0.0, 0.0, 0.0)
-        return [("remove", c)]
+        return [("remove", c, None)]
 
     def _put_right(self) -> None:
-        cards = self.inj.rig.board.cards
+        cards = self.inj.board.cards
         for step in self.fix:
-            if step[0] == "remove":
-                cards.pop(step[1], None)
+            _, cell, card = step
+            if card is None:
+                cards.pop(cell, None)
             else:
-                cards[step[1]] = step[2]
+                cards[cell] = card
 
     def step(self, t_ns: int) -> None:
         paused = self.first(EventKind.ILLEGAL_BOARD)
@@ -534,29 +550,29 @@ class BoardTampered(Fault):
 class TwoCards(BoardTampered):
     name = "illegal_two_cards"
 
-    def tamper(self, cards: dict, drones: list[int], placed: list[int], free: list[int]) -> list | None:
+    def tamper(self, cards: Cards, drones: list[int], placed: list[int], free: list[int]) -> Fix | None:
         if len(free) < 3:
             return None
         a, b = (int(x) for x in self.inj.rng.choice(free, size=2, replace=False))
         cards[a] = (0.0, 0.0, 0.0)
         cards[b] = (0.0, 0.0, 0.0)
-        return [("remove", a), ("remove", b)]
+        return [("remove", a, None), ("remove", b, None)]
 
 
 class CardRemoved(BoardTampered):
     name = "card_removed"
     moved = False
 
-    def tamper(self, cards: dict, drones: list[int], placed: list[int], free: list[int]) -> list | None:
+    def tamper(self, cards: Cards, drones: list[int], placed: list[int], free: list[int]) -> Fix | None:
         if not placed or (self.moved and len(free) < 2):
             return None
         c = placed[int(self.inj.rng.integers(len(placed)))]
         card = cards.pop(c)
-        steps: list = [("put", c, card)]
+        steps: Fix = [("put", c, card)]
         if self.moved:
             f = free[int(self.inj.rng.integers(len(free)))]
             cards[f] = card
-            steps.append(("remove", f))
+            steps.append(("remove", f, None))
         return steps
 
 
@@ -574,7 +590,7 @@ class SlowTurnWork(Fault):
     name = "slow_turn_work"
 
     def fire(self, t_ns: int) -> bool:
-        if self.inj.match_phase() != "human_turn":
+        if self.inj.match_phase() is not Phase.HUMAN_TURN:
             return False
         self.overruns_before = int(self.inj.rig.loop.stats.overruns)
         self.inj.slow_requests = 5
@@ -630,7 +646,7 @@ class StopInFlight(Fault):
     observe_ns = 60 * NS_PER_S
 
     def fire(self, t_ns: int) -> bool:
-        d = self.inj.drone_in("transit")
+        d = self.inj.drone_in(DronePhase.TRANSIT)
         if d is None:
             return False
         self.run.drone = d
@@ -642,7 +658,7 @@ class StopInFlight(Fault):
         if not self.saw(EventKind.SESSION_STOPPED):
             return None
         recorded = self.saw(EventKind.GAME_RECORDED)
-        landed = not rig.flight.any_flying() and not bool(rig.sim.motors_on.any())
+        landed = not rig.flight.any_flying() and not bool(self.inj.sim.motors_on.any())
         if rig.session.done and self.inj.resume_after_stop:
             rig.session.resume()
         ok = landed and recorded

@@ -9,13 +9,22 @@ what "survived" means).
 from __future__ import annotations
 
 import json
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from swarmplay_rt.events import EventKind
-from swarmplay_rt.faults.injector import FaultInjector, _Tap
+from swarmplay_rt.faults.injector import DiskFullRecords, FaultInjector, _Tap
+from swarmplay_rt.match.records import JsonlRecords, MemoryRecords, load_records
 from swarmplay_rt.match.recovery import KioskGuards, OperatorLog, ResilientRecords
+
+if TYPE_CHECKING:
+    from swarmplay_rt.app.options import SimOptions
+    from swarmplay_rt.app.rig import Rig, SessionHook
+    from swarmplay_rt.match.match import Match
+    from swarmplay_rt.match.session import Session
+    from swarmplay_rt.ports import CuePort, RecordsPort
+    from swarmplay_rt.rt.loop import Tick
 
 
 @dataclass
@@ -45,12 +54,15 @@ class SimAttendant:
     it came down (CANNOT_FLY_HOME, from the match or the start-up recovery), they put it back on its
     pad by hand. The only help a faulted run gets; `moves` lists the drones carried (0-based)."""
 
-    def __init__(self, rig: Any, operator: OperatorLog) -> None:
+    def __init__(self, rig: Rig, operator: OperatorLog) -> None:
+        if rig.sim is None:
+            raise ValueError("the attendant carries drones on a simulated rig only")
         self._rig = rig
+        self._sim = rig.sim
         self._taps = [_Tap(rig.session.events), _Tap(operator.events)]
         self.moves: list[int] = []
 
-    def stage(self, tick: Any) -> None:
+    def stage(self, tick: Tick) -> None:
         for tap in self._taps:
             for ev in tap.fresh():
                 if (
@@ -58,13 +70,13 @@ class SimAttendant:
                     and ev.drone >= 0
                     and not self._rig.flight.flying(ev.drone)
                 ):
-                    self._rig.sim.place_drone(ev.drone, self._rig.arena.pads_m[ev.drone, :2])
+                    self._sim.place_drone(ev.drone, self._rig.arena.pads_m[ev.drone, :2])
                     self.moves.append(ev.drone)
 
 
 @dataclass
 class FaultedWorld:
-    rig: Any
+    rig: Rig
     injector: FaultInjector
     guards: KioskGuards
     operator: OperatorLog
@@ -80,21 +92,19 @@ class FaultedWorld:
     def record_lines(self) -> list[str] | None:
         """The records as written by the innermost port (None when they cannot be read back)."""
         inner = self.records.inner
-        inner = getattr(inner, "inner", inner)
-        if hasattr(inner, "lines"):
+        if isinstance(inner, DiskFullRecords):
+            inner = inner.inner
+        if isinstance(inner, MemoryRecords):
             return list(inner.lines)
-        path = getattr(inner, "path", None)
-        if path is None:
-            return None
-        from swarmplay_rt.match.records import load_records
-
-        return [json.dumps(r) for r in load_records(path)]
+        if isinstance(inner, JsonlRecords):
+            return [json.dumps(r) for r in load_records(inner.path)]
+        return None
 
     def judge(self) -> list[FaultVerdict]:
         """The verdict on every fault armed in the run. Call after the records are closed."""
         self.injector.final_check()
         rig = self.rig
-        sim = rig.sim
+        sim = self.injector.sim
         session = rig.session
         problems: list[str] = []
         if rig.loop.stats.stage_faults or rig.stage_faults:
@@ -155,59 +165,54 @@ class FaultedWorld:
 
 
 def build_faulted_world(
-    options: Any,
+    options: SimOptions,
     names: Sequence[str],
     *,
-    records: Any = None,
-    extra_cues: Sequence[Any] = (),
-    on_event: Any = None,
-    operator_sink: Any = None,
+    records: RecordsPort | None = None,
+    extra_cues: Sequence[CuePort] = (),
+    on_event: SessionHook | None = None,
+    operator_sink: Callable[[str], None] | None = None,
     realtime: bool = False,
     fault_gap_s: tuple[float, float] = (2.0, 8.0),
     repeat_faults: bool = False,
 ) -> FaultedWorld:
     """The simulated rig with the kiosk's guards, resilient records and the fault injector."""
-    from swarmplay_rt.app import build_sim_world
-    from swarmplay_rt.match.records import MemoryRecords
+    from swarmplay_rt.adapters.camera_sim import SimCamera
+    from swarmplay_rt.app import build_sim_world, sim_clock
     from swarmplay_rt.vision.reader import BoardReader
 
     injector = FaultInjector(names, int(options.seed), first_arm_s=fault_gap_s, repeat=repeat_faults)
     operator = OperatorLog(sink=operator_sink)
-    clock_ref: list[Any] = []
+    # The clock comes first: the resilient records stamp their operator messages with it.
+    clock = sim_clock(realtime=realtime)
     resilient = ResilientRecords(
         injector.wrap_records(records if records is not None else MemoryRecords()),
         operator=operator,
-        now_ns=lambda: clock_ref[0].now_ns() if clock_ref else 0,
+        now_ns=clock.now_ns,
     )
     guards = KioskGuards(operator)
 
-    def hook(name: str, session: Any, match: Any) -> None:
+    def hook(name: str, session: Session, match: Match) -> None:
         injector.on_event(name, session, match)
         if on_event is not None:
             on_event(name, session, match)
 
-    attendant_ref: list[SimAttendant] = []
-    rig = build_sim_world(
-        options,
-        records=resilient,
-        extra_cues=[injector, *extra_cues],
-        on_event=hook,
-        extra_stages=[
-            guards.stage_entry(),
-            ("faults", injector.stage),
-            ("attendant", lambda tick: attendant_ref[0].stage(tick) if attendant_ref else None),
-        ],
-        realtime=realtime,
-    )
-    clock_ref.append(rig.clock)
+    rig = build_sim_world(options, records=resilient, clock=clock)
+    if not isinstance(rig.camera, SimCamera):
+        raise TypeError("a simulated rig renders its board with a SimCamera")
     guards.bind(rig, BoardReader(rig.camera.calibration))
     injector.attach(rig, operator)
-    attendant_ref.append(SimAttendant(rig, operator))
+    attendant = SimAttendant(rig, operator)
+    rig.attach(
+        cues=[injector, *extra_cues],
+        on_event=hook,
+        stages=[guards.stage_entry(), ("faults", injector.stage), ("attendant", attendant.stage)],
+    )
     return FaultedWorld(
         rig=rig,
         injector=injector,
         guards=guards,
         operator=operator,
         records=resilient,
-        attendant=attendant_ref[0],
+        attendant=attendant,
     )

@@ -15,11 +15,15 @@ import gc
 import os
 import time
 from collections.abc import Callable
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from swarmplay_rt.faults.catalogue import FAULTS
+
+if TYPE_CHECKING:
+    from swarmplay_rt.match.match import Match
+    from swarmplay_rt.match.session import Session
 
 SOAK_FAULTS = tuple(name for name, spec in FAULTS.items() if not spec.ends_session)
 
@@ -54,13 +58,31 @@ def run_soak(
 
     warm = warm_up_games if warm_up_games is not None else max(2, min(20, games // 10))
     samples: list[dict[str, Any]] = []
-    ref: list[Any] = []
     wall0 = time.perf_counter()
 
-    def on_event(name: str, session: Any, match: Any) -> None:
+    records = JsonlRecords(records_path, truncate=True) if records_path is not None else MemoryRecords()
+    options = SimOptions(
+        seed=seed,
+        games=games,
+        n_drones=7,
+        human=HumanConfig(skill="learning", think_s=(0.5, 1.5), mistake_rate=0.05),
+        resume_after_out_of_service=3,  # as the kiosk does
+        # As the kiosk does too: a game nobody can finish (a drone down on the board that makes a
+        # cell unreadable, a person who walked away) is abandoned and the drones go home.
+        match=MatchConfig(abandon_after_ns=KIOSK_ABANDON_AFTER_NS),
+    )
+    world = build_faulted_world(
+        options,
+        SOAK_FAULTS,
+        records=records,
+        fault_gap_s=fault_gap_s,
+        repeat_faults=True,
+    )
+    rig = world.rig
+
+    def on_event(name: str, session: Session, match: Match) -> None:
         if name != "game_recorded":
             return
-        rig = ref[0].rig
         stats = rig.loop.stats
         tick = stats.tick()
         samples.append(
@@ -83,26 +105,7 @@ def run_soak(
                 f"rss {samples[-1]['rss_kb']} kB, {time.perf_counter() - wall0:.0f} s"
             )
 
-    records = JsonlRecords(records_path, truncate=True) if records_path is not None else MemoryRecords()
-    options = SimOptions(
-        seed=seed,
-        games=games,
-        n_drones=7,
-        human=HumanConfig(skill="learning", think_s=(0.5, 1.5), mistake_rate=0.05),
-        resume_after_out_of_service=3,  # as the kiosk does
-        # As the kiosk does too: a game nobody can finish (a drone down on the board that makes a
-        # cell unreadable, a person who walked away) is abandoned and the drones go home.
-        match=MatchConfig(abandon_after_ns=KIOSK_ABANDON_AFTER_NS),
-    )
-    world = build_faulted_world(
-        options,
-        SOAK_FAULTS,
-        records=records,
-        on_event=on_event,
-        fault_gap_s=fault_gap_s,
-        repeat_faults=True,
-    )
-    ref.append(world)
+    rig.add_event_hook(on_event)
     freeze_after_startup()
     try:
         world.run()
@@ -111,11 +114,11 @@ def run_soak(
         world.records.close()
     wall_s = time.perf_counter() - wall0
     verdicts = world.judge()
-    if records_path is not None:
-        read = read_records(records_path)
-        recorded, truncated = len(read.records), len(read.truncated_lines)
-    else:
+    if isinstance(records, MemoryRecords):
         recorded, truncated = len(records.lines), 0
+    else:
+        read = read_records(records.path)
+        recorded, truncated = len(read.records), len(read.truncated_lines)
     session = world.rig.session
     summary = world.rig.summary()
     after = samples[warm - 1 :] if len(samples) >= warm else samples
@@ -132,7 +135,7 @@ def run_soak(
         "records_lost": session.games_finished - recorded,
         "records_dropped": world.records.dropped,
         "out_of_service": session.out_of_service,
-        "out_of_service_games": getattr(session, "out_of_service_games", 0),
+        "out_of_service_games": session.out_of_service_games,
         "collisions": summary["collisions"],
         "geofence_violations": summary["geofence_violations"],
         "stage_faults": summary["stage_faults"],

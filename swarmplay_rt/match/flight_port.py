@@ -14,8 +14,9 @@ from typing import TYPE_CHECKING, Protocol
 import numpy as np
 
 from swarmplay_rt.flight import DronePhase
+from swarmplay_rt.flight.separation import PlannedFlight
 
-__all__ = ["AIRBORNE", "DronePhase", "FlightPort"]
+__all__ = ["AIRBORNE", "DronePhase", "EstimatesView", "FlightPort", "FlightView", "PlannedFlight"]
 
 # Drones in the air (motors on, off the ground), whatever their mission.
 AIRBORNE = (
@@ -89,8 +90,48 @@ class FlightPort(Protocol):
         ...
 
 
-if TYPE_CHECKING:  # the type checker proves the flight stack is a FlightPort
+class EstimatesView(Protocol):
+    """The per-drone state estimates as watchers read them (arrays indexed by drone)."""
+
+    @property
+    def pos_m(self) -> np.ndarray:
+        """(n, 3) estimated positions (metres, world frame)."""
+        ...
+
+    @property
+    def last_fix_ns(self) -> np.ndarray:
+        """(n,) loop time of each drone's last accepted motion-capture fix (ns)."""
+        ...
+
+    @property
+    def outliers_rejected(self) -> int:
+        """Motion-capture frames the filters' gates have refused, over all drones."""
+        ...
+
+
+class FlightView(FlightPort, Protocol):
+    """The FlightPort and what the edges that watch a match read besides (the exhibition display,
+    the fault injector): goals, planned paths, estimates. Read-only: nothing here commands a drone."""
+
+    @property
+    def goal_cell(self) -> Sequence[int | None]:
+        """The cell each drone is flying to (None: no cell flight)."""
+        ...
+
+    @property
+    def plans(self) -> Sequence[PlannedFlight | None]:
+        """Each drone's planned flight (sampled positions), None when it has none."""
+        ...
+
+    @property
+    def est(self) -> EstimatesView: ...
+
+
+if TYPE_CHECKING:  # the type checker proves the flight stack is a FlightPort and a FlightView
     from swarmplay_rt.flight import FlightStack
 
     def _flight_stack_is_a_flight_port(stack: FlightStack) -> FlightPort:
+        return stack
+
+    def _flight_stack_is_a_flight_view(stack: FlightStack) -> FlightView:
         return stack

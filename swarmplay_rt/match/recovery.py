@@ -391,8 +391,9 @@ class KioskGuards:
     """The guard stages of a kiosk as one loop stage, bound to the rig once it is built.
 
     guards = KioskGuards(operator)
-    rig = build_sim_world(..., extra_stages=[guards.stage_entry()])
+    rig = build_sim_world(...)
     guards.bind(rig, reader)
+    rig.add_stage(*guards.stage_entry())
     """
 
     def __init__(self, operator: OperatorLog) -> None:
