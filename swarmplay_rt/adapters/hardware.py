@@ -118,7 +118,7 @@ def build_mocap(drones: DronesConfig, arena: Any, clock: Clock) -> Any:
     options = dict(m.options)
     if m.type == "mock" and "rigid_bodies" not in options:
         # A dry run without a mocap system: every drone sits still on its pad.
-        rest_z = float(getattr(arena, "rest_offset_m", 0.0))
+        rest_z = float(arena.rest_offset_m)
         options["rigid_bodies"] = mock_rigid_bodies(
             {
                 d.rigid_body: (float(p[0]), float(p[1]), float(p[2]) + rest_z)

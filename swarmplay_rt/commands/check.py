@@ -211,7 +211,10 @@ def run_checks(rig: ProbeRig, *, policy_path: str | None, timeouts: CheckTimeout
 def _radio_rows(
     rig: ProbeRig, link_seen_ns: list[int | None], battery_v: list[float | None], quality: list[float]
 ) -> list[CheckRow]:
-    stats = rig.radio.stats() if hasattr(rig.radio, "stats") else None
+    from swarmplay_rt.adapters.cflib_radio import CflibRadio
+
+    # Per-drone packet counts come from the cflib adapter; the simulated radio keeps none.
+    stats = rig.radio.stats() if isinstance(rig.radio, CflibRadio) else None
     ready_v = rig.drones.battery.ready_v
     links, batteries = [], []
     for spec in rig.drones.drones:
@@ -268,7 +271,9 @@ def _mocap_rows(rig: ProbeRig, frames: dict[int, tuple[int, Any]]) -> list[Check
     where = "simulated" if rig.simulated else config.type
     if not rig.simulated and config.type != "mock":
         where += f" at {config.host}"
-    stats = rig.mocap.stats() if hasattr(rig.mocap, "stats") else None
+    from swarmplay_rt.adapters.mocap_motioncapture import MotionCaptureMocap
+
+    stats = rig.mocap.stats() if isinstance(rig.mocap, MotionCaptureMocap) else None
     rows: list[CheckRow] = []
     # The check samples the newest frame each poll and may skip some: count frames by their
     # sequence numbers, not by how many it happened to see.

@@ -22,6 +22,7 @@ from typing import Any, Protocol
 
 from swarmplay_rt.events import Event, EventKind
 from swarmplay_rt.game import board as rules
+from swarmplay_rt.match.benched import BenchedDrones
 from swarmplay_rt.match.config import (
     FINAL_PHASES,
     PHASE_CODES,
@@ -33,6 +34,7 @@ from swarmplay_rt.match.config import (
 )
 from swarmplay_rt.match.cues import cue_text, result_text
 from swarmplay_rt.match.flight_port import AIRBORNE, DronePhase, FlightPort
+from swarmplay_rt.match.frames import FramePoller, reading_cells, reading_is_empty
 from swarmplay_rt.match.game_record import game_record
 from swarmplay_rt.match.schedule import StrategySchedule, first_mover_for
 from swarmplay_rt.ports import (
@@ -44,7 +46,6 @@ from swarmplay_rt.ports import (
     DebouncerPort,
     Verdict,
 )
-from swarmplay_rt.units import NS_PER_S
 
 __all__ = [
     "FINAL_PHASES",
@@ -64,9 +65,6 @@ __all__ = [
     "reading_is_empty",
 ]
 
-FRAME_TIMEOUT_INTERVALS = 4  # a requested frame not delivered within 4 camera intervals is asked for again
-
-
 # ---------------------------------------------------------------------------------------------
 # What the match needs of its collaborators: the camera, reader and debouncer ports
 # (swarmplay_rt.ports), the flight port (match.flight_port) and a strategy.
@@ -76,16 +74,6 @@ class StrategyLike(Protocol):
     def choose(self, code: int, player: int) -> int: ...
 
     def observe_game(self, outcome: str) -> None: ...
-
-
-def reading_cells(reading: BoardReading) -> tuple[int | None, ...]:
-    """The nine cells of a board reading as 0 / +1 / -1, None where the reader is unsure."""
-    return reading.as_values()
-
-
-def reading_is_empty(reading: BoardReading) -> bool:
-    """The reading shows a clear board: nine empty cells and no hand."""
-    return not reading.hand_over_board and all(v == 0 for v in reading.as_values())
 
 
 def phase_name(drone_phase: DronePhase) -> str:
@@ -134,12 +122,10 @@ class Match:
         self.first_mover = first_mover
         self.strategy_name = strategy_name
         self._strategy = strategy
-        self._camera = camera
-        self._reader = reader
         self._debouncer = debouncer
         self._flight = flight
         self._cues = cues
-        self.config = config or MatchConfig()
+        self.config = config = config or MatchConfig()
         self._on_event = on_event
         self.events = events  # a bounded ring of typed events, shared across games (the session's)
 
@@ -150,8 +136,10 @@ class Match:
         self.counters = MatchCounters()
         self.outcome: str | None = None
         self.hand_over_board = False
-        self.last_reading: BoardReading | None = None
-        self.last_frame_ns: int | None = None  # capture time of the frame last read
+        # The rate limit carries over from the last game (camera_not_before_ns).
+        self._frames = FramePoller(
+            camera, reader, config.camera_interval_ns, self.counters, not_before_ns=camera_not_before_ns
+        )
         self.last_cue: Cue | None = None
         self.heading: tuple[int, int] | None = None  # (drone 0-based, cell) while a drone moves
 
@@ -166,19 +154,13 @@ class Match:
         self._entered_ns = 0
         self._now_ns = now_ns
         self._return_pending = False
-        self._next_frame_ns = camera_not_before_ns  # the rate limit carries over from the last game
-        self._frame_pending = False
-        self._requested_ns = 0
-        self._last_seq: int | None = None
         self._streak = 0
         self._paused_reason = ""
         self._resume_phase = Phase.HUMAN_TURN
         self._drone: int | None = None
         self._cell: int | None = None
         self._decided_ns = 0
-        self._benched: set[int] = set()  # drones that failed in this game (0-based): never chosen again
-        self._homeward: dict[int, int] = {}  # benched drones still to be sent home -> since (ns)
-        self._homeward_next_ns = 0
+        self._benched = BenchedDrones(flight, config.home_by_hand_after_ns, events)
         self._held_cue: tuple[str, int | None, int | None, str] | None = None  # see _cue
         self.swaps = 0
         self._dirty_frames = 0
@@ -189,7 +171,17 @@ class Match:
     @property
     def next_frame_ns(self) -> int:
         """The earliest loop time of the next camera request (the rate limit)."""
-        return self._next_frame_ns
+        return self._frames.next_ns
+
+    @property
+    def last_reading(self) -> BoardReading | None:
+        """The reading of the frame last read."""
+        return self._frames.last_reading
+
+    @property
+    def last_frame_ns(self) -> int | None:
+        """Capture time of the frame last read (ns, loop time)."""
+        return self._frames.last_frame_ns
 
     @property
     def finished(self) -> bool:
@@ -213,8 +205,7 @@ class Match:
         """Advance the game by one tick at loop time t_ns. Bounded work; never blocks."""
         if self.started_ns is None:
             self._start(t_ns)
-        if self._homeward and t_ns >= self._homeward_next_ns:
-            self._send_benched_home(t_ns)
+        self._benched.tick(t_ns)
         if self._held_cue is not None and not self._any_airborne():
             kind, drone, cell, detail = self._held_cue
             self._held_cue = None
@@ -375,7 +366,7 @@ class Match:
             return  # the next tick commands it, on time
         cell = self._cell
         assert cell is not None
-        drone = self._flight.choose_drone_for_cell(cell, exclude=frozenset(self._benched))
+        drone = self._flight.choose_drone_for_cell(cell, exclude=frozenset(self._benched.drones))
         if drone is not None:
             self._cue(t_ns, "drone_coming", drone=drone + 1, cell=cell)
             if self._flight.fly_to_cell(drone, cell):
@@ -423,29 +414,14 @@ class Match:
         drone, cell = self._drone, self._cell
         assert drone is not None and cell is not None
         self.swaps += 1
-        self._benched.add(drone)
         self._fault(
             t_ns, "swap", f"drone {drone + 1} came down short of cell {cell} ({phase.value}); a spare flies"
         )
-        if phase is not DronePhase.ON_PAD and not self._flight.return_to_pad(drone):
-            self._homeward[drone] = t_ns  # no clear flight home now (a spare about to fly): retried
+        self._benched.bench(drone, t_ns, fly_home=phase is not DronePhase.ON_PAD)
         self._drone = None
         self.heading = None
         self._decided_ns = t_ns  # the spare gets its own assignment and flight time
         self._try_assign(t_ns)
-
-    def _send_benched_home(self, t_ns: int) -> None:
-        """A drone that came down short of its cell goes home as soon as a clear flight exists."""
-        self._homeward_next_ns = t_ns + NS_PER_S
-        for drone, since in sorted(self._homeward.items()):
-            if self._flight.return_to_pad(drone):
-                del self._homeward[drone]
-            elif t_ns - since >= self.config.home_by_hand_after_ns and since >= 0:
-                self._homeward[drone] = -1  # said once: a person must carry it home
-                if self.events is not None:
-                    self.events.append(
-                        Event(int(t_ns), drone, EventKind.CANNOT_FLY_HOME, f"drone {drone + 1}")
-                    )
 
     def _maybe_game_over(self, t_ns: int) -> bool:
         outcome = rules.outcome(self.code)
@@ -539,39 +515,15 @@ class Match:
     # -- helpers -----------------------------------------------------------------------------
 
     def _poll_camera(self, t_ns: int) -> BoardReading | None:
-        """Ask for a frame at most every camera_interval_ns; read it in a later tick, once delivered.
-
-        Requesting and reading in different ticks keeps each tick's share of the turn-boundary work
-        small (a simulated camera renders inside `request`). Only a frame taken after the request
-        counts, so a stale frame from an earlier turn or game is never read as the board now.
-        """
-        camera = self._camera
-        if not self._frame_pending:
-            if t_ns >= self._next_frame_ns:
-                camera.request()
-                self.counters.frames_requested += 1
-                self._frame_pending = True
-                self._requested_ns = t_ns
-                self._next_frame_ns = t_ns + self.config.camera_interval_ns
-            return None
-        frame = camera.latest()
-        if frame is None or frame.seq == self._last_seq or frame.timestamp_ns < self._requested_ns:
-            if t_ns - self._requested_ns > FRAME_TIMEOUT_INTERVALS * self.config.camera_interval_ns:
-                self._frame_pending = False  # the frame never came (a camera fault): ask again
-            return None
-        self._frame_pending = False
-        self._last_seq = frame.seq
-        self.counters.frames_read += 1
-        if self._drone is not None and self._airborne(self._drone):
+        """The board read from a fresh frame, when one is due and delivered (match.frames)."""
+        reading = self._frames.poll(t_ns)
+        if reading is not None and self._drone is not None and self._airborne(self._drone):
             self.counters.frames_while_flying += 1
-        reading = self._reader.read(frame.image)
-        self.last_reading = reading
-        self.last_frame_ns = frame.timestamp_ns
         return reading
 
     def _settle_before_next_frame(self, t_ns: int) -> None:
         """A drone has just been reported landed: the next frame waits until it has settled."""
-        self._next_frame_ns = max(self._next_frame_ns, t_ns + self.config.landing_settle_ns)
+        self._frames.not_before(t_ns + self.config.landing_settle_ns)
 
     def _set_hand(self, hand: bool) -> None:
         if hand != self.hand_over_board:

@@ -26,7 +26,9 @@ from typing import TYPE_CHECKING, Any
 
 from swarmplay_rt.crashpoints import crash_point
 from swarmplay_rt.events import Event, EventKind
+from swarmplay_rt.match.config import MatchCounters
 from swarmplay_rt.match.flight_port import DronePhase, FlightPort
+from swarmplay_rt.match.frames import FramePoller
 from swarmplay_rt.match.match import Match, Phase
 from swarmplay_rt.match.records import format_record
 from swarmplay_rt.ports import BoardReaderPort, CameraPort, CuePort
@@ -222,8 +224,6 @@ class HandGuard:
         interval_ns: int = 250_000_000,
         clear_frames: int = 2,
     ) -> None:
-        self._camera = camera
-        self._reader = reader
         self._flight = flight
         self._session = session
         self._operator = operator
@@ -231,12 +231,13 @@ class HandGuard:
         self.clear_frames = int(clear_frames)
         self.holding = False
         self.holds = 0
-        self.frames_read = 0
-        self._pending = False
-        self._requested_ns = 0
-        self._next_ns = 0
-        self._last_seq: int | None = None
+        self.counters = MatchCounters()  # the guard's own frames, apart from the match's
+        self._frames = FramePoller(camera, reader, self.interval_ns, self.counters)
         self._clear = 0
+
+    @property
+    def frames_read(self) -> int:
+        return self.counters.frames_read
 
     def _active(self) -> bool:
         """On whenever a drone flies, in every phase of the match and between games (drones
@@ -247,27 +248,13 @@ class HandGuard:
     def stage(self, tick: Tick) -> None:
         t_ns = tick.start_ns
         if not self._active():
-            self._pending = False
+            self._frames.cancel()
             if self.holding:
                 self._release(t_ns)
             return
-        camera = self._camera
-        if not self._pending:
-            if t_ns >= self._next_ns:
-                camera.request()
-                self._pending = True
-                self._requested_ns = t_ns
-                self._next_ns = t_ns + self.interval_ns
+        reading = self._frames.poll(t_ns)
+        if reading is None:
             return
-        frame = camera.latest()
-        if frame is None or frame.seq == self._last_seq or frame.timestamp_ns < self._requested_ns:
-            if t_ns - self._requested_ns > 4 * self.interval_ns:
-                self._pending = False  # the frame never came: ask again
-            return
-        self._pending = False
-        self._last_seq = frame.seq
-        self.frames_read += 1
-        reading = self._reader.read(frame.image)
         if reading.hand_over_board:
             self._clear = 0
             if not self.holding:
