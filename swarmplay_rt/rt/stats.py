@@ -97,6 +97,13 @@ class LoopStats:
         series: np.ndarray = self._stage_ns[i, slots].copy()
         return series
 
+    def lateness_series(self) -> np.ndarray:
+        """The lateness (ns) of the ticks kept, in tick order."""
+        kept = min(self.ticks, self.capacity)
+        slots = np.arange(self.ticks - kept, self.ticks) % self.capacity
+        series: np.ndarray = self._lateness_ns[slots].copy()
+        return series
+
     def stage(self, name: str) -> Summary:
         i = self.stage_names.index(name)
         window = self._window(self._stage_ns[i])
