@@ -23,6 +23,7 @@ position from the last, velocity from the run of rejected ones (not zero).
 
 from __future__ import annotations
 
+import math
 from enum import IntEnum
 
 import numpy as np
@@ -79,8 +80,8 @@ class SwarmEstimator:
         # Per drone: the measurement variance in use (per axis, m^2), the innovations' running
         # mean square (per axis) and the filter's own innovation variance (per axis) to compare.
         self.meas_var_m2 = np.full(n_drones, self.meas_var)
-        self.innov_ms = np.full(n_drones, np.nan)
-        self._s_axis = np.full(n_drones, np.nan)
+        self.innov_ms = [math.nan] * n
+        self._s_axis = [math.nan] * n
         self._innov_sq = np.full(n_drones, np.nan)
         # The run of rejected fixes (for re-acquisition): the first one and its time.
         self._rej_first_z = np.zeros((n_drones, 3))
@@ -156,29 +157,34 @@ class SwarmEstimator:
 
     def _adapt_noise(self) -> None:
         """Compare the innovations' mean square with the filter's own innovation variance and
-        move R by factors of two towards the mocap's real noise."""
-        sq = self._innov_sq
-        got = np.isfinite(sq) & np.isfinite(self._s_axis)
-        if not np.count_nonzero(got):
-            return
-        # A sample is clipped to a few times the expected size, so a single outlier moves little.
-        sample = np.minimum(sq[got] / 3.0, NOISE_SAMPLE_CLIP * self._s_axis[got])
-        ms = self.innov_ms[got]
-        ms = np.where(np.isnan(ms), sample, ms + NOISE_EWMA_ALPHA * (sample - ms))
-        self.innov_ms[got] = ms
-        ratio = ms / self._s_axis[got]
-        change = (ratio > NOISE_RATIO_UP) | (ratio < NOISE_RATIO_DOWN)
-        if not np.count_nonzero(change):
-            return
-        for i, r in zip(got.nonzero()[0][change].tolist(), ratio[change].tolist(), strict=True):
+        move R by factors of two towards the mocap's real noise. Plain floats: for a swarm of a
+        few drones the same arithmetic costs a few microseconds here against tens as arrays."""
+        innov_ms, s_axis = self.innov_ms, self._s_axis
+        changes = []
+        for i, sq in enumerate(self._innov_sq.tolist()):
+            s = s_axis[i]
+            if not (math.isfinite(sq) and math.isfinite(s)):
+                continue
+            # A sample is clipped to a few times the expected size, so a single outlier moves little.
+            clip = NOISE_SAMPLE_CLIP * s
+            sample = sq / 3.0
+            if clip < sample:
+                sample = clip
+            ms = innov_ms[i]
+            ms = sample if math.isnan(ms) else ms + NOISE_EWMA_ALPHA * (sample - ms)
+            innov_ms[i] = ms
+            ratio = ms / s if s else (math.inf if ms > 0.0 else math.nan)
+            if ratio > NOISE_RATIO_UP or ratio < NOISE_RATIO_DOWN:
+                changes.append((i, ratio))
+        for i, r in changes:
             var = float(self.meas_var_m2[i]) * (2.0 if r > 1.0 else 0.5)
             var = min(max(var, MIN_MEAS_VAR_M2), MAX_MEAS_VAR_M2)
             if var == self.meas_var_m2[i]:
                 continue
             self.meas_var_m2[i] = var
             self.filters[i].R = np.eye(3) * var
-            self.innov_ms[i] = np.nan
-            self._s_axis[i] = np.nan
+            innov_ms[i] = math.nan
+            s_axis[i] = math.nan
             if self.steady[i]:
                 self._leave_steady(i)  # a new R: the gain converges again
 

@@ -10,6 +10,7 @@ drone holds.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -54,13 +55,52 @@ def condition_flags(
 ) -> np.ndarray:
     """(n,) int64: the safety conditions raised per drone, as the flags above (NaN battery =
     unknown, not critical; health as `estimation.Health`: 1 coasting, 2 lost)."""
-    flags: np.ndarray = (tilt_rad > np.radians(limits.max_tilt_fault_deg)) * TUMBLE
-    flags |= ~arena.inside_geofence(pos_m, -limits.geofence_hard_margin_m) * FENCE_BREACH
-    flags |= ~arena.inside_geofence(pos_m) * OUTSIDE_FENCE
-    flags |= ~link_ok * LINK_LOST
-    flags |= (battery_v < limits.critical_battery_v) * BATTERY_CRITICAL
-    flags |= (health == 2) * POSE_LOST
-    flags |= (health == 1) * POSE_STALE
+    flags = condition_flag_list(
+        arena,
+        limits,
+        pos_m=pos_m.tolist(),
+        tilt_rad=tilt_rad.tolist(),
+        link_ok=link_ok.tolist(),
+        battery_v=battery_v.tolist(),
+        health=health.tolist(),
+    )
+    return np.array(flags, dtype=np.int64)
+
+
+def condition_flag_list(
+    arena: Arena,
+    limits: SafetyLimits,
+    *,
+    pos_m: list[list[float]],
+    tilt_rad: list[float],
+    link_ok: list[bool],
+    battery_v: list[float],
+    health: list[int],
+) -> list[int]:
+    """`condition_flags` on plain Python lists (the flight step's form: for a swarm of a few
+    drones, a loop over floats costs a few microseconds where the array expressions cost tens).
+    A NaN coordinate is outside every fence, as in the array comparison."""
+    (x0, y0, z0), (x1, y1, z1) = arena.geofence_min_m.tolist(), arena.geofence_max_m.tolist()
+    m = -limits.geofence_hard_margin_m  # the hard fence: the geofence grown by the margin
+    hx0, hy0, hz0, hx1, hy1, hz1 = x0 + m, y0 + m, z0 + m, x1 - m, y1 - m, z1 - m
+    max_tilt = math.radians(limits.max_tilt_fault_deg)
+    critical = limits.critical_battery_v
+    flags = []
+    for (x, y, z), tilt, link, batt, h in zip(pos_m, tilt_rad, link_ok, battery_v, health, strict=True):
+        f = TUMBLE if tilt > max_tilt else 0
+        if not (hx0 <= x <= hx1 and hy0 <= y <= hy1 and hz0 <= z <= hz1):
+            f |= FENCE_BREACH
+        if not (x0 <= x <= x1 and y0 <= y <= y1 and z0 <= z <= z1):
+            f |= OUTSIDE_FENCE
+        if not link:
+            f |= LINK_LOST
+        if batt < critical:
+            f |= BATTERY_CRITICAL
+        if h == 2:
+            f |= POSE_LOST
+        elif h == 1:
+            f |= POSE_STALE
+        flags.append(f)
     return flags
 
 

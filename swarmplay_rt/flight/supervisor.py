@@ -34,7 +34,7 @@ from swarmplay_rt.flight.safety import (
     TAKE_OVER,
     TUMBLE,
     SafetyLimits,
-    condition_flags,
+    condition_flag_list,
     separation_yield,
 )
 from swarmplay_rt.flight.state import (
@@ -77,28 +77,34 @@ class Supervisor:
         self.ctrl = ctrl
         self.missions = missions
         self.limits = limits
-        self.flags = np.zeros(state.n, dtype=np.int64)
+        self.flags = [0] * state.n
         # Ticks each drone's battery has read critical in a row; the flag counts after the hold.
-        self._low_ticks = np.zeros(state.n, dtype=np.int64)
+        self._low_ticks = [0] * state.n
         self._hold_ticks = max(1, round(limits.critical_battery_hold_s / period_s))
 
     def update(self) -> list[int]:
         """This tick's conditions per drone (bit flags of `safety`)."""
         s = self.s
-        self.flags = condition_flags(
+        flags = condition_flag_list(
             s.arena,
             self.limits,
-            pos_m=self.est.pos_m,
-            tilt_rad=s.tilt_rad,
-            link_ok=s.link_ok,
-            battery_v=s.battery_v,
-            health=self.est.health,
+            pos_m=self.est.pos_m.tolist(),
+            tilt_rad=s.tilt_rad.tolist(),
+            link_ok=s.link_ok.tolist(),
+            battery_v=s.battery_v.tolist(),
+            health=self.est.health.tolist(),
         )
-        low = (self.flags & BATTERY_CRITICAL) != 0
-        self._low_ticks += low
-        self._low_ticks *= low
-        self.flags &= ~((self._low_ticks < self._hold_ticks) * BATTERY_CRITICAL)
-        return self.flags.tolist()
+        # A critical battery counts once it has read critical for the hold time in a row.
+        low_ticks, hold = self._low_ticks, self._hold_ticks
+        for i, f in enumerate(flags):
+            if f & BATTERY_CRITICAL:
+                low_ticks[i] += 1
+                if low_ticks[i] < hold:
+                    flags[i] = f & ~BATTERY_CRITICAL
+            else:
+                low_ticks[i] = 0
+        self.flags = flags
+        return flags
 
     def take_over(self, i: int, t_ns: int, flags: int, health: int) -> bool:
         """React to a flying drone's conditions; True if its flight was taken over this tick (the
