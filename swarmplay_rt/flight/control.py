@@ -24,6 +24,7 @@ Yaw is held at 0 with a proportional yaw-rate command.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -122,49 +123,87 @@ class SwarmPositionController:
         pitch_deg: np.ndarray,
         yaw_rate_dps: np.ndarray,
         thrust: np.ndarray,
+        rows: list[int] | None = None,
     ) -> None:
-        """Fill the setpoint arrays for every drone (callers pick the rows they fly); the
-        integrators of the drones in `integrate` learn."""
+        """Fill the setpoint arrays (and `acc_cmd`) of the drones in `rows` (None: every drone);
+        the integrators of the drones in `integrate` learn, the other rows are left as they are.
+
+        Plain floats per drone: on a swarm of a few drones a loop over floats costs a fraction of
+        the array expressions' call overhead. hypot, arctan2 and arcsin stay numpy calls (numpy's
+        vectorised versions round differently from `math`'s), one per call over all rows."""
         g = self.g
-        ep = ref_p - est_p
-        a = self._a
-        np.multiply(self._kp, ep, out=a)
-        tmp = self._tmp
-        np.subtract(ref_v, est_v, out=tmp)
-        tmp *= self._kd
-        a += tmp
-        np.multiply(self._lag, ref_j, out=tmp)
-        a += tmp
-        a += ref_a
-        a += g.drag_ff_per_s * ref_v
-        m = integrate * dt_s
-        self.hover += (g.ki_hover_per_m_s * m) * ep[:, 2]
-        _clip(self.hover, g.min_hover_thrust_frac, g.max_hover_thrust_frac, out=self.hover)
-        calm = np.hypot(ref_a[:, 0], ref_a[:, 1]) < g.integrate_xy_below_acc_m_s2
-        self.int_xy += ((g.ki_xy * m) * calm)[:, None] * ep[:, :2]
-        _clip(self.int_xy, -g.integral_limit_xy_m_s2, g.integral_limit_xy_m_s2, out=self.int_xy)
-        a[:, :2] += self.int_xy
-        # Vertical: total specific force along world z, bounded so the drone neither free-falls nor
-        # saturates.
-        fz = _clip(GRAVITY_M_S2 + a[:, 2], 0.3 * GRAVITY_M_S2, 1.8 * GRAVITY_M_S2)
+        if rows is None:
+            rows = list(range(self.n))
+        if not rows:
+            return
+        ki_xy, ki_z, limit_xy = g.ki_xy, g.ki_hover_per_m_s, g.integral_limit_xy_m_s2
+        hover_lo, hover_hi = g.min_hover_thrust_frac, g.max_hover_thrust_frac
+        kpx, kpy, kpz = self._kp.tolist()
+        kdx, kdy, kdz = self._kd.tolist()
+        lagx, lagy, lagz = self._lag.tolist()
+        drag = g.drag_ff_per_s
+        fz_lo, fz_hi = 0.3 * GRAVITY_M_S2, 1.8 * GRAVITY_M_S2
+        tan_max = self.tan_max_tilt
+        rp, rv, ra, rj = ref_p.tolist(), ref_v.tolist(), ref_a.tolist(), ref_j.tolist()
+        ep_all, ev_all = est_p.tolist(), est_v.tolist()
+        learn, yaws = integrate.tolist(), yaw_rad.tolist()
+        hover, int_xy = self.hover.tolist(), self.int_xy.tolist()
+        calm = (np.hypot(ref_a[:, 0], ref_a[:, 1]) < g.integrate_xy_below_acc_m_s2).tolist()
+        acc_xy, fzs = [], []
+        for i in rows:
+            px, py, pz = rp[i]
+            qx, qy, qz = ep_all[i]
+            vx, vy, vz = rv[i]
+            wx, wy, wz = ev_all[i]
+            ax_, ay_, az_ = ra[i]
+            jx, jy, jz = rj[i]
+            ex, ey, ez = px - qx, py - qy, pz - qz
+            # The same operations in the same order as the array form: feed-forward, then PID.
+            ax = kpx * ex + (vx - wx) * kdx + lagx * jx + ax_ + drag * vx
+            ay = kpy * ey + (vy - wy) * kdy + lagy * jy + ay_ + drag * vy
+            az = kpz * ez + (vz - wz) * kdz + lagz * jz + az_ + drag * vz
+            m = (1.0 if learn[i] else 0.0) * dt_s
+            h = hover[i] + (ki_z * m) * ez
+            hover[i] = min(max(h, hover_lo), hover_hi)
+            w = (ki_xy * m) * (1.0 if calm[i] else 0.0)
+            ix, iy = int_xy[i]
+            ix = min(max(ix + w * ex, -limit_xy), limit_xy)
+            iy = min(max(iy + w * ey, -limit_xy), limit_xy)
+            int_xy[i] = [ix, iy]
+            acc_xy.append((ax + ix, ay + iy))
+            # Vertical: total specific force along world z, bounded so the drone neither
+            # free-falls nor saturates.
+            fzs.append(min(max(GRAVITY_M_S2 + az, fz_lo), fz_hi))
+        self.hover[rows] = [hover[i] for i in rows]
+        self.int_xy[rows] = [int_xy[i] for i in rows]
         # Horizontal: limit the tilt.
-        ax, ay = a[:, 0], a[:, 1]
-        ah = np.hypot(ax, ay)
-        scale = np.minimum(fz * self.tan_max_tilt / np.maximum(ah, 1e-9), 1.0)
-        ax *= scale
-        ay *= scale
-        # What was asked of the drone (world frame, after the limits), for latency compensation.
+        axy = np.array(acc_xy)
+        ahs = np.hypot(axy[:, 0], axy[:, 1]).tolist()
         acc = self.acc_cmd
-        acc[:, :2] = a[:, :2]
-        acc[:, 2] = fz - GRAVITY_M_S2
-        cy, sy = np.cos(yaw_rad), np.sin(yaw_rad)
-        abx = cy * ax + sy * ay
-        aby = cy * ay - sy * ax
-        f = np.sqrt(abx * abx + aby * aby + fz * fz)
-        np.degrees(np.arctan2(abx, fz), out=pitch_deg)
-        np.degrees(np.arcsin(_clip(-aby / f, -1.0, 1.0)), out=roll_deg)
-        frac = _clip(self.hover * f / GRAVITY_M_S2, g.min_thrust_frac, g.max_thrust_frac)
-        thrust[:] = (frac * THRUST_FULL).astype(np.uint16)
-        _clip(
-            g.yaw_gain_per_s * np.degrees(yaw_rad), -g.max_yaw_rate_dps, g.max_yaw_rate_dps, out=yaw_rate_dps
-        )
+        abxs, abys, fs = [], [], []
+        for k, i in enumerate(rows):
+            ax, ay = acc_xy[k]
+            fz = fzs[k]
+            scale = min(fz * tan_max / max(ahs[k], 1e-9), 1.0)
+            ax *= scale
+            ay *= scale
+            # What was asked of the drone (world frame, after the limits), for latency compensation.
+            acc[i] = (ax, ay, fz - GRAVITY_M_S2)
+            yaw = yaws[i]
+            cy, sy = math.cos(yaw), math.sin(yaw)
+            abx = cy * ax + sy * ay
+            aby = cy * ay - sy * ax
+            f = math.sqrt(abx * abx + aby * aby + fz * fz)
+            abxs.append(abx)
+            abys.append(min(max(-aby / f, -1.0), 1.0))
+            fs.append(f)
+        pitch = np.degrees(np.arctan2(np.array(abxs), np.array(fzs))).tolist()
+        roll = np.degrees(np.arcsin(np.array(abys))).tolist()
+        t_lo, t_hi = g.min_thrust_frac, g.max_thrust_frac
+        yaw_gain, max_rate = g.yaw_gain_per_s, g.max_yaw_rate_dps
+        for k, i in enumerate(rows):
+            pitch_deg[i] = pitch[k]
+            roll_deg[i] = roll[k]
+            frac = min(max(hover[i] * fs[k] / GRAVITY_M_S2, t_lo), t_hi)
+            thrust[i] = int(frac * THRUST_FULL)
+            yaw_rate_dps[i] = min(max(yaw_gain * math.degrees(yaws[i]), -max_rate), max_rate)

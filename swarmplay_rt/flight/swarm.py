@@ -400,7 +400,8 @@ class FlightStack:
 
     def _control(self, closed: np.ndarray) -> None:
         """The position PID for every drone flying on its pose; integrators only clear of surfaces."""
-        if not np.count_nonzero(closed):
+        rows = closed.nonzero()[0].tolist()
+        if not rows:
             return
         est = self.est
         np.greater(est.pos_m[:, 2], self._integrate_above_z, out=self._integrate)
@@ -419,7 +420,10 @@ class FlightStack:
             pitch_deg=self._pitch,
             yaw_rate_dps=self._yaw_rate,
             thrust=self._thrust,
+            rows=rows,
         )
+        if len(rows) < self.n:  # the others were commanded nothing by the controller
+            self.ctrl.acc_cmd[~closed] = 0.0
 
     def _check_drone(self, drone: int) -> int:
         if not isinstance(drone, int | np.integer) or not 0 <= int(drone) < self.n:

@@ -1,0 +1,100 @@
+"""The position PID in plain floats against the same law written as array expressions.
+
+The controller computes each drone in Python floats (cheaper than numpy's call overhead on a few
+drones); the seeded demo's records and telemetry are byte for byte those of the array form, so
+the two must agree bit for bit on any input, for any subset of rows.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from swarmplay_rt.flight.control import GRAVITY_M_S2, THRUST_FULL, PidGains, SwarmPositionController
+
+
+def _array_law(ctrl: SwarmPositionController, dt_s: float, **kw: np.ndarray) -> dict[str, np.ndarray]:
+    """The law over every row at once, numpy expression by expression (the reference)."""
+    g = ctrl.g
+    ep = kw["ref_p"] - kw["est_p"]
+    a = ctrl._kp * ep + (kw["ref_v"] - kw["est_v"]) * ctrl._kd
+    a += ctrl._lag * kw["ref_j"]
+    a += kw["ref_a"]
+    a += g.drag_ff_per_s * kw["ref_v"]
+    m = kw["integrate"] * dt_s
+    hover = np.minimum(
+        np.maximum(ctrl.hover + (g.ki_hover_per_m_s * m) * ep[:, 2], g.min_hover_thrust_frac),
+        g.max_hover_thrust_frac,
+    )
+    calm = np.hypot(kw["ref_a"][:, 0], kw["ref_a"][:, 1]) < g.integrate_xy_below_acc_m_s2
+    lim = g.integral_limit_xy_m_s2
+    int_xy = np.minimum(np.maximum(ctrl.int_xy + ((g.ki_xy * m) * calm)[:, None] * ep[:, :2], -lim), lim)
+    a[:, :2] += int_xy
+    fz = np.minimum(np.maximum(GRAVITY_M_S2 + a[:, 2], 0.3 * GRAVITY_M_S2), 1.8 * GRAVITY_M_S2)
+    ax, ay = a[:, 0], a[:, 1]
+    scale = np.minimum(fz * ctrl.tan_max_tilt / np.maximum(np.hypot(ax, ay), 1e-9), 1.0)
+    ax *= scale
+    ay *= scale
+    yaw = kw["yaw_rad"]
+    cy, sy = np.cos(yaw), np.sin(yaw)
+    abx = cy * ax + sy * ay
+    aby = cy * ay - sy * ax
+    f = np.sqrt(abx * abx + aby * aby + fz * fz)
+    frac = np.minimum(np.maximum(hover * f / GRAVITY_M_S2, g.min_thrust_frac), g.max_thrust_frac)
+    return {
+        "hover": hover,
+        "int_xy": int_xy,
+        "acc": np.column_stack([ax, ay, fz - GRAVITY_M_S2]),
+        "pitch": np.degrees(np.arctan2(abx, fz)),
+        "roll": np.degrees(np.arcsin(np.minimum(np.maximum(-aby / f, -1.0), 1.0))),
+        "thrust": (frac * THRUST_FULL).astype(np.uint16),
+        "yaw_rate": np.minimum(
+            np.maximum(g.yaw_gain_per_s * np.degrees(yaw), -g.max_yaw_rate_dps), g.max_yaw_rate_dps
+        ),
+    }
+
+
+@settings(max_examples=60, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), n=st.integers(1, 12), scale=st.sampled_from([0.01, 0.3, 3.0]))
+def test_the_float_law_is_the_array_law_bit_for_bit(seed: int, n: int, scale: float) -> None:
+    rng = np.random.default_rng(seed)
+    ctrl = SwarmPositionController(n, PidGains())
+    ctrl.hover[:] = rng.uniform(0.3, 0.8, n)
+    ctrl.int_xy[:] = rng.uniform(-1.5, 1.5, (n, 2))
+    kw = {
+        "ref_p": rng.normal(0.0, 1.0, (n, 3)),
+        "est_p": rng.normal(0.0, 1.0, (n, 3)) * scale,
+        "ref_v": rng.normal(0.0, scale, (n, 3)),
+        "est_v": rng.normal(0.0, scale, (n, 3)),
+        "ref_a": rng.normal(0.0, scale, (n, 3)),
+        "ref_j": rng.normal(0.0, 10 * scale, (n, 3)),
+        "yaw_rad": rng.normal(0.0, 0.5, n),
+        "integrate": rng.random(n) < 0.6,
+    }
+    want = _array_law(ctrl, 0.01, **kw)
+    rows = sorted(rng.choice(n, size=int(rng.integers(1, n + 1)), replace=False).tolist())
+    out = {
+        "roll_deg": np.full(n, 7.0),
+        "pitch_deg": np.full(n, 7.0),
+        "yaw_rate_dps": np.full(n, 7.0),
+        "thrust": np.full(n, 7, dtype=np.uint16),
+    }
+    hover0, int0, acc0 = ctrl.hover.copy(), ctrl.int_xy.copy(), ctrl.acc_cmd.copy()
+    ctrl.compute(dt_s=0.01, rows=rows, **kw, **out)
+    other = np.setdiff1d(np.arange(n), rows)
+    for got, key in [
+        (ctrl.hover, "hover"),
+        (ctrl.int_xy, "int_xy"),
+        (ctrl.acc_cmd, "acc"),
+        (out["pitch_deg"], "pitch"),
+        (out["roll_deg"], "roll"),
+        (out["thrust"], "thrust"),
+        (out["yaw_rate_dps"], "yaw_rate"),
+    ]:
+        assert got[rows].tobytes() == want[key][rows].tobytes(), key
+    # Rows not asked for are left alone.
+    assert ctrl.hover[other].tobytes() == hover0[other].tobytes()
+    assert ctrl.int_xy[other].tobytes() == int0[other].tobytes()
+    assert ctrl.acc_cmd[other].tobytes() == acc0[other].tobytes()
+    assert (out["thrust"][other] == 7).all() and (out["roll_deg"][other] == 7.0).all()
