@@ -163,3 +163,38 @@ def test_capture_time_jitter_keeps_the_steady_state_and_the_accuracy():
         errs.append(est.pos_m - truth(k))
     assert all(est.steady)
     assert np.sqrt(np.mean(np.array(errs[100:]) ** 2)) < 0.002
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_the_batched_steady_state_step_is_filterpys_own_steady_state_step(seed):
+    """The drones in steady state are filtered all at once (`_steady_step`); each must get what
+    its own filterpy KalmanFilter's predict_steadystate + update_steadystate gives, on random
+    states, commanded accelerations and measurements (drones not yet converged beside them)."""
+    import copy
+
+    rng = np.random.default_rng(seed)
+    n = 5
+    est = SwarmEstimator(n)
+    pos = rng.uniform(-1.0, 1.0, (n, 3))
+    for k in range(60):  # converge every filter
+        est.step((k + 1) * P, frame(k, pos + rng.normal(0, 0.0005, (n, 3))))
+    assert all(est.steady)
+    late = int(rng.integers(n))
+    est._leave_steady(late)  # one drone back on full filtering
+    compared = 0
+    for k in range(60, 120):
+        acc = rng.normal(0.0, 2.0, (n, 3))
+        pos = pos + rng.normal(0.0, 0.003, (n, 3))
+        z = pos + rng.normal(0.0, 0.0005, (n, 3))
+        mirrors = [copy.deepcopy(kf) for kf in est.filters]
+        before = list(est.steady)
+        est.step((k + 1) * P, frame(k, z), acc, acc)
+        assert not est.steady[late] or k >= 60 + est.converge_updates - 1  # full filtering first
+        for i, kf in enumerate(mirrors):
+            if not (before[i] and est.steady[i]):  # in steady state through this step
+                continue
+            compared += 1
+            kf.predict_steadystate(u=acc[i][:, None])
+            kf.update_steadystate(z[i][:, None])
+            np.testing.assert_allclose(est.filters[i].x[:, 0], kf.x[:, 0], rtol=0, atol=1e-12)
+    assert compared > 100

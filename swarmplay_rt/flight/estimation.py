@@ -82,7 +82,7 @@ class SwarmEstimator:
         self.meas_var_m2 = np.full(n_drones, self.meas_var)
         self.innov_ms = [math.nan] * n
         self._s_axis = [math.nan] * n
-        self._innov_sq = np.full(n_drones, np.nan)
+        self._innov_sq = [math.nan] * n
         # The run of rejected fixes (for re-acquisition): the first one and its time.
         self._rej_first_z = np.zeros((n_drones, 3))
         self._rej_first_ns = np.zeros(n_drones, dtype=np.int64)
@@ -108,6 +108,7 @@ class SwarmEstimator:
             kf.R = np.eye(3) * self.meas_var
             self.filters.append(kf)
         self.initialised = np.zeros(n, dtype=bool)
+        self._uninitialised = n  # how many have not had a first fix yet
         self.filter_t_ns = 0
         self._have_time = False
         self.ahead_s = 0.0
@@ -121,10 +122,12 @@ class SwarmEstimator:
         # Posterior states of all filters side by side (6, n): the store of the drones in steady
         # state (their kf.x is a view of a column), a copy of kf.x for the others.
         self._X = np.zeros((6, n))
+        self._X_pos_rows, self._X_vel_rows = self._X[:3].T, self._X[3:].T  # (n, 3) views
         self._K = np.zeros((n, 6, 3))
         self._SI = np.zeros((n, 3, 3))
         self._steady_mask = np.zeros(n, dtype=bool)
         self._steady_key = b""
+        self._steady_rows_list: list[int] = []
         self._steady_cache: tuple[np.ndarray, np.ndarray, np.ndarray] = (np.zeros(0, dtype=np.int64),) * 3
         # Steady state: after `converge_updates` regular full updates the gain has converged (20 at
         # 100 Hz: within 1e-7 of its limit from the initial covariance or after any dropout) and a
@@ -161,7 +164,7 @@ class SwarmEstimator:
         few drones the same arithmetic costs a few microseconds here against tens as arrays."""
         innov_ms, s_axis = self.innov_ms, self._s_axis
         changes = []
-        for i, sq in enumerate(self._innov_sq.tolist()):
+        for i, sq in enumerate(self._innov_sq):
             s = s_axis[i]
             if not (math.isfinite(sq) and math.isfinite(s)):
                 continue
@@ -212,7 +215,9 @@ class SwarmEstimator:
         if vel_m_s is not None:
             kf.x[3:, 0] = vel_m_s
         kf.P = np.diag([1e-4, 1e-4, 1e-4, 0.05, 0.05, 0.05])
-        self.initialised[drone] = True
+        if not self.initialised[drone]:
+            self.initialised[drone] = True
+            self._uninitialised -= 1
         self.last_fix_ns[drone] = t_ns
         self.rejects_in_row[drone] = 0
         self.steady[drone] = False
@@ -247,39 +252,51 @@ class SwarmEstimator:
         return False
 
     def _steady_step(
-        self, target_ns: int, us: np.ndarray | None, zs: np.ndarray, seen: np.ndarray, fixed: np.ndarray
+        self,
+        target_ns: int,
+        us: np.ndarray | None,
+        zs: np.ndarray,
+        seen: np.ndarray,
+        fixed: np.ndarray,
     ) -> None:
         """filterpy's predict_steadystate + update_steadystate (x = F x + B u; y = z - H x;
         x = x + K y, with each filter's own converged gain K and innovation covariance S) for all
         drones in steady state at once, gated on the Mahalanobis distance sqrt(y' S^-1 y) like the
-        per-drone path. Outliers and dropouts leave the steady state as there."""
+        per-drone path. Outliers and dropouts leave the steady state as there.
+        us: (n, 3) control inputs or None; zs: (n, 3) measured positions; seen: (n,) seen with a
+        finite position."""
         rows, gains, s_inv = self._steady_rows()
         X = self._X
         every = rows.size == self.n
         xs = self._F @ (X if every else X[:, rows])
         if us is not None:
-            xs += self._B @ (us[:, :, 0] if every else us[rows, :, 0]).T
-        y = (zs[:, :, 0] if every else zs[rows, :, 0]) - xs[:3].T  # (k, 3) innovations
+            xs += self._B @ (us if every else us[rows]).T
+        y = (zs if every else zs[rows]) - xs[:3].T  # (k, 3) innovations
         ok = seen if every else seen[rows]  # seen with a finite position
-        k = ok.size
-        if np.count_nonzero(ok) < k:
+        oks = ok.tolist()
+        if not all(oks):
             y[~ok] = 0.0
         yc = y[:, :, None]
-        d2 = np.add.reduce(yc * (s_inv @ yc), axis=(1, 2))
-        accept = ok & (d2 <= self.gate_chi2)
-        sq = self._innov_sq
-        if every:
-            np.add.reduce(y * y, axis=1, out=sq)
-            sq[~ok] = np.nan
-        else:
-            sq[rows] = np.where(ok, np.add.reduce(y * y, axis=1), np.nan)
-        every_accepted = np.count_nonzero(accept) == k
+        # The gate y' S^-1 y and the innovation's square in plain floats (the same products
+        # summed in the same order as numpy's reduction over three elements).
+        gate, sq, nan = self.gate_chi2, self._innov_sq, math.nan
+        accept = []
+        for k, ((y0, y1, y2), ((w0,), (w1,), (w2,)), i) in enumerate(
+            zip(y.tolist(), (s_inv @ yc).tolist(), self._steady_rows_list, strict=True)
+        ):
+            if oks[k]:
+                accept.append(y0 * w0 + y1 * w1 + y2 * w2 <= gate)
+                sq[i] = y0 * y0 + y1 * y1 + y2 * y2
+            else:
+                accept.append(False)
+                sq[i] = nan
+        every_accepted = all(accept)
         if not every_accepted:
-            yc = yc * accept[:, None, None]
-        xs += (gains @ yc)[:, :, 0].T
+            yc = yc * np.array(accept)[:, None, None]
         if every:
-            X[:] = xs
+            np.add(xs, (gains @ yc)[:, :, 0].T, out=X)
         else:
+            xs += (gains @ yc)[:, :, 0].T
             X[:, rows] = xs
         if every_accepted:
             if every:
@@ -295,9 +312,11 @@ class SwarmEstimator:
                 self.rejects_in_row[i] = 0
             elif seen[i]:
                 # An outlier: the state keeps its prediction, the covariance grows again.
+                fixed[i] = False
                 self._leave_steady(i, predict_p=True)
-                self._rejected(i, zs[i, :, 0], target_ns)
+                self._rejected(i, zs[i], target_ns)
             else:
+                fixed[i] = False
                 self._leave_steady(i, predict_p=True)  # a dropout: the covariance must grow
 
     def _steady_rows(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -306,6 +325,7 @@ class SwarmEstimator:
         key = self._steady_mask.tobytes()
         if key != self._steady_key:
             rows = self._steady_mask.nonzero()[0]
+            self._steady_rows_list = rows.tolist()
             self._steady_key = key
             self._steady_cache = (rows, self._K[rows], self._SI[rows])
         return self._steady_cache
@@ -328,6 +348,7 @@ class SwarmEstimator:
 
         accel_m_s2: (n, 3) the accelerations the drones were last commanded; when given, the
         extrapolation from the frame's capture time to t_ns uses them."""
+        n = self.n
         fresh = frame if frame is not None and frame.seq != self._last_seq else None
         new = fresh is not None
         if fresh is not None:
@@ -349,35 +370,95 @@ class SwarmEstimator:
                 dt_ns = self.period_ns
             self._set_dt(dt_ns * 1e-9)
             self.filter_t_ns = target_ns
-        us = None if input_accel_m_s2 is None else input_accel_m_s2[:, :, None]
         if fresh is not None:
-            seen_arr = fresh.seen[: self.n] & np.logical_and.reduce(
-                np.isfinite(fresh.positions_m[: self.n]), axis=1
-            )
+            zs2 = np.asarray(fresh.positions_m[:n], dtype=float)  # (n, 3)
+            seen_arr = fresh.seen[:n] & np.logical_and.reduce(np.isfinite(zs2), axis=1)
             seen = seen_arr.tolist()
-            zs = np.asarray(fresh.positions_m[: self.n], dtype=float)[:, :, None]  # (n, 3, 1) for filterpy
-        gate = self.gate_chi2
-        init = self.initialised.tolist()
-        if new and self.adapt_noise:
-            self._innov_sq.fill(np.nan)
         fixed = self._fixed
-        fixed.fill(False)
         steady = self.steady
         if do_predict and self._dt_s != self._steady_dt_s:
             # A new step length: converged gains no longer apply.
             self._steady_dt_s = self._dt_s
-            for j in range(self.n):
+            for j in range(n):
                 if steady[j]:
                     self._leave_steady(j)
                 self.regular_updates[j] = 0
-        X = self._X
-        batched = [False] * self.n
-        if new and do_predict and np.count_nonzero(self._steady_mask):
-            batched = self._steady_mask.tolist()
-            self._steady_step(target_ns, us, zs, seen_arr, fixed)
+        n_batched = 0
+        if new and do_predict:
+            n_batched = self._steady_rows()[0].size
+        if n_batched == n:
+            # Every drone in steady state: one batched step covers them all (and sets `fixed`
+            # and the innovations of each).
+            self._steady_step(target_ns, input_accel_m_s2, zs2, seen_arr, fixed)
+        else:
+            if new and self.adapt_noise:
+                self._innov_sq = [math.nan] * n
+            fixed.fill(False)
+            batched = [False] * n
+            if n_batched:
+                batched = self._steady_mask.tolist()
+                self._steady_step(target_ns, input_accel_m_s2, zs2, seen_arr, fixed)
+            if new:
+                zs = zs2[:, :, None]  # (n, 3, 1) for filterpy
+            self._filter_each(
+                target_ns=target_ns,
+                new=new,
+                do_predict=do_predict,
+                us2=input_accel_m_s2,
+                zs=zs if new else None,
+                seen=seen if new else [],
+                batched=batched,
+            )
+        if new and self.adapt_noise:
+            self._adapt_noise()
+        all_fixed = np.count_nonzero(fixed) == n
+        if all_fixed:
+            self.last_fix_ns.fill(target_ns)
+        else:
+            self.last_fix_ns[fixed] = target_ns
+        ahead_s = min(max(t_ns - self.filter_t_ns, 0), self.max_extrapolation_ns) * 1e-9
+        self.ahead_s = ahead_s
+        pos, vel = self.pos_m, self.vel_m_s
+        fvel = self._X_vel_rows
+        np.multiply(fvel, ahead_s, out=pos)
+        pos += self._X_pos_rows
+        np.copyto(vel, fvel)
+        if accel_m_s2 is not None and ahead_s > 0.0 and np.count_nonzero(accel_m_s2):
+            # Over the mocap latency the drone kept accelerating as it was told to.
+            pos += (0.5 * ahead_s * ahead_s) * accel_m_s2
+            vel += ahead_s * accel_m_s2
+        # FRESH 0, COASTING 1, LOST 2: the number of limits the age of the last fix is past.
+        h = self.health
+        if all_fixed:  # every drone has the same age of fix
+            age_ns = t_ns - target_ns
+            h.fill((age_ns > self.coast_after_ns) + (age_ns > self.lost_after_ns))
+            return
+        age = t_ns - self.last_fix_ns
+        np.greater(age, self.coast_after_ns, out=h, casting="unsafe")
+        h += age > self.lost_after_ns
+        if self._uninitialised:
+            h[~self.initialised] = Health.LOST
+
+    def _filter_each(
+        self,
+        *,
+        target_ns: int,
+        new: bool,
+        do_predict: bool,
+        us2: np.ndarray | None,
+        zs: np.ndarray | None,
+        seen: list[bool],
+        batched: list[bool],
+    ) -> None:
+        """filterpy's own predict / update, drone by drone, for the drones not in the batched
+        steady-state step."""
+        us = None if us2 is None else us2[:, :, None]
+        init = self.initialised.tolist()
+        steady, X, fixed, gate = self.steady, self._X, self._fixed, self.gate_chi2
         for i, kf in enumerate(self.filters):
             if not init[i]:
                 if new and seen[i]:
+                    assert zs is not None
                     self.reset(i, zs[i, :, 0], target_ns)
                 continue
             if batched[i]:
@@ -390,6 +471,7 @@ class SwarmEstimator:
                 else:
                     kf.predict(u=u)
             if new and seen[i]:
+                assert zs is not None
                 if st:
                     kf.update_steadystate(zs[i])
                 else:
@@ -418,31 +500,3 @@ class SwarmEstimator:
                 self.regular_updates[i] = 0
             if not self._steady_mask[i]:
                 X[:, i] = kf.x[:, 0]
-        if new and self.adapt_noise:
-            self._adapt_noise()
-        all_fixed = np.count_nonzero(fixed) == self.n
-        if all_fixed:
-            self.last_fix_ns.fill(target_ns)
-        else:
-            self.last_fix_ns[fixed] = target_ns
-        fvel = X[3:].T
-        ahead_s = min(max(t_ns - self.filter_t_ns, 0), self.max_extrapolation_ns) * 1e-9
-        self.ahead_s = ahead_s
-        np.multiply(fvel, ahead_s, out=self.pos_m)
-        self.pos_m += X[:3].T
-        np.copyto(self.vel_m_s, fvel)
-        if accel_m_s2 is not None and ahead_s > 0.0 and np.count_nonzero(accel_m_s2):
-            # Over the mocap latency the drone kept accelerating as it was told to.
-            self.pos_m += (0.5 * ahead_s * ahead_s) * accel_m_s2
-            self.vel_m_s += ahead_s * accel_m_s2
-        # FRESH 0, COASTING 1, LOST 2: the number of limits the age of the last fix is past.
-        h = self.health
-        if all_fixed:  # every drone has the same age of fix
-            age_ns = t_ns - target_ns
-            h.fill((age_ns > self.coast_after_ns) + (age_ns > self.lost_after_ns))
-            return
-        age = t_ns - self.last_fix_ns
-        np.greater(age, self.coast_after_ns, out=h, casting="unsafe")
-        h += age > self.lost_after_ns
-        if not all(init):
-            h[~self.initialised] = Health.LOST
