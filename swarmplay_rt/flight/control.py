@@ -130,7 +130,8 @@ class SwarmPositionController:
 
         Plain floats per drone: on a swarm of a few drones a loop over floats costs a fraction of
         the array expressions' call overhead. hypot, arctan2 and arcsin stay numpy calls (numpy's
-        vectorised versions round differently from `math`'s), one per call over all rows."""
+        vectorised versions round differently from `math`'s), one per call over all rows; cos,
+        sin, sqrt and degrees are the same in both."""
         g = self.g
         if rows is None:
             rows = list(range(self.n))
@@ -174,8 +175,10 @@ class SwarmPositionController:
             # Vertical: total specific force along world z, bounded so the drone neither
             # free-falls nor saturates.
             fzs.append(min(max(GRAVITY_M_S2 + az, fz_lo), fz_hi))
-        self.hover[rows] = [hover[i] for i in rows]
-        self.int_xy[rows] = [int_xy[i] for i in rows]
+        hover_out, int_out = self.hover, self.int_xy
+        for i in rows:
+            hover_out[i] = hover[i]
+            int_out[i] = int_xy[i]
         # Horizontal: limit the tilt.
         axy = np.array(acc_xy)
         ahs = np.hypot(axy[:, 0], axy[:, 1]).tolist()
@@ -197,13 +200,14 @@ class SwarmPositionController:
             abxs.append(abx)
             abys.append(min(max(-aby / f, -1.0), 1.0))
             fs.append(f)
-        pitch = np.degrees(np.arctan2(np.array(abxs), np.array(fzs))).tolist()
-        roll = np.degrees(np.arcsin(np.array(abys))).tolist()
+        pitch = np.arctan2(np.array(abxs), np.array(fzs)).tolist()
+        roll = np.arcsin(np.array(abys)).tolist()
+        degrees = math.degrees  # the same product as np.degrees
         t_lo, t_hi = g.min_thrust_frac, g.max_thrust_frac
         yaw_gain, max_rate = g.yaw_gain_per_s, g.max_yaw_rate_dps
         for k, i in enumerate(rows):
-            pitch_deg[i] = pitch[k]
-            roll_deg[i] = roll[k]
+            pitch_deg[i] = degrees(pitch[k])
+            roll_deg[i] = degrees(roll[k])
             frac = min(max(hover[i] * fs[k] / GRAVITY_M_S2, t_lo), t_hi)
             thrust[i] = int(frac * THRUST_FULL)
-            yaw_rate_dps[i] = min(max(yaw_gain * math.degrees(yaws[i]), -max_rate), max_rate)
+            yaw_rate_dps[i] = min(max(yaw_gain * degrees(yaws[i]), -max_rate), max_rate)

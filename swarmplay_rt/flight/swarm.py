@@ -335,6 +335,7 @@ class FlightStack:
             self._step(int(t_ns), frame, link, out)
         except Exception as exc:  # a bug must not stop the stream: everything airborne descends
             self.internal_errors += 1
+            self.ctrl.acc_cmd.fill(0.0)  # everything airborne lands blind: nothing commanded
             self.events.append(
                 Event(int(t_ns), -1, EventKind.INTERNAL_ERROR, f"internal error {type(exc).__name__}: {exc}")
             )
@@ -354,7 +355,10 @@ class FlightStack:
         flying = [ph not in GROUNDED for ph in st.phase]
         self.flying_mask[:] = flying
         if not any(flying):
-            # Everything rests, motors off: nothing to guard or control.
+            # Everything rests, motors off: nothing to guard, control or command.
+            acc = self.ctrl.acc_cmd
+            if np.count_nonzero(acc):
+                acc.fill(0.0)
             self._output(flying, out)
             return
         closed = self.flying_mask & ~st.blind
@@ -373,10 +377,9 @@ class FlightStack:
         )
 
     def _estimate(self, t_ns: int, frame: MocapFrame | None, link: LinkStatus | None) -> None:
-        """Filters (with the accelerations last commanded), attitude of the drones awake, link."""
+        """Filters (with the accelerations last commanded: zero for every drone the controller
+        did not fly last tick), attitude of the drones awake, link."""
         acc = self.ctrl.acc_cmd
-        if np.count_nonzero(acc):  # zero already while nothing flies
-            acc[~self.flying_mask | self.blind] = 0.0
         self.est.step(t_ns, frame, acc, self._acc_prev)
         np.copyto(self._acc_prev, acc)
         if frame is not None:
@@ -401,6 +404,8 @@ class FlightStack:
     def _control(self, closed: np.ndarray) -> None:
         """The position PID for every drone flying on its pose; integrators only clear of surfaces."""
         rows = closed.nonzero()[0].tolist()
+        if len(rows) < self.n:  # the others are commanded nothing by the controller
+            self.ctrl.acc_cmd[~closed] = 0.0
         if not rows:
             return
         est = self.est
@@ -422,8 +427,6 @@ class FlightStack:
             thrust=self._thrust,
             rows=rows,
         )
-        if len(rows) < self.n:  # the others were commanded nothing by the controller
-            self.ctrl.acc_cmd[~closed] = 0.0
 
     def _check_drone(self, drone: int) -> int:
         if not isinstance(drone, int | np.integer) or not 0 <= int(drone) < self.n:
