@@ -92,6 +92,7 @@ class SwarmPositionController:
         self._kp = np.array([g.kp_xy, g.kp_xy, g.kp_z])
         self._kd = np.array([g.kd_xy, g.kd_xy, g.kd_z])
         self._lag = np.array([g.attitude_lag_s, g.attitude_lag_s, g.motor_lag_s])
+        self._kp_f, self._kd_f, self._lag_f = self._kp.tolist(), self._kd.tolist(), self._lag.tolist()
         self._a = np.zeros((n, 3))
         self._tmp = np.zeros((n, 3))
 
@@ -139,9 +140,9 @@ class SwarmPositionController:
             return
         ki_xy, ki_z, limit_xy = g.ki_xy, g.ki_hover_per_m_s, g.integral_limit_xy_m_s2
         hover_lo, hover_hi = g.min_hover_thrust_frac, g.max_hover_thrust_frac
-        kpx, kpy, kpz = self._kp.tolist()
-        kdx, kdy, kdz = self._kd.tolist()
-        lagx, lagy, lagz = self._lag.tolist()
+        kpx, kpy, kpz = self._kp_f
+        kdx, kdy, kdz = self._kd_f
+        lagx, lagy, lagz = self._lag_f
         drag = g.drag_ff_per_s
         fz_lo, fz_hi = 0.3 * GRAVITY_M_S2, 1.8 * GRAVITY_M_S2
         tan_max = self.tan_max_tilt

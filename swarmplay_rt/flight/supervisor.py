@@ -82,8 +82,9 @@ class Supervisor:
         self._low_ticks = [0] * state.n
         self._hold_ticks = max(1, round(limits.critical_battery_hold_s / period_s))
 
-    def update(self) -> list[int]:
-        """This tick's conditions per drone (bit flags of `safety`)."""
+    def update(self, health: list[int] | None = None) -> list[int]:
+        """This tick's conditions per drone (bit flags of `safety`); health: the estimator's
+        health as a list, if the caller has it already."""
         s = self.s
         flags = condition_flag_list(
             s.arena,
@@ -92,7 +93,7 @@ class Supervisor:
             tilt_rad=s.tilt_rad.tolist(),
             link_ok=s.link_ok.tolist(),
             battery_v=s.battery_v.tolist(),
-            health=self.est.health.tolist(),
+            health=self.est.health.tolist() if health is None else health,
         )
         # A critical battery counts once it has read critical for the hold time in a row.
         low_ticks, hold = self._low_ticks, self._hold_ticks

@@ -345,8 +345,8 @@ class FlightStack:
         st, sup, missions = self.state, self.supervisor, self.missions
         st.t_ns = t_ns
         self._estimate(t_ns, frame, link)
-        flags = sup.update()
         health = self.est.health.tolist()
+        flags = sup.update(health)
         for i in range(self.n):
             if st.phase[i] in GROUNDED:
                 missions.grounded_step(i, t_ns, health[i])
