@@ -165,17 +165,25 @@ class SwarmPositionController:
             ay = kpy * ey + (vy - wy) * kdy + lagy * jy + ay_ + drag * vy
             az = kpz * ez + (vz - wz) * kdz + lagz * jz + az_ + drag * vz
             m = (1.0 if learn[i] else 0.0) * dt_s
+            # Clipping as np.maximum then np.minimum do it (conditional expressions: no calls).
             h = hover[i] + (ki_z * m) * ez
-            hover[i] = min(max(h, hover_lo), hover_hi)
+            h = hover_lo if hover_lo > h else h
+            hover[i] = hover_hi if hover_hi < h else h
             w = (ki_xy * m) * (1.0 if calm[i] else 0.0)
             ix, iy = int_xy[i]
-            ix = min(max(ix + w * ex, -limit_xy), limit_xy)
-            iy = min(max(iy + w * ey, -limit_xy), limit_xy)
+            ix += w * ex
+            iy += w * ey
+            ix = -limit_xy if -limit_xy > ix else ix
+            ix = limit_xy if limit_xy < ix else ix
+            iy = -limit_xy if -limit_xy > iy else iy
+            iy = limit_xy if limit_xy < iy else iy
             int_xy[i] = [ix, iy]
             acc_xy.append((ax + ix, ay + iy))
             # Vertical: total specific force along world z, bounded so the drone neither
             # free-falls nor saturates.
-            fzs.append(min(max(GRAVITY_M_S2 + az, fz_lo), fz_hi))
+            fz = GRAVITY_M_S2 + az
+            fz = fz_lo if fz_lo > fz else fz
+            fzs.append(fz_hi if fz_hi < fz else fz)
         hover_out, int_out = self.hover, self.int_xy
         for i in rows:
             hover_out[i] = hover[i]
@@ -188,7 +196,9 @@ class SwarmPositionController:
         for k, i in enumerate(rows):
             ax, ay = acc_xy[k]
             fz = fzs[k]
-            scale = min(fz * tan_max / max(ahs[k], 1e-9), 1.0)
+            ah = ahs[k]
+            scale = fz * tan_max / (1e-9 if ah < 1e-9 else ah)
+            scale = 1.0 if scale > 1.0 else scale
             ax *= scale
             ay *= scale
             # What was asked of the drone (world frame, after the limits), for latency compensation.
@@ -199,7 +209,9 @@ class SwarmPositionController:
             aby = cy * ay - sy * ax
             f = math.sqrt(abx * abx + aby * aby + fz * fz)
             abxs.append(abx)
-            abys.append(min(max(-aby / f, -1.0), 1.0))
+            c = -aby / f
+            c = -1.0 if c < -1.0 else c
+            abys.append(1.0 if c > 1.0 else c)
             fs.append(f)
         pitch = np.arctan2(np.array(abxs), np.array(fzs)).tolist()
         roll = np.arcsin(np.array(abys)).tolist()
@@ -209,6 +221,9 @@ class SwarmPositionController:
         for k, i in enumerate(rows):
             pitch_deg[i] = degrees(pitch[k])
             roll_deg[i] = degrees(roll[k])
-            frac = min(max(hover[i] * fs[k] / GRAVITY_M_S2, t_lo), t_hi)
-            thrust[i] = int(frac * THRUST_FULL)
-            yaw_rate_dps[i] = min(max(yaw_gain * degrees(yaws[i]), -max_rate), max_rate)
+            frac = hover[i] * fs[k] / GRAVITY_M_S2
+            frac = t_lo if t_lo > frac else frac
+            thrust[i] = int((t_hi if t_hi < frac else frac) * THRUST_FULL)
+            rate = yaw_gain * degrees(yaws[i])
+            rate = -max_rate if -max_rate > rate else rate
+            yaw_rate_dps[i] = max_rate if max_rate < rate else rate

@@ -390,11 +390,14 @@ class FlightStack:
 
     def _attitude(self, frame: MocapFrame) -> None:
         """Yaw and tilt from the frame's quaternions, for drones that fly or may take off."""
-        quats, seen = frame.quaternions_xyzw, frame.seen
-        for i, ph in enumerate(self.state.phase):
-            if ph in RESTING or not seen[i]:
+        awake = [i for i, ph in enumerate(self.state.phase) if ph not in RESTING]
+        if not awake:
+            return
+        quats, seen = frame.quaternions_xyzw.tolist(), frame.seen.tolist()
+        for i in awake:
+            if not seen[i]:
                 continue
-            x, y, z, w = quats[i].tolist()
+            x, y, z, w = quats[i]
             if not math.isfinite(x + y + z + w):
                 continue
             self.yaw_rad[i] = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
