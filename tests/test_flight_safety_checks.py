@@ -59,3 +59,36 @@ def test_the_later_drone_yields_and_vertical_spacing_counts():
     vel = np.array([[0.0, 0.0, 0.0], [-1.2, 0.0, 0.0]])
     got = separation_yield(pos, vel, np.array([0, 1]), h_sep_m=0.25, v_sep_m=0.4, lookahead_s=0.3)
     assert got.tolist() == [False, True]
+
+
+def test_condition_flags_agree_with_the_array_expressions_on_random_states():
+    """The flags are computed per drone in plain floats; the same conditions written as array
+    comparisons (the geofence shrunk or grown by a margin) must give the same flags, NaN included."""
+    arena = load_arena()
+    limits = SafetyLimits()
+    rng = np.random.default_rng(7)
+    lo, hi = arena.geofence_min_m, arena.geofence_max_m
+    for _ in range(200):
+        n = int(rng.integers(1, 12))
+        pos = rng.uniform(lo - 0.6, hi + 0.6, (n, 3))
+        pos[rng.random((n, 3)) < 0.05] = np.nan
+        tilt = rng.uniform(0.0, 1.5, n)
+        link = rng.random(n) < 0.8
+        batt = rng.uniform(3.0, 4.2, n)
+        batt[rng.random(n) < 0.2] = np.nan
+        health = rng.integers(0, 3, n).astype(np.int8)
+
+        def inside(p, margin):
+            return np.all((p >= lo + margin) & (p <= hi - margin), axis=-1)
+
+        want = (tilt > np.radians(limits.max_tilt_fault_deg)) * TUMBLE
+        want |= ~inside(pos, -limits.geofence_hard_margin_m) * FENCE_BREACH
+        want |= ~inside(pos, 0.0) * OUTSIDE_FENCE
+        want |= ~link * LINK_LOST
+        want |= (batt < limits.critical_battery_v) * BATTERY_CRITICAL
+        want |= (health == 2) * POSE_LOST
+        want |= (health == 1) * POSE_STALE
+        got = condition_flags(
+            arena, limits, pos_m=pos, tilt_rad=tilt, link_ok=link, battery_v=batt, health=health
+        )
+        assert got.tolist() == want.tolist()
