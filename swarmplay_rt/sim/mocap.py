@@ -64,17 +64,20 @@ class SimMocap:
             (was and c < burst) or s < drop for was, c, s in zip(self._dropped, cont, start, strict=True)
         ]
         self._dropped = dropped
-        if any(w < self.outlier_prob for w in wild):
+        if min(wild) < self.outlier_prob:
             outlier = np.array(wild) < self.outlier_prob
             offs = rng.uniform(0.05, 0.3, size=(n, 3)) * rng.choice([-1.0, 1.0], size=(n, 3))
             pos[outlier] += offs[outlier]
-        unseen = [d or b for d, b in zip(dropped, self.blocked.tolist(), strict=True)]
         quat = self._quaternions(att_rad)
-        if any(unseen):
+        blocked = self.blocked.tolist()
+        if True in dropped or True in blocked:
+            unseen = [d or b for d, b in zip(dropped, blocked, strict=True)]
             mask = np.array(unseen, dtype=bool)
             pos[mask] = np.nan
             quat[mask] = np.nan
-        seen = np.array([not u for u in unseen], dtype=bool)
+            seen = ~mask
+        else:
+            seen = np.ones(n, dtype=bool)
         self._seq += 1
         pending = self._pending
         pending.append((t_ns, self._seq, pos, quat, seen))
@@ -95,13 +98,14 @@ class SimMocap:
         """A new (n, 4) array of the bodies' quaternions; only rotated bodies are recomputed."""
         now = att_rad.tolist()
         last = self._quat_att
-        changed = [i for i, a in enumerate(now) if a != last[i]]  # NaN at first: unequal
-        if len(changed) > 4:
-            self._quat[changed] = _quat_xyzw(att_rad[changed])
-        else:
-            for i in changed:
-                self._quat[i] = _quat_of(*now[i])
-        self._quat_att = now
+        if now != last:  # NaN at first: unequal
+            changed = [i for i, a in enumerate(now) if a != last[i]]
+            if len(changed) > 4:
+                self._quat[changed] = _quat_xyzw(att_rad[changed])
+            else:
+                for i in changed:
+                    self._quat[i] = _quat_of(*now[i])
+            self._quat_att = now
         return self._quat.copy()
 
     def restart(self) -> None:

@@ -55,12 +55,29 @@ NEVER_NS = -(2**62)
 # A motor commanded to zero thrust has stopped once it spins this slowly (fraction of full thrust).
 MOTOR_STOP_FRAC = 1e-3
 _ZERO_DECODED = decode_rpyt(ZERO_PAYLOAD)
+_ZERO_THRUST = setpoint_thrust(_ZERO_DECODED[3], False)
 # Up to this many drones to integrate, each is stepped in plain floats; more, in arrays.
 SCALAR_MAX_DRONES = 6
 # Downwash is looked for within this box below a thrusting drone (x, y half-widths, depth; m).
 DOWNWASH_REACH_M = (0.5, 0.5, 1.5)
 # A resting drone's roll and pitch this close to level are level (radians).
 LEVEL_REST_RAD = 1e-6
+
+
+# The motor voltage the compensated firmware computes for a thrust command depends on the command
+# alone (a 16-bit integer on the radio): solved once per command. Bounded: cleared when full.
+MOTOR_V_CACHE_MAX = 65536
+_MOTOR_V_OF_COMMAND: dict[float, float] = {}
+
+
+def _motor_voltage_one(wanted_n: float) -> float:
+    """Motor voltage for a thrust per motor (N): Newton on the measured cubic from above the root
+    (monotonic there), as `crazyflie_model.motor_voltage_for` but in plain floats."""
+    c0, c1, c2, c3 = cf.VMOTOR2THRUST
+    v = 3.0
+    for _ in range(6):
+        v -= (c0 + v * (c1 + v * (c2 + v * c3)) - wanted_n) / (c1 + v * (2.0 * c2 + v * 3.0 * c3))
+    return v
 
 
 def thrust_fraction(
@@ -75,13 +92,15 @@ def thrust_fraction(
     if command <= 0.0:
         return 0.0
     if compensated:
-        wanted = command / THRUST_MAX_RAW * cf.THRUST_MAX_N
-        if wanted < cf.THRUST_MIN_N:
-            return 0.0
-        c0, c1, c2, c3 = cf.VMOTOR2THRUST
-        v = 3.0
-        for _ in range(6):  # Newton on the cubic from above the root (monotonic there)
-            v -= (c0 + v * (c1 + v * (c2 + v * c3)) - wanted) / (c1 + v * (2.0 * c2 + v * 3.0 * c3))
+        v = _MOTOR_V_OF_COMMAND.get(command)
+        if v is None:
+            wanted = command / THRUST_MAX_RAW * cf.THRUST_MAX_N
+            if wanted < cf.THRUST_MIN_N:
+                return 0.0
+            v = _motor_voltage_one(wanted)
+            if len(_MOTOR_V_OF_COMMAND) >= MOTOR_V_CACHE_MAX:
+                _MOTOR_V_OF_COMMAND.clear()
+            _MOTOR_V_OF_COMMAND[command] = v
         pwm = min(v / max(vbat_filtered, 2.0), 1.0)
     else:
         pwm = min(command / THRUST_MAX_RAW, 1.0)
@@ -166,6 +185,8 @@ class QuadrotorPhysics:
         self.sp_yaw_rate_dps = self._sp_att[:, 2]
         self.sp_thrust = np.zeros(n)
         self.sp_time_ns = np.full(n, NEVER_NS, dtype=np.int64)
+        # Every drone's setpoint after the zero-thrust packet (its decode, once).
+        self._zero_sp_att = np.array([_ZERO_DECODED[:3]] * n, dtype=float).reshape(n, 3)
         # The firmware's thrust lock (crtp_commander_rpyt.c), set at boot.
         self.thrust_locked = np.ones(n, dtype=bool)
         # The supervisor's "locked" state (emergency stop, or the 2 s watchdog in flight): motors
@@ -185,6 +206,7 @@ class QuadrotorPhysics:
         # Set by latch_commands: drones at a fixed point of the integration, and the others.
         self.resting = np.zeros(n, dtype=bool)
         self.active = np.arange(n)
+        self._resting_list: list[bool] | None = None  # `resting` as a list (few drones)
         # The bytes of n, 2n, 3n float zeros and of n True: what `_still_at_rest` compares with.
         self._zero_bytes = {k: bytes(8 * k * n) for k in (1, 2, 3)}
         self._all_true_bytes = np.ones(n, dtype=bool).tobytes()
@@ -224,12 +246,11 @@ class QuadrotorPhysics:
     def receive_batch(self, t_ns: int, payloads: list[bytes | None]) -> None:
         """One setpoint packet for each drone with a payload (None: nothing reached it)."""
         zero = ZERO_PAYLOAD
-        if all(p == zero for p in payloads):
+        if payloads.count(zero) == len(payloads):
             # Motors off for everyone, the usual packet between flights (its decode, once).
-            roll, pitch, yaw_rate, raw = _ZERO_DECODED
             self.thrust_locked.fill(False)
-            self._sp_att[:] = (roll, pitch, yaw_rate)
-            self.sp_thrust.fill(setpoint_thrust(raw, False))
+            self._sp_att[:] = self._zero_sp_att
+            self.sp_thrust.fill(_ZERO_THRUST)
             self.sp_time_ns.fill(t_ns)
             return
         att = self._sp_att.tolist()
@@ -237,7 +258,6 @@ class QuadrotorPhysics:
         times = self.sp_time_ns.tolist()
         locked = self.thrust_locked.tolist()
         zero_att = _ZERO_DECODED[:3]
-        zero_thrust = setpoint_thrust(_ZERO_DECODED[3], False)
         for i, payload in enumerate(payloads):
             if payload is None:
                 continue
@@ -245,7 +265,7 @@ class QuadrotorPhysics:
             if payload == zero:  # the zero-thrust packet: unlocks, motors off
                 locked[i] = False
                 att[i] = zero_att
-                thrust[i] = zero_thrust
+                thrust[i] = _ZERO_THRUST
                 continue
             roll, pitch, yaw_rate, raw = decode_rpyt(payload)
             if raw == 0:
@@ -293,28 +313,29 @@ class QuadrotorPhysics:
             return
         if self.active.size == 0 and self._still_at_rest():
             return
-        sp_time = self.sp_time_ns.tolist()
         sp_thrust = self.sp_thrust.tolist()
         estopped = self.estopped.tolist()
         sp_att = self._sp_att.tolist()
         trim = self.trim_rad.tolist()
         tf = self.thrust_frac.tolist()
-        vf = self.vbat_filtered.tolist()
-        sv = self.supply_v.tolist()
-        gain = self.thrust_gain.tolist()
-        comp = self.thrust_compensation
         rad = math.radians
         cmd_att, cmd_thrust, torque = [], [], []
-        for i, sent_ns in enumerate(sp_time):
+        vf = sv = gain = None  # read only if some drone thrusts
+        level = (0.0, 0.0, 0.0)
+        for i, sent_ns in enumerate(self.sp_time_ns.tolist()):
             age = t_ns - sent_ns
-            lock = estopped[i] = estopped[i] or (age > WDT_SHUTDOWN_NS and sp_thrust[i] > 0.0)
-            roll, pitch, yaw_rate = sp_att[i] if age <= WDT_STABILIZE_NS else (0.0, 0.0, 0.0)
-            cmd_att.append((rad(roll) + trim[i][0], rad(pitch) + trim[i][1], rad(yaw_rate)))
-            c = (
-                0.0
-                if lock or sp_thrust[i] <= 0.0
-                else thrust_fraction(sp_thrust[i], vf[i], sv[i], gain[i], comp)
-            )
+            thrust = sp_thrust[i]
+            lock = estopped[i] = estopped[i] or (age > WDT_SHUTDOWN_NS and thrust > 0.0)
+            roll, pitch, yaw_rate = sp_att[i] if age <= WDT_STABILIZE_NS else level
+            trim_roll, trim_pitch = trim[i]
+            cmd_att.append((rad(roll) + trim_roll, rad(pitch) + trim_pitch, rad(yaw_rate)))
+            if lock or thrust <= 0.0:
+                c = 0.0
+            else:
+                if vf is None:
+                    vf, sv = self.vbat_filtered.tolist(), self.supply_v.tolist()
+                    gain = self.thrust_gain.tolist()
+                c = thrust_fraction(thrust, vf[i], sv[i], gain[i], self.thrust_compensation)
             cmd_thrust.append(c)
             torque.append(c > 0.0 or tf[i] > 0.0)
         self.estopped[:] = estopped
@@ -377,8 +398,10 @@ class QuadrotorPhysics:
                 and z[i] == floor[i]
                 and not (att[i][0] or att[i][1] or rate[i][0] or rate[i][1] or vx or vy or vz)
             )
-        self.resting = np.array(resting)
-        self.active = np.array([i for i, r in enumerate(resting) if not r], dtype=np.intp)
+        if resting != self._resting_list:  # new arrays only when the split changes
+            self._resting_list = resting
+            self.resting = np.array(resting)
+            self.active = np.array([i for i, r in enumerate(resting) if not r], dtype=np.intp)
 
     def _rest_many(self) -> None:
         still = self.in_contact & (self.thrust_frac == 0.0) & (self._cmd_thrust == 0.0)
@@ -388,6 +411,7 @@ class QuadrotorPhysics:
             still &= ~(moving | self.vel_m_s.any(axis=1))
         self.resting = still
         self.active = (~still).nonzero()[0]
+        self._resting_list = None
 
     def _update_thrust_to_acc(self) -> None:
         """Ground effect over the surface below and the downwash of the drones above, for the

@@ -53,6 +53,8 @@ class SimRadio:
         self.submitted = 0
         # Per drone: the link has carried a zero-thrust setpoint (the adapter sends one first).
         self._zero_sent = [False] * n
+        self._all_zero_sent = [True] * n
+        self._all_zero: list[bytes | None] = [ZERO_PAYLOAD] * n  # read, never written
         self._status = LinkStatus(
             link_ok=np.ones(n, dtype=bool), link_quality=np.ones(n), battery_v=np.full(n, np.nan)
         )
@@ -66,12 +68,12 @@ class SimRadio:
         self.submitted += 1
         n = self.physics.n
         mode = setpoints.mode[:n].tolist()
-        if all(m == _MOTORS_OFF for m in mode) and all(self._up_list()) and not self._disturbed:
-            self.physics.receive_batch(t_ns, [ZERO_PAYLOAD] * n)
-            self._zero_sent[:] = [True] * n
+        up = self._up_list()
+        if mode.count(_MOTORS_OFF) == n and False not in up and not self._disturbed:
+            self.physics.receive_batch(t_ns, self._all_zero)
+            self._zero_sent[:] = self._all_zero_sent
             return
         payloads: list[bytes | None] = [None] * n
-        up = self._up_list()
         roll = setpoints.roll_deg[:n].tolist()
         pitch = setpoints.pitch_deg[:n].tolist()
         yaw_rate = setpoints.yaw_rate_dps[:n].tolist()

@@ -109,6 +109,8 @@ class SwarmSim:
         self._outside = [False] * n_drones
         self._accounted_pos = [[math.nan] * 3 for _ in range(n_drones)]
         self._scaled_v = np.full(n_drones, np.nan)
+        # Per drone: its last battery period, motors stopped, left every voltage as it was.
+        self._battery_settled = [False] * n_drones
         self.max_speed_m_s = 0.0
         self._capture_due()
 
@@ -235,12 +237,19 @@ class SwarmSim:
         supply = phys.supply_v.tolist()
         filtered = phys.vbat_filtered.tolist()
         resistance = phys.internal_resistance_ohm.tolist()
+        scaled = self._scaled_v.tolist()
+        settled = self._battery_settled
         for i, tf in enumerate(phys.thrust_frac.tolist()):
+            # A drone with its motors stopped whose last period changed nothing: this one would
+            # give back the same voltages bit for bit (the same inputs), so it is skipped.
+            if tf == 0.0 and settled[i] and battery[i] == scaled[i]:
+                continue
             current_a = cf.HOVER_CURRENT_A * (tf * FULL_THRUST_N / cf.NOMINAL_HOVER_THRUST_N) ** 1.5
             v = max(battery[i] - current_a * drain, floor_v)
-            battery[i] = v
-            supply[i] = v - current_a * resistance[i]
-            filtered[i] = keep * filtered[i] + (1.0 - keep) * supply[i]
+            s = v - current_a * resistance[i]
+            f = keep * filtered[i] + (1.0 - keep) * s
+            settled[i] = tf == 0.0 and v == battery[i] and s == supply[i] and f == filtered[i]
+            battery[i], supply[i], filtered[i] = v, s, f
         self.battery_v[:] = battery
         phys.supply_v[:] = supply
         phys.vbat_filtered[:] = filtered
@@ -258,18 +267,19 @@ class SwarmSim:
         last = self._accounted_pos
         if not phys.active.size and pos == last:  # nobody moved: nothing new to account
             return
-        active = set(phys.active.tolist())
+        active = phys.active.tolist()
         rows = [i for i in range(self.n) if i in active or pos[i] != last[i]]  # NaN at first: unequal
         if not rows:
             return
         self._accounted_pos = pos
-        vel = phys.vel_m_s[rows].tolist()
-        air = (~phys.in_contact).tolist()
+        vel = phys.vel_m_s.tolist()
+        air = [not c for c in phys.in_contact.tolist()]
         arena = self.arena
         fence = arena.inside_geofence_at
         outside = self._outside
         speed = self.max_speed_m_s
-        for i, (vx, vy, vz) in zip(rows, vel, strict=True):
+        for i in rows:
+            vx, vy, vz = vel[i]
             out = not fence(*pos[i])
             if out and not outside[i]:
                 self.geofence_violations += 1
