@@ -335,6 +335,7 @@ class FlightStack:
             self._step(int(t_ns), frame, link, out)
         except Exception as exc:  # a bug must not stop the stream: everything airborne descends
             self.internal_errors += 1
+            self.ctrl.acc_cmd.fill(0.0)  # everything airborne lands blind: nothing commanded
             self.events.append(
                 Event(int(t_ns), -1, EventKind.INTERNAL_ERROR, f"internal error {type(exc).__name__}: {exc}")
             )
@@ -344,8 +345,8 @@ class FlightStack:
         st, sup, missions = self.state, self.supervisor, self.missions
         st.t_ns = t_ns
         self._estimate(t_ns, frame, link)
-        flags = sup.update()
         health = self.est.health.tolist()
+        flags = sup.update(health)
         for i in range(self.n):
             if st.phase[i] in GROUNDED:
                 missions.grounded_step(i, t_ns, health[i])
@@ -354,7 +355,10 @@ class FlightStack:
         flying = [ph not in GROUNDED for ph in st.phase]
         self.flying_mask[:] = flying
         if not any(flying):
-            # Everything rests, motors off: nothing to guard or control.
+            # Everything rests, motors off: nothing to guard, control or command.
+            acc = self.ctrl.acc_cmd
+            if np.count_nonzero(acc):
+                acc.fill(0.0)
             self._output(flying, out)
             return
         closed = self.flying_mask & ~st.blind
@@ -373,10 +377,9 @@ class FlightStack:
         )
 
     def _estimate(self, t_ns: int, frame: MocapFrame | None, link: LinkStatus | None) -> None:
-        """Filters (with the accelerations last commanded), attitude of the drones awake, link."""
+        """Filters (with the accelerations last commanded: zero for every drone the controller
+        did not fly last tick), attitude of the drones awake, link."""
         acc = self.ctrl.acc_cmd
-        if np.count_nonzero(acc):  # zero already while nothing flies
-            acc[~self.flying_mask | self.blind] = 0.0
         self.est.step(t_ns, frame, acc, self._acc_prev)
         np.copyto(self._acc_prev, acc)
         if frame is not None:
@@ -387,11 +390,14 @@ class FlightStack:
 
     def _attitude(self, frame: MocapFrame) -> None:
         """Yaw and tilt from the frame's quaternions, for drones that fly or may take off."""
-        quats, seen = frame.quaternions_xyzw, frame.seen
-        for i, ph in enumerate(self.state.phase):
-            if ph in RESTING or not seen[i]:
+        awake = [i for i, ph in enumerate(self.state.phase) if ph not in RESTING]
+        if not awake:
+            return
+        quats, seen = frame.quaternions_xyzw.tolist(), frame.seen.tolist()
+        for i in awake:
+            if not seen[i]:
                 continue
-            x, y, z, w = quats[i].tolist()
+            x, y, z, w = quats[i]
             if not math.isfinite(x + y + z + w):
                 continue
             self.yaw_rad[i] = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
@@ -400,7 +406,10 @@ class FlightStack:
 
     def _control(self, closed: np.ndarray) -> None:
         """The position PID for every drone flying on its pose; integrators only clear of surfaces."""
-        if not np.count_nonzero(closed):
+        rows = closed.nonzero()[0].tolist()
+        if len(rows) < self.n:  # the others are commanded nothing by the controller
+            self.ctrl.acc_cmd[~closed] = 0.0
+        if not rows:
             return
         est = self.est
         np.greater(est.pos_m[:, 2], self._integrate_above_z, out=self._integrate)
@@ -419,6 +428,7 @@ class FlightStack:
             pitch_deg=self._pitch,
             yaw_rate_dps=self._yaw_rate,
             thrust=self._thrust,
+            rows=rows,
         )
 
     def _check_drone(self, drone: int) -> int:
