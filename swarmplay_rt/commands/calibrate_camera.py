@@ -51,6 +51,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         metavar="fx,fy,cx,cy,k1,k2,p1,p2[,k3]",
         help="known lens intrinsics and distortion (from a chessboard calibration), to undo the distortion",
     )
+    parser.add_argument(
+        "--card",
+        type=Path,
+        metavar="PHOTO",
+        help="a photo of the same board with one O card on it: learn the card's mark (size, ring or "
+        "disc, ink) for the reader",
+    )
     parser.add_argument("--json", action="store_true", help="print what was found as one JSON line")
 
 
@@ -99,6 +106,18 @@ def run(args: argparse.Namespace) -> int:
         found = find_board(image, cell1_near=args.cell1, grid_size_m=grid_size, lens=lens)
         cal, segments = found.calibration, found.visible_segments
         how = f"found automatically ({segments} of 24 grid line segments seen)"
+    if args.card is not None:
+        from dataclasses import replace
+
+        from swarmplay_rt.vision.card import learn_card
+
+        photo = load_image(args.card)
+        try:
+            card = learn_card(image, photo, cal)
+        except InputError as exc:
+            raise InputError(str(exc), source=str(args.card)) from None
+        cal = replace(cal, card=card)
+        how += f"; O card learned from {args.card.name}"
     save_calibration(cal, args.out, comment=f"From {args.image.name}: {how}.")
     _keep_empty_photo(image, args.out)
     result = {
@@ -106,10 +125,17 @@ def run(args: argparse.Namespace) -> int:
         "image_size": list(cal.image_size),
         "corners_px": [[round(x, 2), round(y, 2)] for x, y in cal.corners_px],
         "visible_segments": segments,
+        "card": None
+        if cal.card is None
+        else {"mark_cell": cal.card.mark_cell, "ring": cal.card.ring, "ink": cal.card.ink},
     }
     if args.json:
         print(json.dumps(result))
     else:
         corners = ", ".join(f"({x:.1f}, {y:.1f})" for x, y in cal.corners_px)
-        print(f"wrote {args.out}: grid corners (cells 1, 3, 9, 7) {corners}; {how}")
+        card = ""
+        if cal.card is not None:
+            kind = "a disc" if cal.card.ring == 0 else f"a ring {cal.card.ring:.0%} of it wide"
+            card = f"; the O card's mark {cal.card.mark_cell:.0%} of a cell, {kind}, ink {cal.card.ink:.2f}"
+        print(f"wrote {args.out}: grid corners (cells 1, 3, 9, 7) {corners}; {how}{card}")
     return 0

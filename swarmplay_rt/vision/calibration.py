@@ -25,6 +25,11 @@ File format (TOML, `calib/camera.toml` by default), validated on load:
     cx = 320.0
     cy = 240.0
     dist = [k1, k2, p1, p2, k3]
+    [card]                         # optional: the O card, learned by calibrate-camera --card
+    mark_cell = 0.82               # the mark's diameter, share of the cell
+    ring = 0.12                    # its ring's width, share of the mark's diameter; 0: a disc
+    ink = 0.2                      # the ink's darkness under the local white (0 black, 1 board)
+Files without [card] load as before: the reader then assumes no card size.
 """
 
 from __future__ import annotations
@@ -44,6 +49,7 @@ FORMAT_VERSION = 1
 DEFAULT_GRID_SIZE_M = (0.96, 1.14)
 DEFAULT_BOARD_SIZE_M = (1.0, 1.2)
 DEFAULT_GRID_OFFSET_M = (0.02, 0.03)
+CARD_MARK_CELL = (0.15, 1.2)  # a learned mark's diameter, share of the cell
 
 
 @dataclass(frozen=True)
@@ -87,6 +93,27 @@ class Lens:
 
 
 @dataclass(frozen=True)
+class CardMark:
+    """The O card of this board as learned from a photo: the mark's diameter as a share of the
+    cell, its ring's width as a share of the mark's diameter (0 for a filled disc), and how dark
+    its ink is under the local white (0 black, 1 the board's white)."""
+
+    mark_cell: float
+    ring: float
+    ink: float
+
+    def problem(self) -> str | None:
+        lo, hi = CARD_MARK_CELL
+        if not (math.isfinite(self.mark_cell) and lo <= self.mark_cell <= hi):
+            return f"[card] mark_cell must be {lo}..{hi} of a cell, got {self.mark_cell}"
+        if not (math.isfinite(self.ring) and 0.0 <= self.ring <= 0.5):
+            return f"[card] ring must be 0 (a disc) .. 0.5 of the mark, got {self.ring}"
+        if not (math.isfinite(self.ink) and 0.0 <= self.ink < 1.0):
+            return f"[card] ink must be 0 (black) .. below 1 (the board's white), got {self.ink}"
+        return None
+
+
+@dataclass(frozen=True)
 class CameraCalibration:
     """Where the grid is in the camera image. All fields are plain tuples so the value is hashable.
 
@@ -95,6 +122,7 @@ class CameraCalibration:
     grid_size_m: (width along cells 1 -> 3, height along cells 1 -> 7) in metres.
     board_size_m / grid_offset_m: the white board around the grid (for rendering and margins).
     lens: optional intrinsics and distortion; None means an ideal pinhole without distortion.
+    card: optional, the board's O card as learned by `calibrate-camera --card`.
     """
 
     image_size: tuple[int, int]
@@ -103,6 +131,7 @@ class CameraCalibration:
     board_size_m: tuple[float, float] = DEFAULT_BOARD_SIZE_M
     grid_offset_m: tuple[float, float] = DEFAULT_GRID_OFFSET_M
     lens: Lens | None = None
+    card: CardMark | None = None
 
     def __post_init__(self) -> None:
         problem = _geometry_problem(self)
@@ -196,6 +225,8 @@ def _geometry_problem(cal: CameraCalibration) -> str | None:
             return "the lens needs finite fx, fy > 0, cx, cy and distortion coefficients"
         if len(lens.dist) not in (4, 5):
             return f"lens dist must hold 4 or 5 coefficients (k1, k2, p1, p2[, k3]), got {len(lens.dist)}"
+    if cal.card is not None and cal.card.problem():
+        return cal.card.problem()
     return quad_problem(corners, "the grid corners")
 
 
@@ -310,6 +341,14 @@ def calibration_from_dict(data: dict[str, Any]) -> CameraCalibration:
             cy=_number(lens_table.get("cy"), "[lens] cy"),
             dist=tuple(_number(v, f"[lens] dist[{i}]") for i, v in enumerate(dist)),
         )
+    card = None
+    card_table = _table(data, "card", required=False)
+    if card_table is not None:
+        card = CardMark(
+            mark_cell=_number(card_table.get("mark_cell"), "[card] mark_cell"),
+            ring=_number(card_table.get("ring"), "[card] ring"),
+            ink=_number(card_table.get("ink"), "[card] ink"),
+        )
     return CameraCalibration(
         image_size=(width, height),
         corners_px=corner_values,
@@ -317,6 +356,7 @@ def calibration_from_dict(data: dict[str, Any]) -> CameraCalibration:
         board_size_m=board_size,
         grid_offset_m=offset,
         lens=lens,
+        card=card,
     )
 
 
@@ -375,6 +415,17 @@ def calibration_to_toml(cal: CameraCalibration, comment: str = "") -> str:
             f"cx = {_fmt(lens.cx)}",
             f"cy = {_fmt(lens.cy)}",
             f"dist = [{', '.join(_fmt(v) for v in lens.dist)}]",
+        ]
+    if cal.card is not None:
+        card = cal.card
+        lines += [
+            "",
+            "[card]",
+            "# The O card, learned from a photo with one card on the board (calibrate-camera --card).",
+            "# Mark diameter / cell; ring width / mark diameter (0: a filled disc); ink / local white.",
+            f"mark_cell = {_fmt(card.mark_cell)}",
+            f"ring = {_fmt(card.ring)}",
+            f"ink = {_fmt(card.ink)}",
         ]
     return "\n".join(lines) + "\n"
 

@@ -21,6 +21,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from swarmplay_rt.vision.calibration import CardMark
+
 SECTORS = 24
 MIN_INK_SHARE = 0.003  # of the cell's area: less is dust, noise or a thin line's fringe
 O_RADIUS = (0.14, 0.53)  # of the cell's size (geometric mean of width and height)
@@ -30,6 +32,8 @@ MAX_DRONE_ASYMMETRY = 0.45  # a drone is an X, point-symmetric; a hand's fingers
 DRONE_ONE_PIECE = 0.4  # of the ink in one blob: a drone's frame is one piece, a cut ring is not
 MIN_DRONE_CORE = 0.1  # a drone has its body at the centre; a ring broken by fingers has nothing there
 O_MAX_ASPECT = 1.5  # a round mark through a grid of somewhat wrong aspect
+CARD_SIZE = (0.8, 1.25)  # of the learned card's radius: an O on this board
+CARD_FILL_SLACK = 0.3  # ink share of the circle, against the learned ring's (lines cut rings)
 
 
 @dataclass(frozen=True)
@@ -91,14 +95,27 @@ def measure(xs: np.ndarray, ys: np.ndarray, cell_px: float) -> MarkShape:
     )
 
 
-def is_o(shape: MarkShape) -> bool:
-    return (
-        O_RADIUS[0] <= shape.radius <= O_RADIUS[1]
-        and shape.aspect <= O_MAX_ASPECT
-        and shape.round_directions >= O_ROUND_SHARE
-        and shape.spread <= 0.1
-        and shape.fill >= 0.2
-    )
+def is_o(shape: MarkShape, card: CardMark | None = None) -> bool:
+    """One round mark of an O's size; with the board's learned `card` (calibrate-camera --card),
+    of that card's size and kind instead (ring or disc), whatever the general size range says."""
+    if card is not None:
+        return is_round(shape) and _like_card(shape, card)
+    return O_RADIUS[0] <= shape.radius <= O_RADIUS[1] and is_round(shape) and shape.fill >= 0.2
+
+
+def is_round(shape: MarkShape) -> bool:
+    """The ink's outline is one circle (through a grid of somewhat wrong aspect, an ellipse)."""
+    return shape.aspect <= O_MAX_ASPECT and shape.round_directions >= O_ROUND_SHARE and shape.spread <= 0.1
+
+
+def _like_card(shape: MarkShape, card: CardMark) -> bool:
+    """The learned card's size (within CARD_SIZE) and, for a ring, not far more ink than its ring
+    holds (a disc where a ring is expected is something else); a disc card is mostly ink."""
+    radius = card.mark_cell / 2.0
+    if not CARD_SIZE[0] * radius <= shape.radius <= CARD_SIZE[1] * radius:
+        return False
+    expected_fill = 1.0 if card.ring <= 0.0 else 1.0 - (1.0 - 2.0 * card.ring) ** 2
+    return abs(shape.fill - expected_fill) <= CARD_FILL_SLACK
 
 
 def is_drone(shape: MarkShape) -> bool:

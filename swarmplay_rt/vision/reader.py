@@ -424,7 +424,7 @@ class BoardReader:
         crop = labels[y0:y1, x0:x1]
         ys, xs = np.nonzero(np.isin(crop, blobs) if len(blobs) > 1 else crop == blobs[0])
         shape = marks.measure(xs, ys, self._cell_px)
-        if marks.is_o(shape):
+        if marks.is_o(shape, self.calibration.card):  # the learned card, when calibrated with one
             return CellState.HUMAN, float(min(1.0, shape.round_directions / marks.SECTORS))
         largest = max(int(stats[b, cv2.CC_STAT_AREA]) for b in blobs)
         # skin or a coloured card among the dark parts: fingers over a card, never a drone
