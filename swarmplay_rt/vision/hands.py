@@ -90,10 +90,18 @@ def _edge_bands(geo) -> list[tuple[int, int, list[tuple[slice, slice]]]]:
 def crossings(top: np.ndarray, white: np.ndarray, valid: np.ndarray, geo) -> list[tuple[int, int, int]]:
     """Where an arm crosses the grid's outer edge: (edge 0 top / 1 bottom / 2 left / 3 right,
     first and last canonical pixel along the edge)."""
+    return _crossings(top, white, valid, geo)[0]
+
+
+def _crossings(
+    top: np.ndarray, white: np.ndarray, valid: np.ndarray, geo
+) -> tuple[list[tuple[int, int, int]], dict[int, np.ndarray]]:
+    """The crossings, and the colour profiles (bands, bins, channels) of each edge that has one."""
     if top.ndim == 2:
         top = top[..., None]
     level = 255.0  # colours are under the local white
     out = []
+    seen: dict[int, np.ndarray] = {}
     for edge, a0, regions in _edge_bands(geo):
         transposed = edge >= 2
         cell = geo.cell_w if transposed else geo.cell_h
@@ -127,54 +135,51 @@ def crossings(top: np.ndarray, white: np.ndarray, valid: np.ndarray, geo) -> lis
                     j += 1
                 if j - k >= min_bins and _sharp(profiles[1:], k, j, OUTER_DEVIATION * level):
                     out.append((edge, a0 + k * BIN_PX, a0 + j * BIN_PX))
+                    seen[edge] = np.stack(profiles)
                 k = j
             else:
                 k += 1
-    return out
+    return out, seen
 
 
 class EdgeWatch:
     """The motion cue, for a reader that sees a sequence of frames: an arm moves between frames, a
-    card lying over the grid's edge does not. A crossing where every band along the edge has kept
-    its colours (within STILL_CHANGE) for STILL_FRAMES frames in a row is a thing lying there, and
-    is dropped; anything that changes there counts it again from nothing. Bounded state: one
-    profile per edge band and one counter per bin."""
+    card lying over the grid's edge does not. Along an edge that shows a crossing frame after
+    frame, each place counts the frames its colours stayed (within STILL_CHANGE, in every band);
+    a crossing whose every place has stayed for STILL_FRAMES frames is a thing lying there and is
+    dropped; any change there counts it again from nothing, and an edge with no crossing forgets.
+    The profiles are those the single-frame test has already made: no cost without a crossing.
+    Bounded state: per edge one profile set and one counter per bin."""
 
     def __init__(self, still_frames: int = STILL_FRAMES) -> None:
         self.still_frames = int(still_frames)
-        self._previous: list[np.ndarray] | None = None
-        self._still: list[np.ndarray] | None = None
+        self._previous: dict[int, np.ndarray] = {}
+        self._still: dict[int, np.ndarray] = {}
 
     def forget(self) -> None:
-        self._previous = self._still = None
+        self._previous, self._still = {}, {}
 
     def crossings(
         self, top: np.ndarray, white: np.ndarray, valid: np.ndarray, geo
     ) -> list[tuple[int, int, int]]:
-        found = crossings(top, white, valid, geo)
+        found, profiles = _crossings(top, white, valid, geo)
         if self.still_frames <= 0:
             return found
-        colour = top if top.ndim == 3 else top[..., None]
-        now = []
-        for _, _, regions in _edge_bands(geo):
-            now.append(np.stack([_profile(colour, white, valid, where)[0] for where in regions]))
-        if self._previous is None or any(
-            a.shape != b.shape for a, b in zip(now, self._previous, strict=True)
-        ):
-            self._still = [np.zeros(p.shape[1], np.int32) for p in now]
-        else:
-            assert self._still is not None
-            for edge, (p, q) in enumerate(zip(now, self._previous, strict=True)):
-                moved = (np.abs(p - q).max(axis=(0, 2)) > STILL_CHANGE * 255.0).astype(np.int32)
-                moved = _widened(moved, STILL_MARGIN_BINS)
-                self._still[edge] = np.where(moved, 0, self._still[edge] + 1)
-        self._previous = now
-        bands = _edge_bands(geo)
+        still: dict[int, np.ndarray] = {}
+        for edge, now in profiles.items():
+            before = self._previous.get(edge)
+            if before is None or before.shape != now.shape:
+                still[edge] = np.zeros(now.shape[1], np.int32)
+                continue
+            moved = np.abs(now - before).max(axis=(0, 2)) > STILL_CHANGE * 255.0
+            moved = _widened(moved, STILL_MARGIN_BINS)
+            still[edge] = np.where(moved, 0, self._still[edge] + 1)
+        self._previous, self._still = profiles, still
+        starts = {edge: a0 for edge, a0, _ in _edge_bands(geo)}
         kept = []
         for edge, lo, hi in found:
-            a0 = bands[edge][1]
-            still = self._still[edge][max(0, (lo - a0) // BIN_PX) : max(1, (hi - a0) // BIN_PX)]
-            if still.size == 0 or int(still.min()) < self.still_frames:
+            count = still[edge][(lo - starts[edge]) // BIN_PX : (hi - starts[edge]) // BIN_PX]
+            if count.size == 0 or int(count.min()) < self.still_frames:
                 kept.append((edge, lo, hi))
         return kept
 
