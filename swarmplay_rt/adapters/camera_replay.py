@@ -64,14 +64,15 @@ class ReplayCamera:
         path = self._files[self._index]
         self._index += 1
         self.current_name = path.name
+        decoded: np.ndarray | None
         try:
-            image = cv2.imdecode(np.fromfile(str(path), dtype=np.uint8), cv2.IMREAD_COLOR)
+            decoded = cv2.imdecode(np.fromfile(str(path), dtype=np.uint8), cv2.IMREAD_COLOR)
         except (OSError, cv2.error):
-            image = None
-        if image is None:  # a broken file is a garbage frame: the reader says so, nothing raises
+            decoded = None
+        if decoded is None:  # a broken file is a garbage frame: the reader says so, nothing raises
             self.error = f"{path.name}: not an image OpenCV can decode"
             return np.zeros((16, 16, 3), np.uint8)
-        return image
+        return decoded
 
     def request(self) -> None:
         if self.finished:

@@ -85,7 +85,7 @@ class FakeFirmware:
 
     def param_value(self, group: str, name: str) -> float:
         with self.lock:
-            return next(p[3] for p in self.params if p[0] == group and p[1] == name)
+            return float(next(p[3] for p in self.params if p[0] == group and p[1] == name))
 
     # --- what the tests do ---
 
@@ -222,7 +222,7 @@ class FakeFirmware:
 FIRMWARES: dict[str, FakeFirmware] = {}
 
 
-class FakeLink(CRTPDriver):
+class FakeLink(CRTPDriver):  # type: ignore[misc]  # cflib has no type information
     """A CRTP link to a FakeFirmware: what cflib calls on a link (see cflib/crtp/crtpdriver.py)."""
 
     def __init__(self, firmware: FakeFirmware | None = None) -> None:

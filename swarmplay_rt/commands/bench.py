@@ -16,6 +16,7 @@ import platform
 import sys
 from pathlib import Path
 from types import ModuleType
+from typing import Any
 
 from swarmplay_rt.errors import InputError
 
@@ -70,7 +71,7 @@ def run(args: argparse.Namespace) -> int:
         for name, module in chosen.items():
             print(f"{name}: {module.TITLE}")
         return 0
-    results: dict[str, dict] = {}
+    results: dict[str, dict[str, Any]] = {}
     for name, module in chosen.items():
         if not args.json:
             print(f"running {name} ...", file=sys.stderr, flush=True)

@@ -6,8 +6,14 @@ import argparse
 import json
 import math
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from swarmplay_rt.errors import InputError
+
+if TYPE_CHECKING:
+    import numpy as np
+
+    from swarmplay_rt.vision.calibration import Lens
 
 NAME = "calibrate-camera"
 HELP = "find the board in a photo of the empty board and write the camera calibration (TOML)"
@@ -21,7 +27,7 @@ def _lengths(text: str, what: str) -> tuple[float, float]:
         raise InputError(f"{what} must be two lengths in metres W,H, got {text!r}") from None
     if len(values) != 2 or not all(math.isfinite(v) and v > 0 for v in values):
         raise InputError(f"{what} must be two positive lengths in metres W,H, got {text!r}")
-    return values  # type: ignore[return-value]
+    return values[0], values[1]
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -54,7 +60,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--json", action="store_true", help="print what was found as one JSON line")
 
 
-def _lens(text: str | None):
+def _lens(text: str | None) -> Lens | None:
     from swarmplay_rt.vision.calibration import Lens
 
     if not text:
@@ -65,10 +71,11 @@ def _lens(text: str | None):
         raise InputError(f"--lens must be numbers fx,fy,cx,cy,k1,k2,p1,p2[,k3], got {text!r}") from None
     if len(values) not in (8, 9):
         raise InputError(f"--lens needs 8 or 9 numbers (fx,fy,cx,cy,k1,k2,p1,p2[,k3]), got {len(values)}")
-    return Lens(*values[:4], dist=tuple(values[4:]))
+    fx, fy, cx, cy = values[:4]
+    return Lens(fx, fy, cx, cy, dist=tuple(values[4:]))
 
 
-def _keep_empty_photo(image, out: Path) -> None:
+def _keep_empty_photo(image: np.ndarray, out: Path) -> None:
     """The empty board beside the camera file: the reader starts from it as the confirmed board."""
     import cv2
 

@@ -188,8 +188,8 @@ def run_checks(rig: ProbeRig, *, policy_path: str | None, timeouts: CheckTimeout
             # The battery log starts only once the drone's tables are loaded (seconds on a first
             # connection without a cache): wait for it as long as for the link itself.
             or (
-                link_seen_ns[i] is not None
-                and now >= max(radio_deadline, link_seen_ns[i] + _ns(timeouts.battery_s))
+                (seen := link_seen_ns[i]) is not None
+                and now >= max(radio_deadline, seen + _ns(timeouts.battery_s))
             )
             for i in range(n)
         )
@@ -482,7 +482,7 @@ def _policy_row(policy_path: str | None) -> CheckRow:
         "policy",
         Path(policy.source).name,
         True,
-        f"{meta.get('algorithm', '?')}, {int(meta.get('episodes', 0))} episodes",
+        f"{meta.get('algorithm', '?')}, {meta.get('episodes', 0)} episodes",
     )
 
 

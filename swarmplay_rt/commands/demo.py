@@ -13,6 +13,7 @@ import json
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 from swarmplay_rt.commands._strategy_options import add_strategy_tuning
 from swarmplay_rt.errors import InputError
@@ -129,6 +130,7 @@ def run(args: argparse.Namespace) -> int:
     from swarmplay_rt.app import SimOptions, build_sim_world
     from swarmplay_rt.match.cues import TerminalCues
     from swarmplay_rt.match.records import JsonlRecords, MemoryRecords
+    from swarmplay_rt.ports import RecordsPort
     from swarmplay_rt.rt.gc_policy import freeze_after_startup, restore
     from swarmplay_rt.sim.human import HumanConfig
 
@@ -146,7 +148,7 @@ def run(args: argparse.Namespace) -> int:
         ),
         disturbances=args.disturbances,
     )
-    records = JsonlRecords(args.records, truncate=True) if args.records else MemoryRecords()
+    records: RecordsPort = JsonlRecords(args.records, truncate=True) if args.records else MemoryRecords()
     extra_cues = [TerminalCues(sys.stderr)] if args.cues else []
     faulted = feed = None
     if args.faults is not None:
@@ -214,7 +216,7 @@ def run(args: argparse.Namespace) -> int:
     return 1 if summary["out_of_service"] or failed_faults else 0
 
 
-def _human_summary(s: dict) -> str:
+def _human_summary(s: dict[str, Any]) -> str:
     o = s["outcomes"]
     sep = "n/a" if s["min_separation_m"] is None else f"{s['min_separation_m']:.3f} m"
     land = "n/a" if s["max_landing_error_m"] is None else f"{s['max_landing_error_m'] * 1000:.0f} mm"

@@ -139,16 +139,19 @@ def _study_plan(args: argparse.Namespace) -> Any:
 
 
 def _surveys_path(args: argparse.Namespace) -> Path | None:
-    if args.surveys is not None:
-        return args.surveys
-    if args.study and args.records is not None:
-        return args.records.with_name(args.records.stem + ".surveys.jsonl")
+    surveys: Path | None = args.surveys
+    records: Path | None = args.records
+    if surveys is not None:
+        return surveys
+    if args.study and records is not None:
+        return records.with_name(records.stem + ".surveys.jsonl")
     return None
 
 
 def _strategy_spec(args: argparse.Namespace, plan: Any = None) -> str:
     if plan is not None:
-        return plan.strategy_schedule(args.max_games)
+        schedule: str = plan.strategy_schedule(args.max_games)
+        return schedule
     if args.schedule not in SCHEDULES:
         raise InputError(f"--schedule must be one of {', '.join(SCHEDULES)}, got {args.schedule!r}")
     if args.schedule == "alternate":
@@ -157,7 +160,7 @@ def _strategy_spec(args: argparse.Namespace, plan: Any = None) -> str:
         return "adaptive"
     if args.strategy not in STRATEGIES:
         raise InputError(f"--strategy must be one of {', '.join(STRATEGIES)}, got {args.strategy!r}")
-    return args.strategy
+    return str(args.strategy)
 
 
 def _check(args: argparse.Namespace) -> None:
@@ -345,7 +348,9 @@ def run(args: argparse.Namespace) -> int:
         rig.add_event_hook(journal.on_event)
     guards = KioskGuards(operator)
     rig.add_stage(*guards.stage_entry())
-    if rig.sim is not None:
+    from swarmplay_rt.adapters.camera_sim import SimCamera
+
+    if isinstance(rig.camera, SimCamera):
         reader_calibration = rig.camera.calibration
     else:
         from swarmplay_rt.vision.calibration import load_calibration
@@ -440,7 +445,7 @@ def _install_stop_handlers(request_stop: Any) -> dict[int, Any]:
     def handler(signum: int, frame: Any) -> None:
         request_stop()
 
-    previous = {}
+    previous: dict[int, Any] = {}
     for sig in (signal.SIGINT, signal.SIGTERM):
         previous[sig] = signal.signal(sig, handler)
     return previous

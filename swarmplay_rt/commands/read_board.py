@@ -5,8 +5,15 @@ from __future__ import annotations
 import argparse
 import json
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from swarmplay_rt.errors import InputError
+
+if TYPE_CHECKING:
+    import numpy as np
+
+    from swarmplay_rt.ports import BoardReaderPort
+    from swarmplay_rt.vision.calibration import CameraCalibration
 
 NAME = "read-board"
 HELP = "read the board (empty / human / drone / unknown per cell) from a camera image"
@@ -43,17 +50,18 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
 
 
-def load_image(path: Path):
+def load_image(path: Path) -> np.ndarray:
     """The image as BGR uint8; InputError when the file is missing, is not a PNG, JPEG or BMP
     image, or its header claims more pixels than a camera frame has (checked before decoding)."""
     from swarmplay_rt import bounded
 
     if not path.exists():
         raise InputError("image file not found", source=str(path))
-    return bounded.read_image(path)
+    image: np.ndarray = bounded.read_image(path)
+    return image
 
 
-def resolve_calibration(args: argparse.Namespace, image) -> tuple[object, str]:
+def resolve_calibration(args: argparse.Namespace, image: np.ndarray) -> tuple[CameraCalibration, str]:
     from swarmplay_rt.vision.calibration import calibration_from_corners, load_calibration, parse_corners
     from swarmplay_rt.vision.find_board import find_board
 
@@ -76,12 +84,14 @@ def run(args: argparse.Namespace) -> int:
 
     image = load_image(args.image)
     calibration, source = resolve_calibration(args, image)
+    reader: BoardReaderPort
     if args.baseline:
         reader = BaselineReader(calibration)
     else:
-        reader = reader_for(calibration, args.calib)
+        ours = reader_for(calibration, args.calib)
         if args.reference is not None:
-            reader.confirm(load_image(args.reference))
+            ours.confirm(load_image(args.reference))
+        reader = ours
     reading = reader.read(image)
     if args.json:
         out = reading.to_json()

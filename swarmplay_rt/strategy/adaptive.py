@@ -78,8 +78,8 @@ class AdaptiveStrategy:
         self._rows, self._table = human_win_table(policy.q)
         self._rng = random.Random(seed)
         self._q = policy.q.tolist()
-        self._greedy = policy.greedy.astype(int).tolist()
-        self._worst = worst_indices(policy.q).tolist()
+        self._greedy: list[int] = policy.greedy.astype(int).tolist()
+        self._worst: list[int] = worst_indices(policy.q).tolist()
         self._swap = b.SWAP_ROLES.tolist()
         self.new_visitor()
 

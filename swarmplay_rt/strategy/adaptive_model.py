@@ -81,7 +81,8 @@ def person_move_probabilities(code: int, cell: int) -> np.ndarray:
             1.0 / len(b.LEGAL_INDICES[code]),
         ]
     )
-    return PEOPLE @ ways
+    expected: np.ndarray = PEOPLE @ ways
+    return expected
 
 
 def _rows(indices: np.ndarray) -> np.ndarray:

@@ -17,6 +17,7 @@ Names (`STRATEGY_NAMES`):
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from pathlib import Path
 from typing import Protocol, runtime_checkable
 
@@ -53,6 +54,21 @@ class Strategy(Protocol):
         ...
 
 
+@runtime_checkable
+class RanksMoves(Protocol):
+    """A strategy that scores every legal move (a Q table's row, minimax's game values); None from
+    `scores` when it keeps no ranking (random play)."""
+
+    def scores(self, code: int, player: int) -> tuple[float | None, ...] | None: ...
+
+
+@runtime_checkable
+class PlaysByChance(Protocol):
+    """A strategy that knows the chance it plays each cell: (cell 1..9, probability) pairs."""
+
+    def distribution(self, code: int, player: int) -> Iterable[tuple[int, float]]: ...
+
+
 def move_scores(strategy: object, code: int, player: int) -> tuple[float | None, ...] | None:
     """The strategy's score of each cell 1..9 for `player` on `code` (None for a cell not legal),
     higher is better for `player`; None when the strategy keeps no ranking of its own.
@@ -65,13 +81,11 @@ def move_scores(strategy: object, code: int, player: int) -> tuple[float | None,
     legal = b.LEGAL_INDICES[code]
     if not legal:
         return None
-    own = getattr(strategy, "scores", None)
-    if own is not None:
-        return own(code, player)
-    distribution = getattr(strategy, "distribution", None)
-    if distribution is None:
+    if isinstance(strategy, RanksMoves):
+        return strategy.scores(code, player)
+    if not isinstance(strategy, PlaysByChance):
         return None
-    chances = dict(distribution(code, player))
+    chances = dict(strategy.distribution(code, player))
     return tuple(float(chances.get(i + 1, 0.0)) if i in legal else None for i in range(b.N_CELLS))
 
 

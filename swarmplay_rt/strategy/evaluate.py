@@ -177,7 +177,7 @@ def shipping_verdict(q: object, *, episodes: int | None = None) -> ShippingVerdi
     if not (spread > 0.0).any():
         return ShippingVerdict(False, "the table was never trained (every legal value is the same)")
     masked = np.where(b.LEGAL_MASK, table, -np.inf)
-    greedy = (np.argmax(masked, axis=1) + 1).tolist()
+    greedy: list[int] = (np.argmax(masked, axis=1) + 1).tolist()
 
     def choose(code: int, player: int) -> int:
         return greedy[code]

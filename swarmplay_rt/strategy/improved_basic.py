@@ -50,7 +50,7 @@ def completing_cells(code: int, player: int) -> tuple[int, ...]:
     """Empty cells (1..9, ascending) that complete a line of `player`."""
     digits = b.DIGITS[code].tolist()
     mine = _digit(player)
-    found = set()
+    found: set[int] = set()
     for line in _LINES0:
         values = [digits[i] for i in line]
         if values.count(mine) == 2 and values.count(0) == 1:
@@ -62,7 +62,7 @@ def two_in_a_row_cells(code: int, player: int) -> tuple[int, ...]:
     """Empty cells that give `player` two in an otherwise empty line."""
     digits = b.DIGITS[code].tolist()
     mine = _digit(player)
-    found = set()
+    found: set[int] = set()
     for line in _LINES0:
         values = [digits[i] for i in line]
         if values.count(mine) == 1 and values.count(0) == 2:
@@ -79,7 +79,10 @@ def strategic_cells(code: int) -> tuple[int, ...]:
     return corners or free
 
 
-@lru_cache(maxsize=4 * b.N_CODES)
+_RULE_CACHE_SIZE: int = 4 * b.N_CODES  # every board, for either player and both readings
+
+
+@lru_cache(maxsize=_RULE_CACHE_SIZE)
 def rule_distribution(
     code: int, player: int, random_factor: str = "develop"
 ) -> tuple[str, tuple[tuple[tuple[int, ...], float], ...]]:
@@ -122,7 +125,8 @@ class ImprovedBasic:
             cells = branches[0][0]
         else:
             cells = branches[0][0] if self._rng.random() < branches[0][1] else branches[1][0]
-        return cells[self._rng.randrange(len(cells))]
+        cell: int = cells[self._rng.randrange(len(cells))]
+        return cell
 
     def distribution(self, code: int, player: int) -> list[tuple[int, float]]:
         _, branches = rule_distribution(code, player, self.random_factor)

@@ -192,7 +192,9 @@ def load_policy(path: str | Path | None = None) -> Policy:
 MAX_POLICY_BYTES = 8 * 1024 * 1024
 
 
-def policy_arrays(q: np.ndarray, metadata: Mapping[str, object], *, dtype: type = np.float32) -> dict:
+def policy_arrays(
+    q: np.ndarray, metadata: Mapping[str, object], *, dtype: type = np.float32
+) -> dict[str, np.ndarray]:
     """The arrays of a policy file: `q` in `dtype` and one scalar array per metadata field."""
     arrays: dict[str, np.ndarray] = {"q": np.asarray(q, dtype=dtype)}
     for name in METADATA_FIELDS + tuple(n for n in OPTIONAL_FIELDS if n in metadata):

@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 from swarmplay_rt.strategy.evaluate import (
+    FirstMover,
     exhaustive_adversary,
     outcome_probabilities,
     shipping_verdict,
@@ -13,7 +16,7 @@ from swarmplay_rt.strategy.minimax import MinimaxStrategy
 from swarmplay_rt.strategy.policy import Policy, recipe_of
 from swarmplay_rt.strategy.simple import PolicyStrategy
 
-FIRST_MOVERS = ("drones", "human")
+FIRST_MOVERS: tuple[FirstMover, ...] = ("drones", "human")
 
 
 def policy_report(policy: Policy) -> dict[str, object]:
@@ -51,7 +54,7 @@ def policy_report(policy: Policy) -> dict[str, object]:
 
 
 def format_report(report: dict[str, object]) -> str:
-    meta: dict = report["metadata"]  # type: ignore[assignment]
+    meta: dict[str, object] = report["metadata"]  # type: ignore[assignment]
     lines = [
         f"policy {report['source']} ({meta['algorithm']}, {meta['episodes']} episodes, seed {meta['seed']})"
     ]
@@ -75,7 +78,7 @@ def format_report(report: dict[str, object]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def format_recipe(recipe: dict | None) -> list[str]:
+def format_recipe(recipe: dict[str, Any] | None) -> list[str]:
     """The recorded training recipe, one line for the shared settings and one per phase."""
     if recipe is None:
         return ["  recipe: not recorded in this file (written before recipes were recorded)"]

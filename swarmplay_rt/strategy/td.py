@@ -104,9 +104,9 @@ class TrainResult:
 
     config: TrainConfig
     table: list[list[float]] | list[float]  # Q rows, or V over afterstate codes for "sv"
-    rewards: array  # learner's reward of each episode (self-play: the side that opens when first_mover
+    rewards: array[float]  # learner's reward of each episode (self-play: the side that opens when first_mover
     # says the learner opens, i.e. "the drones" alternate between opening and answering)
-    outcomes: array  # +1 learner won, 0 draw, -1 learner lost (same side as rewards)
+    outcomes: array[int]  # +1 learner won, 0 draw, -1 learner lost (same side as rewards)
     train_seconds: float
     phases: list[dict[str, object]] = field(default_factory=list)
 
@@ -451,8 +451,8 @@ def _run_episodes(
     *,
     firsts: list[bool],
     opponents: list[Callable[[int], int] | None] | None,
-    rewards: array,
-    outcomes: array,
+    rewards: array[float],
+    outcomes: array[int],
     offset: int,
 ) -> None:
     """The episode loop of every learner: sides take turns from the empty board until it ends.
