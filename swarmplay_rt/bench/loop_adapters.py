@@ -12,6 +12,8 @@ so a busy host weighs on all of them alike:
 - adapters + board: as adapters, and at every turn boundary (every 250 ms, the match's camera
   interval) a 1280x720 board image is read by `BoardReader` on a worker thread; the tick only
   hands the frame over and picks the reading up, never waits for it.
+- adapters + board, short switch interval: the same with the interpreter's switch interval at
+  0.5 ms instead of 5 ms, so a thread running Python gives the GIL up sooner to the waking tick.
 - adapters + board in the tick: the same read done in the tick itself, as the match does it at
   a turn boundary (`Match._poll_camera`): one tick carries the whole read.
 
@@ -44,13 +46,18 @@ from swarmplay_rt.units import NS_PER_MS
 TITLE = "Tick loop beside the real adapters' threads"
 
 N_DRONES = 5
-CONDITIONS = ("bare", "adapters", "adapters_board", "adapters_board_in_tick")
+CONDITIONS = ("bare", "adapters", "adapters_board", "adapters_board_short_switch", "adapters_board_in_tick")
 LABELS = {
     "bare": "bare loop",
     "adapters": "cflib radio (5 drones, 100 Hz) + motioncapture mock",
     "adapters_board": "the same + a board read on a worker thread every 250 ms",
+    "adapters_board_short_switch": "the same, the interpreter's switch interval 0.5 ms",
     "adapters_board_in_tick": "the same, the board read in the tick (as the match does)",
 }
+# CPython hands the GIL to a waiting thread after at most this long (sys.setswitchinterval): a
+# thread running Python can hold the tick thread's wake-up back by up to the interval (5 ms by
+# default). The short-switch condition measures the loop with a tenth of it.
+SHORT_SWITCH_INTERVAL_S = 0.0005
 BOARD_EVERY_TICKS = 25  # 250 ms: the match's camera interval at turn boundaries
 READY_TIMEOUT_S = 20.0  # anti-hang bound for the connections (cflib's set-up is tens of ms here)
 # The mock sleeps a whole period per frame on top of its own work: ask for more than 100 Hz
@@ -184,7 +191,7 @@ def _run_block(
 
             stages = [("inputs", inputs), ("radio", radio_stage)]
             image, read = board
-            if condition == "adapters_board":
+            if condition in ("adapters_board", "adapters_board_short_switch"):
                 worker = BoardWorker(read)
                 closers.append(worker.close)
 
@@ -205,6 +212,10 @@ def _run_block(
 
                 stages.append(("board", board_in_tick))
         loop = TickLoop(clock, stages)
+        switch_interval_s = sys.getswitchinterval()
+        if condition == "adapters_board_short_switch":
+            sys.setswitchinterval(SHORT_SWITCH_INTERVAL_S)
+            closers.append(lambda: sys.setswitchinterval(switch_interval_s))
         freeze_after_startup()
         wall0, process0, thread0 = time.perf_counter(), time.process_time(), time.thread_time()
         try:
@@ -220,7 +231,7 @@ def _run_block(
         if condition != "bare":
             series.setpoints_sent += sum(s.setpoints_sent for s in radio.stats())
             series.mocap_frames += mocap.stats().frames
-        if condition == "adapters_board":
+        if condition in ("adapters_board", "adapters_board_short_switch"):
             series.board_reads += worker.reads
             series.board_read_ms += worker.read_ms
     finally:
