@@ -99,7 +99,8 @@ def test_sigkill_in_flight_then_restart_recovers_and_plays(tmp_path):
 def test_start_up_with_drones_on_cells_and_cards_on_the_board_recovers():
     """In process: drones resting on cells and off their pads, cards left on the board."""
     from swarmplay_rt.app import SimOptions, build_sim_world
-    from swarmplay_rt.match.recovery import OperatorLog, StartupRecovery
+    from swarmplay_rt.match.guards import StartupRecovery
+    from swarmplay_rt.match.operator_log import OperatorLog
     from swarmplay_rt.sim.human import HumanConfig
 
     operator = OperatorLog()

@@ -21,7 +21,8 @@ class CueLog:
 
 def _restart_on_cells(hand_cell: int | None = None):
     from swarmplay_rt.app import SimOptions, build_sim_world
-    from swarmplay_rt.match.recovery import KioskGuards, OperatorLog
+    from swarmplay_rt.match.guards import KioskGuards
+    from swarmplay_rt.match.operator_log import OperatorLog
     from swarmplay_rt.sim.human import HumanConfig
     from swarmplay_rt.vision.reader import BoardReader
 

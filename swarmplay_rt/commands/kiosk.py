@@ -290,7 +290,9 @@ def run(args: argparse.Namespace) -> int:
         )
         feed._server.attach_survey(rounds.desk)
 
-    from swarmplay_rt.match.recovery import KioskGuards, OperatorLog, ResilientRecords
+    from swarmplay_rt.match.guards import KioskGuards
+    from swarmplay_rt.match.operator_log import OperatorLog
+    from swarmplay_rt.match.recovery import ResilientRecords
 
     operator = OperatorLog(sink=lambda line: print(line, flush=True))
     clock = sim_clock(realtime=not args.fast) if args.sim else WallClock()

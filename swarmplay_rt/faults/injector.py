@@ -56,7 +56,7 @@ class FaultRun:
 if TYPE_CHECKING:
     from swarmplay_rt.app.rig import Rig
     from swarmplay_rt.match.match import Match
-    from swarmplay_rt.match.recovery import OperatorLog
+    from swarmplay_rt.match.operator_log import OperatorLog
     from swarmplay_rt.match.session import Session
     from swarmplay_rt.rt.loop import Tick
     from swarmplay_rt.sim import SwarmSim

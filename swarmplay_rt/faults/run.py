@@ -15,8 +15,10 @@ from typing import TYPE_CHECKING, Any
 
 from swarmplay_rt.events import EventKind
 from swarmplay_rt.faults.injector import DiskFullRecords, FaultInjector, _Tap
+from swarmplay_rt.match.guards import KioskGuards
+from swarmplay_rt.match.operator_log import OperatorLog
 from swarmplay_rt.match.records import JsonlRecords, MemoryRecords, load_records
-from swarmplay_rt.match.recovery import KioskGuards, OperatorLog, ResilientRecords
+from swarmplay_rt.match.recovery import ResilientRecords
 
 if TYPE_CHECKING:
     from swarmplay_rt.app.options import SimOptions

@@ -38,6 +38,7 @@ from swarmplay_rt.errors import InputError
 from swarmplay_rt.game import board as b
 from swarmplay_rt.strategy.opponents import OpponentMix, make_move_function, parse_opponent
 from swarmplay_rt.strategy.policy import FORMAT_VERSION
+from swarmplay_rt.strategy.training_stats import outcome_rates, reward_summary
 
 Algorithm = Literal["ql", "sarsa", "sv"]
 ALGORITHMS: tuple[str, ...] = ("ql", "sarsa", "sv")
@@ -186,28 +187,6 @@ def _phase_parameters(config: TrainConfig, first_episode: int) -> dict[str, obje
         "first_mover": config.first_mover,
         "side": config.side,
         "first_episode": first_episode,
-    }
-
-
-def reward_summary(rewards: Sequence[float], outcomes: Sequence[int], points: int = 50) -> dict[str, object]:
-    """Accumulated-reward curve summary: totals, rates, and the curve sampled at `points` episodes."""
-    n = len(rewards)
-    if n == 0:
-        return {"episodes": 0, "accumulated_reward": 0.0, "reward_per_episode": 0.0, "curve": []}
-    acc = np.cumsum(np.asarray(rewards, dtype=np.float64))
-    out = np.asarray(outcomes, dtype=np.int8)
-    marks = sorted({max(1, round(n * k / points)) for k in range(1, points + 1)})
-    last_tenth = out[-max(1, n // 10) :]
-    return {
-        "episodes": n,
-        "accumulated_reward": float(acc[-1]),
-        "reward_per_episode": float(acc[-1] / n),
-        "win_rate": float(np.mean(out == 1)),
-        "draw_rate": float(np.mean(out == 0)),
-        "loss_rate": float(np.mean(out == -1)),
-        "last_tenth_win_rate": float(np.mean(last_tenth == 1)),
-        "last_tenth_loss_rate": float(np.mean(last_tenth == -1)),
-        "curve": [[int(m), float(acc[m - 1])] for m in marks],
     }
 
 
@@ -585,7 +564,7 @@ def train_curriculum(
             {
                 **_phase_parameters(config, done),
                 "train_seconds": result.train_seconds,
-                **_rates(result.outcomes),
+                **outcome_rates(result.outcomes),
             }
         )
         done += phase.episodes
@@ -598,10 +577,3 @@ def train_curriculum(
         train_seconds=seconds,
         phases=info,
     )
-
-
-def _rates(outcomes: Sequence[int]) -> dict[str, float]:
-    out = np.asarray(outcomes, dtype=np.int8)
-    if out.size == 0:
-        return {"win_rate": 0.0, "loss_rate": 0.0}
-    return {"win_rate": float(np.mean(out == 1)), "loss_rate": float(np.mean(out == -1))}
