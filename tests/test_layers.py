@@ -75,3 +75,16 @@ def test_the_rule_sees_late_and_relative_imports() -> None:
     layers = {layer_of(m) for m in imported_modules(source, "swarmplay_rt.match")}
     assert {"sim", "adapters"} <= layers
     assert "swarmplay_rt.game.board" in module_imports(PACKAGE / "match" / "match.py")
+
+
+MAX_MODULE_LINES = 600  # docs/ARCHITECTURE.md: a module over this does more than one job
+
+
+@pytest.mark.parametrize("layer", sorted(FORBIDDEN))
+def test_no_core_or_game_module_is_over_600_lines(layer: str) -> None:
+    long = [
+        f"{path.relative_to(PACKAGE.parent)}: {n} lines"
+        for path in sorted((PACKAGE / layer).rglob("*.py"))
+        if (n := len(path.read_text(encoding="utf-8").splitlines())) > MAX_MODULE_LINES
+    ]
+    assert long == []

@@ -152,7 +152,7 @@ def test_eval_command_reports_the_guarantees(capsys) -> None:
 
 @pytest.mark.slow
 def test_the_recipe_regenerates_the_shipped_file_bit_for_bit(tmp_path: Path) -> None:
-    from swarmplay_rt.strategy import td
+    from swarmplay_rt.strategy import curriculum
     from swarmplay_rt.strategy.recipe import SHIPPED_ALGORITHM, SHIPPED_CURRICULUM, SHIPPED_SEED
 
     out = tmp_path / "policy.npz"
@@ -160,4 +160,4 @@ def test_the_recipe_regenerates_the_shipped_file_bit_for_bit(tmp_path: Path) -> 
     code = main([*args, "--seed", str(SHIPPED_SEED), "--out", str(out), "--json"])
     assert code == 0
     assert out.read_bytes() == SHIPPED.read_bytes()
-    assert td.parse_curriculum(SHIPPED_CURRICULUM)[0].episodes == 100_000
+    assert curriculum.parse_curriculum(SHIPPED_CURRICULUM)[0].episodes == 100_000

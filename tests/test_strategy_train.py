@@ -11,7 +11,7 @@ import pytest
 from swarmplay_rt.cli import main
 from swarmplay_rt.errors import InputError
 from swarmplay_rt.game import board as b
-from swarmplay_rt.strategy import load_policy, td
+from swarmplay_rt.strategy import curriculum, load_policy, td
 from swarmplay_rt.strategy.evaluate import outcome_probabilities, uniform_random
 from swarmplay_rt.strategy.opponents import parse_opponent
 from swarmplay_rt.strategy.policy import Policy
@@ -82,10 +82,10 @@ def test_self_play_and_mixtures_run_and_learn() -> None:
 
 
 def test_curriculum_trains_phase_after_phase() -> None:
-    phases = td.parse_curriculum("random:3000,minimax@0.5:3000::0.01:visits")
-    assert phases[1] == td.TrainPhase("minimax@0.5", 3000, None, 0.01, "visits")
+    phases = curriculum.parse_curriculum("random:3000,minimax@0.5:3000::0.01:visits")
+    assert phases[1] == curriculum.TrainPhase("minimax@0.5", 3000, None, 0.01, "visits")
     assert phases[1].spec() == "minimax@0.5:3000::0.01:visits"
-    result = td.train_curriculum(td.TrainConfig(seed=5), phases)
+    result = curriculum.train_curriculum(td.TrainConfig(seed=5), phases)
     assert len(result.rewards) == 6000
     assert result.config.opponent == "random:3000,minimax@0.5:3000::0.01:visits"
     assert len(result.phases) == 2
@@ -102,7 +102,7 @@ def test_bad_settings_are_refused() -> None:
     with pytest.raises(InputError, match="mixed"):
         parse_opponent("self+random")
     with pytest.raises(InputError, match="curriculum"):
-        td.parse_curriculum("random")
+        curriculum.parse_curriculum("random")
 
 
 def test_train_command_writes_a_valid_policy_and_json(tmp_path: Path, capsys) -> None:
@@ -129,7 +129,7 @@ def test_the_shipped_recipe_is_the_documented_one() -> None:
     assert shipped.metadata["opponent"] == recipe.SHIPPED_CURRICULUM
     assert shipped.metadata["seed"] == recipe.SHIPPED_SEED
     assert shipped.metadata["episodes"] == sum(
-        p.episodes for p in td.parse_curriculum(recipe.SHIPPED_CURRICULUM)
+        p.episodes for p in curriculum.parse_curriculum(recipe.SHIPPED_CURRICULUM)
     )
 
 
@@ -184,7 +184,7 @@ def test_shipped_file_records_its_recipe_phase_by_phase() -> None:
     shipped = load_policy(Path(__file__).resolve().parents[1] / "policy.npz")
     recorded = recipe_of(shipped)
     assert recorded is not None
-    phases = td.parse_curriculum(recipe.SHIPPED_CURRICULUM)
+    phases = curriculum.parse_curriculum(recipe.SHIPPED_CURRICULUM)
     assert [p["opponent"] for p in recorded["phases"]] == [p.opponent for p in phases]
     assert [p["episodes"] for p in recorded["phases"]] == [p.episodes for p in phases]
     # the second phase's rate is the visit-count rule floored at 0.0005, not the file's alpha 0.2
@@ -198,8 +198,9 @@ def test_recorded_recipe_retrains_the_same_table() -> None:
     """The recipe in the file is enough to train the table again, value for value."""
     from swarmplay_rt.strategy.policy import recipe_of
 
-    result = td.train_curriculum(
-        td.TrainConfig(seed=4, gamma=0.8), td.parse_curriculum("ib:800:0.2,random@0.1:700::0.01:visits")
+    result = curriculum.train_curriculum(
+        td.TrainConfig(seed=4, gamma=0.8),
+        curriculum.parse_curriculum("ib:800:0.2,random@0.1:700::0.01:visits"),
     )
     written = recipe_of(Policy(q=result.q_array(), metadata=result.metadata()))
     table = None

@@ -71,7 +71,7 @@ def run(args: argparse.Namespace) -> int:
     import numpy as np
 
     from swarmplay_rt.commands import _validate as valid
-    from swarmplay_rt.strategy import td
+    from swarmplay_rt.strategy import curriculum, td
     from swarmplay_rt.strategy.policy import save_policy
 
     valid.seed("--seed", args.seed)
@@ -102,7 +102,9 @@ def run(args: argparse.Namespace) -> int:
     show = not args.json and sys.stderr.isatty()
     progress = _progress_line if show else None
     if args.curriculum:
-        result = td.train_curriculum(config, td.parse_curriculum(args.curriculum), progress=progress)
+        result = curriculum.train_curriculum(
+            config, curriculum.parse_curriculum(args.curriculum), progress=progress
+        )
     else:
         result = td.train(config, progress=progress)
     if show:
