@@ -15,8 +15,9 @@ from typing import TYPE_CHECKING, Any
 
 from swarmplay_rt.events import EventKind
 from swarmplay_rt.faults.injector import DiskFullRecords, FaultInjector, _Tap
+from swarmplay_rt.match.durable import OperatorLog, ResilientRecords
 from swarmplay_rt.match.records import JsonlRecords, MemoryRecords, load_records
-from swarmplay_rt.match.recovery import KioskGuards, OperatorLog, ResilientRecords
+from swarmplay_rt.match.recovery import KioskGuards
 
 if TYPE_CHECKING:
     from swarmplay_rt.app.options import SimOptions
