@@ -256,14 +256,14 @@ class SwarmEstimator:
         target_ns: int,
         us: np.ndarray | None,
         zs: np.ndarray,
-        seen: np.ndarray,
+        seen: list[bool],
         fixed: np.ndarray,
     ) -> None:
         """filterpy's predict_steadystate + update_steadystate (x = F x + B u; y = z - H x;
         x = x + K y, with each filter's own converged gain K and innovation covariance S) for all
         drones in steady state at once, gated on the Mahalanobis distance sqrt(y' S^-1 y) like the
         per-drone path. Outliers and dropouts leave the steady state as there.
-        us: (n, 3) control inputs or None; zs: (n, 3) measured positions; seen: (n,) seen with a
+        us: (n, 3) control inputs or None; zs: (n, 3) measured positions; seen: per drone, seen with a
         finite position."""
         rows, gains, s_inv = self._steady_rows()
         X = self._X
@@ -272,10 +272,9 @@ class SwarmEstimator:
         if us is not None:
             xs += self._B @ (us if every else us[rows]).T
         y = (zs if every else zs[rows]) - xs[:3].T  # (k, 3) innovations
-        ok = seen if every else seen[rows]  # seen with a finite position
-        oks = ok.tolist()
+        oks = seen if every else [seen[i] for i in self._steady_rows_list]  # seen, finite
         if not all(oks):
-            y[~ok] = 0.0
+            y[~np.array(oks)] = 0.0
         yc = y[:, :, None]
         # The gate y' S^-1 y and the innovation's square in plain floats (the same products
         # summed in the same order as numpy's reduction over three elements).
@@ -372,8 +371,11 @@ class SwarmEstimator:
             self.filter_t_ns = target_ns
         if fresh is not None:
             zs2 = np.asarray(fresh.positions_m[:n], dtype=float)  # (n, 3)
-            seen_arr = fresh.seen[:n] & np.logical_and.reduce(np.isfinite(zs2), axis=1)
-            seen = seen_arr.tolist()
+            isfinite = math.isfinite
+            seen = [
+                bool(s) and isfinite(x) and isfinite(y) and isfinite(z)
+                for s, (x, y, z) in zip(fresh.seen[:n].tolist(), zs2.tolist(), strict=True)
+            ]
         fixed = self._fixed
         steady = self.steady
         if do_predict and self._dt_s != self._steady_dt_s:
@@ -389,7 +391,7 @@ class SwarmEstimator:
         if n_batched == n:
             # Every drone in steady state: one batched step covers them all (and sets `fixed`
             # and the innovations of each).
-            self._steady_step(target_ns, input_accel_m_s2, zs2, seen_arr, fixed)
+            self._steady_step(target_ns, input_accel_m_s2, zs2, seen, fixed)
         else:
             if new and self.adapt_noise:
                 self._innov_sq = [math.nan] * n
@@ -397,7 +399,7 @@ class SwarmEstimator:
             batched = [False] * n
             if n_batched:
                 batched = self._steady_mask.tolist()
-                self._steady_step(target_ns, input_accel_m_s2, zs2, seen_arr, fixed)
+                self._steady_step(target_ns, input_accel_m_s2, zs2, seen, fixed)
             if new:
                 zs = zs2[:, :, None]  # (n, 3, 1) for filterpy
             self._filter_each(
