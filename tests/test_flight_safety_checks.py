@@ -1,4 +1,4 @@
-"""The vectorised safety conditions on their own."""
+"""The safety conditions on their own."""
 
 from __future__ import annotations
 

@@ -105,7 +105,7 @@ def run(quick: bool) -> dict:
 
 def markdown(result: dict) -> str:
     lines = [
-        "`FlightStack.step` (filterpy Kalman filter per drone, one Ruckig step per drone, vectorised PID,",
+        "`FlightStack.step` (filterpy Kalman filter per drone, one Ruckig step per drone, PID per drone,",
         "safety pass, setpoints) timed on every tick while all drones fly; per-tick minimum over identical",
         "seeded repetitions (the raw p99 of single runs, which include the VM's stolen time, beside it).",
         "Budget: p99 <= 0.5 ms with 5 drones, <= 3 ms with 49. Physics is timed apart.",

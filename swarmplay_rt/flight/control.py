@@ -1,4 +1,4 @@
-"""Position control for the swarm: a PID per drone, vectorised over the drone axis.
+"""Position control for the swarm: a PID per drone, computed for the drones flying on their pose.
 
 Desired acceleration = trajectory feed-forward (acceleration, jerk times the attitude lag, drag)
 + Kp (r - p) + Kd (v_r - v) + Ki * integral (x, y).

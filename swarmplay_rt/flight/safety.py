@@ -1,4 +1,4 @@
-"""Safety conditions over the whole swarm, vectorised and written once: which conditions are raised
+"""Safety conditions over the whole swarm, written once: which conditions are raised
 for each drone this tick (bit flags), and which drones must stop to keep their separation. Pure
 functions of arrays; the supervisor decides what to do.
 

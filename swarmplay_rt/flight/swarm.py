@@ -5,8 +5,8 @@
 estimator (a filterpy Kalman filter per drone, attitude and link) -> supervisor update (every
 drone's safety conditions as flags) -> commander (per drone: a take-off when its time comes, or
 the supervisor's take-over, or one Ruckig step of its mission) -> separation guard -> controller
-(the vectorised position PID) -> supervisor override (blind landings, motors off) into the caller's
-preallocated `SetpointBatch`. It never raises: a fault becomes a drone phase with a safe
+(the position PID per flying drone) -> supervisor override (blind landings, motors off) into the
+caller's preallocated `SetpointBatch`. It never raises: a fault becomes a drone phase with a safe
 behaviour, and the setpoint stream never stops for a flying drone.
 
 The stages live in their own modules: `scheduling` (assignment and start times), `missions` (the
