@@ -76,11 +76,6 @@ def test_set_hover_thrust_is_kept_up_to_085_and_bounded_there():
     assert ctrl.hover_thrust_frac()[0] == pytest.approx(0.85)
 
 
-@pytest.mark.xfail(
-    strict=False,
-    reason="known gap on the identified Crazyflie model: worst landing 1.09 cm with 2 degrees of trim"
-    " against 1 cm",
-)
 def test_trim_bias_is_learned_and_kept_so_landings_stay_within_a_centimetre(arena):
     # 2 degrees off level, each drone in its own direction: about 0.34 m/s^2 sideways.
     run = _disturbed(arena, 2, 4, trim_deg=2.0)

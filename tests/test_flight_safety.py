@@ -70,6 +70,21 @@ def test_lost_pose_lands_blind_in_place_without_stopping_the_stream(arena):
     assert run.sim.collisions == 0
 
 
+def test_a_pose_back_during_a_blind_landing_flies_on_to_the_cell(arena):
+    """Seen again in the air, the drone resumes the flight the loss interrupted: coming down where
+    it had drifted blind could put it within the separation of a drone on the next cell."""
+    run = airborne_run(arena, cell=9)
+    run.sim.mocap.blocked[0] = True
+    run.run_s(0.5)
+    assert run.stack.phase(0) is DronePhase.LANDING_IN_PLACE
+    run.sim.mocap.blocked[0] = False
+    run.run_s(0.1)
+    assert run.stack.phase(0) in AIR
+    assert run.until(lambda: run.stack.phase(0) is DronePhase.LANDED, timeout_s=15)
+    assert run.stack.cell_of[0] == 9
+    assert np.hypot(*(run.sim.positions_m[0, :2] - arena.cell_center(9)[:2])) < 0.03
+
+
 def test_lost_link_lands_in_place(arena):
     run = airborne_run(arena)
     run.sim.radio.link_up[0] = False

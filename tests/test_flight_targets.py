@@ -67,10 +67,6 @@ def test_no_collision_no_separation_loss_no_geofence_breach(campaign):
     assert run.stack.internal_errors == 0
 
 
-@pytest.mark.xfail(
-    strict=False,
-    reason="known gap on the identified Crazyflie model: farthest cell in 6.38 s against 1.1 x 5.57 s",
-)
 def test_flight_to_the_farthest_cell_within_10_percent_of_the_time_optimum():
     arena = load_arena()
     for drone in range(5):

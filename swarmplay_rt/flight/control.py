@@ -53,14 +53,12 @@ class PidGains:
     # The onboard attitude loop lags the set-point by about this much; the trajectory's jerk
     # times it is fed forward so the tilt leads by the same amount. The firmware's cascaded
     # angle/rate PID (platform_defaults_cf2.h:96-118, angle kp 6 /s) answers a step like a
-    # second-order lag of wn 15 rad/s, zeta 1.06 (the port in sim/attitude_loop.py,
-    # tools/fit_attitude_loop.py): its mean delay 2 zeta / wn is 0.14 s, 63 % in about 0.15 s.
-    # Feeding that forward (0.14 s, motors 0.04 s) takes the swarm's tracking rms from 8.2 to
-    # 3.2 cm, but the session-level fault scenarios then fail; until that is understood the
-    # smaller lead is kept.
-    attitude_lag_s: float = 0.03
-    # The same for the vertical axis and the motors' lag (30-50 ms on a Crazyflie 2.x).
-    motor_lag_s: float = 0.015
+    # second-order lag of wn 15 rad/s, zeta 1.06 (the port in sim/attitude_loop.py, fitted by
+    # tools/fit_attitude_loop.py: 63 % in 145-152 ms for motors of 30-50 ms): its mean delay
+    # 2 zeta / wn is 0.14 s.
+    attitude_lag_s: float = 0.14
+    # The same for the vertical axis: the motors' first-order lag, 30-50 ms on a Crazyflie 2.x.
+    motor_lag_s: float = 0.04
     # Air drag grows with speed; this much of the reference velocity is fed forward (1/s).
     drag_ff_per_s: float = 0.15
     integral_limit_xy_m_s2: float = 1.5  # about 8 degrees of trim, or a strong draft

@@ -19,11 +19,24 @@ from swarmplay_rt.arena import Arena
 
 @dataclass(frozen=True)
 class SafetyLimits:
-    min_battery_v: float = 3.7  # below this a drone is not chosen for a flight
-    critical_battery_v: float = 3.35  # below this a flying drone lands where it is, once it has
-    # stayed below for `critical_battery_hold_s`: the voltage under load sags for the take-off
-    # surge alone, and the firmware too only acts on a low voltage that lasts (pm_stm32f4.c
-    # PM_BAT_CRITICAL_LOW_TIMEOUT, 5 s).
+    # Battery, as the firmware's `pm.vbat` log variable reports it: the cell voltage the nRF51
+    # measures, passed on as it comes (crazyflie-firmware pm_stm32f4.c:273-285 pmSyslinkUpdate,
+    # pmSetBatteryVoltage), so on the pad it is the resting voltage and in the air the voltage
+    # under load, 0.2-0.5 V lower on a Crazyflie 2.x drawing 2-3 A. The two are judged apart:
+    # - on the pad (motors off, resting): below min_battery_v a drone is not chosen for a flight.
+    #   The firmware's own charge table (pm_stm32f4.c LiPoTypicalChargeCurve) puts 10 % at
+    #   3.78 V and 0 % at 3.00 V; 3.65 V leaves about 8 % of 250 mAh, some 20 mAh, against the
+    #   6-13 mAh of one flight out and back (10-15 s at 2-3 A), so a 3.7 V battery flies a
+    #   game and one reading 3.6 V does not take off.
+    min_battery_v: float = 3.65
+    # - in the air (loaded): below critical_battery_v for `critical_battery_hold_s` a flying drone
+    #   lands where it is. The firmware's CF2 thresholds are on the same loaded voltage: low
+    #   3.2 V, critical 3.0 V, each only after 5 s below (platform_defaults_cf2.h:37-39
+    #   DEFAULT_BAT_LOW_VOLTAGE, DEFAULT_BAT_CRITICAL_LOW_VOLTAGE,
+    #   DEFAULT_BAT_LOW_DURATION_TO_TRIGGER_SEC; pm_stm32f4.c:306-330 lowPower after 5 s under the
+    #   low voltage, 483-491 shutdown after 5 s more under the critical one): at the firmware's
+    #   critical voltage the drone lands, long before the firmware's own shut-down could come.
+    critical_battery_v: float = 3.0
     critical_battery_hold_s: float = 0.5
     max_tilt_fault_deg: float = 60.0  # more tilt than this is a tumble
     geofence_hard_margin_m: float = 0.3  # this far outside the geofence the motors stop

@@ -42,11 +42,13 @@ from swarmplay_rt.flight.state import (
     HOLD_HAND,
     HOLD_POSE,
     HOLD_SEPARATION,
+    MISSION_CELL,
     MISSION_HERE,
+    MISSION_PAD,
     DronePhase,
     SwarmState,
 )
-from swarmplay_rt.flight.trajectory import SegmentKind, descend_in_place_plan
+from swarmplay_rt.flight.trajectory import SegmentKind, descend_in_place_plan, landing_plan
 from swarmplay_rt.ports import SetpointBatch, SetpointMode
 
 # Blind landing: this fraction of the learned hover thrust sinks the drone at about
@@ -81,6 +83,8 @@ class Supervisor:
         # Ticks each drone's battery has read critical in a row; the flag counts after the hold.
         self._low_ticks = np.zeros(state.n, dtype=np.int64)
         self._hold_ticks = max(1, round(limits.critical_battery_hold_s / period_s))
+        # The mission a blind landing interrupted, resumed if the pose comes back in the air.
+        self._resume: list[str | None] = [None] * state.n
 
     def update(self) -> list[int]:
         """This tick's conditions per drone (bit flags of `safety`)."""
@@ -164,6 +168,7 @@ class Supervisor:
         s = self.s
         s.blind[i] = True
         s.phase[i] = DronePhase.LANDING_IN_PLACE
+        self._resume[i] = s.mission[i]
         s.mission[i] = MISSION_HERE
         self.missions.traj.stop(i)
         p = self.est.pos_m[i]
@@ -172,14 +177,32 @@ class Supervisor:
         s.event(i, EventKind.POSE_LOST_BLIND, "pose lost: landing blind")
 
     def _end_blind(self, i: int) -> None:
-        """The pose is back during a blind landing: descend in place on it."""
+        """The pose is back during a blind landing: the drone flies on from where it is to the
+        goal the loss interrupted (its cell, or its pad), else it descends in place.
+
+        Coming down where the pose returned is no safe default: a drone that drifted blind may be
+        over a spot within the planned separation of a drone resting on the next cell, and from
+        there neither can it take off again nor can a spare land on that cell (no clear start)."""
         s = self.s
         s.blind[i] = False
         p = self.est.pos_m[i]
         s.ref_pos[i] = p
         s.ref_vel[i] = 0.0
         s.ref_acc[i] = 0.0
-        self.missions.begin_in_air(i, descend_in_place_plan(s.arena, p), MISSION_HERE)
+        resume, self._resume[i] = self._resume[i], None
+        cell = s.goal_cell[i]
+        goal = None
+        if resume == MISSION_CELL and cell is not None:
+            goal, on_board = s.arena.cell_center(cell), True
+        elif resume == MISSION_PAD:
+            goal, on_board = s.arena.pads_m[i], False
+        if goal is None:
+            self.missions.begin_in_air(i, descend_in_place_plan(s.arena, p), MISSION_HERE)
+            return
+        plan = s.plans[i]
+        layer = plan.layer_z_m if plan is not None else float(self.missions.scheduler.layers_m[0])
+        segs = landing_plan(s.arena, s.ref_pos[i], goal, layer, goal_on_board=on_board)
+        self.missions.begin_in_air(i, segs, resume)
 
     def keep_apart(self, closed: np.ndarray) -> None:
         """Last line behind the planned separation: if two airborne references (looked ahead) come
