@@ -92,7 +92,7 @@ def test_trim_bias_is_learned_and_kept_so_landings_stay_within_a_centimetre(aren
 
 @pytest.mark.xfail(
     strict=False,
-    reason="known gap on the identified Crazyflie model: worst landing 4.3 cm under a 0.5 m/s^2 draft"
+    reason="known gap on the identified Crazyflie model: worst landing 2.6 cm under a 0.5 m/s^2 draft"
     " (with its 30 % turbulence) against 1 cm",
 )
 def test_a_steady_draft_does_not_move_the_landings(arena):

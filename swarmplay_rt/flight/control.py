@@ -11,7 +11,7 @@ not the flight):
   range up to 0.85 of full thrust;
 - horizontal: the acceleration that trim bias and steady draft take away, learned from the
   position error while the reference is not accelerating hard (tracking lag in a manoeuvre is
-  not a disturbance and would wind it up). Its poles with Kp and Kd are at -2, -2, -1 /s: a trim
+  not a disturbance and would wind it up). Its poles with Kp and Kd are at -2, -2, -1.5 /s: a trim
   or draft error is gone about a second into the flight, before the descent.
 Anti-windup: both are bounded and run only while the drone is airborne, clear of surfaces. The acceleration is
 turned into a tilted thrust vector: tilt limited to `max_tilt_deg`, thrust to [min, max]; the
@@ -43,9 +43,14 @@ THRUST_FULL = 65535.0
 
 @dataclass(frozen=True)
 class PidGains:
-    kp_xy: float = 8.0
-    kd_xy: float = 5.0
-    ki_xy: float = 4.0
+    # Horizontal: s^3 + kd s^2 + kp s + ki = (s + 2)^2 (s + 1.5), poles at -2, -2, -1.5 /s.
+    # Stiffer than (s + 1)(s + 2)^2 (kp 8, kd 5, ki 4), which let a draft's 30 % turbulence push
+    # a drone 2-3 cm during its half-second touchdown; (s + 2)^3 (kp 12, kd 6, ki 8) tilts a
+    # heavy drone near full thrust too hard. The position loop stays well inside the attitude
+    # loop's 15 rad/s.
+    kp_xy: float = 10.0
+    kd_xy: float = 5.5
+    ki_xy: float = 6.0
     kp_z: float = 12.0
     kd_z: float = 6.5
     # Hover-thrust learning rate: fraction of full thrust per metre of height error per second.
