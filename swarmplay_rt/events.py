@@ -30,6 +30,11 @@ class EventKind(Enum):
     HOLD_SEPARATION = "hold_separation"
     GEOFENCE_LAND = "geofence_land"
     LINK_LOST_LAND = "link_lost_land"
+    # Silent past the firmware's 2 s watchdog in flight: its motors were cut, it is locked until
+    # restarted; then the restart over the radio, and the drone answering again.
+    FIRMWARE_LOCKED = "firmware_locked"
+    RESTART_SENT = "restart_sent"
+    RESTARTED = "restarted"
     BATTERY_LAND = "battery_land"
     POSE_LOST_BLIND = "pose_lost_blind"
     FAULT = "fault"

@@ -72,6 +72,10 @@ class SetpointMode(IntEnum):
     SILENT = 0  # send nothing (drone powered down on its pad, or handed back to the firmware)
     MOTORS_OFF = 1  # stream zero-thrust setpoints: motors off, thrust lock released, watchdog fed
     FLY = 2  # stream the attitude setpoint below
+    # Restart the drone's flight computer (cflib `PowerSwitch.stm_power_cycle`, over the radio):
+    # the only way out of the firmware's "locked" state (crazyflie-firmware supervisor.c:434-436,
+    # supervisor_state_machine.c:326-333). Sent while the drone rests, once per request.
+    RESTART = 3
 
 
 @dataclass(slots=True)

@@ -28,7 +28,7 @@ def test_condition_flags_name_each_cause_and_nothing_else():
     tilt[2] = np.radians(70.0)
     link = np.ones(7, dtype=bool)
     link[3] = False
-    batt = np.array([4.0, 4.0, 4.0, 4.0, 3.2, 4.0, 4.0])
+    batt = np.array([4.0, 4.0, 4.0, 4.0, 2.9, 4.0, 4.0])  # under load, below the firmware's 3.0 V
     health = np.array([0, 0, 0, 0, 0, 2, 1])
     got = condition_flags(
         arena, SafetyLimits(), pos_m=pos, tilt_rad=tilt, link_ok=link, battery_v=batt, health=health

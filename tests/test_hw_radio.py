@@ -558,3 +558,34 @@ def test_close_returns_while_a_link_is_stuck_in_a_send(fake_driver) -> None:
         fw.gate.set()
     # Once the link frees, nothing of cflib's is left running (its ping thread is not a daemon).
     wait_for(lambda: not any(t.name == "ping_thread" and t.is_alive() for t in threading.enumerate()), "ping")
+
+
+def test_restart_power_cycles_once_per_request_and_reconnects(fake_driver) -> None:
+    cycles: list[str] = []
+
+    class PowerSwitch:  # cflib.utils.power_switch.PowerSwitch's interface; the radio is a fake
+        def __init__(self, uri: str) -> None:
+            self.uri = uri
+
+        def stm_power_cycle(self) -> None:
+            cycles.append(self.uri)
+
+        def close(self) -> None:
+            pass
+
+    radio, _, _ = make_radio(1, power_switch_factory=PowerSwitch)
+    try:
+        wait_for(lambda: radio.is_ready(0), "the connection setup")
+        radio.submit(0, batch(SetpointMode.RESTART))
+        wait_for(lambda: cycles, "the power cycle")
+        wait_for(lambda: radio.stats()[0].connects == 2 and radio.is_ready(0), "the reconnection")
+        cycles_before = radio.stats()[0].cycles
+        wait_for(lambda: radio.stats()[0].cycles >= cycles_before + 5, "five more sender periods")
+        assert cycles == ["fake://cf1"]  # the same request is carried out once
+        radio.submit(0, batch(SetpointMode.MOTORS_OFF))
+        wait_for(lambda: radio.stats()[0].cycles >= cycles_before + 10, "motors off for a while")
+        radio.submit(0, batch(SetpointMode.RESTART))
+        wait_for(lambda: len(cycles) == 2, "a second request's power cycle")
+        assert any("restarting" in m for m in radio.drain_messages())
+    finally:
+        radio.close()

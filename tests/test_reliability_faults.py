@@ -143,3 +143,60 @@ def test_link_loss_is_survived_only_as_defined_sent_home_and_a_spare_flies():
     assert _judge_link_loss([landed, spare]) is None  # not home yet: undecided
     never = _judge_link_loss([landed], phase="game_over")
     assert never is not None and not never[0]
+
+
+def test_a_3_s_link_loss_in_flight_is_survived():
+    """Silent for 3 s in flight: the firmware's 2 s watchdog cuts the drone's motors and locks it
+    (sim.firmware, as crazyflie-firmware supervisor.c does); the flight stack takes it to be locked,
+    sets it down once mocap shows it resting and restarts it over the radio; it flies home, or the
+    attendant carries it when it came down outside the geofence (here); a spare flies the move and
+    the games go on."""
+    import numpy as np
+
+    from swarmplay_rt.app import SimOptions
+    from swarmplay_rt.events import EventKind
+    from swarmplay_rt.faults.run import build_faulted_world
+    from swarmplay_rt.flight import DronePhase
+    from swarmplay_rt.match.records import MemoryRecords
+
+    # The faulted world without faults: the kiosk's guards and the attendant, who carries home a
+    # drone that cannot fly home (one that came down outside the geofence, say).
+    world = build_faulted_world(SimOptions(seed=1, games=3, n_drones=7), (), records=MemoryRecords())
+    rig = world.rig
+    sim, flight = rig.sim, rig.flight
+    cut = {"drone": None, "t_ns": 0, "locked_in_sim": False, "fell_m_s": 0.0}
+
+    def cut_link(tick):
+        t, d = tick.start_ns, cut["drone"]
+        if d is None and t > 20 * 10**9:
+            for i in range(flight.n):
+                x, y, _ = sim.positions_m[i]
+                if flight.phase(i) is DronePhase.TRANSIT and abs(x) < 0.4 and abs(y) < 0.5:
+                    cut["drone"], cut["t_ns"] = i, t
+                    sim.radio.link_up[i] = False
+                    return
+        elif d is not None:
+            if not sim.radio.link_up[d] and t - cut["t_ns"] >= 3 * 10**9:
+                sim.radio.link_up[d] = True
+            cut["locked_in_sim"] |= bool(sim.physics.estopped[d])
+            cut["fell_m_s"] = max(cut["fell_m_s"], float(-sim.velocities_m_s[d, 2]))
+
+    rig.add_stage("cut_link", cut_link)
+    world.run()
+    summary = rig.summary()
+    d = cut["drone"]
+    assert d is not None
+    assert cut["locked_in_sim"]  # the simulated firmware did cut and lock it
+    kinds = [e.kind for e in flight.events if e.drone == d]
+    order = [EventKind.FIRMWARE_LOCKED, EventKind.RESTART_SENT, EventKind.RESTARTED, EventKind.HOME_ON_PAD]
+    seen = [k for k in kinds if k in order]
+    assert seen[: len(order)] == order, seen
+    assert not sim.physics.estopped[d] and not flight.state.firmware_locked[d]
+    assert summary["games"] == 3 and not summary["out_of_service"]
+    assert summary["collisions"] == 0
+    # The silent drone flies its last setpoint for 0.5 s, then level on its last thrust until the
+    # cut at 2 s: it may leave the geofence (here it does), and nothing sent from the ground can
+    # stop it. No other drone does.
+    assert summary["geofence_violations"] <= 1
+    assert flight.phase(d) is DronePhase.ON_PAD
+    assert np.isfinite(cut["fell_m_s"]) and cut["fell_m_s"] > 1.0  # it dropped, it did not land

@@ -14,6 +14,11 @@ What each SetpointMode sends (cflib's encodings, checked byte for byte in tests/
   firmware's setpoint watchdog fed.
 - SILENT: nothing; on the way from a streaming mode, one `send_notify_setpoint_stop()` hands
   control back to the firmware so its watchdog does not treat the silence as a lost link.
+- RESTART: once per request (entering the mode), the link is closed and cflib's
+  `PowerSwitch(uri).stm_power_cycle()` restarts the drone's STM32 over the radio (the nRF51 cuts
+  and restores its power, cflib/utils/power_switch.py); then the link is opened again. The only way
+  out of the firmware's "locked" state after its 2 s setpoint watchdog (supervisor.c:434-436).
+  It blocks this drone's thread for about 1 s; the link reads down meanwhile.
 - A FLY setpoint the loop has not renewed for `submit_timeout_s` (the loop hung or died) is not
   repeated: the drone is left to the firmware's setpoint watchdog instead of flying on blind.
 
@@ -51,6 +56,14 @@ CLOSE_TIMEOUT_S = 3.0  # a send blocks 2 s at most in cflib's radio driver
 ESTOP_REPEATS = 3  # the emergency stop is sent this many periods in a row, in case one is lost
 
 CrazyflieFactory = Callable[[str | None], Any]
+PowerSwitchFactory = Callable[[str], Any]
+
+
+def _default_power_switch(uri: str) -> Any:
+    from cflib.utils.power_switch import PowerSwitch
+
+    return PowerSwitch(uri)
+
 
 _drivers_lock = threading.Lock()
 _drivers_registered = False
@@ -127,6 +140,7 @@ class _DroneLink:
         self.retry_at_s = 0.0
         self.last_sent_mode = int(SetpointMode.SILENT)
         self.zero_thrust_sent = False
+        self.restart_done = False  # this RESTART request has been carried out
         self.log_config: Any = None
         self.missing_params: set[str] = set()
         self.failure_told = ""  # the connection failure last told to the operator
@@ -292,6 +306,12 @@ class _DroneLink:
             return
         if latched:
             return
+        if mode == SetpointMode.RESTART:
+            if not self.restart_done:
+                self.restart_done = True
+                self._restart()
+            return
+        self.restart_done = False
         if mode == SetpointMode.FLY and age_s > self.radio.submit_timeout_s:
             # The loop has stopped submitting: repeating its last attitude would fly on blind.
             # Sending nothing hands the drone to the firmware's own setpoint watchdog (level
@@ -320,6 +340,23 @@ class _DroneLink:
             cf.commander.send_notify_setpoint_stop()
             self.stats.stops_sent += 1
         self.last_sent_mode = mode
+
+    def _restart(self) -> None:
+        """Power-cycle the drone's STM32 over the radio; the link is opened again afterwards."""
+        self.radio.message(f"{self.label}: restarting its flight computer over the radio")
+        self._close_link()
+        with self.lock:
+            self._down("restarting")
+        try:
+            switch = self.radio.power_switch_factory(self.uri)
+            try:
+                switch.stm_power_cycle()
+            finally:
+                close = getattr(switch, "close", None)
+                if close is not None:
+                    close()
+        except Exception as exc:  # no answer: the loop asks again if the drone stays locked
+            self.radio.message(f"{self.label}: restart failed: {type(exc).__name__}: {exc}")
 
     def _start_battery_log(self, cf: Any) -> None:
         from cflib.crazyflie.log import LogConfig
@@ -366,7 +403,8 @@ class CflibRadio:
 
     clock: the loop's clock (link answers are timed on it). submit_timeout_s: a FLY setpoint older
     than this (wall time since the last submit) is no longer streamed. crazyflie_factory(rw_cache) builds a
-    Crazyflie (tests pass one whose link is a fake; the default is cflib's Crazyflie).
+    Crazyflie (tests pass one whose link is a fake; the default is cflib's Crazyflie);
+    power_switch_factory(uri) the restart's cflib PowerSwitch (the same for tests).
     Construction never blocks: every connection is opened on the drone's own thread.
     """
 
@@ -384,6 +422,7 @@ class CflibRadio:
         battery_log_period_ms: int = 100,
         toc_cache_dir: str | Path | None = None,
         crazyflie_factory: CrazyflieFactory | None = None,
+        power_switch_factory: PowerSwitchFactory | None = None,
         register_drivers: bool = True,
         start: bool = True,
     ) -> None:
@@ -404,6 +443,7 @@ class CflibRadio:
         else:
             self.toc_cache_dir = None
         self.crazyflie_factory: CrazyflieFactory = crazyflie_factory or _default_crazyflie
+        self.power_switch_factory: PowerSwitchFactory = power_switch_factory or _default_power_switch
         self.closing = threading.Event()
         self._messages: deque[str] = deque(maxlen=MESSAGE_CAPACITY)
         self._messages_lock = threading.Lock()

@@ -51,7 +51,7 @@ class Scheduler:
                 continue
             if s.phase[i] is not DronePhase.ON_PAD or est.health[i] != Health.FRESH:
                 continue
-            if not s.link_ok[i] or not s.near_pad(i, est.pos_m[i]):
+            if not s.link_ok[i] or s.firmware_locked[i] or not s.near_pad(i, est.pos_m[i]):
                 continue
             v = s.battery_v[i]
             if np.isfinite(v) and v < self.min_battery_v:

@@ -95,6 +95,9 @@ class SwarmState:
         self.yaw_rad = np.zeros(n)
         self.tilt_rad = np.zeros(n)
         self.link_ok = np.ones(n, dtype=bool)
+        # The firmware is taken to be locked (silent past its watchdog in flight): not flown until
+        # restarted (flight/supervisor.py).
+        self.firmware_locked = np.zeros(n, dtype=bool)
         self.battery_v = np.full(n, np.nan)
         self.rest_z_pad = arena.pads_m[:n, 2] + arena.rest_offset_m
         self.events: deque[Event] = deque(maxlen=256)

@@ -13,7 +13,10 @@ src/modules/src/stabilizer.c, `stabilizerTask`: `supervisorUpdate` looks at the 
   holds);
 - `override`: the one point where setpoints are overridden after the controller: blind landings
   fly level just under hover thrust, and every drone not flying gets motors off;
-- `fail_safe`: what the step sends if it failed (everything airborne lands blind).
+- `fail_safe`: what the step sends if it failed (everything airborne lands blind);
+- the firmware's watchdog: a drone silent in flight past the firmware's 2 s is taken to be locked
+  (its motors cut), set down once mocap shows it resting, restarted over the radio, and flown
+  again only once it answers (`SwarmState.firmware_locked`).
 """
 
 from __future__ import annotations
@@ -61,6 +64,22 @@ LAST_RESORT_THRUST_FRAC = 0.42
 BLIND_MAX_THRUST_FRAC = 0.9
 # Segments that bring a drone down onto the board (held while a hand is over it).
 _DOWNWARD = (SegmentKind.DESCENT, SegmentKind.TOUCHDOWN)
+# The firmware's setpoint watchdog (crazyflie-firmware 2026.08): a setpoint older than 2000 ms
+# (supervisor.c:59 COMMANDER_WDT_TIMEOUT_SHUTDOWN, 485-487) takes a flying drone to "exception free
+# fall", motors off (supervisor_state_machine.c:195-207; supervisor.c:637-640, the null setpoint),
+# and on to "locked", which has no way out (supervisor_state_machine.c:326-333; supervisor.c:434-436
+# "Locked, reboot required"). Nothing sent before the loss can prevent it: every setpoint of the
+# attitude stream (priority COMMANDER_PRIORITY_CRTP) outranks the onboard high-level commander and
+# stops its planner (commander.c:74-91), so no onboard landing can wait armed behind the stream,
+# and only setpoints made on board (stabilizer.c:335-337) would keep feeding the watchdog through
+# a silence. A drone the radio reports silent this long in flight is therefore taken to be locked.
+FIRMWARE_LOCK_AFTER_S = 2.0
+# Resting, as mocap sees it: on the surface below (rest height plus this), slower than this.
+RESTING_ABOVE_REST_M = 0.03
+RESTING_SPEED_M_S = 0.05
+# A restart that has not taken the link down within this long is asked for again.
+RESTART_RETRY_NS = 5_000_000_000
+_RESTART_NONE, _RESTART_ASKED, _RESTART_UNDER_WAY = 0, 1, 2
 
 
 class Supervisor:
@@ -85,6 +104,12 @@ class Supervisor:
         self._hold_ticks = max(1, round(limits.critical_battery_hold_s / period_s))
         # The mission a blind landing interrupted, resumed if the pose comes back in the air.
         self._resume: list[str | None] = [None] * state.n
+        # Ticks each drone has been reported silent since it was last heard in flight, and where
+        # each locked drone's restart stands (and since when).
+        self._silent_ticks = [0] * state.n
+        self._lock_ticks = max(1, round(FIRMWARE_LOCK_AFTER_S / period_s))
+        self._restart = [_RESTART_NONE] * state.n
+        self._restart_ns = [0] * state.n
 
     def update(self) -> list[int]:
         """This tick's conditions per drone (bit flags of `safety`)."""
@@ -102,12 +127,45 @@ class Supervisor:
         self._low_ticks += low
         self._low_ticks *= low
         self.flags &= ~((self._low_ticks < self._hold_ticks) * BATTERY_CRITICAL)
+        if not s.link_ok.all() or any(self._silent_ticks):
+            self._watch_links()
         return self.flags.tolist()
+
+    def _watch_links(self) -> None:
+        """Count each drone's silence from a tick it was flying; at the firmware's watchdog time it
+        is taken to be locked."""
+        s = self.s
+        for i, ok in enumerate(s.link_ok.tolist()):
+            if ok:
+                self._silent_ticks[i] = 0
+                continue
+            if self._silent_ticks[i] == 0 and s.phase[i] in GROUNDED:
+                continue  # silent on the ground: not thrusting, the watchdog does not lock it
+            self._silent_ticks[i] += 1
+            if self._silent_ticks[i] == self._lock_ticks and not s.firmware_locked[i]:
+                s.firmware_locked[i] = True
+                s.event(
+                    i,
+                    EventKind.FIRMWARE_LOCKED,
+                    f"no link for {FIRMWARE_LOCK_AFTER_S:g} s in flight: the firmware's watchdog has cut "
+                    "the motors and locked it until restarted",
+                )
+
+    def resting(self, i: int) -> bool:
+        """Mocap shows the drone on the surface below it, still."""
+        if self.est.health[i] != Health.FRESH:
+            return False
+        p, v = self.est.pos_m[i], self.est.vel_m_s[i]
+        rest_z = float(self.s.arena.surface_z(p[None, :2])[0]) + self.s.arena.rest_offset_m
+        return bool(p[2] < rest_z + RESTING_ABOVE_REST_M and float(np.linalg.norm(v)) < RESTING_SPEED_M_S)
 
     def take_over(self, i: int, t_ns: int, flags: int, health: int) -> bool:
         """React to a flying drone's conditions; True if its flight was taken over this tick (the
         mission machine then leaves it alone)."""
         s, m = self.s, self.missions
+        if s.firmware_locked[i] and self.resting(i):
+            m.set_down(i, "came down: motors cut by the firmware's watchdog")
+            return True
         if s.blind[i]:
             if health == Health.FRESH:
                 self._end_blind(i)
@@ -127,9 +185,11 @@ class Supervisor:
         if flags & TUMBLE:
             m.fault(i, "tumble")
             return True
-        if flags & FENCE_BREACH:
+        if flags & FENCE_BREACH and not flags & LINK_LOST:
             m.fault(i, "geofence breach")
             return True
+        # Far outside with no link: the motors-off would not arrive. It stays landing in place; the
+        # firmware cuts it after 2 s of silence, and if the link comes back first, this cuts it.
         if s.mission[i] == MISSION_HERE:
             return False  # already landing in place
         if flags & OUTSIDE_FENCE:
@@ -261,6 +321,32 @@ class Supervisor:
                 out.pitch_deg[i] = pitch_deg[i]
                 out.yaw_rate_dps[i] = yaw_rate_dps[i]
                 out.thrust[i] = thrust[i]
+        if self.s.firmware_locked.any():
+            self._restarts(out)
+
+    def _restarts(self, out: SetpointBatch) -> None:
+        """Each locked drone, once it rests with its link back, is restarted over the radio (mode
+        RESTART until the link goes down); it counts as restarted when the link is back."""
+        s = self.s
+        for i in np.flatnonzero(s.firmware_locked).tolist():
+            stage, link = self._restart[i], bool(s.link_ok[i])
+            if stage == _RESTART_NONE:
+                if not (s.phase[i] in GROUNDED and link and self.resting(i)):
+                    continue
+                stage = self._restart[i] = _RESTART_ASKED
+                self._restart_ns[i] = s.t_ns
+                s.event(i, EventKind.RESTART_SENT, "restarting its flight computer over the radio")
+            if stage == _RESTART_ASKED:
+                if not link:
+                    self._restart[i] = _RESTART_UNDER_WAY
+                elif s.t_ns - self._restart_ns[i] > RESTART_RETRY_NS:
+                    self._restart[i] = _RESTART_NONE  # one tick of motors off, then asked again
+                else:
+                    out.mode[i] = SetpointMode.RESTART
+            elif stage == _RESTART_UNDER_WAY and link:
+                self._restart[i] = _RESTART_NONE
+                s.firmware_locked[i] = False
+                s.event(i, EventKind.RESTARTED, "answering again after its restart")
 
     def _blind_thrust(self, b: np.ndarray) -> np.ndarray:
         hover = self.ctrl.hover_thrust_frac()[b]

@@ -195,6 +195,8 @@ class FlightStack:
         goal = self.arena.cell_center(cell)
         if any(st.cell_of[j] == cell or st.goal_cell[j] == cell for j in range(self.n) if j != i):
             return False
+        if st.firmware_locked[i]:
+            return False  # restarted first (flight/supervisor.py)
         ph = st.phase[i]
         if st.mission[i] == MISSION_CELL and ph in (
             DronePhase.TAKING_OFF,
@@ -221,7 +223,7 @@ class FlightStack:
         """Schedule drone (idle on its pad) to fly to (x, y) and land on whatever surface is there
         (benchmarks, calibration flights). False if refused."""
         i = self._check_drone(drone)
-        if self.state.phase[i] is not DronePhase.ON_PAD:
+        if self.state.phase[i] is not DronePhase.ON_PAD or self.state.firmware_locked[i]:
             return False
         xy = np.asarray(target_xy_m, dtype=float)
         goal = np.array([xy[0], xy[1], float(self.arena.surface_z(xy[None, :])[0])])
@@ -242,13 +244,15 @@ class FlightStack:
         pad = self.arena.pads_m[i]
         if ph is DronePhase.ON_PAD:
             return True
-        if ph is DronePhase.FAULT:
+        if ph is DronePhase.FAULT or st.firmware_locked[i]:
             return False
         if ph in (DronePhase.LANDED, DronePhase.DOWN, DronePhase.WAITING):
             if ph is DronePhase.WAITING and st.mission[i] == MISSION_CELL and st.cell_of[i] is None:
                 self.missions.cancel_wait(i)
                 return True
             start = self.est.pos_m[i].copy()
+            if not self.arena.inside_geofence_at(float(start[0]), float(start[1]), float(self.layers_m[0])):
+                return False  # came down outside the fence (a drop): carried home, never flown
             on_board = st.cell_of[i] is not None or st.on_board(start)
             return self.scheduler.schedule(
                 i, start, pad, goal_on_board=False, start_on_board=on_board, mission=MISSION_PAD
@@ -376,7 +380,9 @@ class FlightStack:
         """Filters (with the accelerations last commanded), attitude of the drones awake, link."""
         acc = self.ctrl.acc_cmd
         if np.count_nonzero(acc):  # zero already while nothing flies
-            acc[~self.flying_mask | self.blind] = 0.0
+            # Commands that do not reach the drone (grounded, blind, or a firmware taken to be
+            # locked) are no input to its filter.
+            acc[~self.flying_mask | self.blind | self.state.firmware_locked] = 0.0
         self.est.step(t_ns, frame, acc, self._acc_prev)
         np.copyto(self._acc_prev, acc)
         if frame is not None:

@@ -31,6 +31,11 @@ Sources (crazyflie-firmware tag 2026.08, commit 2a18fc29; cflib 0.1.34):
   supervisor_state_machine.c:195-207, 286-295, 316-324: past 2000 ms a flying drone goes to
   "exception free fall" and then "locked": motors off until the drone is rebooted.
 
+- Restart: cflib/utils/power_switch.py `PowerSwitch.stm_power_cycle`: stm_power_down (the nRF51
+  cuts the STM32 and the decks: motors stop), time.sleep(1), stm_power_up; the STM32 boots as at
+  power-on (the supervisor starts unlocked, crtp_commander_rpyt.c's thrust lock set again). The
+  time the boot and the reconnection take, 2 s on top of cflib's 1 s, is a stated assumption.
+
 The simulated firmware's internal attitude keeps the firmware's own legacy sign: pitch positive =
 nose up (attitude.pitch), roll positive = right side down, yaw counter-clockwise.
 """
@@ -38,6 +43,7 @@ nose up (attitude.pitch), roll positive = right side down, yaw counter-clockwise
 from __future__ import annotations
 
 import struct
+from typing import Any
 
 from swarmplay_rt.units import NS_PER_MS
 
@@ -52,6 +58,8 @@ MIN_THRUST = 1000  # crtp_commander_rpyt.c:38
 MAX_THRUST = 60000  # crtp_commander_rpyt.c:39
 WDT_STABILIZE_NS = 500 * NS_PER_MS  # supervisor.c:58
 WDT_SHUTDOWN_NS = 2000 * NS_PER_MS  # supervisor.c:59
+# cflib's stm_power_cycle sleeps 1 s between off and on; boot and reconnection about 2 s more.
+RESTART_NS = 3000 * NS_PER_MS
 
 
 def cflib_setpoint_payload(roll_deg: float, pitch_deg: float, yaw_rate_dps: float, thrust: int) -> bytes:
@@ -80,14 +88,32 @@ def setpoint_thrust(raw_thrust: int, thrust_locked: bool) -> int:
     return min(raw_thrust, MAX_THRUST)
 
 
+def power_down(physics: Any, drone: int) -> None:
+    """The STM32 loses power (the start of `stm_power_cycle`): motors stop at once."""
+    physics.estopped[drone] = True
+
+
+def boot(physics: Any, drone: int, never_ns: int) -> None:
+    """The STM32 boots again: the supervisor unlocked, the thrust lock set (released by the next
+    zero-thrust setpoint, crtp_commander_rpyt.c:125-130), no setpoint yet."""
+    physics.estopped[drone] = False
+    physics.thrust_locked[drone] = True
+    physics.sp_roll_deg[drone] = physics.sp_pitch_deg[drone] = physics.sp_yaw_rate_dps[drone] = 0.0
+    physics.sp_thrust[drone] = 0.0
+    physics.sp_time_ns[drone] = never_ns
+
+
 __all__ = [
     "MAX_THRUST",
     "MIN_THRUST",
+    "RESTART_NS",
     "RPYT_HEADER",
     "WDT_SHUTDOWN_NS",
     "WDT_STABILIZE_NS",
     "ZERO_PAYLOAD",
+    "boot",
     "cflib_setpoint_payload",
     "decode_rpyt",
+    "power_down",
     "setpoint_thrust",
 ]

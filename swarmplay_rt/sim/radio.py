@@ -9,17 +9,20 @@ from collections.abc import Mapping
 import numpy as np
 
 from swarmplay_rt.ports import LinkStatus, SetpointBatch, SetpointMode
-from swarmplay_rt.sim.firmware import ZERO_PAYLOAD, cflib_setpoint_payload
-from swarmplay_rt.sim.physics import QuadrotorPhysics
+from swarmplay_rt.sim.firmware import RESTART_NS, ZERO_PAYLOAD, boot, cflib_setpoint_payload, power_down
+from swarmplay_rt.sim.physics import NEVER_NS, QuadrotorPhysics
 
 _SILENT = int(SetpointMode.SILENT)
 _MOTORS_OFF = int(SetpointMode.MOTORS_OFF)
+_RESTART = int(SetpointMode.RESTART)
 
 
 class SimRadio:
     """submit() hands this tick's setpoints to the drones (latest value wins).
 
     `link_up[i] = False` simulates a lost link: drone i receives nothing, and link_status says so.
+    RESTART (entering it) power-cycles the drone as cflib's `PowerSwitch.stm_power_cycle` does
+    (sim.firmware): motors off at once, no link for RESTART_NS, then a freshly booted firmware.
     `loss_prob`: chance that a packet does not arrive (after the radio's own retries);
     `latency_ns`: from submit to the firmware (packets wait in a bounded queue; the world calls
     `deliver_due` before it latches the commands).
@@ -53,6 +56,10 @@ class SimRadio:
         self.submitted = 0
         # Per drone: the link has carried a zero-thrust setpoint (the adapter sends one first).
         self._zero_sent = [False] * n
+        # Per drone: when its restart ends (0: none), and whether RESTART was asked last tick.
+        self._restart_until_ns = [0] * n
+        self._restart_asked = [False] * n
+        self._up = np.ones(n, dtype=bool)
         self._status = LinkStatus(
             link_ok=np.ones(n, dtype=bool), link_quality=np.ones(n), battery_v=np.full(n, np.nan)
         )
@@ -66,6 +73,8 @@ class SimRadio:
         self.submitted += 1
         n = self.physics.n
         mode = setpoints.mode[:n].tolist()
+        if any(self._restart_until_ns) or _RESTART in mode:
+            self._restarts(t_ns, mode)
         if all(m == _MOTORS_OFF for m in mode) and all(self._up_list()) and not self._disturbed:
             self.physics.receive_batch(t_ns, [ZERO_PAYLOAD] * n)
             self._zero_sent[:] = [True] * n
@@ -77,7 +86,7 @@ class SimRadio:
         yaw_rate = setpoints.yaw_rate_dps[:n].tolist()
         thrust = setpoints.thrust[:n].tolist()
         for i, m in enumerate(mode):
-            if m == _SILENT or not up[i]:
+            if m in (_SILENT, _RESTART) or not up[i]:
                 continue
             if m == _MOTORS_OFF:
                 payloads[i] = ZERO_PAYLOAD
@@ -110,13 +119,34 @@ class SimRadio:
             arrival, payloads = queue.popleft()
             self.physics.receive_batch(arrival, payloads)
 
+    def _restarts(self, t_ns: int, mode: list[int]) -> None:
+        """Start the restarts asked for this tick (on entering RESTART), end those that are due."""
+        until = self._restart_until_ns
+        for i, m in enumerate(mode):
+            asked = m == _RESTART
+            if asked and not self._restart_asked[i] and until[i] == 0 and self.link_up[i]:
+                until[i] = t_ns + RESTART_NS
+                power_down(self.physics, i)
+            elif until[i] and t_ns >= until[i]:
+                until[i] = 0
+                boot(self.physics, i, NEVER_NS)
+                self._zero_sent[i] = False  # the new boot's thrust lock wants a zero-thrust setpoint
+            self._restart_asked[i] = asked
+
     def _up_list(self) -> list[bool]:
+        if any(self._restart_until_ns):
+            until = self._restart_until_ns
+            return [up and not until[i] for i, up in enumerate(self.link_up.tolist())]
         return self.link_up.tolist()
 
     def link_status(self) -> LinkStatus:
         s = self._status
-        np.copyto(s.link_ok, self.link_up)
-        np.copyto(s.link_quality, self.link_up * (1.0 - self.loss_prob))
+        up = self._up
+        np.copyto(up, self.link_up)
+        if any(self._restart_until_ns):
+            up &= np.array(self._restart_until_ns) == 0
+        np.copyto(s.link_ok, up)
+        np.copyto(s.link_quality, up * (1.0 - self.loss_prob))
         np.copyto(s.battery_v, self.battery_v)
         return s
 
