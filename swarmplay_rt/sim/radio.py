@@ -56,6 +56,8 @@ class SimRadio:
         self.submitted = 0
         # Per drone: the link has carried a zero-thrust setpoint (the adapter sends one first).
         self._zero_sent = [False] * n
+        self._all_zero_sent = [True] * n
+        self._all_zero: list[bytes | None] = [ZERO_PAYLOAD] * n  # read, never written
         # Per drone: when its restart ends (0: none), and whether RESTART was asked last tick.
         self._restart_until_ns = [0] * n
         self._restart_asked = [False] * n
@@ -75,12 +77,12 @@ class SimRadio:
         mode = setpoints.mode[:n].tolist()
         if any(self._restart_until_ns) or _RESTART in mode:
             self._restarts(t_ns, mode)
-        if all(m == _MOTORS_OFF for m in mode) and all(self._up_list()) and not self._disturbed:
-            self.physics.receive_batch(t_ns, [ZERO_PAYLOAD] * n)
-            self._zero_sent[:] = [True] * n
+        up = self._up_list()
+        if mode.count(_MOTORS_OFF) == n and False not in up and not self._disturbed:
+            self.physics.receive_batch(t_ns, self._all_zero)
+            self._zero_sent[:] = self._all_zero_sent
             return
         payloads: list[bytes | None] = [None] * n
-        up = self._up_list()
         roll = setpoints.roll_deg[:n].tolist()
         pitch = setpoints.pitch_deg[:n].tolist()
         yaw_rate = setpoints.yaw_rate_dps[:n].tolist()
