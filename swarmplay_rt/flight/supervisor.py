@@ -263,7 +263,7 @@ class Supervisor:
             goal, on_board = s.arena.cell_center(cell), True
         elif resume == MISSION_PAD:
             goal, on_board = s.arena.pads_m[i], False
-        if goal is None:
+        if goal is None or resume is None:
             self.missions.begin_in_air(i, descend_in_place_plan(s.arena, p), MISSION_HERE)
             return
         plan = s.plans[i]
