@@ -52,26 +52,34 @@ class MarkShape:
 def measure(xs: np.ndarray, ys: np.ndarray, cell_px: float) -> MarkShape:
     """Measures of the ink points (xs, ys in canonical pixels) of one cell of `cell_px` pixels."""
     n = len(xs)
-    pts = np.column_stack([xs, ys]).astype(np.float64)
-    centre = pts.mean(axis=0)
-    d = pts - centre
-    cov = d.T @ d / max(n, 1)
-    evals, evecs = np.linalg.eigh(cov)
-    evals = np.maximum(evals, 1e-6)
-    aspect = float(math.sqrt(evals[1] / evals[0]))
+    dx = xs.astype(np.float64)
+    dy = ys.astype(np.float64)
+    dx -= dx.mean()
+    dy -= dy.mean()
+    a, b, c = float(dx @ dx) / max(n, 1), float(dx @ dy) / max(n, 1), float(dy @ dy) / max(n, 1)
+    # the covariance's eigenvalues and axes in closed form (a 2 x 2 symmetric matrix)
+    mid, half = 0.5 * (a + c), math.hypot(0.5 * (a - c), b)
+    major, minor = max(mid + half, 1e-6), max(mid - half, 1e-6)
+    aspect = math.sqrt(major / minor)
     if aspect <= O_MAX_ASPECT:  # whiten: an ellipse becomes a circle of the same area
-        scale = math.sqrt(math.sqrt(evals[0] * evals[1]))
-        d = (d @ evecs) / np.sqrt(evals) * scale
-    r = np.hypot(d[:, 0], d[:, 1])
-    sector = ((np.arctan2(d[:, 1], d[:, 0]) + math.pi) * (SECTORS / (2 * math.pi))).astype(np.int64) % SECTORS
-    far = np.zeros(SECTORS)
-    np.maximum.at(far, sector, r)
-    radius = float(np.percentile(far, 75))
+        phi = 0.5 * math.atan2(2.0 * b, a - c)  # the major axis
+        cos, sin = math.cos(phi), math.sin(phi)
+        scale = math.sqrt(math.sqrt(major * minor))
+        ku, kv = scale / math.sqrt(major), scale / math.sqrt(minor)
+        dx, dy = (dx * cos + dy * sin) * ku, (dy * cos - dx * sin) * kv
+    r = np.hypot(dx, dy)
+    sector = ((np.arctan2(dy, dx) + math.pi) * (SECTORS / (2 * math.pi))).astype(np.int16) % SECTORS
+    far = _farthest(sector, r)
+    ordered = np.sort(far)
+    k = 0.75 * (SECTORS - 1)  # the 75th percentile (linear, as numpy's default)
+    lo = int(k)
+    radius = float(ordered[lo] + (k - lo) * (ordered[min(lo + 1, SECTORS - 1)] - ordered[lo]))
     if radius <= 0:
         return MarkShape(n, 0.0, 0.0, 0, 1.0, 0.0, aspect, SECTORS, 0, 1.0, 0.0)
     round_dirs = int(np.count_nonzero(np.abs(far - radius) <= 0.15 * radius))
-    spread = float(np.std(far) / max(np.mean(far), 1e-9))
-    top = float(far.max())
+    mean = float(far.mean())
+    spread = float(far.std() / max(mean, 1e-9))
+    top = float(ordered[-1])
     reach = far >= 0.7 * top
     runs = int(np.count_nonzero(reach & ~np.roll(reach, 1)))
     if reach.all():
@@ -79,16 +87,29 @@ def measure(xs: np.ndarray, ys: np.ndarray, cell_px: float) -> MarkShape:
     return MarkShape(
         ink_px=n,
         radius=radius / cell_px,
-        reach=float(far.max()) / cell_px,
+        reach=top / cell_px,
         round_directions=round_dirs,
         spread=spread,
         fill=float(n / (math.pi * radius * radius)),
         aspect=aspect,
         arm_gaps=int(np.count_nonzero(far < 0.55 * top)),
         arm_runs=runs,
-        asymmetry=float(np.mean(np.abs(far - np.roll(far, SECTORS // 2))) / max(top, 1e-9)),
+        asymmetry=float(np.abs(far - np.roll(far, SECTORS // 2)).mean()) / max(top, 1e-9),
         core=float(np.count_nonzero(r <= 0.4 * top) / max(n, 1)),
     )
+
+
+def _farthest(sector: np.ndarray, r: np.ndarray) -> np.ndarray:
+    """(SECTORS,) the largest r per sector (0 where none): one radix sort by sector, then a max
+    per run (np.maximum.at is an unbuffered per-element loop, many times slower)."""
+    order = np.argsort(sector, kind="stable")
+    counts = np.bincount(sector, minlength=SECTORS)
+    far = np.zeros(SECTORS)
+    present = counts > 0
+    if present.any():
+        starts = np.cumsum(counts) - counts
+        far[present] = np.maximum.reduceat(r[order], starts[present])
+    return far
 
 
 def is_o(shape: MarkShape) -> bool:

@@ -158,6 +158,26 @@ class BoardReader:
             y, x = round(geo.line_y(k)), round(geo.line_x(k))
             self._bands[y - bh - 1 : y + bh + 2] = True
             self._bands[:, x - bw - 1 : x + bw + 2] = True
+        self._band_index = np.flatnonzero(self._bands)
+        # the four bands of the horizontal (vertical) lines, as row (column) numbers; the crossings
+        self._thick_v = cv2.getStructuringElement(cv2.MORPH_RECT, (1, 2 * bh + 4))
+        self._thick_h = cv2.getStructuringElement(cv2.MORPH_RECT, (2 * bw + 4, 1))
+        ys = [round(geo.line_y(k)) for k in range(4)]
+        xs = [round(geo.line_x(k)) for k in range(4)]
+        self._band_len, self._band_len_v = 2 * bh + 1, 2 * bw + 1
+        self._band_rows = np.concatenate([np.arange(y - bh, y + bh + 1) for y in ys])
+        self._band_cols = np.concatenate([np.arange(x - bw, x + bw + 1) for x in xs])
+        self._pad = pad = 2 * max(bh, bw) + 5  # more than an opening across a band reaches
+        self._wide_rows = np.concatenate([np.arange(y - bh - pad, y + bh + 1 + pad) for y in ys])
+        self._wide_cols = np.concatenate([np.arange(x - bw - pad, x + bw + 1 + pad) for x in xs])
+        self._wide_rows = np.clip(self._wide_rows, 0, geo.height - 1)
+        self._wide_cols = np.clip(self._wide_cols, 0, geo.width - 1)
+        self._open_h_v = self._open_v.T.copy()  # the vertical run, on the transposed image
+        self._thick_h_t = self._thick_h.T.copy()
+        self._crossings = np.zeros((geo.height, geo.width), np.uint8)
+        for y in ys:
+            for x in xs:
+                self._crossings[y - bh : y + bh + 1, x - bw : x + bw + 1] = 1
 
     # -- warp -------------------------------------------------------------------------------
 
@@ -266,7 +286,9 @@ class BoardReader:
             tinted = float(np.mean(_colourful(top)[grid])) if top.ndim == 3 else 0.0  # skin, clothes
             return replace(reading, hand_over_board=tinted > 0.3)
         blobs = ink & ~cv2.dilate(lines, np.ones((3, 3), np.uint8))
-        _, labels, stats, centroids = cv2.connectedComponentsWithStats(blobs, connectivity=8)
+        _, labels, stats, centroids = cv2.connectedComponentsWithStats(
+            blobs, connectivity=8, ltype=cv2.CV_16U
+        )  # 16-bit labels: less than half the time of 32-bit ones, and enough for any view
         owner = self._owners(stats, centroids, labels, lines)
         reaching = self._reaching_in(labels, stats)  # a dark arm from beyond the board
         if reaching:
@@ -304,33 +326,28 @@ class BoardReader:
 
     def _line_mask(self, ink: np.ndarray) -> np.ndarray:
         """Grid-line ink: in a line's band, running on along it, and thin across it (a mark that
-        lies over the band is thick there: a card covers the line under its mark); the crossings."""
+        lies over the band is thick there: a card covers the line under its mark); the crossings.
+        The four bands of each direction are gathered into one array and judged together."""
+        # openings on the bands only: runs along a line need only its band's own rows (columns);
+        # thickness across it the rows (columns) around the band as well (`_wide_*`: the band
+        # with `pad` on each side, so the openings there are those of the whole image)
         geo = self.geometry
+        rows, cols, pad = self._band_rows, self._band_cols, self._pad
+        run_h = cv2.morphologyEx(ink[rows], cv2.MORPH_OPEN, self._open_h)
+        thick_v = _unpadded(
+            cv2.morphologyEx(ink[self._wide_rows], cv2.MORPH_OPEN, self._thick_v), self._band_len, pad
+        )
         lines = np.zeros_like(ink)
-        bh, bw = round(LINE_BAND * geo.cell_h) + 1, round(LINE_BAND * geo.cell_w) + 1
-        # whole-image openings once: long runs along each direction, thick ink across it
-        run_h = cv2.morphologyEx(ink, cv2.MORPH_OPEN, self._open_h)
-        run_v = cv2.morphologyEx(ink, cv2.MORPH_OPEN, self._open_v)
-        thick_v = cv2.morphologyEx(
-            ink, cv2.MORPH_OPEN, cv2.getStructuringElement(cv2.MORPH_RECT, (1, 2 * bh + 4))
+        lines[rows] = _at_the_lines(run_h & ~thick_v, self._band_len, geo.cell_w)
+        ink_t = np.ascontiguousarray(ink.T)  # columns as rows: the same code for both directions
+        run_v = cv2.morphologyEx(ink_t[cols], cv2.MORPH_OPEN, self._open_h_v)
+        thick_h = _unpadded(
+            cv2.morphologyEx(ink_t[self._wide_cols], cv2.MORPH_OPEN, self._thick_h_t),
+            self._band_len_v,
+            pad,
         )
-        thick_h = cv2.morphologyEx(
-            ink, cv2.MORPH_OPEN, cv2.getStructuringElement(cv2.MORPH_RECT, (2 * bw + 4, 1))
-        )
-        for k in range(4):
-            y = round(geo.line_y(k))
-            rows = slice(y - bh, y + bh + 1)
-            lines[rows] |= _at_the_line(run_h[rows] & ~thick_v[rows], 1, geo.cell_w)
-            x = round(geo.line_x(k))
-            cols = slice(x - bw, x + bw + 1)
-            lines[:, cols] |= _at_the_line(run_v[:, cols] & ~thick_h[:, cols], 0, geo.cell_h)
-        for k in range(4):  # crossings: thick both ways by construction
-            y = round(geo.line_y(k))
-            for j in range(4):
-                x = round(geo.line_x(j))
-                lines[y - bh : y + bh + 1, x - bw : x + bw + 1] |= ink[
-                    y - bh : y + bh + 1, x - bw : x + bw + 1
-                ]
+        lines[:, cols] |= _at_the_lines(run_v & ~thick_h, self._band_len_v, geo.cell_h).T
+        lines |= ink & self._crossings  # crossings: thick both ways by construction
         return lines
 
     def visible_segments(self, norm: np.ndarray, ink: float = INK) -> np.ndarray:
@@ -373,13 +390,15 @@ class BoardReader:
         if edge.size == 0:
             return set()
         geo = self.geometry
-        from_edge = np.zeros(len(stats), bool)
-        from_edge[edge] = True
-        reaching = from_edge[labels]
+        boxes = [geo.cell_box(cell, 0.15) for cell in range(9)]
+        gx0, gy0 = boxes[0][:2]
+        gx1, gy1 = boxes[8][2:]
+        grid = labels[gy0:gy1, gx0:gx1]  # the cells' insides only: the floor is far from them
+        reaching = grid == edge[0] if edge.size == 1 else np.isin(grid, edge)
         cells: set[int] = set()
-        for cell in range(9):
-            x0, y0, x1, y1 = geo.cell_box(cell, 0.15)
-            if np.count_nonzero(reaching[y0:y1, x0:x1]) >= 0.02 * (x1 - x0) * (y1 - y0):
+        for cell, (x0, y0, x1, y1) in enumerate(boxes):
+            inside = reaching[y0 - gy0 : y1 - gy0, x0 - gx0 : x1 - gx0]
+            if np.count_nonzero(inside) >= 0.02 * (x1 - x0) * (y1 - y0):
                 cells.add(cell)
         return cells
 
@@ -391,7 +410,7 @@ class BoardReader:
         lying mostly in a line's band, cut off where a card covers the line)."""
         geo = self.geometry
         min_area = 0.1 * marks.MIN_INK_SHARE * geo.cell_w * geo.cell_h
-        in_band = np.bincount(labels[self._bands], minlength=len(stats))
+        in_band = np.bincount(labels.ravel().take(self._band_index), minlength=len(stats))
         h, w = labels.shape
         x, y, bw, bh, area = (stats[:, i] for i in range(5))
         keep = (area >= min_area) & (x > 0) & (y > 0) & (x + bw < w) & (y + bh < h) & (in_band < 0.8 * area)
@@ -408,24 +427,31 @@ class BoardReader:
         self, labels: np.ndarray, stats: np.ndarray, blobs: list[int], top: np.ndarray
     ) -> tuple[CellState, float]:
         geo = self.geometry
-        area = sum(int(stats[b, cv2.CC_STAT_AREA]) for b in blobs)
-        if area < marks.MIN_INK_SHARE * geo.cell_w * geo.cell_h:
-            return CellState.EMPTY, 1.0 - area / (marks.MIN_INK_SHARE * geo.cell_w * geo.cell_h)
-        x0 = min(int(stats[b, cv2.CC_STAT_LEFT]) for b in blobs)
-        y0 = min(int(stats[b, cv2.CC_STAT_TOP]) for b in blobs)
-        x1 = max(int(stats[b, cv2.CC_STAT_LEFT] + stats[b, cv2.CC_STAT_WIDTH]) for b in blobs)
-        y1 = max(int(stats[b, cv2.CC_STAT_TOP] + stats[b, cv2.CC_STAT_HEIGHT]) for b in blobs)
+        least = marks.MIN_INK_SHARE * geo.cell_w * geo.cell_h
+        own = stats[blobs]
+        areas = own[:, cv2.CC_STAT_AREA]
+        area = int(areas.sum())
+        if area < least:
+            return CellState.EMPTY, 1.0 - area / least
+        x0, y0 = int(own[:, cv2.CC_STAT_LEFT].min()), int(own[:, cv2.CC_STAT_TOP].min())
+        x1 = int((own[:, cv2.CC_STAT_LEFT] + own[:, cv2.CC_STAT_WIDTH]).max())
+        y1 = int((own[:, cv2.CC_STAT_TOP] + own[:, cv2.CC_STAT_HEIGHT]).max())
         crop = labels[y0:y1, x0:x1]
-        ys, xs = np.nonzero(np.isin(crop, blobs) if len(blobs) > 1 else crop == blobs[0])
+        if len(blobs) > 1:
+            mine = np.zeros(len(stats), bool)
+            mine[blobs] = True
+            ys, xs = np.nonzero(mine[crop])
+        else:
+            ys, xs = np.nonzero(crop == blobs[0])
         shape = marks.measure(xs, ys, self._cell_px)
         if marks.is_o(shape):
             return CellState.HUMAN, float(min(1.0, shape.round_directions / marks.SECTORS))
-        largest = max(int(stats[b, cv2.CC_STAT_AREA]) for b in blobs)
+        largest = int(areas.max())
+        if not (marks.is_drone(shape) and largest >= marks.DRONE_ONE_PIECE * area):
+            return CellState.UNKNOWN, 0.0
         # skin or a coloured card among the dark parts: fingers over a card, never a drone
         tinted = top.ndim == 3 and np.count_nonzero(_colourful(top[y0:y1, x0:x1])) > 0.1 * crop.size
-        if marks.is_drone(shape) and largest >= marks.DRONE_ONE_PIECE * area and not tinted:
-            return CellState.DRONE, 0.8
-        return CellState.UNKNOWN, 0.0
+        return (CellState.UNKNOWN, 0.0) if tinted else (CellState.DRONE, 0.8)
 
     def _remember(self, looks: list[np.ndarray], states: Iterable[CellState]) -> None:
         if self.confirm_frames <= 0:
@@ -442,17 +468,22 @@ class BoardReader:
                 memory.look, memory.state = look, state
 
 
-def _at_the_line(run: np.ndarray, along: int, cell_px: float) -> np.ndarray:
-    """Only the rows (columns) of a band where the line itself runs: a ring's edge that touches
-    the band runs along it too, but curves across it, so it fills other rows less. No line at all
-    where less than 0.6 of a cell of one shows (a borderless grid has no frame)."""
-    counts = run.sum(axis=along, dtype=np.int32)
-    top = int(counts.max()) if counts.size else 0
-    if top < 0.6 * cell_px:
-        return np.zeros_like(run)
-    keep = counts >= 0.4 * top
-    keep = keep | np.roll(keep, 1) | np.roll(keep, -1)
-    return run & (keep[None, :] if along == 0 else keep[:, None]).astype(run.dtype)
+def _at_the_lines(run: np.ndarray, band: int, cell_px: float) -> np.ndarray:
+    """Only the rows of each band (`band` rows each, stacked) where the line itself runs: a
+    ring's edge that touches the band runs along it too, but curves across it, so it fills other
+    rows less. No line at all in a band where less than 0.6 of a cell of one shows (a borderless
+    grid has no frame)."""
+    counts = run.sum(axis=1, dtype=np.int32).reshape(-1, band)
+    top = counts.max(axis=1, keepdims=True)
+    keep = (counts >= 0.4 * top) & (top >= 0.6 * cell_px)
+    grown = keep | np.roll(keep, 1, axis=1) | np.roll(keep, -1, axis=1)  # and the rows beside
+    return run * grown.reshape(-1, 1).astype(run.dtype)
+
+
+def _unpadded(wide: np.ndarray, band: int, pad: int) -> np.ndarray:
+    """The bands' own rows out of stacked bands each widened by `pad` rows on both sides."""
+    n = wide.shape[0] // (band + 2 * pad)
+    return wide.reshape(n, band + 2 * pad, -1)[:, pad : pad + band].reshape(n * band, -1)
 
 
 def _same(a: np.ndarray, b: np.ndarray) -> bool:
