@@ -45,9 +45,20 @@ def _deviates(prof: np.ndarray, good: np.ndarray, window: int, threshold: float)
     so an arm at an edge's end is compared with the board beside it, not with itself)."""
     n = len(prof)
     window = max(3, min(window, n))
-    full = np.median(sliding_window_view(prof, window, axis=0), axis=-1)  # (n - window + 1, channels)
+    full = _median_last(sliding_window_view(prof, window, axis=0))  # (n - window + 1, channels)
     index = np.clip(np.arange(n) - window // 2, 0, n - window)
     return (np.abs(prof - full[index]).max(axis=1) > threshold) & good
+
+
+def _median_last(windows: np.ndarray) -> np.ndarray:
+    """np.median(windows, axis=-1) of NaN-free data, the same steps without its general-purpose
+    wrapping (a quarter of the hand test's time on small profiles)."""
+    size = windows.shape[-1]
+    half = size // 2
+    if size % 2:
+        return np.partition(windows, half, axis=-1)[..., half]
+    part = np.partition(windows, (half - 1, half), axis=-1)
+    return np.mean(part[..., half - 1 : half + 1], axis=-1)
 
 
 def crossings(top: np.ndarray, white: np.ndarray, valid: np.ndarray, geo) -> list[tuple[int, int, int]]:

@@ -67,9 +67,11 @@ def measure(xs: np.ndarray, ys: np.ndarray, cell_px: float) -> MarkShape:
         scale = math.sqrt(math.sqrt(major * minor))
         ku, kv = scale / math.sqrt(major), scale / math.sqrt(minor)
         dx, dy = (dx * cos + dy * sin) * ku, (dy * cos - dx * sin) * kv
-    r = np.hypot(dx, dy)
-    sector = ((np.arctan2(dy, dx) + math.pi) * (SECTORS / (2 * math.pi))).astype(np.int16) % SECTORS
-    far = _farthest(sector, r)
+    r2 = dx * dx + dy * dy  # squared: one square root per direction, not per point
+    sector = ((np.arctan2(dy, dx) + math.pi) * (SECTORS / (2 * math.pi))).astype(np.intp) % SECTORS
+    far = np.zeros(SECTORS)
+    np.maximum.at(far, sector, r2)  # the farthest ink per direction
+    np.sqrt(far, out=far)
     ordered = np.sort(far)
     k = 0.75 * (SECTORS - 1)  # the 75th percentile (linear, as numpy's default)
     lo = int(k)
@@ -95,21 +97,8 @@ def measure(xs: np.ndarray, ys: np.ndarray, cell_px: float) -> MarkShape:
         arm_gaps=int(np.count_nonzero(far < 0.55 * top)),
         arm_runs=runs,
         asymmetry=float(np.abs(far - np.roll(far, SECTORS // 2)).mean()) / max(top, 1e-9),
-        core=float(np.count_nonzero(r <= 0.4 * top) / max(n, 1)),
+        core=float(np.count_nonzero(r2 <= (0.4 * top) ** 2) / max(n, 1)),
     )
-
-
-def _farthest(sector: np.ndarray, r: np.ndarray) -> np.ndarray:
-    """(SECTORS,) the largest r per sector (0 where none): one radix sort by sector, then a max
-    per run (np.maximum.at is an unbuffered per-element loop, many times slower)."""
-    order = np.argsort(sector, kind="stable")
-    counts = np.bincount(sector, minlength=SECTORS)
-    far = np.zeros(SECTORS)
-    present = counts > 0
-    if present.any():
-        starts = np.cumsum(counts) - counts
-        far[present] = np.maximum.reduceat(r[order], starts[present])
-    return far
 
 
 def is_o(shape: MarkShape) -> bool:
