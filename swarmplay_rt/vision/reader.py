@@ -158,7 +158,6 @@ class BoardReader:
             y, x = round(geo.line_y(k)), round(geo.line_x(k))
             self._bands[y - bh - 1 : y + bh + 2] = True
             self._bands[:, x - bw - 1 : x + bw + 2] = True
-        self._band_index = np.flatnonzero(self._bands)
         # the four bands of the horizontal (vertical) lines, as row (column) numbers; the crossings
         self._thick_v = cv2.getStructuringElement(cv2.MORPH_RECT, (1, 2 * bh + 4))
         self._thick_h = cv2.getStructuringElement(cv2.MORPH_RECT, (2 * bw + 4, 1))
@@ -167,6 +166,8 @@ class BoardReader:
         self._band_len, self._band_len_v = 2 * bh + 1, 2 * bw + 1
         self._band_rows = np.concatenate([np.arange(y - bh, y + bh + 1) for y in ys])
         self._band_cols = np.concatenate([np.arange(x - bw, x + bw + 1) for x in xs])
+        self._segment_x = np.array([round(geo.line_x(j)) for j in range(4)])
+        self._segment_y = np.array([round(geo.line_y(j)) for j in range(4)])
         self._pad = pad = 2 * max(bh, bw) + 5  # more than an opening across a band reaches
         self._wide_rows = np.concatenate([np.arange(y - bh - pad, y + bh + 1 + pad) for y in ys])
         self._wide_cols = np.concatenate([np.arange(x - bw - pad, x + bw + 1 + pad) for x in xs])
@@ -356,20 +357,13 @@ class BoardReader:
         return self._segments(self._line_mask((norm < ink).astype(np.uint8)))
 
     def _segments(self, lines: np.ndarray) -> np.ndarray:
-        geo = self.geometry
-        out = np.zeros(24, bool)
-        bh, bw = round(LINE_BAND * geo.cell_h) + 1, round(LINE_BAND * geo.cell_w) + 1
-        for k in range(4):
-            y = round(geo.line_y(k))
-            row = lines[max(0, y - bh) : y + bh + 1].any(axis=0)
-            x = round(geo.line_x(k))
-            col = lines[:, max(0, x - bw) : x + bw + 1].any(axis=1)
-            for j in range(3):
-                x0, x1 = round(geo.line_x(j)), round(geo.line_x(j + 1))
-                y0, y1 = round(geo.line_y(j)), round(geo.line_y(j + 1))
-                out[3 * k + j] = np.count_nonzero(row[x0:x1]) >= 0.6 * (x1 - x0)
-                out[12 + 3 * k + j] = np.count_nonzero(col[y0:y1]) >= 0.6 * (y1 - y0)
-        return out
+        band, band_v = self._band_len, self._band_len_v
+        rows = lines[self._band_rows].reshape(4, band, -1).any(axis=1)  # (4 lines, x)
+        cols = lines[:, self._band_cols].reshape(-1, 4, band_v).any(axis=2).T  # (4 lines, y)
+        xs, ys = self._segment_x, self._segment_y
+        seen_h = np.add.reduceat(rows, xs, axis=1, dtype=np.int32)[:, :3] >= 0.6 * np.diff(xs)
+        seen_v = np.add.reduceat(cols, ys, axis=1, dtype=np.int32)[:, :3] >= 0.6 * np.diff(ys)
+        return np.concatenate([seen_h.ravel(), seen_v.ravel()])
 
     def _foreign(self, top: np.ndarray, norm: np.ndarray, lines: np.ndarray, valid: np.ndarray) -> np.ndarray:
         """Not white board: coloured, dark or grey (lines left out), for following a hand inward."""
@@ -410,17 +404,19 @@ class BoardReader:
         lying mostly in a line's band, cut off where a card covers the line)."""
         geo = self.geometry
         min_area = 0.1 * marks.MIN_INK_SHARE * geo.cell_w * geo.cell_h
-        in_band = np.bincount(labels.ravel().take(self._band_index), minlength=len(stats))
         h, w = labels.shape
         x, y, bw, bh, area = (stats[:, i] for i in range(5))
-        keep = (area >= min_area) & (x > 0) & (y > 0) & (x + bw < w) & (y + bh < h) & (in_band < 0.8 * area)
+        keep = (area >= min_area) & (x > 0) & (y > 0) & (x + bw < w) & (y + bh < h)
         keep[0] = False  # the background
         c = np.floor((centroids[:, 0] - geo.line_x(0)) / geo.cell_w)
         r = np.floor((centroids[:, 1] - geo.line_y(0)) / geo.cell_h)
         keep &= (c >= 0) & (c < 3) & (r >= 0) & (r < 3)
         owner: list[list[int]] = [[] for _ in range(9)]
         for label in np.flatnonzero(keep):
-            owner[int(r[label]) * 3 + int(c[label])].append(int(label))
+            x0, y0 = int(x[label]), int(y[label])
+            box = (slice(y0, y0 + int(bh[label])), slice(x0, x0 + int(bw[label])))
+            if np.count_nonzero((labels[box] == label) & self._bands[box]) < 0.8 * area[label]:
+                owner[int(r[label]) * 3 + int(c[label])].append(int(label))
         return owner
 
     def _classify(
