@@ -120,3 +120,91 @@ def is_drone(shape: MarkShape) -> bool:
         and shape.core >= MIN_DRONE_CORE
         and shape.round_directions < O_ROUND_SHARE - 3
     )
+
+
+@dataclass(frozen=True)
+class PartialCircle:
+    """A round mark partly hidden (a neighbour's card over it, its ring cut where a line runs):
+    the circle fitted to its outline, in canonical pixels."""
+
+    centre: tuple[float, float]
+    radius: float  # / cell size
+    round_directions: int  # of SECTORS seen from the fitted centre whose farthest ink is on it
+    hidden: tuple[int, ...]  # the directions (sectors) where the outline is not on the circle
+    outside: float  # the farthest ink from the fitted centre / its radius
+    fill: float  # ink / (pi R^2)
+
+
+def _per_sector_far(dx: np.ndarray, dy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(squared distance of each point, the farthest squared distance per direction)."""
+    r2 = dx * dx + dy * dy
+    sector = ((np.arctan2(dy, dx) + math.pi) * (SECTORS / (2 * math.pi))).astype(np.intp) % SECTORS
+    far2 = np.zeros(SECTORS)
+    np.maximum.at(far2, sector, r2)
+    return r2, far2[sector]
+
+
+def _fit_circle(x: np.ndarray, y: np.ndarray) -> tuple[float, float, float] | None:
+    """Least-squares circle through points (Kasa's algebraic fit): centre x, y and radius."""
+    if len(x) < 3:
+        return None
+    a = np.column_stack([x, y, np.ones_like(x)])
+    sol, *_ = np.linalg.lstsq(a, -(x * x + y * y), rcond=None)
+    cx, cy = -0.5 * sol[0], -0.5 * sol[1]
+    rr = cx * cx + cy * cy - sol[2]
+    return (float(cx), float(cy), math.sqrt(rr)) if rr > 0 else None
+
+
+def partial_circle(xs: np.ndarray, ys: np.ndarray, cell_px: float) -> PartialCircle | None:
+    """The circle the ink's outline follows, found from its outline alone: the farthest ink per
+    direction from the centre of mass (the outline, and where the mark is cut, the cut), a circle
+    fitted to it, then again to the outline seen from that circle's centre, keeping what lies
+    near it (a cut never lies on the circle: it is inside it)."""
+    x = xs.astype(np.float64)
+    y = ys.astype(np.float64)
+    cx, cy = float(x.mean()), float(y.mean())
+    fit = None
+    for _ in range(3):
+        dx, dy = x - cx, y - cy
+        r2, far2 = _per_sector_far(dx, dy)
+        edge = r2 >= far2 * 0.97  # the outline seen from (cx, cy)
+        if fit is not None:  # and near the last circle
+            edge &= np.abs(np.sqrt(r2) - fit[2]) <= 0.12 * fit[2]
+        fit = _fit_circle(x[edge], y[edge])
+        if fit is None:
+            return None
+        cx, cy = fit[0], fit[1]
+    dx, dy = x - cx, y - cy
+    r2 = dx * dx + dy * dy
+    sector = ((np.arctan2(dy, dx) + math.pi) * (SECTORS / (2 * math.pi))).astype(np.intp) % SECTORS
+    far = np.zeros(SECTORS)
+    np.maximum.at(far, sector, r2)
+    np.sqrt(far, out=far)
+    radius = fit[2]
+    on = np.abs(far - radius) <= 0.1 * radius
+    return PartialCircle(
+        centre=(cx, cy),
+        radius=radius / cell_px,
+        round_directions=int(np.count_nonzero(on)),
+        hidden=tuple(int(k) for k in np.flatnonzero(~on)),
+        outside=float(far.max()) / radius,
+        fill=float(len(x) / (math.pi * radius * radius)),
+    )
+
+
+PARTIAL_ROUND = 15  # of 24 directions on the circle: up to a third of the mark hidden or cut
+
+
+def is_partial_o(circle: PartialCircle | None) -> bool:
+    return (
+        circle is not None
+        and O_RADIUS[0] <= circle.radius <= O_RADIUS[1]
+        and circle.round_directions >= PARTIAL_ROUND
+        and circle.outside <= 1.12
+        and circle.fill >= 0.15
+    )
+
+
+def sector_angle(sector: int) -> float:
+    """The middle of a direction sector, radians in the image (as arctan2(dy, dx))."""
+    return (sector + 0.5) * (2 * math.pi / SECTORS) - math.pi

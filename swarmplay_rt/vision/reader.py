@@ -32,18 +32,21 @@ import numpy as np
 from swarmplay_rt.ports import BoardReading, CellState
 from swarmplay_rt.vision import hands, marks
 from swarmplay_rt.vision.calibration import CameraCalibration
+from swarmplay_rt.vision.grid_lines import GridLines
 
 CELL_PX = 60  # enough for a drone's 7 mm arms on a 0.35 m cell (1.2 px), and fast
 MARGIN_PX = 38  # half a cell (up to 1.25 wide high) around the grid: hands are seen coming in
 INK = 0.5  # ink: darker than half the local white
-LINE_BAND = 0.07  # of a cell each side of a line's centre: lines up to 20 mm on 0.28 m cells, plus error
-LINE_RUN = 0.7  # of a cell: ink running on this long along a line's band is the line
 MIN_BOARD_GREY = 30.0
 MIN_SEGMENTS = 3  # of the 24 cell-edge segments, showing their line where the calibration says
 COLOUR_SATURATION = 70  # of 255: skin and sleeves are above, white board and black ink far below
 THUMB = 12  # a cell's look, kept as THUMB x THUMB of the normalised image
 SAME_MEAN = 0.035  # mean absolute change of a cell's look still counted as unchanged
 SAME_MAX = 0.22
+SOFT_INK = 0.7  # a second look at a small object that falls apart at INK
+DRONE_ONE_PIECE_SOFT = 0.8  # of the softer ink in the largest piece
+STRAY_INSET = 0.15  # of a cell in from its lines: ink there belongs to the cell, not a line
+HIDDEN_SATURATION = 35  # of 255, over a hidden ring: white and grey cards below, the palest skin above
 
 
 def unreadable(problem: str) -> BoardReading:
@@ -149,36 +152,9 @@ class BoardReader:
         self._maps: dict[tuple[int, int], tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
         self._memory = [_CellMemory() for _ in range(9)]
         geo = self.geometry
-        self._open_h = cv2.getStructuringElement(cv2.MORPH_RECT, (round(LINE_RUN * geo.cell_w), 1))
-        self._open_v = cv2.getStructuringElement(cv2.MORPH_RECT, (1, round(LINE_RUN * geo.cell_h)))
         self._cell_px = math.sqrt(geo.cell_w * geo.cell_h)
-        self._bands = np.zeros((geo.height, geo.width), bool)
-        bh, bw = round(LINE_BAND * geo.cell_h) + 1, round(LINE_BAND * geo.cell_w) + 1
-        for k in range(4):
-            y, x = round(geo.line_y(k)), round(geo.line_x(k))
-            self._bands[y - bh - 1 : y + bh + 2] = True
-            self._bands[:, x - bw - 1 : x + bw + 2] = True
-        # the four bands of the horizontal (vertical) lines, as row (column) numbers; the crossings
-        self._thick_v = cv2.getStructuringElement(cv2.MORPH_RECT, (1, 2 * bh + 4))
-        self._thick_h = cv2.getStructuringElement(cv2.MORPH_RECT, (2 * bw + 4, 1))
-        ys = [round(geo.line_y(k)) for k in range(4)]
-        xs = [round(geo.line_x(k)) for k in range(4)]
-        self._band_len, self._band_len_v = 2 * bh + 1, 2 * bw + 1
-        self._band_rows = np.concatenate([np.arange(y - bh, y + bh + 1) for y in ys])
-        self._band_cols = np.concatenate([np.arange(x - bw, x + bw + 1) for x in xs])
-        self._segment_x = np.array([round(geo.line_x(j)) for j in range(4)])
-        self._segment_y = np.array([round(geo.line_y(j)) for j in range(4)])
-        self._pad = pad = 2 * max(bh, bw) + 5  # more than an opening across a band reaches
-        self._wide_rows = np.concatenate([np.arange(y - bh - pad, y + bh + 1 + pad) for y in ys])
-        self._wide_cols = np.concatenate([np.arange(x - bw - pad, x + bw + 1 + pad) for x in xs])
-        self._wide_rows = np.clip(self._wide_rows, 0, geo.height - 1)
-        self._wide_cols = np.clip(self._wide_cols, 0, geo.width - 1)
-        self._open_h_v = self._open_v.T.copy()  # the vertical run, on the transposed image
-        self._thick_h_t = self._thick_h.T.copy()
-        self._crossings = np.zeros((geo.height, geo.width), np.uint8)
-        for y in ys:
-            for x in xs:
-                self._crossings[y - bh : y + bh + 1, x - bw : x + bw + 1] = 1
+        self._grid_lines = GridLines(geo)
+        self._bands = self._grid_lines.bands
 
     # -- warp -------------------------------------------------------------------------------
 
@@ -271,8 +247,8 @@ class BoardReader:
         white = self._white(grey)
         norm = grey.astype(np.float32) / white
         ink = ((norm < INK) & valid).astype(np.uint8)
-        lines = self._line_mask(ink)
-        seen = int(self._segments(lines).sum())  # cards may hide most lines, a wrong view all
+        lines = self._grid_lines.mask(ink)
+        seen = int(self._grid_lines.segments(lines).sum())  # cards may hide most lines, a wrong view all
         crossing = hands.crossings(top, white, valid, geo)
         covered: set[int] = set()
         if crossing:
@@ -296,6 +272,10 @@ class BoardReader:
             covered |= reaching
             crossing = crossing or [(-1, 0, 0)]
         looks = self._looks(norm)
+        self._norm, self._near_lines = norm, cv2.dilate(lines, np.ones((5, 5), np.uint8)).astype(bool)
+        self._outside = None
+        self._top = top
+        self._foreign_now = lambda: self._foreign(top, norm, lines, valid)
         states: list[CellState] = []
         confidence: list[float] = []
         for cell in range(9):
@@ -303,7 +283,11 @@ class BoardReader:
                 states.append(CellState.UNKNOWN)
                 confidence.append(0.0)
                 continue
-            state, conf = self._classify(labels, stats, owner[cell], top)
+            state, conf = self._classify(labels, stats, owner[cell], top, cell)
+            if state is CellState.EMPTY and self._stray_ink(blobs, cell):
+                # ink inside the cell of a blob centred elsewhere (two marks run together):
+                # not seen as empty
+                state, conf = CellState.UNKNOWN, 0.0
             memory = self._memory[cell]
             if (
                 memory.look is not None
@@ -325,45 +309,10 @@ class BoardReader:
                 memory.candidate, memory.streak = None, 0
         return BoardReading(tuple(states), tuple(confidence), bool(crossing))
 
-    def _line_mask(self, ink: np.ndarray) -> np.ndarray:
-        """Grid-line ink: in a line's band, running on along it, and thin across it (a mark that
-        lies over the band is thick there: a card covers the line under its mark); the crossings.
-        The four bands of each direction are gathered into one array and judged together."""
-        # openings on the bands only: runs along a line need only its band's own rows (columns);
-        # thickness across it the rows (columns) around the band as well (`_wide_*`: the band
-        # with `pad` on each side, so the openings there are those of the whole image)
-        geo = self.geometry
-        rows, cols, pad = self._band_rows, self._band_cols, self._pad
-        run_h = cv2.morphologyEx(ink[rows], cv2.MORPH_OPEN, self._open_h)
-        thick_v = _unpadded(
-            cv2.morphologyEx(ink[self._wide_rows], cv2.MORPH_OPEN, self._thick_v), self._band_len, pad
-        )
-        lines = np.zeros_like(ink)
-        lines[rows] = _at_the_lines(run_h & ~thick_v, self._band_len, geo.cell_w)
-        ink_t = np.ascontiguousarray(ink.T)  # columns as rows: the same code for both directions
-        run_v = cv2.morphologyEx(ink_t[cols], cv2.MORPH_OPEN, self._open_h_v)
-        thick_h = _unpadded(
-            cv2.morphologyEx(ink_t[self._wide_cols], cv2.MORPH_OPEN, self._thick_h_t),
-            self._band_len_v,
-            pad,
-        )
-        lines[:, cols] |= _at_the_lines(run_v & ~thick_h, self._band_len_v, geo.cell_h).T
-        lines |= ink & self._crossings  # crossings: thick both ways by construction
-        return lines
-
     def visible_segments(self, norm: np.ndarray, ink: float = INK) -> np.ndarray:
         """(24,) bool: segments 0..11 horizontal (line k, column j at 3k+j), 12..23 vertical,
         each showing its line (darker than `ink` of the local white) over 60% of its length."""
-        return self._segments(self._line_mask((norm < ink).astype(np.uint8)))
-
-    def _segments(self, lines: np.ndarray) -> np.ndarray:
-        band, band_v = self._band_len, self._band_len_v
-        rows = lines[self._band_rows].reshape(4, band, -1).any(axis=1)  # (4 lines, x)
-        cols = lines[:, self._band_cols].reshape(-1, 4, band_v).any(axis=2).T  # (4 lines, y)
-        xs, ys = self._segment_x, self._segment_y
-        seen_h = np.add.reduceat(rows, xs, axis=1, dtype=np.int32)[:, :3] >= 0.6 * np.diff(xs)
-        seen_v = np.add.reduceat(cols, ys, axis=1, dtype=np.int32)[:, :3] >= 0.6 * np.diff(ys)
-        return np.concatenate([seen_h.ravel(), seen_v.ravel()])
+        return self._grid_lines.segments(self._grid_lines.mask((norm < ink).astype(np.uint8)))
 
     def _foreign(self, top: np.ndarray, norm: np.ndarray, lines: np.ndarray, valid: np.ndarray) -> np.ndarray:
         """Not white board: coloured, dark or grey (lines left out), for following a hand inward."""
@@ -420,7 +369,7 @@ class BoardReader:
         return owner
 
     def _classify(
-        self, labels: np.ndarray, stats: np.ndarray, blobs: list[int], top: np.ndarray
+        self, labels: np.ndarray, stats: np.ndarray, blobs: list[int], top: np.ndarray, cell: int
     ) -> tuple[CellState, float]:
         geo = self.geometry
         least = marks.MIN_INK_SHARE * geo.cell_w * geo.cell_h
@@ -443,11 +392,104 @@ class BoardReader:
         if marks.is_o(shape):
             return CellState.HUMAN, float(min(1.0, shape.round_directions / marks.SECTORS))
         largest = int(areas.max())
-        if not (marks.is_drone(shape) and largest >= marks.DRONE_ONE_PIECE * area):
+        if marks.is_drone(shape) and largest >= marks.DRONE_ONE_PIECE * area:
+            # skin or a coloured card among the dark parts: fingers over a card, never a drone
+            tinted = top.ndim == 3 and np.count_nonzero(_colourful(top[y0:y1, x0:x1])) > 0.1 * crop.size
+            return (CellState.UNKNOWN, 0.0) if tinted else (CellState.DRONE, 0.8)
+        state, conf = self._partly_hidden_o(xs + x0, ys + y0, cell)
+        if state is CellState.UNKNOWN and shape.reach <= marks.DRONE_RADIUS[1]:
+            state, conf = self._faint_drone((x0, y0, x1, y1), cell, top)
+        return state, conf
+
+    def _faint_drone(
+        self, box: tuple[int, int, int, int], cell: int, top: np.ndarray
+    ) -> tuple[CellState, float]:
+        """A small object whose ink falls apart (a drone of light parts, its thin arms blurred):
+        judged again on what is darker than SOFT_INK of the local white around it, in one piece."""
+        geo = self.geometry
+        grow = round(0.1 * self._cell_px)
+        cx0, cy0, cx1, cy1 = geo.cell_box(cell, 0.08)
+        x0, y0 = max(box[0] - grow, cx0), max(box[1] - grow, cy0)
+        x1, y1 = min(box[2] + grow, cx1), min(box[3] + grow, cy1)
+        if x1 - x0 < 3 or y1 - y0 < 3:
             return CellState.UNKNOWN, 0.0
-        # skin or a coloured card among the dark parts: fingers over a card, never a drone
-        tinted = top.ndim == 3 and np.count_nonzero(_colourful(top[y0:y1, x0:x1])) > 0.1 * crop.size
-        return (CellState.UNKNOWN, 0.0) if tinted else (CellState.DRONE, 0.8)
+        soft = ((self._norm[y0:y1, x0:x1] < SOFT_INK) & ~self._near_lines[y0:y1, x0:x1]).astype(np.uint8)
+        count, labels, stats, _ = cv2.connectedComponentsWithStats(soft, connectivity=8)
+        if count < 2:
+            return CellState.UNKNOWN, 0.0
+        area = stats[1:, cv2.CC_STAT_AREA]
+        biggest = 1 + int(np.argmax(area))
+        touches = stats[biggest, 0] == 0 or stats[biggest, 1] == 0
+        touches |= stats[biggest, 0] + stats[biggest, 2] >= x1 - x0
+        touches |= stats[biggest, 1] + stats[biggest, 3] >= y1 - y0
+        if touches or area.max() < DRONE_ONE_PIECE_SOFT * area.sum():
+            return CellState.UNKNOWN, 0.0  # runs on beyond the object's box, or in many pieces
+        ys, xs = np.nonzero(labels == biggest)
+        shape = marks.measure(xs, ys, self._cell_px)
+        if not marks.is_drone(shape):
+            return CellState.UNKNOWN, 0.0
+        if top.ndim == 3 and np.count_nonzero(_colourful(top[y0:y1, x0:x1])) > 0.1 * soft.size:
+            return CellState.UNKNOWN, 0.0
+        return CellState.DRONE, 0.6
+
+    def _stray_ink(self, blobs: np.ndarray, cell: int) -> bool:
+        """Ink well inside the cell (away from its lines) that no blob of this cell accounts for."""
+        x0, y0, x1, y1 = self.geometry.cell_box(cell, STRAY_INSET)
+        return np.count_nonzero(blobs[y0:y1, x0:x1]) >= marks.MIN_INK_SHARE * self._cell_px**2
+
+    def _partly_hidden_o(self, xs: np.ndarray, ys: np.ndarray, cell: int) -> tuple[CellState, float]:
+        """An O card partly under a neighbour's card, or its ring cut where a line runs: most of
+        its outline on one circle centred in this cell, nothing beyond it."""
+        circle = marks.partial_circle(xs, ys, self._cell_px)
+        if not marks.is_partial_o(circle):
+            return CellState.UNKNOWN, 0.0
+        x0, y0, x1, y1 = self.geometry.cell_box(cell)
+        cx, cy = circle.centre
+        if not (x0 <= cx < x1 and y0 <= cy < y1):
+            return CellState.UNKNOWN, 0.0
+        if self._from_outside(cx, cy, 1.1 * circle.radius * self._cell_px):
+            return CellState.UNKNOWN, 0.0  # what hides it comes from beyond the board: an arm
+        if self._top.ndim == 3 and self._tinted_where_hidden(circle):
+            return CellState.UNKNOWN, 0.0  # skin (or a kraft card) over it: maybe fingers
+        return CellState.HUMAN, 0.6
+
+    def _tinted_where_hidden(self, circle: marks.PartialCircle) -> bool:
+        """Whether the ring's hidden part is covered by something coloured (skin: fingers
+        holding the card; a kraft neighbour looks the same, and is let go as unreadable)."""
+        r = circle.radius * self._cell_px
+        cx, cy = circle.centre
+        h, w = self._top.shape[:2]
+        points = []
+        for sector in circle.hidden:
+            a = marks.sector_angle(sector)
+            for share in (0.8, 0.93):
+                x, y = round(cx + share * r * math.cos(a)), round(cy + share * r * math.sin(a))
+                if 0 <= x < w and 0 <= y < h:
+                    points.append((y, x))
+        if not points:
+            return False
+        ys, xs = np.array(points).T
+        pixels = self._top[ys, xs].reshape(-1, 1, 3)
+        hsv = cv2.cvtColor(pixels, cv2.COLOR_BGR2HSV)
+        coloured = (hsv[..., 1] > HIDDEN_SATURATION) & (hsv[..., 2] > 60)
+        return bool(np.count_nonzero(coloured) >= max(2, 0.2 * len(points)))
+
+    def _from_outside(self, cx: float, cy: float, radius: float) -> bool:
+        """Whether anything not white board within `radius` of (cx, cy) is joined to the edge of
+        the view (an arm, a sleeve; a card on the board never gets that far)."""
+        if self._outside is None:
+            _, labels = cv2.connectedComponents(self._foreign_now().astype(np.uint8), connectivity=8)
+            edge = np.unique(np.concatenate([labels[0], labels[-1], labels[:, 0], labels[:, -1]]))
+            self._outside = (labels, edge[edge > 0])
+        labels, edge = self._outside
+        if edge.size == 0:
+            return False
+        h, w = labels.shape
+        x0, x1 = max(0, int(cx - radius)), min(w, int(cx + radius) + 1)
+        y0, y1 = max(0, int(cy - radius)), min(h, int(cy + radius) + 1)
+        yy, xx = np.ogrid[y0:y1, x0:x1]
+        disc = (xx - cx) ** 2 + (yy - cy) ** 2 <= radius * radius
+        return bool(np.isin(labels[y0:y1, x0:x1][disc], edge).any())
 
     def _remember(self, looks: list[np.ndarray], states: Iterable[CellState]) -> None:
         if self.confirm_frames <= 0:
@@ -462,24 +504,6 @@ class BoardReader:
                 memory.candidate, memory.streak = state, 1
             if memory.streak >= self.confirm_frames:
                 memory.look, memory.state = look, state
-
-
-def _at_the_lines(run: np.ndarray, band: int, cell_px: float) -> np.ndarray:
-    """Only the rows of each band (`band` rows each, stacked) where the line itself runs: a
-    ring's edge that touches the band runs along it too, but curves across it, so it fills other
-    rows less. No line at all in a band where less than 0.6 of a cell of one shows (a borderless
-    grid has no frame)."""
-    counts = run.sum(axis=1, dtype=np.int32).reshape(-1, band)
-    top = counts.max(axis=1, keepdims=True)
-    keep = (counts >= 0.4 * top) & (top >= 0.6 * cell_px)
-    grown = keep | np.roll(keep, 1, axis=1) | np.roll(keep, -1, axis=1)  # and the rows beside
-    return run * grown.reshape(-1, 1).astype(run.dtype)
-
-
-def _unpadded(wide: np.ndarray, band: int, pad: int) -> np.ndarray:
-    """The bands' own rows out of stacked bands each widened by `pad` rows on both sides."""
-    n = wide.shape[0] // (band + 2 * pad)
-    return wide.reshape(n, band + 2 * pad, -1)[:, pad : pad + band].reshape(n * band, -1)
 
 
 def _same(a: np.ndarray, b: np.ndarray) -> bool:
