@@ -422,9 +422,16 @@ class BoardReader:
         touches = stats[biggest, 0] == 0 or stats[biggest, 1] == 0
         touches |= stats[biggest, 0] + stats[biggest, 2] >= x1 - x0
         touches |= stats[biggest, 1] + stats[biggest, 3] >= y1 - y0
-        if touches or area.max() < DRONE_ONE_PIECE_SOFT * area.sum():
-            return CellState.UNKNOWN, 0.0  # runs on beyond the object's box, or in many pieces
-        ys, xs = np.nonzero(labels == biggest)
+        if touches:
+            return CellState.UNKNOWN, 0.0  # runs on beyond the object's box
+        if area.max() >= DRONE_ONE_PIECE_SOFT * area.sum():
+            ys, xs = np.nonzero(labels == biggest)
+        else:  # a light battery over the middle parts the frame into two halves facing each other
+            halves = 1 + np.argsort(area)[-2:]
+            a, b = area[halves - 1]
+            if len(area) < 2 or min(a, b) < 0.6 * max(a, b) or a + b < DRONE_ONE_PIECE_SOFT * area.sum():
+                return CellState.UNKNOWN, 0.0
+            ys, xs = np.nonzero((labels == halves[0]) | (labels == halves[1]))
         shape = marks.measure(xs, ys, self._cell_px)
         if not marks.is_drone(shape):
             return CellState.UNKNOWN, 0.0
@@ -462,17 +469,21 @@ class BoardReader:
         points = []
         for sector in circle.hidden:
             a = marks.sector_angle(sector)
-            for share in (0.8, 0.93):
+            for share in (0.9, 0.97):  # on the ring, however thin (8% of the mark or more)
                 x, y = round(cx + share * r * math.cos(a)), round(cy + share * r * math.sin(a))
                 if 0 <= x < w and 0 <= y < h:
                     points.append((y, x))
         if not points:
             return False
         ys, xs = np.array(points).T
+        light = self._norm[ys, xs] >= INK  # what covers it, not the mark's own (coloured) ink
+        ys, xs = ys[light], xs[light]
+        if ys.size == 0:
+            return False
         pixels = self._top[ys, xs].reshape(-1, 1, 3)
         hsv = cv2.cvtColor(pixels, cv2.COLOR_BGR2HSV)
         coloured = (hsv[..., 1] > HIDDEN_SATURATION) & (hsv[..., 2] > 60)
-        return bool(np.count_nonzero(coloured) >= max(2, 0.2 * len(points)))
+        return bool(np.count_nonzero(coloured) >= max(2, 0.2 * ys.size))
 
     def _from_outside(self, cx: float, cy: float, radius: float) -> bool:
         """Whether anything not white board within `radius` of (cx, cy) is joined to the edge of
