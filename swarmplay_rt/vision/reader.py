@@ -12,7 +12,9 @@ look is assumed:
 4. hands: an arm crossing the grid's outer edge (`hands`): its cells are unknown and the flag set;
 5. cells: the ink blobs whose centres lie in a cell are that cell's content, judged by
    `marks`: one round mark is an O, a compact object with arms a drone, no ink is empty,
-   anything else unknown;
+   anything else unknown, after a second look for an O partly hidden (most of its outline on
+   one circle, what hides it neither skin nor an arm) and for a drone whose ink falls apart
+   (on softer ink); a cell with ink of a blob centred elsewhere is never empty;
 6. the board as last confirmed: at calibration (`confirm`) and whenever a cell has read the
    same for `confirm_frames` frames with no hand over the board, the cell's look is kept; a cell
    that looks the same as then, where no O or drone is clearly seen now, keeps its confirmed
