@@ -273,8 +273,8 @@ class BoardReader:
         if reaching:
             covered |= reaching
             crossing = crossing or [(-1, 0, 0)]
-        looks = self._looks(norm)
-        self._norm, self._near_lines = norm, cv2.dilate(lines, np.ones((5, 5), np.uint8)).astype(bool)
+        looks = _Lazy(lambda: self._looks(norm))  # only where a cell is compared or kept
+        self._norm, self._lines = norm, lines
         self._outside = None
         self._top = top
         self._foreign_now = lambda: self._foreign(top, norm, lines, valid)
@@ -297,7 +297,7 @@ class BoardReader:
                 and state is not CellState.HUMAN
                 and state is not CellState.DRONE
                 and state is not memory.state
-                and _same(memory.look, looks[cell])
+                and _same(memory.look, looks()[cell])
             ):
                 # the cell looks as when it was confirmed and nothing clear is seen: still so
                 # (a piece the shape test cannot name, a drone of light parts that shows little ink)
@@ -415,7 +415,8 @@ class BoardReader:
         x1, y1 = min(box[2] + grow, cx1), min(box[3] + grow, cy1)
         if x1 - x0 < 3 or y1 - y0 < 3:
             return CellState.UNKNOWN, 0.0
-        soft = ((self._norm[y0:y1, x0:x1] < SOFT_INK) & ~self._near_lines[y0:y1, x0:x1]).astype(np.uint8)
+        near_lines = cv2.dilate(self._lines[y0 - 2 : y1 + 2, x0 - 2 : x1 + 2], np.ones((5, 5), np.uint8))
+        soft = ((self._norm[y0:y1, x0:x1] < SOFT_INK) & (near_lines[2:-2, 2:-2] == 0)).astype(np.uint8)
         count, labels, stats, _ = cv2.connectedComponentsWithStats(soft, connectivity=8)
         if count < 2:
             return CellState.UNKNOWN, 0.0
@@ -504,10 +505,10 @@ class BoardReader:
         disc = (xx - cx) ** 2 + (yy - cy) ** 2 <= radius * radius
         return bool(np.isin(labels[y0:y1, x0:x1][disc], edge).any())
 
-    def _remember(self, looks: list[np.ndarray], states: Iterable[CellState]) -> None:
+    def _remember(self, looks: _Lazy, states: Iterable[CellState]) -> None:
         if self.confirm_frames <= 0:
             return
-        for memory, look, state in zip(self._memory, looks, states, strict=True):
+        for cell, (memory, state) in enumerate(zip(self._memory, states, strict=True)):
             if state is CellState.UNKNOWN:
                 memory.candidate, memory.streak = None, 0
                 continue
@@ -516,7 +517,19 @@ class BoardReader:
             else:
                 memory.candidate, memory.streak = state, 1
             if memory.streak >= self.confirm_frames:
-                memory.look, memory.state = look, state
+                memory.look, memory.state = looks()[cell], state
+
+
+class _Lazy:
+    """A value computed on first call, then kept."""
+
+    def __init__(self, make) -> None:
+        self._make, self._value = make, None
+
+    def __call__(self):
+        if self._value is None:
+            self._value = self._make()
+        return self._value
 
 
 def _same(a: np.ndarray, b: np.ndarray) -> bool:
