@@ -49,6 +49,20 @@ class MarkShape:
     core: float  # share of the ink within 40% of the farthest from the centre (a drone's body)
 
 
+_PREVIOUS = np.roll(np.arange(SECTORS), 1)  # the direction before each (np.roll without its cost)
+_OPPOSITE = np.roll(np.arange(SECTORS), SECTORS // 2)
+
+
+def _sectors(dx: np.ndarray, dy: np.ndarray) -> np.ndarray:
+    """The direction sector (0..SECTORS-1) of each point from the centre."""
+    angle = np.arctan2(dy, dx)
+    angle += math.pi
+    angle *= SECTORS / (2 * math.pi)
+    sector = angle.astype(np.intp)
+    sector[sector >= SECTORS] = 0  # exactly pi: the first sector, as a modulo would
+    return sector
+
+
 def measure(xs: np.ndarray, ys: np.ndarray, cell_px: float) -> MarkShape:
     """Measures of the ink points (xs, ys in canonical pixels) of one cell of `cell_px` pixels."""
     n = len(xs)
@@ -68,9 +82,8 @@ def measure(xs: np.ndarray, ys: np.ndarray, cell_px: float) -> MarkShape:
         ku, kv = scale / math.sqrt(major), scale / math.sqrt(minor)
         dx, dy = (dx * cos + dy * sin) * ku, (dy * cos - dx * sin) * kv
     r2 = dx * dx + dy * dy  # squared: one square root per direction, not per point
-    sector = ((np.arctan2(dy, dx) + math.pi) * (SECTORS / (2 * math.pi))).astype(np.intp) % SECTORS
     far = np.zeros(SECTORS)
-    np.maximum.at(far, sector, r2)  # the farthest ink per direction
+    np.maximum.at(far, _sectors(dx, dy), r2)  # the farthest ink per direction
     np.sqrt(far, out=far)
     ordered = np.sort(far)
     k = 0.75 * (SECTORS - 1)  # the 75th percentile (linear, as numpy's default)
@@ -79,11 +92,12 @@ def measure(xs: np.ndarray, ys: np.ndarray, cell_px: float) -> MarkShape:
     if radius <= 0:
         return MarkShape(n, 0.0, 0.0, 0, 1.0, 0.0, aspect, SECTORS, 0, 1.0, 0.0)
     round_dirs = int(np.count_nonzero(np.abs(far - radius) <= 0.15 * radius))
-    mean = float(far.mean())
-    spread = float(far.std() / max(mean, 1e-9))
+    mean = float(np.add.reduce(far)) / SECTORS
+    off = far - mean
+    spread = math.sqrt(float(np.add.reduce(off * off)) / SECTORS) / max(mean, 1e-9)  # as np.std
     top = float(ordered[-1])
     reach = far >= 0.7 * top
-    runs = int(np.count_nonzero(reach & ~np.roll(reach, 1)))
+    runs = int(np.count_nonzero(reach & ~reach[_PREVIOUS]))
     if reach.all():
         runs = 1
     return MarkShape(
@@ -96,7 +110,7 @@ def measure(xs: np.ndarray, ys: np.ndarray, cell_px: float) -> MarkShape:
         aspect=aspect,
         arm_gaps=int(np.count_nonzero(far < 0.55 * top)),
         arm_runs=runs,
-        asymmetry=float(np.abs(far - np.roll(far, SECTORS // 2)).mean()) / max(top, 1e-9),
+        asymmetry=float(np.add.reduce(np.abs(far - far[_OPPOSITE]))) / SECTORS / max(top, 1e-9),
         core=float(np.count_nonzero(r2 <= (0.4 * top) ** 2) / max(n, 1)),
     )
 
@@ -138,7 +152,7 @@ class PartialCircle:
 def _per_sector_far(dx: np.ndarray, dy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(squared distance of each point, the farthest squared distance per direction)."""
     r2 = dx * dx + dy * dy
-    sector = ((np.arctan2(dy, dx) + math.pi) * (SECTORS / (2 * math.pi))).astype(np.intp) % SECTORS
+    sector = _sectors(dx, dy)
     far2 = np.zeros(SECTORS)
     np.maximum.at(far2, sector, r2)
     return r2, far2[sector]
@@ -176,9 +190,8 @@ def partial_circle(xs: np.ndarray, ys: np.ndarray, cell_px: float) -> PartialCir
         cx, cy = fit[0], fit[1]
     dx, dy = x - cx, y - cy
     r2 = dx * dx + dy * dy
-    sector = ((np.arctan2(dy, dx) + math.pi) * (SECTORS / (2 * math.pi))).astype(np.intp) % SECTORS
     far = np.zeros(SECTORS)
-    np.maximum.at(far, sector, r2)
+    np.maximum.at(far, _sectors(dx, dy), r2)
     np.sqrt(far, out=far)
     radius = fit[2]
     on = np.abs(far - radius) <= 0.1 * radius
