@@ -205,7 +205,7 @@ def partial_circle(xs: np.ndarray, ys: np.ndarray, cell_px: float) -> PartialCir
     )
 
 
-PARTIAL_ROUND = 15  # of 24 directions on the circle: up to a third of the mark hidden or cut
+PARTIAL_ROUND = 15  # of 24 directions on the circle: up to a third of the mark hidden, on one side
 
 
 def is_partial_o(circle: PartialCircle | None) -> bool:
@@ -213,9 +213,16 @@ def is_partial_o(circle: PartialCircle | None) -> bool:
         circle is not None
         and O_RADIUS[0] <= circle.radius <= O_RADIUS[1]
         and circle.round_directions >= PARTIAL_ROUND
+        and _runs(circle.hidden) <= 1  # one side hidden; a drone's outline dents between its arms
         and circle.outside <= 1.12
         and circle.fill >= 0.15
     )
+
+
+def _runs(sectors: tuple[int, ...]) -> int:
+    """How many separate runs of directions (cyclic) the given sectors make."""
+    present = set(sectors)
+    return sum(1 for k in present if (k - 1) % SECTORS not in present)
 
 
 def sector_angle(sector: int) -> float:
