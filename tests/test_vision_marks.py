@@ -1,0 +1,56 @@
+"""Second looks at a cell: an O partly under a neighbour's card, a drone whose light battery parts
+its frame, two marks run together; on boards of the independent model (`vision/world.py`, tuning
+seeds below the held-out ones) and the simulator's hard images, never a wrong cell."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from swarmplay_rt.vision.dataset import make_sample
+from swarmplay_rt.vision.reader import BoardReader, CellState
+from swarmplay_rt.vision.world import LEVELS, random_world, render_world
+
+WORDS = {0: CellState.EMPTY, 1: CellState.DRONE, -1: CellState.HUMAN}
+
+
+def world_reading(seed: int, level: str):
+    rng = np.random.default_rng([seed, LEVELS.index(level), 0])
+    world = random_world(rng, level, (1280, 720))
+    image, _ = render_world(world, rng)
+    return world, BoardReader(world.camera).read(image)
+
+
+@pytest.mark.parametrize(
+    ("seed", "level", "cell"), [(70, "moderate", 7), (0, "moderate", 4), (20, "clean", 2)]
+)
+def test_an_o_partly_under_a_neighbours_card_is_an_o(seed: int, level: str, cell: int) -> None:
+    world, reading = world_reading(seed, level)
+    assert world.cells[cell - 1] == -1
+    assert reading.cells[cell - 1] is CellState.HUMAN
+    for i, state in enumerate(reading.cells):
+        assert state in (WORDS[world.cells[i]], CellState.UNKNOWN)
+
+
+@pytest.mark.parametrize(("seed", "level", "cell"), [(81, "clean", 3), (106, "hard", 3), (79, "hard", 1)])
+def test_a_drone_whose_light_battery_parts_its_frame_is_a_drone(seed: int, level: str, cell: int) -> None:
+    world, reading = world_reading(seed, level)
+    assert world.cells[cell - 1] == 1
+    assert reading.cells[cell - 1] is CellState.DRONE
+
+
+def test_two_marks_run_together_are_never_read_empty() -> None:
+    world, reading = world_reading(102, "clean")  # the discs of cells 7 and 8 touch
+    assert world.cells[6] == world.cells[7] == -1
+    assert reading.cells[7] in (CellState.HUMAN, CellState.UNKNOWN)
+
+
+def test_blurred_drones_with_propeller_discs_are_never_read_as_o() -> None:
+    """On the simulator's hard level a drone's dark cross and grey propellers blur into a roundish
+    blob: most of its outline lies on a circle, but it dents between the arms on several sides."""
+    for seed in (28, 3, 5):  # 28: a drone on cell 9 that a test without the dents would call an O
+        sample = make_sample(np.random.default_rng(seed), "hard", (1280, 720))
+        reading = BoardReader(sample.camera).read(sample.image)
+        for cell, state in enumerate(reading.cells):
+            if sample.scene.cells[cell] == 1:
+                assert state is not CellState.HUMAN
