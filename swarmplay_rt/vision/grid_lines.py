@@ -66,10 +66,12 @@ class GridLines:
         )
         lines = np.zeros_like(ink)
         lines[rows] = _at_the_lines(run_h & ~thick_v, self._band_len, geo.cell_w)
-        ink_t = np.ascontiguousarray(ink.T)  # columns as rows: the same code for both directions
-        run_v = cv2.morphologyEx(ink_t[cols], cv2.MORPH_OPEN, self._open_h_v)
+        # the columns as rows: the same code for both directions
+        run_v = cv2.morphologyEx(np.ascontiguousarray(ink[:, cols].T), cv2.MORPH_OPEN, self._open_h_v)
         thick_h = _unpadded(
-            cv2.morphologyEx(ink_t[self._wide_cols], cv2.MORPH_OPEN, self._thick_h_t),
+            cv2.morphologyEx(
+                np.ascontiguousarray(ink[:, self._wide_cols].T), cv2.MORPH_OPEN, self._thick_h_t
+            ),
             self._band_len_v,
             pad,
         )

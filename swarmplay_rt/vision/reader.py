@@ -23,6 +23,7 @@ look is assumed:
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, replace
@@ -90,6 +91,9 @@ class CanonicalGeometry:
 
     def cell_box(self, cell: int, inset: float = 0.0) -> tuple[int, int, int, int]:
         """(x0, y0, x1, y1) of 0-based `cell`, `inset` (share of a cell) in from its lines."""
+        return _cell_box(self, cell, inset)
+
+    def _box(self, cell: int, inset: float) -> tuple[int, int, int, int]:
         r, c = divmod(cell, 3)
         dx, dy = inset * self.cell_w, inset * self.cell_h
         return (
@@ -339,7 +343,7 @@ class BoardReader:
         gx0, gy0 = boxes[0][:2]
         gx1, gy1 = boxes[8][2:]
         grid = labels[gy0:gy1, gx0:gx1]  # the cells' insides only: the floor is far from them
-        reaching = grid == edge[0] if edge.size == 1 else np.isin(grid, edge)
+        reaching = _any_of(grid, edge)
         cells: set[int] = set()
         for cell, (x0, y0, x1, y1) in enumerate(boxes):
             inside = reaching[y0 - gy0 : y1 - gy0, x0 - gx0 : x1 - gx0]
@@ -503,7 +507,7 @@ class BoardReader:
         y0, y1 = max(0, int(cy - radius)), min(h, int(cy + radius) + 1)
         yy, xx = np.ogrid[y0:y1, x0:x1]
         disc = (xx - cx) ** 2 + (yy - cy) ** 2 <= radius * radius
-        return bool(np.isin(labels[y0:y1, x0:x1][disc], edge).any())
+        return bool(_any_of(labels[y0:y1, x0:x1][disc], edge).any())
 
     def _remember(self, looks: _Lazy, states: Iterable[CellState]) -> None:
         if self.confirm_frames <= 0:
@@ -518,6 +522,19 @@ class BoardReader:
                 memory.candidate, memory.streak = state, 1
             if memory.streak >= self.confirm_frames:
                 memory.look, memory.state = looks()[cell], state
+
+
+@functools.lru_cache(maxsize=256)
+def _cell_box(geo: CanonicalGeometry, cell: int, inset: float) -> tuple[int, int, int, int]:
+    return geo._box(cell, inset)  # a few boxes asked for many times a frame
+
+
+def _any_of(labels: np.ndarray, wanted: np.ndarray) -> np.ndarray:
+    """labels == any of `wanted` (a few label numbers; np.isin's set-up costs more)."""
+    out = labels == wanted[0]
+    for label in wanted[1:]:
+        out |= labels == label
+    return out
 
 
 class _Lazy:
