@@ -13,9 +13,10 @@ and drones it touches included: under a hand nothing is read).
 
 from __future__ import annotations
 
+import functools
+
 import cv2
 import numpy as np
-from numpy.lib.stride_tricks import sliding_window_view
 
 BIN_PX = 4
 BANDS = ((-0.17, -0.07), (0.12, 0.22), (0.32, 0.45))  # cells outward from the edge (negative: inside)
@@ -45,20 +46,26 @@ def _deviates(prof: np.ndarray, good: np.ndarray, window: int, threshold: float)
     so an arm at an edge's end is compared with the board beside it, not with itself)."""
     n = len(prof)
     window = max(3, min(window, n))
-    full = _median_last(sliding_window_view(prof, window, axis=0))  # (n - window + 1, channels)
+    full = _running_median(prof, window)  # (n - window + 1, channels)
     index = np.clip(np.arange(n) - window // 2, 0, n - window)
     return (np.abs(prof - full[index]).max(axis=1) > threshold) & good
 
 
-def _median_last(windows: np.ndarray) -> np.ndarray:
-    """np.median(windows, axis=-1) of NaN-free data, the same steps without its general-purpose
-    wrapping (a quarter of the hand test's time on small profiles)."""
-    size = windows.shape[-1]
-    half = size // 2
-    if size % 2:
-        return np.partition(windows, half, axis=-1)[..., half]
-    part = np.partition(windows, (half - 1, half), axis=-1)
-    return np.mean(part[..., half - 1 : half + 1], axis=-1)
+def _running_median(prof: np.ndarray, window: int) -> np.ndarray:
+    """np.median(sliding_window_view(prof, window, axis=0), axis=-1) for NaN-free data: the same
+    values (the same partition and mean of the middle two), without the general-purpose wrapping
+    (which took a third of the hand test's time on these small profiles)."""
+    windows = prof[_window_index(len(prof), window)]  # (n - window + 1, window, channels)
+    half = window // 2
+    if window % 2:
+        return np.partition(windows, half, axis=1)[:, half]
+    part = np.partition(windows, (half - 1, half), axis=1)
+    return np.mean(part[:, half - 1 : half + 1], axis=1)
+
+
+@functools.lru_cache(maxsize=64)
+def _window_index(n: int, window: int) -> np.ndarray:
+    return np.arange(n - window + 1)[:, None] + np.arange(window)[None, :]
 
 
 def crossings(top: np.ndarray, white: np.ndarray, valid: np.ndarray, geo) -> list[tuple[int, int, int]]:
