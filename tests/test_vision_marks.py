@@ -54,3 +54,9 @@ def test_blurred_drones_with_propeller_discs_are_never_read_as_o() -> None:
         for cell, state in enumerate(reading.cells):
             if sample.scene.cells[cell] == 1:
                 assert state is not CellState.HUMAN
+
+
+def test_a_drone_too_faint_for_ink_is_never_read_empty() -> None:
+    world, reading = world_reading(88, "hard")  # light battery and mounts, blurred: 5 px of ink
+    assert world.cells[6] == 1
+    assert reading.cells[6] in (CellState.DRONE, CellState.UNKNOWN)

@@ -47,6 +47,8 @@ THUMB = 12  # a cell's look, kept as THUMB x THUMB of the normalised image
 SAME_MEAN = 0.035  # mean absolute change of a cell's look still counted as unchanged
 SAME_MAX = 0.22
 SOFT_INK = 0.7  # a second look at a small object that falls apart at INK
+FAINT_OBJECT = 0.0075  # of the cell's area, darker than SOFT_INK in one piece: not empty
+FAINT_CORE = 0.6  # of the local white: the darkest of such an object (a soft shadow stays above)
 DRONE_ONE_PIECE_SOFT = 0.8  # of the softer ink in the largest piece
 STRAY_INSET = 0.15  # of a cell in from its lines: ink there belongs to the cell, not a line
 HIDDEN_SATURATION = 35  # of 255, over a hidden ring: white and grey cards below, the palest skin above
@@ -290,9 +292,9 @@ class BoardReader:
                 confidence.append(0.0)
                 continue
             state, conf = self._classify(labels, stats, owner[cell], top, cell)
-            if state is CellState.EMPTY and self._stray_ink(blobs, cell):
-                # ink inside the cell of a blob centred elsewhere (two marks run together):
-                # not seen as empty
+            if state is CellState.EMPTY and (self._stray_ink(blobs, cell) or self._faint_object(cell)):
+                # ink inside the cell of a blob centred elsewhere (two marks run together), or an
+                # object too faint for ink (a drone of light parts, blurred): not seen as empty
                 state, conf = CellState.UNKNOWN, 0.0
             memory = self._memory[cell]
             if (
@@ -450,6 +452,24 @@ class BoardReader:
         """Ink well inside the cell (away from its lines) that no blob of this cell accounts for."""
         x0, y0, x1, y1 = self.geometry.cell_box(cell, STRAY_INSET)
         return np.count_nonzero(blobs[y0:y1, x0:x1]) >= marks.MIN_INK_SHARE * self._cell_px**2
+
+    def _faint_object(self, cell: int) -> bool:
+        """Something darker than SOFT_INK of the local white, compact and well inside the cell (a
+        light gradient, a lamp's highlight around it or a card's shadow runs on to the cell's
+        sides)."""
+        x0, y0, x1, y1 = self.geometry.cell_box(cell, 0.08)
+        near_lines = cv2.dilate(self._lines[y0 - 2 : y1 + 2, x0 - 2 : x1 + 2], np.ones((5, 5), np.uint8))
+        soft = ((self._norm[y0:y1, x0:x1] < SOFT_INK) & (near_lines[2:-2, 2:-2] == 0)).astype(np.uint8)
+        if not soft.any():
+            return False
+        _, labels, stats, _ = cv2.connectedComponentsWithStats(soft, connectivity=8)
+        x, y, w, h, area = (stats[:, i] for i in range(5))
+        inside = (x > 0) & (y > 0) & (x + w < soft.shape[1]) & (y + h < soft.shape[0])
+        inside &= area >= FAINT_OBJECT * self._cell_px**2
+        inside[0] = False
+        norm = self._norm[y0:y1, x0:x1]
+        # with a core clearly darker than a soft shadow's
+        return any(float(norm[labels == k].min()) < FAINT_CORE for k in np.flatnonzero(inside))
 
     def _partly_hidden_o(self, xs: np.ndarray, ys: np.ndarray, cell: int) -> tuple[CellState, float]:
         """An O card partly under a neighbour's card, or its ring cut where a line runs: most of
