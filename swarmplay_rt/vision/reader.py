@@ -207,9 +207,9 @@ class BoardReader:
         k = round(1.3 * self.geometry.cell_w / 4) | 1  # wider than any mark and most cards
         small = cv2.dilate(small, cv2.getStructuringElement(cv2.MORPH_RECT, (k, k)))
         small = cv2.blur(small, (5, 5))
-        background = cv2.resize(small, (w, h), interpolation=cv2.INTER_LINEAR).astype(np.float32)
-        np.maximum(background, 8.0, out=background)
-        return background
+        background = cv2.resize(small, (w, h), interpolation=cv2.INTER_LINEAR)
+        np.maximum(background, 8, out=background)  # on the bytes: the same, and a quarter the work
+        return background.astype(np.float32)
 
     # -- the board as last confirmed -------------------------------------------------------------
 
