@@ -275,6 +275,7 @@ class BoardReader:
             blobs, connectivity=8, ltype=cv2.CV_16U
         )  # 16-bit labels: less than half the time of 32-bit ones, and enough for any view
         owner = self._owners(stats, centroids, labels, lines)
+        self._stat_rows = stats.tolist()
         reaching = self._reaching_in(labels, stats)  # a dark arm from beyond the board
         if reaching:
             covered |= reaching
@@ -381,14 +382,13 @@ class BoardReader:
     ) -> tuple[CellState, float]:
         geo = self.geometry
         least = marks.MIN_INK_SHARE * geo.cell_w * geo.cell_h
-        own = stats[blobs]
-        areas = own[:, cv2.CC_STAT_AREA]
-        area = int(areas.sum())
+        own = [self._stat_rows[b] for b in blobs]  # (x, y, w, h, area) as ints: a few blobs
+        areas = [row[cv2.CC_STAT_AREA] for row in own]
+        area = sum(areas)
         if area < least:
             return CellState.EMPTY, 1.0 - area / least
-        x0, y0 = int(own[:, cv2.CC_STAT_LEFT].min()), int(own[:, cv2.CC_STAT_TOP].min())
-        x1 = int((own[:, cv2.CC_STAT_LEFT] + own[:, cv2.CC_STAT_WIDTH]).max())
-        y1 = int((own[:, cv2.CC_STAT_TOP] + own[:, cv2.CC_STAT_HEIGHT]).max())
+        x0, y0 = min(row[0] for row in own), min(row[1] for row in own)
+        x1, y1 = max(row[0] + row[2] for row in own), max(row[1] + row[3] for row in own)
         crop = labels[y0:y1, x0:x1]
         if len(blobs) > 1:
             mine = np.zeros(len(stats), bool)
@@ -399,7 +399,7 @@ class BoardReader:
         shape = marks.measure(xs, ys, self._cell_px)
         if marks.is_o(shape):
             return CellState.HUMAN, float(min(1.0, shape.round_directions / marks.SECTORS))
-        largest = int(areas.max())
+        largest = max(areas)
         if marks.is_drone(shape) and largest >= marks.DRONE_ONE_PIECE * area:
             # skin or a coloured card among the dark parts: fingers over a card, never a drone
             tinted = top.ndim == 3 and np.count_nonzero(_colourful(top[y0:y1, x0:x1])) > 0.1 * crop.size
@@ -458,6 +458,8 @@ class BoardReader:
         light gradient, a lamp's highlight around it or a card's shadow runs on to the cell's
         sides)."""
         x0, y0, x1, y1 = self.geometry.cell_box(cell, 0.08)
+        if float(self._norm[y0:y1, x0:x1].min()) >= FAINT_CORE:
+            return False  # nothing there as dark as such an object's core
         near_lines = cv2.dilate(self._lines[y0 - 2 : y1 + 2, x0 - 2 : x1 + 2], np.ones((5, 5), np.uint8))
         soft = ((self._norm[y0:y1, x0:x1] < SOFT_INK) & (near_lines[2:-2, 2:-2] == 0)).astype(np.uint8)
         if not soft.any():
