@@ -49,45 +49,69 @@ class MarkShape:
     core: float  # share of the ink within 40% of the farthest from the centre (a drone's body)
 
 
+_PREVIOUS = np.roll(np.arange(SECTORS), 1)  # the direction before each (np.roll without its cost)
+_OPPOSITE = np.roll(np.arange(SECTORS), SECTORS // 2)
+
+
+def _sectors(dx: np.ndarray, dy: np.ndarray) -> np.ndarray:
+    """The direction sector (0..SECTORS-1) of each point from the centre."""
+    angle = np.arctan2(dy, dx)
+    angle += math.pi
+    angle *= SECTORS / (2 * math.pi)
+    sector = angle.astype(np.intp)
+    sector[sector >= SECTORS] = 0  # exactly pi: the first sector, as a modulo would
+    return sector
+
+
 def measure(xs: np.ndarray, ys: np.ndarray, cell_px: float) -> MarkShape:
     """Measures of the ink points (xs, ys in canonical pixels) of one cell of `cell_px` pixels."""
     n = len(xs)
-    pts = np.column_stack([xs, ys]).astype(np.float64)
-    centre = pts.mean(axis=0)
-    d = pts - centre
-    cov = d.T @ d / max(n, 1)
-    evals, evecs = np.linalg.eigh(cov)
-    evals = np.maximum(evals, 1e-6)
-    aspect = float(math.sqrt(evals[1] / evals[0]))
+    dx = xs.astype(np.float64)
+    dy = ys.astype(np.float64)
+    dx -= dx.mean()
+    dy -= dy.mean()
+    a, b, c = float(dx @ dx) / max(n, 1), float(dx @ dy) / max(n, 1), float(dy @ dy) / max(n, 1)
+    # the covariance's eigenvalues and axes in closed form (a 2 x 2 symmetric matrix)
+    mid, half = 0.5 * (a + c), math.hypot(0.5 * (a - c), b)
+    major, minor = max(mid + half, 1e-6), max(mid - half, 1e-6)
+    aspect = math.sqrt(major / minor)
     if aspect <= O_MAX_ASPECT:  # whiten: an ellipse becomes a circle of the same area
-        scale = math.sqrt(math.sqrt(evals[0] * evals[1]))
-        d = (d @ evecs) / np.sqrt(evals) * scale
-    r = np.hypot(d[:, 0], d[:, 1])
-    sector = ((np.arctan2(d[:, 1], d[:, 0]) + math.pi) * (SECTORS / (2 * math.pi))).astype(np.int64) % SECTORS
+        phi = 0.5 * math.atan2(2.0 * b, a - c)  # the major axis
+        cos, sin = math.cos(phi), math.sin(phi)
+        scale = math.sqrt(math.sqrt(major * minor))
+        ku, kv = scale / math.sqrt(major), scale / math.sqrt(minor)
+        dx, dy = (dx * cos + dy * sin) * ku, (dy * cos - dx * sin) * kv
+    r2 = dx * dx + dy * dy  # squared: one square root per direction, not per point
     far = np.zeros(SECTORS)
-    np.maximum.at(far, sector, r)
-    radius = float(np.percentile(far, 75))
+    np.maximum.at(far, _sectors(dx, dy), r2)  # the farthest ink per direction
+    np.sqrt(far, out=far)
+    ordered = np.sort(far)
+    k = 0.75 * (SECTORS - 1)  # the 75th percentile (linear, as numpy's default)
+    lo = int(k)
+    radius = float(ordered[lo] + (k - lo) * (ordered[min(lo + 1, SECTORS - 1)] - ordered[lo]))
     if radius <= 0:
         return MarkShape(n, 0.0, 0.0, 0, 1.0, 0.0, aspect, SECTORS, 0, 1.0, 0.0)
     round_dirs = int(np.count_nonzero(np.abs(far - radius) <= 0.15 * radius))
-    spread = float(np.std(far) / max(np.mean(far), 1e-9))
-    top = float(far.max())
+    mean = float(np.add.reduce(far)) / SECTORS
+    off = far - mean
+    spread = math.sqrt(float(np.add.reduce(off * off)) / SECTORS) / max(mean, 1e-9)  # as np.std
+    top = float(ordered[-1])
     reach = far >= 0.7 * top
-    runs = int(np.count_nonzero(reach & ~np.roll(reach, 1)))
+    runs = int(np.count_nonzero(reach & ~reach[_PREVIOUS]))
     if reach.all():
         runs = 1
     return MarkShape(
         ink_px=n,
         radius=radius / cell_px,
-        reach=float(far.max()) / cell_px,
+        reach=top / cell_px,
         round_directions=round_dirs,
         spread=spread,
         fill=float(n / (math.pi * radius * radius)),
         aspect=aspect,
         arm_gaps=int(np.count_nonzero(far < 0.55 * top)),
         arm_runs=runs,
-        asymmetry=float(np.mean(np.abs(far - np.roll(far, SECTORS // 2))) / max(top, 1e-9)),
-        core=float(np.count_nonzero(r <= 0.4 * top) / max(n, 1)),
+        asymmetry=float(np.add.reduce(np.abs(far - far[_OPPOSITE]))) / SECTORS / max(top, 1e-9),
+        core=float(np.count_nonzero(r2 <= (0.4 * top) ** 2) / max(n, 1)),
     )
 
 
@@ -110,3 +134,97 @@ def is_drone(shape: MarkShape) -> bool:
         and shape.core >= MIN_DRONE_CORE
         and shape.round_directions < O_ROUND_SHARE - 3
     )
+
+
+@dataclass(frozen=True)
+class PartialCircle:
+    """A round mark partly hidden (a neighbour's card over it, its ring cut where a line runs):
+    the circle fitted to its outline, in canonical pixels."""
+
+    centre: tuple[float, float]
+    radius: float  # / cell size
+    round_directions: int  # of SECTORS seen from the fitted centre whose farthest ink is on it
+    hidden: tuple[int, ...]  # the directions (sectors) where the outline is not on the circle
+    outside: float  # the farthest ink from the fitted centre / its radius
+    fill: float  # ink / (pi R^2)
+
+
+def _per_sector_far(dx: np.ndarray, dy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(squared distance of each point, the farthest squared distance per direction)."""
+    r2 = dx * dx + dy * dy
+    sector = _sectors(dx, dy)
+    far2 = np.zeros(SECTORS)
+    np.maximum.at(far2, sector, r2)
+    return r2, far2[sector]
+
+
+def _fit_circle(x: np.ndarray, y: np.ndarray) -> tuple[float, float, float] | None:
+    """Least-squares circle through points (Kasa's algebraic fit): centre x, y and radius."""
+    if len(x) < 3:
+        return None
+    a = np.column_stack([x, y, np.ones_like(x)])
+    sol, *_ = np.linalg.lstsq(a, -(x * x + y * y), rcond=None)
+    cx, cy = -0.5 * sol[0], -0.5 * sol[1]
+    rr = cx * cx + cy * cy - sol[2]
+    return (float(cx), float(cy), math.sqrt(rr)) if rr > 0 else None
+
+
+def partial_circle(xs: np.ndarray, ys: np.ndarray, cell_px: float) -> PartialCircle | None:
+    """The circle the ink's outline follows, found from its outline alone: the farthest ink per
+    direction from the centre of mass (the outline, and where the mark is cut, the cut), a circle
+    fitted to it, then again to the outline seen from that circle's centre, keeping what lies
+    near it (a cut never lies on the circle: it is inside it)."""
+    x = xs.astype(np.float64)
+    y = ys.astype(np.float64)
+    cx, cy = float(x.mean()), float(y.mean())
+    fit = None
+    for _ in range(3):
+        dx, dy = x - cx, y - cy
+        r2, far2 = _per_sector_far(dx, dy)
+        edge = r2 >= far2 * 0.97  # the outline seen from (cx, cy)
+        if fit is not None:  # and near the last circle
+            edge &= np.abs(np.sqrt(r2) - fit[2]) <= 0.12 * fit[2]
+        fit = _fit_circle(x[edge], y[edge])
+        if fit is None:
+            return None
+        cx, cy = fit[0], fit[1]
+    dx, dy = x - cx, y - cy
+    r2 = dx * dx + dy * dy
+    far = np.zeros(SECTORS)
+    np.maximum.at(far, _sectors(dx, dy), r2)
+    np.sqrt(far, out=far)
+    radius = fit[2]
+    on = np.abs(far - radius) <= 0.1 * radius
+    return PartialCircle(
+        centre=(cx, cy),
+        radius=radius / cell_px,
+        round_directions=int(np.count_nonzero(on)),
+        hidden=tuple(int(k) for k in np.flatnonzero(~on)),
+        outside=float(far.max()) / radius,
+        fill=float(len(x) / (math.pi * radius * radius)),
+    )
+
+
+PARTIAL_ROUND = 15  # of 24 directions on the circle: up to a third of the mark hidden, on one side
+
+
+def is_partial_o(circle: PartialCircle | None) -> bool:
+    return (
+        circle is not None
+        and O_RADIUS[0] <= circle.radius <= O_RADIUS[1]
+        and circle.round_directions >= PARTIAL_ROUND
+        and _runs(circle.hidden) <= 1  # one side hidden; a drone's outline dents between its arms
+        and circle.outside <= 1.12
+        and circle.fill >= 0.15
+    )
+
+
+def _runs(sectors: tuple[int, ...]) -> int:
+    """How many separate runs of directions (cyclic) the given sectors make."""
+    present = set(sectors)
+    return sum(1 for k in present if (k - 1) % SECTORS not in present)
+
+
+def sector_angle(sector: int) -> float:
+    """The middle of a direction sector, radians in the image (as arctan2(dy, dx))."""
+    return (sector + 0.5) * (2 * math.pi / SECTORS) - math.pi
