@@ -1,4 +1,4 @@
-"""Position control for the swarm: a PID per drone, vectorised over the drone axis.
+"""Position control for the swarm: a PID per drone, computed for the drones flying on their pose.
 
 Desired acceleration = trajectory feed-forward (acceleration, jerk times the attitude lag, drag)
 + Kp (r - p) + Kd (v_r - v) + Ki * integral (x, y).
@@ -11,7 +11,7 @@ not the flight):
   range up to 0.85 of full thrust;
 - horizontal: the acceleration that trim bias and steady draft take away, learned from the
   position error while the reference is not accelerating hard (tracking lag in a manoeuvre is
-  not a disturbance and would wind it up). Its poles with Kp and Kd are at -2, -2, -1 /s: a trim
+  not a disturbance and would wind it up). Its poles with Kp and Kd are at -2, -2, -1.5 /s: a trim
   or draft error is gone about a second into the flight, before the descent.
 Anti-windup: both are bounded and run only while the drone is airborne, clear of surfaces. The acceleration is
 turned into a tilted thrust vector: tilt limited to `max_tilt_deg`, thrust to [min, max]; the
@@ -44,9 +44,14 @@ THRUST_FULL = 65535.0
 
 @dataclass(frozen=True)
 class PidGains:
-    kp_xy: float = 8.0
-    kd_xy: float = 5.0
-    ki_xy: float = 4.0
+    # Horizontal: s^3 + kd s^2 + kp s + ki = (s + 2)^2 (s + 1.5), poles at -2, -2, -1.5 /s.
+    # Stiffer than (s + 1)(s + 2)^2 (kp 8, kd 5, ki 4), which let a draft's 30 % turbulence push
+    # a drone 2-3 cm during its half-second touchdown; (s + 2)^3 (kp 12, kd 6, ki 8) tilts a
+    # heavy drone near full thrust too hard. The position loop stays well inside the attitude
+    # loop's 15 rad/s.
+    kp_xy: float = 10.0
+    kd_xy: float = 5.5
+    ki_xy: float = 6.0
     kp_z: float = 12.0
     kd_z: float = 6.5
     # Hover-thrust learning rate: fraction of full thrust per metre of height error per second.
@@ -54,14 +59,12 @@ class PidGains:
     # The onboard attitude loop lags the set-point by about this much; the trajectory's jerk
     # times it is fed forward so the tilt leads by the same amount. The firmware's cascaded
     # angle/rate PID (platform_defaults_cf2.h:96-118, angle kp 6 /s) answers a step like a
-    # second-order lag of wn 15 rad/s, zeta 1.06 (the port in sim/attitude_loop.py,
-    # tools/fit_attitude_loop.py): its mean delay 2 zeta / wn is 0.14 s, 63 % in about 0.15 s.
-    # Feeding that forward (0.14 s, motors 0.04 s) takes the swarm's tracking rms from 8.2 to
-    # 3.2 cm, but the session-level fault scenarios then fail; until that is understood the
-    # smaller lead is kept.
-    attitude_lag_s: float = 0.03
-    # The same for the vertical axis and the motors' lag (30-50 ms on a Crazyflie 2.x).
-    motor_lag_s: float = 0.015
+    # second-order lag of wn 15 rad/s, zeta 1.06 (the port in sim/attitude_loop.py, fitted by
+    # tools/fit_attitude_loop.py: 63 % in 145-152 ms for motors of 30-50 ms): its mean delay
+    # 2 zeta / wn is 0.14 s.
+    attitude_lag_s: float = 0.14
+    # The same for the vertical axis: the motors' first-order lag, 30-50 ms on a Crazyflie 2.x.
+    motor_lag_s: float = 0.04
     # Air drag grows with speed; this much of the reference velocity is fed forward (1/s).
     drag_ff_per_s: float = 0.15
     integral_limit_xy_m_s2: float = 1.5  # about 8 degrees of trim, or a strong draft

@@ -5,8 +5,8 @@
 estimator (a filterpy Kalman filter per drone, attitude and link) -> supervisor update (every
 drone's safety conditions as flags) -> commander (per drone: a take-off when its time comes, or
 the supervisor's take-over, or one Ruckig step of its mission) -> separation guard -> controller
-(the vectorised position PID) -> supervisor override (blind landings, motors off) into the caller's
-preallocated `SetpointBatch`. It never raises: a fault becomes a drone phase with a safe
+(the position PID per flying drone) -> supervisor override (blind landings, motors off) into the
+caller's preallocated `SetpointBatch`. It never raises: a fault becomes a drone phase with a safe
 behaviour, and the setpoint stream never stops for a flying drone.
 
 The stages live in their own modules: `scheduling` (assignment and start times), `missions` (the
@@ -195,6 +195,8 @@ class FlightStack:
         goal = self.arena.cell_center(cell)
         if any(st.cell_of[j] == cell or st.goal_cell[j] == cell for j in range(self.n) if j != i):
             return False
+        if st.firmware_locked[i]:
+            return False  # restarted first (flight/supervisor.py)
         ph = st.phase[i]
         if st.mission[i] == MISSION_CELL and ph in (
             DronePhase.TAKING_OFF,
@@ -221,7 +223,7 @@ class FlightStack:
         """Schedule drone (idle on its pad) to fly to (x, y) and land on whatever surface is there
         (benchmarks, calibration flights). False if refused."""
         i = self._check_drone(drone)
-        if self.state.phase[i] is not DronePhase.ON_PAD:
+        if self.state.phase[i] is not DronePhase.ON_PAD or self.state.firmware_locked[i]:
             return False
         xy = np.asarray(target_xy_m, dtype=float)
         goal = np.array([xy[0], xy[1], float(self.arena.surface_z(xy[None, :])[0])])
@@ -242,13 +244,15 @@ class FlightStack:
         pad = self.arena.pads_m[i]
         if ph is DronePhase.ON_PAD:
             return True
-        if ph is DronePhase.FAULT:
+        if ph is DronePhase.FAULT or st.firmware_locked[i]:
             return False
         if ph in (DronePhase.LANDED, DronePhase.DOWN, DronePhase.WAITING):
             if ph is DronePhase.WAITING and st.mission[i] == MISSION_CELL and st.cell_of[i] is None:
                 self.missions.cancel_wait(i)
                 return True
             start = self.est.pos_m[i].copy()
+            if not self.arena.inside_geofence_at(float(start[0]), float(start[1]), float(self.layers_m[0])):
+                return False  # came down outside the fence (a drop): carried home, never flown
             on_board = st.cell_of[i] is not None or st.on_board(start)
             return self.scheduler.schedule(
                 i, start, pad, goal_on_board=False, start_on_board=on_board, mission=MISSION_PAD
@@ -380,6 +384,9 @@ class FlightStack:
         """Filters (with the accelerations last commanded: zero for every drone the controller
         did not fly last tick), attitude of the drones awake, link."""
         acc = self.ctrl.acc_cmd
+        locked = self.state.firmware_locked
+        if locked.any():  # commands that cannot reach a locked firmware are no input to its filter
+            acc[locked] = 0.0
         self.est.step(t_ns, frame, acc, self._acc_prev)
         np.copyto(self._acc_prev, acc)
         if frame is not None:

@@ -12,7 +12,9 @@ look is assumed:
 4. hands: an arm crossing the grid's outer edge (`hands`): its cells are unknown and the flag set;
 5. cells: the ink blobs whose centres lie in a cell are that cell's content, judged by
    `marks`: one round mark is an O, a compact object with arms a drone, no ink is empty,
-   anything else unknown;
+   anything else unknown, after a second look for an O partly hidden (most of its outline on
+   one circle, what hides it neither skin nor an arm) and for a drone whose ink falls apart
+   (on softer ink); a cell with ink of a blob centred elsewhere is never empty;
 6. the board as last confirmed: at calibration (`confirm`) and whenever a cell has read the
    same for `confirm_frames` frames with no hand over the board, the cell's look is kept; a cell
    that looks the same as then, where no O or drone is clearly seen now, keeps its confirmed
@@ -21,6 +23,7 @@ look is assumed:
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, replace
@@ -32,20 +35,23 @@ import numpy as np
 from swarmplay_rt.ports import BoardReading, CellState
 from swarmplay_rt.vision import hands, marks
 from swarmplay_rt.vision.calibration import CameraCalibration
+from swarmplay_rt.vision.grid_lines import GridLines
 
 CELL_PX = 60  # enough for a drone's 7 mm arms on a 0.35 m cell (1.2 px), and fast
 MARGIN_PX = 38  # half a cell (up to 1.25 wide high) around the grid: hands are seen coming in
 INK = 0.5  # ink: darker than half the local white
-LINE_BAND = 0.07  # of a cell each side of a line's centre: lines up to 20 mm on 0.28 m cells, plus error
-LINE_RUN = 0.7  # of a cell: ink running on this long along a line's band is the line
 MIN_BOARD_GREY = 30.0
 MIN_SEGMENTS = 3  # of the 24 cell-edge segments, showing their line where the calibration says
 COLOUR_SATURATION = 70  # of 255: skin and sleeves are above, white board and black ink far below
 THUMB = 12  # a cell's look, kept as THUMB x THUMB of the normalised image
 SAME_MEAN = 0.035  # mean absolute change of a cell's look still counted as unchanged
 SAME_MAX = 0.22
-EMPTY_INSET = 0.12  # of a cell: the middle of a cell, clear of the lines' fringes
-EMPTY_MAX_INK = 0.02  # of that middle: more ink there and the cell is not empty
+SOFT_INK = 0.7  # a second look at a small object that falls apart at INK
+FAINT_OBJECT = 0.0075  # of the cell's area, darker than SOFT_INK in one piece: not empty
+FAINT_CORE = 0.6  # of the local white: the darkest of such an object (a soft shadow stays above)
+DRONE_ONE_PIECE_SOFT = 0.8  # of the softer ink in the largest piece
+STRAY_INSET = 0.15  # of a cell in from its lines: ink there belongs to the cell, not a line
+HIDDEN_SATURATION = 35  # of 255, over a hidden ring: white and grey cards below, the palest skin above
 
 
 def unreadable(problem: str) -> BoardReading:
@@ -87,6 +93,9 @@ class CanonicalGeometry:
 
     def cell_box(self, cell: int, inset: float = 0.0) -> tuple[int, int, int, int]:
         """(x0, y0, x1, y1) of 0-based `cell`, `inset` (share of a cell) in from its lines."""
+        return _cell_box(self, cell, inset)
+
+    def _box(self, cell: int, inset: float) -> tuple[int, int, int, int]:
         r, c = divmod(cell, 3)
         dx, dy = inset * self.cell_w, inset * self.cell_h
         return (
@@ -152,15 +161,9 @@ class BoardReader:
         self._memory = [_CellMemory() for _ in range(9)]
         self._edges = hands.EdgeWatch()  # frame to frame: an arm moves, a card over the edge does not
         geo = self.geometry
-        self._open_h = cv2.getStructuringElement(cv2.MORPH_RECT, (round(LINE_RUN * geo.cell_w), 1))
-        self._open_v = cv2.getStructuringElement(cv2.MORPH_RECT, (1, round(LINE_RUN * geo.cell_h)))
         self._cell_px = math.sqrt(geo.cell_w * geo.cell_h)
-        self._bands = np.zeros((geo.height, geo.width), bool)
-        bh, bw = round(LINE_BAND * geo.cell_h) + 1, round(LINE_BAND * geo.cell_w) + 1
-        for k in range(4):
-            y, x = round(geo.line_y(k)), round(geo.line_x(k))
-            self._bands[y - bh - 1 : y + bh + 2] = True
-            self._bands[:, x - bw - 1 : x + bw + 2] = True
+        self._grid_lines = GridLines(geo)
+        self._bands = self._grid_lines.bands
 
     # -- warp -------------------------------------------------------------------------------
 
@@ -205,9 +208,9 @@ class BoardReader:
         k = round(1.3 * self.geometry.cell_w / 4) | 1  # wider than any mark and most cards
         small = cv2.dilate(small, cv2.getStructuringElement(cv2.MORPH_RECT, (k, k)))
         small = cv2.blur(small, (5, 5))
-        background = cv2.resize(small, (w, h), interpolation=cv2.INTER_LINEAR).astype(np.float32)
-        np.maximum(background, 8.0, out=background)
-        return background
+        background = cv2.resize(small, (w, h), interpolation=cv2.INTER_LINEAR)
+        np.maximum(background, 8, out=background)  # on the bytes: the same, and a quarter the work
+        return background.astype(np.float32)
 
     # -- the board as last confirmed -------------------------------------------------------------
 
@@ -254,8 +257,8 @@ class BoardReader:
         white = self._white(grey)
         norm = grey.astype(np.float32) / white
         ink = ((norm < INK) & valid).astype(np.uint8)
-        lines = self._line_mask(ink)
-        seen = int(self._segments(lines).sum())  # cards may hide most lines, a wrong view all
+        lines = self._grid_lines.mask(ink)
+        seen = int(self._grid_lines.segments(lines).sum())  # cards may hide most lines, a wrong view all
         crossing = self._edges.crossings(top, white, valid, geo)
         covered: set[int] = set()
         if crossing:
@@ -270,13 +273,20 @@ class BoardReader:
             tinted = float(np.mean(_colourful(top)[grid])) if top.ndim == 3 else 0.0  # skin, clothes
             return replace(reading, hand_over_board=tinted > 0.3)
         blobs = ink & ~cv2.dilate(lines, np.ones((3, 3), np.uint8))
-        _, labels, stats, centroids = cv2.connectedComponentsWithStats(blobs, connectivity=8)
+        _, labels, stats, centroids = cv2.connectedComponentsWithStats(
+            blobs, connectivity=8, ltype=cv2.CV_16U
+        )  # 16-bit labels: less than half the time of 32-bit ones, and enough for any view
         owner = self._owners(stats, centroids, labels, lines)
+        self._stat_rows = stats.tolist()
         reaching = self._reaching_in(labels, stats)  # a dark arm from beyond the board
         if reaching:
             covered |= reaching
             crossing = crossing or [(-1, 0, 0)]
-        looks = self._looks(norm)
+        looks = _Lazy(lambda: self._looks(norm))  # only where a cell is compared or kept
+        self._norm, self._lines = norm, lines
+        self._outside = None
+        self._top = top
+        self._foreign_now = lambda: self._foreign(top, norm, lines, valid)
         states: list[CellState] = []
         confidence: list[float] = []
         for cell in range(9):
@@ -284,9 +294,11 @@ class BoardReader:
                 states.append(CellState.UNKNOWN)
                 confidence.append(0.0)
                 continue
-            state, conf = self._classify(labels, stats, owner[cell], top)
-            if state is CellState.EMPTY and _holds_ink(blobs, geo.cell_box(cell, EMPTY_INSET)):
-                state, conf = CellState.UNKNOWN, 0.0  # a mark merged into a neighbour's blob
+            state, conf = self._classify(labels, stats, owner[cell], top, cell)
+            if state is CellState.EMPTY and (self._stray_ink(blobs, cell) or self._faint_object(cell)):
+                # ink inside the cell of a blob centred elsewhere (two marks run together), or an
+                # object too faint for ink (a drone of light parts, blurred): not seen as empty
+                state, conf = CellState.UNKNOWN, 0.0
             memory = self._memory[cell]
             if (
                 memory.look is not None
@@ -294,7 +306,7 @@ class BoardReader:
                 and state is not CellState.HUMAN
                 and state is not CellState.DRONE
                 and state is not memory.state
-                and _same(memory.look, looks[cell])
+                and _same(memory.look, looks()[cell])
             ):
                 # the cell looks as when it was confirmed and nothing clear is seen: still so
                 # (a piece the shape test cannot name, a drone of light parts that shows little ink)
@@ -308,57 +320,10 @@ class BoardReader:
                 memory.candidate, memory.streak = None, 0
         return BoardReading(tuple(states), tuple(confidence), bool(crossing))
 
-    def _line_mask(self, ink: np.ndarray) -> np.ndarray:
-        """Grid-line ink: in a line's band, running on along it, and thin across it (a mark that
-        lies over the band is thick there: a card covers the line under its mark); the crossings."""
-        geo = self.geometry
-        lines = np.zeros_like(ink)
-        bh, bw = round(LINE_BAND * geo.cell_h) + 1, round(LINE_BAND * geo.cell_w) + 1
-        # whole-image openings once: long runs along each direction, thick ink across it
-        run_h = cv2.morphologyEx(ink, cv2.MORPH_OPEN, self._open_h)
-        run_v = cv2.morphologyEx(ink, cv2.MORPH_OPEN, self._open_v)
-        thick_v = cv2.morphologyEx(
-            ink, cv2.MORPH_OPEN, cv2.getStructuringElement(cv2.MORPH_RECT, (1, 2 * bh + 4))
-        )
-        thick_h = cv2.morphologyEx(
-            ink, cv2.MORPH_OPEN, cv2.getStructuringElement(cv2.MORPH_RECT, (2 * bw + 4, 1))
-        )
-        for k in range(4):
-            y = round(geo.line_y(k))
-            rows = slice(y - bh, y + bh + 1)
-            lines[rows] |= _at_the_line(run_h[rows] & ~thick_v[rows], 1, geo.cell_w)
-            x = round(geo.line_x(k))
-            cols = slice(x - bw, x + bw + 1)
-            lines[:, cols] |= _at_the_line(run_v[:, cols] & ~thick_h[:, cols], 0, geo.cell_h)
-        for k in range(4):  # crossings: thick both ways by construction
-            y = round(geo.line_y(k))
-            for j in range(4):
-                x = round(geo.line_x(j))
-                lines[y - bh : y + bh + 1, x - bw : x + bw + 1] |= ink[
-                    y - bh : y + bh + 1, x - bw : x + bw + 1
-                ]
-        return lines
-
     def visible_segments(self, norm: np.ndarray, ink: float = INK) -> np.ndarray:
         """(24,) bool: segments 0..11 horizontal (line k, column j at 3k+j), 12..23 vertical,
         each showing its line (darker than `ink` of the local white) over 60% of its length."""
-        return self._segments(self._line_mask((norm < ink).astype(np.uint8)))
-
-    def _segments(self, lines: np.ndarray) -> np.ndarray:
-        geo = self.geometry
-        out = np.zeros(24, bool)
-        bh, bw = round(LINE_BAND * geo.cell_h) + 1, round(LINE_BAND * geo.cell_w) + 1
-        for k in range(4):
-            y = round(geo.line_y(k))
-            row = lines[max(0, y - bh) : y + bh + 1].any(axis=0)
-            x = round(geo.line_x(k))
-            col = lines[:, max(0, x - bw) : x + bw + 1].any(axis=1)
-            for j in range(3):
-                x0, x1 = round(geo.line_x(j)), round(geo.line_x(j + 1))
-                y0, y1 = round(geo.line_y(j)), round(geo.line_y(j + 1))
-                out[3 * k + j] = np.count_nonzero(row[x0:x1]) >= 0.6 * (x1 - x0)
-                out[12 + 3 * k + j] = np.count_nonzero(col[y0:y1]) >= 0.6 * (y1 - y0)
-        return out
+        return self._grid_lines.segments(self._grid_lines.mask((norm < ink).astype(np.uint8)))
 
     def _foreign(self, top: np.ndarray, norm: np.ndarray, lines: np.ndarray, valid: np.ndarray) -> np.ndarray:
         """Not white board: coloured, dark or grey (lines left out), for following a hand inward."""
@@ -379,13 +344,15 @@ class BoardReader:
         if edge.size == 0:
             return set()
         geo = self.geometry
-        from_edge = np.zeros(len(stats), bool)
-        from_edge[edge] = True
-        reaching = from_edge[labels]
+        boxes = [geo.cell_box(cell, 0.15) for cell in range(9)]
+        gx0, gy0 = boxes[0][:2]
+        gx1, gy1 = boxes[8][2:]
+        grid = labels[gy0:gy1, gx0:gx1]  # the cells' insides only: the floor is far from them
+        reaching = _any_of(grid, edge)
         cells: set[int] = set()
-        for cell in range(9):
-            x0, y0, x1, y1 = geo.cell_box(cell, 0.15)
-            if np.count_nonzero(reaching[y0:y1, x0:x1]) >= 0.02 * (x1 - x0) * (y1 - y0):
+        for cell, (x0, y0, x1, y1) in enumerate(boxes):
+            inside = reaching[y0 - gy0 : y1 - gy0, x0 - gx0 : x1 - gx0]
+            if np.count_nonzero(inside) >= 0.02 * (x1 - x0) * (y1 - y0):
                 cells.add(cell)
         return cells
 
@@ -397,46 +364,181 @@ class BoardReader:
         lying mostly in a line's band, cut off where a card covers the line)."""
         geo = self.geometry
         min_area = 0.1 * marks.MIN_INK_SHARE * geo.cell_w * geo.cell_h
-        in_band = np.bincount(labels[self._bands], minlength=len(stats))
         h, w = labels.shape
         x, y, bw, bh, area = (stats[:, i] for i in range(5))
-        keep = (area >= min_area) & (x > 0) & (y > 0) & (x + bw < w) & (y + bh < h) & (in_band < 0.8 * area)
+        keep = (area >= min_area) & (x > 0) & (y > 0) & (x + bw < w) & (y + bh < h)
         keep[0] = False  # the background
         c = np.floor((centroids[:, 0] - geo.line_x(0)) / geo.cell_w)
         r = np.floor((centroids[:, 1] - geo.line_y(0)) / geo.cell_h)
         keep &= (c >= 0) & (c < 3) & (r >= 0) & (r < 3)
         owner: list[list[int]] = [[] for _ in range(9)]
         for label in np.flatnonzero(keep):
-            owner[int(r[label]) * 3 + int(c[label])].append(int(label))
+            x0, y0 = int(x[label]), int(y[label])
+            box = (slice(y0, y0 + int(bh[label])), slice(x0, x0 + int(bw[label])))
+            if np.count_nonzero((labels[box] == label) & self._bands[box]) < 0.8 * area[label]:
+                owner[int(r[label]) * 3 + int(c[label])].append(int(label))
         return owner
 
     def _classify(
-        self, labels: np.ndarray, stats: np.ndarray, blobs: list[int], top: np.ndarray
+        self, labels: np.ndarray, stats: np.ndarray, blobs: list[int], top: np.ndarray, cell: int
     ) -> tuple[CellState, float]:
         geo = self.geometry
-        area = sum(int(stats[b, cv2.CC_STAT_AREA]) for b in blobs)
-        if area < marks.MIN_INK_SHARE * geo.cell_w * geo.cell_h:
-            return CellState.EMPTY, 1.0 - area / (marks.MIN_INK_SHARE * geo.cell_w * geo.cell_h)
-        x0 = min(int(stats[b, cv2.CC_STAT_LEFT]) for b in blobs)
-        y0 = min(int(stats[b, cv2.CC_STAT_TOP]) for b in blobs)
-        x1 = max(int(stats[b, cv2.CC_STAT_LEFT] + stats[b, cv2.CC_STAT_WIDTH]) for b in blobs)
-        y1 = max(int(stats[b, cv2.CC_STAT_TOP] + stats[b, cv2.CC_STAT_HEIGHT]) for b in blobs)
+        least = marks.MIN_INK_SHARE * geo.cell_w * geo.cell_h
+        own = [self._stat_rows[b] for b in blobs]  # (x, y, w, h, area) as ints: a few blobs
+        areas = [row[cv2.CC_STAT_AREA] for row in own]
+        area = sum(areas)
+        if area < least:
+            return CellState.EMPTY, 1.0 - area / least
+        x0, y0 = min(row[0] for row in own), min(row[1] for row in own)
+        x1, y1 = max(row[0] + row[2] for row in own), max(row[1] + row[3] for row in own)
         crop = labels[y0:y1, x0:x1]
-        ys, xs = np.nonzero(np.isin(crop, blobs) if len(blobs) > 1 else crop == blobs[0])
+        if len(blobs) > 1:
+            mine = np.zeros(len(stats), bool)
+            mine[blobs] = True
+            ys, xs = np.nonzero(mine[crop])
+        else:
+            ys, xs = np.nonzero(crop == blobs[0])
         shape = marks.measure(xs, ys, self._cell_px)
         if marks.is_o(shape, self.calibration.card):  # the learned card, when calibrated with one
             return CellState.HUMAN, float(min(1.0, shape.round_directions / marks.SECTORS))
-        largest = max(int(stats[b, cv2.CC_STAT_AREA]) for b in blobs)
-        # skin or a coloured card among the dark parts: fingers over a card, never a drone
-        tinted = top.ndim == 3 and np.count_nonzero(_colourful(top[y0:y1, x0:x1])) > 0.1 * crop.size
-        if marks.is_drone(shape) and largest >= marks.DRONE_ONE_PIECE * area and not tinted:
-            return CellState.DRONE, 0.8
-        return CellState.UNKNOWN, 0.0
+        largest = max(areas)
+        if marks.is_drone(shape) and largest >= marks.DRONE_ONE_PIECE * area:
+            # skin or a coloured card among the dark parts: fingers over a card, never a drone
+            tinted = top.ndim == 3 and np.count_nonzero(_colourful(top[y0:y1, x0:x1])) > 0.1 * crop.size
+            return (CellState.UNKNOWN, 0.0) if tinted else (CellState.DRONE, 0.8)
+        state, conf = self._partly_hidden_o(xs + x0, ys + y0, cell)
+        if state is CellState.UNKNOWN and shape.reach <= marks.DRONE_RADIUS[1]:
+            state, conf = self._faint_drone((x0, y0, x1, y1), cell, top)
+        return state, conf
 
-    def _remember(self, looks: list[np.ndarray], states: Iterable[CellState]) -> None:
+    def _faint_drone(
+        self, box: tuple[int, int, int, int], cell: int, top: np.ndarray
+    ) -> tuple[CellState, float]:
+        """A small object whose ink falls apart (a drone of light parts, its thin arms blurred):
+        judged again on what is darker than SOFT_INK of the local white around it, in one piece."""
+        geo = self.geometry
+        grow = round(0.1 * self._cell_px)
+        cx0, cy0, cx1, cy1 = geo.cell_box(cell, 0.08)
+        x0, y0 = max(box[0] - grow, cx0), max(box[1] - grow, cy0)
+        x1, y1 = min(box[2] + grow, cx1), min(box[3] + grow, cy1)
+        if x1 - x0 < 3 or y1 - y0 < 3:
+            return CellState.UNKNOWN, 0.0
+        near_lines = cv2.dilate(self._lines[y0 - 2 : y1 + 2, x0 - 2 : x1 + 2], np.ones((5, 5), np.uint8))
+        soft = ((self._norm[y0:y1, x0:x1] < SOFT_INK) & (near_lines[2:-2, 2:-2] == 0)).astype(np.uint8)
+        count, labels, stats, _ = cv2.connectedComponentsWithStats(soft, connectivity=8)
+        if count < 2:
+            return CellState.UNKNOWN, 0.0
+        area = stats[1:, cv2.CC_STAT_AREA]
+        biggest = 1 + int(np.argmax(area))
+        touches = stats[biggest, 0] == 0 or stats[biggest, 1] == 0
+        touches |= stats[biggest, 0] + stats[biggest, 2] >= x1 - x0
+        touches |= stats[biggest, 1] + stats[biggest, 3] >= y1 - y0
+        if touches:
+            return CellState.UNKNOWN, 0.0  # runs on beyond the object's box
+        if area.max() >= DRONE_ONE_PIECE_SOFT * area.sum():
+            ys, xs = np.nonzero(labels == biggest)
+        else:  # a light battery over the middle parts the frame into two halves facing each other
+            halves = 1 + np.argsort(area)[-2:]
+            a, b = area[halves - 1]
+            if len(area) < 2 or min(a, b) < 0.6 * max(a, b) or a + b < DRONE_ONE_PIECE_SOFT * area.sum():
+                return CellState.UNKNOWN, 0.0
+            ys, xs = np.nonzero((labels == halves[0]) | (labels == halves[1]))
+        shape = marks.measure(xs, ys, self._cell_px)
+        if not marks.is_drone(shape):
+            return CellState.UNKNOWN, 0.0
+        if top.ndim == 3 and np.count_nonzero(_colourful(top[y0:y1, x0:x1])) > 0.1 * soft.size:
+            return CellState.UNKNOWN, 0.0
+        return CellState.DRONE, 0.6
+
+    def _stray_ink(self, blobs: np.ndarray, cell: int) -> bool:
+        """Ink well inside the cell (away from its lines) that no blob of this cell accounts for."""
+        x0, y0, x1, y1 = self.geometry.cell_box(cell, STRAY_INSET)
+        return np.count_nonzero(blobs[y0:y1, x0:x1]) >= marks.MIN_INK_SHARE * self._cell_px**2
+
+    def _faint_object(self, cell: int) -> bool:
+        """Something darker than SOFT_INK of the local white, compact and well inside the cell (a
+        light gradient, a lamp's highlight around it or a card's shadow runs on to the cell's
+        sides)."""
+        x0, y0, x1, y1 = self.geometry.cell_box(cell, 0.08)
+        if float(self._norm[y0:y1, x0:x1].min()) >= FAINT_CORE:
+            return False  # nothing there as dark as such an object's core
+        near_lines = cv2.dilate(self._lines[y0 - 2 : y1 + 2, x0 - 2 : x1 + 2], np.ones((5, 5), np.uint8))
+        soft = ((self._norm[y0:y1, x0:x1] < SOFT_INK) & (near_lines[2:-2, 2:-2] == 0)).astype(np.uint8)
+        if not soft.any():
+            return False
+        _, labels, stats, _ = cv2.connectedComponentsWithStats(soft, connectivity=8)
+        x, y, w, h, area = (stats[:, i] for i in range(5))
+        inside = (x > 0) & (y > 0) & (x + w < soft.shape[1]) & (y + h < soft.shape[0])
+        inside &= area >= FAINT_OBJECT * self._cell_px**2
+        inside[0] = False
+        norm = self._norm[y0:y1, x0:x1]
+        # with a core clearly darker than a soft shadow's
+        return any(float(norm[labels == k].min()) < FAINT_CORE for k in np.flatnonzero(inside))
+
+    def _partly_hidden_o(self, xs: np.ndarray, ys: np.ndarray, cell: int) -> tuple[CellState, float]:
+        """An O card partly under a neighbour's card, or its ring cut where a line runs: most of
+        its outline on one circle centred in this cell, nothing beyond it."""
+        circle = marks.partial_circle(xs, ys, self._cell_px)
+        if not marks.is_partial_o(circle):
+            return CellState.UNKNOWN, 0.0
+        if not marks.card_sized(circle.radius, self.calibration.card):
+            return CellState.UNKNOWN, 0.0  # not the size of this board's learned card
+        x0, y0, x1, y1 = self.geometry.cell_box(cell)
+        cx, cy = circle.centre
+        if not (x0 <= cx < x1 and y0 <= cy < y1):
+            return CellState.UNKNOWN, 0.0
+        if self._from_outside(cx, cy, 1.1 * circle.radius * self._cell_px):
+            return CellState.UNKNOWN, 0.0  # what hides it comes from beyond the board: an arm
+        if self._top.ndim == 3 and self._tinted_where_hidden(circle):
+            return CellState.UNKNOWN, 0.0  # skin (or a kraft card) over it: maybe fingers
+        return CellState.HUMAN, 0.6
+
+    def _tinted_where_hidden(self, circle: marks.PartialCircle) -> bool:
+        """Whether the ring's hidden part is covered by something coloured (skin: fingers
+        holding the card; a kraft neighbour looks the same, and is let go as unreadable)."""
+        r = circle.radius * self._cell_px
+        cx, cy = circle.centre
+        h, w = self._top.shape[:2]
+        points = []
+        for sector in circle.hidden:
+            a = marks.sector_angle(sector)
+            for share in (0.9, 0.97):  # on the ring, however thin (8% of the mark or more)
+                x, y = round(cx + share * r * math.cos(a)), round(cy + share * r * math.sin(a))
+                if 0 <= x < w and 0 <= y < h:
+                    points.append((y, x))
+        if not points:
+            return False
+        ys, xs = np.array(points).T
+        light = self._norm[ys, xs] >= INK  # what covers it, not the mark's own (coloured) ink
+        ys, xs = ys[light], xs[light]
+        if ys.size == 0:
+            return False
+        pixels = self._top[ys, xs].reshape(-1, 1, 3)
+        hsv = cv2.cvtColor(pixels, cv2.COLOR_BGR2HSV)
+        coloured = (hsv[..., 1] > HIDDEN_SATURATION) & (hsv[..., 2] > 60)
+        return bool(np.count_nonzero(coloured) >= max(2, 0.2 * ys.size))
+
+    def _from_outside(self, cx: float, cy: float, radius: float) -> bool:
+        """Whether anything not white board within `radius` of (cx, cy) is joined to the edge of
+        the view (an arm, a sleeve; a card on the board never gets that far)."""
+        if self._outside is None:
+            _, labels = cv2.connectedComponents(self._foreign_now().astype(np.uint8), connectivity=8)
+            edge = np.unique(np.concatenate([labels[0], labels[-1], labels[:, 0], labels[:, -1]]))
+            self._outside = (labels, edge[edge > 0])
+        labels, edge = self._outside
+        if edge.size == 0:
+            return False
+        h, w = labels.shape
+        x0, x1 = max(0, int(cx - radius)), min(w, int(cx + radius) + 1)
+        y0, y1 = max(0, int(cy - radius)), min(h, int(cy + radius) + 1)
+        yy, xx = np.ogrid[y0:y1, x0:x1]
+        disc = (xx - cx) ** 2 + (yy - cy) ** 2 <= radius * radius
+        return bool(_any_of(labels[y0:y1, x0:x1][disc], edge).any())
+
+    def _remember(self, looks: _Lazy, states: Iterable[CellState]) -> None:
         if self.confirm_frames <= 0:
             return
-        for memory, look, state in zip(self._memory, looks, states, strict=True):
+        for cell, (memory, state) in enumerate(zip(self._memory, states, strict=True)):
             if state is CellState.UNKNOWN:
                 memory.candidate, memory.streak = None, 0
                 continue
@@ -445,27 +547,32 @@ class BoardReader:
             else:
                 memory.candidate, memory.streak = state, 1
             if memory.streak >= self.confirm_frames:
-                memory.look, memory.state = look, state
+                memory.look, memory.state = looks()[cell], state
 
 
-def _at_the_line(run: np.ndarray, along: int, cell_px: float) -> np.ndarray:
-    """Only the rows (columns) of a band where the line itself runs: a ring's edge that touches
-    the band runs along it too, but curves across it, so it fills other rows less. No line at all
-    where less than 0.6 of a cell of one shows (a borderless grid has no frame)."""
-    counts = run.sum(axis=along, dtype=np.int32)
-    top = int(counts.max()) if counts.size else 0
-    if top < 0.6 * cell_px:
-        return np.zeros_like(run)
-    keep = counts >= 0.4 * top
-    keep = keep | np.roll(keep, 1) | np.roll(keep, -1)
-    return run & (keep[None, :] if along == 0 else keep[:, None]).astype(run.dtype)
+@functools.lru_cache(maxsize=256)
+def _cell_box(geo: CanonicalGeometry, cell: int, inset: float) -> tuple[int, int, int, int]:
+    return geo._box(cell, inset)  # a few boxes asked for many times a frame
 
 
-def _holds_ink(blobs: np.ndarray, box: tuple[int, int, int, int]) -> bool:
-    """Ink that is not grid line over EMPTY_MAX_INK of a cell's middle: never an empty cell, even
-    when the blob's centre lies in the next cell (two touching marks read as one blob)."""
-    x0, y0, x1, y1 = box
-    return np.count_nonzero(blobs[y0:y1, x0:x1]) > EMPTY_MAX_INK * (x1 - x0) * (y1 - y0)
+def _any_of(labels: np.ndarray, wanted: np.ndarray) -> np.ndarray:
+    """labels == any of `wanted` (a few label numbers; np.isin's set-up costs more)."""
+    out = labels == wanted[0]
+    for label in wanted[1:]:
+        out |= labels == label
+    return out
+
+
+class _Lazy:
+    """A value computed on first call, then kept."""
+
+    def __init__(self, make) -> None:
+        self._make, self._value = make, None
+
+    def __call__(self):
+        if self._value is None:
+            self._value = self._make()
+        return self._value
 
 
 def _same(a: np.ndarray, b: np.ndarray) -> bool:
