@@ -50,6 +50,7 @@ class SimMocap:
         self._latest: MocapFrame | None = None
         self._seq = 0
         self._quat = np.zeros((n_drones, 4))
+        self._all_seen = np.ones(n_drones, dtype=bool)
         self._quat_att = [[math.nan] * 3 for _ in range(n_drones)]
 
     def capture(self, t_ns: int, pos_m: np.ndarray, att_rad: np.ndarray) -> None:
@@ -77,7 +78,7 @@ class SimMocap:
             quat[mask] = np.nan
             seen = ~mask
         else:
-            seen = np.ones(n, dtype=bool)
+            seen = self._all_seen.copy()
         self._seq += 1
         pending = self._pending
         pending.append((t_ns, self._seq, pos, quat, seen))

@@ -60,6 +60,8 @@ _ZERO_THRUST = setpoint_thrust(_ZERO_DECODED[3], False)
 SCALAR_MAX_DRONES = 6
 # Downwash is looked for within this box below a thrusting drone (x, y half-widths, depth; m).
 DOWNWASH_REACH_M = (0.5, 0.5, 1.5)
+# What math.radians multiplies by (mathmodule.c: degToRad = Py_MATH_PI / 180.0), bit for bit.
+_DEG_TO_RAD = math.pi / 180.0
 # A resting drone's roll and pitch this close to level are level (radians).
 LEVEL_REST_RAD = 1e-6
 
@@ -318,7 +320,7 @@ class QuadrotorPhysics:
         sp_att = self._sp_att.tolist()
         trim = self.trim_rad.tolist()
         tf = self.thrust_frac.tolist()
-        rad = math.radians
+        rad = _DEG_TO_RAD
         cmd_att, cmd_thrust, torque = [], [], []
         vf = sv = gain = None  # read only if some drone thrusts
         level = (0.0, 0.0, 0.0)
@@ -328,7 +330,7 @@ class QuadrotorPhysics:
             lock = estopped[i] = estopped[i] or (age > WDT_SHUTDOWN_NS and thrust > 0.0)
             roll, pitch, yaw_rate = sp_att[i] if age <= WDT_STABILIZE_NS else level
             trim_roll, trim_pitch = trim[i]
-            cmd_att.append((rad(roll) + trim_roll, rad(pitch) + trim_pitch, rad(yaw_rate)))
+            cmd_att.append((roll * rad + trim_roll, pitch * rad + trim_pitch, yaw_rate * rad))
             if lock or thrust <= 0.0:
                 c = 0.0
             else:
@@ -342,9 +344,10 @@ class QuadrotorPhysics:
         self._cmd_att[:] = cmd_att
         self._cmd_thrust[:] = cmd_thrust
         self._torque[:] = torque
-        self._rest_few(cmd_thrust, tf)
+        pos, floor = self.pos_m.tolist(), self._floor_z.tolist()
+        self._rest_few(cmd_thrust, tf, pos, floor)
         if self.active.size:
-            self._update_thrust_to_acc()
+            self._aero_few(pos, floor, tf)
 
     def _still_at_rest(self) -> bool:
         """Every drone rested through the last period and still does, commanded to stay so: the
@@ -381,10 +384,9 @@ class QuadrotorPhysics:
         if self.active.size:
             self._update_thrust_to_acc()
 
-    def _rest_few(self, c: list[float], tf: list[float]) -> None:
+    def _rest_few(self, c: list[float], tf: list[float], pos: list[list[float]], floor: list[float]) -> None:
+        """`_rest_many` in plain floats, on the commanded thrust, thrust, positions and floors."""
         contact = self.in_contact.tolist()
-        z = self.pos_m[:, 2].tolist()
-        floor = self._floor_z.tolist()
         att = self.att_rad.tolist()
         rate = self.att_rate_rad_s.tolist()
         vel = self.vel_m_s.tolist()
@@ -395,7 +397,7 @@ class QuadrotorPhysics:
                 contact[i]
                 and tf[i] == 0.0
                 and c[i] == 0.0
-                and z[i] == floor[i]
+                and pos[i][2] == floor[i]
                 and not (att[i][0] or att[i][1] or rate[i][0] or rate[i][1] or vx or vy or vz)
             )
         if resting != self._resting_list:  # new arrays only when the split changes
@@ -417,19 +419,17 @@ class QuadrotorPhysics:
         """Ground effect over the surface below and the downwash of the drones above, for the
         period (heights change by millimetres in a period)."""
         if self.n <= SCALAR_MAX_DRONES:
-            self._aero_few()
+            self._aero_few(self.pos_m.tolist(), self._floor_z.tolist(), self.thrust_frac.tolist())
             return
         height = self.pos_m[:, 2] - self._floor_z
         self.ground_factor = cf.ground_effect_factor(height)
         self.downwash_factor = self._downwash()
         self._thrust_to_acc = FULL_THRUST_N * self.ground_factor * self.downwash_factor / self.mass_kg
 
-    def _aero_few(self) -> None:
-        """`_update_thrust_to_acc` in plain floats for the active drones (a handful)."""
+    def _aero_few(self, pos: list[list[float]], floor: list[float], tf: list[float]) -> None:
+        """`_update_thrust_to_acc` in plain floats for the active drones (a handful), on the
+        positions, floors and thrusts."""
         active = self.active.tolist()
-        pos = self.pos_m.tolist()
-        floor = self._floor_z.tolist()
-        tf = self.thrust_frac.tolist()
         mass = self.mass_kg.tolist()
         uppers = [j for j, f in enumerate(tf) if f > MOTOR_STOP_FRAC]
         r2 = cf.ROTOR_RADIUS_M * cf.ROTOR_RADIUS_M / 16.0
@@ -486,8 +486,10 @@ class QuadrotorPhysics:
         if rows.size == 0:
             return
         if rows.size <= SCALAR_MAX_DRONES:
-            for i in rows.tolist():
-                self._steps_of_one(i, dt_s, steps)
+            if rows.size == 1:
+                self._steps_of_one(rows.item(0), dt_s, steps)
+            else:
+                self._steps_of_few(rows.tolist(), dt_s, steps)
             return
         flown = self._free_flight(rows, dt_s, steps)
         if flown is not None:
@@ -598,72 +600,59 @@ class QuadrotorPhysics:
     def _steps_of_one(self, i: int, dt_s: float, steps: int) -> None:
         """`_stepwise` for one drone in plain floats (a few microseconds for a tick of steps,
         against tens for the array version)."""
-        px, py, pz = self.pos_m[i].tolist()
-        vx, vy, vz = self.vel_m_s[i].tolist()
-        roll, pitch, yaw = self.att_rad[i].tolist()
-        wr, wp = self.att_rate_rad_s[i].tolist()
-        cmd_roll, cmd_pitch, cmd_yaw = self._cmd_att[i].tolist()
-        torque = bool(self._torque[i])
-        if not torque:
-            cmd_yaw = 0.0
-        rotor = math.sqrt(float(self.thrust_frac[i]))  # the lag acts on rotor speed
-        tf = rotor * rotor
-        cmd_t = float(self._cmd_thrust[i])
-        cmd_rotor = math.sqrt(cmd_t)
-        t2a = float(self._thrust_to_acc[i])
-        ex, ey, ez = self.ext_acc_m_s2[i].tolist()
-        dx, dy, dz_ = self.drag_per_s[i].tolist()
-        off = bool(self.estopped[i])
-        floor = float(self._floor_z[i])
-        a, b = self.wn * self.wn, 2.0 * self.zeta * self.wn
-        km = dt_s / float(self.motor_tau_s[i])
-        g = GRAVITY_M_S2
-        cos, sin = math.cos, math.sin
-        below = bool(self.in_contact[i])
-        for _ in range(steps):
-            if torque:
-                wr += (a * (cmd_roll - roll) - b * wr) * dt_s
-                wp += (a * (cmd_pitch - pitch) - b * wp) * dt_s
-            roll += wr * dt_s
-            pitch += wp * dt_s
-            yaw += cmd_yaw * dt_s
-            rotor += (cmd_rotor - rotor) * km
-            tf = rotor * rotor
-            if off or (cmd_t == 0.0 and tf < MOTOR_STOP_FRAC):
-                rotor = tf = 0.0
-            c0, s0 = cos(roll), sin(roll)
-            c1, s1 = cos(pitch), sin(pitch)
-            c2, s2 = cos(yaw), sin(yaw)
-            bx = -s1 * c0
-            by = -s0
-            up = c1 * c0
-            thrust_acc = tf * t2a
-            vx += ((c2 * bx - s2 * by) * thrust_acc + ex - dx * vx) * dt_s
-            vy += ((s2 * bx + c2 * by) * thrust_acc + ey - dy * vy) * dt_s
-            vz += (up * thrust_acc + ez - g - dz_ * vz) * dt_s
-            px += vx * dt_s
-            py += vy * dt_s
-            pz += vz * dt_s
-            below = pz <= floor
-            if below:
-                pz = floor
-                if vz < 0.0:
-                    vz = 0.0
-                if thrust_acc * up <= g:  # resting: stops and settles level
-                    vx = vy = vz = 0.0
-                    wr = wp = 0.0
-                    roll *= 0.9
-                    pitch *= 0.9
-                    if abs(roll) < LEVEL_REST_RAD:
-                        roll = 0.0
-                    if abs(pitch) < LEVEL_REST_RAD:
-                        pitch = 0.0
-        self.pos_m[i] = (px, py, pz)
-        self.vel_m_s[i] = (vx, vy, vz)
-        self.att_rad[i] = (roll, pitch, yaw)
-        self.att_rate_rad_s[i] = (wr, wp)
-        self.thrust_frac[i] = tf
-        self.in_contact[i] = below
+        got = _steps_in_floats(
+            (
+                self.pos_m[i].tolist(),
+                self.vel_m_s[i].tolist(),
+                self.att_rad[i].tolist(),
+                self.att_rate_rad_s[i].tolist(),
+                self.thrust_frac.item(i),
+                self.in_contact.item(i),
+            ),
+            (
+                self._cmd_att[i].tolist(),
+                self._torque.item(i),
+                self._cmd_thrust.item(i),
+                self._thrust_to_acc.item(i),
+                self.ext_acc_m_s2[i].tolist(),
+                self.drag_per_s[i].tolist(),
+                self.estopped.item(i),
+                self._floor_z.item(i),
+                dt_s / self.motor_tau_s.item(i),
+            ),
+            (self.wn * self.wn, 2.0 * self.zeta * self.wn, dt_s, steps),
+        )
+        self.pos_m[i], self.vel_m_s[i], self.att_rad[i], self.att_rate_rad_s[i] = got[:4]
+        self.thrust_frac[i] = got[4]
+        self.in_contact[i] = got[5]
+
+    def _steps_of_few(self, rows: list[int], dt_s: float, steps: int) -> None:
+        """`_steps_of_one` for several drones: each array read and written once for all."""
+        pos, vel = self.pos_m.tolist(), self.vel_m_s.tolist()
+        att, rate = self.att_rad.tolist(), self.att_rate_rad_s.tolist()
+        tf, contact = self.thrust_frac.tolist(), self.in_contact.tolist()
+        cmd_att, torque = self._cmd_att.tolist(), self._torque.tolist()
+        cmd_t, t2a = self._cmd_thrust.tolist(), self._thrust_to_acc.tolist()
+        ext, drag = self.ext_acc_m_s2.tolist(), self.drag_per_s.tolist()
+        off, floor, tau = self.estopped.tolist(), self._floor_z.tolist(), self.motor_tau_s.tolist()
+        timing = (self.wn * self.wn, 2.0 * self.zeta * self.wn, dt_s, steps)
+        for i in rows:
+            state = (pos[i], vel[i], att[i], rate[i], tf[i], contact[i])
+            drive = (
+                cmd_att[i],
+                torque[i],
+                cmd_t[i],
+                t2a[i],
+                ext[i],
+                drag[i],
+                off[i],
+                floor[i],
+                dt_s / tau[i],
+            )
+            pos[i], vel[i], att[i], rate[i], tf[i], contact[i] = _steps_in_floats(state, drive, timing)
+        self.pos_m[:], self.vel_m_s[:], self.att_rad[:], self.att_rate_rad_s[:] = pos, vel, att, rate
+        self.thrust_frac[:] = tf
+        self.in_contact[:] = contact
 
     def _stepwise(self, rows: np.ndarray, dt_s: float, steps: int) -> None:
         """Step by step with the ground contact, on a copy of the rows' state."""
@@ -751,3 +740,86 @@ class QuadrotorPhysics:
             if seen[i] != here:
                 self._floor_z[i] = surface(*here) + offset
                 seen[i] = here
+
+
+# One drone's state in plain floats: position, velocity, attitude (3), attitude rates (2),
+# thrust fraction, in contact.
+FloatState = tuple[list[float], list[float], list[float], list[float], float, bool]
+# What drives it over a period: attitude targets (3), torque on, thrust target, thrust to
+# acceleration, external acceleration (3), drag (3), e-stopped, floor height, dt over the motor
+# time constant.
+FloatDrive = tuple[list[float], bool, float, float, list[float], list[float], bool, float, float]
+
+
+def _steps_in_floats(
+    state: FloatState, drive: FloatDrive, timing: tuple[float, float, float, int]
+) -> tuple[tuple[float, ...], tuple[float, ...], tuple[float, ...], tuple[float, ...], float, bool]:
+    """`steps` physics steps of one drone in plain floats (the recurrence of
+    `QuadrotorPhysics._stepwise`); timing is (wn^2, 2 zeta wn, dt_s, steps). Returns the new
+    state (as tuples)."""
+    pos, vel, att, rate, thrust_frac, below = state
+    cmd_att, torque, cmd_t, t2a, ext, drag, off, floor, km = drive
+    a, b, dt_s, steps = timing
+    px, py, pz = pos
+    vx, vy, vz = vel
+    roll, pitch, yaw = att
+    wr, wp = rate
+    cmd_roll, cmd_pitch, cmd_yaw = cmd_att
+    if not torque:
+        cmd_yaw = 0.0
+    rotor = math.sqrt(thrust_frac)  # the lag acts on rotor speed
+    tf = rotor * rotor
+    cmd_rotor = math.sqrt(cmd_t)
+    stopping = cmd_t == 0.0
+    ex, ey, ez = ext
+    dx, dy, dz_ = drag
+    g = GRAVITY_M_S2
+    cos, sin = math.cos, math.sin
+    yaw_step = cmd_yaw * dt_s
+    # Not turning (yaw_step +-0): the first step's sum is the yaw of every later one, bit for
+    # bit (y + 0 == y, and the sign of a zero is settled by then), so its sine and cosine are
+    # taken once.
+    turning = yaw_step != 0.0
+    if steps and not turning:
+        yaw += yaw_step
+        c2, s2 = cos(yaw), sin(yaw)
+    for _ in range(steps):
+        if torque:
+            wr += (a * (cmd_roll - roll) - b * wr) * dt_s
+            wp += (a * (cmd_pitch - pitch) - b * wp) * dt_s
+        roll += wr * dt_s
+        pitch += wp * dt_s
+        if turning:
+            yaw += yaw_step
+            c2, s2 = cos(yaw), sin(yaw)
+        rotor += (cmd_rotor - rotor) * km
+        tf = rotor * rotor
+        if off or (stopping and tf < MOTOR_STOP_FRAC):
+            rotor = tf = 0.0
+        c0, s0 = cos(roll), sin(roll)
+        c1, s1 = cos(pitch), sin(pitch)
+        bx = -s1 * c0
+        by = -s0
+        up = c1 * c0
+        thrust_acc = tf * t2a
+        vx += ((c2 * bx - s2 * by) * thrust_acc + ex - dx * vx) * dt_s
+        vy += ((s2 * bx + c2 * by) * thrust_acc + ey - dy * vy) * dt_s
+        vz += (up * thrust_acc + ez - g - dz_ * vz) * dt_s
+        px += vx * dt_s
+        py += vy * dt_s
+        pz += vz * dt_s
+        below = pz <= floor
+        if below:
+            pz = floor
+            if vz < 0.0:
+                vz = 0.0
+            if thrust_acc * up <= g:  # resting: stops and settles level
+                vx = vy = vz = 0.0
+                wr = wp = 0.0
+                roll *= 0.9
+                pitch *= 0.9
+                if abs(roll) < LEVEL_REST_RAD:
+                    roll = 0.0
+                if abs(pitch) < LEVEL_REST_RAD:
+                    pitch = 0.0
+    return (px, py, pz), (vx, vy, vz), (roll, pitch, yaw), (wr, wp), tf, below

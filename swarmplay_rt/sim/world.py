@@ -215,7 +215,8 @@ class SwarmSim:
         if self._faults:
             self._apply_faults()
         phys.update_floor()
-        if phys.active.size or np.count_nonzero(self.battery_v != self._scaled_v):
+        # (lists compare as the arrays would elementwise: a NaN never equals)
+        if phys.active.size or self.battery_v.tolist() != self._scaled_v.tolist():
             self._battery_period(self.mocap_period_ns * 1e-9)
         if self.air is not None and self.air.active:
             self.air.acceleration(self.mocap_period_ns * 1e-9, ~phys.in_contact, phys.ext_acc_m_s2)
@@ -298,12 +299,12 @@ class SwarmSim:
         radius = arena.collision_radius_m
         close_pairs = self._close_pairs
         min_sep = self.min_separation_m
-        done = set()
+        done = [False] * self.n
         for i in rows:
-            done.add(i)
+            done[i] = True
             xi, yi, zi = pos[i]
             for j in range(self.n):
-                if j in done:
+                if done[j]:
                     continue
                 a, b = (i, j) if i < j else (j, i)
                 xj, yj, zj = pos[j]
@@ -311,7 +312,8 @@ class SwarmSim:
                 dz = abs(zi - zj)
                 dist = math.sqrt(dh * dh + dz * dz)
                 if air[i] or air[j]:
-                    min_sep = min(min_sep, dist)
+                    if dist < min_sep:  # min(min_sep, dist), without the call
+                        min_sep = dist
                     if dh < h_sep and dz < v_sep:
                         self.separation_violations += 1
                 close = dist < radius
