@@ -142,3 +142,19 @@ def test_a_drone_at_its_hover_command_holds_height_out_of_ground_effect():
     dv = float(rig.sim.velocities_m_s[0, 2]) - v0
     assert dv == pytest.approx(-ph.drag_per_s[0, 2] * v0 * 0.5, abs=0.05)
     assert ph.thrust_frac[0] * FULL_THRUST_N == pytest.approx(ph.mass_kg[0] * cf.GRAVITY_M_S2, rel=0.02)
+
+
+def test_the_motor_voltage_of_a_command_is_solved_once_and_the_cache_is_bounded(monkeypatch):
+    from swarmplay_rt.sim import thrust
+
+    monkeypatch.setattr(thrust, "_MOTOR_V_OF_COMMAND", {})
+    monkeypatch.setattr(thrust, "MOTOR_V_CACHE_MAX", 3)
+    first = [thrust.thrust_fraction(c, 3.9, 3.8, 1.02, True) for c in (30000, 36000, 42000)]
+    again = [thrust.thrust_fraction(c, 3.9, 3.8, 1.02, True) for c in (30000, 36000, 42000)]
+    assert first == again and len(thrust._MOTOR_V_OF_COMMAND) == 3
+    thrust.thrust_fraction(50000, 3.9, 3.8, 1.02, True)
+    assert len(thrust._MOTOR_V_OF_COMMAND) == 1  # full: cleared, then this one
+    arrays = thrust.thrust_fractions(
+        np.array([30000.0, 36000.0, 42000.0]), np.full(3, 3.9), np.full(3, 3.8), np.full(3, 1.02), True
+    )
+    assert np.allclose(arrays, first, rtol=1e-12, atol=0)

@@ -391,3 +391,67 @@ def test_skipping_the_latch_of_a_swarm_at_rest_changes_no_number():
     for a, b in zip(fast, full, strict=True):
         assert np.array_equal(a, b, equal_nan=a.dtype.kind == "f")
     assert not np.array_equal(fast[0], fast[8])  # the push moved the resting drone
+
+
+def test_several_drones_stepped_together_equal_each_stepped_alone():
+    """`_steps_of_few` (every array read and written once) against `_steps_of_one` per drone: the
+    same numbers bit for bit, with a touchdown and stopping motors in the period."""
+    fast, ref = _flying_physics(5)
+    for ph in (fast, ref):
+        ph.pos_m[1, 2] = ph._floor_z[1] + 0.002
+        ph.vel_m_s[1, 2] = -0.5
+        ph._cmd_thrust[1] = ph._cmd_thrust[3] = 0.0
+        ph._cmd_att[2, 2] = 0.0  # one drone not turning (its yaw's sine and cosine taken once)
+    for _ in range(3):
+        fast._steps_of_few([0, 1, 2, 4], 0.001, 10)
+        for i in (0, 1, 2, 4):
+            ref._steps_of_one(i, 0.001, 10)
+    for name in ("pos_m", "vel_m_s", "att_rad", "att_rate_rad_s", "thrust_frac", "in_contact"):
+        assert np.array_equal(getattr(fast, name), getattr(ref, name)), name
+    assert fast.in_contact[1] and not np.array_equal(fast.pos_m[3], fast.pos_m[0])
+
+
+def test_a_drone_not_turning_keeps_its_yaw_bit_for_bit():
+    fast, _ = _flying_physics(6)
+    for yaw_rate in (0.0, -0.0):
+        fast._cmd_att[0, 2] = yaw_rate
+        before = fast.att_rad[0, 2]
+        fast._steps_of_one(0, 0.001, 10)
+        assert fast.att_rad[0, 2] == before + yaw_rate * 0.001
+
+
+def test_settled_batteries_skipped_give_the_same_voltages():
+    """The battery period skips a drone whose motors are stopped and whose last period changed
+    nothing; against computing every drone every period: the same voltages bit for bit, through
+    rest, one drone's flight beside resting ones, a battery sag at rest and landing."""
+
+    def run(skip: bool) -> tuple[list[np.ndarray], int]:
+        b = Bench(n=3, seed=5)
+        original = b.sim._battery_period
+        skipped = [0]
+
+        def period(period_s: float) -> None:
+            if not skip:
+                b.sim._battery_settled[:] = [False] * b.sim.n
+            skipped[0] += sum(b.sim._battery_settled)
+            original(period_s)
+
+        b.sim._battery_period = period
+        b.sim.schedule_fault("battery_sag", 2, 900_000_000, magnitude=0.2)
+        got = []
+        for seconds, thrust in ((0.6, 0), (0.8, 48000), (2.5, 0)):
+            b.sp.mode[:] = SetpointMode.MOTORS_OFF
+            b.sp.mode[0] = SetpointMode.FLY if thrust else SetpointMode.MOTORS_OFF
+            b.sp.thrust[0] = thrust  # drone 0 flies, the others rest
+            for _ in range(round(seconds * 1e9 / P)):
+                t = b.clock.now_ns() + P
+                b.sim.radio.submit(b.clock.now_ns(), b.sp)
+                b.clock.sleep_until(t)
+            ph = b.sim.physics
+            got += [a.copy() for a in (b.sim.battery_v, ph.supply_v, ph.vbat_filtered, ph.pos_m)]
+        return got, skipped[0]
+
+    (fast, skipped), (full, _) = run(True), run(False)
+    for a, b in zip(fast, full, strict=True):
+        assert np.array_equal(a, b)
+    assert skipped > 0

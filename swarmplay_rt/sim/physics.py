@@ -27,8 +27,10 @@ Frame: world z up. With yaw 0 the body x axis is world x; nose-up pitch accelera
 positive roll (right side down) towards -y.
 
 Speed: commands are latched once per mocap period; drones at rest are left out; a drone clear of
-every surface is integrated over the period in closed form (all attitude, motor and drag
-recurrences are linear at constant command); a handful of drones is stepped in plain floats.
+every surface is integrated over the period in closed form (sim.free_flight: all attitude, motor
+and drag recurrences are linear at constant command); a handful of drones is stepped in plain
+floats (sim.float_steps). The thrust curve and the firmware's battery compensation are in
+sim.thrust.
 """
 
 from __future__ import annotations
@@ -46,14 +48,12 @@ from swarmplay_rt.sim.firmware import (
     decode_rpyt,
     setpoint_thrust,
 )
+from swarmplay_rt.sim.float_steps import LEVEL_REST_RAD, MOTOR_STOP_FRAC, steps_in_floats
+from swarmplay_rt.sim.free_flight import free_flight
+from swarmplay_rt.sim.thrust import FULL_THRUST_N, THRUST_MAX_RAW, thrust_fraction, thrust_fractions
 
 GRAVITY_M_S2 = cf.GRAVITY_M_S2
-THRUST_MAX_RAW = 65535
-# Full thrust of four motors (N): what a 16-bit thrust of 65535 means with battery compensation.
-FULL_THRUST_N = 4.0 * cf.THRUST_MAX_N
 NEVER_NS = -(2**62)
-# A motor commanded to zero thrust has stopped once it spins this slowly (fraction of full thrust).
-MOTOR_STOP_FRAC = 1e-3
 _ZERO_DECODED = decode_rpyt(ZERO_PAYLOAD)
 _ZERO_THRUST = setpoint_thrust(_ZERO_DECODED[3], False)
 # Up to this many drones to integrate, each is stepped in plain floats; more, in arrays.
@@ -62,74 +62,6 @@ SCALAR_MAX_DRONES = 6
 DOWNWASH_REACH_M = (0.5, 0.5, 1.5)
 # What math.radians multiplies by (mathmodule.c: degToRad = Py_MATH_PI / 180.0), bit for bit.
 _DEG_TO_RAD = math.pi / 180.0
-# A resting drone's roll and pitch this close to level are level (radians).
-LEVEL_REST_RAD = 1e-6
-
-
-# The motor voltage the compensated firmware computes for a thrust command depends on the command
-# alone (a 16-bit integer on the radio): solved once per command. Bounded: cleared when full.
-MOTOR_V_CACHE_MAX = 65536
-_MOTOR_V_OF_COMMAND: dict[float, float] = {}
-
-
-def _motor_voltage_one(wanted_n: float) -> float:
-    """Motor voltage for a thrust per motor (N): Newton on the measured cubic from above the root
-    (monotonic there), as `crazyflie_model.motor_voltage_for` but in plain floats."""
-    c0, c1, c2, c3 = cf.VMOTOR2THRUST
-    v = 3.0
-    for _ in range(6):
-        v -= (c0 + v * (c1 + v * (c2 + v * c3)) - wanted_n) / (c1 + v * (2.0 * c2 + v * 3.0 * c3))
-    return v
-
-
-def thrust_fraction(
-    command: float, vbat_filtered: float, supply_v: float, gain: float, compensated: bool
-) -> float:
-    """Thrust of four motors as a fraction of FULL_THRUST_N for a firmware thrust command.
-
-    Compensated (motors.c:180-222): newtons per motor = command / 65535 * THRUST_MAX, zero below
-    THRUST_MIN; the motor voltage for it from the measured curve, PWM = that over the filtered
-    battery voltage, capped at full (powerDistributionCap). The motors then get PWM times the
-    true voltage under load and give `gain` times the measured curve at it."""
-    if command <= 0.0:
-        return 0.0
-    if compensated:
-        v = _MOTOR_V_OF_COMMAND.get(command)
-        if v is None:
-            wanted = command / THRUST_MAX_RAW * cf.THRUST_MAX_N
-            if wanted < cf.THRUST_MIN_N:
-                return 0.0
-            v = _motor_voltage_one(wanted)
-            if len(_MOTOR_V_OF_COMMAND) >= MOTOR_V_CACHE_MAX:
-                _MOTOR_V_OF_COMMAND.clear()
-            _MOTOR_V_OF_COMMAND[command] = v
-        pwm = min(v / max(vbat_filtered, 2.0), 1.0)
-    else:
-        pwm = min(command / THRUST_MAX_RAW, 1.0)
-    v_motor = pwm * supply_v
-    c0, c1, c2, c3 = cf.VMOTOR2THRUST
-    per_motor = max(c0 + v_motor * (c1 + v_motor * (c2 + v_motor * c3)), 0.0)
-    return gain * per_motor / cf.THRUST_MAX_N
-
-
-def thrust_fractions(
-    command: np.ndarray, vbat_filtered: np.ndarray, supply_v: np.ndarray, gain: np.ndarray, compensated: bool
-) -> np.ndarray:
-    """`thrust_fraction` for arrays of drones (the same steps, vectorised)."""
-    c0, c1, c2, c3 = cf.VMOTOR2THRUST
-    if compensated:
-        wanted = command / THRUST_MAX_RAW * cf.THRUST_MAX_N
-        v = np.full_like(wanted, 3.0)
-        for _ in range(6):
-            v -= (c0 + v * (c1 + v * (c2 + v * c3)) - wanted) / (c1 + v * (2.0 * c2 + v * 3.0 * c3))
-        pwm = np.minimum(v / np.maximum(vbat_filtered, 2.0), 1.0)
-        off = (command <= 0.0) | (wanted < cf.THRUST_MIN_N)
-    else:
-        pwm = np.minimum(command / THRUST_MAX_RAW, 1.0)
-        off = command <= 0.0
-    v_motor = pwm * supply_v
-    per_motor = np.maximum(c0 + v_motor * (c1 + v_motor * (c2 + v_motor * c3)), 0.0)
-    return np.where(off, 0.0, gain * per_motor / cf.THRUST_MAX_N)
 
 
 class QuadrotorPhysics:
@@ -501,106 +433,15 @@ class QuadrotorPhysics:
         """One physics step of dt_s for every drone, resting or not (the reference recurrence)."""
         self._stepwise(np.arange(self.n), dt_s, 1)
 
-    def _powers(self, dt_s: float, steps: int) -> tuple[np.ndarray, ...]:
-        key = (dt_s, steps)
-        got = self._power_cache.get(key)
-        if got is None:
-            k = np.arange(1, steps + 1, dtype=float)
-            a, b = self.wn * self.wn, 2.0 * self.zeta * self.wn
-            step_matrix = np.array(
-                [[1.0 - a * dt_s * dt_s, dt_s * (1.0 - b * dt_s)], [-a * dt_s, 1.0 - b * dt_s]]
-            )
-            att_pow = np.empty((steps, 2, 2))
-            m = np.eye(2)
-            for j in range(steps):
-                m = step_matrix @ m
-                att_pow[j] = m
-            rm = (1.0 - dt_s / self.motor_tau_s[:, None]) ** k[None, :]  # (n, steps)
-            q = 1.0 - self.drag_per_s * dt_s  # (n, 3)
-            expo = np.subtract.outer(k, k)  # (steps, steps): k - j
-            lower = expo >= 0.0
-            weights = np.where(lower, q[:, :, None, None] ** np.maximum(expo, 0.0), 0.0) * dt_s
-            qk = q[:, :, None] ** k[None, None, :]  # (n, 3, steps)
-            got = (att_pow, rm, weights, qk, k * dt_s)
-            self._power_cache[key] = got
-        return got
-
     def _free_flight(self, rows: np.ndarray, dt_s: float, steps: int) -> np.ndarray | None:
         """Closed-form integration of the rows that stay clear of the surface below for the whole
-        period; returns the mask (over rows) of those integrated, None if there were none."""
-        floor = self._floor_z[rows]
-        z0 = self.pos_m[rows, 2]
-        if not (z0 > floor).any():
-            return None
-        att_pow, rm_all, weights_all, qk_all, times = self._powers(dt_s, steps)
-        n = rows.size
-        cmd = self._cmd_att[rows]
-        torque = self._torque[rows]
-        th0 = self.att_rad[rows, :2]
-        om0 = self.att_rate_rad_s[rows]
-        dev = th0 - cmd[:, :2]
-        # (n, steps, 2): with torque the fitted loop, without it the rates carry on.
-        th_on = cmd[:, None, :2] + att_pow[None, :, 0, 0, None] * dev[:, None, :]
-        th_on += att_pow[None, :, 0, 1, None] * om0[:, None, :]
-        om_on = (
-            att_pow[None, :, 1, 0, None] * dev[:, None, :] + att_pow[None, :, 1, 1, None] * om0[:, None, :]
-        )
-        th_off = th0[:, None, :] + times[None, :, None] * om0[:, None, :]
-        om_off = np.broadcast_to(om0[:, None, :], th_off.shape)
-        on = torque[:, None, None]
-        th = np.where(on, th_on, th_off)
-        om = np.where(on, om_on, om_off)
-        yaw = self.att_rad[rows, 2][:, None] + times[None, :] * (cmd[:, 2] * torque)[:, None]
-        cmd_t = self._cmd_thrust[rows]
-        rm = rm_all[rows]
-        # The motor lag acts on rotor speed (thrust goes as its square): s = sqrt(thrust).
-        tf = np.sqrt(self.thrust_frac[rows])[:, None] * rm
-        tf += np.sqrt(cmd_t)[:, None] * (1.0 - rm)
-        tf *= tf
-        off = self.estopped[rows]
-        if np.count_nonzero(off):
-            tf[off] = 0.0
-        stopped = (cmd_t == 0.0)[:, None] & (tf < MOTOR_STOP_FRAC)
-        if np.count_nonzero(stopped):
-            tf[stopped] = 0.0
-        c0, s0 = np.cos(th[:, :, 0]), np.sin(th[:, :, 0])
-        c1, s1 = np.cos(th[:, :, 1]), np.sin(th[:, :, 1])
-        c2, s2 = np.cos(yaw), np.sin(yaw)
-        bx = -s1 * c0
-        by = -s0
-        force = np.empty((n, steps, 3))
-        force[:, :, 0] = c2 * bx - s2 * by
-        force[:, :, 1] = s2 * bx + c2 * by
-        force[:, :, 2] = c1 * c0
-        force *= (tf * self._thrust_to_acc[rows, None])[:, :, None]
-        force += self.ext_acc_m_s2[rows, None, :]
-        force[:, :, 2] -= GRAVITY_M_S2
-        # v_k = q^k v_0 + sum_j q^(k-j) F_j dt, per drone and axis.
-        vel = np.einsum("nakj,nja->nka", weights_all[rows], force)
-        vel += qk_all[rows].transpose(0, 2, 1) * self.vel_m_s[rows, None, :]
-        pos = np.cumsum(vel, axis=1)
-        pos *= dt_s
-        pos += self.pos_m[rows, None, :]
-        clear = (pos[:, :, 2] > floor[:, None]).all(axis=1) & (z0 > floor)
-        if clear.all():
-            done, last = rows, slice(None)
-        elif np.count_nonzero(clear):
-            done, last = rows[clear], clear
-        else:
-            return None
-        self.pos_m[done] = pos[last, -1]
-        self.vel_m_s[done] = vel[last, -1]
-        self.att_rad[done, :2] = th[last, -1]
-        self.att_rad[done, 2] = yaw[last, -1]
-        self.att_rate_rad_s[done] = om[last, -1]
-        self.thrust_frac[done] = tf[last, -1]
-        self.in_contact[done] = False
-        return clear
+        period (sim.free_flight); returns the mask (over rows) of those integrated, None if none."""
+        return free_flight(self, rows, dt_s, steps)
 
     def _steps_of_one(self, i: int, dt_s: float, steps: int) -> None:
         """`_stepwise` for one drone in plain floats (a few microseconds for a tick of steps,
         against tens for the array version)."""
-        got = _steps_in_floats(
+        got = steps_in_floats(
             (
                 self.pos_m[i].tolist(),
                 self.vel_m_s[i].tolist(),
@@ -649,7 +490,7 @@ class QuadrotorPhysics:
                 floor[i],
                 dt_s / tau[i],
             )
-            pos[i], vel[i], att[i], rate[i], tf[i], contact[i] = _steps_in_floats(state, drive, timing)
+            pos[i], vel[i], att[i], rate[i], tf[i], contact[i] = steps_in_floats(state, drive, timing)
         self.pos_m[:], self.vel_m_s[:], self.att_rad[:], self.att_rate_rad_s[:] = pos, vel, att, rate
         self.thrust_frac[:] = tf
         self.in_contact[:] = contact
@@ -740,86 +581,3 @@ class QuadrotorPhysics:
             if seen[i] != here:
                 self._floor_z[i] = surface(*here) + offset
                 seen[i] = here
-
-
-# One drone's state in plain floats: position, velocity, attitude (3), attitude rates (2),
-# thrust fraction, in contact.
-FloatState = tuple[list[float], list[float], list[float], list[float], float, bool]
-# What drives it over a period: attitude targets (3), torque on, thrust target, thrust to
-# acceleration, external acceleration (3), drag (3), e-stopped, floor height, dt over the motor
-# time constant.
-FloatDrive = tuple[list[float], bool, float, float, list[float], list[float], bool, float, float]
-
-
-def _steps_in_floats(
-    state: FloatState, drive: FloatDrive, timing: tuple[float, float, float, int]
-) -> tuple[tuple[float, ...], tuple[float, ...], tuple[float, ...], tuple[float, ...], float, bool]:
-    """`steps` physics steps of one drone in plain floats (the recurrence of
-    `QuadrotorPhysics._stepwise`); timing is (wn^2, 2 zeta wn, dt_s, steps). Returns the new
-    state (as tuples)."""
-    pos, vel, att, rate, thrust_frac, below = state
-    cmd_att, torque, cmd_t, t2a, ext, drag, off, floor, km = drive
-    a, b, dt_s, steps = timing
-    px, py, pz = pos
-    vx, vy, vz = vel
-    roll, pitch, yaw = att
-    wr, wp = rate
-    cmd_roll, cmd_pitch, cmd_yaw = cmd_att
-    if not torque:
-        cmd_yaw = 0.0
-    rotor = math.sqrt(thrust_frac)  # the lag acts on rotor speed
-    tf = rotor * rotor
-    cmd_rotor = math.sqrt(cmd_t)
-    stopping = cmd_t == 0.0
-    ex, ey, ez = ext
-    dx, dy, dz_ = drag
-    g = GRAVITY_M_S2
-    cos, sin = math.cos, math.sin
-    yaw_step = cmd_yaw * dt_s
-    # Not turning (yaw_step +-0): the first step's sum is the yaw of every later one, bit for
-    # bit (y + 0 == y, and the sign of a zero is settled by then), so its sine and cosine are
-    # taken once.
-    turning = yaw_step != 0.0
-    if steps and not turning:
-        yaw += yaw_step
-        c2, s2 = cos(yaw), sin(yaw)
-    for _ in range(steps):
-        if torque:
-            wr += (a * (cmd_roll - roll) - b * wr) * dt_s
-            wp += (a * (cmd_pitch - pitch) - b * wp) * dt_s
-        roll += wr * dt_s
-        pitch += wp * dt_s
-        if turning:
-            yaw += yaw_step
-            c2, s2 = cos(yaw), sin(yaw)
-        rotor += (cmd_rotor - rotor) * km
-        tf = rotor * rotor
-        if off or (stopping and tf < MOTOR_STOP_FRAC):
-            rotor = tf = 0.0
-        c0, s0 = cos(roll), sin(roll)
-        c1, s1 = cos(pitch), sin(pitch)
-        bx = -s1 * c0
-        by = -s0
-        up = c1 * c0
-        thrust_acc = tf * t2a
-        vx += ((c2 * bx - s2 * by) * thrust_acc + ex - dx * vx) * dt_s
-        vy += ((s2 * bx + c2 * by) * thrust_acc + ey - dy * vy) * dt_s
-        vz += (up * thrust_acc + ez - g - dz_ * vz) * dt_s
-        px += vx * dt_s
-        py += vy * dt_s
-        pz += vz * dt_s
-        below = pz <= floor
-        if below:
-            pz = floor
-            if vz < 0.0:
-                vz = 0.0
-            if thrust_acc * up <= g:  # resting: stops and settles level
-                vx = vy = vz = 0.0
-                wr = wp = 0.0
-                roll *= 0.9
-                pitch *= 0.9
-                if abs(roll) < LEVEL_REST_RAD:
-                    roll = 0.0
-                if abs(pitch) < LEVEL_REST_RAD:
-                    pitch = 0.0
-    return (px, py, pz), (vx, vy, vz), (roll, pitch, yaw), (wr, wp), tf, below

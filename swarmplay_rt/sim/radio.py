@@ -118,7 +118,7 @@ class SimRadio:
     def link_status(self) -> LinkStatus:
         s = self._status
         np.copyto(s.link_ok, self.link_up)
-        np.copyto(s.link_quality, self.link_up * (1.0 - self.loss_prob))
+        np.multiply(self.link_up, 1.0 - self.loss_prob, out=s.link_quality)
         np.copyto(s.battery_v, self.battery_v)
         return s
 

@@ -254,7 +254,7 @@ class SwarmSim:
         self.battery_v[:] = battery
         phys.supply_v[:] = supply
         phys.vbat_filtered[:] = filtered
-        np.copyto(self._scaled_v, self.battery_v)
+        self._scaled_v[:] = battery
 
     def _capture_due(self) -> None:
         self.mocap.capture(self.t_ns, self.physics.pos_m, self.physics.att_rad)
