@@ -455,3 +455,37 @@ def test_settled_batteries_skipped_give_the_same_voltages():
     for a, b in zip(fast, full, strict=True):
         assert np.array_equal(a, b)
     assert skipped > 0
+
+
+def test_the_floor_held_inside_its_circle_is_the_arenas_own_answer():
+    """FloorLookup asks the arena again only on leaving the circle where the answer cannot change:
+    along random walks over pads, board edges and floor, its heights equal the arena's at every
+    point, bit for bit, and most moves need no lookup."""
+    from swarmplay_rt.sim.floor import FloorLookup
+
+    arena = load_arena()
+    rng = np.random.default_rng(11)
+    lookup = FloorLookup(arena, 1)
+    floor = np.zeros(1)
+    asked = [0]
+    surface = arena.surface_z_at
+
+    def counting(x: float, y: float) -> float:
+        asked[0] += 1
+        return surface(x, y)
+
+    lookup.arena = type(
+        "Counted", (), {"surface_z_at": staticmethod(counting), "rest_offset_m": arena.rest_offset_m}
+    )()
+    starts = np.vstack([arena.pads_m[:, :2], arena.cells_m[:, :2], rng.uniform(-1.5, 1.5, (20, 2))])
+    moves = 0
+    for start in starts:
+        x, y = (float(v) for v in start)
+        lookup.forget(0)
+        for _ in range(200):
+            x += float(rng.normal(0.0, 0.01))
+            y += float(rng.normal(0.0, 0.01))
+            lookup.refresh(0, x, y, floor)
+            moves += 1
+            assert floor[0] == surface(x, y) + arena.rest_offset_m, (x, y)
+    assert asked[0] < moves / 2

@@ -49,6 +49,7 @@ from swarmplay_rt.sim.firmware import (
     setpoint_thrust,
 )
 from swarmplay_rt.sim.float_steps import LEVEL_REST_RAD, MOTOR_STOP_FRAC, steps_in_floats
+from swarmplay_rt.sim.floor import FloorLookup
 from swarmplay_rt.sim.free_flight import free_flight
 from swarmplay_rt.sim.thrust import FULL_THRUST_N, THRUST_MAX_RAW, thrust_fraction, thrust_fractions
 
@@ -134,6 +135,7 @@ class QuadrotorPhysics:
         self._thrust_to_acc = np.zeros(n)
         # (x, y) each drone's floor was last looked up at (plain floats: compared every period).
         self._floor_xy: list[list[float]] = [[math.nan, math.nan] for _ in range(n)]
+        self._floor_lookup = FloorLookup(arena, n)
         self._power_cache: dict[tuple[float, int], tuple[np.ndarray, ...]] = {}
         self.drag_per_s = np.zeros((n, 3))
         self.set_mass(self.mass_kg)
@@ -166,6 +168,7 @@ class QuadrotorPhysics:
         self.in_contact[drone] = True
         self._floor_z[drone] = floor
         self._floor_xy[drone] = [float(xyz[0]), float(xyz[1])]
+        self._floor_lookup.forget(drone)
 
     def receive(self, t_ns: int, drone: int, payload: bytes) -> None:
         """One cflib setpoint packet (the payload of header 0x3C) reaching a drone's firmware:
@@ -575,9 +578,8 @@ class QuadrotorPhysics:
         seen = self._floor_xy
         if xy == seen:  # nobody moved (NaN before the first time: never equal)
             return
-        surface = self.arena.surface_z_at
-        offset = self.arena.rest_offset_m
+        lookup = self._floor_lookup
         for i, here in enumerate(xy):
             if seen[i] != here:
-                self._floor_z[i] = surface(*here) + offset
+                lookup.refresh(i, here[0], here[1], self._floor_z)
                 seen[i] = here
