@@ -74,10 +74,9 @@ class SimRadio:
             self._zero_sent[:] = self._all_zero_sent
             return
         payloads: list[bytes | None] = [None] * n
-        roll = setpoints.roll_deg[:n].tolist()
-        pitch = setpoints.pitch_deg[:n].tolist()
-        yaw_rate = setpoints.yaw_rate_dps[:n].tolist()
-        thrust = setpoints.thrust[:n].tolist()
+        # The flying drones' values one by one (usually one or two of them fly).
+        roll, pitch = setpoints.roll_deg.item, setpoints.pitch_deg.item
+        yaw_rate, thrust = setpoints.yaw_rate_dps.item, setpoints.thrust.item
         for i, m in enumerate(mode):
             if m == _SILENT or not up[i]:
                 continue
@@ -88,7 +87,7 @@ class SimRadio:
             if not self._zero_sent[i]:
                 self.physics.receive(t_ns, i, ZERO_PAYLOAD)
                 self._zero_sent[i] = True
-            payloads[i] = cflib_setpoint_payload(roll[i], pitch[i], yaw_rate[i], int(thrust[i]))
+            payloads[i] = cflib_setpoint_payload(roll(i), pitch(i), yaw_rate(i), int(thrust(i)))
         if self.loss_prob > 0.0:
             drop = (self.rng.random(n) < self.loss_prob).tolist()
             for i, gone in enumerate(drop):
