@@ -12,8 +12,8 @@ import cv2
 import numpy as np
 
 from swarmplay_rt.vision.calibration import CameraCalibration
+from swarmplay_rt.vision.canonical import MARGIN_PX
 from swarmplay_rt.vision.reader import (
-    MARGIN_PX,
     BoardReader,
     BoardReading,
     CellState,

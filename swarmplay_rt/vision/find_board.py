@@ -22,7 +22,8 @@ import numpy as np
 
 from swarmplay_rt.errors import InputError
 from swarmplay_rt.vision.calibration import DEFAULT_GRID_SIZE_M, CameraCalibration, Lens, quad_problem
-from swarmplay_rt.vision.reader import MARGIN_PX, BoardReader, as_bgr_or_grey
+from swarmplay_rt.vision.canonical import MARGIN_PX
+from swarmplay_rt.vision.reader import BoardReader, as_bgr_or_grey
 
 LINE_INKS = (0.5, 0.7)  # of the local white: the reader's ink, and fainter (thin blurred lines) too
 MIN_INNER_SEGMENTS = 10  # of 12: the four inner lines, which every grid has, bordered or not

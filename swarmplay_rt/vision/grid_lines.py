@@ -17,7 +17,7 @@ LINE_RUN = 0.7  # of a cell: ink running on this long along a line's band is the
 
 
 class GridLines:
-    """The line bands of one canonical geometry (`reader.CanonicalGeometry`), built once."""
+    """The line bands of one canonical geometry (`canonical.CanonicalGeometry`), built once."""
 
     def __init__(self, geo) -> None:
         self.geometry = geo
