@@ -2,10 +2,12 @@
 
 A person's arm always reaches in from beyond the board, so it crosses the grid's outer edge and
 goes on outward; a card, even one pushed over an outer line, ends a short way out. Along each
-outer edge three bands are read: inside the grid (7-17% of a cell in), just outside (12-22% out)
-and further out (32-45% out). In each band the colour along the edge is compared with the band's
-own running median over 1.3 cells (the board margin or the floor beyond it, whichever is there,
-changes slowly along an edge; an arm is at most a third of a cell wide). Where all three bands
+outer edge four bands are read: inside the grid (7-17% of a cell in), just outside (12-22% out),
+further out (32-45% out) and furthest (50-60% out, where a card pushed over the edge has ended;
+an arm slanting in crosses it up to 0.3 of a cell further along). In each band the colour along
+the edge is compared with the band's own running median over 1.3 cells (the board margin or the
+floor beyond it, whichever is there, changes slowly along an edge; an arm is at most a third of a
+cell wide). Where all four bands
 differ at the same place over 15% of a cell or more, an arm crosses the edge.
 The cells it covers: every cell reached by the non-board region connected to the crossing (cards
 and drones it touches included: under a hand nothing is read).
@@ -19,12 +21,21 @@ import cv2
 import numpy as np
 
 BIN_PX = 4
-BANDS = ((-0.17, -0.07), (0.12, 0.22), (0.32, 0.45))  # cells outward from the edge (negative: inside)
+BANDS = (
+    (-0.17, -0.07),
+    (0.12, 0.22),
+    (0.32, 0.45),
+    (0.5, 0.6),
+)  # cells outward from the edge (negative: inside)
 DEVIATION = 0.16  # of the board's grey level, in any colour channel, inside the grid
 OUTER_DEVIATION = 0.1  # outside: an arm over a floor of nearly its own shade
 MIN_RUN = 0.15  # of a cell along the edge
 END_TRIM = 0.08  # of a cell at each end of an edge
+SLANT_ALONG = 0.3  # of a cell: how far along the edge a slanting arm moves across the outer bands
 WINDOW_CELLS = 1.3  # running median window along the edge
+STILL_FRAMES = 10  # frames in a row a crossing keeps every colour before it counts as lying there
+STILL_CHANGE = 0.04  # of the local white, in any channel of any band: more is motion (noise is ~1%)
+STILL_MARGIN_BINS = 2  # motion beside a crossing counts for it (an arm's side, its shadow)
 
 
 def _profile(top: np.ndarray, white: np.ndarray, valid: np.ndarray, where: tuple[slice, slice]):
@@ -68,33 +79,54 @@ def _window_index(n: int, window: int) -> np.ndarray:
     return np.arange(n - window + 1)[:, None] + np.arange(window)[None, :]
 
 
-def crossings(top: np.ndarray, white: np.ndarray, valid: np.ndarray, geo) -> list[tuple[int, int, int]]:
-    """Where an arm crosses the grid's outer edge: (edge 0 top / 1 bottom / 2 left / 3 right,
-    first and last canonical pixel along the edge)."""
-    if top.ndim == 2:
-        top = top[..., None]
-    level = 255.0  # colours are under the local white
+def _edge_bands(geo) -> list[tuple[int, int, list[tuple[slice, slice]]]]:
+    """Per outer edge (0 top, 1 bottom, 2 left, 3 right): the first canonical pixel along it and
+    the regions of its bands (rows, columns). Along the edge short of the corners (where the
+    frame's other line crosses band A); empty when the view is too small for the bands."""
     out = []
-    cw, ch = geo.cell_w, geo.cell_h
     for edge in range(4):
         transposed = edge >= 2
-        cell = cw if transposed else ch
-        along_cell = ch if transposed else cw
+        cell = geo.cell_w if transposed else geo.cell_h
+        along_cell = geo.cell_h if transposed else geo.cell_w
         pos = geo.line_x(0 if edge == 2 else 3) if transposed else geo.line_y(0 if edge == 0 else 3)
         outward = -1 if edge in (0, 2) else 1
-        # along the edge, short of the corners (where the frame's other line crosses band A)
         trim = END_TRIM * along_cell
         a0 = round((geo.line_y(0) if transposed else geo.line_x(0)) + trim)
         a1 = round((geo.line_y(3) if transposed else geo.line_x(3)) - trim)
-        min_bins = max(2, round(MIN_RUN * along_cell / BIN_PX))
-        devs, profiles = [], []
-        for index, (lo, hi) in enumerate(BANDS):
+        regions = []
+        for lo, hi in BANDS:
             p0, p1 = pos + outward * lo * cell, pos + outward * hi * cell
             limit = geo.width if transposed else geo.height
             r0, r1 = max(0, round(min(p0, p1))), min(limit, round(max(p0, p1)) + 1)
             if r1 <= r0:
                 return []
-            where = (slice(a0, a1), slice(r0, r1)) if transposed else (slice(r0, r1), slice(a0, a1))
+            regions.append((slice(a0, a1), slice(r0, r1)) if transposed else (slice(r0, r1), slice(a0, a1)))
+        out.append((edge, a0, regions))
+    return out
+
+
+def crossings(top: np.ndarray, white: np.ndarray, valid: np.ndarray, geo) -> list[tuple[int, int, int]]:
+    """Where an arm crosses the grid's outer edge: (edge 0 top / 1 bottom / 2 left / 3 right,
+    first and last canonical pixel along the edge)."""
+    return _crossings(top, white, valid, geo)[0]
+
+
+def _crossings(
+    top: np.ndarray, white: np.ndarray, valid: np.ndarray, geo
+) -> tuple[list[tuple[int, int, int]], dict[int, np.ndarray]]:
+    """The crossings, and the colour profiles (bands, bins, channels) of each edge that has one."""
+    if top.ndim == 2:
+        top = top[..., None]
+    level = 255.0  # colours are under the local white
+    out = []
+    seen: dict[int, np.ndarray] = {}
+    for edge, a0, regions in _edge_bands(geo):
+        transposed = edge >= 2
+        cell = geo.cell_w if transposed else geo.cell_h
+        along_cell = geo.cell_h if transposed else geo.cell_w
+        min_bins = max(2, round(MIN_RUN * along_cell / BIN_PX))
+        devs, profiles = [], []
+        for index, where in enumerate(regions):
             prof, good = _profile(top, white, valid, where)
             threshold = DEVIATION if index == 0 else OUTER_DEVIATION
             dev = _deviates(prof, good, round(WINDOW_CELLS * along_cell / BIN_PX), threshold * level)
@@ -103,13 +135,16 @@ def crossings(top: np.ndarray, white: np.ndarray, valid: np.ndarray, geo) -> lis
             )
             if quiet:
                 break  # nothing comes in over this edge: the outer bands need no look
+            if index >= 2:
+                dev |= ~good  # the image may end before the far bands: the nearer ones decide
             if index == len(BANDS) - 1:
-                dev |= ~good  # the image may end before the farthest band: the nearer ones decide
+                # an arm slanting in (up to 30 degrees) crosses the farthest band further along
+                dev = _widened(dev, round(SLANT_ALONG * cell / BIN_PX))
             devs.append(dev)
             profiles.append(prof)
         if len(devs) < len(BANDS):
             continue
-        hits = devs[0] & devs[1] & devs[2]
+        hits = np.logical_and.reduce(devs)
         k = 0
         while k < len(hits):
             if hits[k]:
@@ -118,10 +153,59 @@ def crossings(top: np.ndarray, white: np.ndarray, valid: np.ndarray, geo) -> lis
                     j += 1
                 if j - k >= min_bins and _sharp(profiles[1:], k, j, OUTER_DEVIATION * level):
                     out.append((edge, a0 + k * BIN_PX, a0 + j * BIN_PX))
+                    seen[edge] = np.stack(profiles)
                 k = j
             else:
                 k += 1
-    return out
+    return out, seen
+
+
+class EdgeWatch:
+    """The motion cue, for a reader that sees a sequence of frames: an arm moves between frames, a
+    card lying over the grid's edge does not. Along an edge that shows a crossing frame after
+    frame, each place counts the frames its colours stayed (within STILL_CHANGE, in every band);
+    a crossing whose every place has stayed for STILL_FRAMES frames is a thing lying there and is
+    dropped; any change there counts it again from nothing, and an edge with no crossing forgets.
+    The profiles are those the single-frame test has already made: no cost without a crossing.
+    Bounded state: per edge one profile set and one counter per bin."""
+
+    def __init__(self, still_frames: int = STILL_FRAMES) -> None:
+        self.still_frames = int(still_frames)
+        self._previous: dict[int, np.ndarray] = {}
+        self._still: dict[int, np.ndarray] = {}
+
+    def forget(self) -> None:
+        self._previous, self._still = {}, {}
+
+    def crossings(
+        self, top: np.ndarray, white: np.ndarray, valid: np.ndarray, geo
+    ) -> list[tuple[int, int, int]]:
+        found, profiles = _crossings(top, white, valid, geo)
+        if self.still_frames <= 0:
+            return found
+        still: dict[int, np.ndarray] = {}
+        for edge, now in profiles.items():
+            before = self._previous.get(edge)
+            if before is None or before.shape != now.shape:
+                still[edge] = np.zeros(now.shape[1], np.int32)
+                continue
+            moved = np.abs(now - before).max(axis=(0, 2)) > STILL_CHANGE * 255.0
+            moved = _widened(moved, STILL_MARGIN_BINS)
+            still[edge] = np.where(moved, 0, self._still[edge] + 1)
+        self._previous, self._still = profiles, still
+        starts = {edge: a0 for edge, a0, _ in _edge_bands(geo)}
+        kept = []
+        for edge, lo, hi in found:
+            count = still[edge][(lo - starts[edge]) // BIN_PX : (hi - starts[edge]) // BIN_PX]
+            if count.size == 0 or int(count.min()) < self.still_frames:
+                kept.append((edge, lo, hi))
+        return kept
+
+
+def _widened(flags: np.ndarray, bins: int) -> np.ndarray:
+    if bins <= 0:
+        return flags.astype(bool)
+    return np.convolve(flags.astype(np.int32), np.ones(2 * bins + 1, np.int32), mode="same") > 0
 
 
 def _has_run(flags: np.ndarray, length: int) -> bool:

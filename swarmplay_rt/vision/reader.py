@@ -101,6 +101,7 @@ class BoardReader:
         self.confirm_frames = int(confirm_frames)
         self._maps: dict[tuple[int, int], tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
         self._memory = [_CellMemory() for _ in range(9)]
+        self._edges = hands.EdgeWatch()  # frame to frame: an arm moves, a card over the edge does not
         geo = self.geometry
         self._cell_px = math.sqrt(geo.cell_w * geo.cell_h)
         self._grid_lines = GridLines(geo)
@@ -175,6 +176,7 @@ class BoardReader:
     def forget(self) -> None:
         """Drop every confirmed look (a new game on a cleared board, or the camera moved)."""
         self._memory = [_CellMemory() for _ in range(9)]
+        self._edges.forget()
 
     # -- reading ------------------------------------------------------------------------------
 
@@ -199,7 +201,7 @@ class BoardReader:
         ink = ((norm < INK) & valid).astype(np.uint8)
         lines = self._grid_lines.mask(ink)
         seen = int(self._grid_lines.segments(lines).sum())  # cards may hide most lines, a wrong view all
-        crossing = hands.crossings(top, white, valid, geo)
+        crossing = self._edges.crossings(top, white, valid, geo)
         covered: set[int] = set()
         if crossing:
             covered = hands.covered_cells(self._foreign(top, norm, lines, valid), crossing, geo)
@@ -339,7 +341,7 @@ class BoardReader:
         else:
             ys, xs = np.nonzero(crop == blobs[0])
         shape = marks.measure(xs, ys, self._cell_px)
-        if marks.is_o(shape):
+        if marks.is_o(shape, self.calibration.card):  # the learned card, when calibrated with one
             return CellState.HUMAN, float(min(1.0, shape.round_directions / marks.SECTORS))
         largest = max(areas)
         if marks.is_drone(shape) and largest >= marks.DRONE_ONE_PIECE * area:
@@ -421,6 +423,8 @@ class BoardReader:
         circle = marks.partial_circle(xs, ys, self._cell_px)
         if not marks.is_partial_o(circle):
             return CellState.UNKNOWN, 0.0
+        if not marks.card_sized(circle.radius, self.calibration.card):
+            return CellState.UNKNOWN, 0.0  # not the size of this board's learned card
         x0, y0, x1, y1 = self.geometry.cell_box(cell)
         cx, cy = circle.centre
         if not (x0 <= cx < x1 and y0 <= cy < y1):
