@@ -8,6 +8,7 @@ from dataclasses import replace
 
 import numpy as np
 
+from swarmplay_rt.vision.hands import STILL_FRAMES
 from swarmplay_rt.vision.reader import BoardReader
 from swarmplay_rt.vision.world import LEVELS, random_world, render_world
 
@@ -28,8 +29,9 @@ def test_a_card_over_the_grids_edge_stops_counting_as_a_hand_when_nothing_moves(
     image, _ = render_world(world, rng)
     reader = BoardReader(world.camera)
     assert reader.read(image).hand_over_board  # one frame alone: it passes for an arm
-    flags = [reader.read(_noisy(image, rng)).hand_over_board for _ in range(14)]
-    assert not any(flags[10:])  # still for 10 frames: a thing lying there
+    flags = [reader.read(_noisy(image, rng)).hand_over_board for _ in range(STILL_FRAMES + 4)]
+    assert all(flags[: STILL_FRAMES - 1])  # a still arm stays a hand for all those frames
+    assert not any(flags[STILL_FRAMES:])  # still for STILL_FRAMES frames: a thing lying there
     assert BoardReader(world.camera).read(image).hand_over_board  # a new reader has no history
 
 
@@ -57,7 +59,7 @@ def test_a_still_crossing_that_moves_again_is_a_hand_at_once() -> None:
     world, rng = _world(5026, "clean", hand=False)
     image, _ = render_world(world, rng)
     reader = BoardReader(world.camera)
-    for _ in range(12):
+    for _ in range(STILL_FRAMES + 2):
         reader.read(_noisy(image, rng))
     assert not reader.read(_noisy(image, rng)).hand_over_board
     shifted = np.roll(image, 6, axis=1)  # what lies over the edge moves

@@ -33,7 +33,11 @@ MIN_RUN = 0.15  # of a cell along the edge
 END_TRIM = 0.08  # of a cell at each end of an edge
 SLANT_ALONG = 0.3  # of a cell: how far along the edge a slanting arm moves across the outer bands
 WINDOW_CELLS = 1.3  # running median window along the edge
-STILL_FRAMES = 10  # frames in a row a crossing keeps every colour before it counts as lying there
+# Frames in a row a crossing keeps every colour before it counts as lying there: 40 is 10 s at the
+# match's 4 frames a second. An arm resting still on the board's edge must not become "no hand" soon
+# (the hand interlock holds take-offs on that flag), so a card over the edge stalls the game for
+# those 10 s rather than a drone ever flying under a still arm.
+STILL_FRAMES = 40
 STILL_CHANGE = 0.04  # of the local white, in any channel of any band: more is motion (noise is ~1%)
 STILL_MARGIN_BINS = 2  # motion beside a crossing counts for it (an arm's side, its shadow)
 
