@@ -140,9 +140,9 @@ def run(args: argparse.Namespace) -> int:
         print(json.dumps(result))
     else:
         corners = ", ".join(f"({x:.1f}, {y:.1f})" for x, y in cal.corners_px)
-        card = ""
+        card_text = ""
         if cal.card is not None:
             kind = "a disc" if cal.card.ring == 0 else f"a ring {cal.card.ring:.0%} of it wide"
-            card = f"; the O card's mark {cal.card.mark_cell:.0%} of a cell, {kind}, ink {cal.card.ink:.2f}"
-        print(f"wrote {args.out}: grid corners (cells 1, 3, 9, 7) {corners}; {how}{card}")
+            card_text = f"; the O card's mark {cal.card.mark_cell:.0%} of a cell, {kind}, ink {cal.card.ink:.2f}"
+        print(f"wrote {args.out}: grid corners (cells 1, 3, 9, 7) {corners}; {how}{card_text}")
     return 0
