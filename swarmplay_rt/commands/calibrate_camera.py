@@ -143,6 +143,7 @@ def run(args: argparse.Namespace) -> int:
         card_text = ""
         if cal.card is not None:
             kind = "a disc" if cal.card.ring == 0 else f"a ring {cal.card.ring:.0%} of it wide"
-            card_text = f"; the O card's mark {cal.card.mark_cell:.0%} of a cell, {kind}, ink {cal.card.ink:.2f}"
+            mark = f"{cal.card.mark_cell:.0%} of a cell"
+            card_text = f"; the O card's mark {mark}, {kind}, ink {cal.card.ink:.2f}"
         print(f"wrote {args.out}: grid corners (cells 1, 3, 9, 7) {corners}; {how}{card_text}")
     return 0
