@@ -58,6 +58,8 @@ class Arena:
     separation_vertical_m: float
     collision_radius_m: float
     source: str = "<arena>"
+    # A lower transit altitude for flights that pass no resting drone (None: none; metres).
+    low_transit_altitude_m: float | None = None
 
     @property
     def n_pads(self) -> int:
@@ -176,6 +178,9 @@ def arena_from_mapping(data: Mapping[str, Any], *, source: str = "<arena>") -> A
     rest_offset = r.number(flight, "flight", "rest_offset_m", lo=0.0, hi=0.1)
     td_height = r.number(flight, "flight", "touchdown_height_m", lo=0.01, hi=0.5)
     td_velocity = r.number(flight, "flight", "touchdown_velocity_m_s", lo=0.05, hi=1.0)
+    low_transit = None
+    if "low_transit_altitude_m" in flight:
+        low_transit = r.number(flight, "flight", "low_transit_altitude_m", lo=0.1, hi=5.0)
 
     fence = r.table("geofence")
     gmin = r.vector(fence, "geofence", "min_m", 3)
@@ -238,6 +243,13 @@ def arena_from_mapping(data: Mapping[str, Any], *, source: str = "<arena>") -> A
             source=source,
         )
 
+    if low_transit is not None and not top + td_height + 0.05 <= low_transit < cruise:
+        raise InputError(
+            "[flight] low_transit_altitude_m must lie below cruise_altitude_m and at least "
+            "touchdown_height_m + 0.05 m above the surfaces drones rest on",
+            source=source,
+        )
+
     def ro(a: np.ndarray) -> np.ndarray:
         a = np.array(a, dtype=float)
         a.setflags(write=False)
@@ -263,6 +275,7 @@ def arena_from_mapping(data: Mapping[str, Any], *, source: str = "<arena>") -> A
         separation_vertical_m=sep_v,
         collision_radius_m=coll,
         source=source,
+        low_transit_altitude_m=low_transit,
     )
 
 

@@ -221,6 +221,9 @@ class DebounceResult:
     reason: str | None = None  # for ILLEGAL (and why WAITING, when a cell is unknown)
     stable_frames: int = 0
     stable_ns: int = 0
+    # WAITING on a reading that is one legal move, not yet stable long enough: its cell (1..9).
+    # A hint only (the match may announce its answer early); nothing is played on it.
+    candidate_cell: int | None = None
 
     @property
     def is_move(self) -> bool:

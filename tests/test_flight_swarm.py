@@ -99,10 +99,6 @@ def test_simultaneous_commands_are_planned_apart(five_at_once):
     _check_plans(arena, back)
 
 
-@pytest.mark.xfail(
-    strict=False,
-    reason="known gap on the identified Crazyflie model: 32 ticks of separation loss against 0",
-)
 def test_the_swarm_flies_without_collision_or_loss_of_separation(five_at_once):
     _, run, *_ = five_at_once
     assert run.sim.collisions == 0

@@ -101,7 +101,7 @@ class FakeFlight:
         self._target: list[int | None] = [None] * n_drones
         self.commands: list[tuple[int, str, int, int]] = []  # (t, what, drone, cell)
 
-    def fly_to_cell(self, drone: int, cell: int) -> bool:
+    def fly_to_cell(self, drone: int, cell: int, *, warned_ns: int | None = None) -> bool:
         self.commands.append((self.world.t_ns, "fly", drone, cell))
         self.world.log.append((self.world.t_ns, f"fly {drone} {cell}"))
         self.phases[drone] = DronePhase.TAKING_OFF

@@ -155,11 +155,14 @@ def test_every_flying_drone_gets_a_setpoint_in_every_tick(normal):
 
 
 def test_takeoff_follows_a_confirmed_human_move_after_the_warning_and_no_later(normal):
-    """The answering drone lifts off once the "drone coming" warning has had its lead time, within
-    one tick of it: the warning is never cut short and the answer is never delayed beyond it."""
+    """The "drone coming" cue goes out while the move is still being confirmed; the answering drone
+    lifts off only once the move is confirmed and the warning has had its lead time, within a tick
+    or so of the later of the two: the warning is never cut short, the answer never delayed beyond
+    it, and nothing flies on an unconfirmed board."""
     world, probe = normal
     records = world.records.records
-    checked = 0
+    answers = {a.confirmed_ns: a for a in world.answers}
+    checked = early = 0
     for record in records:
         moves = record["moves"]
         for human, drone in itertools.pairwise(moves):
@@ -168,11 +171,18 @@ def test_takeoff_follows_a_confirmed_human_move_after_the_warning_and_no_later(n
             confirmed_ns = round(human["t_s"] * 1e9) + _game_start_ns(world, record)
             d = drone["drone"] - 1
             tick = int(np.searchsorted(probe.start_ns, confirmed_ns))
+            assert not np.any(probe.mode[max(tick - 100, 0) : tick, d] == SetpointMode.FLY)
             first_fly = tick + int(np.argmax(probe.mode[tick:, d] == SetpointMode.FLY))
-            lead_ns = probe.start_ns[first_fly] - confirmed_ns
-            assert WARNING_NS <= lead_ns <= WARNING_NS + 3 * PERIOD_NS, lead_ns
+            lift_ns = int(probe.start_ns[first_fly])
+            answer = min(answers.values(), key=lambda a: abs(a.confirmed_ns - confirmed_ns))
+            assert abs(answer.confirmed_ns - confirmed_ns) <= PERIOD_NS
+            assert lift_ns - answer.cued_ns >= WARNING_NS
+            due_ns = max(confirmed_ns, answer.cued_ns + WARNING_NS)
+            assert due_ns <= lift_ns <= due_ns + 3 * PERIOD_NS, (lift_ns, due_ns)
+            early += answer.cued_ns < confirmed_ns
             checked += 1
     assert checked >= 3
+    assert early >= checked - 1  # the warning overlaps the confirmation
 
 
 def _game_start_ns(world, record) -> int:

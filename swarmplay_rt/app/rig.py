@@ -96,6 +96,8 @@ class Rig:
     # Per answering drone move: hand off the board -> touchdown, and "drone coming" cue -> lift-off (s).
     response_s: list[float] = field(default_factory=list)
     warning_lead_s: list[float] = field(default_factory=list)
+    # The same answers split into their stages (`AnswerTiming`, `tools/response_breakdown.py`).
+    answers: list[AnswerTiming] = field(default_factory=list)
     stage_faults: list[tuple[int, str, str]] = field(default_factory=list)
     battery_swaps: int = 0
 
@@ -306,11 +308,39 @@ def assemble(
         landing_errors_m=landing_errors_m,
         response_s=timing.response_s,
         warning_lead_s=timing.warning_lead_s,
+        answers=timing.answers,
         stage_faults=stage_faults,
     )
     rig.visitors = visitors
     session.warm_up()
     return rig
+
+
+@dataclass(frozen=True, slots=True)
+class AnswerTiming:
+    """One drone answer to a human move, as loop times (ns): the hand leaves the board, the debouncer
+    confirms the move, the strategy chooses the answer, "drone coming" is cued, the drone lifts off
+    and touches down."""
+
+    hand_left_ns: int
+    confirmed_ns: int
+    chosen_ns: int
+    cued_ns: int
+    takeoff_ns: int
+    touchdown_ns: int
+
+    def stages_s(self) -> dict[str, float]:
+        """The stages in seconds: each from the previous moment (`cue` may come before `confirm`)."""
+        points = (self.hand_left_ns, self.confirmed_ns, self.chosen_ns, self.cued_ns)
+        return {
+            "confirm": (self.confirmed_ns - self.hand_left_ns) / NS_PER_S,
+            "choose": (self.chosen_ns - self.confirmed_ns) / NS_PER_S,
+            "cue": (self.cued_ns - self.hand_left_ns) / NS_PER_S,
+            "lift_off": (self.takeoff_ns - max(points)) / NS_PER_S,
+            "flight": (self.touchdown_ns - self.takeoff_ns) / NS_PER_S,
+            "response": (self.touchdown_ns - self.hand_left_ns) / NS_PER_S,
+            "warning": (self.takeoff_ns - self.cued_ns) / NS_PER_S,
+        }
 
 
 class _ResponseTiming:
@@ -324,6 +354,7 @@ class _ResponseTiming:
         self.coming_ns = [0] * n_drones
         self.response_s: list[float] = []
         self.warning_lead_s: list[float] = []
+        self.answers: list[AnswerTiming] = []
 
     def cue(self, cue: Cue) -> None:
         if cue.kind == "drone_coming" and cue.drone is not None:
@@ -344,3 +375,14 @@ class _ResponseTiming:
         answered = len(match.moves) >= 2 and match.moves[-2].player == "human"
         if answered and self.hand_left_ns is not None and self.hand_left_ns <= match.moves[-2].t_ns:
             self.response_s.append((touchdown_ns - self.hand_left_ns) / NS_PER_S)
+            chosen_ns = move.decided_ns if move.decided_ns is not None else match.moves[-2].t_ns
+            self.answers.append(
+                AnswerTiming(
+                    self.hand_left_ns,
+                    match.moves[-2].t_ns,
+                    chosen_ns,
+                    self.coming_ns[d],
+                    int(flight.takeoff_ns[d]),
+                    touchdown_ns,
+                )
+            )

@@ -11,6 +11,7 @@ place, set down, fault.
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 
@@ -43,7 +44,7 @@ TOUCHDOWN_TIMEOUT_NS = 3_000_000_000
 TOUCHDOWN_TIMEOUT_HEIGHT_M = 0.015
 # The touchdown starts once the drone is this close to its spot horizontally (metres) and this
 # slow (m/s); after TOUCHDOWN_ALIGN_TIMEOUT_NS it starts anyway.
-TOUCHDOWN_ALIGN_M = 0.008
+TOUCHDOWN_ALIGN_M = 0.015
 TOUCHDOWN_ALIGN_SPEED_M_S = 0.05
 TOUCHDOWN_ALIGN_TIMEOUT_NS = 1_500_000_000
 # A drone on the surface: below its resting height plus this, slower than LANDED_SPEED_M_S.
@@ -105,6 +106,7 @@ class MissionMachine:
         s.cell_of[i] = None
         s.phase[i] = self.phase_for(i, seg)
         s.confirm[i] = 0
+        s.touchdown_since_ns[i] = 0  # the last touchdown's timer must not cut this alignment short
         s.takeoff_ns[i] = t_ns
         self._realigns[i] = 0
         s.event(i, EventKind.TAKE_OFF, "take-off")
@@ -134,6 +136,10 @@ class MissionMachine:
             s.phase[i] = DronePhase.TRANSIT  # up at the transit altitude, still moving
         if seg is not None and seg.kind is SegmentKind.HOLD and not s.hold[i]:
             done = True  # the reason to hold is gone: carry on at once
+        if not done and self.traj.handoff_due(i) and s.segs[i] and not s.hold[i]:
+            # Blend into the next segment from the moving reference, unless a hand over the board
+            # holds it: then this one is flown to its end, at altitude, and the drone waits there.
+            done = not (s.hold_takeoffs and s.segs[i][0].onto_board)
         if seg is not None and seg.kind is SegmentKind.TOUCHDOWN and not s.segs[i] and not s.hold[i]:
             self._confirm_landing(i, t_ns)
             return
@@ -250,7 +256,8 @@ class MissionMachine:
         s.hold[i] |= reason
         cur = self.traj.segment[i]
         if cur is not None and cur.kind is not SegmentKind.HOLD:
-            s.segs[i].insert(0, cur)
+            # Resumed from rest later: flown to its end before the next segment, not handed over.
+            s.segs[i].insert(0, replace(cur, handoff_s=None))
         if cur is None or cur.kind is not SegmentKind.HOLD:
             v, a, j = limits_of(s.arena)
             self.traj.start(i, Segment(SegmentKind.HOLD, self._stop_point(i), v, a, j))

@@ -27,8 +27,8 @@ PLAN_MARGIN_H_M = 0.04
 PLAN_MARGIN_V_M = 0.1
 # A start that is no longer clear is tried again this much later.
 RETRY_START_NS = 250_000_000
-# A flight to a cell lifts off no sooner than this after it was commanded: the match cues "drone
-# coming" when it commands the flight, and a person needs that long to see the cue before the
+# A flight to a cell lifts off no sooner than this after its "drone coming" cue (given when the
+# flight is commanded, or earlier: `warned_ns`): a person needs that long to see the cue before the
 # drone moves.
 TAKEOFF_WARNING_S = 0.81
 
@@ -39,6 +39,11 @@ class Scheduler:
         self.est = est
         self.min_battery_v = min_battery_v
         self.layers_m = state.arena.cruise_layers_m()
+        # Flights planned from the ground also try the low transit altitude first: it is clear
+        # where the path passes no resting drone (the separation check decides), and it saves
+        # most of the climb and the descent.
+        low = state.arena.low_transit_altitude_m
+        self.plan_layers_m = self.layers_m if low is None else np.concatenate(([low], self.layers_m))
 
     def choose_drone_for_cell(self, cell: int, exclude: Collection[int] = ()) -> int | None:
         """Nearest idle drone on its pad with a fresh pose, a link and enough battery (unknown
@@ -77,6 +82,7 @@ class Scheduler:
         goal_on_board: bool,
         start_on_board: bool,
         mission: str,
+        warned_ns: int | None = None,
     ) -> bool:
         """Plan drone i's flight from start to goal_surface on the first clear layer and start
         time; the drone then WAITs for it. False (and nothing changed) if none is clear."""
@@ -85,7 +91,7 @@ class Scheduler:
         cands = []
         # Per layer, lowest first: the blended flight (climbing while it moves), then the one that
         # climbs straight up first (clear of more, slower); the earliest clear start wins.
-        for z, blended in itertools.product(self.layers_m, (True, False)):
+        for z, blended in itertools.product(self.plan_layers_m, (True, False)):
             segs = landing_plan(
                 s.arena,
                 start,
@@ -101,7 +107,10 @@ class Scheduler:
                 s.event(i, EventKind.NO_PLAN, f"no plan at layer {float(z):.2f} m ({exc})")
         if not cands:
             return False
-        earliest_s = now_s + (TAKEOFF_WARNING_S if mission == MISSION_CELL else 0.0)
+        earliest_s = now_s
+        if mission == MISSION_CELL:
+            warned_s = now_s if warned_ns is None else min(now_s, warned_ns * 1e-9)
+            earliest_s = max(now_s, warned_s + TAKEOFF_WARNING_S)
         found = first_clear_start(
             [c[1] for c in cands],
             self._others(i),

@@ -186,10 +186,12 @@ class FlightStack:
         ones that failed earlier in the game) are never chosen."""
         return self.scheduler.choose_drone_for_cell(cell, exclude)
 
-    def fly_to_cell(self, drone: int, cell: int) -> bool:
+    def fly_to_cell(self, drone: int, cell: int, *, warned_ns: int | None = None) -> bool:
         """Schedule drone (on its pad) to take off, transit and land on cell. A drone already on its
         way to a cell (not yet descending) is replanned from its current state to the new cell.
-        False if refused (drone not idle, cell taken or targeted, no clear start found)."""
+        False if refused (drone not idle, cell taken or targeted, no clear start found).
+        The take-off comes no sooner than `TAKEOFF_WARNING_S` after warned_ns (loop time the
+        "drone coming" cue was given; None: now)."""
         i = self._check_drone(drone)
         st = self.state
         goal = self.arena.cell_center(cell)
@@ -211,7 +213,13 @@ class FlightStack:
             return False
         start = self.scheduler.start_point(i)
         ok = self.scheduler.schedule(
-            i, start, goal, goal_on_board=True, start_on_board=False, mission=MISSION_CELL
+            i,
+            start,
+            goal,
+            goal_on_board=True,
+            start_on_board=False,
+            mission=MISSION_CELL,
+            warned_ns=warned_ns,
         )
         if ok:
             st.goal_cell[i] = cell

@@ -1,22 +1,27 @@
 """Jerk-limited, time-optimal trajectories with Ruckig, stepped online once per tick.
 
-A flight is a short list of `Segment`s flown rest to rest: climb straight up to a transit altitude,
-transit level, descend, and touch down slowly. A blended flight climbs while it moves: one segment
-takes it from the ground to the transit altitude over its goal, each axis time-optimal on its own
-(Ruckig's `Synchronization.No`: the climb is over well before the transit), so it does not stop at
-the corner; the planner flies it where separation allows and falls back to the corners elsewhere.
-Each drone owns one `Ruckig(3, 0.01)` instance; a
-segment is started by setting the Ruckig target, and every tick `TrajectoryFollower.step` advances
-it by one period and writes the reference position, velocity and acceleration into shared arrays.
-Replanning (a changed target, a hold) just sets a new target from the current reference state:
-Ruckig recomputes a time-optimal trajectory from there. `plan_duration_s` and `sample_plan` compute
-the same trajectories offline (Ruckig's `calculate`) for separation checks and for the targets.
+A flight is a short list of `Segment`s: climb to a transit altitude, transit level, descend, and
+touch down slowly. A blended flight does not stop on the way: one segment takes it from the ground
+to the transit altitude over its goal, the horizontal axes phase-synchronised (a straight line over
+the ground) and the height time-optimal on its own (`per_dof_synchronization` Phase, Phase, No: the
+climb is over well before the transit), and the descent takes over while the drone still moves
+(`Segment.handoff_s`), shortly before it arrives over its goal: no stop at either corner. The
+planner flies it where separation allows and falls back to the corners elsewhere.
+
+Each drone owns one `Ruckig(3, 0.01)` instance; a segment is started by setting the Ruckig target,
+and every tick `TrajectoryFollower.step` advances it by one period and writes the reference
+position, velocity and acceleration into shared arrays. Replanning (a changed target, a hold) just
+sets a new target from the current reference state: Ruckig recomputes a time-optimal trajectory
+from there. `plan_duration_s` and `sample_plan` compute the same trajectories offline (Ruckig's
+`calculate`, each segment from the state the one before hands over) for separation checks and for
+the targets.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from enum import Enum
 
 import numpy as np
@@ -26,6 +31,16 @@ from swarmplay_rt.arena import Arena
 
 # The touchdown reference ends this far below the resting height.
 TOUCHDOWN_DEPTH_M = 0.05
+# The follower's step (seconds): hand-over times are whole periods, so the online follower and the
+# offline plans switch segments at the same instant.
+PERIOD_S = 0.01
+# A blended climb hands over to the descent at most this long before it arrives over its goal: the
+# height comes down mostly after the horizontal braking, not during it. Braking while descending
+# (less thrust, so less tilt authority) overshot the cell by up to 8 cm on the identified model
+# and cost more settling time than the overlap saved (tools/response_breakdown.py).
+DESCENT_OVERLAP_S = 0.3
+# A blended climb: the horizontal axes on one straight line, the height on its own.
+_BLENDED_SYNC = [Synchronization.Phase, Synchronization.Phase, Synchronization.No]
 
 
 class SegmentKind(Enum):
@@ -53,7 +68,10 @@ class Segment:
     max_acceleration_m_s2: Vec3
     max_jerk_m_s3: Vec3
     onto_board: bool = False  # a descent / touchdown onto a board cell (held while a hand is there)
-    blended: bool = False  # a climb that also transits, each axis on its own time-optimal profile
+    blended: bool = False  # a climb that also transits: straight over the ground, the height on its own
+    # The next segment starts this long (seconds, whole periods) after this one, from the moving
+    # reference state (None: once this one has come to rest at its target).
+    handoff_s: float | None = None
 
 
 def limits_of(arena: Arena, *, vz_max: float | None = None) -> tuple[Vec3, Vec3, Vec3]:
@@ -85,12 +103,12 @@ def landing_plan(
     rest_z = float(goal_surface_m[2]) + arena.rest_offset_m
     gx, gy = float(goal_surface_m[0]), float(goal_surface_m[1])
     sx, sy = float(start_m[0]), float(start_m[1])
+    descent_z = rest_z + arena.touchdown_height_m
     if blended:
-        flight = [
-            Segment(
-                SegmentKind.CLIMB, (gx, gy, transit_z_m), v, a, j, onto_board=start_on_board, blended=True
-            )
-        ]
+        climb = Segment(
+            SegmentKind.CLIMB, (gx, gy, transit_z_m), v, a, j, onto_board=start_on_board, blended=True
+        )
+        flight = [replace(climb, handoff_s=_descent_handoff_s(start_m, climb, descent_z))]
     else:
         flight = [
             Segment(SegmentKind.CLIMB, (sx, sy, transit_z_m), v, a, j, onto_board=start_on_board),
@@ -100,7 +118,7 @@ def landing_plan(
         *flight,
         Segment(
             SegmentKind.DESCENT,
-            (gx, gy, rest_z + arena.touchdown_height_m),
+            (gx, gy, descent_z),
             v,
             a,
             j,
@@ -113,6 +131,34 @@ def landing_plan(
         ),
     ]
     return segs
+
+
+def _descent_handoff_s(start_m: np.ndarray, climb: Segment, descent_z_m: float) -> float:
+    """When a blended climb hands over to the descent (seconds from its start, whole periods): once
+    the height has reached the transit altitude, and DESCENT_OVERLAP_S (at most the descent's own
+    duration) before the horizontal axes arrive over the goal."""
+    otg = Ruckig(3)
+    inp = InputParameter(3)
+    zero = [0.0, 0.0, 0.0]
+    _input(climb, list(map(float, start_m)), zero, zero, inp)
+    tr = Trajectory(3)
+    if otg.calculate(inp, tr) not in (Result.Working, Result.Finished):
+        raise ValueError(f"Ruckig cannot plan the climb to {climb.target_m}")
+    climbed_s = float(tr.independent_min_durations[2])
+    x, y, z = climb.target_m
+    down = Segment(
+        SegmentKind.DESCENT,
+        (x, y, descent_z_m),
+        climb.max_velocity_m_s,
+        climb.max_acceleration_m_s2,
+        climb.max_jerk_m_s3,
+    )
+    _input(down, [x, y, z], zero, zero, inp)
+    tr_down = Trajectory(3)
+    if otg.calculate(inp, tr_down) not in (Result.Working, Result.Finished):
+        raise ValueError(f"Ruckig cannot plan the descent to {down.target_m}")
+    at_s = max(climbed_s, float(tr.duration) - min(float(tr_down.duration), DESCENT_OVERLAP_S))
+    return math.ceil(at_s / PERIOD_S - 1e-6) * PERIOD_S
 
 
 def descend_in_place_plan(arena: Arena, pos_m: np.ndarray) -> list[Segment]:
@@ -151,38 +197,46 @@ def _input(
     inp.max_velocity = list(seg.max_velocity_m_s)
     inp.max_acceleration = list(seg.max_acceleration_m_s2)
     inp.max_jerk = list(seg.max_jerk_m_s3)
-    inp.synchronization = Synchronization.No if seg.blended else Synchronization.Time
+    inp.synchronization = Synchronization.Time
+    inp.per_dof_synchronization = _BLENDED_SYNC if seg.blended else None
 
 
-def segment_trajectories(start_m: np.ndarray, segments: list[Segment]) -> list[Trajectory]:
-    """Offline Ruckig trajectories of the segments, flown rest to rest from start_m."""
+def segment_trajectories(start_m: np.ndarray, segments: list[Segment]) -> list[tuple[Trajectory, float]]:
+    """Offline Ruckig trajectories of the segments from rest at start_m, each with the time it is
+    flown (seconds): its whole duration, or its `handoff_s` when the next one takes over from the
+    moving state there (the last segment always runs to rest)."""
     otg = Ruckig(3)
     inp = InputParameter(3)
-    zero = [0.0, 0.0, 0.0]
-    p = list(map(float, start_m))
+    p: list[float] = list(map(float, start_m))
+    v: list[float] = [0.0, 0.0, 0.0]
+    acc: list[float] = [0.0, 0.0, 0.0]
     out = []
-    for seg in segments:
-        _input(seg, p, zero, zero, inp)
+    for k, seg in enumerate(segments):
+        _input(seg, p, v, acc, inp)
         tr = Trajectory(3)
         res = otg.calculate(inp, tr)
         if res not in (Result.Working, Result.Finished):
             raise ValueError(f"Ruckig cannot plan {seg.kind.value} to {seg.target_m}: {res}")
-        out.append(tr)
-        p = list(seg.target_m)
+        flown = float(tr.duration)
+        if seg.handoff_s is not None and k + 1 < len(segments) and seg.handoff_s < flown:
+            flown = float(seg.handoff_s)
+            p, v, acc = (list(map(float, x)) for x in tr.at_time(flown)[:3])
+        else:
+            p, v, acc = list(seg.target_m), [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]
+        out.append((tr, flown))
     return out
 
 
 def plan_duration_s(start_m: np.ndarray, segments: list[Segment]) -> float:
-    """Time-optimal duration (seconds) of the segments flown rest to rest under their limits."""
-    return float(sum(tr.duration for tr in segment_trajectories(start_m, segments)))
+    """Time-optimal duration (seconds) of the segments under their limits (blended where they hand over)."""
+    return float(sum(flown for _, flown in segment_trajectories(start_m, segments)))
 
 
 def sample_plan(start_m: np.ndarray, segments: list[Segment], dt_s: float) -> np.ndarray:
     """Reference positions (K, 3) of the plan every dt_s from its start, the last at its end."""
     rows = []
-    for tr in segment_trajectories(start_m, segments):
-        d = tr.duration
-        for t in np.arange(0.0, d, dt_s):
+    for tr, flown in segment_trajectories(start_m, segments):
+        for t in np.arange(0.0, flown, dt_s):
             rows.append(tr.at_time(float(t))[0])
     rows.append(list(segments[-1].target_m) if segments else list(map(float, start_m)))
     return np.asarray(rows, dtype=float)
@@ -210,6 +264,7 @@ class TrajectoryFollower:
         self.segment: list[Segment | None] = [None] * n_drones
         self.finished = np.ones(n_drones, dtype=bool)
         self.error = np.zeros(n_drones, dtype=bool)
+        self._steps = [0] * n_drones  # periods flown of the current segment
 
     def start(self, drone: int, seg: Segment, *, from_rest_at: np.ndarray | None = None) -> None:
         """Fly seg from the drone's current reference state (or from rest at a given point)."""
@@ -222,6 +277,16 @@ class TrajectoryFollower:
         self.segment[drone] = seg
         self.finished[drone] = False
         self.error[drone] = False
+        self._steps[drone] = 0
+
+    def handoff_due(self, drone: int) -> bool:
+        """The current segment has been flown for its `handoff_s`: the next one may take over."""
+        seg = self.segment[drone]
+        return (
+            seg is not None
+            and seg.handoff_s is not None
+            and self._steps[drone] * self.period_s >= seg.handoff_s - 1e-9
+        )
 
     def stop(self, drone: int) -> None:
         self.segment[drone] = None
@@ -236,6 +301,7 @@ class TrajectoryFollower:
             return True
         inp, out = self._inp[drone], self._out[drone]
         res = self._otg[drone].update(inp, out)
+        self._steps[drone] += 1
         if res in (Result.Working, Result.Finished):
             self.ref_pos[drone] = out.new_position
             self.ref_vel[drone] = out.new_velocity

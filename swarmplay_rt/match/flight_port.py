@@ -69,8 +69,10 @@ class FlightPort(Protocol):
         """The drone to fly to `cell` now (none of `exclude`), or None when none is ready."""
         ...
 
-    def fly_to_cell(self, drone: int, cell: int) -> bool:
-        """Schedule the flight; False when it is refused (the drone cannot go now)."""
+    def fly_to_cell(self, drone: int, cell: int, *, warned_ns: int | None = None) -> bool:
+        """Schedule the flight; False when it is refused (the drone cannot go now). It lifts off
+        no sooner than the take-off warning after `warned_ns` (when "drone coming" was cued; None:
+        now)."""
         ...
 
     def return_to_pad(self, drone: int) -> bool: ...

@@ -119,9 +119,11 @@ class Debouncer:
             self._frames = 0
         self._frames += 1
         stable_ns = int(t_ns) - self._since_ns
-        if self._frames < self.min_frames or stable_ns < self.min_stable_ns:
-            return DebounceResult(Verdict.WAITING, stable_frames=self._frames, stable_ns=stable_ns)
         cell, reason = describe_change(believed, reading.as_values())  # no unknown cell here
+        if self._frames < self.min_frames or stable_ns < self.min_stable_ns:
+            return DebounceResult(
+                Verdict.WAITING, stable_frames=self._frames, stable_ns=stable_ns, candidate_cell=cell
+            )
         if cell is not None:
             verdict = Verdict.MOVE
         elif reason is not None:
