@@ -100,9 +100,11 @@ class FakeFlight:
         self._until = [0] * n_drones
         self._target: list[int | None] = [None] * n_drones
         self.commands: list[tuple[int, str, int, int]] = []  # (t, what, drone, cell)
+        self.warned: list[int] = []  # per fly command: when its "drone coming" cue was given
 
     def fly_to_cell(self, drone: int, cell: int, *, warned_ns: int | None = None) -> bool:
         self.commands.append((self.world.t_ns, "fly", drone, cell))
+        self.warned.append(self.world.t_ns if warned_ns is None else warned_ns)
         self.world.log.append((self.world.t_ns, f"fly {drone} {cell}"))
         self.phases[drone] = DronePhase.TAKING_OFF
         self._until[drone] = self.world.t_ns + self.flight_ticks * TICK_NS
@@ -523,3 +525,57 @@ def test_take_offs_are_held_exactly_while_a_hand_is_seen():
             held.append((env.match.last_reading.hand_over_board, env.flight.held))
     assert any(hand for hand, _ in held) and not held[-1][0]
     assert all(hand == hold for hand, hold in held)
+
+
+class CandidateDebouncer(FakeDebouncer):
+    """The fake, telling the match which one legal move an unconfirmed reading shows (as the real
+    debouncer does while it waits for a stable board)."""
+
+    def update(self, t_ns, reading, believed):
+        result = super().update(t_ns, reading, believed)
+        if result.verdict is Verdict.WAITING:
+            diff = [i + 1 for i in range(9) if reading.as_values()[i] != believed[i]]
+            if len(diff) == 1 and believed[diff[0] - 1] == 0 and reading.as_values()[diff[0] - 1] == -1:
+                return DebounceResult(Verdict.WAITING, candidate_cell=diff[0])
+        return result
+
+
+def test_the_answer_is_announced_while_the_move_is_confirmed_and_flown_once_it_is():
+    env = make_match("human", [5, 9, 7, 4])
+    env.match._debouncer = CandidateDebouncer()
+    run(env)
+    human_moves = [mv.t_ns for mv in env.match.moves if mv.player == "human"]
+    fly_times = [t for t, what, _, _ in env.flight.commands if what == "fly"]
+    coming = [c.t_ns for c in env.cues.cues if c.kind == "drone_coming"]
+    assert fly_times == human_moves  # flown only on the confirmed move
+    assert env.flight.warned == coming  # lift-off counts its warning from the early cue
+    assert all(c < t for c, t in zip(coming, fly_times, strict=True))
+    assert env.strategy.lookups == env.match.counters.drone_moves == 3
+
+
+def test_a_confirmed_move_other_than_the_one_announced_is_answered_afresh():
+    env = make_match("human", [], camera_interval_ns=TICK_NS)
+    env.match._debouncer = CandidateDebouncer()
+    world = env.world
+    run(env, until=lambda e: e.match.phase is Phase.HUMAN_TURN)
+    world.cells[4] = -1  # a card on cell 5, the hand off the board: the answer is announced ...
+    while "drone_coming" not in env.cues.kinds():
+        world.t_ns += TICK_NS
+        env.match.tick(world.t_ns)
+    assert [c.kind for c in env.cues.cues].count("drone_coming") == 1
+    assert env.flight.commands == []  # ... but nothing flies on an unconfirmed board
+    world.hand = True  # the person moves the card to cell 9
+    world.cells[4], world.cells[8] = 0, -1
+    for _ in range(3):
+        world.t_ns += TICK_NS
+        env.match.tick(world.t_ns)
+    world.hand = False
+    for _ in range(10):
+        world.t_ns += TICK_NS
+        env.match.tick(world.t_ns)
+    assert [mv.cell for mv in env.match.moves] == [9]
+    coming = [c for c in env.cues.cues if c.kind == "drone_coming"]
+    assert len(coming) == 2 and env.strategy.lookups == 2
+    _, what, drone, cell = env.flight.commands[0]
+    assert what == "fly" and cell == coming[-1].cell == 1 and drone + 1 == coming[-1].drone
+    assert env.flight.warned == [coming[-1].t_ns]

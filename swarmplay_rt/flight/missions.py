@@ -151,7 +151,7 @@ class MissionMachine:
         if s.segs[i]:
             nxt = s.segs[i][0]
             if s.hold_takeoffs and nxt.onto_board:
-                s.phase[i] = DronePhase.HOLDING
+                self.hold_for_hand(i)  # wait over the cell, at least at the cruise altitude
                 return
             if nxt.kind is SegmentKind.TOUCHDOWN and not self._aligned(i, nxt, t_ns):
                 return
@@ -265,11 +265,14 @@ class MissionMachine:
             s.event(i, HOLD_KIND[reason], f"holding ({HOLD_TEXT[reason]})")
 
     def hold_for_hand(self, i: int) -> None:
-        """A hand is over the board: climb back to the transit altitude above the cell and wait."""
+        """A hand is over the board: climb back to the transit altitude above the cell (at least the
+        cruise altitude) and wait."""
         s = self.s
         s.hold[i] |= HOLD_HAND
         plan = s.plans[i]
-        z = plan.layer_z_m if plan is not None else float(self.scheduler.layers_m[0])
+        cruise = float(self.scheduler.layers_m[0])
+        # Never lower than the cruise altitude: a flight on the low layer waits well above the hand.
+        z = max(plan.layer_z_m, cruise) if plan is not None else cruise
         x, y = float(s.ref_pos[i, 0]), float(s.ref_pos[i, 1])
         v, a, j = limits_of(s.arena)
         s.segs[i] = list(s.final_segs[i])

@@ -39,7 +39,7 @@ class Scheduler:
         self.est = est
         self.min_battery_v = min_battery_v
         self.layers_m = state.arena.cruise_layers_m()
-        # Flights planned from the ground also try the low transit altitude first: it is clear
+        # Flights to a cell also try the low transit altitude first: it is clear
         # where the path passes no resting drone (the separation check decides), and it saves
         # most of the climb and the descent.
         low = state.arena.low_transit_altitude_m
@@ -91,7 +91,11 @@ class Scheduler:
         cands = []
         # Per layer, lowest first: the blended flight (climbing while it moves), then the one that
         # climbs straight up first (clear of more, slower); the earliest clear start wins.
-        for z, blended in itertools.product(self.plan_layers_m, (True, False)):
+        # The low layer is for the answer to a move (one drone at a time); the drones going home
+        # together keep to the cruise layers, where vertical separation backs up the horizontal
+        # one (two returns on the low layer met in a 1 m/s gust: `--disturb gust_m_s=1.0`).
+        layers = self.plan_layers_m if mission == MISSION_CELL else self.layers_m
+        for z, blended in itertools.product(layers, (True, False)):
             segs = landing_plan(
                 s.arena,
                 start,

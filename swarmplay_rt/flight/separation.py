@@ -88,7 +88,12 @@ def _conflicts_packed(
     c = cand.samples_m
     if statics_m.size:
         d = c[:, None, :] - statics_m[None, :, :]
-        if np.any((np.hypot(d[..., 0], d[..., 1]) < h_sep_m) & (np.abs(d[..., 2]) < v_sep_m)):
+        h = np.hypot(d[..., 0], d[..., 1])
+        close = (h < h_sep_m) & (np.abs(d[..., 2]) < v_sep_m)
+        # A drone that came down too close to a resting one can only leave: it may, as long as it
+        # never comes closer to it than where it starts (waiting would never clear that start).
+        close &= ~(close[0][None, :] & (h >= h[0][None, :] - 1e-9))
+        if np.any(close):
             return True
     if not len(packed.others):
         return False
