@@ -233,11 +233,15 @@ def plan_duration_s(start_m: np.ndarray, segments: list[Segment]) -> float:
 
 
 def sample_plan(start_m: np.ndarray, segments: list[Segment], dt_s: float) -> np.ndarray:
-    """Reference positions (K, 3) of the plan every dt_s from its start, the last at its end."""
+    """Reference positions (K, 3) of the plan every dt_s from its start, the last at its end.
+    The samples keep one time grid across the segments (sample k at k * dt_s from the start)."""
     rows = []
+    begin_s = 0.0  # when the segment starts, from the plan's start
     for tr, flown in segment_trajectories(start_m, segments):
-        for t in np.arange(0.0, flown, dt_s):
+        first = math.ceil(begin_s / dt_s - 1e-9) * dt_s - begin_s
+        for t in np.arange(first, flown, dt_s):
             rows.append(tr.at_time(float(t))[0])
+        begin_s += flown
     rows.append(list(segments[-1].target_m) if segments else list(map(float, start_m)))
     return np.asarray(rows, dtype=float)
 

@@ -1,0 +1,131 @@
+"""One blended flight: the climb moves while it climbs, the descent takes over in motion, the
+online follower flies exactly what the planner checked, and the low transit layer is used only
+where separation allows."""
+
+from __future__ import annotations
+
+import copy
+import tomllib
+
+import numpy as np
+import pytest
+
+from swarmplay_rt.arena import DEFAULT_ARENA_PATH, arena_from_mapping, load_arena
+from swarmplay_rt.errors import InputError
+from swarmplay_rt.flight import DronePhase
+from swarmplay_rt.flight.separation import DT_S, PlannedFlight, conflicts
+from swarmplay_rt.flight.trajectory import (
+    PERIOD_S,
+    SegmentKind,
+    TrajectoryFollower,
+    landing_plan,
+    plan_duration_s,
+    sample_plan,
+)
+from swarmplay_rt.sim.runner import FlightRun
+
+
+def line(drone, a, b, z, seconds=4.0) -> PlannedFlight:
+    """A level straight flight from a to b (x, y) at height z, sampled every DT_S."""
+    s = np.linspace(0.0, 1.0, int(seconds / DT_S) + 1)[:, None]
+    a3, b3 = np.array([*a, z]), np.array([*b, z])
+    return PlannedFlight(drone, 0.0, a3 + s * (b3 - a3), z, np.array([a, b], dtype=float))
+
+
+@pytest.fixture(scope="module")
+def arena():
+    return load_arena()
+
+
+def _pad_start(arena, k=2):
+    return arena.pads_m[k] + np.array([0.0, 0.0, arena.rest_offset_m])
+
+
+def test_a_blended_flight_never_stops_before_its_touchdown(arena):
+    start, goal = _pad_start(arena), arena.cell_center(9)
+    segs = landing_plan(arena, start, goal, 0.3, goal_on_board=True, blended=True)
+    assert [s.kind for s in segs] == [SegmentKind.CLIMB, SegmentKind.DESCENT, SegmentKind.TOUCHDOWN]
+    handoff = segs[0].handoff_s
+    assert handoff is not None and round(handoff / PERIOD_S) * PERIOD_S == pytest.approx(handoff)
+    samples = sample_plan(start, segs[:2], DT_S)
+    speed = np.linalg.norm(np.diff(samples, axis=0), axis=1) / DT_S
+    # From shortly after lift-off to shortly before the end of the descent: always moving.
+    assert speed[2:-3].min() > 0.1
+    # Straight over the ground: every sample on the line from the pad to the cell.
+    d = goal[:2] - start[:2]
+    rel = samples[:, :2] - start[:2]
+    off_line = np.abs(rel[:, 0] * d[1] - rel[:, 1] * d[0]) / np.hypot(*d)
+    assert off_line.max() < 1e-3
+
+
+def test_blended_and_low_are_faster_than_cornered_and_high(arena):
+    start, goal = _pad_start(arena), arena.cell_center(9)
+
+    def duration(z, blended):
+        return plan_duration_s(
+            start, landing_plan(arena, start, goal, z, goal_on_board=True, blended=blended)
+        )
+
+    assert duration(0.3, True) < duration(0.7, True) < duration(0.7, False)
+
+
+def test_the_follower_flies_the_plan_the_separation_check_saw(arena):
+    start, goal = _pad_start(arena), arena.cell_center(6)
+    # The blended climb and the descent it hands over to (the touchdown that follows starts from
+    # rest, once the drone is over its spot).
+    segs = landing_plan(arena, start, goal, 0.3, goal_on_board=True, blended=True)[:2]
+    planned = sample_plan(start, segs, DT_S)
+    n = 1
+    arrays = {k: np.zeros((n, 3)) for k in ("ref_pos", "ref_vel", "ref_acc", "ref_jerk")}
+    follower = TrajectoryFollower(n, PERIOD_S, **arrays)
+    pending = list(segs)
+    follower.start(0, pending.pop(0), from_rest_at=start)
+    flown = [start.copy()]
+    for _ in range(2000):
+        done = follower.step(0)
+        flown.append(arrays["ref_pos"][0].copy())
+        if pending and (done or follower.handoff_due(0)):
+            follower.start(0, pending.pop(0))  # from the moving reference
+        elif done:
+            break
+    every = round(DT_S / PERIOD_S)
+    flown_at_samples = np.array(flown[::every])
+    assert abs(len(flown_at_samples) - len(planned)) <= 1
+    k = min(len(flown_at_samples), len(planned)) - 1  # the last sample is the end, off the grid
+    assert np.abs(flown_at_samples[:k] - planned[:k]).max() < 1e-3
+
+
+def test_a_drone_down_beside_a_resting_one_may_leave_but_not_come_closer():
+    resting = np.array([[0.0, 0.0, 0.065]])
+    away = line(0, (0.2, 0.0), (1.0, 0.0), 0.1)  # starts 0.2 m from it, inside 0.29 m
+    assert not conflicts(away, [], resting, 0.29, 0.5)
+    closer = line(0, (0.2, 0.0), (-1.0, 0.0), 0.1)
+    assert conflicts(closer, [], resting, 0.29, 0.5)
+
+
+def test_the_low_layer_is_taken_only_where_no_resting_drone_is_near_the_path(arena):
+    run = FlightRun(arena, 5, seed=3)
+    run.run_s(0.5)
+    s = run.stack
+    assert s.fly_to_cell(3, 4)  # pad 4 -> cell 4: nothing resting on the way
+    assert s.plans[3].layer_z_m == pytest.approx(arena.low_transit_altitude_m)
+    assert run.until(lambda: s.phase(3) is DronePhase.LANDED, timeout_s=15)
+    assert s.fly_to_cell(3 + 1, 6)  # pad 5 -> cell 6 would pass over the drone on cell 4 ...
+    assert s.plans[4].layer_z_m >= arena.cruise_altitude_m  # ... so it flies over it at cruise
+    assert run.until(lambda: s.phase(4) is DronePhase.LANDED, timeout_s=15)
+    assert run.sim.collisions == 0 and run.sim.separation_violations == 0
+
+
+def _data() -> dict:
+    with DEFAULT_ARENA_PATH.open("rb") as f:
+        return tomllib.load(f)
+
+
+def test_the_low_transit_altitude_is_optional_and_checked():
+    data = copy.deepcopy(_data())
+    data["flight"].pop("low_transit_altitude_m")
+    assert arena_from_mapping(data, source="arena.toml").low_transit_altitude_m is None
+    for bad in (0.8, 0.12):  # above the cruise altitude; too close to the surfaces
+        data["flight"]["low_transit_altitude_m"] = bad
+        with pytest.raises(InputError, match="low_transit_altitude_m"):
+            arena_from_mapping(data, source="arena.toml")
