@@ -56,6 +56,11 @@ LANDED_SPEED_M_S = 0.08
 
 # A blended climb counts as transit once the reference is this close below the transit altitude.
 CLIMBED_M = 0.05
+# A take-off goes on to its transit, and a blended one hands over to its descent, only once the
+# drone itself (its estimate) is this close below the climb's altitude: a drone that never rose
+# stays TAKING_OFF, where the take-off watchdog (match/recovery.py) aborts it, however quick the
+# climb's reference is.
+CLIMB_SEEN_M = 0.1
 
 _SEGMENT_PHASE = {
     SegmentKind.CLIMB: DronePhase.TAKING_OFF,
@@ -131,9 +136,11 @@ class MissionMachine:
         if plan is not None and s.hold[i]:
             plan.t0_s += self.period_s
         seg = self.traj.segment[i]
-        climbing = seg is not None and seg.blended and s.phase[i] is DronePhase.TAKING_OFF
-        if climbing and seg is not None and s.ref_pos[i, 2] > seg.target_m[2] - CLIMBED_M:
-            s.phase[i] = DronePhase.TRANSIT  # up at the transit altitude, still moving
+        if seg is not None and seg.kind is SegmentKind.CLIMB and s.phase[i] is DronePhase.TAKING_OFF:
+            if self.est.pos_m[i, 2] < seg.target_m[2] - CLIMB_SEEN_M:
+                return  # not seen up yet: the reference goes on climbing or waits at the top
+            if seg.blended and s.ref_pos[i, 2] > seg.target_m[2] - CLIMBED_M:
+                s.phase[i] = DronePhase.TRANSIT  # up at the transit altitude, still moving
         if seg is not None and seg.kind is SegmentKind.HOLD and not s.hold[i]:
             done = True  # the reason to hold is gone: carry on at once
         if not done and self.traj.handoff_due(i) and s.segs[i] and not s.hold[i]:
