@@ -185,7 +185,7 @@ class DisplayFeed:
         match = session.match
         if match is None:
             return
-        code = match.answer_code  # the board the answer was chosen on (before its move is confirmed)
+        code = match.answers.code  # the board the answer was chosen on (before its move is confirmed)
         try:
             self._scores = move_scores(session.strategy(match.strategy_name), code, rules.DRONE)
         except Exception:  # a strategy without a ranking must never cost the game its display

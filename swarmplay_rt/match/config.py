@@ -70,18 +70,6 @@ class MoveRecord:
     decided_ns: int | None = None  # when the lookup was made (drone moves)
 
 
-@dataclass(frozen=True, slots=True)
-class EarlyAnswer:
-    """The drones' answer to a human move the camera shows but the debouncer has not confirmed yet:
-    chosen and announced ("drone coming") while the board is still being confirmed, flown only once
-    it is, and only if the confirmed move is this one."""
-
-    human_cell: int
-    cell: int  # the drones' answer
-    drone: int | None  # 0-based, the drone announced (None: none was ready, nothing cued)
-    cued_ns: int
-
-
 @dataclass(slots=True)
 class MatchFault:
     t_ns: int

@@ -5,13 +5,10 @@
 
 The match is pure logic: `tick(t_ns)` is one loop stage and returns at once. It touches ports only at
 turn boundaries: while it waits on the board it asks the camera for a frame at most every
-`camera_interval_ns` and reads it; as soon as a hand-free frame shows one legal human move
-it does the one strategy lookup for the answer, picks the drone and cues "drone coming" while the
-debouncer is still confirming the move; on the confirmed move it commands the take-off (the flight
-stage, which runs after the match in every tick, sends the first take-off setpoint when it is due:
-no sooner than the warning after the cue). A confirmed move other than the one announced is
-answered afresh (a new lookup and cue); nothing flies on an unconfirmed board. While a drone
-flies the match only asks the flight stack for the drone's phase: no frames, no lookups.
+`camera_interval_ns` and reads it; a frame showing a human move gets its answer looked up and cued
+at once (`match.answer`), the confirmed move its take-off command (the flight stage, after the match
+in every tick, sends the first setpoint once the warning is over). While a drone flies the match
+only asks the flight stack for the drone's phase: no frames, no lookups.
 
 What the match believes of the board comes only from what it commanded (drones) and what the
 camera read (human cards), never from the simulation's truth.
@@ -25,11 +22,11 @@ from typing import Any, Protocol
 
 from swarmplay_rt.events import Event, EventKind
 from swarmplay_rt.game import board as rules
+from swarmplay_rt.match.answer import Answers
 from swarmplay_rt.match.benched import BenchedDrones
 from swarmplay_rt.match.config import (
     FINAL_PHASES,
     PHASE_CODES,
-    EarlyAnswer,
     MatchConfig,
     MatchCounters,
     MatchFault,
@@ -166,8 +163,9 @@ class Match:
         self._decided_ns = 0
         self._benched = BenchedDrones(flight, config.home_by_hand_after_ns, events)
         self._held_cue: tuple[str, int | None, int | None, str] | None = None  # see _cue
-        self._early: EarlyAnswer | None = None  # the answer announced before the move is confirmed
-        self.answer_code = 0  # the board the drones' latest answer was chosen on
+        self.answers = Answers(
+            strategy, self.counters, flight, self._benched, fault=self._fault, cue=self._cue
+        )
         self.swaps = 0
         self._dirty_frames = 0
         self._last_clear_cue_ns = 0
@@ -296,8 +294,8 @@ class Match:
         result = self._debouncer.update(t_ns, reading, self.board)
         verdict = result.verdict
         if verdict is not Verdict.MOVE and not (verdict is Verdict.WAITING and result.reason):
-            # (an unreadable frame neither confirms nor withdraws the answer announced early)
-            self._early_answer(t_ns, result.candidate_cell)
+            shown = result.candidate_cell if self.phase is Phase.HUMAN_TURN else None  # unreadable: kept
+            self.answers.announce(t_ns, self.code, shown, late=self._late(t_ns))
         if verdict is Verdict.HAND_OVER_BOARD:
             return
         if verdict is Verdict.MOVE and result.cell is not None:
@@ -354,51 +352,10 @@ class Match:
         if not self._maybe_game_over(t_ns):
             self._begin_drone_turn(t_ns)
 
-    def _early_answer(self, t_ns: int, human_cell: int | None) -> None:
-        """The camera shows one legal human move not yet confirmed: choose the answer and cue its
-        drone now, so the warning runs while the board is confirmed. A hand over the board, another
-        reading or none: the announcement is withdrawn (a new one is cued when one is shown)."""
-        early = self._early
-        if human_cell is None or self.phase is not Phase.HUMAN_TURN:
-            self._early = None
-            return
-        if (early is not None and early.human_cell == human_cell) or human_cell not in rules.legal_cells(
-            self.code
-        ):
-            return
-        code = rules.play(self.code, human_cell, rules.HUMAN)
-        self._early = None
-        if rules.outcome(code) is not None or self._late(t_ns):
-            return  # the move ends the game (no answer), or no time left in this tick
-        cell = self._choose(t_ns, code)
-        drone = self._flight.choose_drone_for_cell(cell, exclude=frozenset(self._benched))
-        if drone is not None:
-            self._cue(t_ns, "drone_coming", drone=drone + 1, cell=cell)
-        self._early = EarlyAnswer(human_cell, cell, drone, t_ns)
-
-    def _choose(self, t_ns: int, code: int) -> int:
-        """The one strategy lookup of a drone move, on the board `code`."""
-        self.counters.lookups += 1
-        self.answer_code = code
-        cell = int(self._strategy.choose(code, rules.DRONE))
-        legal = rules.legal_cells(code)
-        if cell not in legal:
-            self._fault(t_ns, "strategy", f"strategy chose cell {cell}, not legal; played {legal[0]}")
-            cell = legal[0]
-        return cell
-
     def _begin_drone_turn(self, t_ns: int) -> None:
-        """The answer (chosen and announced already when the confirmed move is the one shown early;
-        otherwise one lookup now), then the assignment, the cue of intention and the take-off
-        command, when a drone is ready (otherwise retried every tick for `assign_timeout_ns`)."""
-        early = self._early
-        last = self.moves[-1] if self.moves else None
-        shown = last is not None and last.player == "human" and early is not None
-        if shown and last is not None and early is not None and last.cell == early.human_cell:
-            cell = early.cell
-        else:
-            self._early = None
-            cell = self._choose(t_ns, self.code)
+        """The answer (announced already, or one lookup now), the drone, its cue and take-off command
+        when a drone is ready (otherwise retried every tick for `assign_timeout_ns`)."""
+        cell = self.answers.for_confirmed(t_ns, self.code, self.moves)
         self._drone, self._cell, self._decided_ns = None, cell, t_ns
         self._enter(Phase.DRONE_TURN, t_ns)
         self._try_assign(t_ns)
@@ -411,12 +368,10 @@ class Match:
             return  # the next tick commands it, on time
         cell = self._cell
         assert cell is not None
-        drone = self._flight.choose_drone_for_cell(cell, exclude=frozenset(self._benched.drones))
+        drone = self.answers.pick(cell)
         if drone is not None:
-            early, self._early = self._early, None
-            if early is not None and early.drone == drone and early.cell == cell:
-                warned_ns = early.cued_ns  # announced while the move was confirmed
-            else:
+            warned_ns = self.answers.warned_ns(drone, cell)  # announced while the move was confirmed
+            if warned_ns is None:
                 warned_ns = t_ns
                 self._cue(t_ns, "drone_coming", drone=drone + 1, cell=cell)
             if self._flight.fly_to_cell(drone, cell, warned_ns=warned_ns):
