@@ -214,7 +214,7 @@ class DisplayFeed:
     def _heading_changed(self) -> bool:
         """The heading drone changed its phase (lifted off, began its descent): show it now."""
         match = self.rig.session.match
-        heading = match.heading if match is not None else None
+        heading = (match.heading or match.answers.heading) if match is not None else None
         if heading is None:
             return self._heading_phase is not None
         now = (heading[0], self.rig.flight.phase(heading[0]))
@@ -300,10 +300,11 @@ class DisplayFeed:
             if match.result_ns is not None or match.phase in _DECIDED_PHASES or match.finished:
                 outcome = match.outcome
                 line = winning_line(match.code)
-            if match.heading is not None and match is session.match:
-                heading_drone, heading_cell = match.heading[0] + 1, match.heading[1]
-                heading_phase = flight.phase(match.heading[0])
-                self._heading_phase = (match.heading[0], heading_phase)
+            heading = match.heading or match.answers.heading  # (announced while the move is confirmed)
+            if heading is not None and match is session.match:
+                heading_drone, heading_cell = heading[0] + 1, heading[1]
+                heading_phase = flight.phase(heading[0])
+                self._heading_phase = (heading[0], heading_phase)
                 heading_state = _HEADING_STATES.get(heading_phase, "flying")
             if match.last_reading is not None:
                 read = reading_cells(match.last_reading)

@@ -56,6 +56,12 @@ class Answers:
         self.early: EarlyAnswer | None = None
         self.code = 0  # the board the latest answer was chosen on
 
+    @property
+    def heading(self) -> tuple[int, int] | None:
+        """(drone 0-based, cell) announced early and not flying yet (what a display shows as coming)."""
+        early = self.early
+        return None if early is None or early.drone is None else (early.drone, early.cell)
+
     def pick(self, cell: int) -> int | None:
         """The drone to fly to `cell` now (None: none is ready)."""
         return self._flight.choose_drone_for_cell(cell, exclude=frozenset(self._benched.drones))
