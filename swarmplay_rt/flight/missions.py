@@ -44,7 +44,7 @@ TOUCHDOWN_TIMEOUT_NS = 3_000_000_000
 TOUCHDOWN_TIMEOUT_HEIGHT_M = 0.015
 # The touchdown starts once the drone is this close to its spot horizontally (metres) and this
 # slow (m/s); after TOUCHDOWN_ALIGN_TIMEOUT_NS it starts anyway.
-TOUCHDOWN_ALIGN_M = 0.015
+TOUCHDOWN_ALIGN_M = 0.01
 TOUCHDOWN_ALIGN_SPEED_M_S = 0.05
 TOUCHDOWN_ALIGN_TIMEOUT_NS = 1_500_000_000
 # A drone on the surface: below its resting height plus this, slower than LANDED_SPEED_M_S.
