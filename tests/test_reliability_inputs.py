@@ -137,8 +137,8 @@ CALIB_EDITS: dict[str, tuple[str, str, str]] = {
     "arena: board size of the wrong type": ("arena.toml", "size_m = [1.0, 1.2]", 'size_m = "big"'),
     "arena: speed limit out of range": (
         "arena.toml",
-        "max_velocity_m_s = [1.0, 1.0, 0.8]",
-        "max_velocity_m_s = [100.0, 1.0, 0.8]",
+        "max_velocity_m_s = [1.0, 1.0, 1.0]",
+        "max_velocity_m_s = [100.0, 1.0, 1.0]",
     ),
     "arena: geofence inverted": ("arena.toml", "max_m = [0.9, 1.3, 2.2]", "max_m = [-2.0, 1.3, 2.2]"),
     "arena: not TOML": ("arena.toml", "[board]", "[board"),
