@@ -11,6 +11,7 @@ place, set down, fault.
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 
@@ -43,7 +44,7 @@ TOUCHDOWN_TIMEOUT_NS = 3_000_000_000
 TOUCHDOWN_TIMEOUT_HEIGHT_M = 0.015
 # The touchdown starts once the drone is this close to its spot horizontally (metres) and this
 # slow (m/s); after TOUCHDOWN_ALIGN_TIMEOUT_NS it starts anyway.
-TOUCHDOWN_ALIGN_M = 0.008
+TOUCHDOWN_ALIGN_M = 0.01
 TOUCHDOWN_ALIGN_SPEED_M_S = 0.05
 TOUCHDOWN_ALIGN_TIMEOUT_NS = 1_500_000_000
 # A drone on the surface: below its resting height plus this, slower than LANDED_SPEED_M_S.
@@ -55,6 +56,11 @@ LANDED_SPEED_M_S = 0.08
 
 # A blended climb counts as transit once the reference is this close below the transit altitude.
 CLIMBED_M = 0.05
+# A take-off goes on to its transit, and a blended one hands over to its descent, only once the
+# drone itself (its estimate) is this close below the climb's altitude: a drone that never rose
+# stays TAKING_OFF, where the take-off watchdog (match/recovery.py) aborts it, however quick the
+# climb's reference is.
+CLIMB_SEEN_M = 0.1
 
 _SEGMENT_PHASE = {
     SegmentKind.CLIMB: DronePhase.TAKING_OFF,
@@ -105,6 +111,7 @@ class MissionMachine:
         s.cell_of[i] = None
         s.phase[i] = self.phase_for(i, seg)
         s.confirm[i] = 0
+        s.touchdown_since_ns[i] = 0  # the last touchdown's timer must not cut this alignment short
         s.takeoff_ns[i] = t_ns
         self._realigns[i] = 0
         s.event(i, EventKind.TAKE_OFF, "take-off")
@@ -129,11 +136,17 @@ class MissionMachine:
         if plan is not None and s.hold[i]:
             plan.t0_s += self.period_s
         seg = self.traj.segment[i]
-        climbing = seg is not None and seg.blended and s.phase[i] is DronePhase.TAKING_OFF
-        if climbing and seg is not None and s.ref_pos[i, 2] > seg.target_m[2] - CLIMBED_M:
-            s.phase[i] = DronePhase.TRANSIT  # up at the transit altitude, still moving
+        if seg is not None and seg.kind is SegmentKind.CLIMB and s.phase[i] is DronePhase.TAKING_OFF:
+            if self.est.pos_m[i, 2] < seg.target_m[2] - CLIMB_SEEN_M:
+                return  # not seen up yet: the reference goes on climbing or waits at the top
+            if seg.blended and s.ref_pos[i, 2] > seg.target_m[2] - CLIMBED_M:
+                s.phase[i] = DronePhase.TRANSIT  # up at the transit altitude, still moving
         if seg is not None and seg.kind is SegmentKind.HOLD and not s.hold[i]:
             done = True  # the reason to hold is gone: carry on at once
+        if not done and self.traj.handoff_due(i) and s.segs[i] and not s.hold[i]:
+            # Blend into the next segment from the moving reference, unless a hand over the board
+            # holds it: then this one is flown to its end, at altitude, and the drone waits there.
+            done = not (s.hold_takeoffs and s.segs[i][0].onto_board)
         if seg is not None and seg.kind is SegmentKind.TOUCHDOWN and not s.segs[i] and not s.hold[i]:
             self._confirm_landing(i, t_ns)
             return
@@ -145,7 +158,7 @@ class MissionMachine:
         if s.segs[i]:
             nxt = s.segs[i][0]
             if s.hold_takeoffs and nxt.onto_board:
-                s.phase[i] = DronePhase.HOLDING
+                self.hold_for_hand(i)  # wait over the cell, at least at the cruise altitude
                 return
             if nxt.kind is SegmentKind.TOUCHDOWN and not self._aligned(i, nxt, t_ns):
                 return
@@ -250,7 +263,8 @@ class MissionMachine:
         s.hold[i] |= reason
         cur = self.traj.segment[i]
         if cur is not None and cur.kind is not SegmentKind.HOLD:
-            s.segs[i].insert(0, cur)
+            # Resumed from rest later: flown to its end before the next segment, not handed over.
+            s.segs[i].insert(0, replace(cur, handoff_s=None))
         if cur is None or cur.kind is not SegmentKind.HOLD:
             v, a, j = limits_of(s.arena)
             self.traj.start(i, Segment(SegmentKind.HOLD, self._stop_point(i), v, a, j))
@@ -258,11 +272,14 @@ class MissionMachine:
             s.event(i, HOLD_KIND[reason], f"holding ({HOLD_TEXT[reason]})")
 
     def hold_for_hand(self, i: int) -> None:
-        """A hand is over the board: climb back to the transit altitude above the cell and wait."""
+        """A hand is over the board: climb back to the transit altitude above the cell (at least the
+        cruise altitude) and wait."""
         s = self.s
         s.hold[i] |= HOLD_HAND
         plan = s.plans[i]
-        z = plan.layer_z_m if plan is not None else float(self.scheduler.layers_m[0])
+        cruise = float(self.scheduler.layers_m[0])
+        # Never lower than the cruise altitude: a flight on the low layer waits well above the hand.
+        z = max(plan.layer_z_m, cruise) if plan is not None else cruise
         x, y = float(s.ref_pos[i, 0]), float(s.ref_pos[i, 1])
         v, a, j = limits_of(s.arena)
         s.segs[i] = list(s.final_segs[i])

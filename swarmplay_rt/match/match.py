@@ -5,10 +5,10 @@
 
 The match is pure logic: `tick(t_ns)` is one loop stage and returns at once. It touches ports only at
 turn boundaries: while it waits on the board it asks the camera for a frame at most every
-`camera_interval_ns` and reads it; on a confirmed human move it does exactly one strategy lookup,
-picks a drone, cues the intention and commands the take-off in the same tick (the flight stage,
-which runs after the match in every tick, sends the first take-off setpoint then). While a drone
-flies the match only asks the flight stack for the drone's phase: no frames, no lookups.
+`camera_interval_ns` and reads it; a frame showing a human move gets its answer looked up and cued
+at once (`match.answer`), the confirmed move its take-off command (the flight stage, after the match
+in every tick, sends the first setpoint once the warning is over). While a drone flies the match
+only asks the flight stack for the drone's phase: no frames, no lookups.
 
 What the match believes of the board comes only from what it commanded (drones) and what the
 camera read (human cards), never from the simulation's truth.
@@ -22,6 +22,7 @@ from typing import Any, Protocol
 
 from swarmplay_rt.events import Event, EventKind
 from swarmplay_rt.game import board as rules
+from swarmplay_rt.match.answer import Answers
 from swarmplay_rt.match.benched import BenchedDrones
 from swarmplay_rt.match.config import (
     FINAL_PHASES,
@@ -162,6 +163,9 @@ class Match:
         self._decided_ns = 0
         self._benched = BenchedDrones(flight, config.home_by_hand_after_ns, events)
         self._held_cue: tuple[str, int | None, int | None, str] | None = None  # see _cue
+        self.answers = Answers(
+            strategy, self.counters, flight, self._benched, fault=self._fault, cue=self._cue
+        )
         self.swaps = 0
         self._dirty_frames = 0
         self._last_clear_cue_ns = 0
@@ -289,6 +293,9 @@ class Match:
             return
         result = self._debouncer.update(t_ns, reading, self.board)
         verdict = result.verdict
+        if verdict is not Verdict.MOVE and not (verdict is Verdict.WAITING and result.reason):
+            shown = result.candidate_cell if self.phase is Phase.HUMAN_TURN else None  # unreadable: kept
+            self.answers.announce(t_ns, self.code, shown, late=self._late(t_ns))
         if verdict is Verdict.HAND_OVER_BOARD:
             return
         if verdict is Verdict.MOVE and result.cell is not None:
@@ -346,14 +353,9 @@ class Match:
             self._begin_drone_turn(t_ns)
 
     def _begin_drone_turn(self, t_ns: int) -> None:
-        """One lookup, then the assignment, the cue of intention and the take-off command, all now
+        """The answer (announced already, or one lookup now), the drone, its cue and take-off command
         when a drone is ready (otherwise retried every tick for `assign_timeout_ns`)."""
-        self.counters.lookups += 1
-        cell = int(self._strategy.choose(self.code, rules.DRONE))
-        legal = rules.legal_cells(self.code)
-        if cell not in legal:
-            self._fault(t_ns, "strategy", f"strategy chose cell {cell}, not legal; played {legal[0]}")
-            cell = legal[0]
+        cell = self.answers.for_confirmed(t_ns, self.code, self.moves)
         self._drone, self._cell, self._decided_ns = None, cell, t_ns
         self._enter(Phase.DRONE_TURN, t_ns)
         self._try_assign(t_ns)
@@ -366,10 +368,13 @@ class Match:
             return  # the next tick commands it, on time
         cell = self._cell
         assert cell is not None
-        drone = self._flight.choose_drone_for_cell(cell, exclude=frozenset(self._benched.drones))
+        drone = self.answers.pick(cell)
         if drone is not None:
-            self._cue(t_ns, "drone_coming", drone=drone + 1, cell=cell)
-            if self._flight.fly_to_cell(drone, cell):
+            warned_ns = self.answers.warned_ns(drone, cell)  # announced while the move was confirmed
+            if warned_ns is None:
+                warned_ns = t_ns
+                self._cue(t_ns, "drone_coming", drone=drone + 1, cell=cell)
+            if self._flight.fly_to_cell(drone, cell, warned_ns=warned_ns):
                 self._drone = drone
                 self.heading = (drone, cell)
                 return
