@@ -145,12 +145,6 @@ def test_link_loss_is_survived_only_as_defined_sent_home_and_a_spare_flies():
     assert never is not None and not never[0]
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="known gap: after its restart the dropped drone is sent home as if in the air, its climb "
-    "commands 23-25k of thrust (under hover) and it never lifts; it lands away and the session "
-    "goes out of service",
-)
 def test_a_3_s_link_loss_in_flight_is_survived():
     """Silent for 3 s in flight: the firmware's 2 s watchdog cuts the drone's motors and locks it
     (sim.firmware, as crazyflie-firmware supervisor.c does); the flight stack takes it to be locked,

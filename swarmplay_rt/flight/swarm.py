@@ -429,6 +429,11 @@ class FlightStack:
         est = self.est
         np.greater(est.pos_m[:, 2], self._integrate_above_z, out=self._integrate)
         self._integrate &= closed
+        # Learn only from flight the commands shape: with the link down the drone flies its last
+        # setpoint (the firmware levels it, then cuts it), so what the error shows then is not the
+        # hover thrust (learning it wound a dropped drone's hover down to its floor, and after its
+        # restart it could not lift).
+        self._integrate &= self.state.link_ok
         self.ctrl.compute(
             dt_s=self.period_s,
             ref_p=self.ref_pos,
