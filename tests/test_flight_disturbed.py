@@ -52,8 +52,17 @@ def test_hover_thrust_is_learned_above_the_old_clamp_on_a_heavy_drone(arena):
     # need 0.91 on the identified model, more than the firmware leaves for attitude control.)
     run = _disturbed(arena, 1, 2, mass_g=38.0, battery_v=3.9)
     run.run_s(0.3)
-    errors = _out_and_back(run, 0, 5)
-    true_hover = float(run.sim.physics.hover_command_frac()[0])
+    in_flight: list[float] = []
+
+    def tick() -> None:
+        run.tick()
+        if run.sim.positions_m[0, 2] > 0.3:
+            # The truth under load, clear of every surface, where the hover thrust is learned (a
+            # battery at rest on its pad recovers, and the hover command it would need then is lower).
+            in_flight.append(float(run.sim.physics.hover_command_frac()[0]))
+
+    errors = _out_and_back(run, 0, 5, tick=tick)
+    true_hover = in_flight[-1]
     assert true_hover > 0.7
     assert run.stack.hover_thrust()[0] == pytest.approx(true_hover, rel=0.05)
     assert max(errors) < 0.01
