@@ -22,7 +22,7 @@ from typing import Any, Protocol
 
 from swarmplay_rt.events import Event, EventKind
 from swarmplay_rt.game import board as rules
-from swarmplay_rt.match.answer import Answers
+from swarmplay_rt.match.answer import Answers, Chooser
 from swarmplay_rt.match.benched import BenchedDrones
 from swarmplay_rt.match.config import (
     FINAL_PHASES,
@@ -71,9 +71,7 @@ __all__ = [
 # (swarmplay_rt.ports), the flight port (match.flight_port) and a strategy.
 
 
-class StrategyLike(Protocol):
-    def choose(self, code: int, player: int) -> int: ...
-
+class StrategyLike(Chooser, Protocol):
     def observe_game(self, outcome: str) -> None: ...
 
 
