@@ -66,16 +66,18 @@ class GridLines:
         )
         lines = np.zeros_like(ink)
         lines[rows] = _at_the_lines(run_h & ~thick_v, self._band_len, geo.cell_w)
-        # the columns as rows: the same code for both directions
-        run_v = cv2.morphologyEx(np.ascontiguousarray(ink[:, cols].T), cv2.MORPH_OPEN, self._open_h_v)
+        # the columns as rows: the same code for both directions (gathering whole rows of the
+        # transposed image, and scattering them back, costs a fraction of column indexing)
+        ink_t = cv2.transpose(ink)
+        run_v = cv2.morphologyEx(ink_t[cols], cv2.MORPH_OPEN, self._open_h_v)
         thick_h = _unpadded(
-            cv2.morphologyEx(
-                np.ascontiguousarray(ink[:, self._wide_cols].T), cv2.MORPH_OPEN, self._thick_h_t
-            ),
+            cv2.morphologyEx(ink_t[self._wide_cols], cv2.MORPH_OPEN, self._thick_h_t),
             self._band_len_v,
             pad,
         )
-        lines[:, cols] |= _at_the_lines(run_v & ~thick_h, self._band_len_v, geo.cell_h).T
+        lines_t = np.zeros_like(ink_t)
+        lines_t[cols] = _at_the_lines(run_v & ~thick_h, self._band_len_v, geo.cell_h)
+        lines |= cv2.transpose(lines_t)  # the bands are apart: the same as `lines[:, cols] |= ...`
         lines |= ink & self._crossings  # crossings: thick both ways by construction
         return lines
 
@@ -83,12 +85,18 @@ class GridLines:
         """(24,) bool: segments 0..11 horizontal (line k, column j at 3k+j), 12..23 vertical,
         each showing its line in `lines` over 60% of its length."""
         band, band_v = self._band_len, self._band_len_v
-        rows = lines[self._band_rows].reshape(4, band, -1).any(axis=1)  # (4 lines, x)
-        cols = lines[:, self._band_cols].reshape(-1, 4, band_v).any(axis=2).T  # (4 lines, y)
+        rows = np.logical_or.reduce(lines[self._band_rows].reshape(4, band, -1), axis=1)  # (4 lines, x)
+        cols = np.logical_or.reduce(cv2.transpose(lines)[self._band_cols].reshape(4, band_v, -1), axis=1)
         xs, ys = self._segment_x, self._segment_y
-        seen_h = np.add.reduceat(rows, xs, axis=1, dtype=np.int32)[:, :3] >= 0.6 * np.diff(xs)
-        seen_v = np.add.reduceat(cols, ys, axis=1, dtype=np.int32)[:, :3] >= 0.6 * np.diff(ys)
+        seen_h = _run_sums(rows, xs) >= 0.6 * np.diff(xs)
+        seen_v = _run_sums(cols, ys) >= 0.6 * np.diff(ys)
         return np.concatenate([seen_h.ravel(), seen_v.ravel()])
+
+
+def _run_sums(flags: np.ndarray, at: np.ndarray) -> np.ndarray:
+    """(lines, 3): the flags set between at[j] and at[j + 1] along each line (at[0] >= 1)."""
+    total = np.cumsum(flags, axis=1, dtype=np.int32)
+    return total[:, at[1:] - 1] - total[:, at[:-1] - 1]
 
 
 def _at_the_lines(run: np.ndarray, band: int, cell_px: float) -> np.ndarray:
@@ -96,10 +104,14 @@ def _at_the_lines(run: np.ndarray, band: int, cell_px: float) -> np.ndarray:
     ring's edge that touches the band runs along it too, but curves across it, so it fills other
     rows less. No line at all in a band where less than 0.6 of a cell of one shows (a borderless
     grid has no frame)."""
-    counts = run.sum(axis=1, dtype=np.int32).reshape(-1, band)
-    top = counts.max(axis=1, keepdims=True)
+    counts = np.add.reduce(run, axis=1, dtype=np.int32).reshape(-1, band)
+    top = np.maximum.reduce(counts, axis=1, keepdims=True)
     keep = (counts >= 0.4 * top) & (top >= 0.6 * cell_px)
-    grown = keep | np.roll(keep, 1, axis=1) | np.roll(keep, -1, axis=1)  # and the rows beside
+    grown = keep.copy()  # and the rows beside (as np.roll by 1 and -1 within each band)
+    grown[:, 1:] |= keep[:, :-1]
+    grown[:, 0] |= keep[:, -1]
+    grown[:, :-1] |= keep[:, 1:]
+    grown[:, -1] |= keep[:, 0]
     return run * grown.reshape(-1, 1).astype(run.dtype)
 
 

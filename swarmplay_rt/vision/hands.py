@@ -20,6 +20,8 @@ import functools
 import cv2
 import numpy as np
 
+from swarmplay_rt.vision.arrays import mean
+
 BIN_PX = 4
 BANDS = (
     (-0.17, -0.07),
@@ -45,14 +47,14 @@ STILL_MARGIN_BINS = 2  # motion beside a crossing counts for it (an arm's side, 
 def _profile(top: np.ndarray, white: np.ndarray, valid: np.ndarray, where: tuple[slice, slice]):
     """Mean colour under the local white (x 255) per bin along an edge band, and whether the band
     is in the image there. Under the local white a soft shadow over board and floor divides out."""
-    region = top[where].astype(np.float32) * (255.0 / white[where])[..., None]
+    region = np.multiply(top[where], (255.0 / white[where])[..., None], dtype=np.float32)
     ok = valid[where]
     axis = 1 if where[1].stop - where[1].start < where[0].stop - where[0].start else 0
-    prof = region.mean(axis=axis)
-    good = ok.all(axis=axis)
+    prof = mean(region, axis)
+    good = np.logical_and.reduce(ok, axis=axis)
     n = len(prof) // BIN_PX
-    prof = prof[: n * BIN_PX].reshape(n, BIN_PX, -1).mean(axis=1)
-    good = good[: n * BIN_PX].reshape(n, BIN_PX).all(axis=1)
+    prof = mean(prof[: n * BIN_PX].reshape(n, BIN_PX, -1), 1)
+    good = np.logical_and.reduce(good[: n * BIN_PX].reshape(n, BIN_PX), axis=1)
     return prof, good
 
 
@@ -62,7 +64,7 @@ def _deviates(prof: np.ndarray, good: np.ndarray, window: int, threshold: float)
     n = len(prof)
     window = max(3, min(window, n))
     full = _running_median(prof, window)  # (n - window + 1, channels)
-    index = np.clip(np.arange(n) - window // 2, 0, n - window)
+    index = _centred_index(n, window)
     return (np.abs(prof - full[index]).max(axis=1) > threshold) & good
 
 
@@ -75,7 +77,7 @@ def _running_median(prof: np.ndarray, window: int) -> np.ndarray:
     if window % 2:
         return np.partition(windows, half, axis=1)[:, half]
     part = np.partition(windows, (half - 1, half), axis=1)
-    return np.mean(part[:, half - 1 : half + 1], axis=1)
+    return mean(part[:, half - 1 : half + 1], 1)
 
 
 @functools.lru_cache(maxsize=64)
@@ -83,6 +85,13 @@ def _window_index(n: int, window: int) -> np.ndarray:
     return np.arange(n - window + 1)[:, None] + np.arange(window)[None, :]
 
 
+@functools.lru_cache(maxsize=64)
+def _centred_index(n: int, window: int) -> np.ndarray:
+    """For each bin, the running median's window centred on it, kept inside the edge."""
+    return np.clip(np.arange(n) - window // 2, 0, n - window)
+
+
+@functools.lru_cache(maxsize=16)
 def _edge_bands(geo) -> list[tuple[int, int, list[tuple[slice, slice]]]]:
     """Per outer edge (0 top, 1 bottom, 2 left, 3 right): the first canonical pixel along it and
     the regions of its bands (rows, columns). Along the edge short of the corners (where the
@@ -219,6 +228,7 @@ def _has_run(flags: np.ndarray, length: int) -> bool:
     return bool((run >= length).any())
 
 
+@functools.lru_cache(maxsize=64)
 def _perpendicular_lines(n: int, a0: int, geo, transposed: bool) -> np.ndarray:
     """Bins of an edge's inner band where the two inner grid lines cross it (they always differ)."""
     out = np.zeros(n, bool)

@@ -33,6 +33,7 @@ import numpy as np
 
 from swarmplay_rt.ports import BoardReading, CellState
 from swarmplay_rt.vision import hands, marks
+from swarmplay_rt.vision.arrays import percentile
 from swarmplay_rt.vision.calibration import CameraCalibration
 from swarmplay_rt.vision.canonical import (
     MARGIN_PX,
@@ -193,7 +194,7 @@ class BoardReader:
         top, grey, valid = self._warp(frame)
         geo = self.geometry
         inner = grey[MARGIN_PX : geo.height - MARGIN_PX, MARGIN_PX : geo.width - MARGIN_PX]
-        level = float(np.percentile(inner[::4, ::4], 90))
+        level = percentile(inner[::4, ::4], 90)
         if level < MIN_BOARD_GREY:
             return unreadable("the image is too dark to see the board")
         white = self._white(grey)

@@ -1,0 +1,28 @@
+"""Small array steps of the reader's hot path, each giving exactly the values of the numpy call it
+stands for (same sums in the same order, same interpolation), without numpy's general-purpose
+wrapping, which on the reader's small arrays costs more than the arithmetic."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+
+def mean(values: np.ndarray, axis: int) -> np.ndarray:
+    """values.mean(axis) of a float array: numpy's own sum and division."""
+    out = np.add.reduce(values, axis=axis)
+    return np.true_divide(out, np.intp(values.shape[axis]), out=out, casting="unsafe")
+
+
+def percentile(values: np.ndarray, q: float) -> float:
+    """float(np.percentile(values, q)) (numpy's default linear method) of a non-empty array."""
+    flat = values.ravel()
+    n = flat.size
+    k = (n - 1) * (q / 100)
+    lo = math.floor(k)
+    hi = min(lo + 1, n - 1)
+    part = np.partition(flat, (lo, hi) if hi != lo else lo)
+    a, b = float(part[lo]), float(part[hi])
+    t, d = k - lo, b - a
+    return b - d * (1 - t) if t >= 0.5 else a + d * t  # numpy's _lerp, exact at both ends
