@@ -44,16 +44,24 @@ STILL_CHANGE = 0.04  # of the local white, in any channel of any band: more is m
 STILL_MARGIN_BINS = 2  # motion beside a crossing counts for it (an arm's side, its shadow)
 
 
-def _profile(top: np.ndarray, white: np.ndarray, valid: np.ndarray, where: tuple[slice, slice]):
-    """Mean colour under the local white (x 255) per bin along an edge band, and whether the band
-    is in the image there. Under the local white a soft shadow over board and floor divides out."""
-    region = np.multiply(top[where], (255.0 / white[where])[..., None], dtype=np.float32)
-    ok = valid[where]
-    axis = 1 if where[1].stop - where[1].start < where[0].stop - where[0].start else 0
-    prof = mean(region, axis)
+def _profile(top: np.ndarray, white: np.ndarray, valid: np.ndarray, where: tuple[slice, slice], across: bool):
+    """Mean colour under the local white (x 255) per bin along an edge band (bins, channels), and
+    whether the band is in the image there. Under the local white a soft shadow over board and
+    floor divides out. `across`: the band of a left or right edge, whose width runs across the
+    image's rows. The products and sums are numpy's as in `region.mean(axis)`, in the same order,
+    but each over long rows (a colour band across is summed transposed: a fraction of the time)."""
+    region, white_part, ok = top[where], white[where], valid[where]
+    axis = 1 if across else 0
+    if across and region.ndim == 3:
+        region, white_part, ok, axis = cv2.transpose(region), cv2.transpose(white_part), ok.T, 0
+    channels = 1 if region.ndim == 2 else region.shape[2]
+    values = region.reshape(region.shape[0], -1).astype(np.float32)
+    scale = 255.0 / white_part
+    values *= np.repeat(scale, channels, axis=1) if channels > 1 else scale
+    prof = mean(values, axis).reshape(-1, channels)
     good = np.logical_and.reduce(ok, axis=axis)
     n = len(prof) // BIN_PX
-    prof = mean(prof[: n * BIN_PX].reshape(n, BIN_PX, -1), 1)
+    prof = mean(prof[: n * BIN_PX].reshape(n, BIN_PX, channels), 1)
     good = np.logical_and.reduce(good[: n * BIN_PX].reshape(n, BIN_PX), axis=1)
     return prof, good
 
@@ -128,8 +136,6 @@ def _crossings(
     top: np.ndarray, white: np.ndarray, valid: np.ndarray, geo
 ) -> tuple[list[tuple[int, int, int]], dict[int, np.ndarray]]:
     """The crossings, and the colour profiles (bands, bins, channels) of each edge that has one."""
-    if top.ndim == 2:
-        top = top[..., None]
     level = 255.0  # colours are under the local white
     out = []
     seen: dict[int, np.ndarray] = {}
@@ -140,7 +146,7 @@ def _crossings(
         min_bins = max(2, round(MIN_RUN * along_cell / BIN_PX))
         devs, profiles = [], []
         for index, where in enumerate(regions):
-            prof, good = _profile(top, white, valid, where)
+            prof, good = _profile(top, white, valid, where, transposed)
             threshold = DEVIATION if index == 0 else OUTER_DEVIATION
             dev = _deviates(prof, good, round(WINDOW_CELLS * along_cell / BIN_PX), threshold * level)
             quiet = index == 0 and not _has_run(

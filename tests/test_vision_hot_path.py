@@ -1,0 +1,69 @@
+"""The reader's hot path computes exactly what the plain numpy expressions it replaces compute
+(bit for bit, so no reading can change): the 90th percentile, means, the hand test's colour
+profiles along the grid's edges, grey and colour, along and across."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from swarmplay_rt.vision import hands
+from swarmplay_rt.vision.arrays import mean, percentile
+
+
+def _reference_profile(top, white, valid, where):
+    """The hand test's band profile as first written: plain numpy on the (rows, columns, channels)
+    region, reduced over its short side."""
+    if top.ndim == 2:
+        top = top[..., None]
+    region = top[where].astype(np.float32) * (255.0 / white[where])[..., None]
+    axis = 1 if where[1].stop - where[1].start < where[0].stop - where[0].start else 0
+    prof = region.mean(axis=axis)
+    good = valid[where].all(axis=axis)
+    n = len(prof) // hands.BIN_PX
+    prof = prof[: n * hands.BIN_PX].reshape(n, hands.BIN_PX, -1).mean(axis=1)
+    good = good[: n * hands.BIN_PX].reshape(n, hands.BIN_PX).all(axis=1)
+    return prof, good
+
+
+@pytest.mark.parametrize("channels", [1, 3])
+def test_edge_profiles_are_the_plain_numpy_ones_bit_for_bit(channels: int) -> None:
+    rng = np.random.default_rng(7)
+    for _ in range(60):
+        h, w = (int(v) for v in rng.integers(60, 300, 2))
+        shape = (h, w) if channels == 1 else (h, w, channels)
+        top = rng.integers(0, 256, shape, dtype=np.uint8)
+        white = rng.uniform(8, 255, (h, w)).astype(np.float32)
+        valid = rng.random((h, w)) > 0.05
+        thick, length = int(rng.integers(2, 14)), int(rng.integers(20, min(h, w)))
+        y0, x0 = int(rng.integers(0, h - thick)), int(rng.integers(0, w - length))
+        along = (slice(y0, y0 + thick), slice(x0, x0 + length))  # a top or bottom edge's band
+        x1, y1 = int(rng.integers(0, w - thick)), int(rng.integers(0, h - length))
+        across = (slice(y1, y1 + length), slice(x1, x1 + thick))  # a left or right edge's band
+        for where, is_across in ((along, False), (across, True)):
+            prof, good = hands._profile(top, white, valid, where, is_across)
+            want_prof, want_good = _reference_profile(top, white, valid, where)
+            assert prof.dtype == want_prof.dtype and prof.shape == want_prof.shape
+            assert np.array_equal(prof, want_prof)  # exact: not a single last bit differs
+            assert np.array_equal(good, want_good)
+
+
+def test_percentile_is_numpys_linear_percentile() -> None:
+    rng = np.random.default_rng(3)
+    for k in range(2000):
+        n = int(rng.integers(1, 3000))
+        values = rng.integers(0, 256, n, dtype=np.uint8)
+        if k % 2:  # bunched up, as a board's greys are: many ties between the two order statistics
+            values = np.clip(rng.normal(200, 30, n), 0, 255).astype(np.uint8)
+        q = float(rng.choice([90.0, 50.0, 10.0, 99.5, float(rng.uniform(0, 100))]))
+        assert percentile(values.reshape(1, -1), q) == float(np.percentile(values, q))
+
+
+def test_mean_is_numpys_mean() -> None:
+    rng = np.random.default_rng(5)
+    for _ in range(200):
+        shape = tuple(int(v) for v in rng.integers(1, 40, 3))
+        values = (rng.random(shape) * 300).astype(np.float32)
+        for axis in range(3):
+            got, want = mean(values, axis), values.mean(axis=axis)
+            assert got.dtype == want.dtype and np.array_equal(got, want)
