@@ -85,18 +85,12 @@ class GridLines:
         """(24,) bool: segments 0..11 horizontal (line k, column j at 3k+j), 12..23 vertical,
         each showing its line in `lines` over 60% of its length."""
         band, band_v = self._band_len, self._band_len_v
-        rows = np.logical_or.reduce(lines[self._band_rows].reshape(4, band, -1), axis=1)  # (4 lines, x)
-        cols = np.logical_or.reduce(cv2.transpose(lines)[self._band_cols].reshape(4, band_v, -1), axis=1)
+        rows = lines[self._band_rows].reshape(4, band, -1).any(axis=1)  # (4 lines, x)
+        cols = lines[:, self._band_cols].reshape(-1, 4, band_v).any(axis=2).T  # (4 lines, y)
         xs, ys = self._segment_x, self._segment_y
-        seen_h = _run_sums(rows, xs) >= 0.6 * np.diff(xs)
-        seen_v = _run_sums(cols, ys) >= 0.6 * np.diff(ys)
+        seen_h = np.add.reduceat(rows, xs, axis=1, dtype=np.int32)[:, :3] >= 0.6 * np.diff(xs)
+        seen_v = np.add.reduceat(cols, ys, axis=1, dtype=np.int32)[:, :3] >= 0.6 * np.diff(ys)
         return np.concatenate([seen_h.ravel(), seen_v.ravel()])
-
-
-def _run_sums(flags: np.ndarray, at: np.ndarray) -> np.ndarray:
-    """(lines, 3): the flags set between at[j] and at[j + 1] along each line (at[0] >= 1)."""
-    total = np.cumsum(flags, axis=1, dtype=np.int32)
-    return total[:, at[1:] - 1] - total[:, at[:-1] - 1]
 
 
 def _at_the_lines(run: np.ndarray, band: int, cell_px: float) -> np.ndarray:
