@@ -67,3 +67,28 @@ def test_mean_is_numpys_mean() -> None:
         for axis in range(3):
             got, want = mean(values, axis), values.mean(axis=axis)
             assert got.dtype == want.dtype and np.array_equal(got, want)
+
+
+def _reference_deviates(prof, good, window, threshold):
+    """Bins off their running median along the edge, with numpy's median."""
+    n = len(prof)
+    window = max(3, min(window, n))
+    full = np.median(np.lib.stride_tricks.sliding_window_view(prof, window, axis=0), axis=-1)
+    index = np.clip(np.arange(n) - window // 2, 0, n - window)
+    return (np.abs(prof - full[index]).max(axis=1) > threshold) & good
+
+
+def test_deviations_from_the_running_median_are_numpys() -> None:
+    rng = np.random.default_rng(11)
+    for k in range(300):
+        n, channels, window = int(rng.integers(3, 70)), int(rng.choice([1, 3])), int(rng.integers(2, 40))
+        prof = (rng.random((n, channels)) * 255).astype(np.float32)
+        if k % 3 == 0:  # a board's profile: mostly one level, ties in the windows
+            prof = np.round(prof / 64) * 64
+        good = rng.random(n) > 0.1
+        threshold = float(rng.uniform(5, 60))
+        along, w = np.ascontiguousarray(prof.T), max(3, min(window, n))
+        median = np.median(np.lib.stride_tricks.sliding_window_view(along, w, axis=1), axis=-1)
+        assert np.array_equal(hands._running_median(along, w), median)
+        want = _reference_deviates(prof, good, window, threshold)
+        assert np.array_equal(hands._deviates(prof, good, window, threshold), want)

@@ -71,26 +71,27 @@ def _deviates(prof: np.ndarray, good: np.ndarray, window: int, threshold: float)
     so an arm at an edge's end is compared with the board beside it, not with itself)."""
     n = len(prof)
     window = max(3, min(window, n))
-    full = _running_median(prof, window)  # (n - window + 1, channels)
-    index = _centred_index(n, window)
-    return (np.abs(prof - full[index]).max(axis=1) > threshold) & good
+    along = np.ascontiguousarray(prof.T)  # (channels, bins): each channel's windows along a row
+    full = _running_median(along, window)  # (channels, n - window + 1)
+    off = np.abs(along - full[:, _centred_index(n, window)])
+    return (np.maximum.reduce(off, axis=0) > threshold) & good
 
 
-def _running_median(prof: np.ndarray, window: int) -> np.ndarray:
-    """np.median(sliding_window_view(prof, window, axis=0), axis=-1) for NaN-free data: the same
-    values (the same partition and mean of the middle two), without the general-purpose wrapping
-    (which took a third of the hand test's time on these small profiles)."""
-    windows = prof[_window_index(len(prof), window)]  # (n - window + 1, window, channels)
+def _running_median(along: np.ndarray, window: int) -> np.ndarray:
+    """np.median(sliding_window_view(along, window, axis=1), axis=-1) of contiguous NaN-free rows:
+    the same values (the same order statistics, the same mean of the middle two), without the
+    general-purpose wrapping (which took a third of the hand test's time on these small rows)."""
+    channels, n = along.shape
+    step = along.strides[1]
+    windows = np.ndarray(
+        (channels, n - window + 1, window), along.dtype, along, 0, (along.strides[0], step, step)
+    )
     half = window // 2
     if window % 2:
-        return np.partition(windows, half, axis=1)[:, half]
-    part = np.partition(windows, (half - 1, half), axis=1)
-    return mean(part[:, half - 1 : half + 1], 1)
-
-
-@functools.lru_cache(maxsize=64)
-def _window_index(n: int, window: int) -> np.ndarray:
-    return np.arange(n - window + 1)[:, None] + np.arange(window)[None, :]
+        return np.partition(windows, half, axis=-1)[..., half]
+    part = np.partition(windows, (half - 1, half), axis=-1)
+    middle = np.add(part[..., half - 1], part[..., half])
+    return np.true_divide(middle, np.intp(2), out=middle, casting="unsafe")  # as np.mean of the two
 
 
 @functools.lru_cache(maxsize=64)
