@@ -283,13 +283,15 @@ class BoardReader:
         h, w = labels.shape
         x, y, bw, bh = stats[:, 0], stats[:, 1], stats[:, 2], stats[:, 3]
         edge = np.flatnonzero((x <= 0) | (y <= 0) | (x + bw >= w) | (y + bh >= h))
-        edge = edge[edge > 0]
-        if edge.size == 0:
-            return set()
         geo = self.geometry
         boxes = [geo.cell_box(cell, 0.15) for cell in range(9)]
         gx0, gy0 = boxes[0][:2]
         gx1, gy1 = boxes[8][2:]
+        # only pieces whose bounding box reaches the cells' insides can have pixels there
+        reach = (x[edge] < gx1) & (x[edge] + bw[edge] > gx0) & (y[edge] < gy1) & (y[edge] + bh[edge] > gy0)
+        edge = edge[(edge > 0) & reach]
+        if edge.size == 0:
+            return set()
         grid = labels[gy0:gy1, gx0:gx1]  # the cells' insides only: the floor is far from them
         reaching = _any_of(grid, edge)
         cells: set[int] = set()
@@ -406,15 +408,15 @@ class BoardReader:
         if float(self._norm[y0:y1, x0:x1].min()) >= FAINT_CORE:
             return False  # nothing there as dark as such an object's core
         near_lines = cv2.dilate(self._lines[y0 - 2 : y1 + 2, x0 - 2 : x1 + 2], np.ones((5, 5), np.uint8))
-        soft = ((self._norm[y0:y1, x0:x1] < SOFT_INK) & (near_lines[2:-2, 2:-2] == 0)).astype(np.uint8)
-        if not soft.any():
-            return False
+        norm = self._norm[y0:y1, x0:x1]
+        soft = ((norm < SOFT_INK) & (near_lines[2:-2, 2:-2] == 0)).astype(np.uint8)
+        if not np.logical_and(soft, norm < FAINT_CORE).any():
+            return False  # no core that dark away from the lines: no piece below can have one
         _, labels, stats, _ = cv2.connectedComponentsWithStats(soft, connectivity=8)
         x, y, w, h, area = (stats[:, i] for i in range(5))
         inside = (x > 0) & (y > 0) & (x + w < soft.shape[1]) & (y + h < soft.shape[0])
         inside &= area >= FAINT_OBJECT * self._cell_px**2
         inside[0] = False
-        norm = self._norm[y0:y1, x0:x1]
         # with a core clearly darker than a soft shadow's
         return any(float(norm[labels == k].min()) < FAINT_CORE for k in np.flatnonzero(inside))
 
