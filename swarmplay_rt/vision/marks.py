@@ -53,7 +53,6 @@ class MarkShape:
     core: float  # share of the ink within 40% of the farthest from the centre (a drone's body)
 
 
-_PREVIOUS = np.roll(np.arange(SECTORS), 1)  # the direction before each (np.roll without its cost)
 _OPPOSITE = np.roll(np.arange(SECTORS), SECTORS // 2)
 
 
@@ -72,8 +71,8 @@ def measure(xs: np.ndarray, ys: np.ndarray, cell_px: float) -> MarkShape:
     n = len(xs)
     dx = xs.astype(np.float64)
     dy = ys.astype(np.float64)
-    dx -= dx.mean()
-    dy -= dy.mean()
+    dx -= np.add.reduce(dx) / n  # dx.mean(), without its wrapping
+    dy -= np.add.reduce(dy) / n
     a, b, c = float(dx @ dx) / max(n, 1), float(dx @ dy) / max(n, 1), float(dy @ dy) / max(n, 1)
     # the covariance's eigenvalues and axes in closed form (a 2 x 2 symmetric matrix)
     mid, half = 0.5 * (a + c), math.hypot(0.5 * (a - c), b)
@@ -95,14 +94,16 @@ def measure(xs: np.ndarray, ys: np.ndarray, cell_px: float) -> MarkShape:
     radius = float(ordered[lo] + (k - lo) * (ordered[min(lo + 1, SECTORS - 1)] - ordered[lo]))
     if radius <= 0:
         return MarkShape(n, 0.0, 0.0, 0, 1.0, 0.0, aspect, SECTORS, 0, 1.0, 0.0)
-    round_dirs = int(np.count_nonzero(np.abs(far - radius) <= 0.15 * radius))
+    # the counts over the 24 directions in plain Python (the same comparisons, a third the time)
+    directions = far.tolist()
+    round_dirs = sum(1 for v in directions if abs(v - radius) <= 0.15 * radius)
     mean = float(np.add.reduce(far)) / SECTORS
     off = far - mean
     spread = math.sqrt(float(np.add.reduce(off * off)) / SECTORS) / max(mean, 1e-9)  # as np.std
     top = float(ordered[-1])
-    reach = far >= 0.7 * top
-    runs = int(np.count_nonzero(reach & ~reach[_PREVIOUS]))
-    if reach.all():
+    reach = [v >= 0.7 * top for v in directions]
+    runs = sum(1 for k in range(SECTORS) if reach[k] and not reach[k - 1])  # k - 1: cyclic
+    if all(reach):
         runs = 1
     return MarkShape(
         ink_px=n,
@@ -112,7 +113,7 @@ def measure(xs: np.ndarray, ys: np.ndarray, cell_px: float) -> MarkShape:
         spread=spread,
         fill=float(n / (math.pi * radius * radius)),
         aspect=aspect,
-        arm_gaps=int(np.count_nonzero(far < 0.55 * top)),
+        arm_gaps=sum(1 for v in directions if v < 0.55 * top),
         arm_runs=runs,
         asymmetry=float(np.add.reduce(np.abs(far - far[_OPPOSITE]))) / SECTORS / max(top, 1e-9),
         core=float(np.count_nonzero(r2 <= (0.4 * top) ** 2) / max(n, 1)),
@@ -185,7 +186,8 @@ def _fit_circle(x: np.ndarray, y: np.ndarray) -> tuple[float, float, float] | No
     """Least-squares circle through points (Kasa's algebraic fit): centre x, y and radius."""
     if len(x) < 3:
         return None
-    a = np.column_stack([x, y, np.ones_like(x)])
+    a = np.empty((len(x), 3))  # np.column_stack([x, y, 1]), the same matrix
+    a[:, 0], a[:, 1], a[:, 2] = x, y, 1.0
     sol, *_ = np.linalg.lstsq(a, -(x * x + y * y), rcond=None)
     cx, cy = -0.5 * sol[0], -0.5 * sol[1]
     rr = cx * cx + cy * cy - sol[2]
@@ -199,7 +201,7 @@ def partial_circle(xs: np.ndarray, ys: np.ndarray, cell_px: float) -> PartialCir
     near it (a cut never lies on the circle: it is inside it)."""
     x = xs.astype(np.float64)
     y = ys.astype(np.float64)
-    cx, cy = float(x.mean()), float(y.mean())
+    cx, cy = float(np.add.reduce(x) / len(x)), float(np.add.reduce(y) / len(y))  # the means
     fit = None
     for _ in range(3):
         dx, dy = x - cx, y - cy
@@ -222,7 +224,7 @@ def partial_circle(xs: np.ndarray, ys: np.ndarray, cell_px: float) -> PartialCir
         centre=(cx, cy),
         radius=radius / cell_px,
         round_directions=int(np.count_nonzero(on)),
-        hidden=tuple(int(k) for k in np.flatnonzero(~on)),
+        hidden=tuple(np.flatnonzero(~on).tolist()),
         outside=float(far.max()) / radius,
         fill=float(len(x) / (math.pi * radius * radius)),
     )
