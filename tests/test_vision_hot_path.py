@@ -92,3 +92,19 @@ def test_deviations_from_the_running_median_are_numpys() -> None:
         assert np.array_equal(hands._running_median(along, w), median)
         want = _reference_deviates(prof, good, window, threshold)
         assert np.array_equal(hands._deviates(prof, good, window, threshold), want)
+
+
+def test_colourful_pixels_are_the_plain_hsv_test() -> None:
+    import cv2
+
+    from swarmplay_rt.vision.reader import COLOUR_SATURATION, _colourful
+
+    rng = np.random.default_rng(13)
+    for _ in range(20):
+        h, w = (int(v) for v in rng.integers(1, 120, 2))
+        image = rng.integers(0, 256, (h, w, 3), dtype=np.uint8)
+        hsv = cv2.cvtColor(image, cv2.COLOR_BGR2HSV)
+        want = (hsv[..., 1] > COLOUR_SATURATION) & (hsv[..., 2] > 60)
+        got = _colourful(image[:, : max(1, w - 3)])  # a view, as the reader's crops are
+        assert got.dtype == bool and np.array_equal(got, want[:, : max(1, w - 3)])
+        assert np.array_equal(got.astype(np.uint8), want[:, : max(1, w - 3)].astype(np.uint8))  # 0/1

@@ -467,18 +467,20 @@ class BoardReader:
         """Whether anything not white board within `radius` of (cx, cy) is joined to the edge of
         the view (an arm, a sleeve; a card on the board never gets that far)."""
         if self._outside is None:
-            _, labels = cv2.connectedComponents(self._foreign_now().astype(np.uint8), connectivity=8)
+            count, labels = cv2.connectedComponents(self._foreign_now().astype(np.uint8), connectivity=8)
             edge = np.unique(np.concatenate([labels[0], labels[-1], labels[:, 0], labels[:, -1]]))
-            self._outside = (labels, edge[edge > 0])
-        labels, edge = self._outside
-        if edge.size == 0:
+            joined = np.zeros(count, bool)  # per piece: joined to the edge of the view
+            joined[edge[edge > 0]] = True
+            self._outside = (labels, joined)
+        labels, joined = self._outside
+        if not joined.any():
             return False
         h, w = labels.shape
         x0, x1 = max(0, int(cx - radius)), min(w, int(cx + radius) + 1)
         y0, y1 = max(0, int(cy - radius)), min(h, int(cy + radius) + 1)
         yy, xx = np.ogrid[y0:y1, x0:x1]
         disc = (xx - cx) ** 2 + (yy - cy) ** 2 <= radius * radius
-        return bool(_any_of(labels[y0:y1, x0:x1][disc], edge).any())
+        return bool(joined[labels[y0:y1, x0:x1][disc]].any())
 
     def _remember(self, looks: _Lazy, states: Iterable[CellState]) -> None:
         if self.confirm_frames <= 0:
@@ -523,7 +525,9 @@ def _same(a: np.ndarray, b: np.ndarray) -> bool:
 def _colourful(top_bgr: np.ndarray) -> np.ndarray:
     """Pixels clearly coloured and not dark (skin, sleeves, kraft); the board, lines and ink are grey."""
     hsv = cv2.cvtColor(top_bgr, cv2.COLOR_BGR2HSV)
-    return (hsv[..., 1] > COLOUR_SATURATION) & (hsv[..., 2] > 60)
+    # (S > COLOUR_SATURATION) & (V > 60) in one pass, as 0/1 bytes viewed as bool
+    mask = cv2.inRange(hsv, (0, COLOUR_SATURATION + 1, 61), (255, 255, 255))
+    return cv2.min(mask, 1, dst=mask).view(bool)
 
 
 def with_problem(reading: BoardReading, problem: str) -> BoardReading:
