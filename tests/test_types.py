@@ -1,4 +1,4 @@
-"""The typed boundaries hold: mypy, strict on ports, game, rt, match, flight and app ([tool.mypy] in
+"""The typed boundaries hold: mypy, strict on the packages listed there ([tool.mypy] in
 pyproject.toml), finds nothing. A flight stack that lost a member of the match's FlightPort (the
 hand-over-board interlock, say) fails here instead of silently switching a safety rule off."""
 

@@ -8,10 +8,12 @@ from __future__ import annotations
 
 import time
 
+from swarmplay_rt.bench import Figures
+
 TITLE = "Demo: simulated games end to end"
 
 
-def _play(games: int, seed: int) -> dict:
+def _play(games: int, seed: int) -> Figures:
     from swarmplay_rt.app import SimOptions, build_sim_world
     from swarmplay_rt.rt.gc_policy import freeze_after_startup, restore
     from swarmplay_rt.sim.human import HumanConfig
@@ -53,12 +55,12 @@ def _play(games: int, seed: int) -> dict:
     }
 
 
-def run(quick: bool) -> dict:
+def run(quick: bool) -> Figures:
     sizes = (2,) if quick else (10, 100)
     return {"runs": [_play(games, seed=1) for games in sizes]}
 
 
-def markdown(result: dict) -> str:
+def markdown(result: Figures) -> str:
     lines = [
         "`swarmplay demo` in process (seed 1, strategy rl, alternating first mover, simulated person of",
         "Improved Basic skill thinking 0.5-1.5 s), garbage collector frozen. Wall and CPU time of the",

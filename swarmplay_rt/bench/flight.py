@@ -18,6 +18,7 @@ import tomllib
 import numpy as np
 
 from swarmplay_rt.arena import DEFAULT_ARENA_PATH, Arena, arena_from_mapping
+from swarmplay_rt.bench import Figures
 from swarmplay_rt.rt.gc_policy import freeze_after_startup, restore
 
 TITLE = "Flight pipeline: CPU time per tick"
@@ -63,12 +64,12 @@ def _one_run(arena: Arena, n: int, seed: int, flight_ticks: int) -> tuple[np.nda
     return step_ns, phys_ns, schedule_ms
 
 
-def run(quick: bool) -> dict:
+def run(quick: bool) -> Figures:
     arena = grid_arena()
     counts = [1, 5] if quick else [1, 5, 10, 25, 49]
     reps = 2 if quick else 5
     flight_ticks = 40 if quick else 150
-    rows = []
+    rows: list[dict[str, float]] = []
     for n in counts:
         steps, phys, sched = [], [], []
         for _ in range(reps):
@@ -94,7 +95,7 @@ def run(quick: bool) -> dict:
             }
         )
     by_n = {r["drones"]: r for r in rows}
-    result = {"rows": rows, "budget_ms": {"5": 0.5, "49": 3.0}}
+    result: Figures = {"rows": rows, "budget_ms": {"5": 0.5, "49": 3.0}}
     if 5 in by_n:
         result["p99_5_drones_ms"] = by_n[5]["step_p99_ms"]
     if 49 in by_n:
@@ -103,7 +104,7 @@ def run(quick: bool) -> dict:
     return result
 
 
-def markdown(result: dict) -> str:
+def markdown(result: Figures) -> str:
     lines = [
         "`FlightStack.step` (filterpy Kalman filter per drone, one Ruckig step per drone, PID per drone,",
         "safety pass, setpoints) timed on every tick while all drones fly; per-tick minimum over identical",

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from swarmplay_rt.bench import Figures
 from swarmplay_rt.rt.clock import WallClock
 from swarmplay_rt.rt.gc_policy import freeze_after_startup, restore
 from swarmplay_rt.rt.loop import TickLoop
@@ -9,7 +10,7 @@ from swarmplay_rt.rt.loop import TickLoop
 TITLE = "Tick loop: wall-clock lateness at 100 Hz"
 
 
-def run(quick: bool) -> dict:
+def run(quick: bool) -> Figures:
     ticks = 300 if quick else 3000
     loop = TickLoop(WallClock(), [("idle", lambda tick: None)])
     freeze_after_startup()
@@ -29,7 +30,7 @@ def run(quick: bool) -> dict:
     }
 
 
-def markdown(result: dict) -> str:
+def markdown(result: Figures) -> str:
     return "\n".join(
         [
             f"{result['ticks']} ticks of {result['period_ms']:g} ms on the wall clock (sleep, then spin",

@@ -12,7 +12,9 @@ from __future__ import annotations
 import random
 import statistics
 import time
+from collections.abc import Callable
 
+from swarmplay_rt.bench import Figures
 from swarmplay_rt.strategy import td
 from swarmplay_rt.strategy.minimax import MinimaxStrategy
 from swarmplay_rt.strategy.simple import PolicyStrategy
@@ -32,11 +34,15 @@ def _plain_winner(board: list[int]) -> int:
     return 0
 
 
-def plain_dict_q_learning(episodes: int, seed: int) -> tuple[dict, list[float]]:
+# The plain learner's table: (board as a tuple of +1/-1/0, cell index 0..8) -> value.
+PlainQ = dict[tuple[tuple[int, ...], int], float]
+
+
+def plain_dict_q_learning(episodes: int, seed: int) -> tuple[PlainQ, list[float]]:
     """The reference implementation the fast trainer is measured against (same semantics)."""
     rng = random.Random(seed)
     alpha, gamma, eps = 0.2, 0.9, 0.3
-    q: dict[tuple[tuple[int, ...], int], float] = {}
+    q: PlainQ = {}
     rewards = []
     for episode in range(episodes):
         board = [0] * 9
@@ -75,7 +81,7 @@ def plain_dict_q_learning(episodes: int, seed: int) -> tuple[dict, list[float]]:
     return q, rewards
 
 
-def _lookup_ns(choose, codes: list[int], repeats: int) -> float:
+def _lookup_ns(choose: Callable[[int, int], int], codes: list[int], repeats: int) -> float:
     start = time.perf_counter_ns()
     for _ in range(repeats):
         for code in codes:
@@ -83,7 +89,7 @@ def _lookup_ns(choose, codes: list[int], repeats: int) -> float:
     return (time.perf_counter_ns() - start) / (repeats * len(codes))
 
 
-def run(quick: bool) -> dict:
+def run(quick: bool) -> Figures:
     episodes = 5_000 if quick else 50_000
     repeats = 1 if quick else 5
     times: dict[str, list[float]] = {"plain": [], "ql": [], "sarsa": [], "sv": []}
@@ -96,7 +102,9 @@ def run(quick: bool) -> dict:
         for algo in ("ql", "sarsa", "sv"):
             result = td.train(td.TrainConfig(algo=algo, episodes=episodes, seed=r))
             times[algo].append(result.train_seconds)
-            reward[algo] = result.summary()["reward_per_episode"]  # type: ignore[assignment]
+            per_episode = result.summary()["reward_per_episode"]
+            assert isinstance(per_episode, float)  # reward_summary's figure (a float by construction)
+            reward[algo] = per_episode
     medians = {k: statistics.median(v) for k, v in times.items()}
     from swarmplay_rt.game import board as b
     from swarmplay_rt.strategy import load_policy
@@ -119,7 +127,7 @@ def run(quick: bool) -> dict:
     }
 
 
-def markdown(result: dict) -> str:
+def markdown(result: Figures) -> str:
     m = result["seconds_median"]
     per = result["seconds_per_10k"]
     paper = result["paper_seconds_per_10k"]

@@ -10,10 +10,13 @@ from pathlib import Path
 
 import numpy as np
 
+from swarmplay_rt.bench import Figures
+from swarmplay_rt.ports import BoardReaderPort, Verdict
 from swarmplay_rt.vision.baseline import BaselineReader
+from swarmplay_rt.vision.calibration import CameraCalibration
 from swarmplay_rt.vision.camera_model import overhead_camera
 from swarmplay_rt.vision.dataset import LEVELS, WORDS, make_sample, make_turn, random_scene
-from swarmplay_rt.vision.debounce import Debouncer, Verdict
+from swarmplay_rt.vision.debounce import Debouncer
 from swarmplay_rt.vision.reader import BoardReader
 from swarmplay_rt.vision.render import BoardRenderer
 
@@ -21,15 +24,15 @@ TITLE = "Board reading from the camera"
 SEED = 20240611
 REST_FRAMES = 30  # 1 s of still board after the hand has gone (a move needs 0.5 s of it)
 
-READERS: dict[str, Callable] = {
+READERS: dict[str, Callable[[CameraCalibration], BoardReaderPort]] = {
     "swarmplay": BoardReader,
     "paper": BaselineReader,
     "paper on our top-down warp": lambda cal: BaselineReader(cal, top_down=True),
 }
 
 
-def _accuracy(images_per_level: int, size: tuple[int, int]) -> dict:
-    out: dict[str, dict] = {}
+def _accuracy(images_per_level: int, size: tuple[int, int]) -> Figures:
+    out: Figures = {}
     for level in LEVELS:
         rng = np.random.default_rng([SEED, LEVELS.index(level)])
         tally = {name: {"right": 0, "unknown": 0, "wrong": 0} for name in READERS}
@@ -68,7 +71,7 @@ def _accuracy(images_per_level: int, size: tuple[int, int]) -> dict:
     return out
 
 
-def _turns(count: int, size: tuple[int, int]) -> dict:
+def _turns(count: int, size: tuple[int, int]) -> Figures:
     """Debounced turns on the hard level: a confirmed move must be the card's cell, or nothing."""
     rng = np.random.default_rng([SEED, 99])
     result = {
@@ -99,7 +102,7 @@ def _turns(count: int, size: tuple[int, int]) -> dict:
     return result
 
 
-def _timing(reps: int) -> dict:
+def _timing(reps: int) -> Figures:
     """Wall and CPU time of one read, OpenCV held to one thread so the CPU time is the whole cost
     (the wall time on a shared virtual machine also holds the time other work takes the core)."""
     import cv2
@@ -112,8 +115,8 @@ def _timing(reps: int) -> dict:
         cv2.setNumThreads(threads)
 
 
-def _timed_reads(reps: int) -> dict:
-    out: dict[str, dict] = {}
+def _timed_reads(reps: int) -> Figures:
+    out: dict[str, dict[str, float]] = {}
     for size in ((1280, 720), (1920, 1080)):
         rng = np.random.default_rng([SEED, size[0]])
         cam = overhead_camera(size, tilt_x_rad=0.08, yaw_rad=0.05, dist=(-0.08, 0.0, 0.0, 0.0, 0.0))
@@ -137,7 +140,7 @@ def _timed_reads(reps: int) -> dict:
     return out
 
 
-def recorded(directory: Path) -> dict:
+def recorded(directory: Path) -> Figures:
     """The reader on a labelled recording of the rig: cells right / unknown / wrong, hands."""
     from swarmplay_rt.errors import InputError
     from swarmplay_rt.vision.calibration import load_calibration
@@ -148,37 +151,30 @@ def recorded(directory: Path) -> dict:
         camera_file = Path("calib/camera.toml")
     calibration = load_calibration(camera_file)
     reader = BoardReader(calibration, confirm_frames=0)
-    out = {
-        "directory": str(directory),
-        "camera": str(camera_file),
-        "frames": 0,
-        "right": 0,
-        "unknown": 0,
-        "wrong": 0,
-        "hands": 0,
-        "hands_flagged": 0,
-        "false_hand_flags": 0,
-        "wrong_frames": [],
-    }
+    counts = dict.fromkeys(
+        ("frames", "right", "unknown", "wrong", "hands", "hands_flagged", "false_hand_flags"), 0
+    )
+    wrong_frames: list[str] = []
     for name, image, label in labelled_images(directory):
         reading = reader.read(image)
-        out["frames"] += 1
+        counts["frames"] += 1
         wrong = False
         for state, truth in zip(reading.cells, label["cells"], strict=True):
             key = "right" if state.value == truth else ("unknown" if state.value == "unknown" else "wrong")
-            out[key] += 1
+            counts[key] += 1
             wrong |= key == "wrong"
         if wrong:
-            out["wrong_frames"].append(name)
-        out["hands"] += label["hand"]
-        out["hands_flagged"] += label["hand"] and reading.hand_over_board
-        out["false_hand_flags"] += (not label["hand"]) and reading.hand_over_board
-    if out["frames"] == 0:
+            wrong_frames.append(name)
+        hand = bool(label["hand"])
+        counts["hands"] += hand
+        counts["hands_flagged"] += hand and reading.hand_over_board
+        counts["false_hand_flags"] += (not hand) and reading.hand_over_board
+    if counts["frames"] == 0:
         raise InputError("no labelled frames; run `swarmplay label DIR` first", source=str(directory))
-    return out
+    return {"directory": str(directory), "camera": str(camera_file), **counts, "wrong_frames": wrong_frames}
 
 
-def run(quick: bool, images: Path | None = None) -> dict:
+def run(quick: bool, images: Path | None = None) -> Figures:
     if images is not None:
         return {"recorded": recorded(images)}
     size = (640, 480) if quick else (1280, 720)
@@ -190,7 +186,7 @@ def run(quick: bool, images: Path | None = None) -> dict:
     }
 
 
-def markdown(result: dict) -> str:
+def markdown(result: Figures) -> str:
     if "recorded" in result:
         r = result["recorded"]
         cells = r["right"] + r["unknown"] + r["wrong"]

@@ -9,6 +9,7 @@ from collections import defaultdict
 
 import numpy as np
 
+from swarmplay_rt.bench import Figures
 from swarmplay_rt.errors import InputError
 from swarmplay_rt.vision.find_board import find_board
 from swarmplay_rt.vision.reader import BoardReader
@@ -30,13 +31,13 @@ def _verdict(state: str, truth: str) -> str:
     return "right" if state == truth else ("unknown" if state == "unknown" else "wrong")
 
 
-def _tally() -> dict:
+def _tally() -> dict[str, int]:
     return {"right": 0, "unknown": 0, "wrong": 0}
 
 
-def _read_set(images: int, size: tuple[int, int], hand: bool) -> dict:
-    levels: dict[str, dict] = {}
-    factors: dict[str, dict[str, dict]] = defaultdict(lambda: defaultdict(_tally))
+def _read_set(images: int, size: tuple[int, int], hand: bool) -> Figures:
+    levels: dict[str, dict[str, int]] = {}
+    factors: dict[str, dict[str, dict[str, int]]] = defaultdict(lambda: defaultdict(_tally))
     for level in LEVELS:
         tally = _tally()
         flags = 0
@@ -64,7 +65,7 @@ def _read_set(images: int, size: tuple[int, int], hand: bool) -> dict:
     return {"levels": levels, "factors": {k: dict(v) for k, v in factors.items()}}
 
 
-def _pairs(count: int, size: tuple[int, int]) -> dict:
+def _pairs(count: int, size: tuple[int, int]) -> Figures:
     out = {"pairs": count, "calibrated": 0, "max_corner_error_px": 0.0, **_tally()}
     for k in range(count):
         level = LEVELS[k % 3]
@@ -88,7 +89,7 @@ def _pairs(count: int, size: tuple[int, int]) -> dict:
     return out
 
 
-def run(quick: bool) -> dict:
+def run(quick: bool) -> Figures:
     size = (1280, 720)
     n = 4 if quick else 80
     return {
@@ -100,7 +101,7 @@ def run(quick: bool) -> dict:
     }
 
 
-def _pct(t: dict) -> str:
+def _pct(t: dict[str, int]) -> str:
     cells = t["right"] + t["unknown"] + t["wrong"]
     if not cells:
         return "| 0 | - | - | - |"
@@ -110,7 +111,7 @@ def _pct(t: dict) -> str:
     )
 
 
-def markdown(result: dict) -> str:
+def markdown(result: Figures) -> str:
     w, h = result["image_size"]
     lines = [
         f"Images at {w}x{h} from `swarmplay_rt.vision.world`, an independent model of the board (mark",
