@@ -98,20 +98,23 @@ def motor_voltage_for(thrust_n: np.ndarray) -> np.ndarray:
 def rotor_speed_rad_s(thrust_n: np.ndarray) -> np.ndarray:
     """Rotor speed for a thrust per motor ([FO] k_F), rad/s."""
     rpm = np.sqrt(np.maximum(thrust_n, 0.0) / THRUST_COEFF_N_PER_RPM2)
-    return rpm * (2.0 * math.pi / 60.0)
+    rad_s: np.ndarray = rpm * (2.0 * math.pi / 60.0)
+    return rad_s
 
 
 def ground_effect_factor(height_above_surface_m: np.ndarray) -> np.ndarray:
     """Thrust multiplier near a surface below the rotors ([CB])."""
     z = np.maximum(height_above_surface_m + ROTOR_HEIGHT_AT_REST_M, GROUND_EFFECT_MIN_Z_M)
     r = ROTOR_RADIUS_M / (4.0 * z)
-    return 1.0 / (1.0 - r * r)
+    factor: np.ndarray = 1.0 / (1.0 - r * r)
+    return factor
 
 
 def induced_velocity_m_s(total_thrust_n: np.ndarray) -> np.ndarray:
     """Momentum-theory induced velocity of the four rotors at a total thrust."""
     area = 4.0 * math.pi * ROTOR_RADIUS_M**2
-    return np.sqrt(np.maximum(total_thrust_n, 0.0) / (2.0 * AIR_DENSITY_KG_M3 * area))
+    v_m_s: np.ndarray = np.sqrt(np.maximum(total_thrust_n, 0.0) / (2.0 * AIR_DENSITY_KG_M3 * area))
+    return v_m_s
 
 
 def downwash_velocity_m_s(dz_m: np.ndarray, dr_m: np.ndarray, upper_thrust_n: np.ndarray) -> np.ndarray:
@@ -123,7 +126,8 @@ def downwash_velocity_m_s(dz_m: np.ndarray, dr_m: np.ndarray, upper_thrust_n: np
     dz = np.maximum(dz_m, 1e-3)
     centre = w_exit * np.minimum(1.0, 6.2 * d_jet / dz)
     half_width = np.maximum(0.5 * d_jet, 0.1 * dz)
-    return centre * np.exp(-math.log(2.0) * (dr_m / half_width) ** 2) * (dz_m > 0.0)
+    w_m_s: np.ndarray = centre * np.exp(-math.log(2.0) * (dr_m / half_width) ** 2) * (dz_m > 0.0)
+    return w_m_s
 
 
 def downwash_velocity_one(dz_m: float, dr_m: float, upper_thrust_n: float) -> float:
@@ -151,7 +155,8 @@ def downwash_thrust_factor(inflow_m_s: np.ndarray, own_thrust_n: np.ndarray) -> 
     rotor speed the thrust falls with the extra inflow, about 1 - w / (2 v_i) for small w
     (momentum theory), here held within [0.3, 1]."""
     v_i = np.maximum(induced_velocity_m_s(own_thrust_n), 0.5)
-    return np.clip(1.0 - inflow_m_s / (2.0 * v_i), 0.3, 1.0)
+    factor: np.ndarray = np.clip(1.0 - inflow_m_s / (2.0 * v_i), 0.3, 1.0)
+    return factor
 
 
 @dataclass(frozen=True)
@@ -181,7 +186,8 @@ class DroneParams:
         """(n,) total thrust relative to four nominal motors (the rate and angle integrators take
         out the torque of unequal motors: 5 % of hover thrust on one motor needs about 2 of the
         rate integrator's 33.3 deg/s s limit)."""
-        return self.motor_gain.mean(axis=1)
+        gain: np.ndarray = self.motor_gain.mean(axis=1)
+        return gain
 
 
 def draw_drones(n: int, rng: np.random.Generator, variation: DroneVariation | None = None) -> DroneParams:

@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 from swarmplay_rt.sim.crazyflie_model import GRAVITY_M_S2
 
@@ -15,11 +16,11 @@ LEVEL_REST_RAD = 1e-6
 
 # One drone's state in plain floats: position, velocity, attitude (3), attitude rates (2),
 # thrust fraction, in contact.
-FloatState = tuple[list[float], list[float], list[float], list[float], float, bool]
+FloatState = tuple[Sequence[float], Sequence[float], Sequence[float], Sequence[float], float, bool]
 # What drives it over a period: attitude targets (3), torque on, thrust target, thrust to
 # acceleration, external acceleration (3), drag (3), e-stopped, floor height, dt over the motor
 # time constant.
-FloatDrive = tuple[list[float], bool, float, float, list[float], list[float], bool, float, float]
+FloatDrive = tuple[Sequence[float], bool, float, float, Sequence[float], Sequence[float], bool, float, float]
 
 
 def steps_in_floats(

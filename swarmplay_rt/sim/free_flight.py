@@ -113,4 +113,5 @@ def free_flight(phys: QuadrotorPhysics, rows: np.ndarray, dt_s: float, steps: in
     phys.att_rate_rad_s[done] = om[last, -1]
     phys.thrust_frac[done] = tf[last, -1]
     phys.in_contact[done] = False
-    return clear
+    flown: np.ndarray = clear
+    return flown

@@ -36,6 +36,8 @@ sim.thrust.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
+from typing import cast
 
 import numpy as np
 
@@ -63,6 +65,8 @@ SCALAR_MAX_DRONES = 6
 DOWNWASH_REACH_M = (0.5, 0.5, 1.5)
 # What math.radians multiplies by (mathmodule.c: degToRad = Py_MATH_PI / 180.0), bit for bit.
 _DEG_TO_RAD = math.pi / 180.0
+# Per-drone rows of an (n, 3) array read out as lists, whose rows the scalar paths replace with tuples.
+_Rows = list[Sequence[float]]
 
 
 class QuadrotorPhysics:
@@ -190,7 +194,8 @@ class QuadrotorPhysics:
             self.sp_thrust.fill(_ZERO_THRUST)
             self.sp_time_ns.fill(t_ns)
             return
-        att = self._sp_att.tolist()
+        # rows of (roll, pitch, yaw rate), replaced by decoded tuples below
+        att = cast(_Rows, self._sp_att.tolist())
         thrust = self.sp_thrust.tolist()
         times = self.sp_time_ns.tolist()
         locked = self.thrust_locked.tolist()
@@ -257,7 +262,9 @@ class QuadrotorPhysics:
         tf = self.thrust_frac.tolist()
         rad = _DEG_TO_RAD
         cmd_att, cmd_thrust, torque = [], [], []
-        vf = sv = gain = None  # read only if some drone thrusts
+        vf: list[float] = []  # read only if some drone thrusts
+        sv: list[float] = []
+        gain: list[float] = []
         level = (0.0, 0.0, 0.0)
         for i, sent_ns in enumerate(self.sp_time_ns.tolist()):
             age = t_ns - sent_ns
@@ -269,7 +276,7 @@ class QuadrotorPhysics:
             if lock or thrust <= 0.0:
                 c = 0.0
             else:
-                if vf is None:
+                if not vf:
                     vf, sv = self.vbat_filtered.tolist(), self.supply_v.tolist()
                     gain = self.thrust_gain.tolist()
                 c = thrust_fraction(thrust, vf[i], sv[i], gain[i], self.thrust_compensation)
@@ -472,8 +479,9 @@ class QuadrotorPhysics:
 
     def _steps_of_few(self, rows: list[int], dt_s: float, steps: int) -> None:
         """`_steps_of_one` for several drones: each array read and written once for all."""
-        pos, vel = self.pos_m.tolist(), self.vel_m_s.tolist()
-        att, rate = self.att_rad.tolist(), self.att_rate_rad_s.tolist()
+        # rows of three floats each, replaced by the tuples steps_in_floats returns
+        pos, vel = cast(_Rows, self.pos_m.tolist()), cast(_Rows, self.vel_m_s.tolist())
+        att, rate = cast(_Rows, self.att_rad.tolist()), cast(_Rows, self.att_rate_rad_s.tolist())
         tf, contact = self.thrust_frac.tolist(), self.in_contact.tolist()
         cmd_att, torque = self._cmd_att.tolist(), self._torque.tolist()
         cmd_t, t2a = self._cmd_thrust.tolist(), self._thrust_to_acc.tolist()
@@ -568,7 +576,8 @@ class QuadrotorPhysics:
         self.in_contact[rows] = below
 
     def _cmd_yaw_rate_of(self, rows: np.ndarray) -> np.ndarray:
-        return self._cmd_att[rows, 2] * self._torque[rows]
+        rate: np.ndarray = self._cmd_att[rows, 2] * self._torque[rows]
+        return rate
 
     def update_floor(self) -> None:
         """Height of the resting surface under each drone; refreshed once per tick (it changes

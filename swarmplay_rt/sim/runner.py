@@ -20,6 +20,7 @@ Unlike the rig's loop, a stage that raises stops the run: a test must see the ex
 from __future__ import annotations
 
 from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 
@@ -46,7 +47,7 @@ class FlightRun:
         period_ns: int = 10_000_000,
         trace_drone: int | None = None,
         time_physics: bool = False,
-        sim_options: dict | None = None,
+        sim_options: dict[str, Any] | None = None,  # keyword arguments of SwarmSim, passed on
     ) -> None:
         self.arena = arena
         self.period_ns = period_ns
@@ -64,7 +65,8 @@ class FlightRun:
         self.err_count = 0
         self.max_err_m = 0.0
         self.trace_drone = trace_drone
-        self.trace: list[tuple] = []
+        # (tick start ns, reference, estimate, true position (m), phase)
+        self.trace: list[tuple[int, np.ndarray, np.ndarray, np.ndarray, str]] = []
         self.loop = TickLoop(
             self.clock,
             [

@@ -14,6 +14,8 @@ approach), `min_separation_m` (smallest centre distance seen with at least one d
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -21,8 +23,9 @@ from swarmplay_rt.arena import Arena
 from swarmplay_rt.sim import crazyflie_model as cf
 from swarmplay_rt.sim.disturbances import DisturbanceField, Disturbances
 from swarmplay_rt.sim.mocap import SimMocap
-from swarmplay_rt.sim.physics import FULL_THRUST_N, GRAVITY_M_S2, QuadrotorPhysics
+from swarmplay_rt.sim.physics import GRAVITY_M_S2, QuadrotorPhysics
 from swarmplay_rt.sim.radio import SimRadio
+from swarmplay_rt.sim.thrust import FULL_THRUST_N
 from swarmplay_rt.units import NS_PER_MS
 
 FAULT_KINDS = ("occlusion", "link_loss", "battery_sag", "gust", "tumble")
@@ -34,6 +37,18 @@ BATTERY_FULL_V = 4.15
 BATTERY_EMPTY_V = cf.BATTERY_EMPTY_V
 # The drain of a drone at the nominal hover: 2.1 A from 250 mAh over 1.2 V (crazyflie_model).
 DRAIN_V_PER_S_AT_HOVER = cf.HOVER_CURRENT_A / 3600.0 * cf.BATTERY_V_PER_AH
+
+
+@dataclass(slots=True)
+class _ScheduledFault:
+    """A fault of `schedule_fault` on its way: state 0 waiting, 1 applied, 2 over (lasting kinds)."""
+
+    start_ns: int
+    end_ns: int
+    kind: str
+    drone: int
+    magnitude: float
+    state: int = 0
 
 
 class SwarmSim:
@@ -50,8 +65,9 @@ class SwarmSim:
         mocap_period_ns: int = 10_000_000,
         battery_v: np.ndarray | float = BATTERY_FULL_V,
         drain_v_per_s_at_hover: float = DRAIN_V_PER_S_AT_HOVER,
-        mocap_options: dict | None = None,
-        physics_options: dict | None = None,
+        # keyword arguments of SimMocap and QuadrotorPhysics, passed on to them (typed there)
+        mocap_options: dict[str, Any] | None = None,
+        physics_options: dict[str, Any] | None = None,
         disturbances: Disturbances | None = None,
     ) -> None:
         if n_drones > arena.n_pads:
@@ -98,7 +114,7 @@ class SwarmSim:
         self.physics.update_floor()
         self._next_frame_ns = self.t_ns
         self._latched_ns = -1
-        self._faults: list[list] = []
+        self._faults: list[_ScheduledFault] = []
         self.faults_applied: list[tuple[int, str, int]] = []
         self.collisions = 0
         self.geofence_violations = 0
@@ -160,16 +176,18 @@ class SwarmSim:
         if not 0 <= drone < self.n:
             raise ValueError(f"no drone {drone}")
         self._faults.append(
-            [int(start_ns), int(start_ns) + int(duration_ns), kind, int(drone), float(magnitude), 0]
+            _ScheduledFault(
+                int(start_ns), int(start_ns) + int(duration_ns), kind, int(drone), float(magnitude)
+            )
         )
-        self._faults.sort(key=lambda f: f[0])
+        self._faults.sort(key=lambda f: f.start_ns)
 
     def _apply_faults(self) -> None:
         t = self.t_ns
         for f in self._faults:
-            start, end, kind, d, mag, state = f
-            if state == 0 and t >= start:
-                f[5] = 1
+            kind, d, mag = f.kind, f.drone, f.magnitude
+            if f.state == 0 and t >= f.start_ns:
+                f.state = 1
                 self.faults_applied.append((t, kind, d))
                 if kind == "occlusion":
                     self.mocap.blocked[d] = True
@@ -181,8 +199,8 @@ class SwarmSim:
                     self.physics.vel_m_s[d, 0] += mag
                 elif kind == "tumble":
                     self.physics.att_rad[d, 0] = np.pi * 0.9
-            if f[5] == 1 and t >= end and kind in ("occlusion", "link_loss"):
-                f[5] = 2
+            if f.state == 1 and t >= f.end_ns and kind in ("occlusion", "link_loss"):
+                f.state = 2
                 if kind == "occlusion":
                     self.mocap.blocked[d] = False
                 else:
