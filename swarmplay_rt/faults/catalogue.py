@@ -1,6 +1,6 @@
 """The fault catalogue: every fault the simulation can inject, and the safe behaviour it must cause.
 
-A fault is *survived* when all of these hold (its class in `kinds.py` judges 2 from typed events,
+A fault is *survived* when all of these hold (its class in `faults/kinds/` judges 2 from typed events,
 `run.py` the rest):
 1. it fired: its trigger condition came true after its seeded arming time and it was applied (a
    fault asked for that never fired is not survived: it was not tried, and the run exits 1);

@@ -10,7 +10,7 @@ times on the simulated rig, and collects the typed events their verdicts are jud
 Faults are fired in sequence: fault k is armed a seeded 2-8 s after fault k-1 has ended (the first
 a seeded 2-8 s into the run), and fires at the first tick after arming at which its trigger holds
 (a drone in transit, the person's turn, a take-off, ...). Same seed, same faults at the same ticks.
-Each fault is an object of `kinds.py` (its `fire` and `judge`); the injector only sequences them,
+Each fault is an object of `faults/kinds/` (its `fire` and `judge`); the injector only sequences them,
 passes the mocap and camera outputs through, and merges the rig's typed events.
 """
 
