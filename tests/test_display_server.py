@@ -340,7 +340,7 @@ def test_at_the_cap_a_new_client_takes_the_slot_of_the_oldest_half_sent_request(
 
 
 def test_a_half_sent_request_is_dropped_after_the_head_timeout(monkeypatch: pytest.MonkeyPatch) -> None:
-    from swarmplay_rt.display import server as module
+    from swarmplay_rt.display import connections as module
 
     monkeypatch.setattr(module, "HEAD_TIMEOUT_S", 0.3)
     with DisplayServer(port=0) as display:
@@ -382,7 +382,7 @@ def test_a_new_stream_reclaims_the_slot_of_an_old_one() -> None:
 def test_a_stream_whose_reader_stopped_reading_is_reclaimed_by_the_heartbeat(
     monkeypatch: pytest.MonkeyPatch,
 ) -> None:
-    from swarmplay_rt.display import server as module
+    from swarmplay_rt.display import connections as module
 
     monkeypatch.setattr(module, "SSE_PING_S", 0.05)
     with DisplayServer(port=0) as display:
@@ -446,6 +446,24 @@ def test_a_route_added_by_another_module_is_served_with_its_methods_and_body_lim
         too_big = b"POST /survey/answer HTTP/1.0\r\nContent-Length: 65\r\n\r\n" + b"x" * 65
         assert _status_of(_raw(port, too_big)) == 413
         assert len(seen) == 1
+
+
+def test_the_request_parser_waits_for_the_whole_head_and_body_and_refuses_without_sockets() -> None:
+    """display/http.py's parser alone: bytes in, nothing yet, a refusal's bytes, or the request."""
+    from swarmplay_rt.display.http import Request, Response, Route, parse_request
+
+    routes = {"/in": Route(lambda r: Response(), ("POST",), 8)}
+    post = b"POST /in?k=v HTTP/1.0\r\nHost: localhost:8321\r\nContent-Length: 4\r\n\r\n"
+    assert parse_request(post[:-2], routes, loopback_only=True) is None  # head not whole yet
+    assert parse_request(post + b"ab", routes, loopback_only=True) is None  # body still coming
+    got = parse_request(post + b"abcd", routes, loopback_only=True)
+    assert got == Request("POST", "/in", "k=v", {"host": "localhost:8321", "content-length": "4"}, b"abcd")
+    rebound = post.replace(b"localhost", b"evil.example")
+    forbidden = parse_request(rebound + b"abcd", routes, loopback_only=True)
+    assert isinstance(forbidden, bytes) and forbidden.startswith(b"HTTP/1.0 403")
+    assert parse_request(rebound + b"abcd", routes, loopback_only=False) is not None
+    refused = parse_request(b"GET /in HTTP/1.0\r\n\r\n", routes, loopback_only=True)
+    assert isinstance(refused, bytes) and refused.startswith(b"HTTP/1.0 405")
 
 
 def test_every_language_has_every_text_with_the_same_placeholders() -> None:

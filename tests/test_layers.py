@@ -78,10 +78,13 @@ def test_the_rule_sees_late_and_relative_imports() -> None:
 
 
 MAX_MODULE_LINES = 600  # docs/ARCHITECTURE.md: a module over this does more than one job
+# The core, the game, and the edges that have been cut to size (the fault injector, the display).
+SIZE_LIMITED = (*sorted(FORBIDDEN), "faults", "display")
 
 
-@pytest.mark.parametrize("layer", sorted(FORBIDDEN))
-def test_no_core_or_game_module_is_over_600_lines(layer: str) -> None:
+@pytest.mark.parametrize("layer", SIZE_LIMITED)
+def test_no_module_of_a_size_limited_layer_is_over_600_lines(layer: str) -> None:
+    assert (PACKAGE / layer).is_dir()
     long = [
         f"{path.relative_to(PACKAGE.parent)}: {n} lines"
         for path in sorted((PACKAGE / layer).rglob("*.py"))
