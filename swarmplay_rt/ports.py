@@ -256,7 +256,8 @@ class DebouncerPort(Protocol):
 class Cue:
     """A signal to the people around the board.
 
-    kind: one of "start", "your_turn", "drone_coming", "result", "clear_board", "fix_board",
+    kind: one of "start", "your_turn", "drone_coming", "coming_withdrawn" (an early "drone coming"
+    taken back: that drone is not coming after all), "result", "clear_board", "fix_board",
     "out_of_service". text: what a person reads ("Drone 3 is coming to cell 5").
     drone / cell: 1-based numbers where the cue concerns one, else None. t_ns: loop time.
     """

@@ -230,22 +230,25 @@ class ScriptedHuman:
 
 
 class Cues(RecordedCues):
-    def __init__(self, world: World, human: ScriptedHuman | None = None) -> None:
+    def __init__(self, world: World, human: ScriptedHuman | None = None, sinks: tuple = ()) -> None:
         super().__init__()
         self.world = world
         self.human = human
+        self.sinks = sinks  # further cue sinks (the LED rings, say)
 
     def cue(self, cue) -> None:
         super().cue(cue)
         self.world.log.append((cue.t_ns, f"cue {cue.kind}"))
         if self.human is not None:
             self.human.cue(cue)
+        for sink in self.sinks:
+            sink.cue(cue)
 
 
-def make_match(first_mover: str, human_cells: list[int], **config) -> SimpleNamespace:
+def make_match(first_mover: str, human_cells: list[int], sinks: tuple = (), **config) -> SimpleNamespace:
     world = World()
     human = ScriptedHuman(world, human_cells)
-    cues = Cues(world, human)
+    cues = Cues(world, human, sinks)
     flight = FakeFlight(world)
     camera = FakeCamera(world)
     strategy = LowestCell()
@@ -551,6 +554,46 @@ def test_the_answer_is_announced_while_the_move_is_confirmed_and_flown_once_it_i
     assert env.flight.warned == coming  # lift-off counts its warning from the early cue
     assert all(c < t for c, t in zip(coming, fly_times, strict=True))
     assert env.strategy.lookups == env.match.counters.drone_moves == 3
+
+
+def _ring_of(radio, drone: int) -> tuple[int, int, int]:
+    """What drone's LED ring and buzzer are set to: (ring.effect, ring.solidBlue, sound.effect)."""
+    params = radio.params[drone]
+    return params["ring.effect"], params["ring.solidBlue"], params["sound.effect"]
+
+
+def test_a_withdrawn_announcement_puts_the_drones_ring_back_to_the_turns_state():
+    """A card shown and announced ("drone coming": that drone's ring blue, one beep), then taken
+    back before the move is confirmed: the drone is not coming, and its ring shows the person's
+    turn again, as every other drone's does (the simulated radio keeps what was set)."""
+    from swarmplay_rt.arena import load_arena
+    from swarmplay_rt.match.cues import RING_SOLID, RING_SPINNER, SOUND_OFF, SOUND_TONE, RadioCues
+    from swarmplay_rt.sim.world import SwarmSim
+
+    radio = SwarmSim(load_arena(), 5, np.random.default_rng(3)).radio
+    env = make_match("human", [], sinks=(RadioCues(radio, 5),), camera_interval_ns=TICK_NS)
+    env.match._debouncer = CandidateDebouncer()
+    world = env.world
+    run(env, until=lambda e: e.match.phase is Phase.HUMAN_TURN)
+    turn = _ring_of(radio, 4)
+    assert turn == (RING_SPINNER, 0, SOUND_OFF)
+    world.cells[4] = -1  # a card on cell 5, the hand off the board: the answer is announced
+    while "drone_coming" not in env.cues.kinds():
+        world.t_ns += TICK_NS
+        env.match.tick(world.t_ns)
+    coming = env.cues.cues[-1]
+    announced = coming.drone - 1
+    assert _ring_of(radio, announced) == (RING_SOLID, 200, SOUND_TONE)
+    world.cells[4] = 0  # the person takes the card back before it is confirmed
+    for _ in range(10):
+        world.t_ns += TICK_NS
+        env.match.tick(world.t_ns)
+    assert env.match.phase is Phase.HUMAN_TURN and env.flight.commands == []
+    assert _ring_of(radio, announced) == turn  # not blue: nothing is coming
+    assert [_ring_of(radio, d) for d in range(5)] == [turn] * 5
+    withdrawn = env.cues.cues[-1]
+    assert (withdrawn.drone, withdrawn.cell) == (coming.drone, coming.cell)
+    assert withdrawn.kind != "drone_coming" and withdrawn.t_ns > coming.t_ns
 
 
 def test_a_confirmed_move_other_than_the_one_announced_is_answered_afresh():

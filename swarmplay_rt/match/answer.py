@@ -3,7 +3,9 @@ shows the move (announced early, while the debouncer still confirms it) or else 
 confirmed; and when its "drone coming" warning began.
 
 Nothing here flies anything: the match commands the flight on the confirmed move only, and only
-an announcement of exactly that move, cell and drone counts as its warning.
+an announcement of exactly that move, cell and drone counts as its warning. An announcement that
+will not be flown (another move or none shown, another move confirmed, another drone picked) is
+withdrawn with a "coming_withdrawn" cue for its drone and cell, so no one is left expecting it.
 """
 
 from __future__ import annotations
@@ -93,8 +95,12 @@ class Answers:
     def announce(self, t_ns: int, code: int, human_cell: int | None, *, late: bool) -> None:
         """A hand-free reading shows `human_cell` (None: no one legal move) on the believed board
         `code`: choose the answer, pick its drone and cue "drone coming" now, unless this move is
-        announced already, ends the game, or the tick has no time left (`late`)."""
+        announced already, ends the game, or the tick has no time left (`late`). An earlier
+        announcement of another move is withdrawn."""
+        before = self.early
         after = self.shown(code, human_cell)
+        if before is not None and self.early is None:
+            self._withdraw(t_ns, before)
         if after is None or human_cell is None or late:
             return
         cell = self.choose(t_ns, after)
@@ -115,11 +121,21 @@ class Answers:
         ):
             return early.cell
         self.early = None
+        if early is not None:
+            self._withdraw(t_ns, early)
         return self.choose(t_ns, code)
 
-    def warned_ns(self, drone: int, cell: int) -> int | None:
-        """When the warning for this drone and cell was cued early (None: it must be cued now)."""
+    def warned_ns(self, t_ns: int, drone: int, cell: int) -> int | None:
+        """When the warning for this drone and cell was cued early (None: it must be cued now; an
+        announcement of another drone or cell is withdrawn at t_ns)."""
         early, self.early = self.early, None
         if early is not None and early.drone == drone and early.cell == cell:
             return early.cued_ns
+        if early is not None:
+            self._withdraw(t_ns, early)
         return None
+
+    def _withdraw(self, t_ns: int, early: EarlyAnswer) -> None:
+        """Tell the people around the board that the drone announced early is not coming."""
+        if early.drone is not None:
+            self._cue(t_ns, "coming_withdrawn", drone=early.drone + 1, cell=early.cell)

@@ -18,7 +18,16 @@ from typing import ClassVar, TextIO
 
 from swarmplay_rt.ports import Cue, CuePort, RadioPort
 
-CUE_KINDS = ("start", "your_turn", "drone_coming", "result", "clear_board", "fix_board", "out_of_service")
+CUE_KINDS = (
+    "start",
+    "your_turn",
+    "drone_coming",
+    "coming_withdrawn",
+    "result",
+    "clear_board",
+    "fix_board",
+    "out_of_service",
+)
 
 # LED-ring deck effects (Crazyflie firmware ledring12): 0 off, 2 colour spinner, 7 solid colour, 11 siren.
 RING_OFF = 0
@@ -36,6 +45,8 @@ def cue_text(kind: str, *, drone: int | None = None, cell: int | None = None, de
     """The operator-facing sentence for a cue kind."""
     if kind == "drone_coming":
         return f"Drone {drone} is coming to cell {cell}"
+    if kind == "coming_withdrawn":
+        return f"Drone {drone} is no longer coming to cell {cell}"
     texts = {
         "start": "Place an O card to start",
         "your_turn": "Your turn: place an O card",
@@ -112,6 +123,8 @@ class RadioCues:
     """LED ring and buzzer on the Crazyflies, set through RadioPort.set_params (asynchronous, never blocks).
 
     drone_coming: that drone shows solid blue and beeps once at 880 Hz before it takes off.
+    coming_withdrawn: that drone shows again what every drone shows for the game's state (the
+    last cue for all of them: the person's turn, say), its buzzer off.
     result: every drone green (drones won), red (the person won) or white (draw).
     your_turn / start: a slow colour spinner on every drone. out_of_service: siren, 440 Hz tone.
     clear_board / fix_board: solid amber. Drone numbers in cues are 1-based; set_params takes 0-based.
@@ -126,8 +139,11 @@ class RadioCues:
     def __init__(self, radio: RadioPort, n_drones: int) -> None:
         self._radio = radio
         self._n = n_drones
+        # What every drone shows for the game's state: the last cue for all of them.
+        self._state: dict[str, int] = {**_ring(RING_OFF), "sound.effect": SOUND_OFF}
 
     def _all(self, params: dict[str, int]) -> None:
+        self._state = params
         for drone in range(self._n):
             self._radio.set_params(drone, params)
 
@@ -137,6 +153,8 @@ class RadioCues:
             params = _ring(RING_SOLID, (0, 0, 200))
             params.update({"sound.effect": SOUND_TONE, "sound.freq": 880})
             self._radio.set_params(cue.drone - 1, params)
+        elif kind == "coming_withdrawn" and cue.drone is not None:
+            self._radio.set_params(cue.drone - 1, self._state)
         elif kind == "result":
             colour = self.RESULT_COLOURS[result_outcome(cue.text)]
             self._all({**_ring(RING_SOLID, colour), "sound.effect": SOUND_OFF})

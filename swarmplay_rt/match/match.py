@@ -368,7 +368,7 @@ class Match:
         assert cell is not None
         drone = self.answers.pick(cell)
         if drone is not None:
-            warned_ns = self.answers.warned_ns(drone, cell)  # announced while the move was confirmed
+            warned_ns = self.answers.warned_ns(t_ns, drone, cell)  # announced while the move was confirmed
             if warned_ns is None:
                 warned_ns = t_ns
                 self._cue(t_ns, "drone_coming", drone=drone + 1, cell=cell)

@@ -8,6 +8,7 @@ window.SwarmplaySounds = (function () {
     start: [[523, 0.12], [659, 0.12], [784, 0.2]],
     your_turn: [[784, 0.12], [1047, 0.22]],
     drone_coming: [[880, 0.08, "square"], [0, 0.06], [880, 0.08, "square"], [0, 0.06], [880, 0.12, "square"]],
+    coming_withdrawn: [], // the warning taken back: the page shows the turn again, nothing sounds
     result_win: [[523, 0.12], [659, 0.12], [784, 0.12], [1047, 0.35]],
     result_lose: [[784, 0.15], [659, 0.15], [523, 0.35]],
     result_draw: [[659, 0.15], [659, 0.3]],
