@@ -20,7 +20,7 @@ from swarmplay_rt.match.records import JsonlRecords, MemoryRecords
 from swarmplay_rt.sim.human import HumanConfig
 from swarmplay_rt.study.assign import GroupAssignment
 from swarmplay_rt.study.mode import StudyPlan, SurveyRounds
-from swarmplay_rt.study.records import read_surveys
+from swarmplay_rt.study.records import make_record, read_surveys
 from swarmplay_rt.study.stats import study_statistics
 
 
@@ -174,3 +174,50 @@ def test_kiosk_study_serves_the_survey_and_opens_it_after_the_participants_games
     assert (tmp_path / "games.surveys.jsonl").exists()  # beside the records
     group = StudyPlan(seed=4).assignment.group_of(0)
     assert {json.loads(line)["strategy"] for line in records.read_text().splitlines()} == {group}
+
+
+@pytest.mark.slow  # three one-game kiosk runs: 15-30 s on two cores
+def test_a_restarted_kiosk_goes_on_numbering_participants_from_what_is_stored(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """The kiosk stopped and started again on the same files: the second participant plays game 2
+    with the second participant's group (the records re-read from disk at start-up). With a survey
+    file alone, the games its answers name are where the numbering goes on."""
+    plan = StudyPlan(matches=1, seed=4)
+    argv = ["kiosk", "--sim", "--fast", "--study", "--display", "--display-port", "0", "--matches", "1"]
+    argv += ["--max-games", "1", "--think", "0.3", "--seed", "4"]
+    records = tmp_path / "games.jsonl"
+    for _ in range(2):
+        assert main([*argv, "--records", str(records)]) == 0
+    games = [json.loads(line) for line in records.read_text().splitlines()]
+    assert [g["game"] for g in games] == [1, 2]
+    assert [g["strategy"] for g in games] == plan.assignment.first(2)  # a block of two: both groups
+    capsys.readouterr()
+
+    surveys = tmp_path / "answers.jsonl"
+    writer = JsonlRecords(surveys)  # as the survey desk writes an answer (a real file, re-read)
+    writer.append(
+        make_record(
+            t="2026-05-01T14:03:12.250Z",
+            game=5,
+            strategy=plan.assignment.group_of(4),
+            first_mover="drones",
+            outcome="draw",
+            experience=None,
+            answers={"excitement": 4},
+        )
+    )
+    writer.close()
+    assert main([*argv, "--surveys", str(surveys)]) == 0
+    out = capsys.readouterr().out
+    assert "game 6:" in out and "game 1:" not in out
+    assert f" first, {plan.assignment.group_of(5)})" in out  # game 6 with participant 6's group
+
+
+def test_the_study_panel_counts_the_participants_begun_before_a_restart() -> None:
+    plan = StudyPlan(matches=2, seed=4)
+    rounds = SurveyRounds(SurveyDesk(MemoryRecords()), plan=plan)
+    rounds.continue_from(8)  # games 1..7 played before: participants 0..3 have begun
+    status = rounds.desk.study_status
+    assert status["groups"] == dict(Counter(plan.assignment.first(4)))
+    assert sum(status["groups"].values()) == 4

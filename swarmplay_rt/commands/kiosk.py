@@ -150,7 +150,9 @@ def _surveys_path(args: argparse.Namespace) -> Path | None:
 
 def _strategy_spec(args: argparse.Namespace, plan: Any = None) -> str:
     if plan is not None:
-        schedule: str = plan.strategy_schedule(args.max_games)
+        # The whole plan, not this run's games alone: a restarted kiosk's games go on at their own
+        # numbers (Session.continue_from), each with its participant's group.
+        schedule: str = plan.strategy_schedule()
         return schedule
     if args.schedule not in SCHEDULES:
         raise InputError(f"--schedule must be one of {', '.join(SCHEDULES)}, got {args.schedule!r}")
@@ -318,6 +320,15 @@ def run(args: argparse.Namespace) -> int:
         for key, count in tally_from_records(recovered).items():
             tally[key] += count
         next_game = max([next_game, journal.last_begun() + 1, *(int(r["game"]) + 1 for r in recovered)])
+    if surveys_path is not None and surveys_path.exists():
+        # The answers name games too: with the survey file as the only storage (or the records
+        # behind it), numbering goes on after the games answered for, so participants do as well.
+        from swarmplay_rt.match.records import game_ids
+        from swarmplay_rt.study.records import read_surveys
+
+        next_game = max(next_game, max(game_ids(read_surveys(surveys_path).records), default=0) + 1)
+    if rounds is not None:
+        rounds.continue_from(next_game)
     saved_state = None
     if args.sim and args.sim_state is not None:
         from swarmplay_rt.sim.saved_state import load_sim_state

@@ -115,8 +115,10 @@ class Session:
 
     def continue_from(self, next_game: int, tally: Mapping[str, int]) -> None:
         """Carry on from the records of earlier sessions (a kiosk restarted): game ids go on from
-        `next_game`, so they stay unique in the records, and the tally starts at `tally`. Called
-        before the first game."""
+        `next_game`, so they stay unique in the records, and the tally starts at `tally`. The
+        strategy schedule follows the game id, so it goes on where it was too (a study's
+        participant plays with the group of their number); the first mover's alternation starts
+        again with the session. Called before the first game."""
         if self.games_started:
             raise RuntimeError("continue_from must be called before the first game")
         self.first_game = max(1, int(next_game))
@@ -166,11 +168,11 @@ class Session:
     # -- internals ---------------------------------------------------------------------------
 
     def _new_match(self) -> Match:
-        index = self.games_started
-        name = self._schedule.name_for(index)
+        game = self.first_game + self.games_started
+        name = self._schedule.name_for(game - 1)  # counted from the first game ever recorded
         self.match = Match(
-            game=self.first_game + index,
-            first_mover=first_mover_for(self.config.first_mover, index),
+            game=game,
+            first_mover=first_mover_for(self.config.first_mover, self.games_started),
             strategy_name=name,
             strategy=self.strategy(name),
             camera=self._camera,

@@ -37,6 +37,10 @@ class StudyPlan:
         """The participant (0-based) of session game number `game` (1-based, as in the records)."""
         return (game - 1) // self.matches
 
+    def begun_before(self, game: int) -> int:
+        """How many participants had begun playing before game number `game` (1-based)."""
+        return -(-(max(1, game) - 1) // self.matches)
+
     def strategy_schedule(self, games: int | None = None) -> str:
         """The session's strategy schedule: a comma list naming every game's strategy in turn."""
         participants = PLANNED_PARTICIPANTS if games is None else -(-games // self.matches)
@@ -62,6 +66,14 @@ class SurveyRounds:
         self._participant: int | None = None
         self._played: Counter[str] = Counter()
         self._publish()
+
+    def continue_from(self, next_game: int) -> None:
+        """Carry on after a restart whose first game is `next_game` (the kiosk's, from the stored
+        records and surveys): the study panel counts the participants begun before it."""
+        if self.plan is not None:
+            begun = self.plan.assignment.first(self.plan.begun_before(next_game))
+            self._played = Counter(begun)
+            self._publish()
 
     def on_event(self, name: str, session: Any, match: Any) -> None:
         if name == "start" and self.plan is not None and (match.game - 1) % self.matches == 0:
