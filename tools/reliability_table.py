@@ -5,7 +5,8 @@ records lost.
     python tools/reliability_table.py --soak-games 500    # also run the full soak now (about 15 min)
 
 The fault matrix is `swarmplay demo --faults all` (run here); the bad inputs are the cases of
-tests/test_reliability_inputs.py (run here with pytest, each case counted); the soak figures come
+tests/test_reliability_bad_inputs.py and tests/test_reliability_fuzz.py (run here with pytest, each
+case counted); the soak figures come
 from `tools/soak.py --out docs/figures/soak.json` (or are made now with --soak-games).
 """
 
@@ -39,7 +40,7 @@ def fault_matrix() -> dict:
     return summary
 
 
-BAD_INPUT_TESTS = ("test_reliability_inputs.py", "test_reliability_bad_inputs.py", "test_reliability_fuzz.py")
+BAD_INPUT_TESTS = ("test_reliability_bad_inputs.py", "test_reliability_fuzz.py")
 KILL_TESTS = ("test_reliability_records_faults.py",)
 
 
