@@ -11,15 +11,10 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
+from swarmplay_rt.ports import BoardReading, CellState
 from swarmplay_rt.vision.calibration import CameraCalibration
 from swarmplay_rt.vision.canonical import MARGIN_PX
-from swarmplay_rt.vision.reader import (
-    BoardReader,
-    BoardReading,
-    CellState,
-    as_bgr_or_grey,
-    unreadable,
-)
+from swarmplay_rt.vision.reader import BoardReader, as_bgr_or_grey, unreadable
 
 THRESHOLD = 100  # grey level: darker is "black"
 HUMAN_DENSITY = 0.18  # midway between a drone (about 0.08) and an O card (about 0.28) on clean images

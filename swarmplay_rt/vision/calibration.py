@@ -165,7 +165,8 @@ class CameraCalibration:
         hom = pts @ H[:, :2].T + H[:, 2]
         undistorted = hom[..., :2] / hom[..., 2:3]
         if self.lens is None or not self.lens.distorts:
-            return undistorted
+            pixels: np.ndarray = undistorted
+            return pixels
         return self.lens.distort(undistorted)
 
     def unproject(self, raw_px: np.ndarray) -> np.ndarray:
@@ -316,7 +317,9 @@ def calibration_from_dict(data: dict[str, Any]) -> CameraCalibration:
     image = _table(data, "image")
     assert image is not None
     width, height = image.get("width"), image.get("height")
-    if not all(isinstance(v, int) and not isinstance(v, bool) and 0 < v <= 16384 for v in (width, height)):
+    if not (isinstance(width, int) and isinstance(height, int)) or not all(
+        not isinstance(v, bool) and 0 < v <= 16384 for v in (width, height)
+    ):
         raise InputError(f"[image] width and height must be whole pixels 1..16384, got {width!r}, {height!r}")
     grid = _table(data, "grid")
     assert grid is not None

@@ -30,7 +30,8 @@ def _rotation(tilt_x_rad: float, tilt_y_rad: float, yaw_rad: float) -> np.ndarra
     rx = np.array([[1, 0, 0], [0, cx, -sx], [0, sx, cx]])
     ry = np.array([[cy, 0, sy], [0, 1, 0], [-sy, 0, cy]])
     rz = np.array([[cz, -sz, 0], [sz, cz, 0], [0, 0, 1]])
-    return rz @ rx @ ry
+    rotation: np.ndarray = rz @ rx @ ry
+    return rotation
 
 
 def overhead_camera(
@@ -59,7 +60,8 @@ def overhead_camera(
     def normalised(points_xy: np.ndarray) -> np.ndarray:
         pts = np.column_stack([points_xy, np.zeros(len(points_xy))])
         cam = (pts - position) @ R
-        return cam[:, :2] / cam[:, 2:3]
+        on_plane: np.ndarray = cam[:, :2] / cam[:, 2:3]
+        return on_plane
 
     bx0, by0 = -grid_offset_m[0], -grid_offset_m[1]
     board = np.array(

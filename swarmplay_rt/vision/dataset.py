@@ -41,7 +41,7 @@ class Sample:
     difficulty: str
     occluded_cells: tuple[int, ...]
 
-    def truth(self) -> dict:
+    def truth(self) -> dict[str, object]:
         """JSON-serialisable ground truth."""
         return {
             "difficulty": self.difficulty,

@@ -119,7 +119,8 @@ class Debouncer:
             self._frames = 0
         self._frames += 1
         stable_ns = int(t_ns) - self._since_ns
-        cell, reason = describe_change(believed, reading.as_values())  # no unknown cell here
+        seen = [v for v in reading.as_values() if v is not None]  # all nine: no unknown cell here
+        cell, reason = describe_change(believed, seen)
         if self._frames < self.min_frames or stable_ns < self.min_stable_ns:
             return DebounceResult(
                 Verdict.WAITING, stable_frames=self._frames, stable_ns=stable_ns, candidate_cell=cell

@@ -239,14 +239,16 @@ def _fit_homography(samples: _LineSamples, keep: np.ndarray) -> np.ndarray:
     g, *_ = np.linalg.lstsq(rows, cq, rcond=None)
     normalised = np.array([[g[0], g[1], g[2]], [g[3], g[4], g[5]], [g[6], g[7], 1.0]])
     to_unit = np.array([[1 / scale, 0, -origin[0] / scale], [0, 1 / scale, -origin[1] / scale], [0, 0, 1]])
-    return np.linalg.inv(to_unit) @ normalised @ to_unit
+    homography: np.ndarray = np.linalg.inv(to_unit) @ normalised @ to_unit
+    return homography
 
 
 def _residuals(samples: _LineSamples, G: np.ndarray) -> np.ndarray:
     """Each sample's distance (canonical pixels, after G) from its line's nominal position."""
     moved = cv2.perspectiveTransform(samples.points.reshape(-1, 1, 2), G).reshape(-1, 2)
     across = np.where(samples.axis == 1, moved[:, 0], moved[:, 1])
-    return across - samples.nominal
+    residuals: np.ndarray = across - samples.nominal
+    return residuals
 
 
 def _usable(samples: _LineSamples) -> np.ndarray:
@@ -254,7 +256,8 @@ def _usable(samples: _LineSamples) -> np.ndarray:
     always, the frame only where a bordered grid has one (a board's edge is not a line)."""
     counts = np.bincount(samples.segment, minlength=24)
     per_segment = (1 - 2 * CROSSING_CLEAR) / SAMPLE_STEP_CELLS
-    return counts[samples.segment] >= MIN_SEGMENT_SAMPLES * per_segment
+    usable: np.ndarray = counts[samples.segment] >= MIN_SEGMENT_SAMPLES * per_segment
+    return usable
 
 
 def _refine(grey: np.ndarray, cal: CameraCalibration) -> tuple[CameraCalibration, float]:

@@ -64,7 +64,8 @@ def _sectors(dx: np.ndarray, dy: np.ndarray) -> np.ndarray:
     angle *= SECTORS / (2 * math.pi)
     sector = angle.astype(np.intp)
     sector[sector >= SECTORS] = 0  # exactly pi: the first sector, as a modulo would
-    return sector
+    sectors: np.ndarray = sector
+    return sectors
 
 
 def measure(xs: np.ndarray, ys: np.ndarray, cell_px: float) -> MarkShape:
@@ -211,6 +212,7 @@ def partial_circle(xs: np.ndarray, ys: np.ndarray, cell_px: float) -> PartialCir
         if fit is None:
             return None
         cx, cy = fit[0], fit[1]
+    assert fit is not None  # every pass above fitted one (or returned)
     dx, dy = x - cx, y - cy
     r2 = dx * dx + dy * dy
     far = np.zeros(SECTORS)

@@ -12,6 +12,7 @@ from __future__ import annotations
 import json
 from collections.abc import Iterator
 from pathlib import Path
+from typing import TypedDict
 
 import cv2
 import numpy as np
@@ -61,12 +62,19 @@ def parse_cells(text: str) -> list[str] | None:
     return [LETTERS[c] for c in letters]
 
 
-def load_labels(directory: Path) -> dict[str, dict]:
+class Label(TypedDict):
+    """The operator's truth of one frame: the nine cells ("empty", "human", "drone") and a hand."""
+
+    cells: list[str]
+    hand: bool
+
+
+def load_labels(directory: Path) -> dict[str, Label]:
     """file -> {"cells", "hand"}; InputError naming the line when one is malformed."""
     path = directory / LABELS
     if not path.is_file():
         return {}
-    out: dict[str, dict] = {}
+    out: dict[str, Label] = {}
     for number, line in enumerate(path.read_text(encoding="utf-8").splitlines(), start=1):
         if not line.strip():
             continue
@@ -99,7 +107,7 @@ def append_label(directory: Path, name: str, cells: list[str], hand: bool) -> No
         raise InputError(f"cannot write the labels ({exc})", source=str(directory / LABELS)) from None
 
 
-def labelled_images(directory: Path) -> Iterator[tuple[str, np.ndarray, dict]]:
+def labelled_images(directory: Path) -> Iterator[tuple[str, np.ndarray, Label]]:
     """(file, image, label) of every labelled frame whose file can be read."""
     for name, label in sorted(load_labels(directory).items()):
         data = np.fromfile(str(directory / name), dtype=np.uint8) if (directory / name).is_file() else None
