@@ -18,7 +18,7 @@ from swarmplay_rt.vision.camera_model import overhead_camera
 from swarmplay_rt.vision.dataset import LEVELS, WORDS, make_sample, make_turn, random_scene
 from swarmplay_rt.vision.debounce import Debouncer
 from swarmplay_rt.vision.reader import BoardReader
-from swarmplay_rt.vision.render import BoardRenderer
+from swarmplay_rt.vision.render import render_board
 
 TITLE = "Board reading from the camera"
 SEED = 20240611
@@ -120,8 +120,7 @@ def _timed_reads(reps: int) -> Figures:
     for size in ((1280, 720), (1920, 1080)):
         rng = np.random.default_rng([SEED, size[0]])
         cam = overhead_camera(size, tilt_x_rad=0.08, yaw_rad=0.05, dist=(-0.08, 0.0, 0.0, 0.0, 0.0))
-        renderer = BoardRenderer(cam)
-        frames = [renderer.render(random_scene(rng, "hard"), rng, "hard") for _ in range(4)]
+        frames = [render_board(random_scene(rng, "hard"), cam, rng, "hard") for _ in range(4)]
         row: dict[str, float] = {}
         for name in ("swarmplay", "paper"):
             reader = READERS[name](cam)

@@ -9,13 +9,8 @@ under its mark, so a mark over a line is thick there and keeps its outline.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
-
 import cv2
 import numpy as np
-
-if TYPE_CHECKING:
-    from swarmplay_rt.vision.canonical import CanonicalGeometry
 
 LINE_BAND = 0.07  # of a cell each side of a line's centre: lines up to 20 mm on 0.28 m cells, plus error
 LINE_RUN = 0.7  # of a cell: ink running on this long along a line's band is the line
@@ -24,7 +19,7 @@ LINE_RUN = 0.7  # of a cell: ink running on this long along a line's band is the
 class GridLines:
     """The line bands of one canonical geometry (`canonical.CanonicalGeometry`), built once."""
 
-    def __init__(self, geo: CanonicalGeometry) -> None:
+    def __init__(self, geo) -> None:
         self.geometry = geo
         self._open_h = cv2.getStructuringElement(cv2.MORPH_RECT, (round(LINE_RUN * geo.cell_w), 1))
         self._open_v = cv2.getStructuringElement(cv2.MORPH_RECT, (1, round(LINE_RUN * geo.cell_h)))
@@ -105,8 +100,7 @@ def _at_the_lines(run: np.ndarray, band: int, cell_px: float) -> np.ndarray:
     top = counts.max(axis=1, keepdims=True)
     keep = (counts >= 0.4 * top) & (top >= 0.6 * cell_px)
     grown = keep | np.roll(keep, 1, axis=1) | np.roll(keep, -1, axis=1)  # and the rows beside
-    kept: np.ndarray = run * grown.reshape(-1, 1).astype(run.dtype)
-    return kept
+    return run * grown.reshape(-1, 1).astype(run.dtype)
 
 
 def _unpadded(wide: np.ndarray, band: int, pad: int) -> np.ndarray:

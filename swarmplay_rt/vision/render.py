@@ -16,7 +16,6 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import lru_cache
-from typing import Literal, overload
 
 import cv2
 import numpy as np
@@ -433,21 +432,6 @@ class BoardRenderer:
             shade = cv2.GaussianBlur(shade, (k, k), 0)
             field *= 1.0 - shade
         return cv2.resize(field, (w, h), interpolation=cv2.INTER_LINEAR)
-
-    @overload
-    def render(
-        self,
-        scene: BoardScene,
-        rng: np.random.Generator,
-        difficulty: str = ...,
-        *,
-        with_info: Literal[False] = ...,
-    ) -> np.ndarray: ...
-
-    @overload
-    def render(
-        self, scene: BoardScene, rng: np.random.Generator, difficulty: str = ..., *, with_info: Literal[True]
-    ) -> tuple[np.ndarray, RenderInfo]: ...
 
     def render(
         self,
