@@ -23,13 +23,20 @@ Every sample records its factors (the values drawn) so accuracy can be reported 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import TypeVar
 
 import cv2
 import numpy as np
+import numpy.typing as npt
 
 from swarmplay_rt.vision.calibration import CameraCalibration
 from swarmplay_rt.vision.camera_model import overhead_camera
+
+T = TypeVar("T")
+# A colour as OpenCV draws it: blue, green, red (0..255).
+BGR = tuple[int, ...]
 
 LEVELS = ("clean", "moderate", "hard")
 LINE_INKS = ((20, 20, 20), (70, 30, 20), (30, 60, 25), (25, 40, 70), (30, 30, 110), (60, 60, 60))
@@ -102,10 +109,10 @@ class World:
     tilt_deg: float
     camera: CameraCalibration
     light: Light
-    factors: dict = field(default_factory=dict, hash=False, compare=False)
+    factors: dict[str, str] = field(default_factory=dict, hash=False, compare=False)
 
 
-def _choice(rng: np.random.Generator, items):
+def _choice(rng: np.random.Generator, items: Sequence[T]) -> T:
     return items[int(rng.integers(0, len(items)))]
 
 
@@ -153,8 +160,10 @@ def random_world(
     cell_m = float(rng.uniform(0.25, 0.35))
     line_m = float(rng.uniform(0.005, 0.020))
     bordered = bool(rng.random() < 0.5)
-    margin = tuple(float(rng.uniform(0.03, 0.2)) for _ in range(4))
-    board = tuple(int(v) for v in np.clip(np.array([232, 236, 238]) + rng.integers(-18, 8, 3), 0, 255))
+    left, top, right, bottom = (float(rng.uniform(0.03, 0.2)) for _ in range(4))
+    margin = (left, top, right, bottom)
+    blue, green, red = (int(v) for v in np.clip(np.array([232, 236, 238]) + rng.integers(-18, 8, 3), 0, 255))
+    board = (blue, green, red)
     cells = random_cells(rng) if cells is None else cells
     cards = tuple(random_card(rng, i + 1, cell_m) for i, v in enumerate(cells) if v == -1)
     drones = tuple(
@@ -219,7 +228,7 @@ def random_world(
     return world
 
 
-def random_hand(rng: np.random.Generator, cell_m: float, margin) -> Hand:
+def random_hand(rng: np.random.Generator, cell_m: float, margin: tuple[float, float, float, float]) -> Hand:
     g = 3 * cell_m
     cell = int(rng.integers(1, 10))
     r, c = divmod(cell - 1, 3)
@@ -241,9 +250,9 @@ def random_hand(rng: np.random.Generator, cell_m: float, margin) -> Hand:
     )
 
 
-def _factors(world: World) -> dict:
+def _factors(world: World) -> dict[str, str]:
     """The drawn values, in bins, for reporting accuracy per factor."""
-    f: dict = {
+    f: dict[str, str] = {
         "grid": "bordered" if world.bordered else "borderless",
         "line_mm": "5-10" if world.line_m < 0.010 else ("10-15" if world.line_m < 0.015 else "15-20"),
         "tilt_deg": "0-5" if world.tilt_deg < 5 else ("5-10" if world.tilt_deg < 10 else "10-15"),
@@ -254,7 +263,7 @@ def _factors(world: World) -> dict:
     return f
 
 
-def card_factors(card: Card, cell_m: float, line_m: float) -> dict:
+def card_factors(card: Card, cell_m: float, line_m: float) -> dict[str, str]:
     """Per-cell factors of an O card."""
     size = card.mark_m / cell_m
     askew = abs(math.degrees(card.angle_rad))
@@ -270,7 +279,7 @@ def card_factors(card: Card, cell_m: float, line_m: float) -> dict:
     }
 
 
-def drone_factors(drone: Drone) -> dict:
+def drone_factors(drone: Drone) -> dict[str, str]:
     return {
         "battery": "light" if drone.battery_light else "dark",
         "motor_mounts": "light" if drone.mounts_light else "dark",
@@ -295,13 +304,15 @@ class _Canvas:
         w, h = (math.ceil(float(v)) for v in (hi - self.lo) * px_per_m)
         self.tex = np.empty((h, w, 3), np.uint8)
 
-    def fx(self, pts) -> np.ndarray:
-        return np.round((np.asarray(pts, float) - self.lo) * self.s * (1 << self.SHIFT)).astype(np.int32)
+    def fx(self, pts: npt.ArrayLike) -> np.ndarray:
+        """Grid metres -> texture pixels in OpenCV's fixed point (SHIFT fractional bits)."""
+        fixed: np.ndarray = np.round((np.asarray(pts, float) - self.lo) * self.s * (1 << self.SHIFT))
+        return fixed.astype(np.int32)
 
-    def poly(self, pts, colour) -> None:
+    def poly(self, pts: npt.ArrayLike, colour: BGR) -> None:
         cv2.fillPoly(self.tex, [self.fx(pts)], colour, cv2.LINE_AA, self.SHIFT)
 
-    def disc(self, centre, radius_m, colour, width_m: float | None = None) -> None:
+    def disc(self, centre: npt.ArrayLike, radius_m: float, colour: BGR, width_m: float | None = None) -> None:
         c = self.fx(centre)
         if width_m is None:
             r, t = round(radius_m * self.s * 16), -1
@@ -318,10 +329,11 @@ class _Canvas:
 def rect(cx: float, cy: float, w: float, h: float, angle: float = 0.0) -> np.ndarray:
     ca, sa = math.cos(angle), math.sin(angle)
     local = np.array([[-w / 2, -h / 2], [w / 2, -h / 2], [w / 2, h / 2], [-w / 2, h / 2]])
-    return local @ np.array([[ca, sa], [-sa, ca]]) + np.array([cx, cy])
+    corners: np.ndarray = local @ np.array([[ca, sa], [-sa, ca]]) + np.array([cx, cy])
+    return corners
 
 
-def centre_of(world: World, cell: int, offset=(0.0, 0.0)) -> np.ndarray:
+def centre_of(world: World, cell: int, offset: tuple[float, float] = (0.0, 0.0)) -> np.ndarray:
     r, c = divmod(cell - 1, 3)
     return np.array([(c + 0.5) * world.cell_m + offset[0], (r + 0.5) * world.cell_m + offset[1]])
 
@@ -339,7 +351,7 @@ def _draw_grid(cv: _Canvas, world: World) -> None:
         cv.poly(rect(g / 2, p, g + (t if world.bordered else 0.0), t), world.line_bgr)
 
 
-def _draw_card(cv: _Canvas, world: World, card: Card, centre=None) -> None:
+def _draw_card(cv: _Canvas, world: World, card: Card, centre: np.ndarray | None = None) -> None:
     c = centre_of(world, card.cell, card.offset_m) if centre is None else centre
     shadow = tuple(int(v * 0.8) for v in world.board_bgr)
     cv.poly(rect(c[0] + 0.002, c[1] + 0.003, card.card_m, card.card_m, card.angle_rad), shadow)
@@ -405,7 +417,8 @@ def _hand_polygons(hand: Hand) -> list[tuple[np.ndarray, tuple[int, int, int]]]:
     out.append((palm, hand.skin_bgr))
     for k in range(4):  # fingers
         base = tip + d * 0.05 + n * w * (k - 1.5) * 0.27
-        out.append((rect(*(base - d * 0.02), 0.015, 0.055, hand.direction_rad + math.pi / 2), hand.skin_bgr))
+        bx, by = base - d * 0.02
+        out.append((rect(bx, by, 0.015, 0.055, hand.direction_rad + math.pi / 2), hand.skin_bgr))
     if hand.sleeve_bgr is not None:
         s0 = tip + d * hand.sleeve_from_m
         sleeve = np.array(
@@ -498,12 +511,12 @@ def _camera_faults(image: np.ndarray, light: Light, rng: np.random.Generator) ->
             -1,
         )
         gain *= 1.0 - cv2.GaussianBlur(shade, (0, 0), lw / 14)
-    add = np.zeros((lh, lw), np.float32)
+    add: np.ndarray = np.zeros((lh, lw), np.float32)
     for _ in range(light.ceiling_lamps):  # a lamp's broad reflection on the matte board
         cx, cy, r = rng.uniform(0, lw), rng.uniform(0, lh), rng.uniform(lw / 10, lw / 5)
         add += float(rng.uniform(25, 60)) * np.exp(-((xx - cx) ** 2 + (yy - cy) ** 2) / (2 * r * r))
     gain = cv2.resize(gain.astype(np.float32), (w, h), interpolation=cv2.INTER_LINEAR)
-    add = cv2.resize(add, (w, h), interpolation=cv2.INTER_LINEAR)
+    add = np.asarray(cv2.resize(add, (w, h), interpolation=cv2.INTER_LINEAR), dtype=np.float32)  # no copy
     for _ in range(light.glare_spots):  # small specular spots (a glossy card, the board's laminate)
         spot = np.zeros((h, w), np.float32)
         r = float(rng.uniform(0.01, 0.03)) * w
@@ -526,11 +539,12 @@ def _camera_faults(image: np.ndarray, light: Light, rng: np.random.Generator) ->
         image = cv2.filter2D(image, -1, kernel / kernel.sum())
     work = image.astype(np.float32) * gain[..., None] + add[..., None]
     work += rng.standard_normal(work.shape[:2], dtype=np.float32)[..., None] * np.float32(light.noise)
-    out = cv2.convertScaleAbs(work)
+    out: np.ndarray = cv2.convertScaleAbs(work)
     if light.jpeg is not None:
         ok, data = cv2.imencode(".jpg", out, [cv2.IMWRITE_JPEG_QUALITY, int(light.jpeg)])
-        if ok:
-            out = cv2.imdecode(data, cv2.IMREAD_COLOR)
+        decoded = cv2.imdecode(data, cv2.IMREAD_COLOR) if ok else None
+        if decoded is not None:  # (a JPEG of our own never fails to decode; None would be no image)
+            out = decoded
     return out
 
 
