@@ -10,9 +10,10 @@ import numpy as np
 
 
 def mean(values: np.ndarray, axis: int) -> np.ndarray:
-    """values.mean(axis) of a float array: numpy's own sum and division."""
-    out = np.add.reduce(values, axis=axis)
-    return np.true_divide(out, np.intp(values.shape[axis]), out=out, casting="unsafe")
+    """values.mean(axis) of a float array of two or more dimensions: numpy's own sum and division."""
+    out: np.ndarray = np.add.reduce(values, axis=axis)
+    np.true_divide(out, np.intp(values.shape[axis]), out=out, casting="unsafe")
+    return out
 
 
 def percentile(values: np.ndarray, q: float) -> float:
