@@ -146,6 +146,7 @@ def _crossings(
         along_cell = geo.cell_h if transposed else geo.cell_w
         min_bins = max(2, round(MIN_RUN * along_cell / BIN_PX))
         devs, profiles = [], []
+        running = np.ones(0, bool)  # where every band so far differs
         for index, where in enumerate(regions):
             prof, good = _profile(top, white, valid, where, transposed)
             threshold = DEVIATION if index == 0 else OUTER_DEVIATION
@@ -162,6 +163,9 @@ def _crossings(
                 dev = _widened(dev, round(SLANT_ALONG * cell / BIN_PX))
             devs.append(dev)
             profiles.append(prof)
+            running = dev.copy() if index == 0 else running & dev
+            if 0 < index < len(BANDS) - 1 and not _has_run(running, min_bins):
+                break  # no place differs in every band so far: none can differ in all of them
         if len(devs) < len(BANDS):
             continue
         hits = np.logical_and.reduce(devs)
