@@ -251,6 +251,9 @@ class BoardRenderer:
         # unit sensor noise, drawn once from a fixed seed; each frame takes a random window of it
         pad = _NOISE_PAD
         self._noise_bank = np.random.default_rng(0x5EED).standard_normal((h + pad, w + pad), dtype=np.float32)
+        # The last hand-free scene's optics ((scene, blur), image), see `render`.
+        self._optics_cache: tuple[tuple[BoardScene, float], np.ndarray] | None = None
+        self.optics_cache_hits = 0
 
     def _noise(self, rng: np.random.Generator, sigma: float) -> np.ndarray:
         w, h = self.size
@@ -433,15 +436,10 @@ class BoardRenderer:
             field *= 1.0 - shade
         return cv2.resize(field, (w, h), interpolation=cv2.INTER_LINEAR)
 
-    def render(
-        self,
-        scene: BoardScene,
-        rng: np.random.Generator,
-        difficulty: str = "clean",
-        *,
-        with_info: bool = False,
-    ) -> np.ndarray | tuple[np.ndarray, RenderInfo]:
-        level = difficulty_named(difficulty)
+    def _optics(
+        self, scene: BoardScene, rng: np.random.Generator, level: Difficulty
+    ) -> tuple[np.ndarray, tuple[int, ...]]:
+        """The scene drawn, seen through the lens and focus-blurred (read-only: it may be cached)."""
         tex, occluded = self.draw_texture(scene, rng)
         w, h = self.size
         if self._maps is not None:
@@ -458,6 +456,31 @@ class BoardRenderer:
             )
         if level.blur_sigma_px > 0:
             image = cv2.GaussianBlur(image, (0, 0), level.blur_sigma_px)
+        image.flags.writeable = False
+        return image, occluded
+
+    def render(
+        self,
+        scene: BoardScene,
+        rng: np.random.Generator,
+        difficulty: str = "clean",
+        *,
+        with_info: bool = False,
+    ) -> np.ndarray | tuple[np.ndarray, RenderInfo]:
+        level = difficulty_named(difficulty)
+        # Without a hand the scene draws nothing from the generator until the camera's faults, so
+        # its warped, focus-blurred image is a function of the scene alone: a board that has not
+        # changed since the last frame is not drawn again (the same bytes; the faults that follow
+        # still take their fresh draws).
+        key = (scene, level.blur_sigma_px) if scene.hand_cell is None else None
+        cached = self._optics_cache
+        if key is not None and cached is not None and cached[0] == key:
+            image, occluded = cached[1], ()
+            self.optics_cache_hits += 1
+        else:
+            image, occluded = self._optics(scene, rng, level)
+            if key is not None:  # a hand's frame leaves the board's last one in place
+                self._optics_cache = (key, image)
         if level.motion_blur_px >= 3 and rng.random() < 0.5:
             k = int(rng.integers(3, level.motion_blur_px + 1))
             kernel = np.zeros((k, k), np.float32)
