@@ -197,6 +197,11 @@ class BoardReading:
     hand_over_board: bool
     problem: str | None = None
 
+    @classmethod
+    def unreadable(cls, problem: str) -> BoardReading:
+        """A frame that could not be read at all: nine unknown cells, and why."""
+        return cls((CellState.UNKNOWN,) * 9, (0.0,) * 9, False, problem)
+
     def as_values(self) -> tuple[int | None, ...]:
         """Board values (0 empty, +1 drone, -1 human; None unknown) for cells 1..9."""
         return tuple(_CELL_VALUE[c] for c in self.cells)
@@ -237,6 +242,32 @@ class DebounceResult:
 class BoardReaderPort(Protocol):
     def read(self, image: np.ndarray) -> BoardReading:
         """Read the board in one camera image (turn boundaries only)."""
+        ...
+
+
+class BoardReadsPort(Protocol):
+    """Board reading off the tick: a frame is handed over and its reading picked up in a later
+    tick. One read at a time (one slot, never a queue); nothing here blocks the tick, except where
+    a simulated rig waits on purpose so that every run hands a reading over in the same tick.
+
+    A read that fails (the reader raised, or it did not answer) comes back as an unreadable
+    reading whose `problem` says so, and is counted in `failures` with its text in `last_failure`.
+    """
+
+    failures: int
+    last_failure: str
+
+    def submit(self, t_ns: int, image: np.ndarray) -> int | None:
+        """Start reading `image` at loop time t_ns: a ticket, or None while another read holds the slot."""
+        ...
+
+    def take(self, t_ns: int, ticket: int) -> BoardReading | None:
+        """The reading of `ticket` if it is handed over at loop time t_ns (at the earliest in the
+        tick after its submission), else None."""
+        ...
+
+    def abandon(self, ticket: int) -> None:
+        """The reading of `ticket` is no longer wanted: dropped when it is done, the slot freed."""
         ...
 
 

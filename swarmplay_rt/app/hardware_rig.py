@@ -38,6 +38,7 @@ def build_hardware_rig(
     clock: a WallClock made before the rig (for resilient records); None: one is made.
     extra_cues, on_event, extra_stages: attached to the built rig (`Rig.attach`).
     """
+    from swarmplay_rt.adapters.board_worker import BoardReadWorker
     from swarmplay_rt.adapters.hardware import build_hardware_ports
     from swarmplay_rt.rt.clock import WallClock
     from swarmplay_rt.vision.calibration import load_calibration
@@ -50,6 +51,7 @@ def build_hardware_rig(
     try:
         if ports.n_drones != options.n_drones:
             options = replace(options, n_drones=ports.n_drones)
+        reader = reader_for(calibration, Path(calib_dir) / "camera.toml")
         rig = assemble(
             options,
             clock=clock,
@@ -57,10 +59,12 @@ def build_hardware_rig(
             mocap=ports.mocap,
             radio=ports.radio,
             camera=ports.camera,
-            reader=reader_for(calibration, Path(calib_dir) / "camera.toml"),
+            reader=reader,
             records=records,
             record_extra={"clock": "wall"},
             record_stamp=_utc_stamp,
+            # the reading is picked up in the first tick after it is done, never waited for
+            reads=BoardReadWorker(reader) if options.board_reads == "worker" else None,
         )
         rig.attach(cues=extra_cues, on_event=on_event, stages=extra_stages)
     except BaseException:

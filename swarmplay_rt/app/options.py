@@ -43,3 +43,9 @@ class SimOptions:
     resume_after_out_of_service: int = 0
     # Disturbances of the simulated rig (`--disturb`; None: the default rig).
     disturbances: Disturbances | None = None
+    # Board reading off the tick: "worker" (a thread, adapters/board_worker.py) or "tick" (read on
+    # the tick thread). In simulation a frame's reading is handed over this long (ns) after the
+    # frame reached the reader, waiting for the worker then, so a seed replays tick for tick: the
+    # next tick, as on the real rig, whose reader takes about 6 ms of a 10 ms tick (BENCHMARKS.md).
+    board_reads: str = "worker"
+    board_read_after_ns: int = 10_000_000

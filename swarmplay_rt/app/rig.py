@@ -32,6 +32,7 @@ from swarmplay_rt.sim.human import PhysicalBoard, SimHuman
 from swarmplay_rt.units import NS_PER_S
 
 if TYPE_CHECKING:
+    from swarmplay_rt.adapters.board_worker import BoardReadWorker
     from swarmplay_rt.adapters.hardware import HardwarePorts
     from swarmplay_rt.arena import Arena
     from swarmplay_rt.flight import FlightStack
@@ -100,6 +101,12 @@ class Rig:
     answers: list[AnswerTiming] = field(default_factory=list)
     stage_faults: list[tuple[int, str, str]] = field(default_factory=list)
     battery_swaps: int = 0
+    reads: BoardReadWorker | None = None  # where the match's frames are read (a worker thread)
+
+    def stop_workers(self) -> None:
+        """End the rig's own threads (the board reader's); the hardware ports close apart."""
+        if self.reads is not None:
+            self.reads.close()
 
     def add_cues(self, sink: CuePort) -> None:
         self.cues.add(sink)
@@ -198,11 +205,13 @@ def assemble(
     resting_xy: Callable[[int], np.ndarray] | None = None,
     human: SimHuman | None = None,
     record_stamp: Callable[[], dict[str, Any]] | None = None,
+    reads: BoardReadWorker | None = None,
 ) -> Rig:
     """Wire ports, flight, session, telemetry and the loop (the same for the simulation and the rig).
 
     resting_xy(d): where drone d rests (metres, world x y), for the landing errors; None: the flight
-    stack's estimate. The simulated person, when there is one, hears the cues first after the radio.
+    stack's estimate. reads: where the match's frames are read (None: on the tick, by `reader`).
+    The simulated person, when there is one, hears the cues first after the radio.
     """
     from swarmplay_rt.flight import FlightStack
     from swarmplay_rt.vision.debounce import Debouncer
@@ -251,6 +260,7 @@ def assemble(
         on_event=events,
         now_ns=clock.now_ns,
         record_stamp=record_stamp,
+        reads=reads,
     )
     telemetry = TelemetryRing(options.n_drones, options.telemetry_capacity)
     setpoints = context.setpoints
@@ -310,6 +320,7 @@ def assemble(
         warning_lead_s=timing.warning_lead_s,
         answers=timing.answers,
         stage_faults=stage_faults,
+        reads=reads,
     )
     rig.visitors = visitors
     session.warm_up()

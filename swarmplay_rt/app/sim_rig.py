@@ -74,6 +74,7 @@ def build_sim_world(
     records) must read it; None: one is made (paced to the wall clock when realtime).
     extra_cues, on_event, extra_stages: attached to the built rig (`Rig.attach`).
     """
+    from swarmplay_rt.adapters.board_worker import BoardReadWorker
     from swarmplay_rt.adapters.camera_sim import SimCamera
     from swarmplay_rt.arena import load_arena
     from swarmplay_rt.sim import SwarmSim
@@ -104,6 +105,11 @@ def build_sim_world(
         difficulty=options.camera_difficulty,
     )
     rig_reader = BoardReader(calibration)
+    reads = None
+    if options.board_reads == "worker":
+        reads = BoardReadWorker(rig_reader, handover_after_ns=options.board_read_after_ns)
+    elif options.board_reads != "tick":
+        raise ValueError(f"board_reads must be 'worker' or 'tick', not {options.board_reads!r}")
     human = SimHuman(
         np.random.default_rng(human_seed),
         options.human,
@@ -123,6 +129,7 @@ def build_sim_world(
         record_extra={"clock": "sim", "seed": seed, "human_skill": options.human.skill},
         resting_xy=lambda d: sim.positions_m[d, :2],
         human=human,
+        reads=reads,
     )
     rig.sim = sim
     rig.board = board

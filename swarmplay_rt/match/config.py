@@ -84,5 +84,6 @@ class MatchCounters:
     frames_requested: int = 0
     frames_read: int = 0
     frames_while_flying: int = 0
+    read_failures: int = 0  # frames whose reading failed (the reader raised or did not answer)
     lookups: int = 0
     drone_moves: int = 0

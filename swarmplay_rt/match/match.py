@@ -41,6 +41,7 @@ from swarmplay_rt.match.schedule import StrategySchedule, first_mover_for
 from swarmplay_rt.ports import (
     BoardReaderPort,
     BoardReading,
+    BoardReadsPort,
     CameraPort,
     Cue,
     CuePort,
@@ -114,6 +115,7 @@ class Match:
         events: deque[Event] | None = None,
         camera_not_before_ns: int = 0,
         now_ns: Callable[[], int] | None = None,
+        reads: BoardReadsPort | None = None,
     ) -> None:
         if first_mover not in rules.FIRST_MOVERS:
             raise ValueError(f"first mover must be 'drones' or 'human', not {first_mover!r}")
@@ -136,9 +138,9 @@ class Match:
         self.outcome: str | None = None
         self.hand_over_board = False
         # The rate limit carries over from the last game (camera_not_before_ns).
-        self._frames = FramePoller(
-            camera, reader, config.camera_interval_ns, self.counters, not_before_ns=camera_not_before_ns
-        )
+        self._frames = FramePoller(camera, reader, config.camera_interval_ns, self.counters, reads=reads)
+        self._frames.not_before(camera_not_before_ns)
+        self._frames.faults = self.faults  # a failed read is told there
         self.last_cue: Cue | None = None
         self.heading: tuple[int, int] | None = None  # (drone 0-based, cell) while a drone moves
 

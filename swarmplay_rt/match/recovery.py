@@ -24,7 +24,7 @@ from swarmplay_rt.match.durable import GameJournal, OperatorLog, ResilientRecord
 from swarmplay_rt.match.flight_port import DronePhase, FlightPort
 from swarmplay_rt.match.frames import FramePoller
 from swarmplay_rt.match.match import Match, Phase
-from swarmplay_rt.ports import BoardReaderPort, CameraPort, CuePort
+from swarmplay_rt.ports import BoardReaderPort, BoardReadsPort, CameraPort, CuePort
 from swarmplay_rt.rt.loop import Stage, Tick
 from swarmplay_rt.units import NS_PER_S
 
@@ -71,6 +71,7 @@ class HandGuard:
         operator: OperatorLog | None = None,
         interval_ns: int = 250_000_000,
         clear_frames: int = 2,
+        reads: BoardReadsPort | None = None,
     ) -> None:
         self._flight = flight
         self._session = session
@@ -80,7 +81,7 @@ class HandGuard:
         self.holding = False
         self.holds = 0
         self.counters = MatchCounters()  # the guard's own frames, apart from the match's
-        self._frames = FramePoller(camera, reader, self.interval_ns, self.counters)
+        self._frames = FramePoller(camera, reader, self.interval_ns, self.counters, reads=reads)
         self._clear = 0
 
     @property
@@ -238,12 +239,14 @@ class KioskGuards:
     def stage_entry(self) -> Stage:
         return ("guards", self._stage)
 
-    def bind(self, rig: Any, reader: BoardReaderPort) -> None:
-        """rig: the app layer's Rig (camera, flight, session, cues; its `guards` list is filled)."""
+    def bind(self, rig: Any, reader: BoardReaderPort, *, reads: BoardReadsPort | None = None) -> None:
+        """rig: the app layer's Rig (camera, flight, session, cues; its `guards` list is filled).
+        reads: where the hand guard's frames are read (None: on the tick, by `reader`)."""
         self.items = [
             HandGuard(
                 camera=rig.camera,
                 reader=reader,
+                reads=reads,
                 flight=rig.flight,
                 session=rig.session,
                 operator=self.operator,

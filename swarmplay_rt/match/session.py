@@ -26,7 +26,14 @@ from swarmplay_rt.match.match import (
     StrategySchedule,
     first_mover_for,
 )
-from swarmplay_rt.ports import BoardReaderPort, CameraPort, CuePort, DebouncerPort, RecordsPort
+from swarmplay_rt.ports import (
+    BoardReaderPort,
+    BoardReadsPort,
+    CameraPort,
+    CuePort,
+    DebouncerPort,
+    RecordsPort,
+)
 from swarmplay_rt.rt.gc_policy import collect_at_turn_boundary
 
 OUTCOME_KEYS = ("drones", "human", "draw")
@@ -70,6 +77,7 @@ class Session:
         on_event: Callable[[str, Session, Match], None] | None = None,
         now_ns: Callable[[], int] | None = None,
         record_stamp: Callable[[], Mapping[str, Any]] | None = None,
+        reads: BoardReadsPort | None = None,
     ) -> None:
         self.config = config
         self._schedule = StrategySchedule.parse(config.strategy)
@@ -77,6 +85,7 @@ class Session:
         self._strategies: dict[str, StrategyLike] = {}
         self._camera = camera
         self._reader = reader
+        self._reads = reads  # where the games' frames are read (None: on the tick, by `reader`)
         self._debouncer_factory = debouncer_factory
         self.flight = flight
         self._cues = cues
@@ -183,6 +192,7 @@ class Session:
             events=self.events,
             camera_not_before_ns=self._camera_not_before_ns,
             now_ns=self._now_ns,
+            reads=self._reads,
         )
         self.games_started += 1
         return self.match

@@ -57,7 +57,7 @@ HIDDEN_SATURATION = 35  # of 255, over a hidden ring: white and grey cards below
 
 
 def unreadable(problem: str) -> BoardReading:
-    return BoardReading((CellState.UNKNOWN,) * 9, (0.0,) * 9, False, problem)
+    return BoardReading.unreadable(problem)
 
 
 def as_bgr_or_grey(image: object) -> tuple[np.ndarray | None, str | None]:
