@@ -28,6 +28,8 @@ from enum import IntEnum
 
 import numpy as np
 from filterpy.kalman import KalmanFilter
+from numpy import dot
+from numpy.linalg import inv
 
 from swarmplay_rt.ports import MocapFrame
 
@@ -471,18 +473,19 @@ class SwarmEstimator:
                 if st:
                     kf.predict_steadystate(u=u)
                 else:
-                    kf.predict(u=u)
+                    _predict(kf, u)
             if new and seen[i]:
                 assert zs is not None
                 if st:
                     kf.update_steadystate(zs[i])
+                    mahalanobis = kf.mahalanobis
                 else:
-                    kf.update(zs[i])
+                    mahalanobis = _update(kf, zs[i])
                 yi = kf.y[:, 0]
                 self._innov_sq[i] = float(yi @ yi)
                 if not st:
                     self._s_axis[i] = float(np.trace(kf.S)) / 3.0
-                if kf.mahalanobis * kf.mahalanobis > gate:
+                if mahalanobis * mahalanobis > gate:
                     kf.x = kf.x_prior
                     if st:
                         st = self._leave_steady(i, predict_p=do_predict)
@@ -502,3 +505,31 @@ class SwarmEstimator:
                 self.regular_updates[i] = 0
             if not self._steady_mask[i]:
                 X[:, i] = kf.x[:, 0]
+
+
+def _predict(kf: KalmanFilter, u: np.ndarray) -> None:
+    """filterpy's `KalmanFilter.predict(u)` (no fading memory: its alpha is 1), the same
+    products in the same order, so the same bits; without its bookkeeping."""
+    F = kf.F
+    kf.x = dot(F, kf.x) + dot(kf.B, u)
+    kf.P = dot(dot(F, kf.P), F.T) + kf.Q
+    kf.x_prior = kf.x.copy()
+    kf.P_prior = kf.P.copy()
+
+
+def _update(kf: KalmanFilter, z: np.ndarray) -> float:
+    """filterpy's `KalmanFilter.update(z)` for a (3, 1) measurement, the same products in the
+    same order, so the same bits; returns its Mahalanobis distance as `kf.mahalanobis` does. What
+    this filter never reads is left out (the copies of z and the posterior, the likelihoods:
+    `kf.z`, `kf.x_post`, `kf.P_post`, `kf.mahalanobis` are stale after it)."""
+    H, R, P = kf.H, kf.R, kf.P
+    y = z - dot(H, kf.x)
+    PHT = dot(P, H.T)
+    S = dot(H, PHT) + R
+    SI = inv(S)
+    K = dot(PHT, SI)
+    kf.x = kf.x + dot(K, y)
+    I_KH = kf._I - dot(K, H)
+    kf.P = dot(dot(I_KH, P), I_KH.T) + dot(dot(K, R), K.T)
+    kf.y, kf.S, kf.SI, kf.K = y, S, SI, K
+    return math.sqrt(dot(dot(y.T, SI), y).item())
