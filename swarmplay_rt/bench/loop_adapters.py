@@ -10,8 +10,9 @@ so a busy host weighs on all of them alike:
   parameter and ping threads behind it) and `MotionCaptureMocap` on the motioncapture package's
   "mock" system (its own thread, poses of five bodies at about 100 Hz).
 - adapters + board: as adapters, and at every turn boundary (every 250 ms, the match's camera
-  interval) a 1280x720 board image is read by `BoardReader` on a worker thread; the tick only
-  hands the frame over and picks the reading up, never waits for it.
+  interval) a 1280x720 board image is read by `BoardReader` on the product's board-read worker
+  (`adapters/board_worker.py`, as the real rig runs it); the tick only hands the frame over and
+  picks the reading up, never waits for it.
 - adapters + board, short switch interval: the same with the interpreter's switch interval at
   0.5 ms instead of 5 ms, so a thread running Python gives the GIL up sooner to the waking tick.
 - adapters + board in the tick: the same read done in the tick itself, as the match does it at
@@ -28,7 +29,6 @@ from __future__ import annotations
 
 import sys
 import tempfile
-import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -36,6 +36,7 @@ from typing import Any
 
 import numpy as np
 
+from swarmplay_rt.adapters.board_worker import BoardReadWorker
 from swarmplay_rt.ports import SetpointBatch, SetpointMode
 from swarmplay_rt.rt.clock import WallClock
 from swarmplay_rt.rt.gc_policy import freeze_after_startup, restore
@@ -79,53 +80,19 @@ class _Series:
     mocap_frames: int = 0  # delivered by the motioncapture mock to the adapter
 
 
-class BoardWorker:
-    """Reads board images on its own thread: `offer` hands a frame over (latest wins, never waits),
-    `take` returns the newest reading if one is done (never waits)."""
+class _TimedRead:
+    """The board reader's `read`, timed on the thread that runs it."""
 
     def __init__(self, read: Callable[[np.ndarray], Any]) -> None:
         self._read = read
-        self._lock = threading.Lock()
-        self._wake = threading.Event()
-        self._image: np.ndarray | None = None
-        self._result: Any = None
-        self.reads = 0
         self.read_ms: list[float] = []
-        self._closing = False
-        self._thread = threading.Thread(target=self._run, name="board-reader", daemon=True)
-        self._thread.start()
 
-    def offer(self, image: np.ndarray) -> None:
-        with self._lock:
-            self._image = image
-        self._wake.set()
-
-    def take(self) -> Any:
-        with self._lock:
-            result, self._result = self._result, None
-        return result
-
-    def close(self) -> None:
-        self._closing = True
-        self._wake.set()
-        self._thread.join(timeout=5.0)
-
-    def _run(self) -> None:
-        while True:
-            self._wake.wait()
-            self._wake.clear()
-            if self._closing:
-                return
-            with self._lock:
-                image, self._image = self._image, None
-            if image is None:
-                continue
-            t0 = time.perf_counter_ns()
-            result = self._read(image)
+    def read(self, image: np.ndarray) -> Any:
+        t0 = time.perf_counter_ns()
+        try:
+            return self._read(image)
+        finally:
             self.read_ms.append((time.perf_counter_ns() - t0) / NS_PER_MS)
-            with self._lock:
-                self._result = result
-                self.reads += 1
 
 
 def _board_image() -> tuple[np.ndarray, Callable[[np.ndarray], Any]]:
@@ -192,13 +159,19 @@ def _run_block(
             stages = [("inputs", inputs), ("radio", radio_stage)]
             image, read = board
             if condition in ("adapters_board", "adapters_board_short_switch"):
-                worker = BoardWorker(read)
+                # The product's worker as the real rig runs it: picked up when done, never waited for.
+                timed = _TimedRead(read)
+                worker = BoardReadWorker(timed)
                 closers.append(worker.close)
+                ticket: list[int | None] = [None]
 
                 def board_stage(tick: Tick) -> None:
-                    if tick.index % BOARD_EVERY_TICKS == 0:
-                        worker.offer(image)
-                    seen["reading"] = worker.take() or seen.get("reading")
+                    if ticket[0] is not None:
+                        reading = worker.take(tick.start_ns, ticket[0])
+                        if reading is not None:
+                            seen["reading"], ticket[0] = reading, None
+                    if tick.index % BOARD_EVERY_TICKS == 0 and ticket[0] is None:
+                        ticket[0] = worker.submit(tick.start_ns, image)
 
                 stages.append(("board", board_stage))
             elif condition == "adapters_board_in_tick":
@@ -233,7 +206,7 @@ def _run_block(
             series.mocap_frames += mocap.stats().frames
         if condition in ("adapters_board", "adapters_board_short_switch"):
             series.board_reads += worker.reads
-            series.board_read_ms += worker.read_ms
+            series.board_read_ms += timed.read_ms
     finally:
         for close in reversed(closers):
             close()
