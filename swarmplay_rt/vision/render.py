@@ -253,6 +253,8 @@ class BoardRenderer:
         self._noise_bank = np.random.default_rng(0x5EED).standard_normal((h + pad, w + pad), dtype=np.float32)
         # The last hand-free scene's optics ((scene, blur), image), see `render`.
         self._optics_cache: tuple[tuple[BoardScene, float], np.ndarray] | None = None
+        # The last board drawn with its pieces, without a hand (`_board_texture`).
+        self._board_cache: tuple[tuple[object, ...], np.ndarray] | None = None
         self.optics_cache_hits = 0
 
     def _noise(self, rng: np.random.Generator, sigma: float) -> np.ndarray:
@@ -395,6 +397,22 @@ class BoardRenderer:
         return cells_covered(self.camera, [sleeve, forearm, palm, thumb])
 
     def draw_texture(self, scene: BoardScene, rng: np.random.Generator) -> tuple[np.ndarray, tuple[int, ...]]:
+        """The scene drawn top-down (read-only when no hand is drawn on it) and the cells the hand covers."""
+        tex = self._board_texture(scene)
+        occluded: tuple[int, ...] = ()
+        if scene.hand_cell is not None:
+            tex = tex.copy()
+            occluded = self._draw_hand(tex, scene, rng)
+        return tex, occluded
+
+    def _board_texture(self, scene: BoardScene) -> np.ndarray:
+        """The board with its cards and drones (no hand), kept for the next frame of the same board:
+        a hand reaching over it is drawn on a copy (the same drawing calls on the same pixels, so
+        the same bytes)."""
+        key = (scene.cells, scene.card_offsets, scene.card_rings)
+        cached = self._board_cache
+        if cached is not None and cached[0] == key:
+            return cached[1]
         tex = self._static.copy()
         offsets = scene.card_offsets or _DEFAULT_OFFSETS
         rings = scene.card_rings or tuple(cell % 3 == 0 for cell in range(1, 10))
@@ -408,10 +426,9 @@ class BoardRenderer:
                 self._draw_card(tex, centre, angle, bool(rings[i]))
             else:
                 self._draw_drone(tex, centre, angle)
-        occluded: tuple[int, ...] = ()
-        if scene.hand_cell is not None:
-            occluded = self._draw_hand(tex, scene, rng)
-        return tex, occluded
+        tex.flags.writeable = False
+        self._board_cache = (key, tex)
+        return tex
 
     # -- camera ------------------------------------------------------------------------------
 
