@@ -513,9 +513,15 @@ class BoardRenderer:
             )
             image = cv2.filter2D(image, -1, kernel / kernel.sum())
         work = image.astype(np.float32)
-        work *= self._light_field(level, rng)[..., None]
-        if level.noise_sigma > 0:
-            work += self._noise(rng, level.noise_sigma)[..., None]
+        light = self._light_field(level, rng)
+        noise = self._noise(rng, level.noise_sigma) if level.noise_sigma > 0 else None
+        # Channel by channel: the same products and sums as broadcasting over the colour axis,
+        # in loops along the rows instead of three elements long (half the time).
+        for c in range(work.shape[2]):
+            channel = work[:, :, c]
+            channel *= light
+            if noise is not None:
+                channel += noise
         image = cv2.convertScaleAbs(work)  # saturating; ink stays far above the noise, so no sign flips
         if level.jpeg_quality is not None:
             q = int(rng.integers(level.jpeg_quality[0], level.jpeg_quality[1] + 1))
