@@ -512,17 +512,18 @@ class BoardRenderer:
                 1,
             )
             image = cv2.filter2D(image, -1, kernel / kernel.sum())
-        work = image.astype(np.float32)
         light = self._light_field(level, rng)
         noise = self._noise(rng, level.noise_sigma) if level.noise_sigma > 0 else None
-        # Channel by channel: the same products and sums as broadcasting over the colour axis,
-        # in loops along the rows instead of three elements long (half the time).
-        for c in range(work.shape[2]):
-            channel = work[:, :, c]
-            channel *= light
+        # Colour plane by colour plane: the same float32 products and sums as broadcasting over the
+        # colour axis, in contiguous loops instead of three-element ones (a third of the time).
+        planes = []
+        for plane in cv2.split(image):
+            work = plane.astype(np.float32)
+            work *= light
             if noise is not None:
-                channel += noise
-        image = cv2.convertScaleAbs(work)  # saturating; ink stays far above the noise, so no sign flips
+                work += noise
+            planes.append(cv2.convertScaleAbs(work))  # saturating; ink stays far above the noise
+        image = cv2.merge(planes)
         if level.jpeg_quality is not None:
             q = int(rng.integers(level.jpeg_quality[0], level.jpeg_quality[1] + 1))
             ok, data = cv2.imencode(".jpg", image, [cv2.IMWRITE_JPEG_QUALITY, q])
