@@ -27,6 +27,7 @@ def _play(games: int, seed: int) -> dict:
     finally:
         wall_s, cpu_s = time.perf_counter() - wall0, time.process_time() - cpu0
         restore()
+        world.stop_workers()
     s = world.summary()
     stats = world.loop.stats
     stages_p50_us = {name: round(stats.stage(name).p50_ns / 1e3, 1) for name in stats.stage_names}

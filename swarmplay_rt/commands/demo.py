@@ -183,6 +183,7 @@ def run(args: argparse.Namespace) -> int:
     finally:
         wall_s = time.perf_counter() - wall_start
         restore()
+        world.stop_workers()
         records.close()
         if feed is not None:
             feed.stop_serving()
