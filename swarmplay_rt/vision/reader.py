@@ -33,6 +33,7 @@ import numpy as np
 
 from swarmplay_rt.ports import BoardReading, CellState
 from swarmplay_rt.vision import hands, marks
+from swarmplay_rt.vision.arrays import percentile
 from swarmplay_rt.vision.calibration import CameraCalibration
 from swarmplay_rt.vision.canonical import (
     MARGIN_PX,
@@ -151,7 +152,7 @@ class BoardReader:
         small = cv2.dilate(small, cv2.getStructuringElement(cv2.MORPH_RECT, (k, k)))
         small = cv2.blur(small, (5, 5))
         background = cv2.resize(small, (w, h), interpolation=cv2.INTER_LINEAR)
-        np.maximum(background, 8, out=background)  # on the bytes: the same, and a quarter the work
+        cv2.max(background, 8, dst=background)  # on the bytes: the same, and a tenth of np.maximum's time
         return background.astype(np.float32)
 
     # -- the board as last confirmed -------------------------------------------------------------
@@ -193,7 +194,7 @@ class BoardReader:
         top, grey, valid = self._warp(frame)
         geo = self.geometry
         inner = grey[MARGIN_PX : geo.height - MARGIN_PX, MARGIN_PX : geo.width - MARGIN_PX]
-        level = float(np.percentile(inner[::4, ::4], 90))
+        level = percentile(inner[::4, ::4], 90)
         if level < MIN_BOARD_GREY:
             return unreadable("the image is too dark to see the board")
         white = self._white(grey)
@@ -282,13 +283,15 @@ class BoardReader:
         h, w = labels.shape
         x, y, bw, bh = stats[:, 0], stats[:, 1], stats[:, 2], stats[:, 3]
         edge = np.flatnonzero((x <= 0) | (y <= 0) | (x + bw >= w) | (y + bh >= h))
-        edge = edge[edge > 0]
-        if edge.size == 0:
-            return set()
         geo = self.geometry
         boxes = [geo.cell_box(cell, 0.15) for cell in range(9)]
         gx0, gy0 = boxes[0][:2]
         gx1, gy1 = boxes[8][2:]
+        # only pieces whose bounding box reaches the cells' insides can have pixels there
+        reach = (x[edge] < gx1) & (x[edge] + bw[edge] > gx0) & (y[edge] < gy1) & (y[edge] + bh[edge] > gy0)
+        edge = edge[(edge > 0) & reach]
+        if edge.size == 0:
+            return set()
         grid = labels[gy0:gy1, gx0:gx1]  # the cells' insides only: the floor is far from them
         reaching = _any_of(grid, edge)
         cells: set[int] = set()
@@ -405,15 +408,15 @@ class BoardReader:
         if float(self._norm[y0:y1, x0:x1].min()) >= FAINT_CORE:
             return False  # nothing there as dark as such an object's core
         near_lines = cv2.dilate(self._lines[y0 - 2 : y1 + 2, x0 - 2 : x1 + 2], np.ones((5, 5), np.uint8))
-        soft = ((self._norm[y0:y1, x0:x1] < SOFT_INK) & (near_lines[2:-2, 2:-2] == 0)).astype(np.uint8)
-        if not soft.any():
-            return False
+        norm = self._norm[y0:y1, x0:x1]
+        soft = ((norm < SOFT_INK) & (near_lines[2:-2, 2:-2] == 0)).astype(np.uint8)
+        if not np.logical_and(soft, norm < FAINT_CORE).any():
+            return False  # no core that dark away from the lines: no piece below can have one
         _, labels, stats, _ = cv2.connectedComponentsWithStats(soft, connectivity=8)
         x, y, w, h, area = (stats[:, i] for i in range(5))
         inside = (x > 0) & (y > 0) & (x + w < soft.shape[1]) & (y + h < soft.shape[0])
         inside &= area >= FAINT_OBJECT * self._cell_px**2
         inside[0] = False
-        norm = self._norm[y0:y1, x0:x1]
         # with a core clearly darker than a soft shadow's
         return any(float(norm[labels == k].min()) < FAINT_CORE for k in np.flatnonzero(inside))
 
@@ -464,18 +467,20 @@ class BoardReader:
         """Whether anything not white board within `radius` of (cx, cy) is joined to the edge of
         the view (an arm, a sleeve; a card on the board never gets that far)."""
         if self._outside is None:
-            _, labels = cv2.connectedComponents(self._foreign_now().astype(np.uint8), connectivity=8)
+            count, labels = cv2.connectedComponents(self._foreign_now().astype(np.uint8), connectivity=8)
             edge = np.unique(np.concatenate([labels[0], labels[-1], labels[:, 0], labels[:, -1]]))
-            self._outside = (labels, edge[edge > 0])
-        labels, edge = self._outside
-        if edge.size == 0:
+            joined = np.zeros(count, bool)  # per piece: joined to the edge of the view
+            joined[edge[edge > 0]] = True
+            self._outside = (labels, joined)
+        labels, joined = self._outside
+        if not joined.any():
             return False
         h, w = labels.shape
         x0, x1 = max(0, int(cx - radius)), min(w, int(cx + radius) + 1)
         y0, y1 = max(0, int(cy - radius)), min(h, int(cy + radius) + 1)
         yy, xx = np.ogrid[y0:y1, x0:x1]
         disc = (xx - cx) ** 2 + (yy - cy) ** 2 <= radius * radius
-        return bool(_any_of(labels[y0:y1, x0:x1][disc], edge).any())
+        return bool(joined[labels[y0:y1, x0:x1][disc]].any())
 
     def _remember(self, looks: _Lazy, states: Iterable[CellState]) -> None:
         if self.confirm_frames <= 0:
@@ -520,7 +525,9 @@ def _same(a: np.ndarray, b: np.ndarray) -> bool:
 def _colourful(top_bgr: np.ndarray) -> np.ndarray:
     """Pixels clearly coloured and not dark (skin, sleeves, kraft); the board, lines and ink are grey."""
     hsv = cv2.cvtColor(top_bgr, cv2.COLOR_BGR2HSV)
-    return (hsv[..., 1] > COLOUR_SATURATION) & (hsv[..., 2] > 60)
+    # (S > COLOUR_SATURATION) & (V > 60) in one pass, as 0/1 bytes viewed as bool
+    mask = cv2.inRange(hsv, (0, COLOUR_SATURATION + 1, 61), (255, 255, 255))
+    return cv2.min(mask, 1, dst=mask).view(bool)
 
 
 def with_problem(reading: BoardReading, problem: str) -> BoardReading:
