@@ -9,7 +9,6 @@ import tomllib
 from pathlib import Path
 
 import numpy as np
-import pytest
 
 from swarmplay_rt.vision.baseline import BaselineReader
 from swarmplay_rt.vision.calibration import calibration_from_dict
@@ -50,10 +49,6 @@ def test_hard_level_cells_are_right_or_unknown_never_wrong() -> None:
     assert unknown < 12 * 9 // 3  # unknown is the exception, not the rule
 
 
-@pytest.mark.xfail(
-    reason="known gap: on the simulator's hardest images a placed card is sometimes not confirmed "
-    "within the turn's 0.6 s of still board (never a wrong move)"
-)
 def test_debounced_hard_turns_confirm_only_the_real_move() -> None:
     rng = np.random.default_rng(5)
     for place in (True, True, False):

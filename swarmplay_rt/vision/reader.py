@@ -48,11 +48,16 @@ COLOUR_SATURATION = 70  # of 255: skin and sleeves are above, white board and bl
 THUMB = 12  # a cell's look, kept as THUMB x THUMB of the normalised image
 SAME_MEAN = 0.035  # mean absolute change of a cell's look still counted as unchanged
 SAME_MAX = 0.22
+_DARK_KERNEL = np.ones((3, 3), np.uint8)
 SOFT_INK = 0.7  # a second look at a small object that falls apart at INK
-FAINT_OBJECT = 0.0075  # of the cell's area, darker than SOFT_INK in one piece: not empty
+SOFT_LOOKS = (SOFT_INK, 0.8)  # and a third, softer still (light mounts and battery under a lamp)
+FAINT_OBJECT = 3  # pixels darker than SOFT_INK in one piece (a drone under glare shows no more): not empty
 FAINT_CORE = 0.6  # of the local white: the darkest of such an object (a soft shadow stays above)
+FAINT_INSET = 0.03  # of a cell in from its lines: up to there a drone may reach, no further
+FAINT_JOIN_PX = 5  # pieces of such an object up to 4 canonical pixels (0.07 of a cell) apart are one
 DRONE_ONE_PIECE_SOFT = 0.8  # of the softer ink in the largest piece
 STRAY_INSET = 0.15  # of a cell in from its lines: ink there belongs to the cell, not a line
+TINTED_EMPTY = 0.5  # of a cell's inside in skin or clothes colours: not an empty cell
 HIDDEN_SATURATION = 35  # of 255, over a hidden ring: white and grey cards below, the palest skin above
 
 
@@ -141,26 +146,47 @@ class BoardReader:
         return self._normalise(self.canonical(image))
 
     def _normalise(self, grey: np.ndarray) -> np.ndarray:
-        return grey.astype(np.float32) / self._white(grey)
+        return grey.astype(np.float32) / self._whites(grey)[1]
 
-    def _white(self, grey: np.ndarray) -> np.ndarray:
-        """The local white (float32): a max filter of a quarter-size copy, wider than a cell, blurred."""
+    def _whites(self, grey: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Local whites (float32, of a quarter-size copy, blurred): the envelope (a max filter
+        wider than any mark and most cards) and the board's white (a closing: that max filter,
+        then as wide a min filter). The envelope carries a steep shadow's bright side half its
+        width into the shade (a light propeller disc there looked as dark as ink): ink is judged
+        under the board's white (it follows a linear ramp exactly). The hand test keeps the
+        envelope (under its own white a sleeve over the floor looks as even as the floor)."""
         h, w = grey.shape
         small = cv2.resize(grey, (w // 4, h // 4), interpolation=cv2.INTER_AREA)
-        k = round(1.3 * self.geometry.cell_w / 4) | 1  # wider than any mark and most cards
-        small = cv2.dilate(small, cv2.getStructuringElement(cv2.MORPH_RECT, (k, k)))
-        small = cv2.blur(small, (5, 5))
-        background = cv2.resize(small, (w, h), interpolation=cv2.INTER_LINEAR)
-        np.maximum(background, 8, out=background)  # on the bytes: the same, and a quarter the work
-        return background.astype(np.float32)
+        k = round(1.3 * self.geometry.cell_w / 4) | 1
+        square = cv2.getStructuringElement(cv2.MORPH_RECT, (k, k))
+        envelope = cv2.dilate(small, square)
+        board = cv2.erode(envelope, square)
+        out = []
+        for small_white in (envelope, board):
+            background = cv2.resize(cv2.blur(small_white, (5, 5)), (w, h), interpolation=cv2.INTER_LINEAR)
+            np.maximum(background, 8, out=background)  # on the bytes: the same, and a quarter the work
+            out.append(background.astype(np.float32))
+        return out[0], out[1]
 
     # -- the board as last confirmed -------------------------------------------------------------
 
     def _looks(self, norm: np.ndarray) -> list[np.ndarray]:
+        """Per cell, its look: (2, THUMB, THUMB), the normalised image averaged, and its darkest
+        3 x 3 pixels averaged (a small faint thing, a drone of light parts, averages away in the
+        first and not in the second)."""
         out = []
         for cell in range(9):
             x0, y0, x1, y1 = self.geometry.cell_box(cell, 0.1)
-            out.append(cv2.resize(norm[y0:y1, x0:x1], (THUMB, THUMB), interpolation=cv2.INTER_AREA))
+            crop = norm[y0:y1, x0:x1]
+            dark = cv2.erode(crop, _DARK_KERNEL)
+            out.append(
+                np.stack(
+                    [
+                        cv2.resize(crop, (THUMB, THUMB), interpolation=cv2.INTER_AREA),
+                        cv2.resize(dark, (THUMB, THUMB), interpolation=cv2.INTER_AREA),
+                    ]
+                )
+            )
         return out
 
     def confirm(self, image: np.ndarray, cells: Sequence[CellState | str] = (CellState.EMPTY,) * 9) -> None:
@@ -196,15 +222,21 @@ class BoardReader:
         level = float(np.percentile(inner[::4, ::4], 90))
         if level < MIN_BOARD_GREY:
             return unreadable("the image is too dark to see the board")
-        white = self._white(grey)
+        envelope, white = self._whites(grey)
         norm = grey.astype(np.float32) / white
+        foreign = _Lazy(lambda: self._foreign(top, grey.astype(np.float32) / envelope, lines, valid))
         ink = ((norm < INK) & valid).astype(np.uint8)
         lines = self._grid_lines.mask(ink)
         seen = int(self._grid_lines.segments(lines).sum())  # cards may hide most lines, a wrong view all
-        crossing = self._edges.crossings(top, white, valid, geo)
+        if seen < MIN_SEGMENTS:  # thin light lines, blurred, may stay above INK: look again softer
+            soft_lines = self._grid_lines.mask(((norm < SOFT_INK) & valid).astype(np.uint8))
+            soft_seen = int(self._grid_lines.segments(soft_lines).sum())
+            if soft_seen >= MIN_SEGMENTS:
+                lines, seen = soft_lines, soft_seen
+        crossing = self._edges.crossings(top, envelope, valid, geo)
         covered: set[int] = set()
         if crossing:
-            covered = hands.covered_cells(self._foreign(top, norm, lines, valid), crossing, geo)
+            covered = hands.covered_cells(foreign(), crossing, geo)
         if seen < MIN_SEGMENTS:
             # part of the grid in view under something large (a person leaning over), or none of it
             reading = unreadable(
@@ -228,7 +260,7 @@ class BoardReader:
         self._norm, self._lines = norm, lines
         self._outside = None
         self._top = top
-        self._foreign_now = lambda: self._foreign(top, norm, lines, valid)
+        self._foreign_now = foreign
         states: list[CellState] = []
         confidence: list[float] = []
         for cell in range(9):
@@ -253,6 +285,13 @@ class BoardReader:
                 # the cell looks as when it was confirmed and nothing clear is seen: still so
                 # (a piece the shape test cannot name, a drone of light parts that shows little ink)
                 state, conf = memory.state, 0.9
+            if state is CellState.EMPTY and self._tinted_cell(top, cell):
+                # an empty cell is white board; one mostly in skin or clothes colours is under
+                # something too large and even to show an edge (someone leaning over the board;
+                # divided by its own brightness it looks as even as the board did)
+                state, conf = CellState.UNKNOWN, 0.0
+                covered.add(cell)
+                crossing = crossing or [(-1, 0, 0)]
             states.append(state)
             confidence.append(conf)
         if not covered:
@@ -350,14 +389,17 @@ class BoardReader:
             return (CellState.UNKNOWN, 0.0) if tinted else (CellState.DRONE, 0.8)
         state, conf = self._partly_hidden_o(xs + x0, ys + y0, cell)
         if state is CellState.UNKNOWN and shape.reach <= marks.DRONE_RADIUS[1]:
-            state, conf = self._faint_drone((x0, y0, x1, y1), cell, top)
+            for soft in SOFT_LOOKS:  # the lighter its parts, the softer the look it needs
+                state, conf = self._faint_drone((x0, y0, x1, y1), cell, top, soft)
+                if state is not CellState.UNKNOWN:
+                    break
         return state, conf
 
     def _faint_drone(
-        self, box: tuple[int, int, int, int], cell: int, top: np.ndarray
+        self, box: tuple[int, int, int, int], cell: int, top: np.ndarray, soft_ink: float = SOFT_INK
     ) -> tuple[CellState, float]:
         """A small object whose ink falls apart (a drone of light parts, its thin arms blurred):
-        judged again on what is darker than SOFT_INK of the local white around it, in one piece."""
+        judged again on what is darker than `soft_ink` of the local white around it, in one piece."""
         geo = self.geometry
         grow = round(0.1 * self._cell_px)
         cx0, cy0, cx1, cy1 = geo.cell_box(cell, 0.08)
@@ -366,7 +408,7 @@ class BoardReader:
         if x1 - x0 < 3 or y1 - y0 < 3:
             return CellState.UNKNOWN, 0.0
         near_lines = cv2.dilate(self._lines[y0 - 2 : y1 + 2, x0 - 2 : x1 + 2], np.ones((5, 5), np.uint8))
-        soft = ((self._norm[y0:y1, x0:x1] < SOFT_INK) & (near_lines[2:-2, 2:-2] == 0)).astype(np.uint8)
+        soft = ((self._norm[y0:y1, x0:x1] < soft_ink) & (near_lines[2:-2, 2:-2] == 0)).astype(np.uint8)
         count, labels, stats, _ = cv2.connectedComponentsWithStats(soft, connectivity=8)
         if count < 2:
             return CellState.UNKNOWN, 0.0
@@ -392,6 +434,13 @@ class BoardReader:
             return CellState.UNKNOWN, 0.0
         return CellState.DRONE, 0.6
 
+    def _tinted_cell(self, top: np.ndarray, cell: int) -> bool:
+        """Most of the cell's inside skin or clothes coloured (a neighbour's kraft card: a side)."""
+        if top.ndim != 3:
+            return False
+        x0, y0, x1, y1 = self.geometry.cell_box(cell, STRAY_INSET)
+        return np.count_nonzero(_colourful(top[y0:y1, x0:x1])) > TINTED_EMPTY * (x1 - x0) * (y1 - y0)
+
     def _stray_ink(self, blobs: np.ndarray, cell: int) -> bool:
         """Ink well inside the cell (away from its lines) that no blob of this cell accounts for."""
         x0, y0, x1, y1 = self.geometry.cell_box(cell, STRAY_INSET)
@@ -401,21 +450,29 @@ class BoardReader:
         """Something darker than SOFT_INK of the local white, compact and well inside the cell (a
         light gradient, a lamp's highlight around it or a card's shadow runs on to the cell's
         sides)."""
-        x0, y0, x1, y1 = self.geometry.cell_box(cell, 0.08)
+        x0, y0, x1, y1 = self.geometry.cell_box(cell, FAINT_INSET)
         if float(self._norm[y0:y1, x0:x1].min()) >= FAINT_CORE:
             return False  # nothing there as dark as such an object's core
         near_lines = cv2.dilate(self._lines[y0 - 2 : y1 + 2, x0 - 2 : x1 + 2], np.ones((5, 5), np.uint8))
         soft = ((self._norm[y0:y1, x0:x1] < SOFT_INK) & (near_lines[2:-2, 2:-2] == 0)).astype(np.uint8)
         if not soft.any():
             return False
-        _, labels, stats, _ = cv2.connectedComponentsWithStats(soft, connectivity=8)
-        x, y, w, h, area = (stats[:, i] for i in range(5))
-        inside = (x > 0) & (y > 0) & (x + w < soft.shape[1]) & (y + h < soft.shape[0])
-        inside &= area >= FAINT_OBJECT * self._cell_px**2
+        # pieces a few pixels apart are one object (a light battery parts a drone's dark frame)
+        near = cv2.dilate(soft, np.ones((FAINT_JOIN_PX, FAINT_JOIN_PX), np.uint8))
+        _, labels, stats, _ = cv2.connectedComponentsWithStats(near, connectivity=8)
+        x, y, w, h = (stats[:, i] for i in range(4))
+        half = FAINT_JOIN_PX // 2
+        inside = (x > half) & (y > half) & (x + w < soft.shape[1] - half) & (y + h < soft.shape[0] - half)
         inside[0] = False
+        if not inside.any():
+            return False
         norm = self._norm[y0:y1, x0:x1]
-        # with a core clearly darker than a soft shadow's
-        return any(float(norm[labels == k].min()) < FAINT_CORE for k in np.flatnonzero(inside))
+        for k in np.flatnonzero(inside):
+            piece = (labels == k) & (soft > 0)
+            # more than a speck, with a core clearly darker than a soft shadow's
+            if np.count_nonzero(piece) >= FAINT_OBJECT and float(norm[piece].min()) < FAINT_CORE:
+                return True
+        return False
 
     def _partly_hidden_o(self, xs: np.ndarray, ys: np.ndarray, cell: int) -> tuple[CellState, float]:
         """An O card partly under a neighbour's card, or its ring cut where a line runs: most of
