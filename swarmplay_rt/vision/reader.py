@@ -436,10 +436,9 @@ class BoardReader:
 
     def _tinted_cell(self, top: np.ndarray, cell: int) -> bool:
         """Most of the cell's inside skin or clothes coloured (a neighbour's kraft card: a side)."""
-        if top.ndim != 3:
-            return False
         x0, y0, x1, y1 = self.geometry.cell_box(cell, STRAY_INSET)
-        return np.count_nonzero(_colourful(top[y0:y1, x0:x1])) > TINTED_EMPTY * (x1 - x0) * (y1 - y0)
+        sample = top[y0:y1:3, x0:x1:3]  # for a share, every third pixel each way is enough
+        return top.ndim == 3 and np.count_nonzero(_colourful(sample)) > TINTED_EMPTY * sample[..., 0].size
 
     def _stray_ink(self, blobs: np.ndarray, cell: int) -> bool:
         """Ink well inside the cell (away from its lines) that no blob of this cell accounts for."""
