@@ -54,7 +54,7 @@ SOFT_LOOKS = (SOFT_INK, 0.8)  # and a third, softer still (light mounts and batt
 FAINT_OBJECT = 3  # pixels darker than SOFT_INK in one piece (a drone under glare shows no more): not empty
 FAINT_CORE = 0.6  # of the local white: the darkest of such an object (a soft shadow stays above)
 FAINT_INSET = 0.03  # of a cell in from its lines: up to there a drone may reach, no further
-FAINT_JOIN_PX = 5  # pieces of such an object up to 4 canonical pixels (0.07 of a cell) apart are one
+FAINT_JOIN_PX = 5  # pieces of it up to 4 pixels apart are one (a light battery parts a drone's frame)
 DRONE_ONE_PIECE_SOFT = 0.8  # of the softer ink in the largest piece
 STRAY_INSET = 0.15  # of a cell in from its lines: ink there belongs to the cell, not a line
 TINTED_EMPTY = 0.5  # of a cell's inside in skin or clothes colours: not an empty cell
@@ -226,7 +226,8 @@ class BoardReader:
         norm = grey.astype(np.float32) / white
         foreign = _Lazy(lambda: self._foreign(top, grey.astype(np.float32) / envelope, lines, valid))
         ink = ((norm < INK) & valid).astype(np.uint8)
-        lines = self._grid_lines.mask(ink)
+        dark = ((grey < INK * envelope) & valid).astype(np.uint8)  # ink under the envelope: more
+        lines = self._grid_lines.mask(dark)  # the lines and a dark arm as they were found before
         seen = int(self._grid_lines.segments(lines).sum())  # cards may hide most lines, a wrong view all
         if seen < MIN_SEGMENTS:  # thin light lines, blurred, may stay above INK: look again softer
             soft_lines = self._grid_lines.mask(((norm < SOFT_INK) & valid).astype(np.uint8))
@@ -252,7 +253,10 @@ class BoardReader:
         )  # 16-bit labels: less than half the time of 32-bit ones, and enough for any view
         owner = self._owners(stats, centroids, labels, lines)
         self._stat_rows = stats.tolist()
-        reaching = self._reaching_in(labels, stats)  # a dark arm from beyond the board
+        # a dark arm from beyond the board, under the envelope (the board's white fills a wide sleeve)
+        dark &= ~cv2.dilate(lines, np.ones((3, 3), np.uint8))
+        _, arm_labels, arm_stats, _ = cv2.connectedComponentsWithStats(dark, connectivity=8, ltype=cv2.CV_16U)
+        reaching = self._reaching_in(arm_labels, arm_stats)
         if reaching:
             covered |= reaching
             crossing = crossing or [(-1, 0, 0)]
@@ -286,9 +290,8 @@ class BoardReader:
                 # (a piece the shape test cannot name, a drone of light parts that shows little ink)
                 state, conf = memory.state, 0.9
             if state is CellState.EMPTY and self._tinted_cell(top, cell):
-                # an empty cell is white board; one mostly in skin or clothes colours is under
-                # something too large and even to show an edge (someone leaning over the board;
-                # divided by its own brightness it looks as even as the board did)
+                # an empty cell is white board; one mostly skin or clothes coloured is under someone
+                # leaning over the board (divided by its own brightness, as even as the board was)
                 state, conf = CellState.UNKNOWN, 0.0
                 covered.add(cell)
                 crossing = crossing or [(-1, 0, 0)]
@@ -456,15 +459,12 @@ class BoardReader:
         soft = ((self._norm[y0:y1, x0:x1] < SOFT_INK) & (near_lines[2:-2, 2:-2] == 0)).astype(np.uint8)
         if not soft.any():
             return False
-        # pieces a few pixels apart are one object (a light battery parts a drone's dark frame)
-        near = cv2.dilate(soft, np.ones((FAINT_JOIN_PX, FAINT_JOIN_PX), np.uint8))
+        near = cv2.dilate(soft, np.ones((FAINT_JOIN_PX, FAINT_JOIN_PX), np.uint8))  # pieces: one
         _, labels, stats, _ = cv2.connectedComponentsWithStats(near, connectivity=8)
         x, y, w, h = (stats[:, i] for i in range(4))
         half = FAINT_JOIN_PX // 2
         inside = (x > half) & (y > half) & (x + w < soft.shape[1] - half) & (y + h < soft.shape[0] - half)
         inside[0] = False
-        if not inside.any():
-            return False
         norm = self._norm[y0:y1, x0:x1]
         for k in np.flatnonzero(inside):
             piece = (labels == k) & (soft > 0)
