@@ -251,6 +251,11 @@ class BoardRenderer:
         # unit sensor noise, drawn once from a fixed seed; each frame takes a random window of it
         pad = _NOISE_PAD
         self._noise_bank = np.random.default_rng(0x5EED).standard_normal((h + pad, w + pad), dtype=np.float32)
+        # The last hand-free scene's optics ((scene, blur), image), see `render`.
+        self._optics_cache: tuple[tuple[BoardScene, float], np.ndarray] | None = None
+        # The last board drawn with its pieces, without a hand (`_board_texture`).
+        self._board_cache: tuple[tuple[object, ...], np.ndarray] | None = None
+        self.optics_cache_hits = 0
 
     def _noise(self, rng: np.random.Generator, sigma: float) -> np.ndarray:
         w, h = self.size
@@ -392,6 +397,22 @@ class BoardRenderer:
         return cells_covered(self.camera, [sleeve, forearm, palm, thumb])
 
     def draw_texture(self, scene: BoardScene, rng: np.random.Generator) -> tuple[np.ndarray, tuple[int, ...]]:
+        """The scene drawn top-down (read-only when no hand is drawn on it) and the cells the hand covers."""
+        tex = self._board_texture(scene)
+        occluded: tuple[int, ...] = ()
+        if scene.hand_cell is not None:
+            tex = tex.copy()
+            occluded = self._draw_hand(tex, scene, rng)
+        return tex, occluded
+
+    def _board_texture(self, scene: BoardScene) -> np.ndarray:
+        """The board with its cards and drones (no hand), kept for the next frame of the same board:
+        a hand reaching over it is drawn on a copy (the same drawing calls on the same pixels, so
+        the same bytes)."""
+        key = (scene.cells, scene.card_offsets, scene.card_rings)
+        cached = self._board_cache
+        if cached is not None and cached[0] == key:
+            return cached[1]
         tex = self._static.copy()
         offsets = scene.card_offsets or _DEFAULT_OFFSETS
         rings = scene.card_rings or tuple(cell % 3 == 0 for cell in range(1, 10))
@@ -405,10 +426,9 @@ class BoardRenderer:
                 self._draw_card(tex, centre, angle, bool(rings[i]))
             else:
                 self._draw_drone(tex, centre, angle)
-        occluded: tuple[int, ...] = ()
-        if scene.hand_cell is not None:
-            occluded = self._draw_hand(tex, scene, rng)
-        return tex, occluded
+        tex.flags.writeable = False
+        self._board_cache = (key, tex)
+        return tex
 
     # -- camera ------------------------------------------------------------------------------
 
@@ -433,15 +453,10 @@ class BoardRenderer:
             field *= 1.0 - shade
         return cv2.resize(field, (w, h), interpolation=cv2.INTER_LINEAR)
 
-    def render(
-        self,
-        scene: BoardScene,
-        rng: np.random.Generator,
-        difficulty: str = "clean",
-        *,
-        with_info: bool = False,
-    ) -> np.ndarray | tuple[np.ndarray, RenderInfo]:
-        level = difficulty_named(difficulty)
+    def _optics(
+        self, scene: BoardScene, rng: np.random.Generator, level: Difficulty
+    ) -> tuple[np.ndarray, tuple[int, ...]]:
+        """The scene drawn, seen through the lens and focus-blurred (read-only: it may be cached)."""
         tex, occluded = self.draw_texture(scene, rng)
         w, h = self.size
         if self._maps is not None:
@@ -458,6 +473,31 @@ class BoardRenderer:
             )
         if level.blur_sigma_px > 0:
             image = cv2.GaussianBlur(image, (0, 0), level.blur_sigma_px)
+        image.flags.writeable = False
+        return image, occluded
+
+    def render(
+        self,
+        scene: BoardScene,
+        rng: np.random.Generator,
+        difficulty: str = "clean",
+        *,
+        with_info: bool = False,
+    ) -> np.ndarray | tuple[np.ndarray, RenderInfo]:
+        level = difficulty_named(difficulty)
+        # Without a hand the scene draws nothing from the generator until the camera's faults, so
+        # its warped, focus-blurred image is a function of the scene alone: a board that has not
+        # changed since the last frame is not drawn again (the same bytes; the faults that follow
+        # still take their fresh draws).
+        key = (scene, level.blur_sigma_px) if scene.hand_cell is None else None
+        cached = self._optics_cache
+        if key is not None and cached is not None and cached[0] == key:
+            image, occluded = cached[1], ()
+            self.optics_cache_hits += 1
+        else:
+            image, occluded = self._optics(scene, rng, level)
+            if key is not None:  # a hand's frame leaves the board's last one in place
+                self._optics_cache = (key, image)
         if level.motion_blur_px >= 3 and rng.random() < 0.5:
             k = int(rng.integers(3, level.motion_blur_px + 1))
             kernel = np.zeros((k, k), np.float32)
@@ -472,11 +512,18 @@ class BoardRenderer:
                 1,
             )
             image = cv2.filter2D(image, -1, kernel / kernel.sum())
-        work = image.astype(np.float32)
-        work *= self._light_field(level, rng)[..., None]
-        if level.noise_sigma > 0:
-            work += self._noise(rng, level.noise_sigma)[..., None]
-        image = cv2.convertScaleAbs(work)  # saturating; ink stays far above the noise, so no sign flips
+        light = self._light_field(level, rng)
+        noise = self._noise(rng, level.noise_sigma) if level.noise_sigma > 0 else None
+        # Colour plane by colour plane: the same float32 products and sums as broadcasting over the
+        # colour axis, in contiguous loops instead of three-element ones (a third of the time).
+        planes = []
+        for plane in cv2.split(image):
+            work = plane.astype(np.float32)
+            work *= light
+            if noise is not None:
+                work += noise
+            planes.append(cv2.convertScaleAbs(work))  # saturating; ink stays far above the noise
+        image = cv2.merge(planes)
         if level.jpeg_quality is not None:
             q = int(rng.integers(level.jpeg_quality[0], level.jpeg_quality[1] + 1))
             ok, data = cv2.imencode(".jpg", image, [cv2.IMWRITE_JPEG_QUALITY, q])
