@@ -27,3 +27,11 @@ def percentile(values: np.ndarray, q: float) -> float:
     a, b = float(part[lo]), float(part[hi])
     t, d = k - lo, b - a
     return b - d * (1 - t) if t >= 0.5 else a + d * t  # numpy's _lerp, exact at both ends
+
+
+def any_of(labels: np.ndarray, wanted: np.ndarray) -> np.ndarray:
+    """labels == any of `wanted` (a few label numbers; np.isin's set-up costs more)."""
+    out: np.ndarray = labels == wanted[0]
+    for label in wanted[1:]:
+        out |= labels == label
+    return out
