@@ -44,17 +44,7 @@ def test_tilted_distorted_camera_is_read_through_its_calibration() -> None:
 
 @pytest.mark.parametrize(
     ("hand_cell", "difficulty"),
-    [(c, "clean") for c in (1, 2, 5, 8, 9)]
-    + [(c, "hard") for c in (2, 5, 8, 9)]
-    + [
-        pytest.param(
-            1,
-            "hard",
-            marks=pytest.mark.xfail(
-                reason="known gap: some arms over the floor are missed on the hard level", strict=True
-            ),
-        )
-    ],
+    [(c, "clean") for c in (1, 2, 5, 8, 9)] + [(c, "hard") for c in (1, 2, 5, 8, 9)],
 )
 def test_a_hand_makes_its_cells_unknown_and_never_wrong(hand_cell: int, difficulty: str) -> None:
     rng = np.random.default_rng(hand_cell)

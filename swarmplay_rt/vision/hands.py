@@ -7,8 +7,9 @@ further out (32-45% out) and furthest (50-60% out, where a card pushed over the 
 an arm slanting in crosses it up to 0.3 of a cell further along). In each band the colour along
 the edge is compared with the band's own running median over 1.3 cells (the board margin or the
 floor beyond it, whichever is there, changes slowly along an edge; an arm is at most a third of a
-cell wide). Where all four bands
-differ at the same place over 15% of a cell or more, an arm crosses the edge.
+cell wide), in each colour channel and in hue (red less blue: skin over a board shaded to
+skin's own brightness differs only there). Where all four bands differ at the same place over
+15% of a cell or more, an arm crosses the edge.
 The cells it covers: every cell reached by the non-board region connected to the crossing (cards
 and drones it touches included: under a hand nothing is read).
 """
@@ -72,6 +73,10 @@ def _deviates(prof: np.ndarray, good: np.ndarray, window: int, threshold: float)
     n = len(prof)
     window = max(3, min(window, n))
     along = np.ascontiguousarray(prof.T)  # (channels, bins): each channel's windows along a row
+    if along.shape[0] == 3:
+        # and the hue (red less blue, of the band's means: the mean of each pixel's): skin over a
+        # board shaded to skin's brightness differs in it, where no grey channel differs enough
+        along = np.concatenate((along, along[2:3] - along[0:1]))
     full = _running_median(along, window)  # (channels, n - window + 1)
     off = np.abs(along - full[:, _centred_index(n, window)])
     return (np.maximum.reduce(off, axis=0) > threshold) & good
