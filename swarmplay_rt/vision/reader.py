@@ -41,6 +41,7 @@ from swarmplay_rt.vision.canonical import (
     canonical_maps,
 )
 from swarmplay_rt.vision.grid_lines import GridLines
+from swarmplay_rt.vision.ring_points import hidden_ring_points
 
 INK = 0.5  # ink: darker than half the local white
 MIN_BOARD_GREY = 30.0
@@ -488,7 +489,7 @@ class BoardReader:
         cx, cy = circle.centre
         if not (x0 <= cx < x1 and y0 <= cy < y1):
             return CellState.UNKNOWN, 0.0
-        if self._from_outside(cx, cy, 1.1 * circle.radius * self._cell_px):
+        if self._from_outside(circle):
             return CellState.UNKNOWN, 0.0  # what hides it comes from beyond the board: an arm
         if self._top.ndim == 3 and self._tinted_where_hidden(circle):
             return CellState.UNKNOWN, 0.0  # skin (or a kraft card) over it: maybe fingers
@@ -519,9 +520,10 @@ class BoardReader:
         coloured = (hsv[..., 1] > HIDDEN_SATURATION) & (hsv[..., 2] > 60)
         return bool(np.count_nonzero(coloured) >= max(2, 0.2 * ys.size))
 
-    def _from_outside(self, cx: float, cy: float, radius: float) -> bool:
-        """Whether anything not white board within `radius` of (cx, cy) is joined to the edge of
-        the view (an arm, a sleeve; a card on the board never gets that far)."""
+    def _from_outside(self, circle: marks.PartialCircle) -> bool:
+        """Whether anything not white board over the ring's hidden part is joined to the edge of
+        the view (an arm or a sleeve over it; a card on the board never gets that far, though one
+        hanging over the board's edge onto the floor does, its ring cut only by the grid's line)."""
         if self._outside is None:
             count, labels = cv2.connectedComponents(self._foreign_now().astype(np.uint8), connectivity=8)
             edge = np.unique(np.concatenate([labels[0], labels[-1], labels[:, 0], labels[:, -1]]))
@@ -529,14 +531,10 @@ class BoardReader:
             joined[edge[edge > 0]] = True
             self._outside = (labels, joined)
         labels, joined = self._outside
-        if not joined.any():
+        if not joined.any() or not circle.hidden:
             return False
-        h, w = labels.shape
-        x0, x1 = max(0, int(cx - radius)), min(w, int(cx + radius) + 1)
-        y0, y1 = max(0, int(cy - radius)), min(h, int(cy + radius) + 1)
-        yy, xx = np.ogrid[y0:y1, x0:x1]
-        disc = (xx - cx) ** 2 + (yy - cy) ** 2 <= radius * radius
-        return bool(joined[labels[y0:y1, x0:x1][disc]].any())
+        ys, xs = hidden_ring_points(circle, self._cell_px, self._norm, INK)
+        return bool(ys.size and joined[labels[ys, xs]].any())
 
     def _remember(self, looks: _Lazy, states: Iterable[CellState]) -> None:
         if self.confirm_frames <= 0:
