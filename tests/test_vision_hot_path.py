@@ -70,7 +70,10 @@ def test_mean_is_numpys_mean() -> None:
 
 
 def _reference_deviates(prof, good, window, threshold):
-    """Bins off their running median along the edge, with numpy's median."""
+    """Bins off their running median along the edge, with numpy's median, in each channel and,
+    of a colour profile (BGR), in hue: red less blue."""
+    if prof.shape[1] == 3:
+        prof = np.column_stack((prof, prof[:, 2] - prof[:, 0]))
     n = len(prof)
     window = max(3, min(window, n))
     full = np.median(np.lib.stride_tricks.sliding_window_view(prof, window, axis=0), axis=-1)
