@@ -43,7 +43,8 @@ def _pad_start(arena, k=2):
 
 def test_a_blended_flight_never_stops_before_its_touchdown(arena):
     start, goal = _pad_start(arena), arena.cell_center(9)
-    segs = landing_plan(arena, start, goal, 0.3, goal_on_board=True, blended=True)
+    z = arena.low_transit_altitude_m  # the layer a blended flight to a cell tries first
+    segs = landing_plan(arena, start, goal, z, goal_on_board=True, blended=True)
     assert [s.kind for s in segs] == [SegmentKind.CLIMB, SegmentKind.DESCENT, SegmentKind.TOUCHDOWN]
     handoff = segs[0].handoff_s
     assert handoff is not None and round(handoff / PERIOD_S) * PERIOD_S == pytest.approx(handoff)
@@ -59,14 +60,20 @@ def test_a_blended_flight_never_stops_before_its_touchdown(arena):
 
 
 def test_blended_and_low_are_faster_than_cornered_and_high(arena):
-    start, goal = _pad_start(arena), arena.cell_center(9)
+    start = _pad_start(arena)
 
-    def duration(z, blended):
+    def duration(cell, z, blended):
+        goal = arena.cell_center(cell)
         return plan_duration_s(
             start, landing_plan(arena, start, goal, z, goal_on_board=True, blended=blended)
         )
 
-    assert duration(0.3, True) < duration(0.7, True) < duration(0.7, False)
+    # A near cell: the climb to the high layer and back down costs time.
+    assert duration(7, 0.4, True) < duration(7, 0.7, True) < duration(7, 0.7, False)
+    # A far one: the descent from either layer fits inside the horizontal flight (within a tick),
+    # and the cornered flight, rest to rest at every corner, is far slower.
+    low, high = duration(9, 0.4, True), duration(9, 0.7, True)
+    assert abs(low - high) <= PERIOD_S and high < duration(9, 0.7, False) - 1.0
 
 
 def test_the_follower_flies_the_plan_the_separation_check_saw(arena):

@@ -29,7 +29,8 @@ class Probe:
     mode: np.ndarray = field(init=False)
     airborne: np.ndarray = field(init=False)
     count: int = 0
-    camera_requests: list[tuple[int, bool]] = field(default_factory=list)  # (t_ns, a drone was airborne)
+    # (t_ns, a drone was airborne, the match's latest reading showed a hand over the board)
+    camera_requests: list[tuple[int, bool, bool]] = field(default_factory=list)
 
     def __post_init__(self) -> None:
         self.index = np.zeros(CAPACITY, dtype=np.int64)
@@ -77,7 +78,9 @@ def run_session(
     original_request = camera.request
 
     def request() -> None:
-        probe.camera_requests.append((clock.now_ns(), bool(sim.airborne.any())))
+        match = world.session.match
+        hand = bool(match is not None and match.hand_over_board)
+        probe.camera_requests.append((clock.now_ns(), bool(sim.airborne.any()), hand))
         if slow_frame_ns:
             clock.advance(slow_frame_ns)
         original_request()
@@ -130,12 +133,19 @@ def test_ticks_exactly_every_10_ms_with_no_overrun(normal):
 def test_frames_and_lookups_only_at_turn_boundaries(normal):
     world, probe = normal
     assert probe.camera_requests, "the board was never looked at"
-    assert not any(airborne for _, airborne in probe.camera_requests), "a frame was taken while a drone flew"
+    assert not any(airborne for _, airborne, _ in probe.camera_requests), (
+        "a frame was taken while a drone flew"
+    )
     for counters in world.session.counters_per_game:
         assert counters["lookups"] == counters["drone_moves"] > 0
         assert counters["frames_while_flying"] == 0
-    times = [t for t, _ in probe.camera_requests]
-    assert min(np.diff(times)) >= world.options.match.camera_interval_ns
+    times = np.array([t for t, _, _ in probe.camera_requests])
+    hand = np.array([h for _, _, h in probe.camera_requests])
+    config = world.options.match
+    # One frame per interval; after a frame showing a hand over the board, the shorter one.
+    limit = np.where(hand[1:], config.hand_camera_interval_ns, config.camera_interval_ns)
+    assert np.all(np.diff(times) >= limit)
+    assert hand.any() and np.any(np.diff(times)[hand[1:]] < config.camera_interval_ns)
 
 
 def test_every_flying_drone_gets_a_setpoint_in_every_tick(normal):

@@ -9,7 +9,11 @@ records) and splits every drone answer to a human move into:
   choose    confirmed -> the strategy's choice (one lookup, in the same tick today)
   cue       the hand leaves the board -> the "drone coming" cue (may come before "confirm")
   lift_off  the last of those moments -> the drone lifts off (the warning the person is given)
-  flight    lift-off -> touchdown (confirmed by mocap)
+  flight    lift-off -> touchdown (confirmed by mocap), split into
+    transit   lift-off -> the descent begins (climb and transit)
+    descent   -> the drone is over its cell, its descent's reference at rest
+    align     -> the touchdown begins (the drone within 10 mm of its spot and slow)
+    touchdown -> the touchdown confirmed by mocap, motors off
   response  the hand leaves the board -> touchdown (the demo's response_s_p50 / response_s_max)
   warning   the cue -> lift-off (the demo's warning_lead_s_min)
 
@@ -26,7 +30,19 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-STAGES = ("confirm", "choose", "cue", "lift_off", "flight", "response", "warning")
+STAGES = (
+    "confirm",
+    "choose",
+    "cue",
+    "lift_off",
+    "flight",
+    "transit",
+    "descent",
+    "align",
+    "touchdown",
+    "response",
+    "warning",
+)
 
 
 def breakdown(games: int, seed: int, disturb: str | None) -> list[dict[str, float]]:

@@ -328,6 +328,11 @@ class AnswerTiming:
     cued_ns: int
     takeoff_ns: int
     touchdown_ns: int
+    # Within the flight (0: not reached): the descent begins, the drone is over its cell (the
+    # descent's reference at rest), its touchdown begins.
+    descent_ns: int = 0
+    over_cell_ns: int = 0
+    touchdown_start_ns: int = 0
 
     def stages_s(self) -> dict[str, float]:
         """The stages in seconds: each from the previous moment (`cue` may come before `confirm`)."""
@@ -340,7 +345,24 @@ class AnswerTiming:
             "flight": (self.touchdown_ns - self.takeoff_ns) / NS_PER_S,
             "response": (self.touchdown_ns - self.hand_left_ns) / NS_PER_S,
             "warning": (self.takeoff_ns - self.cued_ns) / NS_PER_S,
+            **self.flight_stages_s(),
         }
+
+    def flight_stages_s(self) -> dict[str, float]:
+        """The flight split (seconds): lift-off -> descent begins (`transit`) -> over the cell
+        (`descent`) -> touchdown begins (`align`) -> touchdown confirmed (`touchdown`)."""
+        marks = [
+            self.takeoff_ns,
+            self.descent_ns,
+            self.over_cell_ns,
+            self.touchdown_start_ns,
+            self.touchdown_ns,
+        ]
+        for k in range(len(marks) - 2, 0, -1):  # a stage not reached takes no time
+            if marks[k] == 0:
+                marks[k] = marks[k + 1]
+        names = ("transit", "descent", "align", "touchdown")
+        return {name: (marks[k + 1] - marks[k]) / NS_PER_S for k, name in enumerate(names)}
 
 
 class _ResponseTiming:
@@ -384,5 +406,8 @@ class _ResponseTiming:
                     self.coming_ns[d],
                     int(flight.takeoff_ns[d]),
                     touchdown_ns,
+                    int(flight.descent_ns[d]),
+                    int(flight.over_goal_ns[d]),
+                    int(flight.touchdown_start_ns[d]),
                 )
             )

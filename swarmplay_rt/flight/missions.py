@@ -35,6 +35,7 @@ from swarmplay_rt.flight.trajectory import (
     TrajectoryFollower,
     descend_in_place_plan,
     limits_of,
+    stopping_distance_m,
 )
 
 # Touchdown: this many frames at rest at the resting height confirm it.
@@ -113,6 +114,7 @@ class MissionMachine:
         s.confirm[i] = 0
         s.touchdown_since_ns[i] = 0  # the last touchdown's timer must not cut this alignment short
         s.takeoff_ns[i] = t_ns
+        s.descent_ns[i] = s.over_goal_ns[i] = s.touchdown_start_ns[i] = 0
         self._realigns[i] = 0
         s.event(i, EventKind.TAKE_OFF, "take-off")
 
@@ -160,16 +162,35 @@ class MissionMachine:
             if s.hold_takeoffs and nxt.onto_board:
                 self.hold_for_hand(i)  # wait over the cell, at least at the cruise altitude
                 return
-            if nxt.kind is SegmentKind.TOUCHDOWN and not self._aligned(i, nxt, t_ns):
-                return
+            if nxt.kind is SegmentKind.TOUCHDOWN:
+                if s.over_goal_ns[i] == 0:
+                    s.over_goal_ns[i] = t_ns
+                if seg is not None and seg.ends_moving:
+                    # Arrived at the touchdown height still descending: on into the touchdown if
+                    # the drone is over its spot, else brake here and align first.
+                    if not self._over_spot(i, nxt):
+                        self._brake_above(i, nxt)
+                        return
+                elif not self._aligned(i, nxt, t_ns):
+                    return
             s.segs[i].pop(0)
             self.traj.start(i, nxt)
             s.phase[i] = self.phase_for(i, nxt)
+            if nxt.kind is SegmentKind.DESCENT and s.descent_ns[i] == 0:
+                s.descent_ns[i] = t_ns
             if nxt.kind is SegmentKind.TOUCHDOWN:
                 s.touchdown_since_ns[i] = 0
+                if s.touchdown_start_ns[i] == 0:
+                    s.touchdown_start_ns[i] = t_ns
             return
         # Finished something that does not end on the ground (a hold with nothing after it).
         s.phase[i] = DronePhase.HOLDING
+
+    def _over_spot(self, i: int, touchdown: Segment) -> bool:
+        """Within TOUCHDOWN_ALIGN_M of the touchdown's spot horizontally and slow (its estimate)."""
+        p, v = self.est.pos_m[i], self.est.vel_m_s[i]
+        off = math.hypot(p[0] - touchdown.target_m[0], p[1] - touchdown.target_m[1])
+        return off < TOUCHDOWN_ALIGN_M and math.hypot(v[0], v[1]) < TOUCHDOWN_ALIGN_SPEED_M_S
 
     def _aligned(self, i: int, touchdown: Segment, t_ns: int) -> bool:
         """Above the spot, slow: the touchdown may start (the integrators have had time to take
@@ -177,13 +198,23 @@ class MissionMachine:
         s = self.s
         if s.touchdown_since_ns[i] == 0:
             s.touchdown_since_ns[i] = t_ns  # the wait starts
-        p, v = self.est.pos_m[i], self.est.vel_m_s[i]
-        off = math.hypot(p[0] - touchdown.target_m[0], p[1] - touchdown.target_m[1])
-        slow = math.hypot(v[0], v[1]) < TOUCHDOWN_ALIGN_SPEED_M_S
-        if (off < TOUCHDOWN_ALIGN_M and slow) or t_ns - s.touchdown_since_ns[i] > TOUCHDOWN_ALIGN_TIMEOUT_NS:
+        if self._over_spot(i, touchdown) or t_ns - s.touchdown_since_ns[i] > TOUCHDOWN_ALIGN_TIMEOUT_NS:
             s.touchdown_since_ns[i] = 0
             return True
         return False
+
+    def _brake_above(self, i: int, touchdown: Segment) -> None:
+        """A descent that arrived moving, with the drone not over its spot: stop (the shortest
+        jerk-limited stop: at the touchdown height), then the touchdown waits for the alignment
+        as from rest."""
+        s = self.s
+        x, y, _ = touchdown.target_m
+        v, a, j = limits_of(s.arena)
+        vz = float(s.ref_vel[i, 2])
+        stop_z = float(s.ref_pos[i, 2]) + math.copysign(stopping_distance_m(vz, a[2], j[2]), vz)
+        self.traj.start(
+            i, Segment(SegmentKind.DESCENT, (x, y, stop_z), v, a, j, onto_board=touchdown.onto_board)
+        )
 
     def _confirm_landing(self, i: int, t_ns: int) -> None:
         """During the touchdown: once mocap shows the drone stopped at its resting height for a few
@@ -318,6 +349,7 @@ class MissionMachine:
                 )
             except ValueError:
                 s.plans[i] = None  # the guard still keeps it apart from the others
+            self.scheduler.replanned()
         s.mission_start_ns[i] = s.t_ns
         s.event(i, EventKind.REPLANNED, f"replanned ({mission})")
 

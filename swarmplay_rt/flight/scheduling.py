@@ -22,6 +22,8 @@ from swarmplay_rt.units import NS_PER_S
 
 # A take-off this much later than planned (a hand held it) is checked against the plans again.
 RECHECK_SLIP_S = 0.2
+# A take-off this much off its planned start has moved for the flights checked against it.
+MOVED_START_S = 0.02
 # Planned flights keep this much more than the configured separation (tracking error).
 PLAN_MARGIN_H_M = 0.04
 PLAN_MARGIN_V_M = 0.1
@@ -38,6 +40,12 @@ class Scheduler:
         self.s = state
         self.est = est
         self.min_battery_v = min_battery_v
+        # Every flight is checked against the others' plans as they stood then; when one of those
+        # moves in time (its take-off slipped: a hand held it, it waited for a clear start), the
+        # version goes up, and a flight checked against an older version is checked again at its
+        # take-off.
+        self.plans_version = 0
+        self._checked_at = [0] * state.n
         self.layers_m = state.arena.cruise_layers_m()
         # Flights to a cell also try the low transit altitude first: it is clear
         # where the path passes no resting drone (the separation check decides), and it saves
@@ -128,6 +136,7 @@ class Scheduler:
         k, t0 = found
         segs, plan = cands[k]
         s.plans[i] = plan
+        self._checked_at[i] = self.plans_version
         s.segs[i] = list(segs)
         s.final_segs[i] = [seg for seg in segs if seg.kind in (SegmentKind.DESCENT, SegmentKind.TOUCHDOWN)]
         s.mission[i] = mission
@@ -158,13 +167,15 @@ class Scheduler:
 
     def clear_to_start(self, i: int, t_ns: int) -> bool:
         """At its take-off: is the drone's flight still clear of the others? A flight whose start
-        slipped is checked again; one no longer clear is retried a little later."""
+        slipped, or that was checked before another flight's start slipped, is checked again; one
+        no longer clear is retried a little later."""
         s = self.s
         plan = s.plans[i]
         now_s = t_ns * 1e-9
         if plan is None:
             return True
-        if now_s - plan.t0_s > RECHECK_SLIP_S:
+        slipped = now_s - plan.t0_s > RECHECK_SLIP_S
+        if slipped or self._checked_at[i] != self.plans_version:
             found = first_clear_start(
                 [plan],
                 self._others(i),
@@ -176,9 +187,18 @@ class Scheduler:
             if found is None:
                 s.start_after_ns[i] = t_ns + RETRY_START_NS
                 plan.t0_s = now_s + RETRY_START_NS / NS_PER_S
+                self.plans_version += 1  # it starts later than the others were checked against
+                self._checked_at[i] = self.plans_version
                 return False
+        if abs(now_s - plan.t0_s) > MOVED_START_S:
+            self.plans_version += 1  # the others were checked against the start it had
         plan.t0_s = now_s  # the others' checks see the flight as it really starts
+        self._checked_at[i] = self.plans_version
         return True
+
+    def replanned(self) -> None:
+        """A flying drone's plan was replaced: every flight still to take off is checked again."""
+        self.plans_version += 1
 
     def planned(self, i: int, start: np.ndarray, segs: list[Segment], z: float, t0_s: float) -> PlannedFlight:
         samples = sample_plan(start, segs, DT_S)

@@ -83,6 +83,11 @@ class SwarmState:
         self.mission_start_ns = np.zeros(n, dtype=np.int64)
         self.mission_end_ns = np.zeros(n, dtype=np.int64)
         self.takeoff_ns = np.zeros(n, dtype=np.int64)
+        # When the last flight's descent began, it came over its spot (the descent's reference at
+        # rest there), and its touchdown began (loop time, ns; 0: not yet): where its time went.
+        self.descent_ns = np.zeros(n, dtype=np.int64)
+        self.over_goal_ns = np.zeros(n, dtype=np.int64)
+        self.touchdown_start_ns = np.zeros(n, dtype=np.int64)
         self.planned_duration_s = np.zeros(n)
         self.seen_once = np.zeros(n, dtype=bool)
         self.flying_mask = np.zeros(n, dtype=bool)

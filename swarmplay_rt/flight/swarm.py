@@ -101,6 +101,8 @@ class FlightStack:
         self.blind, self.fault_reason = st.blind, st.fault_reason
         self.mission_start_ns, self.mission_end_ns = st.mission_start_ns, st.mission_end_ns
         self.takeoff_ns, self.planned_duration_s = st.takeoff_ns, st.planned_duration_s
+        self.descent_ns, self.over_goal_ns = st.descent_ns, st.over_goal_ns
+        self.touchdown_start_ns = st.touchdown_start_ns
         self.yaw_rad, self.tilt_rad = st.yaw_rad, st.tilt_rad
         self.link_ok, self.battery_v = st.link_ok, st.battery_v
         self.flying_mask = st.flying_mask

@@ -34,13 +34,20 @@ TOUCHDOWN_DEPTH_M = 0.05
 # The follower's step (seconds): hand-over times are whole periods, so the online follower and the
 # offline plans switch segments at the same instant.
 PERIOD_S = 0.01
-# A blended climb hands over to the descent at most this long before it arrives over its goal: the
-# height comes down mostly after the horizontal braking, not during it. Braking while descending
-# (less thrust, so less tilt authority) overshot the cell by up to 8 cm on the identified model
-# and cost more settling time than the overlap saved (tools/response_breakdown.py).
-DESCENT_OVERLAP_S = 0.3
+# A blended flight's horizontal axes arrive over the goal this long before its descent reaches the
+# touchdown height (seconds): the drone has that long to settle over its spot before the touchdown
+# is decided, still descending. The descent is flown on its own time-optimal profile, taken over
+# from the moving climb (the horizontal braking goes on unchanged).
+XY_LEAD_S = 0.3
+# The slowest a blended descent comes down (m/s; at least the touchdown speed).
+DESCENT_MIN_SPEED_M_S = 1.0
 # A blended climb: the horizontal axes on one straight line, the height on its own.
 _BLENDED_SYNC = [Synchronization.Phase, Synchronization.Phase, Synchronization.No]
+# Its descent: every axis time-optimal on its own. Phase-synchronised horizontal axes would be
+# stretched to the height's longer duration (Ruckig synchronises to the longest axis), creeping
+# over the goal; each on its own they go on braking as before (within a few millimetres of the
+# straight line) while the height comes down.
+_BLENDED_DESCENT_SYNC = [Synchronization.No, Synchronization.No, Synchronization.No]
 
 
 class SegmentKind(Enum):
@@ -70,8 +77,15 @@ class Segment:
     onto_board: bool = False  # a descent / touchdown onto a board cell (held while a hand is there)
     blended: bool = False  # a climb that also transits: straight over the ground, the height on its own
     # The next segment starts this long (seconds, whole periods) after this one, from the moving
-    # reference state (None: once this one has come to rest at its target).
+    # reference state (None: once this one has reached its target).
     handoff_s: float | None = None
+    # The velocity the segment ends with at its target (m/s; a descent that flows into its
+    # touchdown ends moving down at the touchdown speed). Zero: it ends at rest.
+    end_velocity_m_s: Vec3 = (0.0, 0.0, 0.0)
+
+    @property
+    def ends_moving(self) -> bool:
+        return any(self.end_velocity_m_s)
 
 
 def limits_of(arena: Arena, *, vz_max: float | None = None) -> tuple[Vec3, Vec3, Vec3]:
@@ -94,7 +108,11 @@ def landing_plan(
     blended: bool = False,
 ) -> list[Segment]:
     """Climb from start to transit_z, transit over the goal, descend, touch down on the goal
-    (blended: climb and transit in one segment).
+    (blended: climb and transit in one segment, the descent taken over while it moves).
+
+    The descent does not stop: it ends just above the touchdown height moving down at the
+    touchdown speed and flows into the touchdown, which the mission machine starts only with the
+    drone over its spot (otherwise the drone stops at the touchdown height and aligns first).
 
     goal_surface_m: the point on the surface to land on (a cell centre, a pad centre).
     """
@@ -104,11 +122,27 @@ def landing_plan(
     gx, gy = float(goal_surface_m[0]), float(goal_surface_m[1])
     sx, sy = float(start_m[0]), float(start_m[1])
     descent_z = rest_z + arena.touchdown_height_m
+    # The descent ends moving down at the touchdown speed, the shortest stop above the touchdown
+    # height: a drone not over its spot there still stops at the touchdown height (where the
+    # integrators learn) and aligns as from rest.
+    vt_z = float(arena.touchdown_velocity_m_s)
+    into_touchdown = (0.0, 0.0, -vt_z)
+    decide_z = descent_z + stopping_distance_m(vt_z, a[2], j[2])
+    descent = Segment(
+        SegmentKind.DESCENT,
+        (gx, gy, decide_z),
+        v,
+        a,
+        j,
+        onto_board=goal_on_board,
+        end_velocity_m_s=into_touchdown,
+    )
     if blended:
         climb = Segment(
             SegmentKind.CLIMB, (gx, gy, transit_z_m), v, a, j, onto_board=start_on_board, blended=True
         )
-        flight = [replace(climb, handoff_s=_descent_handoff_s(start_m, climb, descent_z))]
+        descent, handoff_s = _blended_descent(start_m, climb, replace(descent, blended=True))
+        flight = [replace(climb, handoff_s=handoff_s)]
     else:
         flight = [
             Segment(SegmentKind.CLIMB, (sx, sy, transit_z_m), v, a, j, onto_board=start_on_board),
@@ -116,14 +150,7 @@ def landing_plan(
         ]
     segs = [
         *flight,
-        Segment(
-            SegmentKind.DESCENT,
-            (gx, gy, descent_z),
-            v,
-            a,
-            j,
-            onto_board=goal_on_board,
-        ),
+        descent,
         # Aim below the surface: the drone meets it still descending at the touchdown speed, and the
         # landing is confirmed by mocap when the surface has stopped it.
         Segment(
@@ -133,10 +160,15 @@ def landing_plan(
     return segs
 
 
-def _descent_handoff_s(start_m: np.ndarray, climb: Segment, descent_z_m: float) -> float:
-    """When a blended climb hands over to the descent (seconds from its start, whole periods): once
-    the height has reached the transit altitude, and DESCENT_OVERLAP_S (at most the descent's own
-    duration) before the horizontal axes arrive over the goal."""
+def _blended_descent(start_m: np.ndarray, climb: Segment, descent: Segment) -> tuple[Segment, float]:
+    """The descent of a blended flight and when the climb hands over to it (seconds from the
+    climb's start, whole periods).
+
+    The descent reaches its end XY_LEAD_S after the horizontal axes have arrived over the goal,
+    and is as slow as that leaves room for (down to the touchdown speed, from the climb's end at
+    the earliest): a height that changes speed while the drone brakes changes the thrust under a
+    tilt the attitude loop has not caught up with yet (about 0.15 s), and pushes the drone off
+    its line by a centimetre or two; a steady descent does not."""
     otg = Ruckig(3)
     inp = InputParameter(3)
     zero = [0.0, 0.0, 0.0]
@@ -144,21 +176,47 @@ def _descent_handoff_s(start_m: np.ndarray, climb: Segment, descent_z_m: float) 
     tr = Trajectory(3)
     if otg.calculate(inp, tr) not in (Result.Working, Result.Finished):
         raise ValueError(f"Ruckig cannot plan the climb to {climb.target_m}")
-    climbed_s = float(tr.independent_min_durations[2])
+    mins = tr.independent_min_durations
+    climbed_s, xy_s = float(mins[2]), max(float(mins[0]), float(mins[1]))
     x, y, z = climb.target_m
-    down = Segment(
-        SegmentKind.DESCENT,
-        (x, y, descent_z_m),
-        climb.max_velocity_m_s,
-        climb.max_acceleration_m_s2,
-        climb.max_jerk_m_s3,
-    )
-    _input(down, [x, y, z], zero, zero, inp)
-    tr_down = Trajectory(3)
-    if otg.calculate(inp, tr_down) not in (Result.Working, Result.Finished):
-        raise ValueError(f"Ruckig cannot plan the descent to {down.target_m}")
-    at_s = max(climbed_s, float(tr.duration) - min(float(tr_down.duration), DESCENT_OVERLAP_S))
-    return math.ceil(at_s / PERIOD_S - 1e-6) * PERIOD_S
+
+    def down_s(seg: Segment) -> float:
+        _input(seg, [x, y, z], zero, zero, inp)  # the height alone: already over the goal
+        tr_down = Trajectory(3)
+        if otg.calculate(inp, tr_down) not in (Result.Working, Result.Finished):
+            raise ValueError(f"Ruckig cannot plan the descent to {seg.target_m}")
+        return float(tr_down.duration)
+
+    def with_speed(vz: float) -> Segment:
+        v = descent.max_velocity_m_s
+        return replace(descent, max_velocity_m_s=(v[0], v[1], vz))
+
+    room_s = xy_s + XY_LEAD_S - climbed_s  # from the top of the climb to the descent's end
+    fast = descent.max_velocity_m_s[2]
+    slow = min(fast, max(abs(descent.end_velocity_m_s[2]), DESCENT_MIN_SPEED_M_S))
+    if down_s(with_speed(fast)) >= room_s:
+        vz = fast  # no room to spare: as fast as the limits allow
+    elif down_s(with_speed(slow)) <= room_s:
+        vz = slow
+    else:  # the slowest speed that still fits (bisection; a descent's time falls with its speed)
+        lo, hi = slow, fast
+        for _ in range(12):
+            mid = 0.5 * (lo + hi)
+            lo, hi = (lo, mid) if down_s(with_speed(mid)) <= room_s else (mid, hi)
+        vz = hi
+    descent = with_speed(vz)
+    at_s = max(climbed_s, xy_s + XY_LEAD_S - down_s(descent))
+    return descent, math.ceil(at_s / PERIOD_S - 1e-6) * PERIOD_S
+
+
+def stopping_distance_m(speed_m_s: float, max_acc_m_s2: float, max_jerk_m_s3: float) -> float:
+    """The shortest distance (metres) a jerk-limited axis moving at speed_m_s with no acceleration
+    needs to come to rest: a triangular acceleration profile while sqrt(v j) <= a, else a
+    trapezoid (the acceleration ramps in a / j)."""
+    v = abs(speed_m_s)
+    if v * max_jerk_m_s3 <= max_acc_m_s2 * max_acc_m_s2:
+        return v * math.sqrt(v / max_jerk_m_s3)
+    return v * v / (2.0 * max_acc_m_s2) + v * max_acc_m_s2 / (2.0 * max_jerk_m_s3)
 
 
 def descend_in_place_plan(arena: Arena, pos_m: np.ndarray) -> list[Segment]:
@@ -192,19 +250,24 @@ def _input(
     inp.current_velocity = v.tolist() if isinstance(v, np.ndarray) else list(v)
     inp.current_acceleration = a.tolist() if isinstance(a, np.ndarray) else list(a)
     inp.target_position = list(seg.target_m)
-    inp.target_velocity = [0.0, 0.0, 0.0]
+    inp.target_velocity = list(seg.end_velocity_m_s)
     inp.target_acceleration = [0.0, 0.0, 0.0]
     inp.max_velocity = list(seg.max_velocity_m_s)
     inp.max_acceleration = list(seg.max_acceleration_m_s2)
     inp.max_jerk = list(seg.max_jerk_m_s3)
     inp.synchronization = Synchronization.Time
-    inp.per_dof_synchronization = _BLENDED_SYNC if seg.blended else None
+    if not seg.blended:
+        inp.per_dof_synchronization = None
+    else:
+        inp.per_dof_synchronization = (
+            _BLENDED_DESCENT_SYNC if seg.kind is SegmentKind.DESCENT else _BLENDED_SYNC
+        )
 
 
 def segment_trajectories(start_m: np.ndarray, segments: list[Segment]) -> list[tuple[Trajectory, float]]:
     """Offline Ruckig trajectories of the segments from rest at start_m, each with the time it is
     flown (seconds): its whole duration, or its `handoff_s` when the next one takes over from the
-    moving state there (the last segment always runs to rest)."""
+    moving state there (the last segment always runs to its end)."""
     otg = Ruckig(3)
     inp = InputParameter(3)
     p: list[float] = list(map(float, start_m))
@@ -222,7 +285,7 @@ def segment_trajectories(start_m: np.ndarray, segments: list[Segment]) -> list[t
             flown = float(seg.handoff_s)
             p, v, acc = (list(map(float, x)) for x in tr.at_time(flown)[:3])
         else:
-            p, v, acc = list(seg.target_m), [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]
+            p, v, acc = list(seg.target_m), list(seg.end_velocity_m_s), [0.0, 0.0, 0.0]
         out.append((tr, flown))
     return out
 
@@ -300,7 +363,8 @@ class TrajectoryFollower:
         self.ref_jerk[drone] = 0.0
 
     def step(self, drone: int) -> bool:
-        """Advance one period; True once the segment's target is reached (at rest)."""
+        """Advance one period; True once the segment's target is reached (at rest, or at its
+        end velocity)."""
         if self.segment[drone] is None or self.finished[drone]:
             return True
         inp, out = self._inp[drone], self._out[drone]
@@ -314,7 +378,8 @@ class TrajectoryFollower:
             out.pass_to_input(inp)
             if res == Result.Finished:
                 self.finished[drone] = True
-                self.ref_vel[drone] = 0.0
+                seg = self.segment[drone]
+                self.ref_vel[drone] = seg.end_velocity_m_s if seg is not None else 0.0
                 self.ref_acc[drone] = 0.0
                 self.ref_jerk[drone] = 0.0
             return bool(self.finished[drone])

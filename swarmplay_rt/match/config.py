@@ -35,6 +35,11 @@ class MatchConfig:
     # At most one frame every 250 ms while the board is watched: the debouncer's default (three
     # identical readings spanning half a second) then confirms a move on the third frame.
     camera_interval_ns: int = 250_000_000
+    # While the latest frame shows a hand over the board, the next one comes this soon: the answer
+    # (and its "drone coming" cue) waits for the frame that shows the hand gone, on average half
+    # an interval after it left (0.125 s at 250 ms, 0.05 s at 100 ms; tools/response_breakdown.py,
+    # `cue`). A hand is over the board for a second or so per move: a few frames more per turn.
+    hand_camera_interval_ns: int = 100_000_000
     # A drone reported landed (mocap: within 1 cm of its resting height, slow) can still be settling
     # with its propellers spinning down, a few millimetres above the board, for up to ~0.16 s
     # (simulated identified model, `swarmplay demo --games 1 --seed 5`): no frame is taken before

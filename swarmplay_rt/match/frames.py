@@ -31,6 +31,8 @@ class FramePoller:
 
     counters: where the requests and reads are counted (`frames_requested`, `frames_read`).
     not_before_ns: no request before this loop time (the rate limit carried over from a last game).
+    hand_interval_ns: after a frame that shows a hand over the board, the next one this soon (None:
+    `interval_ns`): the hand leaving is what the answer waits for, so it is seen sooner.
     """
 
     def __init__(
@@ -41,10 +43,12 @@ class FramePoller:
         counters: MatchCounters,
         *,
         not_before_ns: int = 0,
+        hand_interval_ns: int | None = None,
     ) -> None:
         self._camera = camera
         self._reader = reader
         self.interval_ns = int(interval_ns)
+        self.hand_interval_ns = None if hand_interval_ns is None else int(hand_interval_ns)
         self.counters = counters
         self.next_ns = not_before_ns
         self.pending = False
@@ -73,6 +77,8 @@ class FramePoller:
         self._last_seq = frame.seq
         self.counters.frames_read += 1
         reading = self._reader.read(frame.image)
+        if reading.hand_over_board and self.hand_interval_ns is not None:
+            self.next_ns = min(self.next_ns, self._requested_ns + self.hand_interval_ns)
         self.last_reading = reading
         self.last_frame_ns = frame.timestamp_ns
         return reading
