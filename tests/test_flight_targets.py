@@ -69,8 +69,10 @@ def test_no_collision_no_separation_loss_no_geofence_breach(campaign):
 
 @pytest.mark.xfail(
     strict=True,
-    reason="known gap on the identified Crazyflie model: the farthest cell in 3.84 s against 1.1 x its "
-    "blended plan's 3.23 s (the drone settles 0.2-0.5 s over the cell before its touchdown)",
+    reason="known gap on the identified Crazyflie model: drones 1-4 fly their farthest cell within 0.99 x "
+    "their plan, drone 5 (pad 5 -> cell 9) in 4.01 s against 1.1 x 2.99 s: on its first flight its trim "
+    "(about 1 degree) is not learned yet, so it arrives 1-1.5 cm off its spot and waits 1.1 s for the "
+    "horizontal integrator before the touchdown",
 )
 def test_flight_to_the_farthest_cell_within_10_percent_of_the_time_optimum():
     arena = load_arena()

@@ -137,13 +137,9 @@ class Match:
         self.hand_over_board = False
         # The rate limit carries over from the last game (camera_not_before_ns).
         self._frames = FramePoller(
-            camera,
-            reader,
-            config.camera_interval_ns,
-            self.counters,
-            not_before_ns=camera_not_before_ns,
-            hand_interval_ns=config.hand_camera_interval_ns,
+            camera, reader, config.camera_interval_ns, self.counters, not_before_ns=camera_not_before_ns
         )
+        self._frames.hand_interval_ns = config.hand_camera_interval_ns  # the hand leaving, seen sooner
         self.last_cue: Cue | None = None
         self.heading: tuple[int, int] | None = None  # (drone 0-based, cell) while a drone moves
 
