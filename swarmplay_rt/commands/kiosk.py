@@ -150,7 +150,9 @@ def _surveys_path(args: argparse.Namespace) -> Path | None:
 
 def _strategy_spec(args: argparse.Namespace, plan: Any = None) -> str:
     if plan is not None:
-        schedule: str = plan.strategy_schedule(args.max_games)
+        # The whole plan, not this run's games alone: a restarted kiosk's games go on at their own
+        # numbers (Session.continue_from), each with its participant's group.
+        schedule: str = plan.strategy_schedule()
         return schedule
     if args.schedule not in SCHEDULES:
         raise InputError(f"--schedule must be one of {', '.join(SCHEDULES)}, got {args.schedule!r}")
@@ -318,6 +320,15 @@ def run(args: argparse.Namespace) -> int:
         for key, count in tally_from_records(recovered).items():
             tally[key] += count
         next_game = max([next_game, journal.last_begun() + 1, *(int(r["game"]) + 1 for r in recovered)])
+    if surveys_path is not None and surveys_path.exists():
+        # The answers name games too: with the survey file as the only storage (or the records
+        # behind it), numbering goes on after the games answered for, so participants do as well.
+        from swarmplay_rt.match.records import game_ids
+        from swarmplay_rt.study.records import read_surveys
+
+        next_game = max(next_game, max(game_ids(read_surveys(surveys_path).records), default=0) + 1)
+    if rounds is not None:
+        rounds.continue_from(next_game)
     saved_state = None
     if args.sim and args.sim_state is not None:
         from swarmplay_rt.sim.saved_state import load_sim_state
@@ -356,9 +367,16 @@ def run(args: argparse.Namespace) -> int:
         from swarmplay_rt.vision.calibration import load_calibration
 
         reader_calibration = load_calibration(Path(args.calib) / "camera.toml")
+    from swarmplay_rt.adapters.board_worker import BoardReadWorker
     from swarmplay_rt.vision.reader import BoardReader
 
-    guards.bind(rig, BoardReader(reader_calibration))
+    # The hand guard reads its frames on a worker of its own, handed over as the match's are.
+    guard_reads = BoardReadWorker(
+        BoardReader(reader_calibration),
+        handover_after_ns=rig.options.board_read_after_ns if rig.sim is not None else None,
+        name="hand-guard-reader",
+    )
+    guards.bind(rig, guard_reads.reader, reads=guard_reads)
     state_writer = None
     if args.sim and args.sim_state is not None:
         from swarmplay_rt.sim.saved_state import SimStateWriter, restore_sim_state
@@ -394,6 +412,8 @@ def run(args: argparse.Namespace) -> int:
             feed.stop_serving()
         if surveys is not None:
             surveys.close()  # after the server: no post is writing any more
+        guard_reads.close()
+        rig.stop_workers()
         if rig.hardware is not None:
             rig.hardware.close()
     tally = rig.session.tally

@@ -26,7 +26,14 @@ from swarmplay_rt.match.match import (
     StrategySchedule,
     first_mover_for,
 )
-from swarmplay_rt.ports import BoardReaderPort, CameraPort, CuePort, DebouncerPort, RecordsPort
+from swarmplay_rt.ports import (
+    BoardReaderPort,
+    BoardReadsPort,
+    CameraPort,
+    CuePort,
+    DebouncerPort,
+    RecordsPort,
+)
 from swarmplay_rt.rt.gc_policy import collect_at_turn_boundary
 
 OUTCOME_KEYS = ("drones", "human", "draw")
@@ -70,6 +77,7 @@ class Session:
         on_event: Callable[[str, Session, Match], None] | None = None,
         now_ns: Callable[[], int] | None = None,
         record_stamp: Callable[[], Mapping[str, Any]] | None = None,
+        reads: BoardReadsPort | None = None,
     ) -> None:
         self.config = config
         self._schedule = StrategySchedule.parse(config.strategy)
@@ -77,6 +85,7 @@ class Session:
         self._strategies: dict[str, StrategyLike] = {}
         self._camera = camera
         self._reader = reader
+        self._reads = reads  # where the games' frames are read (None: on the tick, by `reader`)
         self._debouncer_factory = debouncer_factory
         self.flight = flight
         self._cues = cues
@@ -115,8 +124,10 @@ class Session:
 
     def continue_from(self, next_game: int, tally: Mapping[str, int]) -> None:
         """Carry on from the records of earlier sessions (a kiosk restarted): game ids go on from
-        `next_game`, so they stay unique in the records, and the tally starts at `tally`. Called
-        before the first game."""
+        `next_game`, so they stay unique in the records, and the tally starts at `tally`. The
+        strategy schedule follows the game id, so it goes on where it was too (a study's
+        participant plays with the group of their number); the first mover's alternation starts
+        again with the session. Called before the first game."""
         if self.games_started:
             raise RuntimeError("continue_from must be called before the first game")
         self.first_game = max(1, int(next_game))
@@ -166,11 +177,11 @@ class Session:
     # -- internals ---------------------------------------------------------------------------
 
     def _new_match(self) -> Match:
-        index = self.games_started
-        name = self._schedule.name_for(index)
+        game = self.first_game + self.games_started
+        name = self._schedule.name_for(game - 1)  # counted from the first game ever recorded
         self.match = Match(
-            game=self.first_game + index,
-            first_mover=first_mover_for(self.config.first_mover, index),
+            game=game,
+            first_mover=first_mover_for(self.config.first_mover, self.games_started),
             strategy_name=name,
             strategy=self.strategy(name),
             camera=self._camera,
@@ -183,6 +194,7 @@ class Session:
             events=self.events,
             camera_not_before_ns=self._camera_not_before_ns,
             now_ns=self._now_ns,
+            reads=self._reads,
         )
         self.games_started += 1
         return self.match
