@@ -11,7 +11,13 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from swarmplay_rt.flight.control import GRAVITY_M_S2, THRUST_FULL, PidGains, SwarmPositionController
+from swarmplay_rt.flight.control import (
+    GRAVITY_M_S2,
+    THRUST_FULL,
+    PidGains,
+    SwarmPositionController,
+    attitude_response_step,
+)
 
 
 def _array_law(ctrl: SwarmPositionController, dt_s: float, **kw: np.ndarray) -> dict[str, np.ndarray]:
@@ -22,6 +28,8 @@ def _array_law(ctrl: SwarmPositionController, dt_s: float, **kw: np.ndarray) -> 
     a += ctrl._lag * kw["ref_j"]
     a += kw["ref_a"]
     a += g.drag_ff_per_s * kw["ref_v"]
+    att = ctrl.att_model
+    a[:, :2] += g.ka_xy * (kw["ref_a"][:, :2] - att[:, :2]) + g.kj_xy * (kw["ref_j"][:, :2] - att[:, 2:])
     m = kw["integrate"] * dt_s
     hover = np.minimum(
         np.maximum(ctrl.hover + (g.ki_hover_per_m_s * m) * ep[:, 2], g.min_hover_thrust_frac),
@@ -29,13 +37,23 @@ def _array_law(ctrl: SwarmPositionController, dt_s: float, **kw: np.ndarray) -> 
     )
     calm = np.hypot(kw["ref_a"][:, 0], kw["ref_a"][:, 1]) < g.integrate_xy_below_acc_m_s2
     lim = g.integral_limit_xy_m_s2
-    int_xy = np.minimum(np.maximum(ctrl.int_xy + ((g.ki_xy * m) * calm)[:, None] * ep[:, :2], -lim), lim)
+    learn_xy = calm & ~ctrl.tilt_limited
+    int_xy = np.minimum(np.maximum(ctrl.int_xy + ((g.ki_xy * m) * learn_xy)[:, None] * ep[:, :2], -lim), lim)
     a[:, :2] += int_xy
     fz = np.minimum(np.maximum(GRAVITY_M_S2 + a[:, 2], 0.3 * GRAVITY_M_S2), 1.8 * GRAVITY_M_S2)
     ax, ay = a[:, 0], a[:, 1]
     scale = np.minimum(fz * ctrl.tan_max_tilt / np.maximum(np.hypot(ax, ay), 1e-9), 1.0)
     ax *= scale
     ay *= scale
+    a00, a01, a10, a11, b0, b1 = attitude_response_step(g.attitude_wn_rad_s, g.attitude_zeta, dt_s)
+    model = np.column_stack(
+        [
+            a00 * att[:, 0] + a01 * att[:, 2] + b0 * ax,
+            a00 * att[:, 1] + a01 * att[:, 3] + b0 * ay,
+            a10 * att[:, 0] + a11 * att[:, 2] + b1 * ax,
+            a10 * att[:, 1] + a11 * att[:, 3] + b1 * ay,
+        ]
+    )
     yaw = kw["yaw_rad"]
     cy, sy = np.cos(yaw), np.sin(yaw)
     abx = cy * ax + sy * ay
@@ -45,6 +63,11 @@ def _array_law(ctrl: SwarmPositionController, dt_s: float, **kw: np.ndarray) -> 
     return {
         "hover": hover,
         "int_xy": int_xy,
+        "att_model": model,
+        "tilt_limited": scale < 1.0,
+        "expected": np.column_stack(
+            [model[:, 0] - int_xy[:, 0], model[:, 1] - int_xy[:, 1], fz - GRAVITY_M_S2]
+        ),
         "acc": np.column_stack([ax, ay, fz - GRAVITY_M_S2]),
         "pitch": np.degrees(np.arctan2(abx, fz)),
         "roll": np.degrees(np.arcsin(np.minimum(np.maximum(-aby / f, -1.0), 1.0))),
@@ -62,6 +85,8 @@ def test_the_float_law_is_the_array_law_bit_for_bit(seed: int, n: int, scale: fl
     ctrl = SwarmPositionController(n, PidGains())
     ctrl.hover[:] = rng.uniform(0.3, 0.8, n)
     ctrl.int_xy[:] = rng.uniform(-1.5, 1.5, (n, 2))
+    ctrl.att_model[:] = rng.normal(0.0, scale, (n, 4))
+    ctrl.tilt_limited[:] = rng.random(n) < 0.3
     kw = {
         "ref_p": rng.normal(0.0, 1.0, (n, 3)),
         "est_p": rng.normal(0.0, 1.0, (n, 3)) * scale,
@@ -81,12 +106,16 @@ def test_the_float_law_is_the_array_law_bit_for_bit(seed: int, n: int, scale: fl
         "thrust": np.full(n, 7, dtype=np.uint16),
     }
     hover0, int0, acc0 = ctrl.hover.copy(), ctrl.int_xy.copy(), ctrl.acc_cmd.copy()
+    att0 = ctrl.att_model.copy()
     ctrl.compute(dt_s=0.01, rows=rows, **kw, **out)
     other = np.setdiff1d(np.arange(n), rows)
     for got, key in [
         (ctrl.hover, "hover"),
         (ctrl.int_xy, "int_xy"),
         (ctrl.acc_cmd, "acc"),
+        (ctrl.att_model, "att_model"),
+        (ctrl.tilt_limited, "tilt_limited"),
+        (ctrl.acc_expected, "expected"),
         (out["pitch_deg"], "pitch"),
         (out["roll_deg"], "roll"),
         (out["thrust"], "thrust"),
@@ -97,4 +126,5 @@ def test_the_float_law_is_the_array_law_bit_for_bit(seed: int, n: int, scale: fl
     assert ctrl.hover[other].tobytes() == hover0[other].tobytes()
     assert ctrl.int_xy[other].tobytes() == int0[other].tobytes()
     assert ctrl.acc_cmd[other].tobytes() == acc0[other].tobytes()
+    assert ctrl.att_model[other].tobytes() == att0[other].tobytes()
     assert (out["thrust"][other] == 7).all() and (out["roll_deg"][other] == 7.0).all()

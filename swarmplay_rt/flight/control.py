@@ -42,16 +42,39 @@ def _clip(x: np.ndarray, lo: float, hi: float, out: np.ndarray | None = None) ->
 THRUST_FULL = 65535.0
 
 
+def attitude_response_step(wn_rad_s: float, zeta: float, dt_s: float) -> tuple[float, ...]:
+    """The second-order attitude response a'' = wn^2 (u - a) - 2 zeta wn a', discretised exactly
+    for a command u held over dt_s (zero-order hold): (A00, A01, A10, A11, B0, B1) with
+    a+ = A00 a + A01 a' + B0 u and a'+ = A10 a + A11 a' + B1 u."""
+    m = np.zeros((3, 3))
+    m[0, 1] = 1.0
+    m[1, 0] = -wn_rad_s * wn_rad_s
+    m[1, 1] = -2.0 * zeta * wn_rad_s
+    m[1, 2] = wn_rad_s * wn_rad_s
+    m *= dt_s
+    # exp(m) by its Taylor series: |m| is a few tenths for a tick of 10 ms.
+    e, term = np.eye(3), np.eye(3)
+    for k in range(1, 30):
+        term = term @ m / k
+        e += term
+    return (e[0, 0], e[0, 1], e[1, 0], e[1, 1], e[0, 2], e[1, 2])
+
+
 @dataclass(frozen=True)
 class PidGains:
-    # Horizontal: s^3 + kd s^2 + kp s + ki = (s + 2)^2 (s + 1.5), poles at -2, -2, -1.5 /s.
-    # Stiffer than (s + 1)(s + 2)^2 (kp 8, kd 5, ki 4), which let a draft's 30 % turbulence push
-    # a drone 2-3 cm during its half-second touchdown; (s + 2)^3 (kp 12, kd 6, ki 8) tilts a
-    # heavy drone near full thrust too hard. The position loop stays well inside the attitude
-    # loop's 15 rad/s.
-    kp_xy: float = 10.0
-    kd_xy: float = 5.5
-    ki_xy: float = 6.0
+    # Horizontal: state feedback on position, velocity, their integral and the attitude loop's
+    # own state (the acceleration the drone produces and its rate, from the identified second-
+    # order response below). With a'' = wn^2 (u - a) - 2 zeta wn a' the closed loop's
+    # characteristic polynomial is
+    #   s^5 + (2 zeta wn + wn^2 kj) s^4 + wn^2 (1 + ka) s^3 + wn^2 (kd s^2 + kp s + ki),
+    # here (s + 4)^3 (s^2 + 28 s + 221): three poles at -4 /s, the attitude pair at -14 +- 5j.
+    # The plain PID of before ((s + 2)^2 (s + 1.5) as if the attitude answered at once; kp 10,
+    # kd 5.5, ki 6, no attitude terms) had, with the 0.15 s attitude response, 27 degrees of phase
+    # margin and let a draft's turbulence (30 % of the draft, 0.5 s) move a hovering drone 4.7 cm
+    # RMS at 1 m/s^2; this law 2.5 cm, the same with the poles at -5 /s (less margin for latency).
+    kp_xy: float = 55.1
+    kd_xy: float = 18.04
+    ki_xy: float = 62.9
     kp_z: float = 12.0
     kd_z: float = 6.5
     # Hover-thrust learning rate: fraction of full thrust per metre of height error per second.
@@ -67,6 +90,16 @@ class PidGains:
     motor_lag_s: float = 0.04
     # Air drag grows with speed; this much of the reference velocity is fed forward (1/s).
     drag_ff_per_s: float = 0.15
+    # Feedback on the attitude loop's own state, as the model below predicts it: the horizontal
+    # acceleration the drone produces (the command through the identified second-order response)
+    # and its rate, against the reference's acceleration and jerk (per m/s^2, per m/s^3). 0, 0:
+    # a plain PID.
+    ka_xy: float = 1.69
+    kj_xy: float = 0.0364
+    # The identified attitude response (sim/attitude_loop.py, tools/fit_attitude_loop.py: the
+    # firmware's angle PI and rate PID at 500 Hz, gains platform_defaults_cf2.h:96-124).
+    attitude_wn_rad_s: float = 15.0
+    attitude_zeta: float = 1.06
     integral_limit_xy_m_s2: float = 1.5  # about 8 degrees of trim, or a strong draft
     # The horizontal integrator learns only while the reference accelerates less than this.
     integrate_xy_below_acc_m_s2: float = 0.5
@@ -98,6 +131,27 @@ class SwarmPositionController:
         self._kp_f, self._kd_f, self._lag_f = self._kp.tolist(), self._kd.tolist(), self._lag.tolist()
         self._a = np.zeros((n, 3))
         self._tmp = np.zeros((n, 3))
+        # The attitude model's state per drone: the horizontal acceleration the drone produces
+        # from the commands so far (x, y, m/s^2) and its rate (x, y, m/s^3), world frame.
+        self.att_model = np.zeros((n, 4))
+        # What the drone is expected to accelerate at after this tick's command (world frame,
+        # m/s^2): the attitude model's horizontal acceleration less the learned correction (the
+        # trim and draft it cancels push the other way), the commanded vertical. The filters'
+        # input (flight/estimation.py): the raw command would have them predict a response the
+        # attitude loop gives only 0.15 s later, and a steady push by the learned correction
+        # that the disturbance it cancels takes away.
+        self.acc_expected = np.zeros((n, 3))
+        # The tilt limit cut the last command: the horizontal integrator does not learn (wind-up
+        # while a gust or a hard manoeuvre saturates the tilt).
+        self.tilt_limited = np.zeros(n, dtype=bool)
+        self._att_step: tuple[float, tuple[float, ...]] | None = None
+
+    def level(self, mask: np.ndarray) -> None:
+        """The drones in mask are not flown by this law (grounded, levelled, blind): the attitude
+        model restarts from level when it flies them again."""
+        self.att_model[mask] = 0.0
+        self.acc_expected[mask] = 0.0
+        self.tilt_limited[mask] = False
 
     def hover_thrust_frac(self) -> np.ndarray:
         """Current hover-thrust estimate per drone, fraction of full thrust."""
@@ -149,11 +203,17 @@ class SwarmPositionController:
         drag = g.drag_ff_per_s
         fz_lo, fz_hi = 0.3 * GRAVITY_M_S2, 1.8 * GRAVITY_M_S2
         tan_max = self.tan_max_tilt
+        if self._att_step is None or self._att_step[0] != dt_s:
+            self._att_step = (dt_s, attitude_response_step(g.attitude_wn_rad_s, g.attitude_zeta, dt_s))
+        a00, a01, a10, a11, b0, b1 = self._att_step[1]
+        ka, kj = g.ka_xy, g.kj_xy
+        att_all = self.att_model.tolist()
         rp, rv, ra, rj = ref_p.tolist(), ref_v.tolist(), ref_a.tolist(), ref_j.tolist()
         ep_all, ev_all = est_p.tolist(), est_v.tolist()
         learn, yaws = integrate.tolist(), yaw_rad.tolist()
         hover, int_xy = self.hover.tolist(), self.int_xy.tolist()
         calm = (np.hypot(ref_a[:, 0], ref_a[:, 1]) < g.integrate_xy_below_acc_m_s2).tolist()
+        limited = self.tilt_limited.tolist()
         acc_xy, fzs = [], []
         for i in rows:
             px, py, pz = rp[i]
@@ -166,13 +226,16 @@ class SwarmPositionController:
             # The same operations in the same order as the array form: feed-forward, then PID.
             ax = kpx * ex + (vx - wx) * kdx + lagx * jx + ax_ + drag * vx
             ay = kpy * ey + (vy - wy) * kdy + lagy * jy + ay_ + drag * vy
+            mx, my, nx, ny = att_all[i]
+            ax += ka * (ax_ - mx) + kj * (jx - nx)
+            ay += ka * (ay_ - my) + kj * (jy - ny)
             az = kpz * ez + (vz - wz) * kdz + lagz * jz + az_ + drag * vz
             m = (1.0 if learn[i] else 0.0) * dt_s
             # Clipping as np.maximum then np.minimum do it (conditional expressions: no calls).
             h = hover[i] + (ki_z * m) * ez
             h = hover_lo if hover_lo > h else h
             hover[i] = hover_hi if hover_hi < h else h
-            w = (ki_xy * m) * (1.0 if calm[i] else 0.0)
+            w = (ki_xy * m) * (1.0 if calm[i] and not limited[i] else 0.0)
             ix, iy = int_xy[i]
             ix += w * ex
             iy += w * ey
@@ -202,10 +265,18 @@ class SwarmPositionController:
             ah = ahs[k]
             scale = fz * tan_max / (1e-9 if ah < 1e-9 else ah)
             scale = 1.0 if scale > 1.0 else scale
+            limited[i] = scale < 1.0
             ax *= scale
             ay *= scale
             # What was asked of the drone (world frame, after the limits), for latency compensation.
             acc[i] = (ax, ay, fz - GRAVITY_M_S2)
+            mx, my, nx, ny = att_all[i]
+            att_all[i] = [
+                a00 * mx + a01 * nx + b0 * ax,
+                a00 * my + a01 * ny + b0 * ay,
+                a10 * mx + a11 * nx + b1 * ax,
+                a10 * my + a11 * ny + b1 * ay,
+            ]
             yaw = yaws[i]
             cy, sy = math.cos(yaw), math.sin(yaw)
             abx = cy * ax + sy * ay
@@ -216,6 +287,13 @@ class SwarmPositionController:
             c = -1.0 if c < -1.0 else c
             abys.append(1.0 if c > 1.0 else c)
             fs.append(f)
+        att_out, expected = self.att_model, self.acc_expected
+        self.tilt_limited[rows] = [limited[i] for i in rows]
+        for i in rows:
+            att_out[i] = att_all[i]
+            mx, my = att_all[i][0], att_all[i][1]
+            ix, iy = int_xy[i]
+            expected[i] = (mx - ix, my - iy, acc[i, 2])
         pitch = np.arctan2(np.array(abxs), np.array(fzs)).tolist()
         roll = np.arcsin(np.array(abys)).tolist()
         degrees = math.degrees  # the same product as np.degrees

@@ -348,6 +348,7 @@ class FlightStack:
         except Exception as exc:  # a bug must not stop the stream: everything airborne descends
             self.internal_errors += 1
             self.ctrl.acc_cmd.fill(0.0)  # everything airborne lands blind: nothing commanded
+            self.ctrl.level(np.ones(self.n, dtype=bool))
             self.events.append(
                 Event(int(t_ns), -1, EventKind.INTERNAL_ERROR, f"internal error {type(exc).__name__}: {exc}")
             )
@@ -371,6 +372,7 @@ class FlightStack:
             acc = self.ctrl.acc_cmd
             if np.count_nonzero(acc):
                 acc.fill(0.0)
+                self.ctrl.level(~self.flying_mask)
             self._output(flying, out)
             return
         closed = self.flying_mask & ~st.blind
@@ -389,9 +391,9 @@ class FlightStack:
         )
 
     def _estimate(self, t_ns: int, frame: MocapFrame | None, link: LinkStatus | None) -> None:
-        """Filters (with the accelerations last commanded: zero for every drone the controller
-        did not fly last tick), attitude of the drones awake, link."""
-        acc = self.ctrl.acc_cmd
+        """Filters (with the accelerations the last commands are expected to give: zero for every
+        drone the controller did not fly last tick), attitude of the drones awake, link."""
+        acc = self.ctrl.acc_expected
         locked = self.state.firmware_locked
         if locked.any():  # commands that cannot reach a locked firmware are no input to its filter
             acc[locked] = 0.0
@@ -424,6 +426,7 @@ class FlightStack:
         rows = closed.nonzero()[0].tolist()
         if len(rows) < self.n:  # the others are commanded nothing by the controller
             self.ctrl.acc_cmd[~closed] = 0.0
+            self.ctrl.level(~closed)
         if not rows:
             return
         est = self.est
