@@ -46,12 +46,13 @@ def _array_law(ctrl: SwarmPositionController, dt_s: float, **kw: np.ndarray) -> 
     ax *= scale
     ay *= scale
     a00, a01, a10, a11, b0, b1 = attitude_response_step(g.attitude_wn_rad_s, g.attitude_zeta, dt_s)
+    ux, uy = ax - int_xy[:, 0], ay - int_xy[:, 1]
     model = np.column_stack(
         [
-            a00 * att[:, 0] + a01 * att[:, 2] + b0 * ax,
-            a00 * att[:, 1] + a01 * att[:, 3] + b0 * ay,
-            a10 * att[:, 0] + a11 * att[:, 2] + b1 * ax,
-            a10 * att[:, 1] + a11 * att[:, 3] + b1 * ay,
+            a00 * att[:, 0] + a01 * att[:, 2] + b0 * ux,
+            a00 * att[:, 1] + a01 * att[:, 3] + b0 * uy,
+            a10 * att[:, 0] + a11 * att[:, 2] + b1 * ux,
+            a10 * att[:, 1] + a11 * att[:, 3] + b1 * uy,
         ]
     )
     yaw = kw["yaw_rad"]
@@ -65,9 +66,7 @@ def _array_law(ctrl: SwarmPositionController, dt_s: float, **kw: np.ndarray) -> 
         "int_xy": int_xy,
         "att_model": model,
         "tilt_limited": scale < 1.0,
-        "expected": np.column_stack(
-            [model[:, 0] - int_xy[:, 0], model[:, 1] - int_xy[:, 1], fz - GRAVITY_M_S2]
-        ),
+        "expected": np.column_stack([model[:, 0], model[:, 1], fz - GRAVITY_M_S2]),
         "acc": np.column_stack([ax, ay, fz - GRAVITY_M_S2]),
         "pitch": np.degrees(np.arctan2(abx, fz)),
         "roll": np.degrees(np.arcsin(np.minimum(np.maximum(-aby / f, -1.0), 1.0))),

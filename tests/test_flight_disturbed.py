@@ -99,11 +99,6 @@ def test_trim_bias_is_learned_and_kept_so_landings_stay_within_a_centimetre(aren
     assert max(first + second) < 0.01
 
 
-@pytest.mark.xfail(
-    strict=False,
-    reason="known gap on the identified Crazyflie model: worst landing 2.6 cm under a 0.5 m/s^2 draft"
-    " (with its 30 % turbulence) against 1 cm",
-)
 def test_a_steady_draft_does_not_move_the_landings(arena):
     run = _disturbed(arena, 1, 6, draft_m_s2=0.5)
     run.run_s(0.3)

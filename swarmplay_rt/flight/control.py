@@ -67,14 +67,18 @@ class PidGains:
     # order response below). With a'' = wn^2 (u - a) - 2 zeta wn a' the closed loop's
     # characteristic polynomial is
     #   s^5 + (2 zeta wn + wn^2 kj) s^4 + wn^2 (1 + ka) s^3 + wn^2 (kd s^2 + kp s + ki),
-    # here (s + 4)^3 (s^2 + 28 s + 221): three poles at -4 /s, the attitude pair at -14 +- 5j.
+    # here (s + 5)^3 (s^2 + 30 s + 289): three poles at -5 /s, the attitude pair at -15 +- 8j,
+    # with ki 160.6. The integral is added after the attitude terms (the model is driven by the
+    # command less the integral, which only cancels trim and draft): it then equals the
+    # disturbance it cancels, and ki 160.6 / (1 + ka) = 44.4 keeps the loop as designed.
     # The plain PID of before ((s + 2)^2 (s + 1.5) as if the attitude answered at once; kp 10,
     # kd 5.5, ki 6, no attitude terms) had, with the 0.15 s attitude response, 27 degrees of phase
     # margin and let a draft's turbulence (30 % of the draft, 0.5 s) move a hovering drone 4.7 cm
-    # RMS at 1 m/s^2; this law 2.5 cm, the same with the poles at -5 /s (less margin for latency).
-    kp_xy: float = 55.1
-    kd_xy: float = 18.04
-    ki_xy: float = 62.9
+    # RMS at 1 m/s^2; this law 1.7 cm (poles at -4 /s: 2.4 cm, at -6 /s: 1.4 cm with less margin
+    # for latency). It holds with 60 ms of radio latency or 5 mm of mocap noise (2.0, 2.3 cm).
+    kp_xy: float = 113.0
+    kd_xy: float = 29.82
+    ki_xy: float = 44.4
     kp_z: float = 12.0
     kd_z: float = 6.5
     # Hover-thrust learning rate: fraction of full thrust per metre of height error per second.
@@ -94,13 +98,13 @@ class PidGains:
     # acceleration the drone produces (the command through the identified second-order response)
     # and its rate, against the reference's acceleration and jerk (per m/s^2, per m/s^3). 0, 0:
     # a plain PID.
-    ka_xy: float = 1.69
-    kj_xy: float = 0.0364
+    ka_xy: float = 2.618
+    kj_xy: float = 0.0591
     # The identified attitude response (sim/attitude_loop.py, tools/fit_attitude_loop.py: the
     # firmware's angle PI and rate PID at 500 Hz, gains platform_defaults_cf2.h:96-124).
     attitude_wn_rad_s: float = 15.0
     attitude_zeta: float = 1.06
-    integral_limit_xy_m_s2: float = 1.5  # about 8 degrees of trim, or a strong draft
+    integral_limit_xy_m_s2: float = 2.0  # about 11 degrees of trim, or a strong draft
     # The horizontal integrator learns only while the reference accelerates less than this.
     integrate_xy_below_acc_m_s2: float = 0.5
     max_tilt_deg: float = 20.0
@@ -214,7 +218,7 @@ class SwarmPositionController:
         hover, int_xy = self.hover.tolist(), self.int_xy.tolist()
         calm = (np.hypot(ref_a[:, 0], ref_a[:, 1]) < g.integrate_xy_below_acc_m_s2).tolist()
         limited = self.tilt_limited.tolist()
-        acc_xy, fzs = [], []
+        acc_xy, fzs, ints = [], [], []
         for i in rows:
             px, py, pz = rp[i]
             qx, qy, qz = ep_all[i]
@@ -245,6 +249,7 @@ class SwarmPositionController:
             iy = limit_xy if limit_xy < iy else iy
             int_xy[i] = [ix, iy]
             acc_xy.append((ax + ix, ay + iy))
+            ints.append((ix, iy))
             # Vertical: total specific force along world z, bounded so the drone neither
             # free-falls nor saturates.
             fz = GRAVITY_M_S2 + az
@@ -270,12 +275,15 @@ class SwarmPositionController:
             ay *= scale
             # What was asked of the drone (world frame, after the limits), for latency compensation.
             acc[i] = (ax, ay, fz - GRAVITY_M_S2)
+            # The model is driven by the command less the learned correction: that part only
+            # cancels the trim and draft, and the drone is expected to give the rest.
             mx, my, nx, ny = att_all[i]
+            ux, uy = ax - ints[k][0], ay - ints[k][1]
             att_all[i] = [
-                a00 * mx + a01 * nx + b0 * ax,
-                a00 * my + a01 * ny + b0 * ay,
-                a10 * mx + a11 * nx + b1 * ax,
-                a10 * my + a11 * ny + b1 * ay,
+                a00 * mx + a01 * nx + b0 * ux,
+                a00 * my + a01 * ny + b0 * uy,
+                a10 * mx + a11 * nx + b1 * ux,
+                a10 * my + a11 * ny + b1 * uy,
             ]
             yaw = yaws[i]
             cy, sy = math.cos(yaw), math.sin(yaw)
@@ -291,9 +299,7 @@ class SwarmPositionController:
         self.tilt_limited[rows] = [limited[i] for i in rows]
         for i in rows:
             att_out[i] = att_all[i]
-            mx, my = att_all[i][0], att_all[i][1]
-            ix, iy = int_xy[i]
-            expected[i] = (mx - ix, my - iy, acc[i, 2])
+            expected[i] = (att_all[i][0], att_all[i][1], acc[i, 2])
         pitch = np.arctan2(np.array(abxs), np.array(fzs)).tolist()
         roll = np.arcsin(np.array(abys)).tolist()
         degrees = math.degrees  # the same product as np.degrees

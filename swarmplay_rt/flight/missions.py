@@ -43,15 +43,23 @@ CONFIRM_FRAMES = 3
 TOUCHDOWN_TIMEOUT_NS = 3_000_000_000
 TOUCHDOWN_TIMEOUT_HEIGHT_M = 0.015
 # The touchdown starts once the drone is this close to its spot horizontally (metres) and this
-# slow (m/s); after TOUCHDOWN_ALIGN_TIMEOUT_NS it starts anyway.
-TOUCHDOWN_ALIGN_M = 0.01
+# slow (m/s); after TOUCHDOWN_ALIGN_TIMEOUT_NS it starts anyway. (8 mm: the horizontal integrator
+# of flight/control.py takes trim out within a fraction of a second.)
+TOUCHDOWN_ALIGN_M = 0.008
 TOUCHDOWN_ALIGN_SPEED_M_S = 0.05
 TOUCHDOWN_ALIGN_TIMEOUT_NS = 1_500_000_000
 # A drone on the surface: below its resting height plus this, slower than LANDED_SPEED_M_S.
 LANDED_HEIGHT_M = 0.01
-# Pushed this far off the spot (metres) during the touchdown, before touching: align again.
-TOUCHDOWN_ABORT_M = 0.02
-MAX_REALIGNS = 3
+# Pushed this far off the spot (metres) during the touchdown, or drifting so that it would be
+# there TOUCHDOWN_DRIFT_AHEAD_S later, while still this high above the resting height: the
+# descent stops where it is (it does not climb back) and goes on once aligned again. Below that
+# height it is committed: the last 2.5 cm take about 0.1 s, in which a draft's turbulence moves a
+# drone a few millimetres (a whole touchdown of 0.3 s: about 1 cm at 0.5 m/s^2). Above
+# TOUCHDOWN_ALIGN_M plus the drift a slow drone may have, so an aligned start is not stopped.
+TOUCHDOWN_ABORT_M = 0.012
+TOUCHDOWN_COMMIT_M = 0.025
+TOUCHDOWN_DRIFT_AHEAD_S = 0.15
+MAX_REALIGNS = 4
 LANDED_SPEED_M_S = 0.08
 
 # A blended climb counts as transit once the reference is this close below the transit altitude.
@@ -196,8 +204,12 @@ class MissionMachine:
         rest_z = seg.target_m[2] + TOUCHDOWN_DEPTH_M
         p, v = self.est.pos_m[i], self.est.vel_m_s[i]
         off = math.hypot(p[0] - seg.target_m[0], p[1] - seg.target_m[1])
-        if off > TOUCHDOWN_ABORT_M and p[2] > rest_z + LANDED_HEIGHT_M and self._realigns[i] < MAX_REALIGNS:
-            self._realign(i, seg)  # pushed off the spot before touching: up, over it, again
+        # Where the drift would take it by contact (the committed part of the descent).
+        ahead = TOUCHDOWN_DRIFT_AHEAD_S
+        drift = math.hypot(p[0] + v[0] * ahead - seg.target_m[0], p[1] + v[1] * ahead - seg.target_m[1])
+        high = p[2] > rest_z + TOUCHDOWN_COMMIT_M
+        if max(off, drift) > TOUCHDOWN_ABORT_M and high and self._realigns[i] < MAX_REALIGNS:
+            self._realign(i, seg, rest_z)  # pushed off the spot before touching: stop, align, again
             return
         slow = abs(v[2]) < LANDED_SPEED_M_S and float(np.hypot(v[0], v[1])) < LANDED_SPEED_M_S
         on_ground = p[2] < rest_z + LANDED_HEIGHT_M and slow
@@ -207,12 +219,15 @@ class MissionMachine:
         if s.confirm[i] >= CONFIRM_FRAMES or (waited > TOUCHDOWN_TIMEOUT_NS and low):
             self._landed(i, t_ns)
 
-    def _realign(self, i: int, touchdown: Segment) -> None:
-        """Back up to the touchdown height above the spot; the touchdown follows once aligned."""
+    def _realign(self, i: int, touchdown: Segment, rest_z: float) -> None:
+        """Stop the descent above the spot (no lower than the committed height); the touchdown
+        goes on once aligned."""
         s = self.s
-        x, y, z = touchdown.target_m
+        x, y, _ = touchdown.target_m
         v, a, j = limits_of(s.arena)
-        up = z + TOUCHDOWN_DEPTH_M + s.arena.touchdown_height_m
+        vz = float(s.ref_vel[i, 2])
+        stop_z = float(s.ref_pos[i, 2]) + vz * abs(vz) / (2.0 * a[2])
+        up = max(stop_z, rest_z + TOUCHDOWN_COMMIT_M)
         s.segs[i].insert(0, touchdown)
         self.traj.start(i, Segment(SegmentKind.DESCENT, (x, y, up), v, a, j, onto_board=touchdown.onto_board))
         s.touchdown_since_ns[i] = 0
