@@ -20,6 +20,8 @@ class EventKind(Enum):
     NO_CLEAR_START = "no_clear_start"
     TAKE_OFF = "take_off"
     REPLANNED = "replanned"
+    # Pushed far off its descent low over the surfaces: climbs clear before it comes back.
+    PUSHED_OFF = "pushed_off"
     LANDED_ON_CELL = "landed_on_cell"
     HOME_ON_PAD = "home_on_pad"
     LANDED_AWAY = "landed_away"

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from swarmplay_rt.arena import load_arena
+from swarmplay_rt.events import EventKind
 from swarmplay_rt.flight import DronePhase
 from swarmplay_rt.flight.control import SwarmPositionController
 from swarmplay_rt.flight.estimation import SwarmEstimator
@@ -142,3 +143,25 @@ def test_a_bump_is_re_acquired_with_its_velocity():
             assert est.vel_m_s[0, 0] == pytest.approx(1.0, abs=0.15)
             assert np.hypot(*(est.pos_m[0, :2] - p[:2])) < 0.02
     assert est.health[0] == 0
+
+
+def test_a_drone_pushed_off_its_descent_climbs_clear_of_the_drones_it_was_pushed_over(arena):
+    # Drone 2 comes home; low in its descent onto pad 3 a gust throws it towards pad 2, where
+    # drone 1 rests. It must not fly back at that height over drone 1.
+    run = FlightRun(arena, 3, seed=3)
+    run.run_s(0.3)
+    s = run.stack
+    assert s.fly_to_cell(2, 8)
+    assert run.until(lambda: s.phase(2) is DronePhase.LANDED, timeout_s=20)
+    assert s.return_to_pad(2)
+    pad = arena.pads_m[2]
+    p = run.sim.positions_m
+    assert run.until(lambda: np.hypot(*(p[2, :2] - pad[:2])) < 0.03 and p[2, 2] < pad[2] + 0.12, timeout_s=20)
+    assert s.phase(2) is DronePhase.RETURNING
+    toward = arena.pads_m[1, :2] - pad[:2]
+    run.sim.physics.vel_m_s[2, :2] += 1.0 * toward / np.linalg.norm(toward)  # a 1 m/s gust
+    assert run.until(lambda: s.phase(2) is DronePhase.ON_PAD, timeout_s=20)
+    assert run.sim.collisions == 0
+    assert EventKind.PUSHED_OFF in [e.kind for e in s.events if e.drone == 2]
+    assert run.sim.min_separation_m > 0.11
+    assert np.hypot(*(run.sim.positions_m[2, :2] - pad[:2])) < 0.01

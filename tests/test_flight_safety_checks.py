@@ -61,6 +61,28 @@ def test_the_later_drone_yields_and_vertical_spacing_counts():
     assert got.tolist() == [False, True]
 
 
+def test_a_drone_pushed_towards_another_stops_both_while_they_close_in():
+    # References 0.5 m apart (planned clear); a gust has pushed drone 1 to 0.15 m of drone 0 and it
+    # is still moving towards it: both stop, whoever was scheduled first.
+    ref = np.array([[0.0, 0.0, 0.6], [0.5, 0.0, 0.6]])
+    ref_v = np.zeros((2, 3))
+    est = np.array([[0.0, 0.0, 0.6], [0.15, 0.0, 0.6]])
+    est_v = np.array([[0.0, 0.0, 0.0], [-0.5, 0.0, 0.0]])
+    kw = dict(h_sep_m=0.25, v_sep_m=0.4, lookahead_s=0.3)
+    assert separation_yield(ref, ref_v, np.array([0, 1]), **kw).tolist() == [False, False]
+    got = separation_yield(ref, ref_v, np.array([0, 1]), est_pos_m=est, est_vel_m_s=est_v, **kw)
+    assert got.tolist() == [True, True]
+    # Going back to its reference (moving apart): the references decide again.
+    est_v[1, 0] = 0.5
+    got = separation_yield(ref, ref_v, np.array([0, 1]), est_pos_m=est, est_vel_m_s=est_v, **kw)
+    assert got.tolist() == [False, False]
+    # Pushed the same way but one layer up (0.5 m above): no conflict.
+    est[1, 2] = 1.1
+    est_v[1, 0] = -0.5
+    got = separation_yield(ref, ref_v, np.array([0, 1]), est_pos_m=est, est_vel_m_s=est_v, **kw)
+    assert got.tolist() == [False, False]
+
+
 def test_condition_flags_agree_with_the_array_expressions_on_random_states():
     """The flags are computed per drone in plain floats; the same conditions written as array
     comparisons (the geofence shrunk or grown by a margin) must give the same flags, NaN included."""

@@ -60,6 +60,13 @@ TOUCHDOWN_ABORT_M = 0.012
 TOUCHDOWN_COMMIT_M = 0.025
 TOUCHDOWN_DRIFT_AHEAD_S = 0.15
 MAX_REALIGNS = 4
+# A drone pushed this far (metres, horizontally) off its reference while it descends, lower than
+# PUSHED_CLIMB_M above the touchdown height: it is stopped where it is, climbs there, and comes
+# back over its spot before it descends again. A 1 m/s gust moves a drone 15-25 cm before the
+# tilt limit stops it; flown back at the height it was pushed to, low over a neighbouring pad, it
+# passed within the collision radius of the drone resting there.
+PUSHED_OFF_M = 0.06
+PUSHED_CLIMB_M = 0.15
 LANDED_SPEED_M_S = 0.08
 
 # A blended climb counts as transit once the reference is this close below the transit altitude.
@@ -76,6 +83,9 @@ _SEGMENT_PHASE = {
     SegmentKind.DESCENT: DronePhase.DESCENDING,
     SegmentKind.TOUCHDOWN: DronePhase.DESCENDING,
 }
+
+
+_DOWN = (SegmentKind.DESCENT, SegmentKind.TOUCHDOWN)
 
 
 class MissionMachine:
@@ -144,6 +154,8 @@ class MissionMachine:
         if plan is not None and s.hold[i]:
             plan.t0_s += self.period_s
         seg = self.traj.segment[i]
+        if seg is not None and seg.kind in _DOWN and not s.hold[i] and self._pushed_low(i, seg):
+            return
         if seg is not None and seg.kind is SegmentKind.CLIMB and s.phase[i] is DronePhase.TAKING_OFF:
             if self.est.pos_m[i, 2] < seg.target_m[2] - CLIMB_SEEN_M:
                 return  # not seen up yet: the reference goes on climbing or waits at the top
@@ -218,6 +230,38 @@ class MissionMachine:
         low = p[2] < rest_z + TOUCHDOWN_TIMEOUT_HEIGHT_M
         if s.confirm[i] >= CONFIRM_FRAMES or (waited > TOUCHDOWN_TIMEOUT_NS and low):
             self._landed(i, t_ns)
+
+    def _pushed_low(self, i: int, seg: Segment) -> bool:
+        """Pushed far off its reference low in a descent: climb where it is, come back over the
+        spot at a height clear of the drones resting around it, descend again (True: replanned)."""
+        s = self.s
+        touchdown = seg if seg.kind is SegmentKind.TOUCHDOWN else (s.segs[i][0] if s.segs[i] else None)
+        if touchdown is None or touchdown.kind is not SegmentKind.TOUCHDOWN:
+            return False
+        p, r = self.est.pos_m[i], s.ref_pos[i]
+        if math.hypot(p[0] - r[0], p[1] - r[1]) < PUSHED_OFF_M or self._realigns[i] >= MAX_REALIGNS:
+            return False
+        x, y, z = touchdown.target_m
+        above_z = z + TOUCHDOWN_DEPTH_M + s.arena.touchdown_height_m
+        safe_z = above_z + PUSHED_CLIMB_M
+        if p[2] > safe_z:
+            return False
+        v, a, j = limits_of(s.arena)
+        board = touchdown.onto_board
+        here = np.array([p[0], p[1], max(float(p[2]), float(r[2]))])
+        self.traj.start(
+            i, Segment(SegmentKind.DESCENT, (float(p[0]), float(p[1]), safe_z), v, a, j), from_rest_at=here
+        )
+        s.segs[i] = [
+            Segment(SegmentKind.DESCENT, (x, y, safe_z), v, a, j, onto_board=board),
+            Segment(SegmentKind.DESCENT, (x, y, above_z), v, a, j, onto_board=board),
+            touchdown,
+        ]
+        s.touchdown_since_ns[i] = 0
+        s.confirm[i] = 0
+        self._realigns[i] += 1
+        s.event(i, EventKind.PUSHED_OFF, "pushed off its descent: climbing clear before it comes back")
+        return True
 
     def _realign(self, i: int, touchdown: Segment, rest_z: float) -> None:
         """Stop the descent above the spot (no lower than the committed height); the touchdown

@@ -125,10 +125,19 @@ def separation_yield(
     h_sep_m: float,
     v_sep_m: float,
     lookahead_s: float,
+    est_pos_m: np.ndarray | None = None,
+    est_vel_m_s: np.ndarray | None = None,
 ) -> np.ndarray:
     """For k airborne drones (rows): True where a drone's reference, looked `lookahead_s` ahead,
     comes inside both separations of another's and that other has precedence (lower priority value,
-    ties by row)."""
+    ties by row).
+
+    With the estimates: also True for both drones of a pair whose estimates, looked as far ahead,
+    come inside both separations while they close in. The plans keep the references apart with a
+    few centimetres of margin; a gust moves a drone 15-25 cm off its reference before the tilt
+    limit stops it, across another's path. Both stop: the one on its plan does not fly into the
+    pushed one, and the pushed one goes back to its own (stopped) reference, clear of the other's.
+    Once they no longer close in, the references decide again."""
     k = len(ref_pos_m)
     if k < 2:
         return np.zeros(k, dtype=bool)
@@ -140,4 +149,14 @@ def separation_yield(
         (priority[:, None] == priority[None, :]) & (rows[:, None] > rows[None, :])
     )
     conflicts: np.ndarray = (close & later).any(axis=1)
+    if est_pos_m is not None and est_vel_m_s is not None:
+        e = est_pos_m + lookahead_s * est_vel_m_s
+        de = e[:, None, :] - e[None, :, :]
+        near = (np.hypot(de[..., 0], de[..., 1]) < h_sep_m) & (np.abs(de[..., 2]) < v_sep_m)
+        dp = est_pos_m[:, None, :] - est_pos_m[None, :, :]
+        dv = est_vel_m_s[:, None, :] - est_vel_m_s[None, :, :]
+        closing = (dp * dv).sum(axis=2) < 0.0
+        near &= closing
+        np.fill_diagonal(near, False)
+        conflicts |= near.any(axis=1)
     return conflicts

@@ -289,6 +289,8 @@ class Supervisor:
             h_sep_m=s.arena.separation_horizontal_m,
             v_sep_m=s.arena.separation_vertical_m,
             lookahead_s=self.limits.lookahead_s,
+            est_pos_m=self.est.pos_m[idx],
+            est_vel_m_s=self.est.vel_m_s[idx],
         )
         for k, i in enumerate(idx.tolist()):
             has = bool(held[i] & HOLD_SEPARATION)
