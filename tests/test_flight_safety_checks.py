@@ -72,10 +72,12 @@ def test_a_drone_pushed_towards_another_stops_both_while_they_close_in():
     assert separation_yield(ref, ref_v, np.array([0, 1]), **kw).tolist() == [False, False]
     got = separation_yield(ref, ref_v, np.array([0, 1]), est_pos_m=est, est_vel_m_s=est_v, **kw)
     assert got.tolist() == [True, True]
-    # Going back to its reference (moving apart): the references decide again.
-    est_v[1, 0] = 0.5
+    # Going back to its reference (moving apart): the later-scheduled one stays stopped while near.
+    est_v[1, 0] = 0.1
     got = separation_yield(ref, ref_v, np.array([0, 1]), est_pos_m=est, est_vel_m_s=est_v, **kw)
-    assert got.tolist() == [False, False]
+    assert got.tolist() == [False, True]
+    got = separation_yield(ref, ref_v, np.array([1, 0]), est_pos_m=est, est_vel_m_s=est_v, **kw)
+    assert got.tolist() == [True, False]
     # Pushed the same way but one layer up (0.5 m above): no conflict.
     est[1, 2] = 1.1
     est_v[1, 0] = -0.5

@@ -104,6 +104,8 @@ class MissionMachine:
         self.scheduler = scheduler
         self.period_s = period_s
         self._realigns = [0] * state.n  # touchdowns started again in this flight
+        # Climbing clear after a push off its descent (PUSHED_OFF), until its touchdown starts.
+        self.recovering = [False] * state.n
 
     # ------------------------------------------------------------------------------------------
     # Grounded drones
@@ -132,6 +134,7 @@ class MissionMachine:
         s.touchdown_since_ns[i] = 0  # the last touchdown's timer must not cut this alignment short
         s.takeoff_ns[i] = t_ns
         self._realigns[i] = 0
+        self.recovering[i] = False
         s.event(i, EventKind.TAKE_OFF, "take-off")
 
     def _first_fix(self, i: int) -> None:
@@ -187,6 +190,7 @@ class MissionMachine:
             s.phase[i] = self.phase_for(i, nxt)
             if nxt.kind is SegmentKind.TOUCHDOWN:
                 s.touchdown_since_ns[i] = 0
+                self.recovering[i] = False
             return
         # Finished something that does not end on the ground (a hold with nothing after it).
         s.phase[i] = DronePhase.HOLDING
@@ -260,6 +264,7 @@ class MissionMachine:
         s.touchdown_since_ns[i] = 0
         s.confirm[i] = 0
         self._realigns[i] += 1
+        self.recovering[i] = True
         s.event(i, EventKind.PUSHED_OFF, "pushed off its descent: climbing clear before it comes back")
         return True
 

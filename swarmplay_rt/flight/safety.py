@@ -137,7 +137,7 @@ def separation_yield(
     few centimetres of margin; a gust moves a drone 15-25 cm off its reference before the tilt
     limit stops it, across another's path. Both stop: the one on its plan does not fly into the
     pushed one, and the pushed one goes back to its own (stopped) reference, clear of the other's.
-    Once they no longer close in, the references decide again."""
+    Once they no longer close in, the later-scheduled one stays stopped while they are near."""
     k = len(ref_pos_m)
     if k < 2:
         return np.zeros(k, dtype=bool)
@@ -156,7 +156,7 @@ def separation_yield(
         dp = est_pos_m[:, None, :] - est_pos_m[None, :, :]
         dv = est_vel_m_s[:, None, :] - est_vel_m_s[None, :, :]
         closing = (dp * dv).sum(axis=2) < 0.0
-        near &= closing
         np.fill_diagonal(near, False)
-        conflicts |= near.any(axis=1)
+        # Closing in: both stop; still near but no longer closing: the later one stays stopped.
+        conflicts |= (near & (closing | later)).any(axis=1)
     return conflicts

@@ -292,8 +292,11 @@ class Supervisor:
             est_pos_m=self.est.pos_m[idx],
             est_vel_m_s=self.est.vel_m_s[idx],
         )
+        recovering = self.missions.recovering
         for k, i in enumerate(idx.tolist()):
             has = bool(held[i] & HOLD_SEPARATION)
+            if recovering[i]:  # pushed off low: its climb clear is what keeps it apart
+                want[k] = False
             if want[k] and not has:
                 self.missions.hold(i, HOLD_SEPARATION)
             elif has and not want[k]:
