@@ -178,3 +178,31 @@ def test_a_tick_of_cflib_setpoints_moves_the_simulated_drone_the_firmware_way():
     x0 = float(sim.positions_m[0, 0])
     send(0.3, SetpointMode.FLY, 38000, pitch=10.0)  # cflib: positive pitch
     assert sim.positions_m[0, 0] > x0 + 0.01  # nose down, towards +x
+
+
+def test_a_link_lost_in_flight_levels_the_drone_at_500_ms_and_drops_it_at_2_s():
+    # supervisor.c:482-487 (setpoint age past 500 ms: warning, past 2000 ms: timeout), 625-634
+    # (warning: roll = pitch = 0, yaw rate 0, "Keep Z as it is": the last thrust), 639 (otherwise the
+    # null setpoint: motors stop); supervisor_state_machine.c:195-207 and 286-295 (timeout in
+    # flight: exception free fall), 316-333 (then locked; nothing leaves it but a reboot).
+    from swarmplay_rt.flight import DronePhase
+    from swarmplay_rt.sim.runner import FlightRun
+
+    run = FlightRun(load_arena(), 1, seed=2)
+    run.run_s(0.3)
+    assert run.stack.fly_to_cell(0, 5)
+    phys = run.sim.physics
+    assert run.until(lambda: run.stack.phase(0) is DronePhase.TRANSIT and phys.pos_m[0, 2] > 0.3, timeout_s=10)
+    run.sim.radio.link_up[0] = False
+    run.run_s(0.45)
+    assert phys.motors_on()[0]
+    thrust_before = float(phys.sp_thrust[0])
+    run.run_s(0.6)  # 1.05 s of silence: levelled on its last thrust
+    assert abs(phys.att_rad[0, 0]) < np.radians(1.5) and abs(phys.att_rad[0, 1]) < np.radians(1.5)
+    assert phys.motors_on()[0] and float(phys.sp_thrust[0]) == thrust_before
+    run.run_s(1.0)  # 2.05 s: free fall, motors off
+    assert phys.estopped[0] and not phys.motors_on()[0]
+    assert run.until(lambda: phys.in_contact[0], timeout_s=3)
+    run.sim.radio.link_up[0] = True  # the link back: zero-thrust and flying setpoints do not unlock it
+    run.run_s(1.0)
+    assert phys.estopped[0] and not phys.motors_on()[0]
