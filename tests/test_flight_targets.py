@@ -67,11 +67,6 @@ def test_no_collision_no_separation_loss_no_geofence_breach(campaign):
     assert run.stack.internal_errors == 0
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="known gap on the identified Crazyflie model: the farthest cell in 3.84 s against 1.1 x its "
-    "blended plan's 3.23 s (the drone settles 0.2-0.5 s over the cell before its touchdown)",
-)
 def test_flight_to_the_farthest_cell_within_10_percent_of_the_time_optimum():
     arena = load_arena()
     for drone in range(5):
