@@ -192,7 +192,9 @@ def test_a_link_lost_in_flight_levels_the_drone_at_500_ms_and_drops_it_at_2_s():
     run.run_s(0.3)
     assert run.stack.fly_to_cell(0, 5)
     phys = run.sim.physics
-    assert run.until(lambda: run.stack.phase(0) is DronePhase.TRANSIT and phys.pos_m[0, 2] > 0.3, timeout_s=10)
+    assert run.until(
+        lambda: run.stack.phase(0) is DronePhase.TRANSIT and phys.pos_m[0, 2] > 0.3, timeout_s=10
+    )
     run.sim.radio.link_up[0] = False
     run.run_s(0.45)
     assert phys.motors_on()[0]

@@ -385,11 +385,17 @@ class MissionMachine:
         s.mission_start_ns[i] = s.t_ns
         s.event(i, EventKind.REPLANNED, f"replanned ({mission})")
 
-    def land_in_place(self, i: int) -> None:
+    def land_in_place(self, i: int, *, inside_fence_m: float | None = None) -> None:
         """Straight down onto the surface below where the drone is (its estimate: a drone that did
-        not follow its reference, one that never lifted off say, lands where it really is)."""
+        not follow its reference, one that never lifted off say, lands where it really is).
+        inside_fence_m: land that far inside the geofence's sides at least (a drone a gust pushed
+        out lands just inside, not where a second gust would carry it to the hard limit)."""
         s = self.s
         here = np.array([self.est.pos_m[i, 0], self.est.pos_m[i, 1], s.ref_pos[i, 2]])
+        if inside_fence_m is not None:
+            lo = s.arena.geofence_min_m[:2] + inside_fence_m
+            hi = s.arena.geofence_max_m[:2] - inside_fence_m
+            here[:2] = np.minimum(np.maximum(here[:2], lo), hi)
         self.begin_in_air(i, descend_in_place_plan(s.arena, here), MISSION_HERE)
 
     def cancel_wait(self, i: int) -> None:

@@ -79,6 +79,10 @@ RESTING_ABOVE_REST_M = 0.03
 RESTING_SPEED_M_S = 0.05
 # A restart that has not taken the link down within this long is asked for again.
 RESTART_RETRY_NS = 5_000_000_000
+# Outside the geofence (a gust: a 1 m/s gust carries a drone 30-35 cm before the 20 degree tilt
+# limit stops it), the drone lands at least this far inside the fence's sides, not where it was
+# pushed to: landing there, the next gust took it past the hard limit, where its motors are cut.
+GEOFENCE_LAND_INSIDE_M = 0.15
 _RESTART_NONE, _RESTART_ASKED, _RESTART_UNDER_WAY = 0, 1, 2
 
 
@@ -200,8 +204,10 @@ class Supervisor:
         if s.mission[i] == MISSION_HERE:
             return False  # already landing in place
         if flags & OUTSIDE_FENCE:
-            s.event(i, EventKind.GEOFENCE_LAND, "outside the geofence: landing in place")
-        elif flags & LINK_LOST:
+            s.event(i, EventKind.GEOFENCE_LAND, "outside the geofence: landing just inside it")
+            m.land_in_place(i, inside_fence_m=GEOFENCE_LAND_INSIDE_M)
+            return True
+        if flags & LINK_LOST:
             s.event(i, EventKind.LINK_LOST_LAND, "link lost: landing in place")
         elif flags & BATTERY_CRITICAL:
             s.event(i, EventKind.BATTERY_LAND, "battery critical: landing in place")
