@@ -67,6 +67,9 @@ MAX_REALIGNS = 4
 # passed within the collision radius of the drone resting there.
 PUSHED_OFF_M = 0.06
 PUSHED_CLIMB_M = 0.15
+# At most this many climbs clear per flight (counted apart from the touchdown's stops: a drone
+# that had used those up landed where the next gust took it, 28 cm off its cell).
+MAX_PUSHES = 4
 LANDED_SPEED_M_S = 0.08
 
 # A blended climb counts as transit once the reference is this close below the transit altitude.
@@ -106,6 +109,7 @@ class MissionMachine:
         self._realigns = [0] * state.n  # touchdowns started again in this flight
         # Climbing clear after a push off its descent (PUSHED_OFF), until its touchdown starts.
         self.recovering = [False] * state.n
+        self._pushes = [0] * state.n  # climbs clear in this flight
 
     # ------------------------------------------------------------------------------------------
     # Grounded drones
@@ -134,6 +138,7 @@ class MissionMachine:
         s.touchdown_since_ns[i] = 0  # the last touchdown's timer must not cut this alignment short
         s.takeoff_ns[i] = t_ns
         self._realigns[i] = 0
+        self._pushes[i] = 0
         self.recovering[i] = False
         s.event(i, EventKind.TAKE_OFF, "take-off")
 
@@ -243,7 +248,7 @@ class MissionMachine:
         if touchdown is None or touchdown.kind is not SegmentKind.TOUCHDOWN:
             return False
         p, r = self.est.pos_m[i], s.ref_pos[i]
-        if math.hypot(p[0] - r[0], p[1] - r[1]) < PUSHED_OFF_M or self._realigns[i] >= MAX_REALIGNS:
+        if math.hypot(p[0] - r[0], p[1] - r[1]) < PUSHED_OFF_M or self._pushes[i] >= MAX_PUSHES:
             return False
         x, y, z = touchdown.target_m
         above_z = z + TOUCHDOWN_DEPTH_M + s.arena.touchdown_height_m
@@ -263,7 +268,8 @@ class MissionMachine:
         ]
         s.touchdown_since_ns[i] = 0
         s.confirm[i] = 0
-        self._realigns[i] += 1
+        self._pushes[i] += 1
+        self._realigns[i] = 0  # a new approach: the touchdown may stop and align again
         self.recovering[i] = True
         s.event(i, EventKind.PUSHED_OFF, "pushed off its descent: climbing clear before it comes back")
         return True
