@@ -295,11 +295,12 @@ class SwarmPositionController:
             c = -1.0 if c < -1.0 else c
             abys.append(1.0 if c > 1.0 else c)
             fs.append(f)
-        att_out, expected = self.att_model, self.acc_expected
+        # One array assignment each for all rows (a row at a time costs a call per drone).
         self.tilt_limited[rows] = [limited[i] for i in rows]
-        for i in rows:
-            att_out[i] = att_all[i]
-            expected[i] = (att_all[i][0], att_all[i][1], acc[i, 2])
+        self.att_model[rows] = [att_all[i] for i in rows]
+        self.acc_expected[rows] = [
+            (att_all[i][0], att_all[i][1], fzs[k] - GRAVITY_M_S2) for k, i in enumerate(rows)
+        ]
         pitch = np.arctan2(np.array(abxs), np.array(fzs)).tolist()
         roll = np.arcsin(np.array(abys)).tolist()
         degrees = math.degrees  # the same product as np.degrees

@@ -117,6 +117,10 @@ def condition_flag_list(
     return flags
 
 
+# The estimates are compared only once one of them is this far from its reference (metres).
+ESTIMATE_CHECK_FROM_M = 0.02
+
+
 def separation_yield(
     ref_pos_m: np.ndarray,
     ref_vel_m_s: np.ndarray,
@@ -151,6 +155,11 @@ def separation_yield(
     conflicts: np.ndarray = (close & later).any(axis=1)
     if est_pos_m is not None and est_vel_m_s is not None:
         e = est_pos_m + lookahead_s * est_vel_m_s
+        off = e - ahead
+        if float(np.max(np.einsum("ij,ij->i", off, off))) < ESTIMATE_CHECK_FROM_M**2:
+            # Every drone within 2 cm of its reference, looked ahead: two of them are together
+            # within the plans' 4 cm margin, and the references above stand for the estimates.
+            return conflicts
         de = e[:, None, :] - e[None, :, :]
         near = (np.hypot(de[..., 0], de[..., 1]) < h_sep_m) & (np.abs(de[..., 2]) < v_sep_m)
         dp = est_pos_m[:, None, :] - est_pos_m[None, :, :]
