@@ -44,15 +44,33 @@ CONFIRM_FRAMES = 3
 TOUCHDOWN_TIMEOUT_NS = 3_000_000_000
 TOUCHDOWN_TIMEOUT_HEIGHT_M = 0.015
 # The touchdown starts once the drone is this close to its spot horizontally (metres) and this
-# slow (m/s); after TOUCHDOWN_ALIGN_TIMEOUT_NS it starts anyway.
-TOUCHDOWN_ALIGN_M = 0.01
+# slow (m/s); after TOUCHDOWN_ALIGN_TIMEOUT_NS it starts anyway. (8 mm: the horizontal integrator
+# of flight/control.py takes trim out within a fraction of a second.)
+TOUCHDOWN_ALIGN_M = 0.008
 TOUCHDOWN_ALIGN_SPEED_M_S = 0.05
 TOUCHDOWN_ALIGN_TIMEOUT_NS = 1_500_000_000
 # A drone on the surface: below its resting height plus this, slower than LANDED_SPEED_M_S.
 LANDED_HEIGHT_M = 0.01
-# Pushed this far off the spot (metres) during the touchdown, before touching: align again.
-TOUCHDOWN_ABORT_M = 0.02
-MAX_REALIGNS = 3
+# Pushed this far off the spot (metres) during the touchdown, or drifting so that it would be
+# there TOUCHDOWN_DRIFT_AHEAD_S later, while still this high above the resting height: the
+# descent stops where it is (it does not climb back) and goes on once aligned again. Below that
+# height it is committed: the last 2.5 cm take about 0.1 s, in which a draft's turbulence moves a
+# drone a few millimetres (a whole touchdown of 0.3 s: about 1 cm at 0.5 m/s^2). Above
+# TOUCHDOWN_ALIGN_M plus the drift a slow drone may have, so an aligned start is not stopped.
+TOUCHDOWN_ABORT_M = 0.012
+TOUCHDOWN_COMMIT_M = 0.025
+TOUCHDOWN_DRIFT_AHEAD_S = 0.15
+MAX_REALIGNS = 4
+# A drone pushed this far (metres, horizontally) off its reference while it descends, lower than
+# PUSHED_CLIMB_M above the touchdown height: it is stopped where it is, climbs there, and comes
+# back over its spot before it descends again. A 1 m/s gust moves a drone 15-25 cm before the
+# tilt limit stops it; flown back at the height it was pushed to, low over a neighbouring pad, it
+# passed within the collision radius of the drone resting there.
+PUSHED_OFF_M = 0.06
+PUSHED_CLIMB_M = 0.15
+# At most this many climbs clear per flight (counted apart from the touchdown's stops: a drone
+# that had used those up landed where the next gust took it, 28 cm off its cell).
+MAX_PUSHES = 4
 LANDED_SPEED_M_S = 0.08
 
 # A blended climb counts as transit once the reference is this close below the transit altitude.
@@ -71,6 +89,9 @@ _SEGMENT_PHASE = {
 }
 
 
+_DOWN = (SegmentKind.DESCENT, SegmentKind.TOUCHDOWN)
+
+
 class MissionMachine:
     def __init__(
         self,
@@ -87,6 +108,9 @@ class MissionMachine:
         self.scheduler = scheduler
         self.period_s = period_s
         self._realigns = [0] * state.n  # touchdowns started again in this flight
+        # Climbing clear after a push off its descent (PUSHED_OFF), until its touchdown starts.
+        self.recovering = [False] * state.n
+        self._pushes = [0] * state.n  # climbs clear in this flight
 
     # ------------------------------------------------------------------------------------------
     # Grounded drones
@@ -116,6 +140,8 @@ class MissionMachine:
         s.takeoff_ns[i] = t_ns
         s.descent_ns[i] = s.over_goal_ns[i] = s.touchdown_start_ns[i] = 0
         self._realigns[i] = 0
+        self._pushes[i] = 0
+        self.recovering[i] = False
         s.event(i, EventKind.TAKE_OFF, "take-off")
 
     def _first_fix(self, i: int) -> None:
@@ -138,6 +164,8 @@ class MissionMachine:
         if plan is not None and s.hold[i]:
             plan.t0_s += self.period_s
         seg = self.traj.segment[i]
+        if seg is not None and seg.kind in _DOWN and not s.hold[i] and self._pushed_low(i, seg):
+            return
         if seg is not None and seg.kind is SegmentKind.CLIMB and s.phase[i] is DronePhase.TAKING_OFF:
             if self.est.pos_m[i, 2] < seg.target_m[2] - CLIMB_SEEN_M:
                 return  # not seen up yet: the reference goes on climbing or waits at the top
@@ -182,6 +210,7 @@ class MissionMachine:
                 s.touchdown_since_ns[i] = 0
                 if s.touchdown_start_ns[i] == 0:
                     s.touchdown_start_ns[i] = t_ns
+                self.recovering[i] = False
             return
         # Finished something that does not end on the ground (a hold with nothing after it).
         s.phase[i] = DronePhase.HOLDING
@@ -227,8 +256,12 @@ class MissionMachine:
         rest_z = seg.target_m[2] + TOUCHDOWN_DEPTH_M
         p, v = self.est.pos_m[i], self.est.vel_m_s[i]
         off = math.hypot(p[0] - seg.target_m[0], p[1] - seg.target_m[1])
-        if off > TOUCHDOWN_ABORT_M and p[2] > rest_z + LANDED_HEIGHT_M and self._realigns[i] < MAX_REALIGNS:
-            self._realign(i, seg)  # pushed off the spot before touching: up, over it, again
+        # Where the drift would take it by contact (the committed part of the descent).
+        ahead = TOUCHDOWN_DRIFT_AHEAD_S
+        drift = math.hypot(p[0] + v[0] * ahead - seg.target_m[0], p[1] + v[1] * ahead - seg.target_m[1])
+        high = p[2] > rest_z + TOUCHDOWN_COMMIT_M
+        if max(off, drift) > TOUCHDOWN_ABORT_M and high and self._realigns[i] < MAX_REALIGNS:
+            self._realign(i, seg, rest_z)  # pushed off the spot before touching: stop, align, again
             return
         slow = abs(v[2]) < LANDED_SPEED_M_S and float(np.hypot(v[0], v[1])) < LANDED_SPEED_M_S
         on_ground = p[2] < rest_z + LANDED_HEIGHT_M and slow
@@ -238,12 +271,49 @@ class MissionMachine:
         if s.confirm[i] >= CONFIRM_FRAMES or (waited > TOUCHDOWN_TIMEOUT_NS and low):
             self._landed(i, t_ns)
 
-    def _realign(self, i: int, touchdown: Segment) -> None:
-        """Back up to the touchdown height above the spot; the touchdown follows once aligned."""
+    def _pushed_low(self, i: int, seg: Segment) -> bool:
+        """Pushed far off its reference low in a descent: climb where it is, come back over the
+        spot at a height clear of the drones resting around it, descend again (True: replanned)."""
         s = self.s
+        touchdown = seg if seg.kind is SegmentKind.TOUCHDOWN else (s.segs[i][0] if s.segs[i] else None)
+        if touchdown is None or touchdown.kind is not SegmentKind.TOUCHDOWN:
+            return False
+        p, r = self.est.pos_m[i], s.ref_pos[i]
+        if math.hypot(p[0] - r[0], p[1] - r[1]) < PUSHED_OFF_M or self._pushes[i] >= MAX_PUSHES:
+            return False
         x, y, z = touchdown.target_m
+        above_z = z + TOUCHDOWN_DEPTH_M + s.arena.touchdown_height_m
+        safe_z = above_z + PUSHED_CLIMB_M
+        if p[2] > safe_z:
+            return False
         v, a, j = limits_of(s.arena)
-        up = z + TOUCHDOWN_DEPTH_M + s.arena.touchdown_height_m
+        board = touchdown.onto_board
+        here = np.array([p[0], p[1], max(float(p[2]), float(r[2]))])
+        self.traj.start(
+            i, Segment(SegmentKind.DESCENT, (float(p[0]), float(p[1]), safe_z), v, a, j), from_rest_at=here
+        )
+        s.segs[i] = [
+            Segment(SegmentKind.DESCENT, (x, y, safe_z), v, a, j, onto_board=board),
+            Segment(SegmentKind.DESCENT, (x, y, above_z), v, a, j, onto_board=board),
+            touchdown,
+        ]
+        s.touchdown_since_ns[i] = 0
+        s.confirm[i] = 0
+        self._pushes[i] += 1
+        self._realigns[i] = 0  # a new approach: the touchdown may stop and align again
+        self.recovering[i] = True
+        s.event(i, EventKind.PUSHED_OFF, "pushed off its descent: climbing clear before it comes back")
+        return True
+
+    def _realign(self, i: int, touchdown: Segment, rest_z: float) -> None:
+        """Stop the descent above the spot (no lower than the committed height); the touchdown
+        goes on once aligned."""
+        s = self.s
+        x, y, _ = touchdown.target_m
+        v, a, j = limits_of(s.arena)
+        vz = float(s.ref_vel[i, 2])
+        stop_z = float(s.ref_pos[i, 2]) + vz * abs(vz) / (2.0 * a[2])
+        up = max(stop_z, rest_z + TOUCHDOWN_COMMIT_M)
         s.segs[i].insert(0, touchdown)
         self.traj.start(i, Segment(SegmentKind.DESCENT, (x, y, up), v, a, j, onto_board=touchdown.onto_board))
         s.touchdown_since_ns[i] = 0
@@ -353,11 +423,17 @@ class MissionMachine:
         s.mission_start_ns[i] = s.t_ns
         s.event(i, EventKind.REPLANNED, f"replanned ({mission})")
 
-    def land_in_place(self, i: int) -> None:
+    def land_in_place(self, i: int, *, inside_fence_m: float | None = None) -> None:
         """Straight down onto the surface below where the drone is (its estimate: a drone that did
-        not follow its reference, one that never lifted off say, lands where it really is)."""
+        not follow its reference, one that never lifted off say, lands where it really is).
+        inside_fence_m: land that far inside the geofence's sides at least (a drone a gust pushed
+        out lands just inside, not where a second gust would carry it to the hard limit)."""
         s = self.s
         here = np.array([self.est.pos_m[i, 0], self.est.pos_m[i, 1], s.ref_pos[i, 2]])
+        if inside_fence_m is not None:
+            lo = s.arena.geofence_min_m[:2] + inside_fence_m
+            hi = s.arena.geofence_max_m[:2] - inside_fence_m
+            here[:2] = np.minimum(np.maximum(here[:2], lo), hi)
         self.begin_in_air(i, descend_in_place_plan(s.arena, here), MISSION_HERE)
 
     def cancel_wait(self, i: int) -> None:
