@@ -12,7 +12,7 @@ records) and splits every drone answer to a human move into:
   flight    lift-off -> touchdown (confirmed by mocap), split into
     transit   lift-off -> the descent begins (climb and transit)
     descent   -> the drone is over its cell, its descent's reference at rest
-    align     -> the touchdown begins (the drone within 10 mm of its spot and slow)
+    align     -> the touchdown begins (the drone within 8 mm of its spot and slow)
     touchdown -> the touchdown confirmed by mocap, motors off
   response  the hand leaves the board -> touchdown (the demo's response_s_p50 / response_s_max)
   warning   the cue -> lift-off (the demo's warning_lead_s_min)
