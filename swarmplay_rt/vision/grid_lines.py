@@ -66,16 +66,18 @@ class GridLines:
         )
         lines = np.zeros_like(ink)
         lines[rows] = _at_the_lines(run_h & ~thick_v, self._band_len, geo.cell_w)
-        # the columns as rows: the same code for both directions
-        run_v = cv2.morphologyEx(np.ascontiguousarray(ink[:, cols].T), cv2.MORPH_OPEN, self._open_h_v)
+        # the columns as rows: the same code for both directions (gathering whole rows of the
+        # transposed image, and scattering them back, costs a fraction of column indexing)
+        ink_t = cv2.transpose(ink)
+        run_v = cv2.morphologyEx(ink_t[cols], cv2.MORPH_OPEN, self._open_h_v)
         thick_h = _unpadded(
-            cv2.morphologyEx(
-                np.ascontiguousarray(ink[:, self._wide_cols].T), cv2.MORPH_OPEN, self._thick_h_t
-            ),
+            cv2.morphologyEx(ink_t[self._wide_cols], cv2.MORPH_OPEN, self._thick_h_t),
             self._band_len_v,
             pad,
         )
-        lines[:, cols] |= _at_the_lines(run_v & ~thick_h, self._band_len_v, geo.cell_h).T
+        lines_t = np.zeros_like(ink_t)
+        lines_t[cols] = _at_the_lines(run_v & ~thick_h, self._band_len_v, geo.cell_h)
+        lines |= cv2.transpose(lines_t)  # the bands are apart: the same as `lines[:, cols] |= ...`
         lines |= ink & self._crossings  # crossings: thick both ways by construction
         return lines
 
@@ -96,10 +98,14 @@ def _at_the_lines(run: np.ndarray, band: int, cell_px: float) -> np.ndarray:
     ring's edge that touches the band runs along it too, but curves across it, so it fills other
     rows less. No line at all in a band where less than 0.6 of a cell of one shows (a borderless
     grid has no frame)."""
-    counts = run.sum(axis=1, dtype=np.int32).reshape(-1, band)
-    top = counts.max(axis=1, keepdims=True)
+    counts = np.add.reduce(run, axis=1, dtype=np.int32).reshape(-1, band)
+    top = np.maximum.reduce(counts, axis=1, keepdims=True)
     keep = (counts >= 0.4 * top) & (top >= 0.6 * cell_px)
-    grown = keep | np.roll(keep, 1, axis=1) | np.roll(keep, -1, axis=1)  # and the rows beside
+    grown = keep.copy()  # and the rows beside (as np.roll by 1 and -1 within each band)
+    grown[:, 1:] |= keep[:, :-1]
+    grown[:, 0] |= keep[:, -1]
+    grown[:, :-1] |= keep[:, 1:]
+    grown[:, -1] |= keep[:, 0]
     return run * grown.reshape(-1, 1).astype(run.dtype)
 
 

@@ -20,6 +20,8 @@ import functools
 import cv2
 import numpy as np
 
+from swarmplay_rt.vision.arrays import mean
+
 BIN_PX = 4
 BANDS = (
     (-0.17, -0.07),
@@ -42,17 +44,25 @@ STILL_CHANGE = 0.04  # of the local white, in any channel of any band: more is m
 STILL_MARGIN_BINS = 2  # motion beside a crossing counts for it (an arm's side, its shadow)
 
 
-def _profile(top: np.ndarray, white: np.ndarray, valid: np.ndarray, where: tuple[slice, slice]):
-    """Mean colour under the local white (x 255) per bin along an edge band, and whether the band
-    is in the image there. Under the local white a soft shadow over board and floor divides out."""
-    region = top[where].astype(np.float32) * (255.0 / white[where])[..., None]
-    ok = valid[where]
-    axis = 1 if where[1].stop - where[1].start < where[0].stop - where[0].start else 0
-    prof = region.mean(axis=axis)
-    good = ok.all(axis=axis)
+def _profile(top: np.ndarray, white: np.ndarray, valid: np.ndarray, where: tuple[slice, slice], across: bool):
+    """Mean colour under the local white (x 255) per bin along an edge band (bins, channels), and
+    whether the band is in the image there. Under the local white a soft shadow over board and
+    floor divides out. `across`: the band of a left or right edge, whose width runs across the
+    image's rows. The products and sums are numpy's as in `region.mean(axis)`, in the same order,
+    but each over long rows (a colour band across is summed transposed: a fraction of the time)."""
+    region, white_part, ok = top[where], white[where], valid[where]
+    axis = 1 if across else 0
+    if across and region.ndim == 3:
+        region, white_part, ok, axis = cv2.transpose(region), cv2.transpose(white_part), ok.T, 0
+    channels = 1 if region.ndim == 2 else region.shape[2]
+    values = region.reshape(region.shape[0], -1).astype(np.float32)
+    scale = 255.0 / white_part
+    values *= np.repeat(scale, channels, axis=1) if channels > 1 else scale
+    prof = mean(values, axis).reshape(-1, channels)
+    good = np.logical_and.reduce(ok, axis=axis)
     n = len(prof) // BIN_PX
-    prof = prof[: n * BIN_PX].reshape(n, BIN_PX, -1).mean(axis=1)
-    good = good[: n * BIN_PX].reshape(n, BIN_PX).all(axis=1)
+    prof = mean(prof[: n * BIN_PX].reshape(n, BIN_PX, channels), 1)
+    good = np.logical_and.reduce(good[: n * BIN_PX].reshape(n, BIN_PX), axis=1)
     return prof, good
 
 
@@ -61,28 +71,36 @@ def _deviates(prof: np.ndarray, good: np.ndarray, window: int, threshold: float)
     so an arm at an edge's end is compared with the board beside it, not with itself)."""
     n = len(prof)
     window = max(3, min(window, n))
-    full = _running_median(prof, window)  # (n - window + 1, channels)
-    index = np.clip(np.arange(n) - window // 2, 0, n - window)
-    return (np.abs(prof - full[index]).max(axis=1) > threshold) & good
+    along = np.ascontiguousarray(prof.T)  # (channels, bins): each channel's windows along a row
+    full = _running_median(along, window)  # (channels, n - window + 1)
+    off = np.abs(along - full[:, _centred_index(n, window)])
+    return (np.maximum.reduce(off, axis=0) > threshold) & good
 
 
-def _running_median(prof: np.ndarray, window: int) -> np.ndarray:
-    """np.median(sliding_window_view(prof, window, axis=0), axis=-1) for NaN-free data: the same
-    values (the same partition and mean of the middle two), without the general-purpose wrapping
-    (which took a third of the hand test's time on these small profiles)."""
-    windows = prof[_window_index(len(prof), window)]  # (n - window + 1, window, channels)
+def _running_median(along: np.ndarray, window: int) -> np.ndarray:
+    """np.median(sliding_window_view(along, window, axis=1), axis=-1) of contiguous NaN-free rows:
+    the same values (the same order statistics, the same mean of the middle two), without the
+    general-purpose wrapping (which took a third of the hand test's time on these small rows)."""
+    channels, n = along.shape
+    step = along.strides[1]
+    windows = np.ndarray(
+        (channels, n - window + 1, window), along.dtype, along, 0, (along.strides[0], step, step)
+    )
     half = window // 2
     if window % 2:
-        return np.partition(windows, half, axis=1)[:, half]
-    part = np.partition(windows, (half - 1, half), axis=1)
-    return np.mean(part[:, half - 1 : half + 1], axis=1)
+        return np.partition(windows, half, axis=-1)[..., half]
+    part = np.partition(windows, (half - 1, half), axis=-1)
+    middle = np.add(part[..., half - 1], part[..., half])
+    return np.true_divide(middle, np.intp(2), out=middle, casting="unsafe")  # as np.mean of the two
 
 
 @functools.lru_cache(maxsize=64)
-def _window_index(n: int, window: int) -> np.ndarray:
-    return np.arange(n - window + 1)[:, None] + np.arange(window)[None, :]
+def _centred_index(n: int, window: int) -> np.ndarray:
+    """For each bin, the running median's window centred on it, kept inside the edge."""
+    return np.clip(np.arange(n) - window // 2, 0, n - window)
 
 
+@functools.lru_cache(maxsize=16)
 def _edge_bands(geo) -> list[tuple[int, int, list[tuple[slice, slice]]]]:
     """Per outer edge (0 top, 1 bottom, 2 left, 3 right): the first canonical pixel along it and
     the regions of its bands (rows, columns). Along the edge short of the corners (where the
@@ -119,8 +137,6 @@ def _crossings(
     top: np.ndarray, white: np.ndarray, valid: np.ndarray, geo
 ) -> tuple[list[tuple[int, int, int]], dict[int, np.ndarray]]:
     """The crossings, and the colour profiles (bands, bins, channels) of each edge that has one."""
-    if top.ndim == 2:
-        top = top[..., None]
     level = 255.0  # colours are under the local white
     out = []
     seen: dict[int, np.ndarray] = {}
@@ -130,8 +146,9 @@ def _crossings(
         along_cell = geo.cell_h if transposed else geo.cell_w
         min_bins = max(2, round(MIN_RUN * along_cell / BIN_PX))
         devs, profiles = [], []
+        running = np.ones(0, bool)  # where every band so far differs
         for index, where in enumerate(regions):
-            prof, good = _profile(top, white, valid, where)
+            prof, good = _profile(top, white, valid, where, transposed)
             threshold = DEVIATION if index == 0 else OUTER_DEVIATION
             dev = _deviates(prof, good, round(WINDOW_CELLS * along_cell / BIN_PX), threshold * level)
             quiet = index == 0 and not _has_run(
@@ -146,6 +163,9 @@ def _crossings(
                 dev = _widened(dev, round(SLANT_ALONG * cell / BIN_PX))
             devs.append(dev)
             profiles.append(prof)
+            running = dev.copy() if index == 0 else running & dev
+            if 0 < index < len(BANDS) - 1 and not _has_run(running, min_bins):
+                break  # no place differs in every band so far: none can differ in all of them
         if len(devs) < len(BANDS):
             continue
         hits = np.logical_and.reduce(devs)
@@ -219,6 +239,7 @@ def _has_run(flags: np.ndarray, length: int) -> bool:
     return bool((run >= length).any())
 
 
+@functools.lru_cache(maxsize=64)
 def _perpendicular_lines(n: int, a0: int, geo, transposed: bool) -> np.ndarray:
     """Bins of an edge's inner band where the two inner grid lines cross it (they always differ)."""
     out = np.zeros(n, bool)

@@ -33,6 +33,7 @@ import numpy as np
 
 from swarmplay_rt.ports import BoardReading, CellState
 from swarmplay_rt.vision import hands, marks
+from swarmplay_rt.vision.arrays import any_of, percentile
 from swarmplay_rt.vision.calibration import CameraCalibration
 from swarmplay_rt.vision.canonical import (
     MARGIN_PX,
@@ -48,11 +49,16 @@ COLOUR_SATURATION = 70  # of 255: skin and sleeves are above, white board and bl
 THUMB = 12  # a cell's look, kept as THUMB x THUMB of the normalised image
 SAME_MEAN = 0.035  # mean absolute change of a cell's look still counted as unchanged
 SAME_MAX = 0.22
+_DARK_KERNEL = np.ones((3, 3), np.uint8)
 SOFT_INK = 0.7  # a second look at a small object that falls apart at INK
-FAINT_OBJECT = 0.0075  # of the cell's area, darker than SOFT_INK in one piece: not empty
+SOFT_LOOKS = (SOFT_INK, 0.8)  # and a third, softer still (light mounts and battery under a lamp)
+FAINT_OBJECT = 3  # pixels darker than SOFT_INK in one piece (a drone under glare shows no more): not empty
 FAINT_CORE = 0.6  # of the local white: the darkest of such an object (a soft shadow stays above)
+FAINT_INSET = 0.03  # of a cell in from its lines: up to there a drone may reach, no further
+FAINT_JOIN_PX = 5  # pieces of it up to 4 pixels apart are one (a light battery parts a drone's frame)
 DRONE_ONE_PIECE_SOFT = 0.8  # of the softer ink in the largest piece
 STRAY_INSET = 0.15  # of a cell in from its lines: ink there belongs to the cell, not a line
+TINTED_EMPTY = 0.5  # of a cell's inside in skin or clothes colours: not an empty cell
 HIDDEN_SATURATION = 35  # of 255, over a hidden ring: white and grey cards below, the palest skin above
 
 
@@ -141,26 +147,47 @@ class BoardReader:
         return self._normalise(self.canonical(image))
 
     def _normalise(self, grey: np.ndarray) -> np.ndarray:
-        return grey.astype(np.float32) / self._white(grey)
+        return grey.astype(np.float32) / self._whites(grey)[1]
 
-    def _white(self, grey: np.ndarray) -> np.ndarray:
-        """The local white (float32): a max filter of a quarter-size copy, wider than a cell, blurred."""
+    def _whites(self, grey: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Local whites (float32, of a quarter-size copy, blurred): the envelope (a max filter
+        wider than any mark and most cards) and the board's white (a closing: that max filter,
+        then as wide a min filter). The envelope carries a steep shadow's bright side half its
+        width into the shade (a light propeller disc there looked as dark as ink): ink is judged
+        under the board's white (it follows a linear ramp exactly). The hand test keeps the
+        envelope (under its own white a sleeve over the floor looks as even as the floor)."""
         h, w = grey.shape
         small = cv2.resize(grey, (w // 4, h // 4), interpolation=cv2.INTER_AREA)
-        k = round(1.3 * self.geometry.cell_w / 4) | 1  # wider than any mark and most cards
-        small = cv2.dilate(small, cv2.getStructuringElement(cv2.MORPH_RECT, (k, k)))
-        small = cv2.blur(small, (5, 5))
-        background = cv2.resize(small, (w, h), interpolation=cv2.INTER_LINEAR)
-        np.maximum(background, 8, out=background)  # on the bytes: the same, and a quarter the work
-        return background.astype(np.float32)
+        k = round(1.3 * self.geometry.cell_w / 4) | 1
+        square = cv2.getStructuringElement(cv2.MORPH_RECT, (k, k))
+        envelope = cv2.dilate(small, square)
+        board = cv2.erode(envelope, square)
+        out = []
+        for small_white in (envelope, board):
+            background = cv2.resize(cv2.blur(small_white, (5, 5)), (w, h), interpolation=cv2.INTER_LINEAR)
+            cv2.max(background, 8, dst=background)  # on the bytes: the same, and a tenth of np.maximum's time
+            out.append(background.astype(np.float32))
+        return out[0], out[1]
 
     # -- the board as last confirmed -------------------------------------------------------------
 
     def _looks(self, norm: np.ndarray) -> list[np.ndarray]:
+        """Per cell, its look: (2, THUMB, THUMB), the normalised image averaged, and its darkest
+        3 x 3 pixels averaged (a small faint thing, a drone of light parts, averages away in the
+        first and not in the second)."""
         out = []
         for cell in range(9):
             x0, y0, x1, y1 = self.geometry.cell_box(cell, 0.1)
-            out.append(cv2.resize(norm[y0:y1, x0:x1], (THUMB, THUMB), interpolation=cv2.INTER_AREA))
+            crop = norm[y0:y1, x0:x1]
+            dark = cv2.erode(crop, _DARK_KERNEL)
+            out.append(
+                np.stack(
+                    [
+                        cv2.resize(crop, (THUMB, THUMB), interpolation=cv2.INTER_AREA),
+                        cv2.resize(dark, (THUMB, THUMB), interpolation=cv2.INTER_AREA),
+                    ]
+                )
+            )
         return out
 
     def confirm(self, image: np.ndarray, cells: Sequence[CellState | str] = (CellState.EMPTY,) * 9) -> None:
@@ -193,18 +220,25 @@ class BoardReader:
         top, grey, valid = self._warp(frame)
         geo = self.geometry
         inner = grey[MARGIN_PX : geo.height - MARGIN_PX, MARGIN_PX : geo.width - MARGIN_PX]
-        level = float(np.percentile(inner[::4, ::4], 90))
+        level = percentile(inner[::4, ::4], 90)
         if level < MIN_BOARD_GREY:
             return unreadable("the image is too dark to see the board")
-        white = self._white(grey)
+        envelope, white = self._whites(grey)
         norm = grey.astype(np.float32) / white
+        foreign = _Lazy(lambda: self._foreign(top, grey.astype(np.float32) / envelope, lines, valid))
         ink = ((norm < INK) & valid).astype(np.uint8)
-        lines = self._grid_lines.mask(ink)
+        dark = ((grey < INK * envelope) & valid).astype(np.uint8)  # ink under the envelope: more
+        lines = self._grid_lines.mask(dark)  # the lines and a dark arm as they were found before
         seen = int(self._grid_lines.segments(lines).sum())  # cards may hide most lines, a wrong view all
-        crossing = self._edges.crossings(top, white, valid, geo)
+        if seen < MIN_SEGMENTS:  # thin light lines, blurred, may stay above INK: look again softer
+            soft_lines = self._grid_lines.mask(((norm < SOFT_INK) & valid).astype(np.uint8))
+            soft_seen = int(self._grid_lines.segments(soft_lines).sum())
+            if soft_seen >= MIN_SEGMENTS:
+                lines, seen = soft_lines, soft_seen
+        crossing = self._edges.crossings(top, envelope, valid, geo)
         covered: set[int] = set()
         if crossing:
-            covered = hands.covered_cells(self._foreign(top, norm, lines, valid), crossing, geo)
+            covered = hands.covered_cells(foreign(), crossing, geo)
         if seen < MIN_SEGMENTS:
             # part of the grid in view under something large (a person leaning over), or none of it
             reading = unreadable(
@@ -220,7 +254,10 @@ class BoardReader:
         )  # 16-bit labels: less than half the time of 32-bit ones, and enough for any view
         owner = self._owners(stats, centroids, labels, lines)
         self._stat_rows = stats.tolist()
-        reaching = self._reaching_in(labels, stats)  # a dark arm from beyond the board
+        # a dark arm from beyond the board, under the envelope (the board's white fills a wide sleeve)
+        dark &= ~cv2.dilate(lines, np.ones((3, 3), np.uint8))
+        _, arm_labels, arm_stats, _ = cv2.connectedComponentsWithStats(dark, connectivity=8, ltype=cv2.CV_16U)
+        reaching = self._reaching_in(arm_labels, arm_stats)
         if reaching:
             covered |= reaching
             crossing = crossing or [(-1, 0, 0)]
@@ -228,7 +265,7 @@ class BoardReader:
         self._norm, self._lines = norm, lines
         self._outside = None
         self._top = top
-        self._foreign_now = lambda: self._foreign(top, norm, lines, valid)
+        self._foreign_now = foreign
         states: list[CellState] = []
         confidence: list[float] = []
         for cell in range(9):
@@ -253,6 +290,12 @@ class BoardReader:
                 # the cell looks as when it was confirmed and nothing clear is seen: still so
                 # (a piece the shape test cannot name, a drone of light parts that shows little ink)
                 state, conf = memory.state, 0.9
+            if state is CellState.EMPTY and self._tinted_cell(top, cell):
+                # an empty cell is white board; one mostly skin or clothes coloured is under someone
+                # leaning over the board (divided by its own brightness, as even as the board was)
+                state, conf = CellState.UNKNOWN, 0.0
+                covered.add(cell)
+                crossing = crossing or [(-1, 0, 0)]
             states.append(state)
             confidence.append(conf)
         if not covered:
@@ -282,15 +325,17 @@ class BoardReader:
         h, w = labels.shape
         x, y, bw, bh = stats[:, 0], stats[:, 1], stats[:, 2], stats[:, 3]
         edge = np.flatnonzero((x <= 0) | (y <= 0) | (x + bw >= w) | (y + bh >= h))
-        edge = edge[edge > 0]
-        if edge.size == 0:
-            return set()
         geo = self.geometry
         boxes = [geo.cell_box(cell, 0.15) for cell in range(9)]
         gx0, gy0 = boxes[0][:2]
         gx1, gy1 = boxes[8][2:]
+        # only pieces whose bounding box reaches the cells' insides can have pixels there
+        reach = (x[edge] < gx1) & (x[edge] + bw[edge] > gx0) & (y[edge] < gy1) & (y[edge] + bh[edge] > gy0)
+        edge = edge[(edge > 0) & reach]
+        if edge.size == 0:
+            return set()
         grid = labels[gy0:gy1, gx0:gx1]  # the cells' insides only: the floor is far from them
-        reaching = _any_of(grid, edge)
+        reaching = any_of(grid, edge)
         cells: set[int] = set()
         for cell, (x0, y0, x1, y1) in enumerate(boxes):
             inside = reaching[y0 - gy0 : y1 - gy0, x0 - gx0 : x1 - gx0]
@@ -350,14 +395,17 @@ class BoardReader:
             return (CellState.UNKNOWN, 0.0) if tinted else (CellState.DRONE, 0.8)
         state, conf = self._partly_hidden_o(xs + x0, ys + y0, cell)
         if state is CellState.UNKNOWN and shape.reach <= marks.DRONE_RADIUS[1]:
-            state, conf = self._faint_drone((x0, y0, x1, y1), cell, top)
+            for soft in SOFT_LOOKS:  # the lighter its parts, the softer the look it needs
+                state, conf = self._faint_drone((x0, y0, x1, y1), cell, top, soft)
+                if state is not CellState.UNKNOWN:
+                    break
         return state, conf
 
     def _faint_drone(
-        self, box: tuple[int, int, int, int], cell: int, top: np.ndarray
+        self, box: tuple[int, int, int, int], cell: int, top: np.ndarray, soft_ink: float = SOFT_INK
     ) -> tuple[CellState, float]:
         """A small object whose ink falls apart (a drone of light parts, its thin arms blurred):
-        judged again on what is darker than SOFT_INK of the local white around it, in one piece."""
+        judged again on what is darker than `soft_ink` of the local white around it, in one piece."""
         geo = self.geometry
         grow = round(0.1 * self._cell_px)
         cx0, cy0, cx1, cy1 = geo.cell_box(cell, 0.08)
@@ -366,7 +414,7 @@ class BoardReader:
         if x1 - x0 < 3 or y1 - y0 < 3:
             return CellState.UNKNOWN, 0.0
         near_lines = cv2.dilate(self._lines[y0 - 2 : y1 + 2, x0 - 2 : x1 + 2], np.ones((5, 5), np.uint8))
-        soft = ((self._norm[y0:y1, x0:x1] < SOFT_INK) & (near_lines[2:-2, 2:-2] == 0)).astype(np.uint8)
+        soft = ((self._norm[y0:y1, x0:x1] < soft_ink) & (near_lines[2:-2, 2:-2] == 0)).astype(np.uint8)
         count, labels, stats, _ = cv2.connectedComponentsWithStats(soft, connectivity=8)
         if count < 2:
             return CellState.UNKNOWN, 0.0
@@ -392,6 +440,12 @@ class BoardReader:
             return CellState.UNKNOWN, 0.0
         return CellState.DRONE, 0.6
 
+    def _tinted_cell(self, top: np.ndarray, cell: int) -> bool:
+        """Most of the cell's inside skin or clothes coloured (a neighbour's kraft card: a side)."""
+        x0, y0, x1, y1 = self.geometry.cell_box(cell, STRAY_INSET)
+        sample = top[y0:y1:3, x0:x1:3]  # for a share, every third pixel each way is enough
+        return top.ndim == 3 and np.count_nonzero(_colourful(sample)) > TINTED_EMPTY * sample[..., 0].size
+
     def _stray_ink(self, blobs: np.ndarray, cell: int) -> bool:
         """Ink well inside the cell (away from its lines) that no blob of this cell accounts for."""
         x0, y0, x1, y1 = self.geometry.cell_box(cell, STRAY_INSET)
@@ -401,21 +455,26 @@ class BoardReader:
         """Something darker than SOFT_INK of the local white, compact and well inside the cell (a
         light gradient, a lamp's highlight around it or a card's shadow runs on to the cell's
         sides)."""
-        x0, y0, x1, y1 = self.geometry.cell_box(cell, 0.08)
+        x0, y0, x1, y1 = self.geometry.cell_box(cell, FAINT_INSET)
         if float(self._norm[y0:y1, x0:x1].min()) >= FAINT_CORE:
             return False  # nothing there as dark as such an object's core
         near_lines = cv2.dilate(self._lines[y0 - 2 : y1 + 2, x0 - 2 : x1 + 2], np.ones((5, 5), np.uint8))
-        soft = ((self._norm[y0:y1, x0:x1] < SOFT_INK) & (near_lines[2:-2, 2:-2] == 0)).astype(np.uint8)
-        if not soft.any():
-            return False
-        _, labels, stats, _ = cv2.connectedComponentsWithStats(soft, connectivity=8)
-        x, y, w, h, area = (stats[:, i] for i in range(5))
-        inside = (x > 0) & (y > 0) & (x + w < soft.shape[1]) & (y + h < soft.shape[0])
-        inside &= area >= FAINT_OBJECT * self._cell_px**2
-        inside[0] = False
         norm = self._norm[y0:y1, x0:x1]
-        # with a core clearly darker than a soft shadow's
-        return any(float(norm[labels == k].min()) < FAINT_CORE for k in np.flatnonzero(inside))
+        soft = ((norm < SOFT_INK) & (near_lines[2:-2, 2:-2] == 0)).astype(np.uint8)
+        if not np.logical_and(soft, norm < FAINT_CORE).any():
+            return False  # no core that dark away from the lines: no piece below can have one
+        near = cv2.dilate(soft, np.ones((FAINT_JOIN_PX, FAINT_JOIN_PX), np.uint8))  # pieces: one
+        _, labels, stats, _ = cv2.connectedComponentsWithStats(near, connectivity=8)
+        x, y, w, h = (stats[:, i] for i in range(4))
+        half = FAINT_JOIN_PX // 2
+        inside = (x > half) & (y > half) & (x + w < soft.shape[1] - half) & (y + h < soft.shape[0] - half)
+        inside[0] = False
+        for k in np.flatnonzero(inside):
+            piece = (labels == k) & (soft > 0)
+            # more than a speck, with a core clearly darker than a soft shadow's
+            if np.count_nonzero(piece) >= FAINT_OBJECT and float(norm[piece].min()) < FAINT_CORE:
+                return True
+        return False
 
     def _partly_hidden_o(self, xs: np.ndarray, ys: np.ndarray, cell: int) -> tuple[CellState, float]:
         """An O card partly under a neighbour's card, or its ring cut where a line runs: most of
@@ -464,18 +523,20 @@ class BoardReader:
         """Whether anything not white board within `radius` of (cx, cy) is joined to the edge of
         the view (an arm, a sleeve; a card on the board never gets that far)."""
         if self._outside is None:
-            _, labels = cv2.connectedComponents(self._foreign_now().astype(np.uint8), connectivity=8)
+            count, labels = cv2.connectedComponents(self._foreign_now().astype(np.uint8), connectivity=8)
             edge = np.unique(np.concatenate([labels[0], labels[-1], labels[:, 0], labels[:, -1]]))
-            self._outside = (labels, edge[edge > 0])
-        labels, edge = self._outside
-        if edge.size == 0:
+            joined = np.zeros(count, bool)  # per piece: joined to the edge of the view
+            joined[edge[edge > 0]] = True
+            self._outside = (labels, joined)
+        labels, joined = self._outside
+        if not joined.any():
             return False
         h, w = labels.shape
         x0, x1 = max(0, int(cx - radius)), min(w, int(cx + radius) + 1)
         y0, y1 = max(0, int(cy - radius)), min(h, int(cy + radius) + 1)
         yy, xx = np.ogrid[y0:y1, x0:x1]
         disc = (xx - cx) ** 2 + (yy - cy) ** 2 <= radius * radius
-        return bool(_any_of(labels[y0:y1, x0:x1][disc], edge).any())
+        return bool(joined[labels[y0:y1, x0:x1][disc]].any())
 
     def _remember(self, looks: _Lazy, states: Iterable[CellState]) -> None:
         if self.confirm_frames <= 0:
@@ -490,14 +551,6 @@ class BoardReader:
                 memory.candidate, memory.streak = state, 1
             if memory.streak >= self.confirm_frames:
                 memory.look, memory.state = looks()[cell], state
-
-
-def _any_of(labels: np.ndarray, wanted: np.ndarray) -> np.ndarray:
-    """labels == any of `wanted` (a few label numbers; np.isin's set-up costs more)."""
-    out = labels == wanted[0]
-    for label in wanted[1:]:
-        out |= labels == label
-    return out
 
 
 class _Lazy:
@@ -520,7 +573,9 @@ def _same(a: np.ndarray, b: np.ndarray) -> bool:
 def _colourful(top_bgr: np.ndarray) -> np.ndarray:
     """Pixels clearly coloured and not dark (skin, sleeves, kraft); the board, lines and ink are grey."""
     hsv = cv2.cvtColor(top_bgr, cv2.COLOR_BGR2HSV)
-    return (hsv[..., 1] > COLOUR_SATURATION) & (hsv[..., 2] > 60)
+    # (S > COLOUR_SATURATION) & (V > 60) in one pass, as 0/1 bytes viewed as bool
+    mask = cv2.inRange(hsv, (0, COLOUR_SATURATION + 1, 61), (255, 255, 255))
+    return cv2.min(mask, 1, dst=mask).view(bool)
 
 
 def with_problem(reading: BoardReading, problem: str) -> BoardReading:
