@@ -162,10 +162,12 @@ def separation_yield(
             return conflicts
         de = e[:, None, :] - e[None, :, :]
         near = (np.hypot(de[..., 0], de[..., 1]) < h_sep_m) & (np.abs(de[..., 2]) < v_sep_m)
+        np.fill_diagonal(near, False)
+        if not near.any():
+            return conflicts  # no pair near: whether they close in does not matter (the usual case)
         dp = est_pos_m[:, None, :] - est_pos_m[None, :, :]
         dv = est_vel_m_s[:, None, :] - est_vel_m_s[None, :, :]
         closing = (dp * dv).sum(axis=2) < 0.0
-        np.fill_diagonal(near, False)
         # Closing in: both stop; still near but no longer closing: the later one stays stopped.
         conflicts |= (near & (closing | later)).any(axis=1)
     return conflicts
