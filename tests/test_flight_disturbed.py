@@ -100,14 +100,6 @@ def test_trim_bias_is_learned_and_kept_so_landings_stay_within_a_centimetre(aren
     assert max(first + second) < 0.01
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="known gap: the fourth landing (back on pad 1 from cell 7) is 10.7 mm off; the touchdown starts "
-    "within 8 mm of the spot and slower than 5 cm/s, and the draft carries the drone a few mm further. "
-    "Also asking that the drift 0.15 s ahead be within 8 mm lands it within 1 cm here, but in the combined "
-    "gust target (demo --games 3 --seed 4, all disturbances and gust_m_s=1.0) a drone waiting longer low "
-    "over its cell was then carried past the geofence",
-)
 def test_a_steady_draft_does_not_move_the_landings(arena):
     run = _disturbed(arena, 1, 6, draft_m_s2=0.5)
     run.run_s(0.3)

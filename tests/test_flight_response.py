@@ -45,10 +45,9 @@ def test_the_warning_leads_every_lift_off_and_overlaps_the_confirmation(answers)
 @pytest.mark.slow  # four games: about 15 s of CPU
 @pytest.mark.xfail(
     strict=False,
-    reason="known gap (these 4 games pass): median 3.52 s, max 4.45 s over 10 games (seed 4; "
-    "seed 11: 3.72 s, 4.59 s); the "
-    "slowest answers are far cells whose touchdown is stopped once (about 0.6 s) because the drone, "
-    "flowing on from its descent at a few cm/s, is predicted 12 mm off its spot 0.15 s ahead",
+    reason="known gap (these 4 games pass): median 3.54 s, max 4.40 s over 10 games (seed 4; "
+    "seed 11: 3.72 s, 4.41 s); left are the horizontal flight itself, the 0.81 s warning and the "
+    "touchdown, and far cells whose touchdown is stopped once (about 0.6 s)",
 )
 def test_answers_land_within_3_5_s_median_and_4_5_s_max_of_the_hand_leaving(answers):
     response = np.array([(a.touchdown_ns - a.hand_left_ns) / NS_PER_S for a in answers])

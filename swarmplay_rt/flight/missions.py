@@ -60,6 +60,10 @@ LANDED_HEIGHT_M = 0.01
 TOUCHDOWN_ABORT_M = 0.012
 TOUCHDOWN_COMMIT_M = 0.025
 TOUCHDOWN_DRIFT_AHEAD_S = 0.15
+# The drift's line (metres) lies further out: a touchdown flowing on from its descent starts
+# within TOUCHDOWN_ALIGN_M at up to TOUCHDOWN_ALIGN_SPEED_M_S, which may carry it to 8 + 7.5 mm
+# 0.15 s ahead; at 12 mm 11 of the 38 touchdowns of demo --seed 11 stopped at once (0.6 s each).
+TOUCHDOWN_DRIFT_ABORT_M = 0.014
 MAX_REALIGNS = 4
 # A drone pushed this far (metres, horizontally) off its reference while it descends, lower than
 # PUSHED_CLIMB_M above the touchdown height: it is stopped where it is, climbs there, and comes
@@ -260,7 +264,8 @@ class MissionMachine:
         ahead = TOUCHDOWN_DRIFT_AHEAD_S
         drift = math.hypot(p[0] + v[0] * ahead - seg.target_m[0], p[1] + v[1] * ahead - seg.target_m[1])
         high = p[2] > rest_z + TOUCHDOWN_COMMIT_M
-        if max(off, drift) > TOUCHDOWN_ABORT_M and high and self._realigns[i] < MAX_REALIGNS:
+        pushed = off > TOUCHDOWN_ABORT_M or drift > TOUCHDOWN_DRIFT_ABORT_M
+        if pushed and high and self._realigns[i] < MAX_REALIGNS:
             self._realign(i, seg, rest_z)  # pushed off the spot before touching: stop, align, again
             return
         slow = abs(v[2]) < LANDED_SPEED_M_S and float(np.hypot(v[0], v[1])) < LANDED_SPEED_M_S
