@@ -101,6 +101,8 @@ class FlightStack:
         self.blind, self.fault_reason = st.blind, st.fault_reason
         self.mission_start_ns, self.mission_end_ns = st.mission_start_ns, st.mission_end_ns
         self.takeoff_ns, self.planned_duration_s = st.takeoff_ns, st.planned_duration_s
+        self.descent_ns, self.over_goal_ns = st.descent_ns, st.over_goal_ns
+        self.touchdown_start_ns = st.touchdown_start_ns
         self.yaw_rad, self.tilt_rad = st.yaw_rad, st.tilt_rad
         self.link_ok, self.battery_v = st.link_ok, st.battery_v
         self.flying_mask = st.flying_mask
@@ -348,6 +350,7 @@ class FlightStack:
         except Exception as exc:  # a bug must not stop the stream: everything airborne descends
             self.internal_errors += 1
             self.ctrl.acc_cmd.fill(0.0)  # everything airborne lands blind: nothing commanded
+            self.ctrl.level(np.ones(self.n, dtype=bool))
             self.events.append(
                 Event(int(t_ns), -1, EventKind.INTERNAL_ERROR, f"internal error {type(exc).__name__}: {exc}")
             )
@@ -371,6 +374,7 @@ class FlightStack:
             acc = self.ctrl.acc_cmd
             if np.count_nonzero(acc):
                 acc.fill(0.0)
+                self.ctrl.level(~self.flying_mask)
             self._output(flying, out)
             return
         closed = self.flying_mask & ~st.blind
@@ -389,9 +393,9 @@ class FlightStack:
         )
 
     def _estimate(self, t_ns: int, frame: MocapFrame | None, link: LinkStatus | None) -> None:
-        """Filters (with the accelerations last commanded: zero for every drone the controller
-        did not fly last tick), attitude of the drones awake, link."""
-        acc = self.ctrl.acc_cmd
+        """Filters (with the accelerations the last commands are expected to give: zero for every
+        drone the controller did not fly last tick), attitude of the drones awake, link."""
+        acc = self.ctrl.acc_expected
         locked = self.state.firmware_locked
         if locked.any():  # commands that cannot reach a locked firmware are no input to its filter
             acc[locked] = 0.0
@@ -424,6 +428,7 @@ class FlightStack:
         rows = closed.nonzero()[0].tolist()
         if len(rows) < self.n:  # the others are commanded nothing by the controller
             self.ctrl.acc_cmd[~closed] = 0.0
+            self.ctrl.level(~closed)
         if not rows:
             return
         est = self.est

@@ -85,6 +85,8 @@ class FramePoller:
     `frames_read`, `read_failures`).
     not_before_ns: no request before this loop time (the rate limit carried over from a last game).
     reads: where frames are read (a worker thread on the rigs); None: on the tick, by `reader`.
+    hand_interval_ns: after a frame that shows a hand over the board, the next one this soon (None:
+    `interval_ns`): the hand leaving is what the answer waits for, so it is seen sooner.
     """
 
     def __init__(
@@ -95,11 +97,13 @@ class FramePoller:
         counters: MatchCounters,
         *,
         not_before_ns: int = 0,
+        hand_interval_ns: int | None = None,
         reads: BoardReadsPort | None = None,
     ) -> None:
         self._camera = camera
         self._reads: BoardReadsPort = reads if reads is not None else InlineBoardReads(reader)
         self.interval_ns = int(interval_ns)
+        self.hand_interval_ns = None if hand_interval_ns is None else int(hand_interval_ns)
         self.counters = counters
         self.next_ns = not_before_ns
         self.pending = False  # a frame asked for, not yet handed to the reader
@@ -165,6 +169,8 @@ class FramePoller:
         if self.read_failed:
             self._failed(t_ns, reading.problem or "the board reader failed")
         self.counters.frames_read += 1
+        if reading.hand_over_board and self.hand_interval_ns is not None:
+            self.next_ns = min(self.next_ns, self._requested_ns + self.hand_interval_ns)
         self.last_reading = reading
         self.last_frame_ns = self._frame_ns
         return reading

@@ -137,10 +137,10 @@ class Match:
         self.counters = MatchCounters()
         self.outcome: str | None = None
         self.hand_over_board = False
-        # The rate limit carries over from the last game (camera_not_before_ns).
         self._frames = FramePoller(camera, reader, config.camera_interval_ns, self.counters, reads=reads)
-        self._frames.not_before(camera_not_before_ns)
+        self._frames.not_before(camera_not_before_ns)  # the rate limit carries over from the last game
         self._frames.faults = self.faults  # a failed read is told there
+        self._frames.hand_interval_ns = config.hand_camera_interval_ns  # the hand leaving, seen sooner
         self.last_cue: Cue | None = None
         self.heading: tuple[int, int] | None = None  # (drone 0-based, cell) while a drone moves
 
