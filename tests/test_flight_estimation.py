@@ -198,3 +198,39 @@ def test_the_batched_steady_state_step_is_filterpys_own_steady_state_step(seed):
             kf.update_steadystate(z[i][:, None])
             np.testing.assert_allclose(est.filters[i].x[:, 0], kf.x[:, 0], rtol=0, atol=1e-12)
     assert compared > 100
+
+
+def test_full_filtering_with_kept_covariances_is_filterpys_own_predict_and_update():
+    """Drones leaving the steady state again and again (dropouts) walk the same covariances, which
+    are handed back from `CovarianceSteps`; every full step must still give, bit for bit, what
+    each drone's own filterpy KalmanFilter.predict + update gives (state and covariance), and the
+    kept steps must really be used."""
+    import copy
+
+    rng = np.random.default_rng(5)
+    n = 3
+    est = SwarmEstimator(n)
+    pos = rng.uniform(-1.0, 1.0, (n, 3))
+    compared = 0
+    for k in range(400):
+        acc = rng.normal(0.0, 1.0, (n, 3))
+        pos = pos + rng.normal(0.0, 0.002, (n, 3))
+        seen = np.ones(n, dtype=bool)
+        if k % 40 == 39:
+            seen[k // 40 % n] = False  # a dropout: full filtering again from the next frame
+        mirrors = [copy.deepcopy(kf) for kf in est.filters]
+        before = list(est.steady)
+        was_init = est.initialised.copy()
+        z = pos + rng.normal(0.0, 0.0005, (n, 3))
+        est.step((k + 1) * P, frame(k, z, seen), acc, acc)
+        for i, kf in enumerate(mirrors):
+            if before[i] or not was_init[i] or not seen[i] or est.rejects_in_row[i]:
+                continue
+            compared += 1
+            kf.predict(u=acc[i][:, None])
+            kf.update(z[i][:, None])
+            assert est.filters[i].x.tobytes() == kf.x.tobytes()
+            assert est.filters[i].P.tobytes() == kf.P.tobytes()
+            assert est.filters[i].K.tobytes() == kf.K.tobytes()
+    assert compared > 200
+    assert est._covariances.hits > 100

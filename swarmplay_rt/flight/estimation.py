@@ -142,6 +142,9 @@ class SwarmEstimator:
         self.regular_updates = [0] * n
         self._steady_dt_s = self._dt_s
         self._fixed = np.zeros(n, dtype=bool)
+        # The covariance recursion does not depend on the measurements: its steps are kept by
+        # their inputs' bits and handed back (the same arrays the same products would give).
+        self._covariances = CovarianceSteps(self._F, self._Q, self._dt_s)
 
     def _rejected(self, i: int, z: np.ndarray, t_ns: int) -> None:
         """A fix was gated out. A run of them that agree with each other is the drone itself,
@@ -250,7 +253,7 @@ class SwarmEstimator:
         kf = self.filters[i]
         kf.x = kf.x.copy()
         if predict_p:
-            kf.P = self._F @ kf.P @ self._F.T + self._Q
+            kf.P = self._covariances.predicted(kf.P, self._dt_s)
         return False
 
     def _steady_step(
@@ -370,6 +373,7 @@ class SwarmEstimator:
             if abs(dt_ns - self.period_ns) <= self.dt_tolerance_ns:
                 dt_ns = self.period_ns
             self._set_dt(dt_ns * 1e-9)
+            self._covariances.dt_s = self._dt_s
             self.filter_t_ns = target_ns
         if fresh is not None:
             zs2 = np.asarray(fresh.positions_m[:n], dtype=float)  # (n, 3)
@@ -473,14 +477,14 @@ class SwarmEstimator:
                 if st:
                     kf.predict_steadystate(u=u)
                 else:
-                    _predict(kf, u)
+                    _predict(kf, u, self._covariances)
             if new and seen[i]:
                 assert zs is not None
                 if st:
                     kf.update_steadystate(zs[i])
                     mahalanobis = kf.mahalanobis
                 else:
-                    mahalanobis = _update(kf, zs[i])
+                    mahalanobis = _update(kf, zs[i], self._covariances)
                 yi = kf.y[:, 0]
                 self._innov_sq[i] = float(yi @ yi)
                 if not st:
@@ -507,29 +511,86 @@ class SwarmEstimator:
                 X[:, i] = kf.x[:, 0]
 
 
-def _predict(kf: KalmanFilter, u: np.ndarray) -> None:
+class CovarianceSteps:
+    """The covariance half of filterpy's predict and update, kept by the bits of its inputs.
+
+    P, S, K follow from the last P, F, Q, H and R alone, never from a measurement, so a drone
+    that re-converges after a dropout (or starts again from a reset) walks the same sequence of
+    covariances it walked before: each step's result is computed once with filterpy's own
+    products and handed back after (read-only arrays, shared by the filters). Bounded: the store
+    starts empty again past `capacity` entries.
+    """
+
+    def __init__(self, F: np.ndarray, Q: np.ndarray, dt_s: float, capacity: int = 4096) -> None:
+        self._F, self._Q = F, Q
+        self.dt_s = dt_s  # the step length F and Q are set for now (part of every key)
+        self.capacity = capacity
+        self._predicted: dict[tuple[float, bytes], np.ndarray] = {}
+        self._updated: dict[tuple[bytes, bytes], tuple[np.ndarray, ...]] = {}
+        self.hits = 0
+        self.misses = 0
+
+    def predicted(self, P: np.ndarray, dt_s: float | None = None) -> np.ndarray:
+        """F P F' + Q (filterpy's predict: dot(dot(F, P), F.T) + Q)."""
+        key = (self.dt_s if dt_s is None else dt_s, P.tobytes())
+        got = self._predicted.get(key)
+        if got is not None:
+            self.hits += 1
+            return got
+        self.misses += 1
+        F = self._F
+        new: np.ndarray = dot(dot(F, P), F.T) + self._Q
+        new.flags.writeable = False
+        if len(self._predicted) >= self.capacity:
+            self._predicted.clear()
+        self._predicted[key] = new
+        return new
+
+    def updated(self, kf: KalmanFilter) -> tuple[np.ndarray, ...]:
+        """(S, SI, K, P) after filterpy's update of kf's P on its H and R."""
+        P, R = kf.P, kf.R
+        key = (P.tobytes(), R.tobytes())
+        got = self._updated.get(key)
+        if got is not None:
+            self.hits += 1
+            return got
+        self.misses += 1
+        H = kf.H
+        PHT = dot(P, H.T)
+        S = dot(H, PHT) + R
+        SI = inv(S)
+        K = dot(PHT, SI)
+        I_KH = kf._I - dot(K, H)
+        P_post = dot(dot(I_KH, P), I_KH.T) + dot(dot(K, R), K.T)
+        got = (S, SI, K, P_post)
+        for a in got:
+            a.flags.writeable = False
+        if len(self._updated) >= self.capacity:
+            self._updated.clear()
+        self._updated[key] = got
+        return got
+
+
+def _predict(kf: KalmanFilter, u: np.ndarray, covariances: CovarianceSteps) -> None:
     """filterpy's `KalmanFilter.predict(u)` (no fading memory: its alpha is 1), the same
-    products in the same order, so the same bits; without its bookkeeping."""
+    products in the same order, so the same bits; without its bookkeeping. The covariance comes
+    from `covariances` (read-only, so the prior needs no copy)."""
     F = kf.F
     kf.x = dot(F, kf.x) + dot(kf.B, u)
-    kf.P = dot(dot(F, kf.P), F.T) + kf.Q
+    kf.P = covariances.predicted(kf.P)
     kf.x_prior = kf.x.copy()
-    kf.P_prior = kf.P.copy()
+    kf.P_prior = kf.P
 
 
-def _update(kf: KalmanFilter, z: np.ndarray) -> float:
+def _update(kf: KalmanFilter, z: np.ndarray, covariances: CovarianceSteps) -> float:
     """filterpy's `KalmanFilter.update(z)` for a (3, 1) measurement, the same products in the
     same order, so the same bits; returns its Mahalanobis distance as `kf.mahalanobis` does. What
     this filter never reads is left out (the copies of z and the posterior, the likelihoods:
-    `kf.z`, `kf.x_post`, `kf.P_post`, `kf.mahalanobis` are stale after it)."""
-    H, R, P = kf.H, kf.R, kf.P
-    y = z - dot(H, kf.x)
-    PHT = dot(P, H.T)
-    S = dot(H, PHT) + R
-    SI = inv(S)
-    K = dot(PHT, SI)
+    `kf.z`, `kf.x_post`, `kf.P_post`, `kf.mahalanobis` are stale after it). S, SI, K and the new
+    P come from `covariances`."""
+    S, SI, K, P = covariances.updated(kf)
+    y = z - dot(kf.H, kf.x)
     kf.x = kf.x + dot(K, y)
-    I_KH = kf._I - dot(K, H)
-    kf.P = dot(dot(I_KH, P), I_KH.T) + dot(dot(K, R), K.T)
+    kf.P = P
     kf.y, kf.S, kf.SI, kf.K = y, S, SI, K
     return math.sqrt(dot(dot(y.T, SI), y).item())

@@ -251,6 +251,10 @@ class BoardRenderer:
         # unit sensor noise, drawn once from a fixed seed; each frame takes a random window of it
         pad = _NOISE_PAD
         self._noise_bank = np.random.default_rng(0x5EED).standard_normal((h + pad, w + pad), dtype=np.float32)
+        # Per-frame float32 planes, written afresh by every frame (never handed out).
+        self._light_buffer = np.empty((h, w, 3), np.float32)
+        self._work_buffer = np.empty((h, w, 3), np.float32)
+        self._scaled_banks: dict[float, tuple[np.ndarray, np.ndarray]] = {}  # sigma -> scaled, mirrored
         # The last hand-free scene's optics ((scene, blur), image), see `render`.
         self._optics_cache: tuple[tuple[BoardScene, float], np.ndarray] | None = None
         # The last board drawn with its pieces, without a hand (`_board_texture`).
@@ -258,14 +262,27 @@ class BoardRenderer:
         self.optics_cache_hits = 0
 
     def _noise(self, rng: np.random.Generator, sigma: float) -> np.ndarray:
+        """(h, w, 3) sensor noise of standard deviation sigma, the same in every colour plane: a
+        random window of the unit bank, maybe flipped. A view of the bank scaled once per sigma
+        (the same float32 products as scaling each window), kept also mirrored left to right, so
+        a mirrored window is a plain slice (a reversed axis of three-element pixels would make
+        numpy add pixel by pixel)."""
         w, h = self.size
         dx, dy = (int(v) for v in rng.integers(0, _NOISE_PAD, 2))
-        window = self._noise_bank[dy : dy + h, dx : dx + w]
-        if rng.random() < 0.5:
-            window = window[::-1]
-        if rng.random() < 0.5:
-            window = window[:, ::-1]
-        return window * np.float32(sigma)
+        banks = self._scaled_banks.get(sigma)
+        if banks is None:
+            scaled = np.repeat((self._noise_bank * np.float32(sigma))[:, :, None], 3, axis=2)
+            banks = self._scaled_banks[sigma] = (scaled, np.ascontiguousarray(scaled[:, ::-1]))
+            for bank in banks:
+                bank.flags.writeable = False
+        flip_rows = rng.random() < 0.5
+        if rng.random() < 0.5:  # columns dx + w - 1 ... dx of the bank, from its mirror
+            mirrored = banks[1]
+            x0 = mirrored.shape[1] - dx - w
+            window = mirrored[dy : dy + h, x0 : x0 + w]
+        else:
+            window = banks[0][dy : dy + h, dx : dx + w]
+        return window[::-1] if flip_rows else window
 
     # -- geometry ---------------------------------------------------------------------------
 
@@ -433,6 +450,7 @@ class BoardRenderer:
     # -- camera ------------------------------------------------------------------------------
 
     def _light_field(self, level: Difficulty, rng: np.random.Generator) -> np.ndarray:
+        """(h, w, 3) relative gain over the image, the same in every colour plane."""
         w, h = self.size
         lw, lh = max(4, w // 16), max(4, h // 16)
         ang = rng.uniform(0, 2 * math.pi)
@@ -451,7 +469,10 @@ class BoardRenderer:
             k = max(3, (lw // 6) | 1)
             shade = cv2.GaussianBlur(shade, (k, k), 0)
             field *= 1.0 - shade
-        return cv2.resize(field, (w, h), interpolation=cv2.INTER_LINEAR)
+        # Resized with its planes side by side: each plane interpolates as alone.
+        light = self._light_buffer
+        cv2.resize(cv2.merge((field, field, field)), (w, h), dst=light, interpolation=cv2.INTER_LINEAR)
+        return light
 
     def _optics(
         self, scene: BoardScene, rng: np.random.Generator, level: Difficulty
@@ -514,16 +535,13 @@ class BoardRenderer:
             image = cv2.filter2D(image, -1, kernel / kernel.sum())
         light = self._light_field(level, rng)
         noise = self._noise(rng, level.noise_sigma) if level.noise_sigma > 0 else None
-        # Colour plane by colour plane: the same float32 products and sums as broadcasting over the
-        # colour axis, in contiguous loops instead of three-element ones (a third of the time).
-        planes = []
-        for plane in cv2.split(image):
-            work = plane.astype(np.float32)
-            work *= light
-            if noise is not None:
-                work += noise
-            planes.append(cv2.convertScaleAbs(work))  # saturating; ink stays far above the noise
-        image = cv2.merge(planes)
+        # The float32 products and sums of the image's planes with the gain and the noise (cv2's
+        # mixed-depth multiply converts the bytes to float32 first, as astype does), saturated
+        # back to bytes; ink stays far above the noise.
+        work = cv2.multiply(image, light, dst=self._work_buffer, dtype=cv2.CV_32F)
+        if noise is not None:
+            np.add(work, noise, out=work)
+        image = cv2.convertScaleAbs(work)
         if level.jpeg_quality is not None:
             q = int(rng.integers(level.jpeg_quality[0], level.jpeg_quality[1] + 1))
             ok, data = cv2.imencode(".jpg", image, [cv2.IMWRITE_JPEG_QUALITY, q])
