@@ -2,10 +2,19 @@
 
 Target: 100 games in at most 3 minutes on this machine, at least 40 times faster than real time.
 quick=True plays 2 games (a smoke run).
+
+The run is the one `swarmplay demo --games N --seed 1 --json` makes (the same options, the same
+window of wall time: `world.run()` alone), so its `speedup` is the figure the command prints on
+the same host. Wall time on a shared machine measures the other work on it as much as this code,
+so each run also gives the host's load average over it and the speedup on the process's CPU time
+(simulated time over the CPU time of all its threads: the tick and the board reader, which the
+tick waits for in simulation). On a quiet host the two speedups agree; a wall figure well below
+the CPU one was made on a busy host.
 """
 
 from __future__ import annotations
 
+import os
 import time
 
 from swarmplay_rt.bench import Figures
@@ -23,6 +32,7 @@ def _play(games: int, seed: int) -> Figures:
         SimOptions(seed=seed, games=games, human=HumanConfig(think_s=(0.5 * think, 1.5 * think)))
     )
     freeze_after_startup()
+    load_before = os.getloadavg()[0]
     wall0, cpu0 = time.perf_counter(), time.process_time()
     try:
         world.run()
@@ -42,6 +52,10 @@ def _play(games: int, seed: int) -> Figures:
         "wall_time_s": round(wall_s, 2),
         "cpu_time_s": round(cpu_s, 2),
         "speedup": round(s["sim_time_s"] / wall_s, 1),
+        "cpu_speedup": round(s["sim_time_s"] / cpu_s, 1) if cpu_s > 0 else None,
+        # the host's 1-minute load average at the start and at the end (2 cores: above 2, this
+        # run shared them)
+        "load_avg": [round(load_before, 2), round(os.getloadavg()[0], 2)],
         "ticks": s["ticks"],
         "wall_us_per_tick": round(wall_s / max(1, s["ticks"]) * 1e6, 1),
         "p99_tick_compute_ms": s["p99_tick_compute_ms"],
@@ -61,22 +75,35 @@ def run(quick: bool) -> Figures:
     return {"runs": [_play(games, seed=1) for games in sizes]}
 
 
+def _x(speedup: float | None) -> str:
+    return "n/a" if speedup is None else f"{speedup:.1f}x"
+
+
+def _load(load: list[float] | None) -> str:
+    return "n/a" if not load else " - ".join(f"{v:.1f}" for v in load)
+
+
 def markdown(result: Figures) -> str:
     lines = [
         "`swarmplay demo` in process (seed 1, strategy rl, alternating first mover, simulated person of",
         "Improved Basic skill thinking 0.5-1.5 s), garbage collector frozen. Wall and CPU time of the",
         "loop only (start-up excluded); tick compute from the loop's own meter (wall clock, so it",
-        "includes time the VM lost to other work).",
+        "includes time the VM lost to other work). The same run as `swarmplay demo --games N --seed 1`:",
+        "its wall speedup is what the command prints on the same host. On CPU: simulated time over the",
+        "CPU time of the process's threads (the tick and the board reader it waits for), what a quiet",
+        "host gives on the wall; the host's load average at the start and end of the run says how",
+        "busy it was (2 cores).",
         "",
-        "| games | sim time | wall time | CPU time | faster than real time | us per tick | tick p99 | "
-        "tick max | collisions |",
-        "|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
+        "| games | sim time | wall time | CPU time | faster than real time | on CPU | host load | "
+        "us per tick | tick p99 | tick max | collisions |",
+        "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
     ]
     for r in result["runs"]:
         lines.append(
             f"| {r['games']} | {r['sim_time_s']:.0f} s | {r['wall_time_s']:.1f} s | "
             f"{r['cpu_time_s']:.1f} s | "
-            f"{r['speedup']:.1f}x | {r['wall_us_per_tick']:.0f} | {r['p99_tick_compute_ms']:.2f} ms | "
+            f"{r['speedup']:.1f}x | {_x(r.get('cpu_speedup'))} | {_load(r.get('load_avg'))} | "
+            f"{r['wall_us_per_tick']:.0f} | {r['p99_tick_compute_ms']:.2f} ms | "
             f"{r['max_tick_compute_ms']:.1f} ms | {r['collisions']} |"
         )
     last = result["runs"][-1]

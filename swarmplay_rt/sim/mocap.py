@@ -50,7 +50,12 @@ class SimMocap:
         self._latest: MocapFrame | None = None
         self._seq = 0
         self._quat = np.zeros((n_drones, 4))
+        # What frames hand out (read-only, shared by the frames while nothing changes): the bodies'
+        # quaternions as of the last change of attitude, and all seen.
+        self._quat_frame = self._quat.copy()
+        self._quat_frame.flags.writeable = False
         self._all_seen = np.ones(n_drones, dtype=bool)
+        self._all_seen.flags.writeable = False
         self._quat_att = [[math.nan] * 3 for _ in range(n_drones)]
 
     def capture(self, t_ns: int, pos_m: np.ndarray, att_rad: np.ndarray) -> None:
@@ -75,10 +80,11 @@ class SimMocap:
             unseen = [d or b for d, b in zip(dropped, blocked, strict=True)]
             mask = np.array(unseen, dtype=bool)
             pos[mask] = np.nan
+            quat = quat.copy()
             quat[mask] = np.nan
             seen = ~mask
         else:
-            seen = self._all_seen.copy()
+            seen = self._all_seen
         self._seq += 1
         pending = self._pending
         pending.append((t_ns, self._seq, pos, quat, seen))
@@ -96,7 +102,8 @@ class SimMocap:
             )
 
     def _quaternions(self, att_rad: np.ndarray) -> np.ndarray:
-        """A new (n, 4) array of the bodies' quaternions; only rotated bodies are recomputed."""
+        """The bodies' quaternions (n, 4), read-only: a new array when a body has rotated (only the
+        rotated ones recomputed), else the last one again."""
         now = att_rad.tolist()
         last = self._quat_att
         if now != last:  # NaN at first: unequal
@@ -107,7 +114,9 @@ class SimMocap:
                 for i in changed:
                     self._quat[i] = _quat_of(*now[i])
             self._quat_att = now
-        return self._quat.copy()
+            self._quat_frame = self._quat.copy()
+            self._quat_frame.flags.writeable = False
+        return self._quat_frame
 
     def restart(self) -> None:
         """Forget the frames in flight (the world was rearranged by hand)."""

@@ -62,6 +62,7 @@ class SimRadio:
         self._restart_until_ns = [0] * n
         self._restart_asked = [False] * n
         self._up = np.ones(n, dtype=bool)
+        self._status_key: tuple[bytes, bytes, float] | None = None
         self._status = LinkStatus(
             link_ok=np.ones(n, dtype=bool), link_quality=np.ones(n), battery_v=np.full(n, np.nan)
         )
@@ -142,6 +143,11 @@ class SimRadio:
 
     def link_status(self) -> LinkStatus:
         s = self._status
+        # Links, loss and batteries as at the last call: the status already says so.
+        key = (self.link_up.tobytes(), self.battery_v.tobytes(), self.loss_prob)
+        if key == self._status_key and not any(self._restart_until_ns):
+            return s
+        self._status_key = key
         up = self._up
         np.copyto(up, self.link_up)
         if any(self._restart_until_ns):
