@@ -105,6 +105,15 @@ def _camera_reader() -> BoardReader:
     return BoardReader(SimCamera(lambda: BoardScene(CELLS), SimClock(), np.random.default_rng(0)).calibration)
 
 
+def _still_board_poller(reads) -> tuple[SimClock, SimCamera, MatchCounters, FramePoller]:
+    """A frame poller over a camera that always shows the same board, on a fresh simulated clock."""
+    clock = SimClock()
+    camera = SimCamera(lambda: BoardScene(CELLS), clock, np.random.default_rng(1))
+    counters = MatchCounters()
+    poller = FramePoller(camera, None, INTERVAL_NS, counters, reads=reads)  # type: ignore[arg-type]
+    return clock, camera, counters, poller
+
+
 def test_simulation_hands_each_reading_over_in_the_tick_after_its_frame_whatever_the_reader_takes() -> None:
     runs = []
     for seed in (1, 2):
@@ -138,10 +147,7 @@ def test_a_longer_simulated_handover_is_just_as_repeatable() -> None:
 def test_on_the_rig_a_slow_read_never_holds_a_tick_and_the_one_slot_refuses_a_second_frame() -> None:
     gated = GatedReader(_camera_reader())
     worker = BoardReadWorker(gated)  # the real rig: picked up when done, never waited for
-    clock = SimClock()
-    camera = SimCamera(lambda: BoardScene(CELLS), clock, np.random.default_rng(1))
-    counters = MatchCounters()
-    poller = FramePoller(camera, None, INTERVAL_NS, counters, reads=worker)  # type: ignore[arg-type]
+    clock, camera, counters, poller = _still_board_poller(worker)
     try:
         assert poller.poll(0) is None and poller.reading  # requested, delivered, with the reader
         assert gated.entered.wait(GUARD_S)
@@ -171,11 +177,8 @@ def test_on_the_rig_a_slow_read_never_holds_a_tick_and_the_one_slot_refuses_a_se
 def test_a_reader_that_never_answers_is_given_up_and_its_slot_freed_once_it_does() -> None:
     gated = GatedReader(_camera_reader())
     worker = BoardReadWorker(gated)
-    clock = SimClock()
-    camera = SimCamera(lambda: BoardScene(CELLS), clock, np.random.default_rng(1))
-    counters = MatchCounters()
+    clock, _, counters, poller = _still_board_poller(worker)
     faults: list[MatchFault] = []
-    poller = FramePoller(camera, None, INTERVAL_NS, counters, reads=worker)  # type: ignore[arg-type]
     poller.faults = faults
     try:
         assert poller.poll(0) is None and gated.entered.wait(GUARD_S)  # the read has started
@@ -220,11 +223,8 @@ def test_a_simulated_wait_that_times_out_is_an_unreadable_frame_not_a_hang() -> 
 def test_a_reader_that_raises_gives_an_unreadable_frame_a_fault_once_and_goes_on(on_worker: bool) -> None:
     raising = RaisingReader(_camera_reader(), fail_on={2, 3})
     reads = BoardReadWorker(raising, handover_after_ns=TICK_NS) if on_worker else InlineBoardReads(raising)
-    clock = SimClock()
-    camera = SimCamera(lambda: BoardScene(CELLS), clock, np.random.default_rng(1))
-    counters = MatchCounters()
+    clock, _, counters, poller = _still_board_poller(reads)
     faults: list[MatchFault] = []
-    poller = FramePoller(camera, None, INTERVAL_NS, counters, reads=reads)  # type: ignore[arg-type]
     poller.faults = faults
     readings = []
     try:
