@@ -128,7 +128,10 @@ class SwarmEstimator:
         self._K = np.zeros((n, 6, 3))
         self._SI = np.zeros((n, 3, 3))
         self._steady_mask = np.zeros(n, dtype=bool)
-        self._steady_key = b""
+        # Bumped at every change of `_steady_mask` or of a steady drone's gain: the gathered rows
+        # and gains below are those of version `_steady_key`.
+        self._steady_version = 0
+        self._steady_key = -1
         self._steady_rows_list: list[int] = []
         self._steady_cache: tuple[np.ndarray, np.ndarray, np.ndarray] = (np.zeros(0, dtype=np.int64),) * 3
         # Steady state: after `converge_updates` regular full updates the gain has converged (20 at
@@ -227,6 +230,7 @@ class SwarmEstimator:
         self.rejects_in_row[drone] = 0
         self.steady[drone] = False
         self._steady_mask[drone] = False
+        self._steady_version += 1
         self.regular_updates[drone] = 0
         self._X[:, drone] = kf.x[:, 0]
 
@@ -237,11 +241,11 @@ class SwarmEstimator:
         if self.use_steady_state and self.regular_updates[i] >= self.converge_updates:
             self.steady[i] = True
             self._steady_mask[i] = True
+            self._steady_version += 1  # new gains: gather again
             kf = self.filters[i]
             self._K[i] = kf.K
             self._SI[i] = kf.SI
             self._s_axis[i] = float(np.trace(kf.S)) / 3.0
-            self._steady_key = b""  # new gains: gather again
             self._X[:, i] = kf.x[:, 0]
             kf.x = self._X[:, i : i + 1]
 
@@ -249,6 +253,7 @@ class SwarmEstimator:
         """Back to full filtering; with predict_p, the covariance takes this step's prediction."""
         self.steady[i] = False
         self._steady_mask[i] = False
+        self._steady_version += 1
         self.regular_updates[i] = 0
         kf = self.filters[i]
         kf.x = kf.x.copy()
@@ -326,7 +331,7 @@ class SwarmEstimator:
     def _steady_rows(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The drones in steady state with their gains and inverse innovation covariances,
         gathered again only when the set changes."""
-        key = self._steady_mask.tobytes()
+        key = self._steady_version
         if key != self._steady_key:
             rows = self._steady_mask.nonzero()[0]
             self._steady_rows_list = rows.tolist()
@@ -488,7 +493,7 @@ class SwarmEstimator:
                 yi = kf.y[:, 0]
                 self._innov_sq[i] = float(yi @ yi)
                 if not st:
-                    self._s_axis[i] = float(np.trace(kf.S)) / 3.0
+                    self._s_axis[i] = self._covariances.s_axis(kf.S)
                 if mahalanobis * mahalanobis > gate:
                     kf.x = kf.x_prior
                     if st:
@@ -527,6 +532,7 @@ class CovarianceSteps:
         self.capacity = capacity
         self._predicted: dict[tuple[float, bytes], np.ndarray] = {}
         self._updated: dict[tuple[bytes, bytes], tuple[np.ndarray, ...]] = {}
+        self._s_axis: dict[int, tuple[np.ndarray, float]] = {}  # by id of S (S kept alive with it)
         self.hits = 0
         self.misses = 0
 
@@ -545,6 +551,17 @@ class CovarianceSteps:
             self._predicted.clear()
         self._predicted[key] = new
         return new
+
+    def s_axis(self, S: np.ndarray) -> float:
+        """The innovation variance per axis, trace(S) / 3, of an S this store handed out."""
+        key = id(S)
+        got = self._s_axis.get(key)
+        if got is None or got[0] is not S:
+            got = self._s_axis[key] = (S, float(np.trace(S)) / 3.0)
+            if len(self._s_axis) > self.capacity:
+                self._s_axis.clear()
+                self._s_axis[key] = got
+        return got[1]
 
     def updated(self, kf: KalmanFilter) -> tuple[np.ndarray, ...]:
         """(S, SI, K, P) after filterpy's update of kf's P on its H and R."""

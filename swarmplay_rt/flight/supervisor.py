@@ -138,7 +138,7 @@ class Supervisor:
             else:
                 low_ticks[i] = 0
         self.flags = flags
-        if not s.link_ok.all() or any(self._silent_ticks):
+        if np.count_nonzero(s.link_ok) != s.link_ok.size or any(self._silent_ticks):
             self._watch_links()
         return flags
 
@@ -339,7 +339,7 @@ class Supervisor:
                 out.pitch_deg[i] = pitch_deg[i]
                 out.yaw_rate_dps[i] = yaw_rate_dps[i]
                 out.thrust[i] = thrust[i]
-        if self.s.firmware_locked.any():
+        if np.count_nonzero(self.s.firmware_locked):
             self._restarts(out)
 
     def _restarts(self, out: SetpointBatch) -> None:

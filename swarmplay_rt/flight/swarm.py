@@ -397,7 +397,7 @@ class FlightStack:
         drone the controller did not fly last tick), attitude of the drones awake, link."""
         acc = self.ctrl.acc_expected
         locked = self.state.firmware_locked
-        if locked.any():  # commands that cannot reach a locked firmware are no input to its filter
+        if np.count_nonzero(locked):  # commands that cannot reach a locked firmware: no input to its filter
             acc[locked] = 0.0
         self.est.step(t_ns, frame, acc, self._acc_prev)
         np.copyto(self._acc_prev, acc)
