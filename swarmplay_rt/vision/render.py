@@ -380,7 +380,11 @@ class BoardRenderer:
         self._fill(tex, _rect(centre[0], centre[1], *DRONE_BODY_M, yaw), DRONE_BGR)
         self._disc(tex, centre + np.array([0.01 * math.cos(yaw), 0.01 * math.sin(yaw)]), 0.003, (40, 40, 200))
 
-    def _draw_hand(self, tex: np.ndarray, scene: BoardScene, rng: np.random.Generator) -> tuple[int, ...]:
+    def _draw_hand(
+        self, tex: np.ndarray, scene: BoardScene, rng: np.random.Generator, *, covered: bool = True
+    ) -> tuple[int, ...]:
+        """Draw the arm and hand of `scene` on tex; the cells it covers (only when `covered`: the
+        camera's frames do not ask, and the lookup draws nothing from the generator)."""
         cell = scene.hand_cell
         assert cell is not None
         jitter = (rng.uniform(-0.04, 0.04), rng.uniform(-0.04, 0.04), rng.uniform(-0.3, 0.3))
@@ -411,15 +415,18 @@ class BoardRenderer:
         self._fill(tex, forearm, skin)
         self._fill(tex, palm, skin)
         self._fill(tex, thumb, tuple(int(v * 0.92) for v in skin))
-        return cells_covered(self.camera, [sleeve, forearm, palm, thumb])
+        return cells_covered(self.camera, [sleeve, forearm, palm, thumb]) if covered else ()
 
-    def draw_texture(self, scene: BoardScene, rng: np.random.Generator) -> tuple[np.ndarray, tuple[int, ...]]:
-        """The scene drawn top-down (read-only when no hand is drawn on it) and the cells the hand covers."""
+    def draw_texture(
+        self, scene: BoardScene, rng: np.random.Generator, *, covered: bool = True
+    ) -> tuple[np.ndarray, tuple[int, ...]]:
+        """The scene drawn top-down (read-only when no hand is drawn on it) and the cells the hand
+        covers (with `covered`; else ())."""
         tex = self._board_texture(scene)
         occluded: tuple[int, ...] = ()
         if scene.hand_cell is not None:
             tex = tex.copy()
-            occluded = self._draw_hand(tex, scene, rng)
+            occluded = self._draw_hand(tex, scene, rng, covered=covered)
         return tex, occluded
 
     def _board_texture(self, scene: BoardScene) -> np.ndarray:
@@ -475,10 +482,11 @@ class BoardRenderer:
         return light
 
     def _optics(
-        self, scene: BoardScene, rng: np.random.Generator, level: Difficulty
+        self, scene: BoardScene, rng: np.random.Generator, level: Difficulty, *, covered: bool = True
     ) -> tuple[np.ndarray, tuple[int, ...]]:
-        """The scene drawn, seen through the lens and focus-blurred (read-only: it may be cached)."""
-        tex, occluded = self.draw_texture(scene, rng)
+        """The scene drawn, seen through the lens and focus-blurred (read-only: it may be cached),
+        and the cells the hand covers (with `covered`)."""
+        tex, occluded = self.draw_texture(scene, rng, covered=covered)
         w, h = self.size
         if self._maps is not None:
             image = cv2.remap(
@@ -516,7 +524,7 @@ class BoardRenderer:
             image, occluded = cached[1], ()
             self.optics_cache_hits += 1
         else:
-            image, occluded = self._optics(scene, rng, level)
+            image, occluded = self._optics(scene, rng, level, covered=with_info)
             if key is not None:  # a hand's frame leaves the board's last one in place
                 self._optics_cache = (key, image)
         if level.motion_blur_px >= 3 and rng.random() < 0.5:
