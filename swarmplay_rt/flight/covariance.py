@@ -9,6 +9,9 @@ after, bit for bit what computing it again would give.
 
 from __future__ import annotations
 
+import math
+import struct
+
 import numpy as np
 from filterpy.kalman import KalmanFilter
 from numpy import dot
@@ -22,22 +25,41 @@ class CovarianceSteps:
     that re-converges after a dropout (or starts again from a reset) walks the same sequence of
     covariances it walked before: each step's result is computed once with filterpy's own
     products and handed back after (read-only arrays, shared by the filters). Bounded: the store
-    starts empty again past `capacity` entries.
+    starts empty again past `capacity` entries. Keys are bytes and values arrays or floats, none
+    of which the garbage collector tracks, so a long session's store adds nothing for it to walk.
     """
 
     def __init__(self, F: np.ndarray, Q: np.ndarray, dt_s: float, capacity: int = 4096) -> None:
         self._F, self._Q = F, Q
-        self.dt_s = dt_s  # the step length F and Q are set for now (part of every key)
         self.capacity = capacity
-        self._predicted: dict[tuple[float, bytes], np.ndarray] = {}
-        self._updated: dict[tuple[bytes, bytes], tuple[np.ndarray, ...]] = {}
-        self._s_axis: dict[int, tuple[np.ndarray, float]] = {}  # by id of S (S kept alive with it)
+        self._dt_s = math.nan
+        self._dt_key = b""
+        self.dt_s = dt_s
+        self._predicted: dict[bytes, np.ndarray] = {}  # P's bytes + dt's -> F P F' + Q
+        # P's bytes + R's -> S, its inverse, K, the new P and trace(S) / 3 (one store each)
+        self._S: dict[bytes, np.ndarray] = {}
+        self._SI: dict[bytes, np.ndarray] = {}
+        self._K: dict[bytes, np.ndarray] = {}
+        self._P: dict[bytes, np.ndarray] = {}
+        self._s_axis: dict[bytes, float] = {}
         self.hits = 0
         self.misses = 0
 
+    @property
+    def dt_s(self) -> float:
+        """The step length F and Q are set for now (part of every prediction's key)."""
+        return self._dt_s
+
+    @dt_s.setter
+    def dt_s(self, dt_s: float) -> None:
+        if dt_s != self._dt_s:
+            self._dt_s = dt_s
+            self._dt_key = struct.pack("<d", dt_s)
+
     def predicted(self, P: np.ndarray, dt_s: float | None = None) -> np.ndarray:
         """F P F' + Q (filterpy's predict: dot(dot(F, P), F.T) + Q)."""
-        key = (self.dt_s if dt_s is None else dt_s, P.tobytes())
+        step = self._dt_key if dt_s is None or dt_s == self._dt_s else struct.pack("<d", dt_s)
+        key = P.tobytes() + step
         got = self._predicted.get(key)
         if got is not None:
             self.hits += 1
@@ -51,25 +73,14 @@ class CovarianceSteps:
         self._predicted[key] = new
         return new
 
-    def s_axis(self, S: np.ndarray) -> float:
-        """The innovation variance per axis, trace(S) / 3, of an S this store handed out."""
-        key = id(S)
-        got = self._s_axis.get(key)
-        if got is None or got[0] is not S:
-            got = self._s_axis[key] = (S, float(np.trace(S)) / 3.0)
-            if len(self._s_axis) > self.capacity:
-                self._s_axis.clear()
-                self._s_axis[key] = got
-        return got[1]
-
-    def updated(self, kf: KalmanFilter) -> tuple[np.ndarray, ...]:
-        """(S, SI, K, P) after filterpy's update of kf's P on its H and R."""
+    def updated(self, kf: KalmanFilter) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, float]:
+        """(S, SI, K, P, trace(S) / 3) after filterpy's update of kf's P on its H and R."""
         P, R = kf.P, kf.R
-        key = (P.tobytes(), R.tobytes())
-        got = self._updated.get(key)
-        if got is not None:
+        key = P.tobytes() + R.tobytes()
+        S = self._S.get(key)
+        if S is not None:
             self.hits += 1
-            return got
+            return S, self._SI[key], self._K[key], self._P[key], self._s_axis[key]
         self.misses += 1
         H = kf.H
         PHT = dot(P, H.T)
@@ -78,10 +89,12 @@ class CovarianceSteps:
         K = dot(PHT, SI)
         I_KH = kf._I - dot(K, H)
         P_post = dot(dot(I_KH, P), I_KH.T) + dot(dot(K, R), K.T)
-        got = (S, SI, K, P_post)
-        for a in got:
+        s_axis = float(np.trace(S)) / 3.0
+        for a in (S, SI, K, P_post):
             a.flags.writeable = False
-        if len(self._updated) >= self.capacity:
-            self._updated.clear()
-        self._updated[key] = got
-        return got
+        if len(self._S) >= self.capacity:
+            for store in (self._S, self._SI, self._K, self._P, self._s_axis):
+                store.clear()
+        self._S[key], self._SI[key], self._K[key], self._P[key] = S, SI, K, P_post
+        self._s_axis[key] = s_axis
+        return S, SI, K, P_post, s_axis

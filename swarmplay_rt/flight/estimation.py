@@ -489,11 +489,9 @@ class SwarmEstimator:
                     kf.update_steadystate(zs[i])
                     mahalanobis = kf.mahalanobis
                 else:
-                    mahalanobis = _update(kf, zs[i], self._covariances)
+                    mahalanobis, self._s_axis[i] = _update(kf, zs[i], self._covariances)
                 yi = kf.y[:, 0]
                 self._innov_sq[i] = float(yi @ yi)
-                if not st:
-                    self._s_axis[i] = self._covariances.s_axis(kf.S)
                 if mahalanobis * mahalanobis > gate:
                     kf.x = kf.x_prior
                     if st:
@@ -527,15 +525,15 @@ def _predict(kf: KalmanFilter, u: np.ndarray, covariances: CovarianceSteps) -> N
     kf.P_prior = kf.P
 
 
-def _update(kf: KalmanFilter, z: np.ndarray, covariances: CovarianceSteps) -> float:
+def _update(kf: KalmanFilter, z: np.ndarray, covariances: CovarianceSteps) -> tuple[float, float]:
     """filterpy's `KalmanFilter.update(z)` for a (3, 1) measurement, the same products in the
-    same order, so the same bits; returns its Mahalanobis distance as `kf.mahalanobis` does. What
-    this filter never reads is left out (the copies of z and the posterior, the likelihoods:
-    `kf.z`, `kf.x_post`, `kf.P_post`, `kf.mahalanobis` are stale after it). S, SI, K and the new
-    P come from `covariances`."""
-    S, SI, K, P = covariances.updated(kf)
+    same order, so the same bits; returns its Mahalanobis distance as `kf.mahalanobis` does, and
+    the innovation variance per axis, trace(S) / 3. What this filter never reads is left out (the
+    copies of z and the posterior, the likelihoods: `kf.z`, `kf.x_post`, `kf.P_post`,
+    `kf.mahalanobis` are stale after it). S, SI, K and the new P come from `covariances`."""
+    S, SI, K, P, s_axis = covariances.updated(kf)
     y = z - dot(kf.H, kf.x)
     kf.x = kf.x + dot(K, y)
     kf.P = P
     kf.y, kf.S, kf.SI, kf.K = y, S, SI, K
-    return math.sqrt(dot(dot(y.T, SI), y).item())
+    return math.sqrt(dot(dot(y.T, SI), y).item()), s_axis
