@@ -30,8 +30,19 @@ def percentile(values: np.ndarray, q: float) -> float:
 
 
 def any_of(labels: np.ndarray, wanted: np.ndarray) -> np.ndarray:
-    """labels == any of `wanted` (a few label numbers; np.isin's set-up costs more)."""
+    """labels == any of `wanted` (label numbers; for a few, np.isin's set-up costs more)."""
+    if len(wanted) > 12:  # many: one table look-up per pixel beats a comparison pass per label
+        table = np.zeros(int(max(wanted)) + 1, bool)
+        table[wanted] = True
+        found: np.ndarray = table[np.minimum(labels, len(table) - 1)] & (labels < len(table))
+        return found
     out: np.ndarray = labels == wanted[0]
     for label in wanted[1:]:
         out |= labels == label
     return out
+
+
+def labels_on_ring(labels: np.ndarray) -> set[int]:
+    """The label numbers on the outermost rows and columns of `labels`."""
+    ring = np.concatenate([labels[0], labels[-1], labels[:, 0], labels[:, -1]])
+    return set(np.unique(ring).tolist())

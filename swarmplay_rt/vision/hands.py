@@ -21,7 +21,7 @@ import functools
 import cv2
 import numpy as np
 
-from swarmplay_rt.vision.arrays import mean
+from swarmplay_rt.vision.arrays import any_of, mean
 
 BIN_PX = 4
 BANDS = (
@@ -272,7 +272,7 @@ def covered_cells(
     foreign: np.ndarray, found: list[tuple[int, int, int]], geo, *, min_share: float = 0.02
 ) -> set[int]:
     """0-based cells reached by the foreign region connected to any crossing."""
-    _, labels = cv2.connectedComponents(foreign.astype(np.uint8), connectivity=8)
+    _, labels = cv2.connectedComponents(foreign.astype(np.uint8), connectivity=8, ltype=cv2.CV_16U)
     hit: set[int] = set()
     for edge, lo, hi in found:
         if edge in (0, 1):
@@ -300,12 +300,14 @@ def covered_cells(
             hit_cell = r * 3 + (0 if edge == 2 else 2)
         hit.add(-1 - hit_cell)
     cells = {-1 - v for v in hit if v < 0}
-    region = np.isin(labels, [v for v in hit if v > 0]) if any(v > 0 for v in hit) else None
-    if region is not None:
+    pieces = sorted(v for v in hit if v > 0)
+    if pieces:
+        gy0, gx0 = round(geo.line_y(0)), round(geo.line_x(0))
+        region = any_of(labels[gy0 : round(geo.line_y(3)), gx0 : round(geo.line_x(3))], np.array(pieces))
         for cell in range(9):
             r, c = divmod(cell, 3)
-            y0, y1 = round(geo.line_y(r)), round(geo.line_y(r + 1))
-            x0, x1 = round(geo.line_x(c)), round(geo.line_x(c + 1))
+            y0, y1 = round(geo.line_y(r)) - gy0, round(geo.line_y(r + 1)) - gy0
+            x0, x1 = round(geo.line_x(c)) - gx0, round(geo.line_x(c + 1)) - gx0
             if np.count_nonzero(region[y0:y1, x0:x1]) >= min_share * (y1 - y0) * (x1 - x0):
                 cells.add(cell)
     return cells

@@ -33,7 +33,7 @@ import numpy as np
 
 from swarmplay_rt.ports import BoardReading, CellState
 from swarmplay_rt.vision import hands, marks
-from swarmplay_rt.vision.arrays import any_of, percentile
+from swarmplay_rt.vision.arrays import any_of, labels_on_ring, percentile
 from swarmplay_rt.vision.calibration import CameraCalibration
 from swarmplay_rt.vision.canonical import (
     MARGIN_PX,
@@ -257,8 +257,8 @@ class BoardReader:
         self._stat_rows = stats.tolist()
         # a dark arm from beyond the board, under the envelope (the board's white fills a wide sleeve)
         dark &= ~cv2.dilate(lines, np.ones((3, 3), np.uint8))
-        _, arm_labels, arm_stats, _ = cv2.connectedComponentsWithStats(dark, connectivity=8, ltype=cv2.CV_16U)
-        reaching = self._reaching_in(arm_labels, arm_stats)
+        _, arm_labels = cv2.connectedComponents(dark, connectivity=8, ltype=cv2.CV_16U)  # no stats: a third
+        reaching = self._reaching_in(arm_labels)
         if reaching:
             covered |= reaching
             crossing = crossing or [(-1, 0, 0)]
@@ -320,23 +320,24 @@ class BoardReader:
         out &= ~cv2.dilate(lines, np.ones((5, 5), np.uint8)).astype(bool)
         return out
 
-    def _reaching_in(self, labels: np.ndarray, stats: np.ndarray) -> set[int]:
+    def _reaching_in(self, labels: np.ndarray) -> set[int]:
         """0-based cells into which dark ink reaches from the edge of the view: a dark arm or sleeve
         (the floor and the grid's frame stop at the grid's edge; a card's mark never gets that far)."""
-        h, w = labels.shape
-        x, y, bw, bh = stats[:, 0], stats[:, 1], stats[:, 2], stats[:, 3]
-        edge = np.flatnonzero((x <= 0) | (y <= 0) | (x + bw >= w) | (y + bh >= h))
         geo = self.geometry
         boxes = [geo.cell_box(cell, 0.15) for cell in range(9)]
         gx0, gy0 = boxes[0][:2]
         gx1, gy1 = boxes[8][2:]
-        # only pieces whose bounding box reaches the cells' insides can have pixels there
-        reach = (x[edge] < gx1) & (x[edge] + bw[edge] > gx0) & (y[edge] < gy1) & (y[edge] + bh[edge] > gy0)
-        edge = edge[(edge > 0) & reach]
-        if edge.size == 0:
-            return set()
         grid = labels[gy0:gy1, gx0:gx1]  # the cells' insides only: the floor is far from them
-        reaching = any_of(grid, edge)
+        # a piece joined to the view's edge with pixels in the cells' insides crosses the ring of
+        # their bounding box (a path from outside into a box steps onto its outermost pixels)
+        edge = labels_on_ring(labels)
+        if not edge:
+            return set()
+        wanted = edge & labels_on_ring(grid)
+        wanted.discard(0)
+        if not wanted:
+            return set()
+        reaching = any_of(grid, np.array(sorted(wanted)))
         cells: set[int] = set()
         for cell, (x0, y0, x1, y1) in enumerate(boxes):
             inside = reaching[y0 - gy0 : y1 - gy0, x0 - gx0 : x1 - gx0]
