@@ -49,22 +49,50 @@ def _profile(top: np.ndarray, white: np.ndarray, valid: np.ndarray, where: tuple
     """Mean colour under the local white (x 255) per bin along an edge band (bins, channels), and
     whether the band is in the image there. Under the local white a soft shadow over board and
     floor divides out. `across`: the band of a left or right edge, whose width runs across the
-    image's rows. The products and sums are numpy's as in `region.mean(axis)`, in the same order,
-    but each over long rows (a colour band across is summed transposed: a fraction of the time)."""
-    region, white_part, ok = top[where], white[where], valid[where]
+    image's rows."""
+    return _band_means(top, white, where, across), _band_good(valid, where, across)
+
+
+def _band_means(top: np.ndarray, white: np.ndarray, where: tuple[slice, slice], across: bool) -> np.ndarray:
+    """`_profile`'s colours. The products and sums are numpy's as in `region.mean(axis)`, in the
+    same order, but each over long rows (a colour band across is summed transposed: a fraction of
+    the time)."""
+    region, white_part = top[where], white[where]
     axis = 1 if across else 0
     if across and region.ndim == 3:
-        region, white_part, ok, axis = cv2.transpose(region), cv2.transpose(white_part), ok.T, 0
-    channels = 1 if region.ndim == 2 else region.shape[2]
-    values = region.reshape(region.shape[0], -1).astype(np.float32)
+        region, white_part, axis = cv2.transpose(region), cv2.transpose(white_part), 0
+    values = region.astype(np.float32)
     scale = 255.0 / white_part
-    values *= np.repeat(scale, channels, axis=1) if channels > 1 else scale
-    prof = mean(values, axis).reshape(-1, channels)
-    good = np.logical_and.reduce(ok, axis=axis)
+    values *= scale[..., None] if values.ndim == 3 else scale  # each pixel's channels by its white
+    prof = mean(values, axis)
+    prof = prof.reshape(prof.shape[0], -1)
     n = len(prof) // BIN_PX
-    prof = mean(prof[: n * BIN_PX].reshape(n, BIN_PX, channels), 1)
-    good = np.logical_and.reduce(good[: n * BIN_PX].reshape(n, BIN_PX), axis=1)
-    return prof, good
+    return mean(prof[: n * BIN_PX].reshape(n, BIN_PX, prof.shape[1]), 1)
+
+
+def _band_good(valid: np.ndarray, where: tuple[slice, slice], across: bool) -> np.ndarray:
+    """`_profile`'s bins where the band lies in the image."""
+    good = np.logical_and.reduce(valid[where], axis=1 if across else 0)
+    n = len(good) // BIN_PX
+    return np.logical_and.reduce(good[: n * BIN_PX].reshape(n, BIN_PX), axis=1)
+
+
+_GOOD: dict[int, tuple[np.ndarray, object, list[list[np.ndarray]]]] = {}
+
+
+def _goods(valid: np.ndarray, geo) -> list[list[np.ndarray]]:
+    """Per edge, per band: `_band_good`, made once per remap (the same `valid` frame after frame)."""
+    key = id(valid)
+    cached = _GOOD.get(key)
+    if cached is not None and cached[0] is valid and cached[1] == geo:
+        return cached[2]
+    goods = [
+        [_band_good(valid, where, edge >= 2) for where in regions] for edge, _, regions in _edge_bands(geo)
+    ]
+    if len(_GOOD) >= 8:  # a few views at a time: keep it bounded
+        _GOOD.clear()
+    _GOOD[key] = (valid, geo, goods)  # holds `valid`: its id stays its own while cached
+    return goods
 
 
 def _deviates(prof: np.ndarray, good: np.ndarray, window: int, threshold: float) -> np.ndarray:
@@ -85,16 +113,18 @@ def _deviates(prof: np.ndarray, good: np.ndarray, window: int, threshold: float)
 def _running_median(along: np.ndarray, window: int) -> np.ndarray:
     """np.median(sliding_window_view(along, window, axis=1), axis=-1) of contiguous NaN-free rows:
     the same values (the same order statistics, the same mean of the middle two), without the
-    general-purpose wrapping (which took a third of the hand test's time on these small rows)."""
+    general-purpose wrapping (which took a third of the hand test's time on these small rows).
+    Each window sorted whole: on a board's profiles (runs of nearly equal values) numpy's sort
+    takes half the time of selecting the middle two with `np.partition`."""
     channels, n = along.shape
     step = along.strides[1]
     windows = np.ndarray(
         (channels, n - window + 1, window), along.dtype, along, 0, (along.strides[0], step, step)
     )
     half = window // 2
+    part = np.sort(windows, axis=-1)
     if window % 2:
-        return np.partition(windows, half, axis=-1)[..., half]
-    part = np.partition(windows, (half - 1, half), axis=-1)
+        return part[..., half]
     middle = np.add(part[..., half - 1], part[..., half])
     return np.true_divide(middle, np.intp(2), out=middle, casting="unsafe")  # as np.mean of the two
 
@@ -145,7 +175,8 @@ def _crossings(
     level = 255.0  # colours are under the local white
     out = []
     seen: dict[int, np.ndarray] = {}
-    for edge, a0, regions in _edge_bands(geo):
+    goods = _goods(valid, geo)
+    for (edge, a0, regions), edge_goods in zip(_edge_bands(geo), goods, strict=True):
         transposed = edge >= 2
         cell = geo.cell_w if transposed else geo.cell_h
         along_cell = geo.cell_h if transposed else geo.cell_w
@@ -153,7 +184,7 @@ def _crossings(
         devs, profiles = [], []
         running = np.ones(0, bool)  # where every band so far differs
         for index, where in enumerate(regions):
-            prof, good = _profile(top, white, valid, where, transposed)
+            prof, good = _band_means(top, white, where, transposed), edge_goods[index]
             threshold = DEVIATION if index == 0 else OUTER_DEVIATION
             dev = _deviates(prof, good, round(WINDOW_CELLS * along_cell / BIN_PX), threshold * level)
             quiet = index == 0 and not _has_run(

@@ -41,6 +41,7 @@ from swarmplay_rt.vision.canonical import (
     canonical_maps,
 )
 from swarmplay_rt.vision.grid_lines import GridLines
+from swarmplay_rt.vision.illumination import local_whites
 from swarmplay_rt.vision.ring_points import hidden_ring_points
 
 INK = 0.5  # ink: darker than half the local white
@@ -112,7 +113,8 @@ class BoardReader:
         geo = self.geometry
         self._cell_px = math.sqrt(geo.cell_w * geo.cell_h)
         self._grid_lines = GridLines(geo)
-        self._bands = self._grid_lines.bands
+        self._bands = self._grid_lines.bands  # whole rows and whole columns: band rows, band columns
+        self._band_cum = tuple(np.concatenate([[0], np.cumsum(self._bands.all(axis=k))]) for k in (1, 0))
 
     # -- warp -------------------------------------------------------------------------------
 
@@ -151,24 +153,7 @@ class BoardReader:
         return grey.astype(np.float32) / self._whites(grey)[1]
 
     def _whites(self, grey: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Local whites (float32, of a quarter-size copy, blurred): the envelope (a max filter
-        wider than any mark and most cards) and the board's white (a closing: that max filter,
-        then as wide a min filter). The envelope carries a steep shadow's bright side half its
-        width into the shade (a light propeller disc there looked as dark as ink): ink is judged
-        under the board's white (it follows a linear ramp exactly). The hand test keeps the
-        envelope (under its own white a sleeve over the floor looks as even as the floor)."""
-        h, w = grey.shape
-        small = cv2.resize(grey, (w // 4, h // 4), interpolation=cv2.INTER_AREA)
-        k = round(1.3 * self.geometry.cell_w / 4) | 1
-        square = cv2.getStructuringElement(cv2.MORPH_RECT, (k, k))
-        envelope = cv2.dilate(small, square)
-        board = cv2.erode(envelope, square)
-        out = []
-        for small_white in (envelope, board):
-            background = cv2.resize(cv2.blur(small_white, (5, 5)), (w, h), interpolation=cv2.INTER_LINEAR)
-            cv2.max(background, 8, dst=background)  # on the bytes: the same, and a tenth of np.maximum's time
-            out.append(background.astype(np.float32))
-        return out[0], out[1]
+        return local_whites(grey, self.geometry.cell_w)
 
     # -- the board as last confirmed -------------------------------------------------------------
 
@@ -361,7 +346,12 @@ class BoardReader:
         r = np.floor((centroids[:, 1] - geo.line_y(0)) / geo.cell_h)
         keep &= (c >= 0) & (c < 3) & (r >= 0) & (r < 3)
         owner: list[list[int]] = [[] for _ in range(9)]
+        rows, cols = self._band_cum  # a blob whose box meets no line's band has no pixel in one
+        clear = (rows[y + bh] == rows[y]) & (cols[x + bw] == cols[x])
         for label in np.flatnonzero(keep):
+            if clear[label]:
+                owner[int(r[label]) * 3 + int(c[label])].append(int(label))
+                continue
             x0, y0 = int(x[label]), int(y[label])
             box = (slice(y0, y0 + int(bh[label])), slice(x0, x0 + int(bw[label])))
             if np.count_nonzero((labels[box] == label) & self._bands[box]) < 0.8 * area[label]:
