@@ -111,3 +111,33 @@ def test_colourful_pixels_are_the_plain_hsv_test() -> None:
         got = _colourful(image[:, : max(1, w - 3)])  # a view, as the reader's crops are
         assert got.dtype == bool and np.array_equal(got, want[:, : max(1, w - 3)])
         assert np.array_equal(got.astype(np.uint8), want[:, : max(1, w - 3)].astype(np.uint8))  # 0/1
+
+
+def test_cell_looks_side_by_side_are_each_cells_own() -> None:
+    import cv2
+
+    from swarmplay_rt.vision.cell_looks import cell_looks
+
+    rng = np.random.default_rng(17)
+    kernel = np.ones((3, 3), np.uint8)
+    for k in range(40):
+        thumb = int(rng.choice([6, 12]))
+        w = thumb * int(rng.integers(2, 6)) + (0 if k % 4 else int(rng.integers(1, thumb)))  # some uneven
+        h = int(rng.integers(thumb, 80))
+        norm = (rng.random((3 * h + 20, 3 * w + 20)) * 1.4).astype(np.float32)
+        boxes = [
+            (5 + c * (w + 2), 4 + r * (h + 2), 5 + c * (w + 2) + w, 4 + r * (h + 2) + h)
+            for r in range(3)
+            for c in range(3)
+        ]
+        if k % 5 == 0:  # boxes of two sizes
+            boxes[4] = (boxes[4][0], boxes[4][1], boxes[4][2] - 1, boxes[4][3])
+        for (x0, y0, x1, y1), look in zip(boxes, cell_looks(norm, boxes, thumb, kernel), strict=True):
+            crop = norm[y0:y1, x0:x1]
+            want = np.stack(
+                [
+                    cv2.resize(crop, (thumb, thumb), interpolation=cv2.INTER_AREA),
+                    cv2.resize(cv2.erode(crop, kernel), (thumb, thumb), interpolation=cv2.INTER_AREA),
+                ]
+            )
+            assert look.dtype == want.dtype and np.array_equal(look, want)

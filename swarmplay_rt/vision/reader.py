@@ -40,6 +40,7 @@ from swarmplay_rt.vision.canonical import (
     canonical_geometry,
     canonical_maps,
 )
+from swarmplay_rt.vision.cell_looks import cell_looks
 from swarmplay_rt.vision.grid_lines import GridLines
 from swarmplay_rt.vision.illumination import local_whites
 from swarmplay_rt.vision.ring_points import hidden_ring_points
@@ -161,20 +162,7 @@ class BoardReader:
         """Per cell, its look: (2, THUMB, THUMB), the normalised image averaged, and its darkest
         3 x 3 pixels averaged (a small faint thing, a drone of light parts, averages away in the
         first and not in the second)."""
-        out = []
-        for cell in range(9):
-            x0, y0, x1, y1 = self.geometry.cell_box(cell, 0.1)
-            crop = norm[y0:y1, x0:x1]
-            dark = cv2.erode(crop, _DARK_KERNEL)
-            out.append(
-                np.stack(
-                    [
-                        cv2.resize(crop, (THUMB, THUMB), interpolation=cv2.INTER_AREA),
-                        cv2.resize(dark, (THUMB, THUMB), interpolation=cv2.INTER_AREA),
-                    ]
-                )
-            )
-        return out
+        return cell_looks(norm, [self.geometry.cell_box(cell, 0.1) for cell in range(9)], THUMB, _DARK_KERNEL)
 
     def confirm(self, image: np.ndarray, cells: Sequence[CellState | str] = (CellState.EMPTY,) * 9) -> None:
         """Keep `image` as the board in the given state (the empty board at calibration)."""
@@ -210,8 +198,9 @@ class BoardReader:
         if level < MIN_BOARD_GREY:
             return unreadable("the image is too dark to see the board")
         envelope, white = self._whites(grey)
-        norm = grey.astype(np.float32) / white
-        foreign = _Lazy(lambda: self._foreign(top, grey.astype(np.float32) / envelope, lines, valid))
+        grey_f = grey.astype(np.float32)
+        norm = grey_f / white
+        foreign = _Lazy(lambda: self._foreign(top, grey_f / envelope, lines, valid))
         ink = ((norm < INK) & valid).astype(np.uint8)
         dark = ((grey < INK * envelope) & valid).astype(np.uint8)  # ink under the envelope: more
         lines = self._grid_lines.mask(dark)  # the lines and a dark arm as they were found before
