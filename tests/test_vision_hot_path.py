@@ -141,3 +141,37 @@ def test_cell_looks_side_by_side_are_each_cells_own() -> None:
                 ]
             )
             assert look.dtype == want.dtype and np.array_equal(look, want)
+
+
+def test_inner_bands_side_by_side_are_each_edges_own() -> None:
+    import dataclasses
+
+    from swarmplay_rt.vision.camera_model import overhead_camera
+    from swarmplay_rt.vision.canonical import canonical_geometry
+
+    rng = np.random.default_rng(19)
+    compared = 0
+    for k in range(16):
+        cam = overhead_camera((1280, 720))
+        grid = (float(rng.uniform(0.6, 1.2)), float(rng.uniform(0.6, 1.2))) if k % 2 else cam.grid_size_m
+        geo = canonical_geometry(dataclasses.replace(cam, grid_size_m=grid))
+        top = rng.integers(0, 256, (geo.height, geo.width, 3), dtype=np.uint8)
+        if k % 3 == 0:  # a board's edges: nearly one colour, an arm across one of them
+            top = np.clip(200 + rng.normal(0, 3, top.shape), 0, 255).astype(np.uint8)
+            top[:, 100:115] = (60, 90, 160)
+        white = rng.uniform(8, 255, (geo.height, geo.width)).astype(np.float32)
+        valid = rng.random((geo.height, geo.width)) > 0.02
+        goods = hands._goods(valid, geo)
+        inner = hands._inner_bands(top, white, geo, goods)
+        compared += len(inner)
+        for edge, _, regions in hands._edge_bands(geo):
+            if edge not in inner:
+                continue
+            across = edge >= 2
+            along_cell = geo.cell_h if across else geo.cell_w
+            prof = hands._band_means(top, white, regions[0], across)
+            window = round(hands.WINDOW_CELLS * along_cell / hands.BIN_PX)
+            dev = hands._deviates(prof, goods[edge][0], window, hands.DEVIATION * 255.0)
+            assert np.array_equal(inner[edge][0], prof) and inner[edge][0].dtype == prof.dtype
+            assert np.array_equal(inner[edge][1], dev)
+    assert compared >= 16  # opposite edges of one shape side by side (the usual grid's left and right)

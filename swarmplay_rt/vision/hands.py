@@ -168,6 +168,41 @@ def crossings(top: np.ndarray, white: np.ndarray, valid: np.ndarray, geo) -> lis
     return _crossings(top, white, valid, geo)[0]
 
 
+def _inner_bands(top: np.ndarray, white: np.ndarray, geo, goods) -> dict[int, tuple[np.ndarray, np.ndarray]]:
+    """Per edge, its inner band's profile and deviating bins (`_band_means`, `_deviates`), which
+    every frame reads for all four edges: opposite edges (top and bottom, left and right) side by
+    side, the same values in the same order, a little over half the time; an edge whose band is
+    not the shape of its opposite's (rounding), or a grey image, on its own."""
+    out: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+    bands = _edge_bands(geo)
+    if top.ndim != 3 or len(bands) != 4:
+        return out
+    for first, second in ((0, 1), (2, 3)):
+        w0, w1 = bands[first][2][0], bands[second][2][0]
+        if any(a.stop - a.start != b.stop - b.start for a, b in zip(w0, w1, strict=True)):
+            continue
+        across = first >= 2
+        regions, whites = np.stack((top[w0], top[w1])), np.stack((white[w0], white[w1]))
+        if across:  # (2, length, thickness) to (2, thickness, length): summed over long rows
+            regions, whites = regions.transpose(0, 2, 1, 3).copy(), whites.transpose(0, 2, 1).copy()
+        values = regions.astype(np.float32)
+        scale = 255.0 / whites
+        values *= scale[..., None]
+        prof = mean(values, 1)  # (2, length, channels)
+        n = prof.shape[1] // BIN_PX
+        prof = mean(prof[:, : n * BIN_PX].reshape(2, n, BIN_PX, prof.shape[2]), 2)
+        along = np.ascontiguousarray(prof.transpose(0, 2, 1))  # (2, channels, bins)
+        along = np.concatenate((along, along[:, 2:3] - along[:, 0:1]), axis=1)  # and the hue
+        window = max(3, min(round(WINDOW_CELLS * (geo.cell_h if across else geo.cell_w) / BIN_PX), n))
+        rows = along.reshape(-1, n)
+        full = _running_median(rows, window)
+        off = np.abs(rows - full[:, _centred_index(n, window)]).reshape(2, -1, n)
+        dev = np.maximum.reduce(off, axis=1) > DEVIATION * 255.0
+        for k, edge in enumerate((first, second)):
+            out[edge] = prof[k], dev[k] & goods[edge][0]
+    return out
+
+
 def _crossings(
     top: np.ndarray, white: np.ndarray, valid: np.ndarray, geo
 ) -> tuple[list[tuple[int, int, int]], dict[int, np.ndarray]]:
@@ -176,6 +211,7 @@ def _crossings(
     out = []
     seen: dict[int, np.ndarray] = {}
     goods = _goods(valid, geo)
+    inner = _inner_bands(top, white, geo, goods)
     for (edge, a0, regions), edge_goods in zip(_edge_bands(geo), goods, strict=True):
         transposed = edge >= 2
         cell = geo.cell_w if transposed else geo.cell_h
@@ -184,9 +220,13 @@ def _crossings(
         devs, profiles = [], []
         running = np.ones(0, bool)  # where every band so far differs
         for index, where in enumerate(regions):
-            prof, good = _band_means(top, white, where, transposed), edge_goods[index]
-            threshold = DEVIATION if index == 0 else OUTER_DEVIATION
-            dev = _deviates(prof, good, round(WINDOW_CELLS * along_cell / BIN_PX), threshold * level)
+            good = edge_goods[index]
+            if index == 0 and edge in inner:
+                prof, dev = inner[edge]
+            else:
+                prof = _band_means(top, white, where, transposed)
+                threshold = DEVIATION if index == 0 else OUTER_DEVIATION
+                dev = _deviates(prof, good, round(WINDOW_CELLS * along_cell / BIN_PX), threshold * level)
             quiet = index == 0 and not _has_run(
                 dev & ~_perpendicular_lines(len(dev), a0, geo, transposed), min_bins
             )

@@ -223,14 +223,15 @@ class BoardReader:
             grid = (slice(MARGIN_PX, geo.height - MARGIN_PX), slice(MARGIN_PX, geo.width - MARGIN_PX))
             tinted = float(np.mean(_colourful(top)[grid])) if top.ndim == 3 else 0.0  # skin, clothes
             return replace(reading, hand_over_board=tinted > 0.3)
-        blobs = ink & ~cv2.dilate(lines, np.ones((3, 3), np.uint8))
+        off_lines = ~cv2.dilate(lines, np.ones((3, 3), np.uint8))  # for the blobs and for an arm
+        blobs = ink & off_lines
         _, labels, stats, centroids = cv2.connectedComponentsWithStats(
             blobs, connectivity=8, ltype=cv2.CV_16U
         )  # 16-bit labels: less than half the time of 32-bit ones, and enough for any view
         owner = self._owners(stats, centroids, labels, lines)
         self._stat_rows = stats.tolist()
         # a dark arm from beyond the board, under the envelope (the board's white fills a wide sleeve)
-        dark &= ~cv2.dilate(lines, np.ones((3, 3), np.uint8))
+        dark &= off_lines
         _, arm_labels = cv2.connectedComponents(dark, connectivity=8, ltype=cv2.CV_16U)  # no stats: a third
         reaching = self._reaching_in(arm_labels)
         if reaching:
