@@ -171,26 +171,29 @@ def crossings(top: np.ndarray, white: np.ndarray, valid: np.ndarray, geo) -> lis
 def _inner_bands(top: np.ndarray, white: np.ndarray, geo, goods) -> dict[int, tuple[np.ndarray, np.ndarray]]:
     """Per edge, its inner band's profile and deviating bins (`_band_means`, `_deviates`), which
     every frame reads for all four edges: opposite edges (top and bottom, left and right) side by
-    side, the same values in the same order, a little over half the time; an edge whose band is
-    not the shape of its opposite's (rounding), or a grey image, on its own."""
+    side, the same values in the same order, a little over half the time. A band one pixel
+    thinner than its opposite one (rounding) gets a last row of zeros, which leaves its sums as
+    they were; each is divided by its own thickness. A grey image: each edge on its own."""
     out: dict[int, tuple[np.ndarray, np.ndarray]] = {}
     bands = _edge_bands(geo)
     if top.ndim != 3 or len(bands) != 4:
         return out
     for first, second in ((0, 1), (2, 3)):
-        w0, w1 = bands[first][2][0], bands[second][2][0]
-        if any(a.stop - a.start != b.stop - b.start for a, b in zip(w0, w1, strict=True)):
-            continue
         across = first >= 2
-        regions, whites = np.stack((top[w0], top[w1])), np.stack((white[w0], white[w1]))
-        if across:  # (2, length, thickness) to (2, thickness, length): summed over long rows
-            regions, whites = regions.transpose(0, 2, 1, 3).copy(), whites.transpose(0, 2, 1).copy()
-        values = regions.astype(np.float32)
+        w0, w1 = bands[first][2][0], bands[second][2][0]
+        length = w0[0 if across else 1].stop - w0[0 if across else 1].start
+        thick = [w[1 if across else 0].stop - w[1 if across else 0].start for w in (w0, w1)]
+        values = np.zeros((2, max(thick), length, 3), np.float32)
+        whites = np.ones((2, max(thick), length), np.float32)
+        for k, where in enumerate((w0, w1)):  # (thickness, length) rows: summed over long rows
+            values[k, : thick[k]] = cv2.transpose(top[where]) if across else top[where]
+            whites[k, : thick[k]] = cv2.transpose(white[where]) if across else white[where]
         scale = 255.0 / whites
         values *= scale[..., None]
-        prof = mean(values, 1)  # (2, length, channels)
-        n = prof.shape[1] // BIN_PX
-        prof = mean(prof[:, : n * BIN_PX].reshape(2, n, BIN_PX, prof.shape[2]), 2)
+        prof = np.add.reduce(values, axis=1)  # (2, length, channels)
+        np.true_divide(prof, np.array(thick, np.intp).reshape(2, 1, 1), out=prof, casting="unsafe")
+        n = length // BIN_PX
+        prof = mean(prof[:, : n * BIN_PX].reshape(2, n, BIN_PX, 3), 2)
         along = np.ascontiguousarray(prof.transpose(0, 2, 1))  # (2, channels, bins)
         along = np.concatenate((along, along[:, 2:3] - along[:, 0:1]), axis=1)  # and the hue
         window = max(3, min(round(WINDOW_CELLS * (geo.cell_h if across else geo.cell_w) / BIN_PX), n))
