@@ -95,16 +95,28 @@ def measure(xs: np.ndarray, ys: np.ndarray, cell_px: float) -> MarkShape:
     radius = float(ordered[lo] + (k - lo) * (ordered[min(lo + 1, SECTORS - 1)] - ordered[lo]))
     if radius <= 0:
         return MarkShape(n, 0.0, 0.0, 0, 1.0, 0.0, aspect, SECTORS, 0, 1.0, 0.0)
-    # the counts over the 24 directions in plain Python (the same comparisons, a third the time)
-    directions = far.tolist()
-    round_dirs = sum(1 for v in directions if abs(v - radius) <= 0.15 * radius)
     mean = float(np.add.reduce(far)) / SECTORS
     off = far - mean
     spread = math.sqrt(float(np.add.reduce(off * off)) / SECTORS) / max(mean, 1e-9)  # as np.std
     top = float(ordered[-1])
-    reach = [v >= 0.7 * top for v in directions]
-    runs = sum(1 for k in range(SECTORS) if reach[k] and not reach[k - 1])  # k - 1: cyclic
-    if all(reach):
+    # the counts over the 24 directions in one plain Python pass (the same comparisons, a fraction
+    # of the time of numpy's on 24 values): round, gaps between arms, runs of arms (cyclic)
+    round_dirs = gaps = runs = 0
+    near, gap, arm = 0.15 * radius, 0.55 * top, 0.7 * top
+    directions = far.tolist()
+    before = directions[-1] >= arm
+    every = True
+    for v in directions:
+        if abs(v - radius) <= near:
+            round_dirs += 1
+        if v < gap:
+            gaps += 1
+        reach = v >= arm
+        if reach and not before:
+            runs += 1
+        every = every and reach
+        before = reach
+    if every:
         runs = 1
     return MarkShape(
         ink_px=n,
@@ -114,7 +126,7 @@ def measure(xs: np.ndarray, ys: np.ndarray, cell_px: float) -> MarkShape:
         spread=spread,
         fill=float(n / (math.pi * radius * radius)),
         aspect=aspect,
-        arm_gaps=sum(1 for v in directions if v < 0.55 * top),
+        arm_gaps=gaps,
         arm_runs=runs,
         asymmetry=float(np.add.reduce(np.abs(far - far[_OPPOSITE]))) / SECTORS / max(top, 1e-9),
         core=float(np.count_nonzero(r2 <= (0.4 * top) ** 2) / max(n, 1)),
