@@ -94,6 +94,15 @@ class _CellMemory:
     state: CellState | None = None
     candidate: CellState | None = None
     streak: int = 0
+    pending: tuple[_Lazy, int] | None = None  # the confirming frame's looks: made when compared
+
+    def confirmed_look(self) -> np.ndarray | None:
+        """The look when last confirmed (a cell read the same frame after frame is confirmed
+        again every frame: its look is made only if it is ever compared, from that frame)."""
+        if self.pending is not None:
+            looks, cell = self.pending
+            self.look, self.pending = looks()[cell], None
+        return self.look
 
 
 class BoardReader:
@@ -171,7 +180,7 @@ class BoardReader:
             raise ValueError(problem)
         looks = self._looks(self._normalise(self._warp(frame)[1]))
         for memory, look, state in zip(self._memory, looks, cells, strict=True):
-            memory.look, memory.state = look, CellState(state)
+            memory.look, memory.state, memory.pending = look, CellState(state), None
             memory.candidate, memory.streak = None, 0
 
     def forget(self) -> None:
@@ -256,12 +265,12 @@ class BoardReader:
                 state, conf = CellState.UNKNOWN, 0.0
             memory = self._memory[cell]
             if (
-                memory.look is not None
-                and memory.state is not None
+                memory.state is not None
                 and state is not CellState.HUMAN
                 and state is not CellState.DRONE
                 and state is not memory.state
-                and _same(memory.look, looks()[cell])
+                and (look := memory.confirmed_look()) is not None
+                and _same(look, looks()[cell])
             ):
                 # the cell looks as when it was confirmed and nothing clear is seen: still so
                 # (a piece the shape test cannot name, a drone of light parts that shows little ink)
@@ -529,7 +538,7 @@ class BoardReader:
             else:
                 memory.candidate, memory.streak = state, 1
             if memory.streak >= self.confirm_frames:
-                memory.look, memory.state = looks()[cell], state
+                memory.look, memory.state, memory.pending = None, state, (looks, cell)
 
 
 class _Lazy:
@@ -540,7 +549,7 @@ class _Lazy:
 
     def __call__(self):
         if self._value is None:
-            self._value = self._make()
+            self._value, self._make = self._make(), None  # and what it was made from let go
         return self._value
 
 
