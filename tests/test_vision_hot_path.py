@@ -175,3 +175,24 @@ def test_inner_bands_side_by_side_are_each_edges_own() -> None:
             assert np.array_equal(inner[edge][0], prof) and inner[edge][0].dtype == prof.dtype
             assert np.array_equal(inner[edge][1], dev)
     assert compared == 0  # every edge, opposite ones side by side
+
+
+def test_cell_tints_gathered_are_each_cells_every_third_pixel() -> None:
+    from swarmplay_rt.vision.camera_model import overhead_camera
+    from swarmplay_rt.vision.canonical import canonical_geometry
+    from swarmplay_rt.vision.cell_tints import CellTints
+    from swarmplay_rt.vision.reader import _colourful
+
+    rng = np.random.default_rng(23)
+    geo = canonical_geometry(overhead_camera((1280, 720)))
+    for inset in (0.15, 0.1, 0.0):
+        boxes = [geo.cell_box(cell, inset) for cell in range(9)]
+        tints = CellTints(boxes)
+        for _ in range(5):
+            top = rng.integers(0, 256, (geo.height, geo.width, 3), dtype=np.uint8)
+            top[rng.random((geo.height, geo.width)) < 0.5] = (200, 200, 200)  # grey board among colours
+            together = tints.counts(top, _colourful)
+            for cell, (x0, y0, x1, y1) in enumerate(boxes):
+                sample = top[y0:y1:3, x0:x1:3]
+                want = (int(np.count_nonzero(_colourful(sample))), sample.shape[0] * sample.shape[1])
+                assert together[cell] == want and tints.one(top, cell, _colourful) == want

@@ -41,6 +41,7 @@ from swarmplay_rt.vision.canonical import (
     canonical_maps,
 )
 from swarmplay_rt.vision.cell_looks import cell_looks
+from swarmplay_rt.vision.cell_tints import CellTints
 from swarmplay_rt.vision.grid_lines import GridLines
 from swarmplay_rt.vision.illumination import local_whites
 from swarmplay_rt.vision.ring_points import hidden_ring_points
@@ -124,6 +125,7 @@ class BoardReader:
         self._cell_px = math.sqrt(geo.cell_w * geo.cell_h)
         self._grid_lines = GridLines(geo)
         self._bands = self._grid_lines.bands  # whole rows and whole columns: band rows, band columns
+        self._tint_samples = CellTints([geo.cell_box(cell, STRAY_INSET) for cell in range(9)])
         self._band_cum = tuple(np.concatenate([[0], np.cumsum(self._bands.all(axis=k))]) for k in (1, 0))
 
     # -- warp -------------------------------------------------------------------------------
@@ -238,6 +240,7 @@ class BoardReader:
             blobs, connectivity=8, ltype=cv2.CV_16U
         )  # 16-bit labels: less than half the time of 32-bit ones, and enough for any view
         owner = self._owners(stats, centroids, labels, lines)
+        self._bare_cells = sum(1 for blobs_of in owner if not blobs_of)  # likely empty: the skin test's
         self._stat_rows = stats.tolist()
         # a dark arm from beyond the board, under the envelope (the board's white fills a wide sleeve)
         dark &= off_lines
@@ -249,6 +252,7 @@ class BoardReader:
         looks = _Lazy(lambda: self._looks(norm))  # only where a cell is compared or kept
         self._norm, self._lines = norm, lines
         self._outside = None
+        self._tints: list[tuple[int, int]] | None = None  # per cell, skin-coloured samples: of this frame
         self._top = top
         self._foreign_now = foreign
         states: list[CellState] = []
@@ -432,10 +436,17 @@ class BoardReader:
         return CellState.DRONE, 0.6
 
     def _tinted_cell(self, top: np.ndarray, cell: int) -> bool:
-        """Most of the cell's inside skin or clothes coloured (a neighbour's kraft card: a side)."""
-        x0, y0, x1, y1 = self.geometry.cell_box(cell, STRAY_INSET)
-        sample = top[y0:y1:3, x0:x1:3]  # for a share, every third pixel each way is enough
-        return top.ndim == 3 and np.count_nonzero(_colourful(sample)) > TINTED_EMPTY * sample[..., 0].size
+        """Most of the cell's inside skin or clothes coloured (a neighbour's kraft card: a side);
+        all nine cells tested at once, on the first asked about in a frame."""
+        if top.ndim != 3:
+            return False
+        if self._tints is None and self._bare_cells < 3:  # a few cells: each on its own
+            count, size = self._tint_samples.one(top, cell, _colourful)
+            return count > TINTED_EMPTY * size
+        if self._tints is None:
+            self._tints = self._tint_samples.counts(top, _colourful)
+        count, size = self._tints[cell]
+        return count > TINTED_EMPTY * size
 
     def _stray_ink(self, blobs: np.ndarray, cell: int) -> bool:
         """Ink well inside the cell (away from its lines) that no blob of this cell accounts for."""
