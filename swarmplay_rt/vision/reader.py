@@ -23,6 +23,7 @@ look is assumed:
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, replace
@@ -95,7 +96,7 @@ class _CellMemory:
     state: CellState | None = None
     candidate: CellState | None = None
     streak: int = 0
-    pending: tuple[_Lazy, int] | None = None  # the confirming frame's looks: made when compared
+    pending: tuple[_Lazy, int] | None = None  # the confirming frame's looks (of its image, not the reader)
 
     def confirmed_look(self) -> np.ndarray | None:
         """The look when last confirmed (a cell read the same frame after frame is confirmed
@@ -125,6 +126,7 @@ class BoardReader:
         self._cell_px = math.sqrt(geo.cell_w * geo.cell_h)
         self._grid_lines = GridLines(geo)
         self._bands = self._grid_lines.bands  # whole rows and whole columns: band rows, band columns
+        self._look_boxes = [geo.cell_box(cell, 0.1) for cell in range(9)]
         self._tint_samples = CellTints([geo.cell_box(cell, STRAY_INSET) for cell in range(9)])
         self._band_cum = tuple(np.concatenate([[0], np.cumsum(self._bands.all(axis=k))]) for k in (1, 0))
 
@@ -173,7 +175,7 @@ class BoardReader:
         """Per cell, its look: (2, THUMB, THUMB), the normalised image averaged, and its darkest
         3 x 3 pixels averaged (a small faint thing, a drone of light parts, averages away in the
         first and not in the second)."""
-        return cell_looks(norm, [self.geometry.cell_box(cell, 0.1) for cell in range(9)], THUMB, _DARK_KERNEL)
+        return cell_looks(norm, self._look_boxes, THUMB, _DARK_KERNEL)
 
     def confirm(self, image: np.ndarray, cells: Sequence[CellState | str] = (CellState.EMPTY,) * 9) -> None:
         """Keep `image` as the board in the given state (the empty board at calibration)."""
@@ -249,7 +251,7 @@ class BoardReader:
         if reaching:
             covered |= reaching
             crossing = crossing or [(-1, 0, 0)]
-        looks = _Lazy(lambda: self._looks(norm))  # only where a cell is compared or kept
+        looks = _Lazy(functools.partial(cell_looks, norm, self._look_boxes, THUMB, _DARK_KERNEL))
         self._norm, self._lines = norm, lines
         self._outside = None
         self._tints: list[tuple[int, int]] | None = None  # per cell, skin-coloured samples: of this frame
