@@ -196,3 +196,34 @@ def test_cell_tints_gathered_are_each_cells_every_third_pixel() -> None:
                 sample = top[y0:y1:3, x0:x1:3]
                 want = (int(np.count_nonzero(_colourful(sample))), sample.shape[0] * sample.shape[1])
                 assert together[cell] == want and tints.one(top, cell, _colourful) == want
+
+
+def test_a_cell_without_a_faint_core_has_no_faint_object() -> None:
+    """The reader skips its faint-object test where `faint_cores` finds no core: on boards of every
+    level, and on their cells with faint specks added, the test never says yes there."""
+    from swarmplay_rt.vision.dataset import make_sample
+    from swarmplay_rt.vision.faint_cores import faint_cores
+    from swarmplay_rt.vision.reader import FAINT_CORE, FAINT_INSET, BoardReader
+
+    rng = np.random.default_rng(29)
+    seen = {True: 0, False: 0}
+    for k in range(9):
+        sample = make_sample(rng, ("clean", "moderate", "hard")[k % 3], (640, 480))
+        reader = BoardReader(sample.camera)
+        reader.read(sample.image)
+        boxes = [reader.geometry.cell_box(cell, FAINT_INSET) for cell in range(9)]
+        for speckled in (False, True):
+            norm = reader._norm.copy()
+            if speckled:  # faint specks and smudges of every darkness, some by the lines
+                for _ in range(40):
+                    x, y = int(rng.integers(2, norm.shape[1] - 4)), int(rng.integers(2, norm.shape[0] - 4))
+                    norm[y : y + int(rng.integers(1, 4)), x : x + int(rng.integers(1, 4))] = rng.uniform(
+                        0.3, 0.75
+                    )
+            reader._norm = norm
+            cores = faint_cores(norm, reader._lines, boxes, FAINT_CORE)
+            for cell in range(9):
+                found = reader._faint_object(cell)
+                seen[found] += 1
+                assert cores[cell] or not found
+    assert seen[True] and seen[False]  # both answers came up

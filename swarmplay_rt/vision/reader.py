@@ -43,6 +43,7 @@ from swarmplay_rt.vision.canonical import (
 )
 from swarmplay_rt.vision.cell_looks import cell_looks
 from swarmplay_rt.vision.cell_tints import CellTints
+from swarmplay_rt.vision.faint_cores import faint_cores
 from swarmplay_rt.vision.grid_lines import GridLines
 from swarmplay_rt.vision.illumination import local_whites
 from swarmplay_rt.vision.ring_points import hidden_ring_points
@@ -99,8 +100,7 @@ class _CellMemory:
     pending: tuple[_Lazy, int] | None = None  # the confirming frame's looks (of its image, not the reader)
 
     def confirmed_look(self) -> np.ndarray | None:
-        """The look when last confirmed (a cell read the same frame after frame is confirmed
-        again every frame: its look is made only if it is ever compared, from that frame)."""
+        """The look when last confirmed (made only when compared: a cell is confirmed again each frame)."""
         if self.pending is not None:
             looks, cell = self.pending
             self.look, self.pending = looks()[cell], None
@@ -127,6 +127,7 @@ class BoardReader:
         self._grid_lines = GridLines(geo)
         self._bands = self._grid_lines.bands  # whole rows and whole columns: band rows, band columns
         self._look_boxes = [geo.cell_box(cell, 0.1) for cell in range(9)]
+        self._faint_boxes = [geo.cell_box(cell, FAINT_INSET) for cell in range(9)]
         self._tint_samples = CellTints([geo.cell_box(cell, STRAY_INSET) for cell in range(9)])
         self._band_cum = tuple(np.concatenate([[0], np.cumsum(self._bands.all(axis=k))]) for k in (1, 0))
 
@@ -252,9 +253,12 @@ class BoardReader:
             covered |= reaching
             crossing = crossing or [(-1, 0, 0)]
         looks = _Lazy(functools.partial(cell_looks, norm, self._look_boxes, THUMB, _DARK_KERNEL))
+        cores = _Lazy(
+            functools.partial(faint_cores, norm, lines, self._faint_boxes, FAINT_CORE)
+        )  # or no faint object
         self._norm, self._lines = norm, lines
         self._outside = None
-        self._tints: list[tuple[int, int]] | None = None  # per cell, skin-coloured samples: of this frame
+        self._tints = _Lazy(functools.partial(self._tint_samples.counts, top, _colourful))
         self._top = top
         self._foreign_now = foreign
         states: list[CellState] = []
@@ -265,7 +269,9 @@ class BoardReader:
                 confidence.append(0.0)
                 continue
             state, conf = self._classify(labels, stats, owner[cell], top, cell)
-            if state is CellState.EMPTY and (self._stray_ink(blobs, cell) or self._faint_object(cell)):
+            if state is CellState.EMPTY and (
+                self._stray_ink(blobs, cell) or (cores()[cell] and self._faint_object(cell))
+            ):
                 # ink inside the cell of a blob centred elsewhere (two marks run together), or an
                 # object too faint for ink (a drone of light parts, blurred): not seen as empty
                 state, conf = CellState.UNKNOWN, 0.0
@@ -320,11 +326,7 @@ class BoardReader:
         grid = labels[gy0:gy1, gx0:gx1]  # the cells' insides only: the floor is far from them
         # a piece joined to the view's edge with pixels in the cells' insides crosses the ring of
         # their bounding box (a path from outside into a box steps onto its outermost pixels)
-        edge = labels_on_ring(labels)
-        if not edge:
-            return set()
-        wanted = edge & labels_on_ring(grid)
-        wanted.discard(0)
+        wanted = (labels_on_ring(labels) & labels_on_ring(grid)) - {0}
         if not wanted:
             return set()
         reaching = any_of(grid, np.array(sorted(wanted)))
@@ -439,16 +441,13 @@ class BoardReader:
 
     def _tinted_cell(self, top: np.ndarray, cell: int) -> bool:
         """Most of the cell's inside skin or clothes coloured (a neighbour's kraft card: a side);
-        all nine cells tested at once, on the first asked about in a frame."""
+        with three or more cells bare of ink, all nine tested at once on the first asked about."""
         if top.ndim != 3:
             return False
-        if self._tints is None and self._bare_cells < 3:  # a few cells: each on its own
-            count, size = self._tint_samples.one(top, cell, _colourful)
-            return count > TINTED_EMPTY * size
-        if self._tints is None:
-            self._tints = self._tint_samples.counts(top, _colourful)
-        count, size = self._tints[cell]
-        return count > TINTED_EMPTY * size
+        tints = (
+            self._tints()[cell] if self._bare_cells >= 3 else self._tint_samples.one(top, cell, _colourful)
+        )
+        return tints[0] > TINTED_EMPTY * tints[1]
 
     def _stray_ink(self, blobs: np.ndarray, cell: int) -> bool:
         """Ink well inside the cell (away from its lines) that no blob of this cell accounts for."""
