@@ -346,7 +346,8 @@ def covered_cells(
     foreign: np.ndarray, found: list[tuple[int, int, int]], geo, *, min_share: float = 0.02
 ) -> set[int]:
     """0-based cells reached by the foreign region connected to any crossing."""
-    _, labels = cv2.connectedComponents(foreign.astype(np.uint8), connectivity=8, ltype=cv2.CV_16U)
+    pixels = foreign.view(np.uint8) if foreign.dtype == bool else foreign.astype(np.uint8)  # bool: 0/1 bytes
+    _, labels = cv2.connectedComponents(pixels, connectivity=8, ltype=cv2.CV_16U)
     hit: set[int] = set()
     for edge, lo, hi in found:
         if edge in (0, 1):
