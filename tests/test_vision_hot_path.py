@@ -174,6 +174,15 @@ def test_inner_bands_side_by_side_are_each_edges_own() -> None:
             dev = hands._deviates(prof, goods[edge][0], window, hands.DEVIATION * 255.0)
             assert np.array_equal(inner[edge][0], prof) and inner[edge][0].dtype == prof.dtype
             assert np.array_equal(inner[edge][1], dev)
+            # the outer bands of one edge, side by side, as each on its own
+            profs, devs = hands._side_by_side(
+                top, white, regions[1:], across, window=window, threshold=hands.OUTER_DEVIATION * 255.0
+            )
+            for index, where in enumerate(regions[1:], start=1):
+                prof = hands._band_means(top, white, where, across)
+                dev = hands._deviates(prof, goods[edge][index], window, hands.OUTER_DEVIATION * 255.0)
+                assert np.array_equal(profs[index - 1], prof) and profs.dtype == prof.dtype
+                assert np.array_equal(devs[index - 1] & goods[edge][index], dev)
     assert compared == 0  # every edge, opposite ones side by side
 
 

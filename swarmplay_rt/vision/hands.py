@@ -171,39 +171,55 @@ def crossings(top: np.ndarray, white: np.ndarray, valid: np.ndarray, geo) -> lis
 def _inner_bands(top: np.ndarray, white: np.ndarray, geo, goods) -> dict[int, tuple[np.ndarray, np.ndarray]]:
     """Per edge, its inner band's profile and deviating bins (`_band_means`, `_deviates`), which
     every frame reads for all four edges: opposite edges (top and bottom, left and right) side by
-    side, the same values in the same order, a little over half the time. A band one pixel
-    thinner than its opposite one (rounding) gets a last row of zeros, which leaves its sums as
-    they were; each is divided by its own thickness. A grey image: each edge on its own."""
+    side (`_side_by_side`). A grey image: each edge on its own."""
     out: dict[int, tuple[np.ndarray, np.ndarray]] = {}
     bands = _edge_bands(geo)
     if top.ndim != 3 or len(bands) != 4:
         return out
     for first, second in ((0, 1), (2, 3)):
         across = first >= 2
-        w0, w1 = bands[first][2][0], bands[second][2][0]
-        length = w0[0 if across else 1].stop - w0[0 if across else 1].start
-        thick = [w[1 if across else 0].stop - w[1 if across else 0].start for w in (w0, w1)]
-        values = np.zeros((2, max(thick), length, 3), np.float32)
-        whites = np.ones((2, max(thick), length), np.float32)
-        for k, where in enumerate((w0, w1)):  # (thickness, length) rows: summed over long rows
-            values[k, : thick[k]] = cv2.transpose(top[where]) if across else top[where]
-            whites[k, : thick[k]] = cv2.transpose(white[where]) if across else white[where]
-        scale = 255.0 / whites
-        values *= scale[..., None]
-        prof = np.add.reduce(values, axis=1)  # (2, length, channels)
-        np.true_divide(prof, np.array(thick, np.intp).reshape(2, 1, 1), out=prof, casting="unsafe")
-        n = length // BIN_PX
-        prof = mean(prof[:, : n * BIN_PX].reshape(2, n, BIN_PX, 3), 2)
-        along = np.ascontiguousarray(prof.transpose(0, 2, 1))  # (2, channels, bins)
-        along = np.concatenate((along, along[:, 2:3] - along[:, 0:1]), axis=1)  # and the hue
-        window = max(3, min(round(WINDOW_CELLS * (geo.cell_h if across else geo.cell_w) / BIN_PX), n))
-        rows = along.reshape(-1, n)
-        full = _running_median(rows, window)
-        off = np.abs(rows - full[:, _centred_index(n, window)]).reshape(2, -1, n)
-        dev = np.maximum.reduce(off, axis=1) > DEVIATION * 255.0
+        window = round(WINDOW_CELLS * (geo.cell_h if across else geo.cell_w) / BIN_PX)
+        wheres = [bands[first][2][0], bands[second][2][0]]
+        prof, dev = _side_by_side(top, white, wheres, across, window=window, threshold=DEVIATION * 255.0)
         for k, edge in enumerate((first, second)):
             out[edge] = prof[k], dev[k] & goods[edge][0]
     return out
+
+
+def _side_by_side(
+    top: np.ndarray,
+    white: np.ndarray,
+    wheres: list[tuple[slice, slice]],
+    across: bool,
+    *,
+    window: int,
+    threshold: float,
+) -> tuple[np.ndarray, np.ndarray]:
+    """`_band_means` and `_deviates` (without the in-view bins) of colour bands of one length,
+    stacked: (bands, bins, channels) and (bands, bins); the same values in the same order, in
+    a little over the time of one band. A band thinner than the thickest gets last rows of
+    zeros, which leave its sums as they were; each is divided by its own thickness."""
+    length = wheres[0][0 if across else 1].stop - wheres[0][0 if across else 1].start
+    thick = [w[1 if across else 0].stop - w[1 if across else 0].start for w in wheres]
+    count = len(wheres)
+    values = np.zeros((count, max(thick), length, 3), np.float32)
+    whites = np.ones((count, max(thick), length), np.float32)
+    for k, where in enumerate(wheres):  # (thickness, length) rows: summed over long rows
+        values[k, : thick[k]] = cv2.transpose(top[where]) if across else top[where]
+        whites[k, : thick[k]] = cv2.transpose(white[where]) if across else white[where]
+    scale = 255.0 / whites
+    values *= scale[..., None]
+    prof = np.add.reduce(values, axis=1)  # (bands, length, channels)
+    np.true_divide(prof, np.array(thick, np.intp).reshape(count, 1, 1), out=prof, casting="unsafe")
+    n = length // BIN_PX
+    prof = mean(prof[:, : n * BIN_PX].reshape(count, n, BIN_PX, 3), 2)
+    along = np.ascontiguousarray(prof.transpose(0, 2, 1))  # (bands, channels, bins)
+    along = np.concatenate((along, along[:, 2:3] - along[:, 0:1]), axis=1)  # and the hue
+    window = max(3, min(window, n))
+    rows = along.reshape(-1, n)
+    full = _running_median(rows, window)
+    off = np.abs(rows - full[:, _centred_index(n, window)]).reshape(count, -1, n)
+    return prof, np.maximum.reduce(off, axis=1) > threshold
 
 
 def _crossings(
@@ -222,10 +238,18 @@ def _crossings(
         min_bins = max(2, round(MIN_RUN * along_cell / BIN_PX))
         devs, profiles = [], []
         running = np.ones(0, bool)  # where every band so far differs
+        outer = None
         for index, where in enumerate(regions):
             good = edge_goods[index]
             if index == 0 and edge in inner:
                 prof, dev = inner[edge]
+            elif index > 0 and top.ndim == 3:  # past the inner band an arm most often crosses them all
+                if outer is None:
+                    window = round(WINDOW_CELLS * along_cell / BIN_PX)
+                    outer = _side_by_side(
+                        top, white, regions[1:], transposed, window=window, threshold=OUTER_DEVIATION * level
+                    )
+                prof, dev = outer[0][index - 1], outer[1][index - 1] & good
             else:
                 prof = _band_means(top, white, where, transposed)
                 threshold = DEVIATION if index == 0 else OUTER_DEVIATION
