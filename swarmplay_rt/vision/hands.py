@@ -243,13 +243,13 @@ def _crossings(
             good = edge_goods[index]
             if index == 0 and edge in inner:
                 prof, dev = inner[edge]
-            elif index > 0 and top.ndim == 3:  # past the inner band an arm most often crosses them all
+            elif index > 1 and top.ndim == 3:  # an arm that crosses two bands most often crosses all
                 if outer is None:
                     window = round(WINDOW_CELLS * along_cell / BIN_PX)
                     outer = _side_by_side(
-                        top, white, regions[1:], transposed, window=window, threshold=OUTER_DEVIATION * level
+                        top, white, regions[2:], transposed, window=window, threshold=OUTER_DEVIATION * level
                     )
-                prof, dev = outer[0][index - 1], outer[1][index - 1] & good
+                prof, dev = outer[0][index - 2], outer[1][index - 2] & good
             else:
                 prof = _band_means(top, white, where, transposed)
                 threshold = DEVIATION if index == 0 else OUTER_DEVIATION
