@@ -10,9 +10,9 @@ not the flight):
   own hover thrust, crazyflie-firmware position_controller_pid.c `thrustBase` 36000), so it may
   range up to 0.85 of full thrust;
 - horizontal: the acceleration that trim bias and steady draft take away, learned from the
-  position error while the reference is not accelerating hard (tracking lag in a manoeuvre is
-  not a disturbance and would wind it up). Its poles with Kp and Kd are at -2, -2, -1.5 /s: a trim
-  or draft error is gone about a second into the flight, before the descent.
+  position error while the reference neither accelerates hard nor moves fast (tracking lag in a
+  manoeuvre and drag at cruise speed are not a steady disturbance and would wind it up). With
+  the poles of `PidGains` a trim or draft error is gone well before the touchdown.
 Anti-windup: both are bounded and run only while the drone is airborne, clear of surfaces. The acceleration is
 turned into a tilted thrust vector: tilt limited to `max_tilt_deg`, thrust to [min, max]; the
 result is what cflib's `send_setpoint` carries, in cflib's meaning (crazyflie-firmware
@@ -105,8 +105,13 @@ class PidGains:
     attitude_wn_rad_s: float = 15.0
     attitude_zeta: float = 1.06
     integral_limit_xy_m_s2: float = 2.0  # about 11 degrees of trim, or a strong draft
-    # The horizontal integrator learns only while the reference accelerates less than this.
+    # The horizontal integrator learns only while the reference accelerates less than this
+    # and moves slower than this: what it would learn at cruise speed grows with that speed (the
+    # drag the feed-forward does not carry, the lag of a drone in a long transit), and carried to
+    # the cell it pushed the drone 9 mm past its spot after a 1.2 m transit at 1 m/s, unlearned
+    # only 0.5 s later (far cells' touchdowns waited or stopped; tools/response_breakdown.py).
     integrate_xy_below_acc_m_s2: float = 0.5
+    integrate_xy_below_speed_m_s: float = 0.25
     max_tilt_deg: float = 20.0
     # First guess of the hover thrust before a drone has flown; learned from there. The
     # firmware's own hover thrust, position_controller_pid.c `thrustBase` 36000 of 65535 (a
@@ -216,7 +221,10 @@ class SwarmPositionController:
         ep_all, ev_all = est_p.tolist(), est_v.tolist()
         learn, yaws = integrate.tolist(), yaw_rad.tolist()
         hover, int_xy = self.hover.tolist(), self.int_xy.tolist()
-        calm = (np.hypot(ref_a[:, 0], ref_a[:, 1]) < g.integrate_xy_below_acc_m_s2).tolist()
+        calm = (
+            (np.hypot(ref_a[:, 0], ref_a[:, 1]) < g.integrate_xy_below_acc_m_s2)
+            & (np.hypot(ref_v[:, 0], ref_v[:, 1]) < g.integrate_xy_below_speed_m_s)
+        ).tolist()
         limited = self.tilt_limited.tolist()
         acc_xy, fzs, ints = [], [], []
         for i in rows:
