@@ -17,15 +17,7 @@ from swarmplay_rt.events import EventKind
 from swarmplay_rt.flight.estimation import Health, SwarmEstimator
 from swarmplay_rt.flight.separation import DT_S, PlannedFlight, first_clear_start
 from swarmplay_rt.flight.state import MISSION_CELL, DronePhase, SwarmState
-from swarmplay_rt.flight.trajectory import (
-    XY_LEAD_QUICK_S,
-    XY_LEAD_S,
-    Segment,
-    SegmentKind,
-    landing_plan,
-    plan_duration_s,
-    sample_plan,
-)
+from swarmplay_rt.flight.trajectory import Segment, SegmentKind, landing_plan, plan_duration_s, sample_plan
 from swarmplay_rt.units import NS_PER_S
 
 # A take-off this much later than planned (a hand held it) is checked against the plans again.
@@ -105,16 +97,13 @@ class Scheduler:
         s = self.s
         now_s = s.t_ns * 1e-9
         cands = []
-        # Per layer, lowest first: the blended flight (climbing while it moves) with the short
-        # lead of its descent, with the longer one (over the goal sooner, clear of drones resting
-        # beside it), then the one that climbs straight up first (clear of more, slower); the
-        # earliest clear start wins.
+        # Per layer, lowest first: the blended flight (climbing while it moves), then the one that
+        # climbs straight up first (clear of more, slower); the earliest clear start wins.
         # The low layer is for the answer to a move (one drone at a time); the drones going home
         # together keep to the cruise layers, where vertical separation backs up the horizontal
         # one (two returns on the low layer met in a 1 m/s gust: `--disturb gust_m_s=1.0`).
         layers = self.plan_layers_m if mission == MISSION_CELL else self.layers_m
-        kinds = ((True, XY_LEAD_QUICK_S), (True, XY_LEAD_S), (False, XY_LEAD_S))
-        for z, (blended, lead_s) in itertools.product(layers, kinds):
+        for z, blended in itertools.product(layers, (True, False)):
             segs = landing_plan(
                 s.arena,
                 start,
@@ -123,10 +112,9 @@ class Scheduler:
                 goal_on_board=goal_on_board,
                 start_on_board=start_on_board,
                 blended=blended,
-                xy_lead_s=lead_s,
             )
             try:
-                cands.append((segs, lead_s, self.planned(i, start, segs, float(z), now_s)))
+                cands.append((segs, self.planned(i, start, segs, float(z), now_s)))
             except ValueError as exc:  # Ruckig refused this layer's plan: try the others
                 s.event(i, EventKind.NO_PLAN, f"no plan at layer {float(z):.2f} m ({exc})")
         if not cands:
@@ -136,7 +124,7 @@ class Scheduler:
             warned_s = now_s if warned_ns is None else min(now_s, warned_ns * 1e-9)
             earliest_s = max(now_s, warned_s + TAKEOFF_WARNING_S)
         found = first_clear_start(
-            [c[2] for c in cands],
+            [c[1] for c in cands],
             self._others(i),
             self._static_positions(i),
             *self.plan_sep(),
@@ -146,7 +134,7 @@ class Scheduler:
             s.event(i, EventKind.NO_CLEAR_START, "no clear start found")
             return False
         k, t0 = found
-        segs, lead_s, plan = cands[k]
+        segs, plan = cands[k]
         s.plans[i] = plan
         self._checked_at[i] = self.plans_version
         s.segs[i] = list(segs)
@@ -164,7 +152,6 @@ class Scheduler:
             goal_on_board=goal_on_board,
             touchdown_depth_m=0.0,
             blended=segs[0].blended,
-            xy_lead_s=lead_s,
         )
         try:
             s.planned_duration_s[i] = plan_duration_s(start, exact)

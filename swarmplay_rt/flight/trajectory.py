@@ -39,12 +39,6 @@ PERIOD_S = 0.01
 # is decided, still descending. The descent is flown on its own time-optimal profile, taken over
 # from the moving climb (the horizontal braking goes on unchanged).
 XY_LEAD_S = 0.3
-# A blended flight tried first: its descent arrives only this long after the horizontal axes. A
-# drone that flew its transit on the integrator learned near rest arrives within a few
-# millimetres of its reference, so the short lead answers 0.1 s sooner; the longer lead stays the
-# fallback where the short one's descent, lower while it still moves, would pass too close to a
-# drone resting next to the goal (the planner tries both, `flight/scheduling.py`).
-XY_LEAD_QUICK_S = 0.2
 # The slowest a blended descent comes down (m/s; at least the touchdown speed).
 DESCENT_MIN_SPEED_M_S = 1.0
 # A blended climb: the horizontal axes on one straight line, the height on its own.
@@ -112,7 +106,6 @@ def landing_plan(
     start_on_board: bool = False,
     touchdown_depth_m: float = TOUCHDOWN_DEPTH_M,
     blended: bool = False,
-    xy_lead_s: float = XY_LEAD_S,
 ) -> list[Segment]:
     """Climb from start to transit_z, transit over the goal, descend, touch down on the goal
     (blended: climb and transit in one segment, the descent taken over while it moves).
@@ -122,7 +115,6 @@ def landing_plan(
     drone over its spot (otherwise the drone stops at the touchdown height and aligns first).
 
     goal_surface_m: the point on the surface to land on (a cell centre, a pad centre).
-    xy_lead_s: a blended descent ends this long (seconds) after the horizontal axes arrive.
     """
     v, a, j = limits_of(arena)
     vt, at, jt = limits_of(arena, vz_max=arena.touchdown_velocity_m_s)
@@ -149,7 +141,7 @@ def landing_plan(
         climb = Segment(
             SegmentKind.CLIMB, (gx, gy, transit_z_m), v, a, j, onto_board=start_on_board, blended=True
         )
-        descent, handoff_s = _blended_descent(start_m, climb, replace(descent, blended=True), xy_lead_s)
+        descent, handoff_s = _blended_descent(start_m, climb, replace(descent, blended=True))
         flight = [replace(climb, handoff_s=handoff_s)]
     else:
         flight = [
@@ -168,13 +160,11 @@ def landing_plan(
     return segs
 
 
-def _blended_descent(
-    start_m: np.ndarray, climb: Segment, descent: Segment, lead_s: float
-) -> tuple[Segment, float]:
+def _blended_descent(start_m: np.ndarray, climb: Segment, descent: Segment) -> tuple[Segment, float]:
     """The descent of a blended flight and when the climb hands over to it (seconds from the
     climb's start, whole periods).
 
-    The descent reaches its end lead_s after the horizontal axes have arrived over the goal,
+    The descent reaches its end XY_LEAD_S after the horizontal axes have arrived over the goal,
     and is as slow as that leaves room for (down to the touchdown speed, from the climb's end at
     the earliest): a height that changes speed while the drone brakes changes the thrust under a
     tilt the attitude loop has not caught up with yet (about 0.15 s), and pushes the drone off
@@ -201,7 +191,7 @@ def _blended_descent(
         v = descent.max_velocity_m_s
         return replace(descent, max_velocity_m_s=(v[0], v[1], vz))
 
-    room_s = xy_s + lead_s - climbed_s  # from the top of the climb to the descent's end
+    room_s = xy_s + XY_LEAD_S - climbed_s  # from the top of the climb to the descent's end
     fast = descent.max_velocity_m_s[2]
     slow = min(fast, max(abs(descent.end_velocity_m_s[2]), DESCENT_MIN_SPEED_M_S))
     if down_s(with_speed(fast)) >= room_s:
@@ -215,7 +205,7 @@ def _blended_descent(
             lo, hi = (lo, mid) if down_s(with_speed(mid)) <= room_s else (mid, hi)
         vz = hi
     descent = with_speed(vz)
-    at_s = max(climbed_s, xy_s + lead_s - down_s(descent))
+    at_s = max(climbed_s, xy_s + XY_LEAD_S - down_s(descent))
     return descent, math.ceil(at_s / PERIOD_S - 1e-6) * PERIOD_S
 
 
