@@ -36,7 +36,7 @@ def _array_law(ctrl: SwarmPositionController, dt_s: float, **kw: np.ndarray) -> 
         g.max_hover_thrust_frac,
     )
     calm = np.hypot(kw["ref_a"][:, 0], kw["ref_a"][:, 1]) < g.integrate_xy_below_acc_m_s2
-    calm &= np.hypot(kw["ref_v"][:, 0], kw["ref_v"][:, 1]) < g.integrate_xy_below_speed_m_s
+    calm &= kw["ref_v"][:, 0] ** 2 + kw["ref_v"][:, 1] ** 2 < g.integrate_xy_below_speed_m_s**2
     lim = g.integral_limit_xy_m_s2
     learn_xy = calm & ~ctrl.tilt_limited
     int_xy = np.minimum(np.maximum(ctrl.int_xy + ((g.ki_xy * m) * learn_xy)[:, None] * ep[:, :2], -lim), lim)

@@ -45,9 +45,9 @@ def test_the_warning_leads_every_lift_off_and_overlaps_the_confirmation(answers)
 @pytest.mark.slow  # four games: about 15 s of CPU
 @pytest.mark.xfail(
     strict=False,
-    reason="known gap (these 4 games pass): median 3.54 s, max 4.40 s over 10 games (seed 4; "
-    "seed 11: 3.72 s, 4.41 s); left are the horizontal flight itself, the 0.81 s warning and the "
-    "touchdown, and far cells whose touchdown is stopped once (about 0.6 s)",
+    reason="known gap (these 4 games pass): over 10 games met on seed 4 (median 3.43 s, max 3.73 s) "
+    "and seed 1 (3.42 s, 4.18 s), not on seed 11 (3.61 s, 3.85 s): far cells take 3.6 s, the "
+    "horizontal time optimum over 1.2 m, the 0.81 s warning, the 0.3 s descent lead and the touchdown",
 )
 def test_answers_land_within_3_5_s_median_and_4_5_s_max_of_the_hand_leaving(answers):
     response = np.array([(a.touchdown_ns - a.hand_left_ns) / NS_PER_S for a in answers])

@@ -106,10 +106,10 @@ class PidGains:
     attitude_zeta: float = 1.06
     integral_limit_xy_m_s2: float = 2.0  # about 11 degrees of trim, or a strong draft
     # The horizontal integrator learns only while the reference accelerates less than this
-    # and moves slower than this: what it would learn at cruise speed grows with that speed (the
-    # drag the feed-forward does not carry, the lag of a drone in a long transit), and carried to
-    # the cell it pushed the drone 9 mm past its spot after a 1.2 m transit at 1 m/s, unlearned
-    # only 0.5 s later (far cells' touchdowns waited or stopped; tools/response_breakdown.py).
+    # and moves slower than this: at cruise speed it took up 0.17 m/s^2 in a 1.2 m transit at
+    # 1 m/s (an error that grows with speed: neither trim nor draft), and carried to the cell that
+    # pushed the drone 9 mm past its spot, unlearned only 0.5 s later (far cells' touchdowns
+    # waited or stopped; tools/response_breakdown.py).
     integrate_xy_below_acc_m_s2: float = 0.5
     integrate_xy_below_speed_m_s: float = 0.25
     max_tilt_deg: float = 20.0
@@ -221,10 +221,8 @@ class SwarmPositionController:
         ep_all, ev_all = est_p.tolist(), est_v.tolist()
         learn, yaws = integrate.tolist(), yaw_rad.tolist()
         hover, int_xy = self.hover.tolist(), self.int_xy.tolist()
-        calm = (
-            (np.hypot(ref_a[:, 0], ref_a[:, 1]) < g.integrate_xy_below_acc_m_s2)
-            & (np.hypot(ref_v[:, 0], ref_v[:, 1]) < g.integrate_xy_below_speed_m_s)
-        ).tolist()
+        calm = (np.hypot(ref_a[:, 0], ref_a[:, 1]) < g.integrate_xy_below_acc_m_s2).tolist()
+        slow2 = g.integrate_xy_below_speed_m_s * g.integrate_xy_below_speed_m_s
         limited = self.tilt_limited.tolist()
         acc_xy, fzs, ints = [], [], []
         for i in rows:
@@ -247,7 +245,8 @@ class SwarmPositionController:
             h = hover[i] + (ki_z * m) * ez
             h = hover_lo if hover_lo > h else h
             hover[i] = hover_hi if hover_hi < h else h
-            w = (ki_xy * m) * (1.0 if calm[i] and not limited[i] else 0.0)
+            slow = vx * vx + vy * vy < slow2
+            w = (ki_xy * m) * (1.0 if calm[i] and slow and not limited[i] else 0.0)
             ix, iy = int_xy[i]
             ix += w * ex
             iy += w * ey
