@@ -76,6 +76,13 @@ PUSHED_CLIMB_M = 0.15
 # that had used those up landed where the next gust took it, 28 cm off its cell).
 MAX_PUSHES = 4
 LANDED_SPEED_M_S = 0.08
+# The horizontal velocity the touchdown decisions judge (over the spot and slow, the drift ahead,
+# at rest) is the estimate's, low-passed with this time constant (seconds) while the drone
+# descends: at 2 mm of mocap noise the estimate's own horizontal velocity scatters by 5-9 cm/s
+# from frame to frame, so a drone at rest over its spot was taken to drift 14 mm off within
+# 0.15 s, stopped its touchdown three times and answered 2 s later (`--disturb mocap_noise_mm=2`).
+# 50 ms cut that scatter to a third and lag a real drift by less than the 0.15 s looked ahead.
+TOUCHDOWN_VXY_TAU_S = 0.05
 
 # A blended climb counts as transit once the reference is this close below the transit altitude.
 CLIMBED_M = 0.05
@@ -115,6 +122,9 @@ class MissionMachine:
         # Climbing clear after a push off its descent (PUSHED_OFF), until its touchdown starts.
         self.recovering = [False] * state.n
         self._pushes = [0] * state.n  # climbs clear in this flight
+        # The low-passed horizontal velocity of each descending drone (m/s; None: not descending).
+        self._vxy: list[tuple[float, float] | None] = [None] * state.n
+        self._vxy_alpha = min(1.0, period_s / TOUCHDOWN_VXY_TAU_S)
 
     # ------------------------------------------------------------------------------------------
     # Grounded drones
@@ -168,6 +178,7 @@ class MissionMachine:
         if plan is not None and s.hold[i]:
             plan.t0_s += self.period_s
         seg = self.traj.segment[i]
+        self._smooth_vxy(i, seg is not None and seg.kind in _DOWN)
         if seg is not None and seg.kind in _DOWN and not s.hold[i] and self._pushed_low(i, seg):
             return
         if seg is not None and seg.kind is SegmentKind.CLIMB and s.phase[i] is DronePhase.TAKING_OFF:
@@ -219,11 +230,33 @@ class MissionMachine:
         # Finished something that does not end on the ground (a hold with nothing after it).
         s.phase[i] = DronePhase.HOLDING
 
+    def _smooth_vxy(self, i: int, descending: bool) -> None:
+        """Low-pass the estimate's horizontal velocity while the drone descends."""
+        if not descending:
+            self._vxy[i] = None
+            return
+        v = self.est.vel_m_s[i]
+        vx, vy = float(v[0]), float(v[1])
+        last = self._vxy[i]
+        if last is not None:
+            a = self._vxy_alpha
+            vx, vy = last[0] + a * (vx - last[0]), last[1] + a * (vy - last[1])
+        self._vxy[i] = (vx, vy)
+
+    def _vxy_of(self, i: int) -> tuple[float, float]:
+        """The low-passed horizontal velocity (the estimate's own before the descent)."""
+        vxy = self._vxy[i]
+        if vxy is None:
+            v = self.est.vel_m_s[i]
+            return float(v[0]), float(v[1])
+        return vxy
+
     def _over_spot(self, i: int, touchdown: Segment) -> bool:
         """Within TOUCHDOWN_ALIGN_M of the touchdown's spot horizontally and slow (its estimate)."""
-        p, v = self.est.pos_m[i], self.est.vel_m_s[i]
+        p = self.est.pos_m[i]
+        vx, vy = self._vxy_of(i)
         off = math.hypot(p[0] - touchdown.target_m[0], p[1] - touchdown.target_m[1])
-        return off < TOUCHDOWN_ALIGN_M and math.hypot(v[0], v[1]) < TOUCHDOWN_ALIGN_SPEED_M_S
+        return off < TOUCHDOWN_ALIGN_M and math.hypot(vx, vy) < TOUCHDOWN_ALIGN_SPEED_M_S
 
     def _aligned(self, i: int, touchdown: Segment, t_ns: int) -> bool:
         """Above the spot, slow: the touchdown may start (the integrators have had time to take
@@ -259,16 +292,17 @@ class MissionMachine:
             s.touchdown_since_ns[i] = t_ns
         rest_z = seg.target_m[2] + TOUCHDOWN_DEPTH_M
         p, v = self.est.pos_m[i], self.est.vel_m_s[i]
+        vx, vy = self._vxy_of(i)
         off = math.hypot(p[0] - seg.target_m[0], p[1] - seg.target_m[1])
         # Where the drift would take it by contact (the committed part of the descent).
         ahead = TOUCHDOWN_DRIFT_AHEAD_S
-        drift = math.hypot(p[0] + v[0] * ahead - seg.target_m[0], p[1] + v[1] * ahead - seg.target_m[1])
+        drift = math.hypot(p[0] + vx * ahead - seg.target_m[0], p[1] + vy * ahead - seg.target_m[1])
         high = p[2] > rest_z + TOUCHDOWN_COMMIT_M
         pushed = off > TOUCHDOWN_ABORT_M or drift > TOUCHDOWN_DRIFT_ABORT_M
         if pushed and high and self._realigns[i] < MAX_REALIGNS:
             self._realign(i, seg, rest_z)  # pushed off the spot before touching: stop, align, again
             return
-        slow = abs(v[2]) < LANDED_SPEED_M_S and float(np.hypot(v[0], v[1])) < LANDED_SPEED_M_S
+        slow = abs(v[2]) < LANDED_SPEED_M_S and math.hypot(vx, vy) < LANDED_SPEED_M_S
         on_ground = p[2] < rest_z + LANDED_HEIGHT_M and slow
         s.confirm[i] = s.confirm[i] + 1 if on_ground else 0
         waited = t_ns - s.touchdown_since_ns[i]

@@ -112,10 +112,13 @@ class CorruptFrames(Fault):
     def corrupt(self, frame: MocapFrame) -> MocapFrame:
         if self.left <= 0:
             return frame
+        d = self.drone
         if self.last_seq != frame.seq:
             self.last_seq = frame.seq
-            self.left -= 1
-        d = self.drone
+            # A frame the drone is missing from (a dropout of the simulated mocap) carries no
+            # lie to the filter: it does not count towards the frames corrupted.
+            if frame.seen[d]:
+                self.left -= 1
         pos = frame.positions_m.copy()
         quat = frame.quaternions_xyzw.copy()
         seen = frame.seen.copy()
