@@ -100,7 +100,7 @@ def test_deviations_from_the_running_median_are_numpys() -> None:
 def test_colourful_pixels_are_the_plain_hsv_test() -> None:
     import cv2
 
-    from swarmplay_rt.vision.reader import COLOUR_SATURATION, _colourful
+    from swarmplay_rt.vision.colour import COLOUR_SATURATION, colourful
 
     rng = np.random.default_rng(13)
     for _ in range(20):
@@ -108,6 +108,6 @@ def test_colourful_pixels_are_the_plain_hsv_test() -> None:
         image = rng.integers(0, 256, (h, w, 3), dtype=np.uint8)
         hsv = cv2.cvtColor(image, cv2.COLOR_BGR2HSV)
         want = (hsv[..., 1] > COLOUR_SATURATION) & (hsv[..., 2] > 60)
-        got = _colourful(image[:, : max(1, w - 3)])  # a view, as the reader's crops are
+        got = colourful(image[:, : max(1, w - 3)])  # a view, as the reader's crops are
         assert got.dtype == bool and np.array_equal(got, want[:, : max(1, w - 3)])
         assert np.array_equal(got.astype(np.uint8), want[:, : max(1, w - 3)].astype(np.uint8))  # 0/1

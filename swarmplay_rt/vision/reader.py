@@ -40,24 +40,18 @@ from swarmplay_rt.vision.canonical import (
     canonical_geometry,
     canonical_maps,
 )
+from swarmplay_rt.vision.colour import colourful
+from swarmplay_rt.vision.faint_drones import SOFT_INK, SOFT_LOOKS, FrameView, faint_drone, faint_object
 from swarmplay_rt.vision.grid_lines import GridLines
 from swarmplay_rt.vision.ring_points import hidden_ring_points
 
 INK = 0.5  # ink: darker than half the local white
 MIN_BOARD_GREY = 30.0
 MIN_SEGMENTS = 3  # of the 24 cell-edge segments, showing their line where the calibration says
-COLOUR_SATURATION = 70  # of 255: skin and sleeves are above, white board and black ink far below
 THUMB = 12  # a cell's look, kept as THUMB x THUMB of the normalised image
 SAME_MEAN = 0.035  # mean absolute change of a cell's look still counted as unchanged
 SAME_MAX = 0.22
 _DARK_KERNEL = np.ones((3, 3), np.uint8)
-SOFT_INK = 0.7  # a second look at a small object that falls apart at INK
-SOFT_LOOKS = (SOFT_INK, 0.8)  # and a third, softer still (light mounts and battery under a lamp)
-FAINT_OBJECT = 3  # pixels darker than SOFT_INK in one piece (a drone under glare shows no more): not empty
-FAINT_CORE = 0.6  # of the local white: the darkest of such an object (a soft shadow stays above)
-FAINT_INSET = 0.03  # of a cell in from its lines: up to there a drone may reach, no further
-FAINT_JOIN_PX = 5  # pieces of it up to 4 pixels apart are one (a light battery parts a drone's frame)
-DRONE_ONE_PIECE_SOFT = 0.8  # of the softer ink in the largest piece
 STRAY_INSET = 0.15  # of a cell in from its lines: ink there belongs to the cell, not a line
 TINTED_EMPTY = 0.5  # of a cell's inside in skin or clothes colours: not an empty cell
 HIDDEN_SATURATION = 35  # of 255, over a hidden ring: white and grey cards below, the palest skin above
@@ -247,7 +241,7 @@ class BoardReader:
                 "camera moved or covered, or the calibration is for another view)"
             )
             grid = (slice(MARGIN_PX, geo.height - MARGIN_PX), slice(MARGIN_PX, geo.width - MARGIN_PX))
-            tinted = float(np.mean(_colourful(top)[grid])) if top.ndim == 3 else 0.0  # skin, clothes
+            tinted = float(np.mean(colourful(top)[grid])) if top.ndim == 3 else 0.0  # skin, clothes
             return replace(reading, hand_over_board=tinted > 0.3)
         blobs = ink & ~cv2.dilate(lines, np.ones((3, 3), np.uint8))
         _, labels, stats, centroids = cv2.connectedComponentsWithStats(
@@ -266,6 +260,7 @@ class BoardReader:
         self._norm, self._lines = norm, lines
         self._outside = None
         self._top = top
+        self._view = FrameView(norm, lines, top, geo, self._cell_px)
         self._foreign_now = foreign
         states: list[CellState] = []
         confidence: list[float] = []
@@ -275,7 +270,7 @@ class BoardReader:
                 confidence.append(0.0)
                 continue
             state, conf = self._classify(labels, stats, owner[cell], top, cell)
-            if state is CellState.EMPTY and (self._stray_ink(blobs, cell) or self._faint_object(cell)):
+            if state is CellState.EMPTY and (self._stray_ink(blobs, cell) or faint_object(self._view, cell)):
                 # ink inside the cell of a blob centred elsewhere (two marks run together), or an
                 # object too faint for ink (a drone of light parts, blurred): not seen as empty
                 state, conf = CellState.UNKNOWN, 0.0
@@ -315,7 +310,7 @@ class BoardReader:
         """Not white board: coloured, dark or grey (lines left out), for following a hand inward."""
         out = (norm < 0.78) | (norm > 1.25)
         if top.ndim == 3:
-            out |= _colourful(top)
+            out |= colourful(top)
         out &= valid
         out &= ~cv2.dilate(lines, np.ones((5, 5), np.uint8)).astype(bool)
         return out
@@ -392,90 +387,26 @@ class BoardReader:
         largest = max(areas)
         if marks.is_drone(shape) and largest >= marks.DRONE_ONE_PIECE * area:
             # skin or a coloured card among the dark parts: fingers over a card, never a drone
-            tinted = top.ndim == 3 and np.count_nonzero(_colourful(top[y0:y1, x0:x1])) > 0.1 * crop.size
+            tinted = top.ndim == 3 and np.count_nonzero(colourful(top[y0:y1, x0:x1])) > 0.1 * crop.size
             return (CellState.UNKNOWN, 0.0) if tinted else (CellState.DRONE, 0.8)
         state, conf = self._partly_hidden_o(xs + x0, ys + y0, cell)
         if state is CellState.UNKNOWN and shape.reach <= marks.DRONE_RADIUS[1]:
             for soft in SOFT_LOOKS:  # the lighter its parts, the softer the look it needs
-                state, conf = self._faint_drone((x0, y0, x1, y1), cell, top, soft)
+                state, conf = faint_drone(self._view, (x0, y0, x1, y1), cell, soft)
                 if state is not CellState.UNKNOWN:
                     break
         return state, conf
-
-    def _faint_drone(
-        self, box: tuple[int, int, int, int], cell: int, top: np.ndarray, soft_ink: float = SOFT_INK
-    ) -> tuple[CellState, float]:
-        """A small object whose ink falls apart (a drone of light parts, its thin arms blurred):
-        judged again on what is darker than `soft_ink` of the local white around it, in one piece."""
-        geo = self.geometry
-        grow = round(0.1 * self._cell_px)
-        cx0, cy0, cx1, cy1 = geo.cell_box(cell, 0.08)
-        x0, y0 = max(box[0] - grow, cx0), max(box[1] - grow, cy0)
-        x1, y1 = min(box[2] + grow, cx1), min(box[3] + grow, cy1)
-        if x1 - x0 < 3 or y1 - y0 < 3:
-            return CellState.UNKNOWN, 0.0
-        near_lines = cv2.dilate(self._lines[y0 - 2 : y1 + 2, x0 - 2 : x1 + 2], np.ones((5, 5), np.uint8))
-        soft = ((self._norm[y0:y1, x0:x1] < soft_ink) & (near_lines[2:-2, 2:-2] == 0)).astype(np.uint8)
-        count, labels, stats, _ = cv2.connectedComponentsWithStats(soft, connectivity=8)
-        if count < 2:
-            return CellState.UNKNOWN, 0.0
-        area = stats[1:, cv2.CC_STAT_AREA]
-        biggest = 1 + int(np.argmax(area))
-        touches = stats[biggest, 0] == 0 or stats[biggest, 1] == 0
-        touches |= stats[biggest, 0] + stats[biggest, 2] >= x1 - x0
-        touches |= stats[biggest, 1] + stats[biggest, 3] >= y1 - y0
-        if touches:
-            return CellState.UNKNOWN, 0.0  # runs on beyond the object's box
-        if area.max() >= DRONE_ONE_PIECE_SOFT * area.sum():
-            ys, xs = np.nonzero(labels == biggest)
-        else:  # a light battery over the middle parts the frame into two halves facing each other
-            halves = 1 + np.argsort(area)[-2:]
-            a, b = area[halves - 1]
-            if len(area) < 2 or min(a, b) < 0.6 * max(a, b) or a + b < DRONE_ONE_PIECE_SOFT * area.sum():
-                return CellState.UNKNOWN, 0.0
-            ys, xs = np.nonzero((labels == halves[0]) | (labels == halves[1]))
-        shape = marks.measure(xs, ys, self._cell_px)
-        if not marks.is_drone(shape):
-            return CellState.UNKNOWN, 0.0
-        if top.ndim == 3 and np.count_nonzero(_colourful(top[y0:y1, x0:x1])) > 0.1 * soft.size:
-            return CellState.UNKNOWN, 0.0
-        return CellState.DRONE, 0.6
 
     def _tinted_cell(self, top: np.ndarray, cell: int) -> bool:
         """Most of the cell's inside skin or clothes coloured (a neighbour's kraft card: a side)."""
         x0, y0, x1, y1 = self.geometry.cell_box(cell, STRAY_INSET)
         sample = top[y0:y1:3, x0:x1:3]  # for a share, every third pixel each way is enough
-        return top.ndim == 3 and np.count_nonzero(_colourful(sample)) > TINTED_EMPTY * sample[..., 0].size
+        return top.ndim == 3 and np.count_nonzero(colourful(sample)) > TINTED_EMPTY * sample[..., 0].size
 
     def _stray_ink(self, blobs: np.ndarray, cell: int) -> bool:
         """Ink well inside the cell (away from its lines) that no blob of this cell accounts for."""
         x0, y0, x1, y1 = self.geometry.cell_box(cell, STRAY_INSET)
         return np.count_nonzero(blobs[y0:y1, x0:x1]) >= marks.MIN_INK_SHARE * self._cell_px**2
-
-    def _faint_object(self, cell: int) -> bool:
-        """Something darker than SOFT_INK of the local white, compact and well inside the cell (a
-        light gradient, a lamp's highlight around it or a card's shadow runs on to the cell's
-        sides)."""
-        x0, y0, x1, y1 = self.geometry.cell_box(cell, FAINT_INSET)
-        if float(self._norm[y0:y1, x0:x1].min()) >= FAINT_CORE:
-            return False  # nothing there as dark as such an object's core
-        near_lines = cv2.dilate(self._lines[y0 - 2 : y1 + 2, x0 - 2 : x1 + 2], np.ones((5, 5), np.uint8))
-        norm = self._norm[y0:y1, x0:x1]
-        soft = ((norm < SOFT_INK) & (near_lines[2:-2, 2:-2] == 0)).astype(np.uint8)
-        if not np.logical_and(soft, norm < FAINT_CORE).any():
-            return False  # no core that dark away from the lines: no piece below can have one
-        near = cv2.dilate(soft, np.ones((FAINT_JOIN_PX, FAINT_JOIN_PX), np.uint8))  # pieces: one
-        _, labels, stats, _ = cv2.connectedComponentsWithStats(near, connectivity=8)
-        x, y, w, h = (stats[:, i] for i in range(4))
-        half = FAINT_JOIN_PX // 2
-        inside = (x > half) & (y > half) & (x + w < soft.shape[1] - half) & (y + h < soft.shape[0] - half)
-        inside[0] = False
-        for k in np.flatnonzero(inside):
-            piece = (labels == k) & (soft > 0)
-            # more than a speck, with a core clearly darker than a soft shadow's
-            if np.count_nonzero(piece) >= FAINT_OBJECT and float(norm[piece].min()) < FAINT_CORE:
-                return True
-        return False
 
     def _partly_hidden_o(self, xs: np.ndarray, ys: np.ndarray, cell: int) -> tuple[CellState, float]:
         """An O card partly under a neighbour's card, or its ring cut where a line runs: most of
@@ -566,14 +497,6 @@ class _Lazy:
 def _same(a: np.ndarray, b: np.ndarray) -> bool:
     diff = np.abs(a - b)
     return float(diff.mean()) <= SAME_MEAN and float(diff.max()) <= SAME_MAX
-
-
-def _colourful(top_bgr: np.ndarray) -> np.ndarray:
-    """Pixels clearly coloured and not dark (skin, sleeves, kraft); the board, lines and ink are grey."""
-    hsv = cv2.cvtColor(top_bgr, cv2.COLOR_BGR2HSV)
-    # (S > COLOUR_SATURATION) & (V > 60) in one pass, as 0/1 bytes viewed as bool
-    mask = cv2.inRange(hsv, (0, COLOUR_SATURATION + 1, 61), (255, 255, 255))
-    return cv2.min(mask, 1, dst=mask).view(bool)
 
 
 def with_problem(reading: BoardReading, problem: str) -> BoardReading:
