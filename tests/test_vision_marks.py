@@ -39,6 +39,28 @@ def test_a_drone_whose_light_battery_parts_its_frame_is_a_drone(seed: int, level
     assert reading.cells[cell - 1] is CellState.DRONE
 
 
+def test_a_large_disc_under_two_neighbours_cards_is_an_o() -> None:
+    """Its outline hidden on two sides, one by each neighbour's card (two runs of directions)."""
+    world, reading = world_reading(228, "moderate")
+    card = next(c for c in world.cards if c.cell == 1)
+    assert card.ring_m is None and card.mark_m > 0.7 * world.cell_m  # a disc, 75-95% of the cell
+    assert reading.cells[0] is CellState.HUMAN
+    for i, state in enumerate(reading.cells):
+        assert state in (WORDS[world.cells[i]], CellState.UNKNOWN)
+
+
+def test_a_drone_whose_light_battery_parts_its_frame_into_pieces_is_a_drone() -> None:
+    """Dark mounts, light battery and light propellers: the frame falls into pieces at every
+    ink level, and its thin arms reach beyond the pieces' box; joined, it is one drone."""
+    rng = np.random.default_rng([38, 12, LEVELS.index("moderate")])
+    world = random_world(rng, "moderate", (1280, 720), cells=(1,) * 9)
+    image, _ = render_world(world, rng)
+    reading = BoardReader(world.camera).read(image)
+    drone = next(d for d in world.drones if d.cell == 8)
+    assert drone.battery_light and not drone.mounts_light
+    assert reading.cells == (CellState.DRONE,) * 9
+
+
 def test_two_marks_run_together_are_never_read_empty() -> None:
     world, reading = world_reading(102, "clean")  # the discs of cells 7 and 8 touch
     assert world.cells[6] == world.cells[7] == -1

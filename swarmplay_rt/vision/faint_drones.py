@@ -24,6 +24,7 @@ FAINT_CORE = 0.6  # of the local white: the darkest of such an object (a soft sh
 FAINT_INSET = 0.03  # of a cell in from its lines: up to there a drone may reach, no further
 FAINT_JOIN_PX = 5  # pieces of it up to 4 pixels apart are one (a light battery parts a drone's frame)
 DRONE_ONE_PIECE_SOFT = 0.8  # of the softer ink in the largest piece
+JOINED_GROW = 0.2  # of a cell beyond the ink's box, for a drone seen in joined pieces
 
 
 @dataclass(frozen=True)
@@ -39,12 +40,19 @@ class FrameView:
 
 
 def faint_drone(
-    view: FrameView, box: tuple[int, int, int, int], cell: int, soft_ink: float = SOFT_INK
+    view: FrameView,
+    box: tuple[int, int, int, int],
+    cell: int,
+    soft_ink: float = SOFT_INK,
+    *,
+    joined: bool = False,
 ) -> tuple[CellState, float]:
     """A small object whose ink falls apart (a drone of light parts, its thin arms blurred):
-    judged again on what is darker than `soft_ink` of the local white around it, in one piece."""
+    judged again on what is darker than `soft_ink` of the local white around it, in one piece;
+    `joined`: pieces up to FAINT_JOIN_PX - 1 apart are one, in a box grown further (a light
+    battery parts the frame into pieces, and the thin arms beyond them reach out of the box)."""
     geo = view.geometry
-    grow = round(0.1 * view.cell_px)
+    grow = round((JOINED_GROW if joined else 0.1) * view.cell_px)
     cx0, cy0, cx1, cy1 = geo.cell_box(cell, 0.08)
     x0, y0 = max(box[0] - grow, cx0), max(box[1] - grow, cy0)
     x1, y1 = min(box[2] + grow, cx1), min(box[3] + grow, cy1)
@@ -52,9 +60,13 @@ def faint_drone(
         return CellState.UNKNOWN, 0.0
     near_lines = cv2.dilate(view.lines[y0 - 2 : y1 + 2, x0 - 2 : x1 + 2], np.ones((5, 5), np.uint8))
     soft = ((view.norm[y0:y1, x0:x1] < soft_ink) & (near_lines[2:-2, 2:-2] == 0)).astype(np.uint8)
-    count, labels, stats, _ = cv2.connectedComponentsWithStats(soft, connectivity=8)
+    pieces = cv2.dilate(soft, np.ones((FAINT_JOIN_PX, FAINT_JOIN_PX), np.uint8)) if joined else soft
+    count, labels, stats, _ = cv2.connectedComponentsWithStats(pieces, connectivity=8)
     if count < 2:
         return CellState.UNKNOWN, 0.0
+    if joined:  # the object's own pixels, not the joining margin; its box as joined
+        labels = labels * soft
+        stats[:, cv2.CC_STAT_AREA] = np.bincount(labels.ravel(), minlength=count)
     area = stats[1:, cv2.CC_STAT_AREA]
     biggest = 1 + int(np.argmax(area))
     touches = stats[biggest, 0] == 0 or stats[biggest, 1] == 0

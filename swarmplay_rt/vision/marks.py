@@ -67,6 +67,11 @@ def _sectors(dx: np.ndarray, dy: np.ndarray) -> np.ndarray:
     return sectors
 
 
+def sectors_of(dx: np.ndarray, dy: np.ndarray) -> np.ndarray:
+    """The direction sector (0..SECTORS-1) of each offset from a mark's centre."""
+    return _sectors(dx.astype(np.float64), dy.astype(np.float64))
+
+
 def measure(xs: np.ndarray, ys: np.ndarray, cell_px: float) -> MarkShape:
     """Measures of the ink points (xs, ys in canonical pixels) of one cell of `cell_px` pixels."""
     n = len(xs)
@@ -232,7 +237,8 @@ def partial_circle(xs: np.ndarray, ys: np.ndarray, cell_px: float) -> PartialCir
     )
 
 
-PARTIAL_ROUND = 15  # of 24 directions on the circle: up to a third of the mark hidden, on one side
+PARTIAL_ROUND = 15  # of 24 directions on the circle: up to a third of the mark hidden
+PARTIAL_SIDES = 2  # separate runs of hidden directions: two neighbours' cards over it, or a line each side
 
 
 def is_partial_o(circle: PartialCircle | None) -> bool:
@@ -240,7 +246,7 @@ def is_partial_o(circle: PartialCircle | None) -> bool:
         circle is not None
         and O_RADIUS[0] <= circle.radius <= O_RADIUS[1]
         and circle.round_directions >= PARTIAL_ROUND
-        and _runs(circle.hidden) <= 1  # one side hidden; a drone's outline dents between its arms
+        and _runs(circle.hidden) <= PARTIAL_SIDES  # a drone's outline dents between all its arms
         and circle.outside <= 1.12
         and circle.fill >= 0.15
     )

@@ -32,7 +32,7 @@ import cv2
 import numpy as np
 
 from swarmplay_rt.ports import BoardReading, CellState
-from swarmplay_rt.vision import hands, marks
+from swarmplay_rt.vision import hands, held_card, marks
 from swarmplay_rt.vision.arrays import any_of, percentile
 from swarmplay_rt.vision.calibration import CameraCalibration
 from swarmplay_rt.vision.canonical import (
@@ -257,7 +257,7 @@ class BoardReader:
             covered |= reaching
             crossing = crossing or [(-1, 0, 0)]
         looks = _Lazy(lambda: self._looks(norm))  # only where a cell is compared or kept
-        self._norm, self._lines = norm, lines
+        self._norm, self._lines, self._white = norm, lines, white
         self._outside = None
         self._top = top
         self._view = FrameView(norm, lines, top, geo, self._cell_px)
@@ -383,6 +383,8 @@ class BoardReader:
             ys, xs = np.nonzero(crop == blobs[0])
         shape = marks.measure(xs, ys, self._cell_px)
         if marks.is_o(shape, self.calibration.card):  # the learned card, when calibrated with one
+            if self._held((xs + x0, ys + y0), shape):
+                return CellState.UNKNOWN, 0.0  # fingers on the card: still in the hand
             return CellState.HUMAN, float(min(1.0, shape.round_directions / marks.SECTORS))
         largest = max(areas)
         if marks.is_drone(shape) and largest >= marks.DRONE_ONE_PIECE * area:
@@ -395,7 +397,20 @@ class BoardReader:
                 state, conf = faint_drone(self._view, (x0, y0, x1, y1), cell, soft)
                 if state is not CellState.UNKNOWN:
                     break
+            else:  # a light battery parts the frame: its pieces joined
+                for soft in SOFT_LOOKS:
+                    state, conf = faint_drone(self._view, (x0, y0, x1, y1), cell, soft, joined=True)
+                    if state is not CellState.UNKNOWN:
+                        break
         return state, conf
+
+    def _held(self, points: tuple[np.ndarray, np.ndarray], shape: marks.MarkShape) -> bool:
+        """Fingers on an O card (`held_card`): something neither ink nor card inside its mark."""
+        xs, ys = points
+        centre = (float(xs.mean()), float(ys.mean()))
+        radius = shape.radius * self._cell_px
+        colours = held_card.mark_colours(self._top, self._white, self._norm, centre, radius, ink=INK)
+        return held_card.foreign_share(colours) > held_card.FOREIGN_SHARE
 
     def _tinted_cell(self, top: np.ndarray, cell: int) -> bool:
         """Most of the cell's inside skin or clothes coloured (a neighbour's kraft card: a side)."""
@@ -422,11 +437,24 @@ class BoardReader:
             return CellState.UNKNOWN, 0.0
         if self._from_outside(circle):
             return CellState.UNKNOWN, 0.0  # what hides it comes from beyond the board: an arm
-        if self._top.ndim == 3 and self._tinted_where_hidden(circle):
+        colours = held_card.mark_colours(
+            self._top,
+            self._white,
+            self._norm,
+            circle.centre,
+            circle.radius * self._cell_px,
+            ink=INK,
+            hidden=circle.hidden,
+        )
+        if self._top.ndim == 3 and self._tinted_where_hidden(circle, colours):
             return CellState.UNKNOWN, 0.0  # skin (or a kraft card) over it: maybe fingers
+        if held_card.foreign_share(colours) > held_card.FOREIGN_SHARE:
+            return CellState.UNKNOWN, 0.0  # fingers on the card where it is seen: still in the hand
         return CellState.HUMAN, 0.6
 
-    def _tinted_where_hidden(self, circle: marks.PartialCircle) -> bool:
+    def _tinted_where_hidden(
+        self, circle: marks.PartialCircle, colours: held_card.MarkColours | None
+    ) -> bool:
         """Whether the ring's hidden part is covered by something coloured (skin: fingers
         holding the card; a kraft neighbour looks the same, and is let go as unreadable)."""
         r = circle.radius * self._cell_px
@@ -449,6 +477,9 @@ class BoardReader:
         pixels = self._top[ys, xs].reshape(-1, 1, 3)
         hsv = cv2.cvtColor(pixels, cv2.COLOR_BGR2HSV)
         coloured = (hsv[..., 1] > HIDDEN_SATURATION) & (hsv[..., 2] > 60)
+        if colours is not None:  # the mark's own ink blurred into its card is no cover
+            under_white = pixels[:, 0, :].astype(np.float32) / self._white[ys, xs][:, None]
+            coloured &= ~colours.ink_blend(under_white)[:, None]
         return bool(np.count_nonzero(coloured) >= max(2, 0.2 * ys.size))
 
     def _from_outside(self, circle: marks.PartialCircle) -> bool:

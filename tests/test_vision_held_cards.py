@@ -1,0 +1,59 @@
+"""A card still in the hand is not yet an O: boards of the independent model (vision/world.py,
+tuning seeds below the held-out ones) with a hand placing a card, whose arm the edge test does
+not see (a white or grey sleeve over the white card it holds). The fingers on the card are
+neither its ink nor its card, nor a blend of the two: the cell is unknown, never an O."""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+import pytest
+
+from swarmplay_rt.vision import held_card
+from swarmplay_rt.vision.reader import BoardReader, CellState
+from swarmplay_rt.vision.world import LEVELS, random_world, render_world
+
+WORDS = {0: CellState.EMPTY, 1: CellState.DRONE, -1: CellState.HUMAN}
+
+
+def hand_reading(seed: int, level: str):
+    rng = np.random.default_rng([seed, LEVELS.index(level), 1])
+    world = random_world(rng, level, (1280, 720), hand=True)
+    image, _ = render_world(world, rng)
+    return world, BoardReader(world.camera).read(image)
+
+
+@pytest.mark.parametrize(
+    ("seed", "level", "cell"),
+    [(218, "hard", 2), (221, "hard", 1), (229, "hard", 9), (31, "clean", 5)],
+)
+def test_a_card_held_over_a_cell_is_never_read_as_an_o(seed: int, level: str, cell: int) -> None:
+    world, reading = hand_reading(seed, level)
+    assert world.hand is not None and world.hand.card is not None and world.hand.card.cell == cell
+    assert world.cells[cell - 1] == 0  # not put down yet
+    assert not reading.hand_over_board  # the edge test misses this arm: the cell test must not
+    assert reading.cells[cell - 1] is CellState.UNKNOWN
+    for i, state in enumerate(reading.cells):
+        assert state in (WORDS[world.cells[i]], CellState.UNKNOWN)
+
+
+def test_a_printed_mark_is_only_its_ink_and_its_card() -> None:
+    """A ring on a kraft card, blurred, lit unevenly: nothing foreign inside; a patch of skin in
+    its hole is."""
+    size = 61
+    yy, xx = np.mgrid[0:size, 0:size]
+    r = np.hypot(xx - 30, yy - 30)
+    card, ink = np.array([112, 152, 190], np.float32), np.array([30, 70, 30], np.float32)
+    ring = ((r >= 14) & (r <= 22)).astype(np.float32)
+    ring = cv2.GaussianBlur(ring, (5, 5), 1.2)
+    light = np.linspace(0.8, 1.0, size, dtype=np.float32)[None, :, None]  # a gradient across
+    top = (card * (1 - ring[..., None]) + ink * ring[..., None]) * light
+    white = np.full((size, size), 240.0, np.float32) * light[..., 0]
+    grey = cv2.cvtColor(top.astype(np.uint8), cv2.COLOR_BGR2GRAY).astype(np.float32)
+    kraft_grey = float(cv2.cvtColor(card.astype(np.uint8)[None, None], cv2.COLOR_BGR2GRAY)[0, 0])
+    norm = grey / white * (240.0 / kraft_grey)  # the card's own level is its local white here
+    colours = held_card.mark_colours(top.astype(np.uint8), white, norm, (30.0, 30.0), 22.0, ink=0.5)
+    assert held_card.foreign_share(colours) < 0.02
+    top[24:36, 24:34] = (170, 190, 235)  # a fingertip in the hole
+    colours = held_card.mark_colours(top.astype(np.uint8), white, norm, (30.0, 30.0), 22.0, ink=0.5)
+    assert held_card.foreign_share(colours) > held_card.FOREIGN_SHARE
