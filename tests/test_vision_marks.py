@@ -49,6 +49,19 @@ def test_a_large_disc_under_two_neighbours_cards_is_an_o() -> None:
         assert state in (WORDS[world.cells[i]], CellState.UNKNOWN)
 
 
+@pytest.mark.parametrize(("seed", "cell", "over"), [(502, 2, 3), (443, 6, 9), (462, 7, 8)])
+def test_an_o_partly_under_a_coloured_neighbours_card_is_an_o(seed: int, cell: int, over: int) -> None:
+    """The cover is as coloured as skin, yet one region of one colour ending on the board, as
+    full as its outline, with the neighbour's own mark printed inside it: that cell's card."""
+    world, reading = world_reading(seed, "clean")
+    assert world.cells[cell - 1] == -1
+    neighbour = next(c for c in world.cards if c.cell == over)
+    assert neighbour.card_bgr != (238, 240, 241)  # a kraft or grey card, not white
+    assert reading.cells[cell - 1] is CellState.HUMAN
+    for i, state in enumerate(reading.cells):
+        assert state in (WORDS[world.cells[i]], CellState.UNKNOWN)
+
+
 def test_a_drone_whose_light_battery_parts_its_frame_into_pieces_is_a_drone() -> None:
     """Dark mounts, light battery and light propellers: the frame falls into pieces at every
     ink level, and its thin arms reach beyond the pieces' box; joined, it is one drone."""

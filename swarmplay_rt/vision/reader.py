@@ -32,7 +32,7 @@ import cv2
 import numpy as np
 
 from swarmplay_rt.ports import BoardReading, CellState
-from swarmplay_rt.vision import hands, held_card, marks
+from swarmplay_rt.vision import hands, held_card, marks, neighbour_card
 from swarmplay_rt.vision.arrays import any_of, percentile
 from swarmplay_rt.vision.calibration import CameraCalibration
 from swarmplay_rt.vision.canonical import (
@@ -248,6 +248,7 @@ class BoardReader:
             blobs, connectivity=8, ltype=cv2.CV_16U
         )  # 16-bit labels: less than half the time of 32-bit ones, and enough for any view
         owner = self._owners(stats, centroids, labels, lines)
+        self._owner, self._centroids = owner, centroids
         self._stat_rows = stats.tolist()
         # a dark arm from beyond the board, under the envelope (the board's white fills a wide sleeve)
         dark &= ~cv2.dilate(lines, np.ones((3, 3), np.uint8))
@@ -446,17 +447,17 @@ class BoardReader:
             ink=INK,
             hidden=circle.hidden,
         )
-        if self._top.ndim == 3 and self._tinted_where_hidden(circle, colours):
+        if self._top.ndim == 3 and self._tinted_where_hidden(circle, colours, cell):
             return CellState.UNKNOWN, 0.0  # skin (or a kraft card) over it: maybe fingers
         if held_card.foreign_share(colours) > held_card.FOREIGN_SHARE:
             return CellState.UNKNOWN, 0.0  # fingers on the card where it is seen: still in the hand
         return CellState.HUMAN, 0.6
 
     def _tinted_where_hidden(
-        self, circle: marks.PartialCircle, colours: held_card.MarkColours | None
+        self, circle: marks.PartialCircle, colours: held_card.MarkColours | None, cell: int
     ) -> bool:
         """Whether the ring's hidden part is covered by something coloured (skin: fingers
-        holding the card; a kraft neighbour looks the same, and is let go as unreadable)."""
+        holding the card), and not a neighbour's card (a kraft one is as coloured as skin)."""
         r = circle.radius * self._cell_px
         cx, cy = circle.centre
         h, w = self._top.shape[:2]
@@ -480,7 +481,38 @@ class BoardReader:
         if colours is not None:  # the mark's own ink blurred into its card is no cover
             under_white = pixels[:, 0, :].astype(np.float32) / self._white[ys, xs][:, None]
             coloured &= ~colours.ink_blend(under_white)[:, None]
-        return bool(np.count_nonzero(coloured) >= max(2, 0.2 * ys.size))
+        if np.count_nonzero(coloured) < max(2, 0.2 * ys.size):
+            return False
+        tinted = coloured[:, 0]
+        return not self._neighbours_card((ys[tinted], xs[tinted]), circle, cell)
+
+    def _neighbours_card(
+        self, points: tuple[np.ndarray, np.ndarray], circle: marks.PartialCircle, cell: int
+    ) -> bool:
+        """Whether the coloured cover at `points` is a neighbour's card (`neighbour_card`)."""
+        h, w = self._norm.shape
+        cx, cy = circle.centre
+        half = (circle.radius + neighbour_card.WINDOW_CELLS) * self._cell_px
+        window = (
+            max(0, int(cx - half)),
+            max(0, int(cy - half)),
+            min(w, int(cx + half)),
+            min(h, int(cy + half)),
+        )
+        elsewhere = [
+            (float(self._centroids[b][0]), float(self._centroids[b][1]))
+            for other, blobs in enumerate(self._owner)
+            if other != cell
+            for b in blobs
+        ]
+        return neighbour_card.is_card(
+            self._top,
+            self._white,
+            points,
+            window=window,
+            marks_elsewhere=elsewhere,
+            cell_area_px=self._cell_px**2,
+        )
 
     def _from_outside(self, circle: marks.PartialCircle) -> bool:
         """Whether anything not white board over the ring's hidden part is joined to the edge of
