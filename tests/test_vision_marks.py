@@ -62,6 +62,16 @@ def test_an_o_partly_under_a_coloured_neighbours_card_is_an_o(seed: int, cell: i
         assert state in (WORDS[world.cells[i]], CellState.UNKNOWN)
 
 
+def test_an_o_under_a_neighbours_card_that_reaches_the_floor_is_an_o() -> None:
+    """The neighbour's card runs on over the grid's outer line, so what hides this ring is joined
+    to the edge of the view, as an arm would be; yet it is a card, its own mark inside it."""
+    world, reading = world_reading(571, "clean")
+    assert world.cells[1] == -1
+    assert reading.cells[1] is CellState.HUMAN
+    for i, state in enumerate(reading.cells):
+        assert state in (WORDS[world.cells[i]], CellState.UNKNOWN)
+
+
 def test_a_drone_whose_light_battery_parts_its_frame_into_pieces_is_a_drone() -> None:
     """Dark mounts, light battery and light propellers: the frame falls into pieces at every
     ink level, and its thin arms reach beyond the pieces' box; joined, it is one drone."""

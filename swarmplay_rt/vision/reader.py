@@ -436,8 +436,10 @@ class BoardReader:
         cx, cy = circle.centre
         if not (x0 <= cx < x1 and y0 <= cy < y1):
             return CellState.UNKNOWN, 0.0
-        if self._from_outside(circle):
-            return CellState.UNKNOWN, 0.0  # what hides it comes from beyond the board: an arm
+        if self._from_outside(circle) and not (
+            self._top.ndim == 3 and self._neighbours_card(self._cover_points(circle), circle, cell)
+        ):  # what hides it comes from beyond the board (an arm), not a card on it (over the floor)
+            return CellState.UNKNOWN, 0.0
         colours = held_card.mark_colours(
             self._top,
             self._white,
@@ -458,21 +460,7 @@ class BoardReader:
     ) -> bool:
         """Whether the ring's hidden part is covered by something coloured (skin: fingers
         holding the card), and not a neighbour's card (a kraft one is as coloured as skin)."""
-        r = circle.radius * self._cell_px
-        cx, cy = circle.centre
-        h, w = self._top.shape[:2]
-        points = []
-        for sector in circle.hidden:
-            a = marks.sector_angle(sector)
-            for share in (0.9, 0.97):  # on the ring, however thin (8% of the mark or more)
-                x, y = round(cx + share * r * math.cos(a)), round(cy + share * r * math.sin(a))
-                if 0 <= x < w and 0 <= y < h:
-                    points.append((y, x))
-        if not points:
-            return False
-        ys, xs = np.array(points).T
-        light = self._norm[ys, xs] >= INK  # what covers it, not the mark's own (coloured) ink
-        ys, xs = ys[light], xs[light]
+        ys, xs = self._cover_points(circle)
         if ys.size == 0:
             return False
         pixels = self._top[ys, xs].reshape(-1, 1, 3)
@@ -485,6 +473,24 @@ class BoardReader:
             return False
         tinted = coloured[:, 0]
         return not self._neighbours_card((ys[tinted], xs[tinted]), circle, cell)
+
+    def _cover_points(self, circle: marks.PartialCircle) -> tuple[np.ndarray, np.ndarray]:
+        """(ys, xs) on the ring's hidden part where something light covers it (not its own ink)."""
+        r = circle.radius * self._cell_px
+        cx, cy = circle.centre
+        h, w = self._top.shape[:2]
+        points = []
+        for sector in circle.hidden:
+            a = marks.sector_angle(sector)
+            for share in (0.9, 0.97):  # on the ring, however thin (8% of the mark or more)
+                x, y = round(cx + share * r * math.cos(a)), round(cy + share * r * math.sin(a))
+                if 0 <= x < w and 0 <= y < h:
+                    points.append((y, x))
+        if not points:
+            return np.zeros(0, np.intp), np.zeros(0, np.intp)
+        ys, xs = np.array(points).T
+        light = self._norm[ys, xs] >= INK  # what covers it, not the mark's own (coloured) ink
+        return ys[light], xs[light]
 
     def _neighbours_card(
         self, points: tuple[np.ndarray, np.ndarray], circle: marks.PartialCircle, cell: int
