@@ -24,6 +24,7 @@ CARD_CONTRAST = 0.25  # of the local white, in colour space: less, and no card s
 BEYOND = 0.15  # of the ink-card span: darker than the ink, lighter than the card (noise, a lamp)
 EDGE_BLEND = 0.8  # of the way from ink to card: a blend up to there still holds ink
 WHITER_MIN = 0.1  # of the grey axis left beside the ink-card line: less, and whitening runs along it
+STEP_PX = 2  # pixels between the samples taken inside a mark, each way
 FOREIGN_SHARE = 0.08  # of the pixels inside the mark: more is something else over it (fingers)
 
 
@@ -91,18 +92,21 @@ def mark_colours(
     x1, y1 = min(w, int(cx + r) + 2), min(h, int(cy + r) + 2)
     if x1 - x0 < 4 or y1 - y0 < 4:
         return None
-    yy, xx = np.mgrid[y0:y1, x0:x1]
+    step = STEP_PX  # every other pixel each way: shares and medians stay, at a quarter the cost
+    yy, xx = np.mgrid[y0:y1:step, x0:x1:step]
     inside = (xx - cx) ** 2 + (yy - cy) ** 2 <= r * r
     if hidden:
         near = {(k + d) % marks.SECTORS for k in hidden for d in (-1, 0, 1)}
         inside &= ~np.isin(marks.sectors_of(xx - cx, yy - cy), sorted(near))
-    colour = top[y0:y1, x0:x1][inside].astype(np.float32) / white[y0:y1, x0:x1][inside][:, None]
-    grey = norm[y0:y1, x0:x1][inside]
+    where = (slice(y0, y1, step), slice(x0, x1, step))
+    colour = top[where][inside].astype(np.float32) / white[where][inside][:, None]
+    grey = norm[where][inside]
     dark = grey < ink
     if np.count_nonzero(dark) < 4:
         return None
     ink_bgr = np.median(colour[dark], axis=0)
-    light = grey >= max(ink, float(np.percentile(grey, 90)) - LIGHT_BAND)
+    tenth = int(0.9 * (len(grey) - 1))  # the lightest tenth begins here
+    light = grey >= max(ink, float(np.partition(grey, tenth)[tenth]) - LIGHT_BAND)
     card_bgr = np.median(colour[light], axis=0) if np.count_nonzero(light) >= 4 else ink_bgr
     return MarkColours(colour, ink_bgr, card_bgr)
 
