@@ -100,7 +100,7 @@ def test_deviations_from_the_running_median_are_numpys() -> None:
 def test_colourful_pixels_are_the_plain_hsv_test() -> None:
     import cv2
 
-    from swarmplay_rt.vision.reader import COLOUR_SATURATION, _colourful
+    from swarmplay_rt.vision.colour import COLOUR_SATURATION, colourful
 
     rng = np.random.default_rng(13)
     for _ in range(20):
@@ -108,7 +108,7 @@ def test_colourful_pixels_are_the_plain_hsv_test() -> None:
         image = rng.integers(0, 256, (h, w, 3), dtype=np.uint8)
         hsv = cv2.cvtColor(image, cv2.COLOR_BGR2HSV)
         want = (hsv[..., 1] > COLOUR_SATURATION) & (hsv[..., 2] > 60)
-        got = _colourful(image[:, : max(1, w - 3)])  # a view, as the reader's crops are
+        got = colourful(image[:, : max(1, w - 3)])  # a view, as the reader's crops are
         assert got.dtype == bool and np.array_equal(got, want[:, : max(1, w - 3)])
         assert np.array_equal(got.astype(np.uint8), want[:, : max(1, w - 3)].astype(np.uint8))  # 0/1
 
@@ -190,7 +190,7 @@ def test_cell_tints_gathered_are_each_cells_every_third_pixel() -> None:
     from swarmplay_rt.vision.camera_model import overhead_camera
     from swarmplay_rt.vision.canonical import canonical_geometry
     from swarmplay_rt.vision.cell_tints import CellTints
-    from swarmplay_rt.vision.reader import _colourful
+    from swarmplay_rt.vision.colour import colourful
 
     rng = np.random.default_rng(23)
     geo = canonical_geometry(overhead_camera((1280, 720)))
@@ -200,11 +200,11 @@ def test_cell_tints_gathered_are_each_cells_every_third_pixel() -> None:
         for _ in range(5):
             top = rng.integers(0, 256, (geo.height, geo.width, 3), dtype=np.uint8)
             top[rng.random((geo.height, geo.width)) < 0.5] = (200, 200, 200)  # grey board among colours
-            together = tints.counts(top, _colourful)
+            together = tints.counts(top, colourful)
             for cell, (x0, y0, x1, y1) in enumerate(boxes):
                 sample = top[y0:y1:3, x0:x1:3]
-                want = (int(np.count_nonzero(_colourful(sample))), sample.shape[0] * sample.shape[1])
-                assert together[cell] == want and tints.one(top, cell, _colourful) == want
+                want = (int(np.count_nonzero(colourful(sample))), sample.shape[0] * sample.shape[1])
+                assert together[cell] == want and tints.one(top, cell, colourful) == want
 
 
 def test_a_cell_without_a_faint_core_has_no_faint_object() -> None:
@@ -212,7 +212,8 @@ def test_a_cell_without_a_faint_core_has_no_faint_object() -> None:
     level, and on their cells with faint specks added, the test never says yes there."""
     from swarmplay_rt.vision.dataset import make_sample
     from swarmplay_rt.vision.faint_cores import faint_cores
-    from swarmplay_rt.vision.reader import FAINT_CORE, FAINT_INSET, BoardReader
+    from swarmplay_rt.vision.faint_drones import FAINT_CORE, FAINT_INSET, FrameView, faint_object
+    from swarmplay_rt.vision.reader import BoardReader
 
     rng = np.random.default_rng(29)
     seen = {True: 0, False: 0}
@@ -229,10 +230,10 @@ def test_a_cell_without_a_faint_core_has_no_faint_object() -> None:
                     norm[y : y + int(rng.integers(1, 4)), x : x + int(rng.integers(1, 4))] = rng.uniform(
                         0.3, 0.75
                     )
-            reader._norm = norm
+            view = FrameView(norm, reader._lines, reader._top, reader.geometry, reader._cell_px)
             cores = faint_cores(norm, reader._lines, boxes, FAINT_CORE)
             for cell in range(9):
-                found = reader._faint_object(cell)
+                found = faint_object(view, cell)
                 seen[found] += 1
                 assert cores[cell] or not found
     assert seen[True] and seen[False]  # both answers came up

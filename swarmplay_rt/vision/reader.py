@@ -33,7 +33,7 @@ import cv2
 import numpy as np
 
 from swarmplay_rt.ports import BoardReading, CellState
-from swarmplay_rt.vision import hands, marks
+from swarmplay_rt.vision import hands, held_card, marks, neighbour_card
 from swarmplay_rt.vision.arrays import any_of, labels_on_ring, percentile
 from swarmplay_rt.vision.calibration import CameraCalibration
 from swarmplay_rt.vision.canonical import (
@@ -43,7 +43,17 @@ from swarmplay_rt.vision.canonical import (
 )
 from swarmplay_rt.vision.cell_looks import cell_looks
 from swarmplay_rt.vision.cell_tints import CellTints
+from swarmplay_rt.vision.colour import colourful
 from swarmplay_rt.vision.faint_cores import faint_cores
+from swarmplay_rt.vision.faint_drones import (
+    FAINT_CORE,
+    FAINT_INSET,
+    SOFT_INK,
+    SOFT_LOOKS,
+    FrameView,
+    faint_drone,
+    faint_object,
+)
 from swarmplay_rt.vision.grid_lines import GridLines
 from swarmplay_rt.vision.illumination import local_whites
 from swarmplay_rt.vision.ring_points import hidden_ring_points
@@ -51,18 +61,10 @@ from swarmplay_rt.vision.ring_points import hidden_ring_points
 INK = 0.5  # ink: darker than half the local white
 MIN_BOARD_GREY = 30.0
 MIN_SEGMENTS = 3  # of the 24 cell-edge segments, showing their line where the calibration says
-COLOUR_SATURATION = 70  # of 255: skin and sleeves are above, white board and black ink far below
 THUMB = 12  # a cell's look, kept as THUMB x THUMB of the normalised image
 SAME_MEAN = 0.035  # mean absolute change of a cell's look still counted as unchanged
 SAME_MAX = 0.22
 _DARK_KERNEL = np.ones((3, 3), np.uint8)
-SOFT_INK = 0.7  # a second look at a small object that falls apart at INK
-SOFT_LOOKS = (SOFT_INK, 0.8)  # and a third, softer still (light mounts and battery under a lamp)
-FAINT_OBJECT = 3  # pixels darker than SOFT_INK in one piece (a drone under glare shows no more): not empty
-FAINT_CORE = 0.6  # of the local white: the darkest of such an object (a soft shadow stays above)
-FAINT_INSET = 0.03  # of a cell in from its lines: up to there a drone may reach, no further
-FAINT_JOIN_PX = 5  # pieces of it up to 4 pixels apart are one (a light battery parts a drone's frame)
-DRONE_ONE_PIECE_SOFT = 0.8  # of the softer ink in the largest piece
 STRAY_INSET = 0.15  # of a cell in from its lines: ink there belongs to the cell, not a line
 TINTED_EMPTY = 0.5  # of a cell's inside in skin or clothes colours: not an empty cell
 HIDDEN_SATURATION = 35  # of 255, over a hidden ring: white and grey cards below, the palest skin above
@@ -235,7 +237,7 @@ class BoardReader:
                 "camera moved or covered, or the calibration is for another view)"
             )
             grid = (slice(MARGIN_PX, geo.height - MARGIN_PX), slice(MARGIN_PX, geo.width - MARGIN_PX))
-            tinted = float(np.mean(_colourful(top)[grid])) if top.ndim == 3 else 0.0  # skin, clothes
+            tinted = float(np.mean(colourful(top)[grid])) if top.ndim == 3 else 0.0  # skin, clothes
             return replace(reading, hand_over_board=tinted > 0.3)
         off_lines = ~cv2.dilate(lines, np.ones((3, 3), np.uint8))  # for the blobs and for an arm
         blobs = ink & off_lines
@@ -244,6 +246,7 @@ class BoardReader:
         )  # 16-bit labels: less than half the time of 32-bit ones, and enough for any view
         owner = self._owners(stats, centroids, labels, lines)
         self._bare_cells = sum(1 for blobs_of in owner if not blobs_of)  # likely empty: the skin test's
+        self._owner, self._centroids = owner, centroids
         self._stat_rows = stats.tolist()
         # a dark arm from beyond the board, under the envelope (the board's white fills a wide sleeve)
         dark &= off_lines
@@ -256,10 +259,11 @@ class BoardReader:
         cores = _Lazy(
             functools.partial(faint_cores, norm, lines, self._faint_boxes, FAINT_CORE)
         )  # or no faint object
-        self._norm, self._lines = norm, lines
+        self._norm, self._lines, self._white = norm, lines, white
         self._outside = None
-        self._tints = _Lazy(functools.partial(self._tint_samples.counts, top, _colourful))
+        self._tints = _Lazy(functools.partial(self._tint_samples.counts, top, colourful))
         self._top = top
+        self._view = FrameView(norm, lines, top, geo, self._cell_px)
         self._foreign_now = foreign
         states: list[CellState] = []
         confidence: list[float] = []
@@ -270,7 +274,7 @@ class BoardReader:
                 continue
             state, conf = self._classify(labels, stats, owner[cell], top, cell)
             if state is CellState.EMPTY and (
-                self._stray_ink(blobs, cell) or (cores()[cell] and self._faint_object(cell))
+                self._stray_ink(blobs, cell) or (cores()[cell] and faint_object(self._view, cell))
             ):
                 # ink inside the cell of a blob centred elsewhere (two marks run together), or an
                 # object too faint for ink (a drone of light parts, blurred): not seen as empty
@@ -311,7 +315,7 @@ class BoardReader:
         """Not white board: coloured, dark or grey (lines left out), for following a hand inward."""
         out = (norm < 0.78) | (norm > 1.25)
         if top.ndim == 3:
-            out |= _colourful(top)
+            out |= colourful(top)
         out &= valid
         out &= ~cv2.dilate(lines, np.ones((5, 5), np.uint8)).astype(bool)
         return out
@@ -386,98 +390,47 @@ class BoardReader:
             ys, xs = np.nonzero(crop == blobs[0])
         shape = marks.measure(xs, ys, self._cell_px)
         if marks.is_o(shape, self.calibration.card):  # the learned card, when calibrated with one
+            if self._held((xs + x0, ys + y0), shape):
+                return CellState.UNKNOWN, 0.0  # fingers on the card: still in the hand
             return CellState.HUMAN, float(min(1.0, shape.round_directions / marks.SECTORS))
         largest = max(areas)
         if marks.is_drone(shape) and largest >= marks.DRONE_ONE_PIECE * area:
             # skin or a coloured card among the dark parts: fingers over a card, never a drone
-            tinted = top.ndim == 3 and np.count_nonzero(_colourful(top[y0:y1, x0:x1])) > 0.1 * crop.size
+            tinted = top.ndim == 3 and np.count_nonzero(colourful(top[y0:y1, x0:x1])) > 0.1 * crop.size
             return (CellState.UNKNOWN, 0.0) if tinted else (CellState.DRONE, 0.8)
         state, conf = self._partly_hidden_o(xs + x0, ys + y0, cell)
         if state is CellState.UNKNOWN and shape.reach <= marks.DRONE_RADIUS[1]:
             for soft in SOFT_LOOKS:  # the lighter its parts, the softer the look it needs
-                state, conf = self._faint_drone((x0, y0, x1, y1), cell, top, soft)
+                state, conf = faint_drone(self._view, (x0, y0, x1, y1), cell, soft)
                 if state is not CellState.UNKNOWN:
                     break
+            else:  # a light battery parts the frame: its pieces joined
+                for soft in SOFT_LOOKS:
+                    state, conf = faint_drone(self._view, (x0, y0, x1, y1), cell, soft, joined=True)
+                    if state is not CellState.UNKNOWN:
+                        break
         return state, conf
 
-    def _faint_drone(
-        self, box: tuple[int, int, int, int], cell: int, top: np.ndarray, soft_ink: float = SOFT_INK
-    ) -> tuple[CellState, float]:
-        """A small object whose ink falls apart (a drone of light parts, its thin arms blurred):
-        judged again on what is darker than `soft_ink` of the local white around it, in one piece."""
-        geo = self.geometry
-        grow = round(0.1 * self._cell_px)
-        cx0, cy0, cx1, cy1 = geo.cell_box(cell, 0.08)
-        x0, y0 = max(box[0] - grow, cx0), max(box[1] - grow, cy0)
-        x1, y1 = min(box[2] + grow, cx1), min(box[3] + grow, cy1)
-        if x1 - x0 < 3 or y1 - y0 < 3:
-            return CellState.UNKNOWN, 0.0
-        near_lines = cv2.dilate(self._lines[y0 - 2 : y1 + 2, x0 - 2 : x1 + 2], np.ones((5, 5), np.uint8))
-        soft = ((self._norm[y0:y1, x0:x1] < soft_ink) & (near_lines[2:-2, 2:-2] == 0)).astype(np.uint8)
-        count, labels, stats, _ = cv2.connectedComponentsWithStats(soft, connectivity=8)
-        if count < 2:
-            return CellState.UNKNOWN, 0.0
-        area = stats[1:, cv2.CC_STAT_AREA]
-        biggest = 1 + int(np.argmax(area))
-        touches = stats[biggest, 0] == 0 or stats[biggest, 1] == 0
-        touches |= stats[biggest, 0] + stats[biggest, 2] >= x1 - x0
-        touches |= stats[biggest, 1] + stats[biggest, 3] >= y1 - y0
-        if touches:
-            return CellState.UNKNOWN, 0.0  # runs on beyond the object's box
-        if area.max() >= DRONE_ONE_PIECE_SOFT * area.sum():
-            ys, xs = np.nonzero(labels == biggest)
-        else:  # a light battery over the middle parts the frame into two halves facing each other
-            halves = 1 + np.argsort(area)[-2:]
-            a, b = area[halves - 1]
-            if len(area) < 2 or min(a, b) < 0.6 * max(a, b) or a + b < DRONE_ONE_PIECE_SOFT * area.sum():
-                return CellState.UNKNOWN, 0.0
-            ys, xs = np.nonzero((labels == halves[0]) | (labels == halves[1]))
-        shape = marks.measure(xs, ys, self._cell_px)
-        if not marks.is_drone(shape):
-            return CellState.UNKNOWN, 0.0
-        if top.ndim == 3 and np.count_nonzero(_colourful(top[y0:y1, x0:x1])) > 0.1 * soft.size:
-            return CellState.UNKNOWN, 0.0
-        return CellState.DRONE, 0.6
+    def _held(self, points: tuple[np.ndarray, np.ndarray], shape: marks.MarkShape) -> bool:
+        """Fingers on an O card (`held_card`): something neither ink nor card inside its mark."""
+        xs, ys = points
+        centre = (float(xs.mean()), float(ys.mean()))
+        radius = shape.radius * self._cell_px
+        colours = held_card.mark_colours(self._top, self._white, self._norm, centre, radius, ink=INK)
+        return held_card.foreign_share(colours) > held_card.FOREIGN_SHARE
 
     def _tinted_cell(self, top: np.ndarray, cell: int) -> bool:
         """Most of the cell's inside skin or clothes coloured (a neighbour's kraft card: a side);
         with three or more cells bare of ink, all nine tested at once on the first asked about."""
         if top.ndim != 3:
             return False
-        tints = (
-            self._tints()[cell] if self._bare_cells >= 3 else self._tint_samples.one(top, cell, _colourful)
-        )
+        tints = self._tints()[cell] if self._bare_cells >= 3 else self._tint_samples.one(top, cell, colourful)
         return tints[0] > TINTED_EMPTY * tints[1]
 
     def _stray_ink(self, blobs: np.ndarray, cell: int) -> bool:
         """Ink well inside the cell (away from its lines) that no blob of this cell accounts for."""
         x0, y0, x1, y1 = self.geometry.cell_box(cell, STRAY_INSET)
         return np.count_nonzero(blobs[y0:y1, x0:x1]) >= marks.MIN_INK_SHARE * self._cell_px**2
-
-    def _faint_object(self, cell: int) -> bool:
-        """Something darker than SOFT_INK of the local white, compact and well inside the cell (a
-        light gradient, a lamp's highlight around it or a card's shadow runs on to the cell's
-        sides)."""
-        x0, y0, x1, y1 = self.geometry.cell_box(cell, FAINT_INSET)
-        if float(self._norm[y0:y1, x0:x1].min()) >= FAINT_CORE:
-            return False  # nothing there as dark as such an object's core
-        near_lines = cv2.dilate(self._lines[y0 - 2 : y1 + 2, x0 - 2 : x1 + 2], np.ones((5, 5), np.uint8))
-        norm = self._norm[y0:y1, x0:x1]
-        soft = ((norm < SOFT_INK) & (near_lines[2:-2, 2:-2] == 0)).astype(np.uint8)
-        if not np.logical_and(soft, norm < FAINT_CORE).any():
-            return False  # no core that dark away from the lines: no piece below can have one
-        near = cv2.dilate(soft, np.ones((FAINT_JOIN_PX, FAINT_JOIN_PX), np.uint8))  # pieces: one
-        _, labels, stats, _ = cv2.connectedComponentsWithStats(near, connectivity=8)
-        x, y, w, h = (stats[:, i] for i in range(4))
-        half = FAINT_JOIN_PX // 2
-        inside = (x > half) & (y > half) & (x + w < soft.shape[1] - half) & (y + h < soft.shape[0] - half)
-        inside[0] = False
-        for k in np.flatnonzero(inside):
-            piece = (labels == k) & (soft > 0)
-            # more than a speck, with a core clearly darker than a soft shadow's
-            if np.count_nonzero(piece) >= FAINT_OBJECT and float(norm[piece].min()) < FAINT_CORE:
-                return True
-        return False
 
     def _partly_hidden_o(self, xs: np.ndarray, ys: np.ndarray, cell: int) -> tuple[CellState, float]:
         """An O card partly under a neighbour's card, or its ring cut where a line runs: most of
@@ -491,15 +444,46 @@ class BoardReader:
         cx, cy = circle.centre
         if not (x0 <= cx < x1 and y0 <= cy < y1):
             return CellState.UNKNOWN, 0.0
-        if self._from_outside(circle):
-            return CellState.UNKNOWN, 0.0  # what hides it comes from beyond the board: an arm
-        if self._top.ndim == 3 and self._tinted_where_hidden(circle):
+        if self._from_outside(circle) and not (
+            self._top.ndim == 3 and self._neighbours_card(self._cover_points(circle), circle, cell)
+        ):  # what hides it comes from beyond the board (an arm), not a card on it (over the floor)
+            return CellState.UNKNOWN, 0.0
+        colours = held_card.mark_colours(
+            self._top,
+            self._white,
+            self._norm,
+            circle.centre,
+            circle.radius * self._cell_px,
+            ink=INK,
+            hidden=circle.hidden,
+        )
+        if self._top.ndim == 3 and self._tinted_where_hidden(circle, colours, cell):
             return CellState.UNKNOWN, 0.0  # skin (or a kraft card) over it: maybe fingers
+        if held_card.foreign_share(colours) > held_card.FOREIGN_SHARE:
+            return CellState.UNKNOWN, 0.0  # fingers on the card where it is seen: still in the hand
         return CellState.HUMAN, 0.6
 
-    def _tinted_where_hidden(self, circle: marks.PartialCircle) -> bool:
+    def _tinted_where_hidden(
+        self, circle: marks.PartialCircle, colours: held_card.MarkColours | None, cell: int
+    ) -> bool:
         """Whether the ring's hidden part is covered by something coloured (skin: fingers
-        holding the card; a kraft neighbour looks the same, and is let go as unreadable)."""
+        holding the card), and not a neighbour's card (a kraft one is as coloured as skin)."""
+        ys, xs = self._cover_points(circle)
+        if ys.size == 0:
+            return False
+        pixels = self._top[ys, xs].reshape(-1, 1, 3)
+        hsv = cv2.cvtColor(pixels, cv2.COLOR_BGR2HSV)
+        coloured = (hsv[..., 1] > HIDDEN_SATURATION) & (hsv[..., 2] > 60)
+        if colours is not None:  # the mark's own ink blurred into its card is no cover
+            under_white = pixels[:, 0, :].astype(np.float32) / self._white[ys, xs][:, None]
+            coloured &= ~colours.ink_blend(under_white)[:, None]
+        if np.count_nonzero(coloured) < max(2, 0.2 * ys.size):
+            return False
+        tinted = coloured[:, 0]
+        return not self._neighbours_card((ys[tinted], xs[tinted]), circle, cell)
+
+    def _cover_points(self, circle: marks.PartialCircle) -> tuple[np.ndarray, np.ndarray]:
+        """(ys, xs) on the ring's hidden part where something light covers it (not its own ink)."""
         r = circle.radius * self._cell_px
         cx, cy = circle.centre
         h, w = self._top.shape[:2]
@@ -511,16 +495,38 @@ class BoardReader:
                 if 0 <= x < w and 0 <= y < h:
                     points.append((y, x))
         if not points:
-            return False
+            return np.zeros(0, np.intp), np.zeros(0, np.intp)
         ys, xs = np.array(points).T
         light = self._norm[ys, xs] >= INK  # what covers it, not the mark's own (coloured) ink
-        ys, xs = ys[light], xs[light]
-        if ys.size == 0:
-            return False
-        pixels = self._top[ys, xs].reshape(-1, 1, 3)
-        hsv = cv2.cvtColor(pixels, cv2.COLOR_BGR2HSV)
-        coloured = (hsv[..., 1] > HIDDEN_SATURATION) & (hsv[..., 2] > 60)
-        return bool(np.count_nonzero(coloured) >= max(2, 0.2 * ys.size))
+        return ys[light], xs[light]
+
+    def _neighbours_card(
+        self, points: tuple[np.ndarray, np.ndarray], circle: marks.PartialCircle, cell: int
+    ) -> bool:
+        """Whether the coloured cover at `points` is a neighbour's card (`neighbour_card`)."""
+        h, w = self._norm.shape
+        cx, cy = circle.centre
+        half = (circle.radius + neighbour_card.WINDOW_CELLS) * self._cell_px
+        window = (
+            max(0, int(cx - half)),
+            max(0, int(cy - half)),
+            min(w, int(cx + half)),
+            min(h, int(cy + half)),
+        )
+        elsewhere = [
+            (float(self._centroids[b][0]), float(self._centroids[b][1]))
+            for other, blobs in enumerate(self._owner)
+            if other != cell
+            for b in blobs
+        ]
+        return neighbour_card.is_card(
+            self._top,
+            self._white,
+            points,
+            window=window,
+            marks_elsewhere=elsewhere,
+            cell_area_px=self._cell_px**2,
+        )
 
     def _from_outside(self, circle: marks.PartialCircle) -> bool:
         """Whether anything not white board over the ring's hidden part is joined to the edge of
@@ -568,14 +574,6 @@ class _Lazy:
 def _same(a: np.ndarray, b: np.ndarray) -> bool:
     diff = np.abs(a - b)
     return float(diff.mean()) <= SAME_MEAN and float(diff.max()) <= SAME_MAX
-
-
-def _colourful(top_bgr: np.ndarray) -> np.ndarray:
-    """Pixels clearly coloured and not dark (skin, sleeves, kraft); the board, lines and ink are grey."""
-    hsv = cv2.cvtColor(top_bgr, cv2.COLOR_BGR2HSV)
-    # (S > COLOUR_SATURATION) & (V > 60) in one pass, as 0/1 bytes viewed as bool
-    mask = cv2.inRange(hsv, (0, COLOUR_SATURATION + 1, 61), (255, 255, 255))
-    return cv2.min(mask, 1, dst=mask).view(bool)
 
 
 def with_problem(reading: BoardReading, problem: str) -> BoardReading:
