@@ -37,6 +37,28 @@ def test_a_card_held_over_a_cell_is_never_read_as_an_o(seed: int, level: str, ce
         assert state in (WORDS[world.cells[i]], CellState.UNKNOWN)
 
 
+def test_a_card_confirmed_as_an_o_stays_an_o_under_fingers(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The fingers test keeps a card in the hand from being read as an O before it is let go. A
+    card that was let go and confirmed (three unheld frames) is an O whoever touches it: its
+    fingers test is not run again (it is the reader's dearest per-card step)."""
+    seed, level, cell = 218, "hard", 2
+    rng = np.random.default_rng([seed, LEVELS.index(level), 1])
+    world = random_world(rng, level, (1280, 720), hand=True)
+    image, _ = render_world(world, rng)
+    reader = BoardReader(world.camera)
+    assert reader.read(image).cells[cell - 1] is CellState.UNKNOWN  # held: not an O
+    states = list(reader.read(image).cells)
+    states[cell - 1] = CellState.HUMAN
+    reader.confirm(image, states)  # as if the card had been let go and confirmed there
+    tested = []
+    monkeypatch.setattr(held_card, "foreign_share", lambda colours: tested.append(colours) or 1.0)
+    reading = reader.read(image)
+    assert reading.cells[cell - 1] is CellState.HUMAN
+    assert sum(state is CellState.HUMAN for state in reading.cells) >= 2 and tested == []
+    reader.forget()  # the same cards, not confirmed: each one's fingers are looked for
+    assert reader.read(image).cells[cell - 1] is CellState.UNKNOWN and tested
+
+
 def test_a_printed_mark_is_only_its_ink_and_its_card() -> None:
     """A ring on a kraft card, blurred, lit unevenly: nothing foreign inside; a patch of skin in
     its hole is."""

@@ -390,8 +390,10 @@ class BoardReader:
             ys, xs = np.nonzero(crop == blobs[0])
         shape = marks.measure(xs, ys, self._cell_px)
         if marks.is_o(shape, self.calibration.card):  # the learned card, when calibrated with one
-            if self._held((xs + x0, ys + y0), shape):
-                return CellState.UNKNOWN, 0.0  # fingers on the card: still in the hand
+            # Fingers on the card: still in the hand. A card confirmed here (three unheld frames)
+            # was let go, and is an O whoever touches it now: its fingers test is not run again.
+            if self._memory[cell].state is not CellState.HUMAN and self._held((xs + x0, ys + y0), shape):
+                return CellState.UNKNOWN, 0.0
             return CellState.HUMAN, float(min(1.0, shape.round_directions / marks.SECTORS))
         largest = max(areas)
         if marks.is_drone(shape) and largest >= marks.DRONE_ONE_PIECE * area:
