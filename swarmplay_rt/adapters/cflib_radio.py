@@ -3,8 +3,9 @@
 Why a sender thread per drone: cflib's Crazyradio driver has an out-queue of one packet, so
 `Crazyflie.send_packet` can block for up to 2 s when a link is weak. The tick thread therefore only
 writes the latest setpoint into a per-drone slot (`submit`, latest value wins, never waits) and each
-drone's own thread streams that slot at `send_rate_hz`, connects, reconnects, sets parameters and
-sends the emergency stop. A blocked link only ever stalls its own drone's thread.
+drone's own thread sends that slot as soon as it is written (at most `send_rate_hz`), connects,
+reconnects, sets parameters and sends the emergency stop. A blocked link only ever stalls its own
+drone's thread.
 
 What each SetpointMode sends (cflib's encodings, checked byte for byte in tests/test_hw_radio.py):
 - FLY: `commander.send_setpoint(roll, pitch, yaw_rate, thrust)` every period (header 0x3C, <fffH
@@ -54,6 +55,7 @@ MESSAGE_CAPACITY = 64  # operator messages kept; older ones are dropped (counted
 PARAM_CAPACITY = 32  # distinct pending parameter names per drone; latest value wins per name
 CLOSE_TIMEOUT_S = 3.0  # a send blocks 2 s at most in cflib's radio driver
 ESTOP_REPEATS = 3  # the emergency stop is sent this many periods in a row, in case one is lost
+MIN_SPACING = 0.5  # of a period: the shortest gap between two sends of one drone
 
 CrazyflieFactory = Callable[[str | None], Any]
 PowerSwitchFactory = Callable[[str], Any]
@@ -225,21 +227,29 @@ class _DroneLink:
             self.stats.state = "closed"
 
     def _stream(self) -> None:
+        """Send when the tick has submitted (or at least every period when it has not).
+
+        Woken by `submit`, a setpoint leaves right after the tick made it, and this thread's
+        Python (cflib's encoding and send) runs while the tick thread sleeps towards its next
+        deadline. On a cadence of its own, each of the five senders would now and then hold the
+        interpreter lock just when the tick thread wakes, and make the tick late by its work.
+        Never more often than every `MIN_SPACING` of a period: a loop submitting faster must not
+        flood the link (the drones on one Crazyradio share its ~1000 packets/s)."""
         period_s = 1.0 / self.radio.send_rate_hz
-        next_s = time.monotonic()
-        while not self.radio.closing.is_set():
+        closing = self.radio.closing
+        while not closing.is_set():
+            sent_s = time.monotonic()
             try:
                 self._step()
             except Exception as exc:  # a cflib surprise must not end this drone's stream
                 self.radio.message(f"{self.label}: radio error {type(exc).__name__}: {exc}")
                 logger.exception("radio step failed for %s", self.label)
             self.stats.cycles += 1
-            next_s += period_s
-            now_s = time.monotonic()
-            if next_s < now_s:  # a blocked send: resume the cadence from now, never burst
-                next_s = now_s
-            self.wake.wait(max(0.0, next_s - now_s))
+            self.wake.wait(period_s)  # a submit, an emergency stop or close; else a period
             self.wake.clear()
+            early_s = sent_s + MIN_SPACING * period_s - time.monotonic()
+            if early_s > 0:
+                closing.wait(early_s)
 
     def _step(self) -> None:
         now_s = time.monotonic()
@@ -486,6 +496,7 @@ class CflibRadio:
                 drone.slot_mode = int(modes[i])
                 drone.slot_values = values
                 drone.slot_time_s = now_s
+            drone.wake.set()  # its sender sends it now, while this tick's thread goes on to sleep
 
     def link_status(self) -> LinkStatus:
         now_ns = self.clock.now_ns()
