@@ -29,8 +29,8 @@ from enum import IntEnum
 import numpy as np
 from filterpy.kalman import KalmanFilter
 from numpy import dot
-from numpy.linalg import inv
 
+from swarmplay_rt.flight.covariance import CovarianceSteps
 from swarmplay_rt.ports import MocapFrame
 
 # Chi-square gate on the squared Mahalanobis distance of a 3-D innovation: its 1 - 1e-5 quantile
@@ -128,7 +128,10 @@ class SwarmEstimator:
         self._K = np.zeros((n, 6, 3))
         self._SI = np.zeros((n, 3, 3))
         self._steady_mask = np.zeros(n, dtype=bool)
-        self._steady_key = b""
+        # Bumped at every change of `_steady_mask` or of a steady drone's gain: the gathered rows
+        # and gains below are those of version `_steady_key`.
+        self._steady_version = 0
+        self._steady_key = -1
         self._steady_rows_list: list[int] = []
         self._steady_cache: tuple[np.ndarray, np.ndarray, np.ndarray] = (np.zeros(0, dtype=np.int64),) * 3
         # Steady state: after `converge_updates` regular full updates the gain has converged (20 at
@@ -142,6 +145,9 @@ class SwarmEstimator:
         self.regular_updates = [0] * n
         self._steady_dt_s = self._dt_s
         self._fixed = np.zeros(n, dtype=bool)
+        # The covariance recursion does not depend on the measurements: its steps are kept by
+        # their inputs' bits and handed back (the same arrays the same products would give).
+        self._covariances = CovarianceSteps(self._F, self._Q, self._dt_s)
 
     def _rejected(self, i: int, z: np.ndarray, t_ns: int) -> None:
         """A fix was gated out. A run of them that agree with each other is the drone itself,
@@ -224,6 +230,7 @@ class SwarmEstimator:
         self.rejects_in_row[drone] = 0
         self.steady[drone] = False
         self._steady_mask[drone] = False
+        self._steady_version += 1
         self.regular_updates[drone] = 0
         self._X[:, drone] = kf.x[:, 0]
 
@@ -234,11 +241,11 @@ class SwarmEstimator:
         if self.use_steady_state and self.regular_updates[i] >= self.converge_updates:
             self.steady[i] = True
             self._steady_mask[i] = True
+            self._steady_version += 1  # new gains: gather again
             kf = self.filters[i]
             self._K[i] = kf.K
             self._SI[i] = kf.SI
             self._s_axis[i] = float(np.trace(kf.S)) / 3.0
-            self._steady_key = b""  # new gains: gather again
             self._X[:, i] = kf.x[:, 0]
             kf.x = self._X[:, i : i + 1]
 
@@ -246,11 +253,12 @@ class SwarmEstimator:
         """Back to full filtering; with predict_p, the covariance takes this step's prediction."""
         self.steady[i] = False
         self._steady_mask[i] = False
+        self._steady_version += 1
         self.regular_updates[i] = 0
         kf = self.filters[i]
         kf.x = kf.x.copy()
         if predict_p:
-            kf.P = self._F @ kf.P @ self._F.T + self._Q
+            kf.P = self._covariances.predicted(kf.P, self._dt_s)
         return False
 
     def _steady_step(
@@ -323,7 +331,7 @@ class SwarmEstimator:
     def _steady_rows(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The drones in steady state with their gains and inverse innovation covariances,
         gathered again only when the set changes."""
-        key = self._steady_mask.tobytes()
+        key = self._steady_version
         if key != self._steady_key:
             rows = self._steady_mask.nonzero()[0]
             self._steady_rows_list = rows.tolist()
@@ -370,6 +378,7 @@ class SwarmEstimator:
             if abs(dt_ns - self.period_ns) <= self.dt_tolerance_ns:
                 dt_ns = self.period_ns
             self._set_dt(dt_ns * 1e-9)
+            self._covariances.dt_s = self._dt_s
             self.filter_t_ns = target_ns
         if fresh is not None:
             zs2 = np.asarray(fresh.positions_m[:n], dtype=float)  # (n, 3)
@@ -473,18 +482,16 @@ class SwarmEstimator:
                 if st:
                     kf.predict_steadystate(u=u)
                 else:
-                    _predict(kf, u)
+                    _predict(kf, u, self._covariances)
             if new and seen[i]:
                 assert zs is not None
                 if st:
                     kf.update_steadystate(zs[i])
                     mahalanobis = kf.mahalanobis
                 else:
-                    mahalanobis = _update(kf, zs[i])
+                    mahalanobis, self._s_axis[i] = _update(kf, zs[i], self._covariances)
                 yi = kf.y[:, 0]
                 self._innov_sq[i] = float(yi @ yi)
-                if not st:
-                    self._s_axis[i] = float(np.trace(kf.S)) / 3.0
                 if mahalanobis * mahalanobis > gate:
                     kf.x = kf.x_prior
                     if st:
@@ -507,29 +514,26 @@ class SwarmEstimator:
                 X[:, i] = kf.x[:, 0]
 
 
-def _predict(kf: KalmanFilter, u: np.ndarray) -> None:
+def _predict(kf: KalmanFilter, u: np.ndarray, covariances: CovarianceSteps) -> None:
     """filterpy's `KalmanFilter.predict(u)` (no fading memory: its alpha is 1), the same
-    products in the same order, so the same bits; without its bookkeeping."""
+    products in the same order, so the same bits; without its bookkeeping. The covariance comes
+    from `covariances` (read-only, so the prior needs no copy)."""
     F = kf.F
     kf.x = dot(F, kf.x) + dot(kf.B, u)
-    kf.P = dot(dot(F, kf.P), F.T) + kf.Q
+    kf.P = covariances.predicted(kf.P)
     kf.x_prior = kf.x.copy()
-    kf.P_prior = kf.P.copy()
+    kf.P_prior = kf.P
 
 
-def _update(kf: KalmanFilter, z: np.ndarray) -> float:
+def _update(kf: KalmanFilter, z: np.ndarray, covariances: CovarianceSteps) -> tuple[float, float]:
     """filterpy's `KalmanFilter.update(z)` for a (3, 1) measurement, the same products in the
-    same order, so the same bits; returns its Mahalanobis distance as `kf.mahalanobis` does. What
-    this filter never reads is left out (the copies of z and the posterior, the likelihoods:
-    `kf.z`, `kf.x_post`, `kf.P_post`, `kf.mahalanobis` are stale after it)."""
-    H, R, P = kf.H, kf.R, kf.P
-    y = z - dot(H, kf.x)
-    PHT = dot(P, H.T)
-    S = dot(H, PHT) + R
-    SI = inv(S)
-    K = dot(PHT, SI)
+    same order, so the same bits; returns its Mahalanobis distance as `kf.mahalanobis` does, and
+    the innovation variance per axis, trace(S) / 3. What this filter never reads is left out (the
+    copies of z and the posterior, the likelihoods: `kf.z`, `kf.x_post`, `kf.P_post`,
+    `kf.mahalanobis` are stale after it). S, SI, K and the new P come from `covariances`."""
+    S, SI, K, P, s_axis = covariances.updated(kf)
+    y = z - dot(kf.H, kf.x)
     kf.x = kf.x + dot(K, y)
-    I_KH = kf._I - dot(K, H)
-    kf.P = dot(dot(I_KH, P), I_KH.T) + dot(dot(K, R), K.T)
+    kf.P = P
     kf.y, kf.S, kf.SI, kf.K = y, S, SI, K
-    return math.sqrt(dot(dot(y.T, SI), y).item())
+    return math.sqrt(dot(dot(y.T, SI), y).item()), s_axis
