@@ -111,3 +111,128 @@ def test_colourful_pixels_are_the_plain_hsv_test() -> None:
         got = _colourful(image[:, : max(1, w - 3)])  # a view, as the reader's crops are
         assert got.dtype == bool and np.array_equal(got, want[:, : max(1, w - 3)])
         assert np.array_equal(got.astype(np.uint8), want[:, : max(1, w - 3)].astype(np.uint8))  # 0/1
+
+
+def test_cell_looks_side_by_side_are_each_cells_own() -> None:
+    import cv2
+
+    from swarmplay_rt.vision.cell_looks import cell_looks
+
+    rng = np.random.default_rng(17)
+    kernel = np.ones((3, 3), np.uint8)
+    for k in range(40):
+        thumb = int(rng.choice([6, 12]))
+        w = thumb * int(rng.integers(2, 6)) + (0 if k % 4 else int(rng.integers(1, thumb)))  # some uneven
+        h = int(rng.integers(thumb, 80))
+        norm = (rng.random((3 * h + 20, 3 * w + 20)) * 1.4).astype(np.float32)
+        boxes = [
+            (5 + c * (w + 2), 4 + r * (h + 2), 5 + c * (w + 2) + w, 4 + r * (h + 2) + h)
+            for r in range(3)
+            for c in range(3)
+        ]
+        if k % 5 == 0:  # boxes of two sizes
+            boxes[4] = (boxes[4][0], boxes[4][1], boxes[4][2] - 1, boxes[4][3])
+        for (x0, y0, x1, y1), look in zip(boxes, cell_looks(norm, boxes, thumb, kernel), strict=True):
+            crop = norm[y0:y1, x0:x1]
+            want = np.stack(
+                [
+                    cv2.resize(crop, (thumb, thumb), interpolation=cv2.INTER_AREA),
+                    cv2.resize(cv2.erode(crop, kernel), (thumb, thumb), interpolation=cv2.INTER_AREA),
+                ]
+            )
+            assert look.dtype == want.dtype and np.array_equal(look, want)
+
+
+def test_inner_bands_side_by_side_are_each_edges_own() -> None:
+    import dataclasses
+
+    from swarmplay_rt.vision.camera_model import overhead_camera
+    from swarmplay_rt.vision.canonical import canonical_geometry
+
+    rng = np.random.default_rng(19)
+    compared = 0
+    for k in range(16):
+        cam = overhead_camera((1280, 720))
+        grid = (float(rng.uniform(0.6, 1.2)), float(rng.uniform(0.6, 1.2))) if k % 2 else cam.grid_size_m
+        geo = canonical_geometry(dataclasses.replace(cam, grid_size_m=grid))
+        top = rng.integers(0, 256, (geo.height, geo.width, 3), dtype=np.uint8)
+        if k % 3 == 0:  # a board's edges: nearly one colour, an arm across one of them
+            top = np.clip(200 + rng.normal(0, 3, top.shape), 0, 255).astype(np.uint8)
+            top[:, 100:115] = (60, 90, 160)
+        white = rng.uniform(8, 255, (geo.height, geo.width)).astype(np.float32)
+        valid = rng.random((geo.height, geo.width)) > 0.02
+        goods = hands._goods(valid, geo)
+        inner = hands._inner_bands(top, white, geo, goods)
+        compared += len(inner) - (4 if hands._edge_bands(geo) else 0)
+        for edge, _, regions in hands._edge_bands(geo):
+            if edge not in inner:
+                continue
+            across = edge >= 2
+            along_cell = geo.cell_h if across else geo.cell_w
+            prof = hands._band_means(top, white, regions[0], across)
+            window = round(hands.WINDOW_CELLS * along_cell / hands.BIN_PX)
+            dev = hands._deviates(prof, goods[edge][0], window, hands.DEVIATION * 255.0)
+            assert np.array_equal(inner[edge][0], prof) and inner[edge][0].dtype == prof.dtype
+            assert np.array_equal(inner[edge][1], dev)
+            # the outer bands of one edge, side by side, as each on its own
+            profs, devs = hands._side_by_side(
+                top, white, regions[1:], across, window=window, threshold=hands.OUTER_DEVIATION * 255.0
+            )
+            for index, where in enumerate(regions[1:], start=1):
+                prof = hands._band_means(top, white, where, across)
+                dev = hands._deviates(prof, goods[edge][index], window, hands.OUTER_DEVIATION * 255.0)
+                assert np.array_equal(profs[index - 1], prof) and profs.dtype == prof.dtype
+                assert np.array_equal(devs[index - 1] & goods[edge][index], dev)
+    assert compared == 0  # every edge, opposite ones side by side
+
+
+def test_cell_tints_gathered_are_each_cells_every_third_pixel() -> None:
+    from swarmplay_rt.vision.camera_model import overhead_camera
+    from swarmplay_rt.vision.canonical import canonical_geometry
+    from swarmplay_rt.vision.cell_tints import CellTints
+    from swarmplay_rt.vision.reader import _colourful
+
+    rng = np.random.default_rng(23)
+    geo = canonical_geometry(overhead_camera((1280, 720)))
+    for inset in (0.15, 0.1, 0.0):
+        boxes = [geo.cell_box(cell, inset) for cell in range(9)]
+        tints = CellTints(boxes)
+        for _ in range(5):
+            top = rng.integers(0, 256, (geo.height, geo.width, 3), dtype=np.uint8)
+            top[rng.random((geo.height, geo.width)) < 0.5] = (200, 200, 200)  # grey board among colours
+            together = tints.counts(top, _colourful)
+            for cell, (x0, y0, x1, y1) in enumerate(boxes):
+                sample = top[y0:y1:3, x0:x1:3]
+                want = (int(np.count_nonzero(_colourful(sample))), sample.shape[0] * sample.shape[1])
+                assert together[cell] == want and tints.one(top, cell, _colourful) == want
+
+
+def test_a_cell_without_a_faint_core_has_no_faint_object() -> None:
+    """The reader skips its faint-object test where `faint_cores` finds no core: on boards of every
+    level, and on their cells with faint specks added, the test never says yes there."""
+    from swarmplay_rt.vision.dataset import make_sample
+    from swarmplay_rt.vision.faint_cores import faint_cores
+    from swarmplay_rt.vision.reader import FAINT_CORE, FAINT_INSET, BoardReader
+
+    rng = np.random.default_rng(29)
+    seen = {True: 0, False: 0}
+    for k in range(9):
+        sample = make_sample(rng, ("clean", "moderate", "hard")[k % 3], (640, 480))
+        reader = BoardReader(sample.camera)
+        reader.read(sample.image)
+        boxes = [reader.geometry.cell_box(cell, FAINT_INSET) for cell in range(9)]
+        for speckled in (False, True):
+            norm = reader._norm.copy()
+            if speckled:  # faint specks and smudges of every darkness, some by the lines
+                for _ in range(40):
+                    x, y = int(rng.integers(2, norm.shape[1] - 4)), int(rng.integers(2, norm.shape[0] - 4))
+                    norm[y : y + int(rng.integers(1, 4)), x : x + int(rng.integers(1, 4))] = rng.uniform(
+                        0.3, 0.75
+                    )
+            reader._norm = norm
+            cores = faint_cores(norm, reader._lines, boxes, FAINT_CORE)
+            for cell in range(9):
+                found = reader._faint_object(cell)
+                seen[found] += 1
+                assert cores[cell] or not found
+    assert seen[True] and seen[False]  # both answers came up

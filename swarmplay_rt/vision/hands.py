@@ -21,7 +21,7 @@ import functools
 import cv2
 import numpy as np
 
-from swarmplay_rt.vision.arrays import mean
+from swarmplay_rt.vision.arrays import any_of, mean
 
 BIN_PX = 4
 BANDS = (
@@ -49,22 +49,50 @@ def _profile(top: np.ndarray, white: np.ndarray, valid: np.ndarray, where: tuple
     """Mean colour under the local white (x 255) per bin along an edge band (bins, channels), and
     whether the band is in the image there. Under the local white a soft shadow over board and
     floor divides out. `across`: the band of a left or right edge, whose width runs across the
-    image's rows. The products and sums are numpy's as in `region.mean(axis)`, in the same order,
-    but each over long rows (a colour band across is summed transposed: a fraction of the time)."""
-    region, white_part, ok = top[where], white[where], valid[where]
+    image's rows."""
+    return _band_means(top, white, where, across), _band_good(valid, where, across)
+
+
+def _band_means(top: np.ndarray, white: np.ndarray, where: tuple[slice, slice], across: bool) -> np.ndarray:
+    """`_profile`'s colours. The products and sums are numpy's as in `region.mean(axis)`, in the
+    same order, but each over long rows (a colour band across is summed transposed: a fraction of
+    the time)."""
+    region, white_part = top[where], white[where]
     axis = 1 if across else 0
     if across and region.ndim == 3:
-        region, white_part, ok, axis = cv2.transpose(region), cv2.transpose(white_part), ok.T, 0
-    channels = 1 if region.ndim == 2 else region.shape[2]
-    values = region.reshape(region.shape[0], -1).astype(np.float32)
+        region, white_part, axis = cv2.transpose(region), cv2.transpose(white_part), 0
+    values = region.astype(np.float32)
     scale = 255.0 / white_part
-    values *= np.repeat(scale, channels, axis=1) if channels > 1 else scale
-    prof = mean(values, axis).reshape(-1, channels)
-    good = np.logical_and.reduce(ok, axis=axis)
+    values *= scale[..., None] if values.ndim == 3 else scale  # each pixel's channels by its white
+    prof = mean(values, axis)
+    prof = prof.reshape(prof.shape[0], -1)
     n = len(prof) // BIN_PX
-    prof = mean(prof[: n * BIN_PX].reshape(n, BIN_PX, channels), 1)
-    good = np.logical_and.reduce(good[: n * BIN_PX].reshape(n, BIN_PX), axis=1)
-    return prof, good
+    return mean(prof[: n * BIN_PX].reshape(n, BIN_PX, prof.shape[1]), 1)
+
+
+def _band_good(valid: np.ndarray, where: tuple[slice, slice], across: bool) -> np.ndarray:
+    """`_profile`'s bins where the band lies in the image."""
+    good = np.logical_and.reduce(valid[where], axis=1 if across else 0)
+    n = len(good) // BIN_PX
+    return np.logical_and.reduce(good[: n * BIN_PX].reshape(n, BIN_PX), axis=1)
+
+
+_GOOD: dict[int, tuple[np.ndarray, object, list[list[np.ndarray]]]] = {}
+
+
+def _goods(valid: np.ndarray, geo) -> list[list[np.ndarray]]:
+    """Per edge, per band: `_band_good`, made once per remap (the same `valid` frame after frame)."""
+    key = id(valid)
+    cached = _GOOD.get(key)
+    if cached is not None and cached[0] is valid and cached[1] == geo:
+        return cached[2]
+    goods = [
+        [_band_good(valid, where, edge >= 2) for where in regions] for edge, _, regions in _edge_bands(geo)
+    ]
+    if len(_GOOD) >= 8:  # a few views at a time: keep it bounded
+        _GOOD.clear()
+    _GOOD[key] = (valid, geo, goods)  # holds `valid`: its id stays its own while cached
+    return goods
 
 
 def _deviates(prof: np.ndarray, good: np.ndarray, window: int, threshold: float) -> np.ndarray:
@@ -85,16 +113,18 @@ def _deviates(prof: np.ndarray, good: np.ndarray, window: int, threshold: float)
 def _running_median(along: np.ndarray, window: int) -> np.ndarray:
     """np.median(sliding_window_view(along, window, axis=1), axis=-1) of contiguous NaN-free rows:
     the same values (the same order statistics, the same mean of the middle two), without the
-    general-purpose wrapping (which took a third of the hand test's time on these small rows)."""
+    general-purpose wrapping (which took a third of the hand test's time on these small rows).
+    Each window sorted whole: on a board's profiles (runs of nearly equal values) numpy's sort
+    takes half the time of selecting the middle two with `np.partition`."""
     channels, n = along.shape
     step = along.strides[1]
     windows = np.ndarray(
         (channels, n - window + 1, window), along.dtype, along, 0, (along.strides[0], step, step)
     )
     half = window // 2
+    part = np.sort(windows, axis=-1)
     if window % 2:
-        return np.partition(windows, half, axis=-1)[..., half]
-    part = np.partition(windows, (half - 1, half), axis=-1)
+        return part[..., half]
     middle = np.add(part[..., half - 1], part[..., half])
     return np.true_divide(middle, np.intp(2), out=middle, casting="unsafe")  # as np.mean of the two
 
@@ -138,6 +168,60 @@ def crossings(top: np.ndarray, white: np.ndarray, valid: np.ndarray, geo) -> lis
     return _crossings(top, white, valid, geo)[0]
 
 
+def _inner_bands(top: np.ndarray, white: np.ndarray, geo, goods) -> dict[int, tuple[np.ndarray, np.ndarray]]:
+    """Per edge, its inner band's profile and deviating bins (`_band_means`, `_deviates`), which
+    every frame reads for all four edges: opposite edges (top and bottom, left and right) side by
+    side (`_side_by_side`). A grey image: each edge on its own."""
+    out: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+    bands = _edge_bands(geo)
+    if top.ndim != 3 or len(bands) != 4:
+        return out
+    for first, second in ((0, 1), (2, 3)):
+        across = first >= 2
+        window = round(WINDOW_CELLS * (geo.cell_h if across else geo.cell_w) / BIN_PX)
+        wheres = [bands[first][2][0], bands[second][2][0]]
+        prof, dev = _side_by_side(top, white, wheres, across, window=window, threshold=DEVIATION * 255.0)
+        for k, edge in enumerate((first, second)):
+            out[edge] = prof[k], dev[k] & goods[edge][0]
+    return out
+
+
+def _side_by_side(
+    top: np.ndarray,
+    white: np.ndarray,
+    wheres: list[tuple[slice, slice]],
+    across: bool,
+    *,
+    window: int,
+    threshold: float,
+) -> tuple[np.ndarray, np.ndarray]:
+    """`_band_means` and `_deviates` (without the in-view bins) of colour bands of one length,
+    stacked: (bands, bins, channels) and (bands, bins); the same values in the same order, in
+    a little over the time of one band. A band thinner than the thickest gets last rows of
+    zeros, which leave its sums as they were; each is divided by its own thickness."""
+    length = wheres[0][0 if across else 1].stop - wheres[0][0 if across else 1].start
+    thick = [w[1 if across else 0].stop - w[1 if across else 0].start for w in wheres]
+    count = len(wheres)
+    values = np.zeros((count, max(thick), length, 3), np.float32)
+    whites = np.ones((count, max(thick), length), np.float32)
+    for k, where in enumerate(wheres):  # (thickness, length) rows: summed over long rows
+        values[k, : thick[k]] = cv2.transpose(top[where]) if across else top[where]
+        whites[k, : thick[k]] = cv2.transpose(white[where]) if across else white[where]
+    scale = 255.0 / whites
+    values *= scale[..., None]
+    prof = np.add.reduce(values, axis=1)  # (bands, length, channels)
+    np.true_divide(prof, np.array(thick, np.intp).reshape(count, 1, 1), out=prof, casting="unsafe")
+    n = length // BIN_PX
+    prof = mean(prof[:, : n * BIN_PX].reshape(count, n, BIN_PX, 3), 2)
+    along = np.ascontiguousarray(prof.transpose(0, 2, 1))  # (bands, channels, bins)
+    along = np.concatenate((along, along[:, 2:3] - along[:, 0:1]), axis=1)  # and the hue
+    window = max(3, min(window, n))
+    rows = along.reshape(-1, n)
+    full = _running_median(rows, window)
+    off = np.abs(rows - full[:, _centred_index(n, window)]).reshape(count, -1, n)
+    return prof, np.maximum.reduce(off, axis=1) > threshold
+
+
 def _crossings(
     top: np.ndarray, white: np.ndarray, valid: np.ndarray, geo
 ) -> tuple[list[tuple[int, int, int]], dict[int, np.ndarray]]:
@@ -145,17 +229,31 @@ def _crossings(
     level = 255.0  # colours are under the local white
     out = []
     seen: dict[int, np.ndarray] = {}
-    for edge, a0, regions in _edge_bands(geo):
+    goods = _goods(valid, geo)
+    inner = _inner_bands(top, white, geo, goods)
+    for (edge, a0, regions), edge_goods in zip(_edge_bands(geo), goods, strict=True):
         transposed = edge >= 2
         cell = geo.cell_w if transposed else geo.cell_h
         along_cell = geo.cell_h if transposed else geo.cell_w
         min_bins = max(2, round(MIN_RUN * along_cell / BIN_PX))
         devs, profiles = [], []
         running = np.ones(0, bool)  # where every band so far differs
+        outer = None
         for index, where in enumerate(regions):
-            prof, good = _profile(top, white, valid, where, transposed)
-            threshold = DEVIATION if index == 0 else OUTER_DEVIATION
-            dev = _deviates(prof, good, round(WINDOW_CELLS * along_cell / BIN_PX), threshold * level)
+            good = edge_goods[index]
+            if index == 0 and edge in inner:
+                prof, dev = inner[edge]
+            elif index > 1 and top.ndim == 3:  # an arm that crosses two bands most often crosses all
+                if outer is None:
+                    window = round(WINDOW_CELLS * along_cell / BIN_PX)
+                    outer = _side_by_side(
+                        top, white, regions[2:], transposed, window=window, threshold=OUTER_DEVIATION * level
+                    )
+                prof, dev = outer[0][index - 2], outer[1][index - 2] & good
+            else:
+                prof = _band_means(top, white, where, transposed)
+                threshold = DEVIATION if index == 0 else OUTER_DEVIATION
+                dev = _deviates(prof, good, round(WINDOW_CELLS * along_cell / BIN_PX), threshold * level)
             quiet = index == 0 and not _has_run(
                 dev & ~_perpendicular_lines(len(dev), a0, geo, transposed), min_bins
             )
@@ -272,7 +370,8 @@ def covered_cells(
     foreign: np.ndarray, found: list[tuple[int, int, int]], geo, *, min_share: float = 0.02
 ) -> set[int]:
     """0-based cells reached by the foreign region connected to any crossing."""
-    _, labels = cv2.connectedComponents(foreign.astype(np.uint8), connectivity=8)
+    pixels = foreign.view(np.uint8) if foreign.dtype == bool else foreign.astype(np.uint8)  # bool: 0/1 bytes
+    _, labels = cv2.connectedComponents(pixels, connectivity=8, ltype=cv2.CV_16U)
     hit: set[int] = set()
     for edge, lo, hi in found:
         if edge in (0, 1):
@@ -300,12 +399,14 @@ def covered_cells(
             hit_cell = r * 3 + (0 if edge == 2 else 2)
         hit.add(-1 - hit_cell)
     cells = {-1 - v for v in hit if v < 0}
-    region = np.isin(labels, [v for v in hit if v > 0]) if any(v > 0 for v in hit) else None
-    if region is not None:
+    pieces = sorted(v for v in hit if v > 0)
+    if pieces:
+        gy0, gx0 = round(geo.line_y(0)), round(geo.line_x(0))
+        region = any_of(labels[gy0 : round(geo.line_y(3)), gx0 : round(geo.line_x(3))], np.array(pieces))
         for cell in range(9):
             r, c = divmod(cell, 3)
-            y0, y1 = round(geo.line_y(r)), round(geo.line_y(r + 1))
-            x0, x1 = round(geo.line_x(c)), round(geo.line_x(c + 1))
+            y0, y1 = round(geo.line_y(r)) - gy0, round(geo.line_y(r + 1)) - gy0
+            x0, x1 = round(geo.line_x(c)) - gx0, round(geo.line_x(c + 1)) - gx0
             if np.count_nonzero(region[y0:y1, x0:x1]) >= min_share * (y1 - y0) * (x1 - x0):
                 cells.add(cell)
     return cells

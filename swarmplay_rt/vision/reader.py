@@ -23,6 +23,7 @@ look is assumed:
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, replace
@@ -33,14 +34,18 @@ import numpy as np
 
 from swarmplay_rt.ports import BoardReading, CellState
 from swarmplay_rt.vision import hands, marks
-from swarmplay_rt.vision.arrays import any_of, percentile
+from swarmplay_rt.vision.arrays import any_of, labels_on_ring, percentile
 from swarmplay_rt.vision.calibration import CameraCalibration
 from swarmplay_rt.vision.canonical import (
     MARGIN_PX,
     canonical_geometry,
     canonical_maps,
 )
+from swarmplay_rt.vision.cell_looks import cell_looks
+from swarmplay_rt.vision.cell_tints import CellTints
+from swarmplay_rt.vision.faint_cores import faint_cores
 from swarmplay_rt.vision.grid_lines import GridLines
+from swarmplay_rt.vision.illumination import local_whites
 from swarmplay_rt.vision.ring_points import hidden_ring_points
 
 INK = 0.5  # ink: darker than half the local white
@@ -92,6 +97,14 @@ class _CellMemory:
     state: CellState | None = None
     candidate: CellState | None = None
     streak: int = 0
+    pending: tuple[_Lazy, int] | None = None  # the confirming frame's looks (of its image, not the reader)
+
+    def confirmed_look(self) -> np.ndarray | None:
+        """The look when last confirmed (made only when compared: a cell is confirmed again each frame)."""
+        if self.pending is not None:
+            looks, cell = self.pending
+            self.look, self.pending = looks()[cell], None
+        return self.look
 
 
 class BoardReader:
@@ -112,7 +125,11 @@ class BoardReader:
         geo = self.geometry
         self._cell_px = math.sqrt(geo.cell_w * geo.cell_h)
         self._grid_lines = GridLines(geo)
-        self._bands = self._grid_lines.bands
+        self._bands = self._grid_lines.bands  # whole rows and whole columns: band rows, band columns
+        self._look_boxes = [geo.cell_box(cell, 0.1) for cell in range(9)]
+        self._faint_boxes = [geo.cell_box(cell, FAINT_INSET) for cell in range(9)]
+        self._tint_samples = CellTints([geo.cell_box(cell, STRAY_INSET) for cell in range(9)])
+        self._band_cum = tuple(np.concatenate([[0], np.cumsum(self._bands.all(axis=k))]) for k in (1, 0))
 
     # -- warp -------------------------------------------------------------------------------
 
@@ -151,24 +168,7 @@ class BoardReader:
         return grey.astype(np.float32) / self._whites(grey)[1]
 
     def _whites(self, grey: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Local whites (float32, of a quarter-size copy, blurred): the envelope (a max filter
-        wider than any mark and most cards) and the board's white (a closing: that max filter,
-        then as wide a min filter). The envelope carries a steep shadow's bright side half its
-        width into the shade (a light propeller disc there looked as dark as ink): ink is judged
-        under the board's white (it follows a linear ramp exactly). The hand test keeps the
-        envelope (under its own white a sleeve over the floor looks as even as the floor)."""
-        h, w = grey.shape
-        small = cv2.resize(grey, (w // 4, h // 4), interpolation=cv2.INTER_AREA)
-        k = round(1.3 * self.geometry.cell_w / 4) | 1
-        square = cv2.getStructuringElement(cv2.MORPH_RECT, (k, k))
-        envelope = cv2.dilate(small, square)
-        board = cv2.erode(envelope, square)
-        out = []
-        for small_white in (envelope, board):
-            background = cv2.resize(cv2.blur(small_white, (5, 5)), (w, h), interpolation=cv2.INTER_LINEAR)
-            cv2.max(background, 8, dst=background)  # on the bytes: the same, and a tenth of np.maximum's time
-            out.append(background.astype(np.float32))
-        return out[0], out[1]
+        return local_whites(grey, self.geometry.cell_w)
 
     # -- the board as last confirmed -------------------------------------------------------------
 
@@ -176,20 +176,7 @@ class BoardReader:
         """Per cell, its look: (2, THUMB, THUMB), the normalised image averaged, and its darkest
         3 x 3 pixels averaged (a small faint thing, a drone of light parts, averages away in the
         first and not in the second)."""
-        out = []
-        for cell in range(9):
-            x0, y0, x1, y1 = self.geometry.cell_box(cell, 0.1)
-            crop = norm[y0:y1, x0:x1]
-            dark = cv2.erode(crop, _DARK_KERNEL)
-            out.append(
-                np.stack(
-                    [
-                        cv2.resize(crop, (THUMB, THUMB), interpolation=cv2.INTER_AREA),
-                        cv2.resize(dark, (THUMB, THUMB), interpolation=cv2.INTER_AREA),
-                    ]
-                )
-            )
-        return out
+        return cell_looks(norm, self._look_boxes, THUMB, _DARK_KERNEL)
 
     def confirm(self, image: np.ndarray, cells: Sequence[CellState | str] = (CellState.EMPTY,) * 9) -> None:
         """Keep `image` as the board in the given state (the empty board at calibration)."""
@@ -198,7 +185,7 @@ class BoardReader:
             raise ValueError(problem)
         looks = self._looks(self._normalise(self._warp(frame)[1]))
         for memory, look, state in zip(self._memory, looks, cells, strict=True):
-            memory.look, memory.state = look, CellState(state)
+            memory.look, memory.state, memory.pending = look, CellState(state), None
             memory.candidate, memory.streak = None, 0
 
     def forget(self) -> None:
@@ -225,8 +212,9 @@ class BoardReader:
         if level < MIN_BOARD_GREY:
             return unreadable("the image is too dark to see the board")
         envelope, white = self._whites(grey)
-        norm = grey.astype(np.float32) / white
-        foreign = _Lazy(lambda: self._foreign(top, grey.astype(np.float32) / envelope, lines, valid))
+        grey_f = grey.astype(np.float32)
+        norm = grey_f / white
+        foreign = _Lazy(lambda: self._foreign(top, grey_f / envelope, lines, valid))
         ink = ((norm < INK) & valid).astype(np.uint8)
         dark = ((grey < INK * envelope) & valid).astype(np.uint8)  # ink under the envelope: more
         lines = self._grid_lines.mask(dark)  # the lines and a dark arm as they were found before
@@ -249,22 +237,28 @@ class BoardReader:
             grid = (slice(MARGIN_PX, geo.height - MARGIN_PX), slice(MARGIN_PX, geo.width - MARGIN_PX))
             tinted = float(np.mean(_colourful(top)[grid])) if top.ndim == 3 else 0.0  # skin, clothes
             return replace(reading, hand_over_board=tinted > 0.3)
-        blobs = ink & ~cv2.dilate(lines, np.ones((3, 3), np.uint8))
+        off_lines = ~cv2.dilate(lines, np.ones((3, 3), np.uint8))  # for the blobs and for an arm
+        blobs = ink & off_lines
         _, labels, stats, centroids = cv2.connectedComponentsWithStats(
             blobs, connectivity=8, ltype=cv2.CV_16U
         )  # 16-bit labels: less than half the time of 32-bit ones, and enough for any view
         owner = self._owners(stats, centroids, labels, lines)
+        self._bare_cells = sum(1 for blobs_of in owner if not blobs_of)  # likely empty: the skin test's
         self._stat_rows = stats.tolist()
         # a dark arm from beyond the board, under the envelope (the board's white fills a wide sleeve)
-        dark &= ~cv2.dilate(lines, np.ones((3, 3), np.uint8))
-        _, arm_labels, arm_stats, _ = cv2.connectedComponentsWithStats(dark, connectivity=8, ltype=cv2.CV_16U)
-        reaching = self._reaching_in(arm_labels, arm_stats)
+        dark &= off_lines
+        _, arm_labels = cv2.connectedComponents(dark, connectivity=8, ltype=cv2.CV_16U)  # no stats: a third
+        reaching = self._reaching_in(arm_labels)
         if reaching:
             covered |= reaching
             crossing = crossing or [(-1, 0, 0)]
-        looks = _Lazy(lambda: self._looks(norm))  # only where a cell is compared or kept
+        looks = _Lazy(functools.partial(cell_looks, norm, self._look_boxes, THUMB, _DARK_KERNEL))
+        cores = _Lazy(
+            functools.partial(faint_cores, norm, lines, self._faint_boxes, FAINT_CORE)
+        )  # or no faint object
         self._norm, self._lines = norm, lines
         self._outside = None
+        self._tints = _Lazy(functools.partial(self._tint_samples.counts, top, _colourful))
         self._top = top
         self._foreign_now = foreign
         states: list[CellState] = []
@@ -275,18 +269,20 @@ class BoardReader:
                 confidence.append(0.0)
                 continue
             state, conf = self._classify(labels, stats, owner[cell], top, cell)
-            if state is CellState.EMPTY and (self._stray_ink(blobs, cell) or self._faint_object(cell)):
+            if state is CellState.EMPTY and (
+                self._stray_ink(blobs, cell) or (cores()[cell] and self._faint_object(cell))
+            ):
                 # ink inside the cell of a blob centred elsewhere (two marks run together), or an
                 # object too faint for ink (a drone of light parts, blurred): not seen as empty
                 state, conf = CellState.UNKNOWN, 0.0
             memory = self._memory[cell]
             if (
-                memory.look is not None
-                and memory.state is not None
+                memory.state is not None
                 and state is not CellState.HUMAN
                 and state is not CellState.DRONE
                 and state is not memory.state
-                and _same(memory.look, looks()[cell])
+                and (look := memory.confirmed_look()) is not None
+                and _same(look, looks()[cell])
             ):
                 # the cell looks as when it was confirmed and nothing clear is seen: still so
                 # (a piece the shape test cannot name, a drone of light parts that shows little ink)
@@ -320,23 +316,20 @@ class BoardReader:
         out &= ~cv2.dilate(lines, np.ones((5, 5), np.uint8)).astype(bool)
         return out
 
-    def _reaching_in(self, labels: np.ndarray, stats: np.ndarray) -> set[int]:
+    def _reaching_in(self, labels: np.ndarray) -> set[int]:
         """0-based cells into which dark ink reaches from the edge of the view: a dark arm or sleeve
         (the floor and the grid's frame stop at the grid's edge; a card's mark never gets that far)."""
-        h, w = labels.shape
-        x, y, bw, bh = stats[:, 0], stats[:, 1], stats[:, 2], stats[:, 3]
-        edge = np.flatnonzero((x <= 0) | (y <= 0) | (x + bw >= w) | (y + bh >= h))
         geo = self.geometry
         boxes = [geo.cell_box(cell, 0.15) for cell in range(9)]
         gx0, gy0 = boxes[0][:2]
         gx1, gy1 = boxes[8][2:]
-        # only pieces whose bounding box reaches the cells' insides can have pixels there
-        reach = (x[edge] < gx1) & (x[edge] + bw[edge] > gx0) & (y[edge] < gy1) & (y[edge] + bh[edge] > gy0)
-        edge = edge[(edge > 0) & reach]
-        if edge.size == 0:
-            return set()
         grid = labels[gy0:gy1, gx0:gx1]  # the cells' insides only: the floor is far from them
-        reaching = any_of(grid, edge)
+        # a piece joined to the view's edge with pixels in the cells' insides crosses the ring of
+        # their bounding box (a path from outside into a box steps onto its outermost pixels)
+        wanted = (labels_on_ring(labels) & labels_on_ring(grid)) - {0}
+        if not wanted:
+            return set()
+        reaching = any_of(grid, np.array(sorted(wanted)))
         cells: set[int] = set()
         for cell, (x0, y0, x1, y1) in enumerate(boxes):
             inside = reaching[y0 - gy0 : y1 - gy0, x0 - gx0 : x1 - gx0]
@@ -360,7 +353,12 @@ class BoardReader:
         r = np.floor((centroids[:, 1] - geo.line_y(0)) / geo.cell_h)
         keep &= (c >= 0) & (c < 3) & (r >= 0) & (r < 3)
         owner: list[list[int]] = [[] for _ in range(9)]
+        rows, cols = self._band_cum  # a blob whose box meets no line's band has no pixel in one
+        clear = (rows[y + bh] == rows[y]) & (cols[x + bw] == cols[x])
         for label in np.flatnonzero(keep):
+            if clear[label]:
+                owner[int(r[label]) * 3 + int(c[label])].append(int(label))
+                continue
             x0, y0 = int(x[label]), int(y[label])
             box = (slice(y0, y0 + int(bh[label])), slice(x0, x0 + int(bw[label])))
             if np.count_nonzero((labels[box] == label) & self._bands[box]) < 0.8 * area[label]:
@@ -442,10 +440,14 @@ class BoardReader:
         return CellState.DRONE, 0.6
 
     def _tinted_cell(self, top: np.ndarray, cell: int) -> bool:
-        """Most of the cell's inside skin or clothes coloured (a neighbour's kraft card: a side)."""
-        x0, y0, x1, y1 = self.geometry.cell_box(cell, STRAY_INSET)
-        sample = top[y0:y1:3, x0:x1:3]  # for a share, every third pixel each way is enough
-        return top.ndim == 3 and np.count_nonzero(_colourful(sample)) > TINTED_EMPTY * sample[..., 0].size
+        """Most of the cell's inside skin or clothes coloured (a neighbour's kraft card: a side);
+        with three or more cells bare of ink, all nine tested at once on the first asked about."""
+        if top.ndim != 3:
+            return False
+        tints = (
+            self._tints()[cell] if self._bare_cells >= 3 else self._tint_samples.one(top, cell, _colourful)
+        )
+        return tints[0] > TINTED_EMPTY * tints[1]
 
     def _stray_ink(self, blobs: np.ndarray, cell: int) -> bool:
         """Ink well inside the cell (away from its lines) that no blob of this cell accounts for."""
@@ -548,7 +550,7 @@ class BoardReader:
             else:
                 memory.candidate, memory.streak = state, 1
             if memory.streak >= self.confirm_frames:
-                memory.look, memory.state = looks()[cell], state
+                memory.look, memory.state, memory.pending = None, state, (looks, cell)
 
 
 class _Lazy:
@@ -559,7 +561,7 @@ class _Lazy:
 
     def __call__(self):
         if self._value is None:
-            self._value = self._make()
+            self._value, self._make = self._make(), None  # and what it was made from let go
         return self._value
 
 
