@@ -63,6 +63,7 @@ FAINT_CORE = 0.6  # of the local white: the darkest of such an object (a soft sh
 FAINT_INSET = 0.03  # of a cell in from its lines: up to there a drone may reach, no further
 FAINT_JOIN_PX = 5  # pieces of it up to 4 pixels apart are one (a light battery parts a drone's frame)
 DRONE_ONE_PIECE_SOFT = 0.8  # of the softer ink in the largest piece
+FAINT_DRONE_INSET = 0.08  # of a cell in from its lines: where a drone's softer look is sought
 STRAY_INSET = 0.15  # of a cell in from its lines: ink there belongs to the cell, not a line
 TINTED_EMPTY = 0.5  # of a cell's inside in skin or clothes colours: not an empty cell
 HIDDEN_SATURATION = 35  # of 255, over a hidden ring: white and grey cards below, the palest skin above
@@ -269,12 +270,11 @@ class BoardReader:
                 confidence.append(0.0)
                 continue
             state, conf = self._classify(labels, stats, owner[cell], top, cell)
-            if state is CellState.EMPTY and (
-                self._stray_ink(blobs, cell) or (cores()[cell] and self._faint_object(cell))
-            ):
-                # ink inside the cell of a blob centred elsewhere (two marks run together), or an
-                # object too faint for ink (a drone of light parts, blurred): not seen as empty
+            if state is CellState.EMPTY and self._stray_ink(blobs, cell):  # two marks run together
                 state, conf = CellState.UNKNOWN, 0.0
+            elif state is CellState.EMPTY and cores()[cell] and self._faint_object(cell):
+                # too faint for ink (a drone of light parts, blurred): a drone if its softer look is one
+                state, conf = self._faint_drone(geo.cell_box(cell, FAINT_DRONE_INSET), cell, top)
             memory = self._memory[cell]
             if (
                 memory.state is not None
@@ -394,20 +394,22 @@ class BoardReader:
             return (CellState.UNKNOWN, 0.0) if tinted else (CellState.DRONE, 0.8)
         state, conf = self._partly_hidden_o(xs + x0, ys + y0, cell)
         if state is CellState.UNKNOWN and shape.reach <= marks.DRONE_RADIUS[1]:
-            for soft in SOFT_LOOKS:  # the lighter its parts, the softer the look it needs
-                state, conf = self._faint_drone((x0, y0, x1, y1), cell, top, soft)
-                if state is not CellState.UNKNOWN:
-                    break
+            state, conf = self._faint_drone((x0, y0, x1, y1), cell, top)
+            if state is CellState.UNKNOWN:  # the ink a part of it (specks, one half): the cell's look
+                state, conf = self._faint_drone(geo.cell_box(cell, FAINT_DRONE_INSET), cell, top)
         return state, conf
 
     def _faint_drone(
-        self, box: tuple[int, int, int, int], cell: int, top: np.ndarray, soft_ink: float = SOFT_INK
+        self, box: tuple[int, int, int, int], cell: int, top: np.ndarray, soft_ink: float | None = None
     ) -> tuple[CellState, float]:
-        """A small object whose ink falls apart (a drone of light parts, its thin arms blurred):
-        judged again on what is darker than `soft_ink` of the local white around it, in one piece."""
+        """A small object whose ink falls apart (a drone of light parts, its thin arms blurred): judged
+        again on what is darker than `soft_ink` (or each of SOFT_LOOKS) of the local white, in one piece."""
+        if soft_ink is None:
+            tries = (self._faint_drone(box, cell, top, soft) for soft in SOFT_LOOKS)
+            return next((t for t in tries if t[0] is not CellState.UNKNOWN), (CellState.UNKNOWN, 0.0))
         geo = self.geometry
         grow = round(0.1 * self._cell_px)
-        cx0, cy0, cx1, cy1 = geo.cell_box(cell, 0.08)
+        cx0, cy0, cx1, cy1 = geo.cell_box(cell, FAINT_DRONE_INSET)
         x0, y0 = max(box[0] - grow, cx0), max(box[1] - grow, cy0)
         x1, y1 = min(box[2] + grow, cx1), min(box[3] + grow, cy1)
         if x1 - x0 < 3 or y1 - y0 < 3:
