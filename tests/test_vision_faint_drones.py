@@ -37,9 +37,10 @@ def _faint_look(world):
 
 @pytest.mark.parametrize(("seed", "level"), [(3, "hard"), (8, "hard"), (12, "clean"), (32, "moderate")])
 def test_a_drone_showing_specks_of_ink_or_none_is_a_drone(seed: int, level: str) -> None:
-    """Nine drones of that look: each cell reads drone, none unknown (they once read unknown: no
-    ink at all, so no softer look was taken; or specks or one half of the frame, whose box is
-    smaller than the drone, so the softer look over that box ran off its edge)."""
+    """Nine drones of that look: each cell reads drone, none unknown. Seeds 3 and 8 once read a
+    cell unknown: no ink of the drone at all, only a faint object, and no softer look was taken;
+    12 and 32 did too before the joined look (specks or one half of the frame, their box smaller
+    than the drone)."""
     rng = np.random.default_rng([seed, 23, LEVELS.index(level)])
     world = _faint_look(random_world(rng, level, (1280, 720), cells=(1,) * 9))
     empty, _ = render_world(empty_twin(world), rng)
