@@ -236,3 +236,121 @@ def test_a_cell_without_a_faint_core_has_no_faint_object() -> None:
                 seen[found] += 1
                 assert cores[cell] or not found
     assert seen[True] and seen[False]  # both answers came up
+
+
+def _reference_far(xs, ys):
+    """The farthest ink per direction and the covariance's aspect as first written: whitened
+    through the covariance's axes (an aspect up to O_MAX_ASPECT), one sector per point."""
+    import math
+
+    from swarmplay_rt.vision import marks
+
+    n = len(xs)
+    dx = xs.astype(np.float64)
+    dy = ys.astype(np.float64)
+    dx -= np.add.reduce(dx) / n
+    dy -= np.add.reduce(dy) / n
+    a, b, c = float(dx @ dx) / n, float(dx @ dy) / n, float(dy @ dy) / n
+    mid, half = 0.5 * (a + c), math.hypot(0.5 * (a - c), b)
+    major, minor = max(mid + half, 1e-6), max(mid - half, 1e-6)
+    if math.sqrt(major / minor) <= marks.O_MAX_ASPECT:
+        phi = 0.5 * math.atan2(2.0 * b, a - c)
+        cos, sin = math.cos(phi), math.sin(phi)
+        scale = math.sqrt(math.sqrt(major * minor))
+        ku, kv = scale / math.sqrt(major), scale / math.sqrt(minor)
+        dx, dy = (dx * cos + dy * sin) * ku, (dy * cos - dx * sin) * kv
+    r2 = dx * dx + dy * dy
+    far = np.zeros(marks.SECTORS)
+    np.maximum.at(far, marks._sectors(dx, dy), r2)
+    far = np.sqrt(far)
+    radius = float(np.percentile(far, 75))
+    return far, radius, float(far.max()), float(np.count_nonzero(r2 <= (0.4 * far.max()) ** 2) / n)
+
+
+def test_mark_measures_are_the_plain_numpy_ones_bit_for_bit() -> None:
+    """`marks.measure` on rings, discs, crosses, ellipses and scattered ink (exactly pi from the
+    centre included): the farthest ink per direction and every measure made from it exactly as
+    the plain numpy expressions make them."""
+    from swarmplay_rt.vision import marks
+
+    rng = np.random.default_rng(41)
+    yy, xx = np.mgrid[0:64, 0:64].astype(float)
+    for k in range(300):
+        cx, cy = rng.uniform(28, 36, 2)
+        stretch, turn = rng.uniform(0.7, 1.6), rng.uniform(0, np.pi)
+        u = (xx - cx) * np.cos(turn) + (yy - cy) * np.sin(turn)
+        v = ((yy - cy) * np.cos(turn) - (xx - cx) * np.sin(turn)) * stretch
+        r = np.hypot(u, v)
+        outer = rng.uniform(6, 28)
+        kind = k % 4
+        if kind == 0:
+            ink = (r < outer) & (r > outer * rng.uniform(0.5, 0.9))
+        elif kind == 1:
+            ink = r < outer
+        elif kind == 2:  # an X of arms
+            ink = (r < outer) & ((np.abs(u - v) < 3) | (np.abs(u + v) < 3) | (r < outer / 4))
+        else:
+            ink = rng.random(r.shape) < 0.05
+        ys, xs = np.nonzero(ink)
+        if len(xs) < 3:
+            continue
+        if k % 7 == 0:  # a bar three rows high (too long to whiten): angles of exactly pi
+            ys, xs = np.nonzero((np.abs(yy - 32) <= 1) & (np.abs(xx - 32) < 4 + k % 20))
+            assert np.count_nonzero(np.arctan2(ys - ys.mean(), xs - xs.mean()) == np.pi)
+        shape = marks.measure(xs, ys, 60.0)
+        far, radius, top, core = _reference_far(xs, ys)
+        assert shape.radius == radius / 60.0 and shape.reach == top / 60.0
+        assert shape.core == core
+        assert shape.round_directions == int(np.count_nonzero(np.abs(far - radius) <= 0.15 * radius))
+        assert shape.arm_gaps == int(np.count_nonzero(far < 0.55 * top))
+        assert shape.spread == float(np.std(far)) / max(float(np.mean(far)), 1e-9)
+        assert shape.fill == float(len(xs) / (np.pi * radius * radius))
+        assert shape.asymmetry == float(np.mean(np.abs(far - np.roll(far, 12)))) / max(top, 1e-9)
+
+
+def test_runs_of_flags_are_the_convolutions_ones() -> None:
+    """`hands._has_run` answers as the windowed sum it replaces (a window of `length` all set),
+    for flags shorter than the run too."""
+    rng = np.random.default_rng(43)
+    for _ in range(3000):
+        n, length = int(rng.integers(1, 70)), int(rng.integers(0, 12))  # an edge has 42 bins or so
+        flags = rng.random(n) < rng.uniform(0, 1)
+        if length <= 1:
+            want = bool(flags.any())
+        else:
+            run = np.convolve(flags.astype(np.int32), np.ones(length, np.int32), mode="valid")
+            want = bool((run >= length).any())
+        assert hands._has_run(flags, length) is want
+
+
+def test_quarter_size_is_opencvs_area_resize() -> None:
+    """`quarter_size` gives exactly cv2.resize's INTER_AREA bytes: top-down images of every height
+    the grid's aspect gives (multiples of four go to OpenCV itself), noise, smooth shading,
+    saturated white and black, and the reader's own top-down images."""
+    import cv2
+
+    from swarmplay_rt.vision.dataset import make_sample
+    from swarmplay_rt.vision.quarter_size import quarter_size
+    from swarmplay_rt.vision.reader import BoardReader
+
+    rng = np.random.default_rng(47)
+    images = []
+    for h in (290, 291, 250, 301, 222, 246, 256, 180, 9, 8):
+        for kind in range(4):
+            grey = rng.integers(0, 256, (h, 256), dtype=np.uint8)
+            if kind == 1:
+                grey = cv2.GaussianBlur(grey, (0, 0), 4)
+            elif kind == 2:
+                grey[:] = 255
+            elif kind == 3:
+                grey[:] = rng.choice(np.array([0, 255], np.uint8), grey.shape)
+            images.append(grey)
+    images.append(rng.integers(0, 256, (290, 254), dtype=np.uint8))  # not four to a pixel
+    for level in ("clean", "hard"):
+        sample = make_sample(rng, level, (1280, 720))
+        images.append(BoardReader(sample.camera).canonical(sample.image))
+    for grey in images:
+        h, w = grey.shape
+        want = cv2.resize(grey, (w // 4, h // 4), interpolation=cv2.INTER_AREA)
+        got = quarter_size(grey)
+        assert got.dtype == want.dtype and np.array_equal(got, want), grey.shape

@@ -336,10 +336,17 @@ def _widened(flags: np.ndarray, bins: int) -> np.ndarray:
 
 
 def _has_run(flags: np.ndarray, length: int) -> bool:
-    if length <= 1:
-        return bool(flags.any())
-    run = np.convolve(flags.astype(np.int32), np.ones(length, np.int32), mode="valid")
-    return bool((run >= length).any())
+    """`length` (or more) True flags in a row. Mostly none is set (no place differs): said at
+    once; else counted in one plain pass over a few dozen bins (a convolution's set-up took
+    longer than the count)."""
+    if not flags.any():
+        return False
+    run = 0
+    for flag in flags.tolist():
+        run = run + 1 if flag else 0
+        if run >= length:
+            return True
+    return False
 
 
 @functools.lru_cache(maxsize=64)

@@ -7,6 +7,8 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
+from swarmplay_rt.vision.quarter_size import quarter_size
+
 
 def local_whites(grey: np.ndarray, cell_px: float) -> tuple[np.ndarray, np.ndarray]:
     """Local whites (float32, of a quarter-size copy, blurred) of the grey top-down image of cells
@@ -17,7 +19,7 @@ def local_whites(grey: np.ndarray, cell_px: float) -> tuple[np.ndarray, np.ndarr
     hand test keeps the envelope (under its own white a sleeve over the floor looks as even as
     the floor)."""
     h, w = grey.shape
-    small = cv2.resize(grey, (w // 4, h // 4), interpolation=cv2.INTER_AREA)
+    small = quarter_size(grey)  # cv2.resize(grey, (w // 4, h // 4), interpolation=cv2.INTER_AREA)
     k = round(1.3 * cell_px / 4) | 1
     square = cv2.getStructuringElement(cv2.MORPH_RECT, (k, k))
     envelope = cv2.dilate(small, square)

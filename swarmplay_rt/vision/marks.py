@@ -84,21 +84,36 @@ def measure(xs: np.ndarray, ys: np.ndarray, cell_px: float) -> MarkShape:
         cos, sin = math.cos(phi), math.sin(phi)
         scale = math.sqrt(math.sqrt(major * minor))
         ku, kv = scale / math.sqrt(major), scale / math.sqrt(minor)
-        dx, dy = (dx * cos + dy * sin) * ku, (dy * cos - dx * sin) * kv
-    r2 = dx * dx + dy * dy  # squared: one square root per direction, not per point
-    far = np.zeros(SECTORS)
-    np.maximum.at(far, _sectors(dx, dy), r2)  # the farthest ink per direction
+        # (dx cos + dy sin) ku and (dy cos - dx sin) kv, the same operations in place
+        u = dx * cos
+        u += dy * sin
+        u *= ku
+        v = dy * cos
+        v -= dx * sin
+        v *= kv
+        dx, dy = u, v
+    r2 = dx * dx
+    r2 += dy * dy  # squared: one square root per direction, not per point
+    # the farthest ink per direction; an angle of exactly pi lands in a 25th sector, folded onto
+    # the first (as `_sectors` maps it there)
+    wide = np.zeros(SECTORS + 1)
+    angle = np.arctan2(dy, dx)
+    angle += math.pi
+    angle *= SECTORS / (2 * math.pi)
+    np.maximum.at(wide, angle.astype(np.intp), r2)
+    wide[0] = max(wide[0], wide[SECTORS])
+    far = wide[:SECTORS]
     np.sqrt(far, out=far)
-    ordered = np.sort(far)
+    ordered = np.sort(far).tolist()  # plain floats: the same doubles, without numpy's scalars
     k = 0.75 * (SECTORS - 1)  # the 75th percentile (linear, as numpy's default)
     lo = int(k)
-    radius = float(ordered[lo] + (k - lo) * (ordered[min(lo + 1, SECTORS - 1)] - ordered[lo]))
+    radius = ordered[lo] + (k - lo) * (ordered[min(lo + 1, SECTORS - 1)] - ordered[lo])
     if radius <= 0:
         return MarkShape(n, 0.0, 0.0, 0, 1.0, 0.0, aspect, SECTORS, 0, 1.0, 0.0)
     mean = float(np.add.reduce(far)) / SECTORS
     off = far - mean
     spread = math.sqrt(float(np.add.reduce(off * off)) / SECTORS) / max(mean, 1e-9)  # as np.std
-    top = float(ordered[-1])
+    top = ordered[-1]
     # the counts over the 24 directions in one plain Python pass (the same comparisons, a fraction
     # of the time of numpy's on 24 values): round, gaps between arms, runs of arms (cyclic)
     round_dirs = gaps = runs = 0
