@@ -25,6 +25,7 @@ FAINT_INSET = 0.03  # of a cell in from its lines: up to there a drone may reach
 FAINT_JOIN_PX = 5  # pieces of it up to 4 pixels apart are one (a light battery parts a drone's frame)
 DRONE_ONE_PIECE_SOFT = 0.8  # of the softer ink in the largest piece
 JOINED_GROW = 0.2  # of a cell beyond the ink's box, for a drone seen in joined pieces
+FAINT_DRONE_INSET = 0.08  # of a cell in from its lines: as far as a drone's softer look is sought
 
 
 @dataclass(frozen=True)
@@ -53,7 +54,7 @@ def faint_drone(
     battery parts the frame into pieces, and the thin arms beyond them reach out of the box)."""
     geo = view.geometry
     grow = round((JOINED_GROW if joined else 0.1) * view.cell_px)
-    cx0, cy0, cx1, cy1 = geo.cell_box(cell, 0.08)
+    cx0, cy0, cx1, cy1 = geo.cell_box(cell, FAINT_DRONE_INSET)
     x0, y0 = max(box[0] - grow, cx0), max(box[1] - grow, cy0)
     x1, y1 = min(box[2] + grow, cx1), min(box[3] + grow, cy1)
     if x1 - x0 < 3 or y1 - y0 < 3:
@@ -88,6 +89,24 @@ def faint_drone(
     if view.top.ndim == 3 and np.count_nonzero(colourful(view.top[y0:y1, x0:x1])) > 0.1 * soft.size:
         return CellState.UNKNOWN, 0.0
     return CellState.DRONE, 0.6
+
+
+def faint_drone_looks(view: FrameView, box: tuple[int, int, int, int], cell: int) -> tuple[CellState, float]:
+    """`faint_drone` at each of SOFT_LOOKS (the lighter its parts, the softer the look it needs),
+    in one piece, then in joined pieces (a light battery parts the frame)."""
+    for joined in (False, True):
+        for soft in SOFT_LOOKS:
+            state, conf = faint_drone(view, box, cell, soft, joined=joined)
+            if state is not CellState.UNKNOWN:
+                return state, conf
+    return CellState.UNKNOWN, 0.0
+
+
+def faint_drone_in_cell(view: FrameView, cell: int) -> tuple[CellState, float]:
+    """A faint object in a cell that shows no ink of it, or too little to judge (a drone of light
+    battery and propellers over dark mounts, its thin arms blurred): a drone when its softer looks
+    over the whole cell, FAINT_DRONE_INSET in from its lines, show one; else unknown."""
+    return faint_drone_looks(view, view.geometry.cell_box(cell, FAINT_DRONE_INSET), cell)
 
 
 def faint_object(view: FrameView, cell: int) -> bool:

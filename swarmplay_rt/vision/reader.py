@@ -49,9 +49,9 @@ from swarmplay_rt.vision.faint_drones import (
     FAINT_CORE,
     FAINT_INSET,
     SOFT_INK,
-    SOFT_LOOKS,
     FrameView,
-    faint_drone,
+    faint_drone_in_cell,
+    faint_drone_looks,
     faint_object,
 )
 from swarmplay_rt.vision.grid_lines import GridLines
@@ -273,12 +273,11 @@ class BoardReader:
                 confidence.append(0.0)
                 continue
             state, conf = self._classify(labels, stats, owner[cell], top, cell)
-            if state is CellState.EMPTY and (
-                self._stray_ink(blobs, cell) or (cores()[cell] and faint_object(self._view, cell))
-            ):
-                # ink inside the cell of a blob centred elsewhere (two marks run together), or an
-                # object too faint for ink (a drone of light parts, blurred): not seen as empty
+            if state is CellState.EMPTY and self._stray_ink(blobs, cell):  # two marks run together
                 state, conf = CellState.UNKNOWN, 0.0
+            elif state is CellState.EMPTY and cores()[cell] and faint_object(self._view, cell):
+                # too faint for ink (a drone of light parts, blurred): a drone if its softer look is one
+                state, conf = faint_drone_in_cell(self._view, cell)
             memory = self._memory[cell]
             if (
                 memory.state is not None
@@ -402,15 +401,7 @@ class BoardReader:
             return (CellState.UNKNOWN, 0.0) if tinted else (CellState.DRONE, 0.8)
         state, conf = self._partly_hidden_o(xs + x0, ys + y0, cell)
         if state is CellState.UNKNOWN and shape.reach <= marks.DRONE_RADIUS[1]:
-            for soft in SOFT_LOOKS:  # the lighter its parts, the softer the look it needs
-                state, conf = faint_drone(self._view, (x0, y0, x1, y1), cell, soft)
-                if state is not CellState.UNKNOWN:
-                    break
-            else:  # a light battery parts the frame: its pieces joined
-                for soft in SOFT_LOOKS:
-                    state, conf = faint_drone(self._view, (x0, y0, x1, y1), cell, soft, joined=True)
-                    if state is not CellState.UNKNOWN:
-                        break
+            state, conf = faint_drone_looks(self._view, (x0, y0, x1, y1), cell)
         return state, conf
 
     def _held(self, points: tuple[np.ndarray, np.ndarray], shape: marks.MarkShape) -> bool:
