@@ -56,10 +56,9 @@ class CovarianceSteps:
             self._dt_s = dt_s
             self._dt_key = struct.pack("<d", dt_s)
 
-    def predicted(self, P: np.ndarray, dt_s: float | None = None) -> np.ndarray:
-        """F P F' + Q (filterpy's predict: dot(dot(F, P), F.T) + Q)."""
-        step = self._dt_key if dt_s is None or dt_s == self._dt_s else struct.pack("<d", dt_s)
-        key = P.tobytes() + step
+    def predicted(self, P: np.ndarray) -> np.ndarray:
+        """F P F' + Q (filterpy's predict: dot(dot(F, P), F.T) + Q) for the step `dt_s`."""
+        key = P.tobytes() + self._dt_key
         got = self._predicted.get(key)
         if got is not None:
             self.hits += 1

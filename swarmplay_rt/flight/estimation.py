@@ -258,7 +258,7 @@ class SwarmEstimator:
         kf = self.filters[i]
         kf.x = kf.x.copy()
         if predict_p:
-            kf.P = self._covariances.predicted(kf.P, self._dt_s)
+            kf.P = self._covariances.predicted(kf.P)
         return False
 
     def _steady_step(
