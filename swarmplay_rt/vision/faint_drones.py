@@ -59,8 +59,7 @@ def faint_drone(
     x1, y1 = min(box[2] + grow, cx1), min(box[3] + grow, cy1)
     if x1 - x0 < 3 or y1 - y0 < 3:
         return CellState.UNKNOWN, 0.0
-    near_lines = cv2.dilate(view.lines[y0 - 2 : y1 + 2, x0 - 2 : x1 + 2], np.ones((5, 5), np.uint8))
-    soft = ((view.norm[y0:y1, x0:x1] < soft_ink) & (near_lines[2:-2, 2:-2] == 0)).astype(np.uint8)
+    soft = _soft_off_lines(view, (x0, y0, x1, y1), soft_ink)
     pieces = cv2.dilate(soft, np.ones((FAINT_JOIN_PX, FAINT_JOIN_PX), np.uint8)) if joined else soft
     count, labels, stats, _ = cv2.connectedComponentsWithStats(pieces, connectivity=8)
     if count < 2:
@@ -116,9 +115,8 @@ def faint_object(view: FrameView, cell: int) -> bool:
     x0, y0, x1, y1 = view.geometry.cell_box(cell, FAINT_INSET)
     if float(view.norm[y0:y1, x0:x1].min()) >= FAINT_CORE:
         return False  # nothing there as dark as such an object's core
-    near_lines = cv2.dilate(view.lines[y0 - 2 : y1 + 2, x0 - 2 : x1 + 2], np.ones((5, 5), np.uint8))
     norm = view.norm[y0:y1, x0:x1]
-    soft = ((norm < SOFT_INK) & (near_lines[2:-2, 2:-2] == 0)).astype(np.uint8)
+    soft = _soft_off_lines(view, (x0, y0, x1, y1), SOFT_INK)
     if not np.logical_and(soft, norm < FAINT_CORE).any():
         return False  # no core that dark away from the lines: no piece below can have one
     near = cv2.dilate(soft, np.ones((FAINT_JOIN_PX, FAINT_JOIN_PX), np.uint8))  # pieces: one
@@ -133,3 +131,11 @@ def faint_object(view: FrameView, cell: int) -> bool:
         if np.count_nonzero(piece) >= FAINT_OBJECT and float(norm[piece].min()) < FAINT_CORE:
             return True
     return False
+
+
+def _soft_off_lines(view: FrameView, box: tuple[int, int, int, int], soft_ink: float) -> np.ndarray:
+    """In box (x0, y0, x1, y1), the pixels darker than `soft_ink` of the local white and more
+    than 2 pixels from every grid-line pixel (0/1 bytes)."""
+    x0, y0, x1, y1 = box
+    near_lines = cv2.dilate(view.lines[y0 - 2 : y1 + 2, x0 - 2 : x1 + 2], np.ones((5, 5), np.uint8))
+    return ((view.norm[y0:y1, x0:x1] < soft_ink) & (near_lines[2:-2, 2:-2] == 0)).astype(np.uint8)
