@@ -36,6 +36,7 @@ if TYPE_CHECKING:
     from swarmplay_rt.adapters.hardware import HardwarePorts
     from swarmplay_rt.arena import Arena
     from swarmplay_rt.flight import FlightStack
+    from swarmplay_rt.match.recovery import KioskGuards
     from swarmplay_rt.ports import BoardReaderPort, CameraPort, Clock, LinkStatus, MocapPort, RadioPort
     from swarmplay_rt.rt.stats import LoopStats
     from swarmplay_rt.sim import SwarmSim
@@ -102,11 +103,24 @@ class Rig:
     stage_faults: list[tuple[int, str, str]] = field(default_factory=list)
     battery_swaps: int = 0
     reads: BoardReadWorker | None = None  # where the match's frames are read (a worker thread)
+    guard_reads: BoardReadWorker | None = None  # where the kiosk's hand guard reads its frames
+
+    def bind_guards(self, guards: KioskGuards, reader: BoardReaderPort) -> None:
+        """Bind the kiosk's guards to this rig, the hand guard reading its frames with `reader`
+        on a board-read worker of its own, handed over as the match's are (in simulation
+        `options.board_read_after_ns` after the frame, on the rig once read); `stop_workers`
+        ends it with the match's."""
+        from swarmplay_rt.adapters.board_worker import BoardReadWorker
+
+        handover_ns = self.options.board_read_after_ns if self.sim is not None else None
+        self.guard_reads = BoardReadWorker(reader, handover_after_ns=handover_ns, name="hand-guard-reader")
+        guards.bind(self, reader, reads=self.guard_reads)
 
     def stop_workers(self) -> None:
-        """End the rig's own threads (the board reader's); the hardware ports close apart."""
-        if self.reads is not None:
-            self.reads.close()
+        """End the rig's own threads (the board readers'); the hardware ports close apart."""
+        for worker in (self.guard_reads, self.reads):
+            if worker is not None:
+                worker.close()
 
     def add_cues(self, sink: CuePort) -> None:
         self.cues.add(sink)

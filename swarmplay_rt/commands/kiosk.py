@@ -367,16 +367,9 @@ def run(args: argparse.Namespace) -> int:
         from swarmplay_rt.vision.calibration import load_calibration
 
         reader_calibration = load_calibration(Path(args.calib) / "camera.toml")
-    from swarmplay_rt.adapters.board_worker import BoardReadWorker
     from swarmplay_rt.vision.reader import BoardReader
 
-    # The hand guard reads its frames on a worker of its own, handed over as the match's are.
-    guard_reads = BoardReadWorker(
-        BoardReader(reader_calibration),
-        handover_after_ns=rig.options.board_read_after_ns if rig.sim is not None else None,
-        name="hand-guard-reader",
-    )
-    guards.bind(rig, guard_reads.reader, reads=guard_reads)
+    rig.bind_guards(guards, BoardReader(reader_calibration))  # its hand guard on a worker of its own
     state_writer = None
     if args.sim and args.sim_state is not None:
         from swarmplay_rt.sim.saved_state import SimStateWriter, restore_sim_state
@@ -412,7 +405,6 @@ def run(args: argparse.Namespace) -> int:
             feed.stop_serving()
         if surveys is not None:
             surveys.close()  # after the server: no post is writing any more
-        guard_reads.close()
         rig.stop_workers()
         if rig.hardware is not None:
             rig.hardware.close()

@@ -178,7 +178,6 @@ def build_faulted_world(
     repeat_faults: bool = False,
 ) -> FaultedWorld:
     """The simulated rig with the kiosk's guards, resilient records and the fault injector."""
-    from swarmplay_rt.adapters.board_worker import BoardReadWorker
     from swarmplay_rt.adapters.camera_sim import SimCamera
     from swarmplay_rt.app import build_sim_world, sim_clock
     from swarmplay_rt.vision.reader import BoardReader
@@ -202,12 +201,7 @@ def build_faulted_world(
     rig = build_sim_world(options, records=resilient, clock=clock)
     if not isinstance(rig.camera, SimCamera):
         raise TypeError("a simulated rig renders its board with a SimCamera")
-    # The hand guard reads its frames off the tick, handed over as the match's are (adapters/board_worker.py).
-    guard_reader = BoardReader(rig.camera.calibration)
-    guard_reads = BoardReadWorker(
-        guard_reader, handover_after_ns=options.board_read_after_ns, name="hand-guard-reader"
-    )
-    guards.bind(rig, guard_reader, reads=guard_reads)
+    rig.bind_guards(guards, BoardReader(rig.camera.calibration))  # its hand guard off the tick
     injector.attach(rig, operator)
     attendant = SimAttendant(rig, operator)
     rig.attach(
