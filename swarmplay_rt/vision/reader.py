@@ -33,7 +33,7 @@ import cv2
 import numpy as np
 
 from swarmplay_rt.ports import BoardReading, CellState
-from swarmplay_rt.vision import hands, held_card, marks, neighbour_card
+from swarmplay_rt.vision import hands, held_card, marks, neighbour_card, neighbour_ring
 from swarmplay_rt.vision.arrays import any_of, labels_on_ring, percentile
 from swarmplay_rt.vision.calibration import CameraCalibration
 from swarmplay_rt.vision.canonical import (
@@ -246,7 +246,7 @@ class BoardReader:
         )  # 16-bit labels: less than half the time of 32-bit ones, and enough for any view
         owner = self._owners(stats, centroids, labels, lines)
         self._bare_cells = sum(1 for blobs_of in owner if not blobs_of)  # likely empty: the skin test's
-        self._owner, self._centroids = owner, centroids
+        self._owner, self._centroids, self._labels = owner, centroids, labels
         self._stat_rows = stats.tolist()
         # a dark arm from beyond the board, under the envelope (the board's white fills a wide sleeve)
         dark &= off_lines
@@ -421,9 +421,13 @@ class BoardReader:
         return tints[0] > TINTED_EMPTY * tints[1]
 
     def _stray_ink(self, blobs: np.ndarray, cell: int) -> bool:
-        """Ink well inside the cell (away from its lines) that no blob of this cell accounts for."""
+        """Ink well inside the cell (away from its lines) that no blob of this cell accounts for,
+        nor a neighbour's whole O reaching over the line (`neighbour_ring`)."""
         x0, y0, x1, y1 = self.geometry.cell_box(cell, STRAY_INSET)
-        return np.count_nonzero(blobs[y0:y1, x0:x1]) >= marks.MIN_INK_SHARE * self._cell_px**2
+        if np.count_nonzero(blobs[y0:y1, x0:x1]) < marks.MIN_INK_SHARE * self._cell_px**2:
+            return False
+        view = (self._labels, self._stat_rows, self._owner, self._cell_px, self.calibration.card)
+        return not neighbour_ring.only_neighbours_o(view, self._held, blobs, (x0, y0, x1, y1), cell)
 
     def _partly_hidden_o(self, xs: np.ndarray, ys: np.ndarray, cell: int) -> tuple[CellState, float]:
         """An O card partly under a neighbour's card, or its ring cut where a line runs: most of
