@@ -9,7 +9,7 @@ import cv2
 import numpy as np
 import pytest
 
-from swarmplay_rt.vision import held_card
+from swarmplay_rt.vision import hands, held_card
 from swarmplay_rt.vision.reader import BoardReader, CellState
 from swarmplay_rt.vision.world import LEVELS, random_world, render_world
 
@@ -27,11 +27,16 @@ def hand_reading(seed: int, level: str):
     ("seed", "level", "cell"),
     [(218, "hard", 2), (221, "hard", 1), (229, "hard", 9), (31, "clean", 5)],
 )
-def test_a_card_held_over_a_cell_is_never_read_as_an_o(seed: int, level: str, cell: int) -> None:
+def test_a_card_held_over_a_cell_is_never_read_as_an_o(
+    seed: int, level: str, cell: int, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    # the edge test missed these arms (229's it now sees, `hands._missed_band`); the cell test
+    # must not, so it is asked alone: as if no arm crossed any edge
+    monkeypatch.setattr(hands.EdgeWatch, "crossings", lambda self, *args: [])
     world, reading = hand_reading(seed, level)
     assert world.hand is not None and world.hand.card is not None and world.hand.card.cell == cell
     assert world.cells[cell - 1] == 0  # not put down yet
-    assert not reading.hand_over_board  # the edge test misses this arm: the cell test must not
+    assert not reading.hand_over_board
     assert reading.cells[cell - 1] is CellState.UNKNOWN
     for i, state in enumerate(reading.cells):
         assert state in (WORDS[world.cells[i]], CellState.UNKNOWN)

@@ -32,6 +32,7 @@ BANDS = (
 )  # cells outward from the edge (negative: inside)
 DEVIATION = 0.16  # of the board's grey level, in any colour channel, inside the grid
 OUTER_DEVIATION = 0.1  # outside: an arm over a floor of nearly its own shade
+FAINT_DEVIATION = 0.05  # just outside: a sleeve over the board's edge, as the mix of board and floor
 MIN_RUN = 0.15  # of a cell along the edge
 END_TRIM = 0.08  # of a cell at each end of an edge
 SLANT_ALONG = 0.3  # of a cell: how far along the edge a slanting arm moves across the outer bands
@@ -98,6 +99,11 @@ def _goods(valid: np.ndarray, geo) -> list[list[np.ndarray]]:
 def _deviates(prof: np.ndarray, good: np.ndarray, window: int, threshold: float) -> np.ndarray:
     """Bins that differ from the running median along the edge (windows kept inside the edge,
     so an arm at an edge's end is compared with the board beside it, not with itself)."""
+    return (_deviation(prof, window) > threshold) & good
+
+
+def _deviation(prof: np.ndarray, window: int) -> np.ndarray:
+    """Per bin, the largest difference of a channel (or the hue) from its running median."""
     n = len(prof)
     window = max(3, min(window, n))
     along = np.ascontiguousarray(prof.T)  # (channels, bins): each channel's windows along a row
@@ -107,7 +113,7 @@ def _deviates(prof: np.ndarray, good: np.ndarray, window: int, threshold: float)
         along = np.concatenate((along, along[2:3] - along[0:1]))
     full = _running_median(along, window)  # (channels, n - window + 1)
     off = np.abs(along - full[:, _centred_index(n, window)])
-    return (np.maximum.reduce(off, axis=0) > threshold) & good
+    return np.maximum.reduce(off, axis=0)
 
 
 def _running_median(along: np.ndarray, window: int) -> np.ndarray:
@@ -197,8 +203,17 @@ def _side_by_side(
 ) -> tuple[np.ndarray, np.ndarray]:
     """`_band_means` and `_deviates` (without the in-view bins) of colour bands of one length,
     stacked: (bands, bins, channels) and (bands, bins); the same values in the same order, in
-    a little over the time of one band. A band thinner than the thickest gets last rows of
-    zeros, which leave its sums as they were; each is divided by its own thickness."""
+    a little over the time of one band (`_side_by_side_off`)."""
+    prof, off = _side_by_side_off(top, white, wheres, across, window=window)
+    return prof, off > threshold
+
+
+def _side_by_side_off(
+    top: np.ndarray, white: np.ndarray, wheres: list[tuple[slice, slice]], across: bool, *, window: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """`_side_by_side`'s profiles, and per bin the largest difference from the running median
+    (`_deviation`). A band thinner than the thickest gets last rows of zeros, which leave its
+    sums as they were; each is divided by its own thickness."""
     length = wheres[0][0 if across else 1].stop - wheres[0][0 if across else 1].start
     thick = [w[1 if across else 0].stop - w[1 if across else 0].start for w in wheres]
     count = len(wheres)
@@ -219,7 +234,7 @@ def _side_by_side(
     rows = along.reshape(-1, n)
     full = _running_median(rows, window)
     off = np.abs(rows - full[:, _centred_index(n, window)]).reshape(count, -1, n)
-    return prof, np.maximum.reduce(off, axis=1) > threshold
+    return prof, np.maximum.reduce(off, axis=1)
 
 
 def _crossings(
@@ -236,7 +251,7 @@ def _crossings(
         cell = geo.cell_w if transposed else geo.cell_h
         along_cell = geo.cell_h if transposed else geo.cell_w
         min_bins = max(2, round(MIN_RUN * along_cell / BIN_PX))
-        devs, profiles = [], []
+        devs, seen_devs, profiles = [], [], []
         running = np.ones(0, bool)  # where every band so far differs
         outer = None
         for index, where in enumerate(regions):
@@ -252,38 +267,40 @@ def _crossings(
                 prof, dev = outer[0][index - 2], outer[1][index - 2] & good
             else:
                 prof = _band_means(top, white, where, transposed)
-                threshold = DEVIATION if index == 0 else OUTER_DEVIATION
-                dev = _deviates(prof, good, round(WINDOW_CELLS * along_cell / BIN_PX), threshold * level)
-            quiet = index == 0 and not _has_run(
-                dev & ~_perpendicular_lines(len(dev), a0, geo, transposed), min_bins
-            )
-            if quiet:
+                off = _deviation(prof, round(WINDOW_CELLS * along_cell / BIN_PX))
+                dev = (off > (DEVIATION if index == 0 else OUTER_DEVIATION) * level) & good
+                near = (off > FAINT_DEVIATION * level) & good  # the second band, nearly missing an arm
+            if index == 0:
+                lines = _perpendicular_lines(len(dev), a0, geo, transposed)
+                slant = round(SLANT_ALONG * cell / BIN_PX)
+            if index == 0 and not _has_run(dev & ~lines, min_bins):
                 break  # nothing comes in over this edge: the outer bands need no look
+            seen_dev = dev
             if index >= 2:
-                dev |= ~good  # the image may end before the far bands: the nearer ones decide
+                dev = dev | ~good  # the image may end before the far bands: the nearer ones decide
             if index == len(BANDS) - 1:
                 # an arm slanting in (up to 30 degrees) crosses the farthest band further along
-                dev = _widened(dev, round(SLANT_ALONG * cell / BIN_PX))
+                dev = _widened(dev, slant)
             devs.append(dev)
+            seen_devs.append(seen_dev)
             profiles.append(prof)
             running = dev.copy() if index == 0 else running & dev
-            if 0 < index < len(BANDS) - 1 and not _has_run(running, min_bins):
-                break  # no place differs in every band so far: none can differ in all of them
+            if (
+                index == 1
+                and not _has_run(running, min_bins)
+                and (top.ndim != 3 or not _has_run(devs[0] & ~lines & _widened(near, slant), min_bins))
+            ):
+                break  # no place differs in every band so far, nor nearly (`_missed_band`)
         if len(devs) < len(BANDS):
             continue
         hits = np.logical_and.reduce(devs)
-        k = 0
-        while k < len(hits):
-            if hits[k]:
-                j = k
-                while j < len(hits) and hits[j]:
-                    j += 1
-                if j - k >= min_bins and _sharp(profiles[1:], k, j, OUTER_DEVIATION * level):
-                    out.append((edge, a0 + k * BIN_PX, a0 + j * BIN_PX))
-                    seen[edge] = np.stack(profiles)
-                k = j
-            else:
-                k += 1
+        found = _sharp_runs(hits, profiles[1:], min_bins, OUTER_DEVIATION * level)
+        if not found:  # an edge where every band differs keeps its crossings as they are
+            hits |= _missed_band(devs[0] & ~lines, seen_devs[1:], min_bins, slant)
+            found = _sharp_runs(hits, profiles[1:], min_bins, OUTER_DEVIATION * level)
+        for k, j in found:
+            out.append((edge, a0 + k * BIN_PX, a0 + j * BIN_PX))
+            seen[edge] = np.stack(profiles)
     return out, seen
 
 
@@ -327,6 +344,55 @@ class EdgeWatch:
             if count.size == 0 or int(count.min()) < self.still_frames:
                 kept.append((edge, lo, hi))
         return kept
+
+
+def _sharp_runs(
+    hits: np.ndarray, profiles: list[np.ndarray], min_bins: int, threshold: float
+) -> list[tuple[int, int]]:
+    """The runs (first bin, bin past the last) of `min_bins` or more hits with sharp sides."""
+    out = []
+    k = 0
+    while k < len(hits):
+        if hits[k]:
+            j = k
+            while j < len(hits) and hits[j]:
+                j += 1
+            if j - k >= min_bins and _sharp(profiles, k, j, threshold):
+                out.append((k, j))
+            k = j
+        else:
+            k += 1
+    return out
+
+
+def _missed_band(inside: np.ndarray, seen: list[np.ndarray], min_bins: int, slant: int) -> np.ndarray:
+    """Where an arm crosses though one middle band misses it: a sleeve of the floor's own colour,
+    or one passing over the board's edge as the mix of board and floor, or a white sleeve over
+    the white margin. `inside`: the inner band's differing bins (the grid's own lines left out);
+    `seen`: the three outer bands' differing bins where they are in the image, the farthest not
+    yet widened. The farthest must differ over an arm's width (`min_bins`) of its own: a card
+    lying over the edge has ended before it, or reaches it with a corner only; then, up to
+    `slant` bins along, the inner band and one of the middle ones."""
+    outside, further, farthest = seen
+    return inside & (outside | further) & _widened(_runs_of(farthest, min_bins), slant)
+
+
+def _runs_of(flags: np.ndarray, length: int) -> np.ndarray:
+    """The flags that lie in runs of `length` or more."""
+    out = np.zeros(len(flags), bool)
+    k, n = 0, len(flags)
+    values = flags.tolist()
+    while k < n:
+        if values[k]:
+            j = k
+            while j < n and values[j]:
+                j += 1
+            if j - k >= length:
+                out[k:j] = True
+            k = j
+        else:
+            k += 1
+    return out
 
 
 def _widened(flags: np.ndarray, bins: int) -> np.ndarray:
