@@ -33,7 +33,7 @@ import cv2
 import numpy as np
 
 from swarmplay_rt.ports import BoardReading, CellState
-from swarmplay_rt.vision import hands, held_card, marks, neighbour_card, neighbour_ring
+from swarmplay_rt.vision import hands, held_card, line_ends, marks, neighbour_card, neighbour_ring
 from swarmplay_rt.vision.arrays import any_of, labels_on_ring, percentile
 from swarmplay_rt.vision.calibration import CameraCalibration
 from swarmplay_rt.vision.canonical import (
@@ -400,6 +400,10 @@ class BoardReader:
             tinted = top.ndim == 3 and np.count_nonzero(colourful(top[y0:y1, x0:x1])) > 0.1 * crop.size
             return (CellState.UNKNOWN, 0.0) if tinted else (CellState.DRONE, 0.8)
         state, conf = self._partly_hidden_o(xs + x0, ys + y0, cell)
+        if state is CellState.UNKNOWN and len(blobs) == 1:  # the short end of a line joined to it
+            off = line_ends.off_line_bands(xs + x0, ys + y0, self._bands)
+            if least <= off[0].size < xs.size:
+                state, conf = self._partly_hidden_o(*off, cell)
         if state is CellState.UNKNOWN and shape.reach <= marks.DRONE_RADIUS[1]:
             state, conf = faint_drone_looks(self._view, (x0, y0, x1, y1), cell)
         return state, conf
