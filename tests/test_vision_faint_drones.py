@@ -64,3 +64,20 @@ def test_calibrated_on_the_empty_board_a_faint_drone_reads_right() -> None:
     words = {0: CellState.EMPTY, 1: CellState.DRONE, -1: CellState.HUMAN}
     assert world.cells[7] == 1
     assert reader.read(played).cells == tuple(words[v] for v in world.cells)
+
+
+def test_a_mark_too_light_for_ink_over_most_of_a_cell_is_never_empty() -> None:
+    """A large disc of brown ink under a lamp, on a white card over the grid's edge, stays just
+    above half the local white: no ink, and it reaches the cell's sides, as a gradient or a
+    shadow would, so the faint-object test once passed it over and the cell read empty (tuning
+    seed 599, hard). Much of it is as dark as a core (FAINT_AREA): not empty."""
+    rng = np.random.default_rng([599, LEVELS.index("hard"), 0])
+    world = random_world(rng, "hard", (1280, 720), hand=False)
+    image, _ = render_world(world, rng)
+    assert world.cells[6] == -1
+    reading = BoardReader(world.camera).read(image)
+    assert reading.cells[6] is CellState.UNKNOWN
+    words = {0: CellState.EMPTY, 1: CellState.DRONE, -1: CellState.HUMAN}
+    assert all(
+        state in (words[v], CellState.UNKNOWN) for state, v in zip(reading.cells, world.cells, strict=True)
+    )

@@ -21,6 +21,7 @@ SOFT_INK = 0.7  # a second look at a small object that falls apart at INK
 SOFT_LOOKS = (SOFT_INK, 0.8)  # and a third, softer still (light mounts and battery under a lamp)
 FAINT_OBJECT = 3  # pixels darker than SOFT_INK in one piece (a drone under glare shows no more): not empty
 FAINT_CORE = 0.6  # of the local white: the darkest of such an object (a soft shadow stays above)
+FAINT_AREA = 0.4  # of the cell's area darker than FAINT_CORE, clear of the lines: never an empty cell
 FAINT_INSET = 0.03  # of a cell in from its lines: up to there a drone may reach, no further
 FAINT_JOIN_PX = 5  # pieces of it up to 4 pixels apart are one (a light battery parts a drone's frame)
 DRONE_ONE_PIECE_SOFT = 0.8  # of the softer ink in the largest piece
@@ -130,7 +131,10 @@ def faint_object(view: FrameView, cell: int) -> bool:
         # more than a speck, with a core clearly darker than a soft shadow's
         if np.count_nonzero(piece) >= FAINT_OBJECT and float(norm[piece].min()) < FAINT_CORE:
             return True
-    return False
+    # reaching the sides, yet much of it as dark as a core: no gradient, highlight or shadow, but
+    # a mark too light for ink (a disc of brown ink under a lamp) over most of the cell
+    dark = np.count_nonzero(np.logical_and(soft, norm < FAINT_CORE))
+    return dark >= FAINT_AREA * view.cell_px * view.cell_px
 
 
 def _soft_off_lines(view: FrameView, box: tuple[int, int, int, int], soft_ink: float) -> np.ndarray:
