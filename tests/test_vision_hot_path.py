@@ -355,3 +355,18 @@ def test_quarter_size_is_opencvs_area_resize() -> None:
         want = cv2.resize(grey, (w // 4, h // 4), interpolation=cv2.INTER_AREA)
         got = quarter_size(grey)
         assert got.dtype == want.dtype and np.array_equal(got, want), grey.shape
+
+
+def test_mark_colour_medians_are_numpys_median_bit_for_bit() -> None:
+    from swarmplay_rt.vision.held_card import _median_colour
+
+    rng = np.random.default_rng(11)
+    for k in range(3000):
+        n = int(rng.integers(1, 400))
+        colours = (rng.random((n, 3)) * float(rng.choice([0.3, 1.0, 2.5]))).astype(np.float32)
+        if k % 3 == 0:  # ties, as a flat card's colours have
+            colours = (np.round(colours * 8) / 8).astype(np.float32)
+        expected = np.median(colours, axis=0)
+        got = _median_colour(colours)
+        assert got.dtype == expected.dtype and got.shape == expected.shape
+        assert np.array_equal(got.view(np.uint32), expected.view(np.uint32))

@@ -26,6 +26,8 @@ EDGE_BLEND = 0.8  # of the way from ink to card: a blend up to there still holds
 WHITER_MIN = 0.1  # of the grey axis left beside the ink-card line: less, and whitening runs along it
 STEP_PX = 2  # pixels between the samples taken inside a mark, each way
 FOREIGN_SHARE = 0.08  # of the pixels inside the mark: more is something else over it (fingers)
+_GREY_AXIS = np.full(3, 1.0 / np.sqrt(3.0), np.float32)
+_GREY_AXIS.flags.writeable = False
 
 
 @dataclass(frozen=True)
@@ -54,18 +56,18 @@ class MarkColours:
         off = colours - self.ink_bgr
         along = self.card_bgr - self.ink_bgr
         length2 = float(along @ along)
-        grey_axis = np.full(3, 1.0 / np.sqrt(3.0), np.float32)
+        grey_axis = _GREY_AXIS
         if length2 >= CARD_CONTRAST**2:
             share = np.clip(off @ along / length2, -BEYOND, 1.0 + BEYOND)
-            off -= np.outer(share, along)
+            off -= share[:, None] * along  # np.outer's own product
             # whitened under a lamp's highlight: white added (never taken away) beyond the blend
             whiter = grey_axis - (grey_axis @ along) / length2 * along
             size = float(np.sqrt(whiter @ whiter))
             if size > WHITER_MIN:  # a coloured ink or card: whitening is a direction of its own
                 whiter /= size
-                off -= np.outer(np.maximum(off @ whiter, 0.0), whiter)
+                off -= np.maximum(off @ whiter, 0.0)[:, None] * whiter
         else:  # no card seen inside (a disc): its ink lit unevenly, whitened under a highlight
-            off -= np.outer(off @ grey_axis, grey_axis)
+            off -= (off @ grey_axis)[:, None] * grey_axis
         distance: np.ndarray = np.sqrt(np.einsum("ij,ij->i", off, off))
         return distance
 
@@ -93,22 +95,38 @@ def mark_colours(
     if x1 - x0 < 4 or y1 - y0 < 4:
         return None
     step = STEP_PX  # every other pixel each way: shares and medians stay, at a quarter the cost
-    yy, xx = np.mgrid[y0:y1:step, x0:x1:step]
+    yy, xx = np.ogrid[y0:y1:step, x0:x1:step]  # broadcast: the same squares and sums as a full grid
     inside = (xx - cx) ** 2 + (yy - cy) ** 2 <= r * r
     if hidden:
         near = {(k + d) % marks.SECTORS for k in hidden for d in (-1, 0, 1)}
-        inside &= ~np.isin(marks.sectors_of(xx - cx, yy - cy), sorted(near))
+        gx, gy = np.broadcast_arrays(xx - cx, yy - cy)
+        inside &= ~np.isin(marks.sectors_of(gx, gy), sorted(near))
     where = (slice(y0, y1, step), slice(x0, x1, step))
     colour = top[where][inside].astype(np.float32) / white[where][inside][:, None]
     grey = norm[where][inside]
     dark = grey < ink
     if np.count_nonzero(dark) < 4:
         return None
-    ink_bgr = np.median(colour[dark], axis=0)
+    ink_bgr = _median_colour(colour[dark])
     tenth = int(0.9 * (len(grey) - 1))  # the lightest tenth begins here
     light = grey >= max(ink, float(np.partition(grey, tenth)[tenth]) - LIGHT_BAND)
-    card_bgr = np.median(colour[light], axis=0) if np.count_nonzero(light) >= 4 else ink_bgr
+    card_bgr = _median_colour(colour[light]) if np.count_nonzero(light) >= 4 else ink_bgr
     return MarkColours(colour, ink_bgr, card_bgr)
+
+
+def _median_colour(colours: np.ndarray) -> np.ndarray:
+    """np.median(colours, axis=0) of (n, 3) float32 colours without NaN: the same order
+    statistics of each channel (its middle one, or the float32 mean of its middle two), without
+    the general-purpose wrapping (two thirds of the time on a mark's hundred pixels)."""
+    n = len(colours)
+    half = n // 2
+    channels = np.ascontiguousarray(colours.T)
+    if n % 2:
+        middle: np.ndarray = np.partition(channels, half, axis=1)[:, half]
+        return middle
+    part = np.partition(channels, (half - 1, half), axis=1)
+    middle = np.add(part[:, half - 1], part[:, half])
+    return np.true_divide(middle, np.intp(2), out=middle, casting="unsafe")  # as np.mean of the two
 
 
 def foreign_share(colours: MarkColours | None) -> float:
