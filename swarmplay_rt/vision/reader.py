@@ -130,6 +130,7 @@ class BoardReader:
         self._bands = self._grid_lines.bands  # whole rows and whole columns: band rows, band columns
         self._look_boxes = [geo.cell_box(cell, 0.1) for cell in range(9)]
         self._faint_boxes = [geo.cell_box(cell, FAINT_INSET) for cell in range(9)]
+        self._arm_boxes = [geo.cell_box(cell, 0.15) for cell in range(9)]
         self._tint_samples = CellTints([geo.cell_box(cell, STRAY_INSET) for cell in range(9)])
         self._band_cum = tuple(np.concatenate([[0], np.cumsum(self._bands.all(axis=k))]) for k in (1, 0))
 
@@ -214,9 +215,8 @@ class BoardReader:
         if level < MIN_BOARD_GREY:
             return unreadable("the image is too dark to see the board")
         envelope, white = self._whites(grey)
-        grey_f = grey.astype(np.float32)
-        norm = grey_f / white
-        foreign = _Lazy(lambda: self._foreign(top, grey_f / envelope, lines, valid))
+        norm = grey / white  # float32: the bytes taken as float32, as astype makes them
+        foreign = _Lazy(lambda: self._foreign(top, grey / envelope, lines, valid))
         ink = ((norm < INK) & valid).astype(np.uint8)
         dark = ((grey < INK * envelope) & valid).astype(np.uint8)  # ink under the envelope: more
         lines = self._grid_lines.mask(dark)  # the lines and a dark arm as they were found before
@@ -250,8 +250,7 @@ class BoardReader:
         self._stat_rows = stats.tolist()
         # a dark arm from beyond the board, under the envelope (the board's white fills a wide sleeve)
         dark &= off_lines
-        _, arm_labels = cv2.connectedComponents(dark, connectivity=8, ltype=cv2.CV_16U)  # no stats: a third
-        reaching = self._reaching_in(arm_labels)
+        reaching = self._reaching_in(dark)
         if reaching:
             covered |= reaching
             crossing = crossing or [(-1, 0, 0)]
@@ -319,16 +318,21 @@ class BoardReader:
         out &= ~cv2.dilate(lines, np.ones((5, 5), np.uint8)).astype(bool)
         return out
 
-    def _reaching_in(self, labels: np.ndarray) -> set[int]:
-        """0-based cells into which dark ink reaches from the edge of the view: a dark arm or sleeve
-        (the floor and the grid's frame stop at the grid's edge; a card's mark never gets that far)."""
-        geo = self.geometry
-        boxes = [geo.cell_box(cell, 0.15) for cell in range(9)]
+    def _reaching_in(self, dark: np.ndarray) -> set[int]:
+        """0-based cells into which dark ink (uint8 0/1) reaches from the edge of the view: a dark
+        arm or sleeve (the floor and the grid's frame stop at the grid's edge; a card's mark never
+        gets that far)."""
+        boxes = self._arm_boxes
         gx0, gy0 = boxes[0][:2]
         gx1, gy1 = boxes[8][2:]
-        grid = labels[gy0:gy1, gx0:gx1]  # the cells' insides only: the floor is far from them
         # a piece joined to the view's edge with pixels in the cells' insides crosses the ring of
-        # their bounding box (a path from outside into a box steps onto its outermost pixels)
+        # their bounding box (a path from outside into a box steps onto its outermost pixels): no
+        # ink on that ring, no such piece (most frames: the pieces are labelled only otherwise)
+        inside = dark[gy0:gy1, gx0:gx1]
+        if not (inside[0].any() or inside[-1].any() or inside[:, 0].any() or inside[:, -1].any()):
+            return set()
+        _, labels = cv2.connectedComponents(dark, connectivity=8, ltype=cv2.CV_16U)  # no stats: a third
+        grid = labels[gy0:gy1, gx0:gx1]  # the cells' insides only: the floor is far from them
         wanted = (labels_on_ring(labels) & labels_on_ring(grid)) - {0}
         if not wanted:
             return set()
