@@ -370,3 +370,12 @@ def test_mark_colour_medians_are_numpys_median_bit_for_bit() -> None:
         got = _median_colour(colours)
         assert got.dtype == expected.dtype and got.shape == expected.shape
         assert np.array_equal(got.view(np.uint32), expected.view(np.uint32))
+
+
+def test_shares_along_the_ink_card_line_are_clipped_as_np_clip_clips() -> None:
+    rng = np.random.default_rng(12)
+    values = (rng.normal(0.5, 0.8, 20000)).astype(np.float32)
+    clipped = np.minimum(np.maximum(values, -0.15), 1.15)
+    expected = np.clip(values, -0.15, 1.15)
+    assert clipped.dtype == expected.dtype
+    assert np.array_equal(clipped.view(np.uint32), expected.view(np.uint32))

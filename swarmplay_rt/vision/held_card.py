@@ -58,7 +58,7 @@ class MarkColours:
         length2 = float(along @ along)
         grey_axis = _GREY_AXIS
         if length2 >= CARD_CONTRAST**2:
-            share = np.clip(off @ along / length2, -BEYOND, 1.0 + BEYOND)
+            share = np.minimum(np.maximum(off @ along / length2, -BEYOND), 1.0 + BEYOND)  # np.clip's own
             off -= share[:, None] * along  # np.outer's own product
             # whitened under a lamp's highlight: white added (never taken away) beyond the blend
             whiter = grey_axis - (grey_axis @ along) / length2 * along
@@ -95,7 +95,9 @@ def mark_colours(
     if x1 - x0 < 4 or y1 - y0 < 4:
         return None
     step = STEP_PX  # every other pixel each way: shares and medians stay, at a quarter the cost
-    yy, xx = np.ogrid[y0:y1:step, x0:x1:step]  # broadcast: the same squares and sums as a full grid
+    # the sample grid broadcast (np.ogrid's rows and columns, without its wrapping): the same
+    # squares and sums as on a full grid
+    yy, xx = np.arange(y0, y1, step)[:, None], np.arange(x0, x1, step)[None, :]
     inside = (xx - cx) ** 2 + (yy - cy) ** 2 <= r * r
     if hidden:
         near = {(k + d) % marks.SECTORS for k in hidden for d in (-1, 0, 1)}
