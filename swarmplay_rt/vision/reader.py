@@ -429,13 +429,11 @@ class BoardReader:
         return tints[0] > TINTED_EMPTY * tints[1]
 
     def _stray_ink(self, blobs: np.ndarray, cell: int) -> bool:
-        """Ink well inside the cell (away from its lines) that no blob of this cell accounts for,
-        nor a neighbour's whole O reaching over the line (`neighbour_ring`)."""
+        """Ink well inside the cell that no blob of its own, nor a neighbour's O (`neighbour_ring`), is."""
         x0, y0, x1, y1 = self.geometry.cell_box(cell, STRAY_INSET)
-        if np.count_nonzero(blobs[y0:y1, x0:x1]) < marks.MIN_INK_SHARE * self._cell_px**2:
-            return False
+        stray = np.count_nonzero(blobs[y0:y1, x0:x1]) >= marks.MIN_INK_SHARE * self._cell_px**2
         view = (self._labels, self._stat_rows, self._owner, self._cell_px, self.calibration.card)
-        return not neighbour_ring.only_neighbours_o(view, self._held, blobs, (x0, y0, x1, y1), cell)
+        return stray and not neighbour_ring.only_neighbours_o(view, self._held, blobs, (x0, y0, x1, y1), cell)
 
     def _partly_hidden_o(self, xs: np.ndarray, ys: np.ndarray, cell: int) -> tuple[CellState, float]:
         """An O card partly under a neighbour's card, or its ring cut where a line runs: most of
