@@ -35,6 +35,7 @@ OUTER_DEVIATION = 0.1  # outside: an arm over a floor of nearly its own shade
 FAINT_DEVIATION = 0.05  # just outside: a sleeve over the board's edge, as the mix of board and floor
 MIN_RUN = 0.15  # of a cell along the edge
 END_TRIM = 0.08  # of a cell at each end of an edge
+END_BINS = 2  # at each end of an edge, where a missed band is not looked for
 SLANT_ALONG = 0.3  # of a cell: how far along the edge a slanting arm moves across the outer bands
 WINDOW_CELLS = 1.3  # running median window along the edge
 # Frames in a row a crossing keeps every colour before it counts as lying there: 40 is 10 s at the
@@ -288,9 +289,14 @@ def _crossings(
             if (
                 index == 1
                 and not _has_run(running, min_bins)
-                and (top.ndim != 3 or not _has_run(devs[0] & ~lines & _widened(near, slant), min_bins))
+                and (
+                    top.ndim != 3
+                    or not _has_run(devs[0] & _inward(len(dev), lines) & _widened(near, slant), min_bins)
+                )
             ):
                 break  # no place differs in every band so far, nor nearly (`_missed_band`)
+            if index == 2 and not _has_run(running, min_bins) and not (devs[0] & (devs[1] | seen_dev)).any():
+                break  # nor does any differ inside and in a middle band
         if len(devs) < len(BANDS):
             continue
         hits = np.logical_and.reduce(devs)
@@ -349,19 +355,31 @@ class EdgeWatch:
 def _sharp_runs(
     hits: np.ndarray, profiles: list[np.ndarray], min_bins: int, threshold: float
 ) -> list[tuple[int, int]]:
-    """The runs (first bin, bin past the last) of `min_bins` or more hits with sharp sides."""
-    out = []
-    k = 0
-    while k < len(hits):
-        if hits[k]:
+    """The runs (first bin, bin past the last) of `min_bins` or more hits with sharp sides (mostly
+    none is set: said at once; else one plain pass over the flags as Python booleans)."""
+    out: list[tuple[int, int]] = []
+    if not hits.any():
+        return out
+    flags = hits.tolist()
+    n, k = len(flags), 0
+    while k < n:
+        if flags[k]:
             j = k
-            while j < len(hits) and hits[j]:
+            while j < n and flags[j]:
                 j += 1
             if j - k >= min_bins and _sharp(profiles, k, j, threshold):
                 out.append((k, j))
             k = j
         else:
             k += 1
+    return out
+
+
+def _inward(n: int, lines: np.ndarray) -> np.ndarray:
+    """An edge's bins but its inner grid lines and its two bins at each end, where the frame's
+    other line and the board's corner cross the bands: where a missed band is looked for."""
+    out = ~lines
+    out[:END_BINS] = out[n - END_BINS :] = False
     return out
 
 
@@ -374,7 +392,10 @@ def _missed_band(inside: np.ndarray, seen: list[np.ndarray], min_bins: int, slan
     lying over the edge has ended before it, or reaches it with a corner only; then, up to
     `slant` bins along, the inner band and one of the middle ones."""
     outside, further, farthest = seen
-    return inside & (outside | further) & _widened(_runs_of(farthest, min_bins), slant)
+    near = inside & (outside | further)
+    if not near.any() or not _has_run(farthest, min_bins):
+        return np.zeros(len(near), bool)  # most edges: said without the runs
+    return near & _widened(_runs_of(farthest, min_bins), slant)
 
 
 def _runs_of(flags: np.ndarray, length: int) -> np.ndarray:
