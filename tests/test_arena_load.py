@@ -75,7 +75,7 @@ def test_cell_outside_the_board_is_refused():
 
 def test_pads_too_close_are_refused():
     def squeeze(d):
-        d["pads"]["positions_m"][1] = [-0.9, -0.95, 0.05]  # 0.1 m from pad 1
+        d["pads"]["positions_m"][1] = [-0.65, -0.95, 0.05]  # 0.1 m from pad 1
 
     assert "pads 1 and 2" in _broken(squeeze)
 

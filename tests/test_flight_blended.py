@@ -70,10 +70,77 @@ def test_blended_and_low_are_faster_than_cornered_and_high(arena):
 
     # A near cell: the climb to the high layer and back down costs time.
     assert duration(7, 0.4, True) < duration(7, 0.7, True) < duration(7, 0.7, False)
-    # A far one: the descent from either layer fits inside the horizontal flight (within a tick),
-    # and the cornered flight, rest to rest at every corner, is far slower.
+    # A far one: the descent from the low layer fits inside the horizontal flight, the one from the
+    # high layer nearly (0.97 m from the pads), and the cornered flight, rest to rest at every
+    # corner, is far slower.
     low, high = duration(9, 0.4, True), duration(9, 0.7, True)
-    assert abs(low - high) <= PERIOD_S and high < duration(9, 0.7, False) - 1.0
+    assert low <= high + PERIOD_S and high - low < 0.05 and high < duration(9, 0.7, False) - 1.0
+
+
+def test_a_flight_that_climbs_first_sets_off_still_climbing(arena):
+    """climb_first_m: straight up that far, then on over the ground without stopping, and still
+    sooner over the goal than the flight that stops at its corners."""
+    start, goal = _pad_start(arena), arena.cell_center(9)
+    z = float(arena.cruise_altitude_m)
+    segs = landing_plan(arena, start, goal, z, goal_on_board=True, blended=True, climb_first_m=0.3)
+    assert [s.kind for s in segs] == [
+        SegmentKind.CLIMB,
+        SegmentKind.CLIMB,
+        SegmentKind.DESCENT,
+        SegmentKind.TOUCHDOWN,
+    ]
+    up = segs[0]
+    assert up.target_m[:2] == pytest.approx(start[:2]) and up.target_m[2] == pytest.approx(start[2] + 0.3)
+    assert up.end_velocity_m_s[2] > 0.3 and segs[1].blended
+    samples = sample_plan(start, segs[:3], DT_S)
+    # Straight up until 0.3 m above the start, then moving all the way to the end of its descent.
+    first = int(np.argmax(samples[:, 2] >= start[2] + 0.3 - 1e-6))
+    assert first > 0 and np.abs(samples[:first, :2] - start[:2]).max() < 1e-9
+    speed = np.linalg.norm(np.diff(samples, axis=0), axis=1) / DT_S
+    assert speed[2:-3].min() > 0.1
+    at_once = plan_duration_s(start, landing_plan(arena, start, goal, z, goal_on_board=True, blended=True))
+    climbed = plan_duration_s(start, segs)
+    cornered = plan_duration_s(start, landing_plan(arena, start, goal, z, goal_on_board=True))
+    assert at_once < climbed < cornered - 0.8  # 2.84 s, 3.45 s, 4.72 s
+
+
+def _fly(segs, start):
+    """The follower's reference every DT_S, flown segment after segment as the mission does."""
+    n = 1
+    arrays = {k: np.zeros((n, 3)) for k in ("ref_pos", "ref_vel", "ref_acc", "ref_jerk")}
+    follower = TrajectoryFollower(n, PERIOD_S, **arrays)
+    pending = list(segs)
+    follower.start(0, pending.pop(0), from_rest_at=start)
+    flown = [start.copy()]
+    for _ in range(2000):
+        done = follower.step(0)
+        flown.append(arrays["ref_pos"][0].copy())
+        if pending and (done or follower.handoff_due(0)):
+            follower.start(0, pending.pop(0))  # from the moving reference
+        elif done:
+            break
+    return np.array(flown[:: round(DT_S / PERIOD_S)])
+
+
+@pytest.mark.parametrize("climb_first_m", [0.15, 0.3, 0.45])
+def test_the_follower_flies_a_climb_first_plan_as_planned(arena, climb_first_m):
+    # Every pad to the far cells, on the cruise layer: the separation check's samples are what is flown.
+    for k in range(5):
+        start = _pad_start(arena, k)
+        for cell in (3, 6, 9):
+            segs = landing_plan(
+                arena,
+                start,
+                arena.cell_center(cell),
+                float(arena.cruise_altitude_m),
+                goal_on_board=True,
+                blended=True,
+                climb_first_m=climb_first_m,
+            )[:3]
+            planned, flown = sample_plan(start, segs, DT_S), _fly(segs, start)
+            n = min(len(flown), len(planned)) - 1
+            # Within 2 cm: the online follower ends each segment on a whole period (up to 10 ms late).
+            assert np.abs(flown[:n] - planned[:n]).max() < 0.02, (k, cell)
 
 
 def test_the_follower_flies_the_plan_the_separation_check_saw(arena):

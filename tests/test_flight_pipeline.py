@@ -133,7 +133,8 @@ def test_a_new_target_in_flight_is_replanned_from_the_current_state(arena):
     s = run.stack
     assert s.fly_to_cell(0, 9)
     assert run.until(lambda: s.phase(0) is DronePhase.TRANSIT, timeout_s=10)
-    run.run_s(0.5)
+    run.run_s(0.3)  # still on its way: its descent begins about 0.45 s after it reaches the layer
+    assert s.phase(0) is DronePhase.TRANSIT
     v_before = run.stack.ref_vel[0].copy()
     assert s.fly_to_cell(0, 1)
     run.tick()

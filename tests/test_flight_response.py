@@ -43,13 +43,20 @@ def test_the_warning_leads_every_lift_off_and_overlaps_the_confirmation(answers)
 
 
 @pytest.mark.slow  # four games: about 15 s of CPU
-@pytest.mark.xfail(
-    strict=False,
-    reason="known gap (these 4 games pass): over 10 games met on seed 4 (median 3.43 s, max 3.73 s) "
-    "and seed 1 (3.42 s, 4.18 s), not on seed 11 (3.61 s, 3.85 s): far cells take 3.6 s, the "
-    "horizontal time optimum over 1.2 m, the 0.81 s warning, the 0.3 s descent lead and the touchdown",
-)
 def test_answers_land_within_3_5_s_median_and_4_5_s_max_of_the_hand_leaving(answers):
     response = np.array([(a.touchdown_ns - a.hand_left_ns) / NS_PER_S for a in answers])
     assert np.median(response) <= 3.5
     assert response.max() <= 4.5
+
+
+@pytest.mark.slow  # ten games: about 30 s of CPU
+def test_the_far_cells_seed_answers_in_time_over_ten_games():
+    """`swarmplay demo --games 10 --seed 11`: its answers go to the far cells 3, 6 and 9 more often
+    than other seeds' (the median was 3.61 s with the pads 1.22 m from them)."""
+    options = SimOptions(seed=11, games=10, n_drones=5, human=HumanConfig(skill="ib", think_s=(0.5, 1.5)))
+    world = build_sim_world(options)
+    world.run()
+    summary = world.summary()
+    assert world.session.games_finished == 10 and summary["collisions"] == 0
+    assert summary["response_s_p50"] <= 3.5 and summary["response_s_max"] <= 4.5
+    assert summary["warning_lead_s_min"] >= 0.8

@@ -15,6 +15,7 @@ from swarmplay_rt.flight.separation import (
     _segment_distance,
     conflicts,
     first_clear_start,
+    soonest_clear_end,
 )
 from swarmplay_rt.sim.runner import FlightRun
 
@@ -50,6 +51,34 @@ def test_first_clear_start_prefers_a_free_layer_then_waits():
     assert (k, t0) == (1, 0.0)
     k, t0 = first_clear_start([line(1, (0, 1), (1, 0), 0.7)], [a], np.zeros((0, 3)), 0.25, 0.4, now_s=0.0)
     assert k == 0 and t0 >= a.t_end_s
+
+
+def test_soonest_clear_end_takes_a_later_start_that_lands_sooner():
+    a = line(0, (0, 0.5), (1, 0.5), 0.7, seconds=1.0)  # crosses the candidates' path, gone after 1 s
+    quick = line(1, (0.5, 0), (0.5, 1), 0.7, seconds=2.0)  # blocked until a has passed
+    slow = line(1, (0.5, 0), (0.5, 1), 1.2, seconds=4.0)  # clear at once, on the layer above
+    built = []
+
+    def plan(k):
+        built.append(k)
+        return [quick, slow][k]
+
+    none = np.zeros((0, 3))
+    # The earliest start is the slow one now; the soonest end is the quick one a little later.
+    assert first_clear_start([quick, slow], [a], none, 0.25, 0.4, now_s=0.0) == (1, 0.0)
+    k, t0 = soonest_clear_end([2.0, 4.0], [a], none, 0.25, 0.4, plan=plan, now_s=0.0)
+    assert k == 0 and a.t_end_s <= t0 < 2.0 and quick.t0_s == t0
+    # Nothing is clear: None; a candidate that cannot end sooner than the best is never built.
+    built.clear()
+    assert soonest_clear_end([2.0], [a], none, 0.25, 0.4, plan=plan, now_s=0.0, max_delay_s=0.5) is None
+    built.clear()
+
+    def plan2(k):
+        built.append(k)
+        return [slow, quick][k]
+
+    k, t0 = soonest_clear_end([4.0, 9.0], [], none, 0.25, 0.4, plan=plan2, now_s=3.0)
+    assert (k, t0) == (0, 3.0) and built == [0]
 
 
 def test_a_resting_drone_blocks_a_path_through_it():

@@ -83,7 +83,7 @@ def test_check_refuses_a_rig_that_cannot_fly(tmp_path, capsys, case):
 def test_pads_closer_than_the_separation_are_refused_on_load(tmp_path, capsys):
     """The arena loader already refuses them (exit 2, one line); preflight checks them again for
     arenas built in code."""
-    folder = _calib(tmp_path, "arena.toml", "[-0.9, -0.7, 0.05]", "[-0.9, -0.95, 0.05]")
+    folder = _calib(tmp_path, "arena.toml", "[-0.65, -0.7, 0.05]", "[-0.65, -0.95, 0.05]")
     assert cli.main(["check", "--sim", "--calib", str(folder)]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "arena.toml" in err

@@ -146,7 +146,13 @@ class MissionMachine:
         if not self.scheduler.clear_to_start(i, t_ns):
             return
         seg = s.segs[i].pop(0)
-        self.traj.start(i, seg, from_rest_at=self.est.pos_m[i])
+        p = self.est.pos_m[i]
+        if seg.kind is SegmentKind.CLIMB and not seg.blended and seg.ends_moving:
+            # Straight up from where the drone is, not towards the planned start a millimetre away:
+            # the blended climb it hands over to is flown on a straight line over the ground only
+            # from a state with no horizontal motion (Ruckig's phase synchronisation), as planned.
+            seg = replace(seg, target_m=(float(p[0]), float(p[1]), seg.target_m[2]))
+        self.traj.start(i, seg, from_rest_at=p)
         s.cell_of[i] = None
         s.phase[i] = self.phase_for(i, seg)
         s.confirm[i] = 0
@@ -182,7 +188,10 @@ class MissionMachine:
         if seg is not None and seg.kind in _DOWN and not s.hold[i] and self._pushed_low(i, seg):
             return
         if seg is not None and seg.kind is SegmentKind.CLIMB and s.phase[i] is DronePhase.TAKING_OFF:
-            if self.est.pos_m[i, 2] < seg.target_m[2] - CLIMB_SEEN_M:
+            # A straight climb that hands over to a blended one (it sets off over the ground still
+            # climbing) is judged in that one: it has the same altitude to reach.
+            climbing_on = bool(s.segs[i]) and s.segs[i][0].kind is SegmentKind.CLIMB
+            if not climbing_on and self.est.pos_m[i, 2] < seg.target_m[2] - CLIMB_SEEN_M:
                 return  # not seen up yet: the reference goes on climbing or waits at the top
             if seg.blended and s.ref_pos[i, 2] > seg.target_m[2] - CLIMBED_M:
                 s.phase[i] = DronePhase.TRANSIT  # up at the transit altitude, still moving

@@ -15,7 +15,7 @@ import numpy as np
 
 from swarmplay_rt.events import EventKind
 from swarmplay_rt.flight.estimation import Health, SwarmEstimator
-from swarmplay_rt.flight.separation import DT_S, PlannedFlight, first_clear_start
+from swarmplay_rt.flight.separation import DT_S, PlannedFlight, first_clear_start, soonest_clear_end
 from swarmplay_rt.flight.state import MISSION_CELL, DronePhase, SwarmState
 from swarmplay_rt.flight.trajectory import Segment, SegmentKind, landing_plan, plan_duration_s, sample_plan
 from swarmplay_rt.units import NS_PER_S
@@ -29,6 +29,14 @@ PLAN_MARGIN_H_M = 0.04
 PLAN_MARGIN_V_M = 0.1
 # A start that is no longer clear is tried again this much later.
 RETRY_START_NS = 250_000_000
+# The shapes a flight to a cell is tried in, per layer: (blended, metres of straight climb before
+# it sets off over the ground). The blended flight at once is the quickest; where it would pass
+# too low over a drone resting near its start (on a pad, on a near cell), climbing a little first
+# often clears it and still arrives well before the flight that stops at its corners
+# (tools/response_breakdown.py).
+CELL_SHAPES = ((True, 0.0), (True, 0.15), (True, 0.3), (True, 0.45), (False, 0.0))
+# Flights home: blended, else cornered; the earliest clear start wins.
+HOME_SHAPES = ((True, 0.0), (False, 0.0))
 # A flight to a cell lifts off no sooner than this after its "drone coming" cue (given when the
 # flight is commanded, or earlier: `warned_ns`): a person needs that long to see the cue before the
 # drone moves.
@@ -46,6 +54,9 @@ class Scheduler:
         # take-off.
         self.plans_version = 0
         self._checked_at = [0] * state.n
+        # The order flights were scheduled in (see `clear_to_start`).
+        self._order = [0] * state.n
+        self._scheduled = 0
         self.layers_m = state.arena.cruise_layers_m()
         # Flights to a cell also try the low transit altitude first: it is clear
         # where the path passes no resting drone (the separation check decides), and it saves
@@ -96,47 +107,78 @@ class Scheduler:
         time; the drone then WAITs for it. False (and nothing changed) if none is clear."""
         s = self.s
         now_s = s.t_ns * 1e-9
-        cands = []
-        # Per layer, lowest first: the blended flight (climbing while it moves), then the one that
-        # climbs straight up first (clear of more, slower); the earliest clear start wins.
+        # Per layer, lowest first: the blended flight (climbing while it moves), the same after a
+        # straight climb (a flight to a cell), then the one that climbs straight up first (clear
+        # of more, slower). Home: the earliest clear start wins. To a cell: the clear start that
+        # touches down soonest (the answer's touchdown is what the person waits for).
         # The low layer is for the answer to a move (one drone at a time); the drones going home
         # together keep to the cruise layers, where vertical separation backs up the horizontal
         # one (two returns on the low layer met in a 1 m/s gust: `--disturb gust_m_s=1.0`).
-        layers = self.plan_layers_m if mission == MISSION_CELL else self.layers_m
-        for z, blended in itertools.product(layers, (True, False)):
-            segs = landing_plan(
-                s.arena,
-                start,
-                goal_surface,
-                float(z),
-                goal_on_board=goal_on_board,
-                start_on_board=start_on_board,
-                blended=blended,
-            )
+        to_cell = mission == MISSION_CELL
+        layers = self.plan_layers_m if to_cell else self.layers_m
+        shapes = CELL_SHAPES if to_cell else HOME_SHAPES
+        cands: list[tuple[list[Segment], float, float]] = []  # segments, layer, climb first
+        for z, (blended, climb_first_m) in itertools.product(layers, shapes):
+            if climb_first_m > 0.0 and float(start[2]) + climb_first_m > float(z) - 0.1:
+                continue  # as good as the climb straight up to the layer
             try:
-                cands.append((segs, self.planned(i, start, segs, float(z), now_s)))
+                segs = landing_plan(
+                    s.arena,
+                    start,
+                    goal_surface,
+                    float(z),
+                    goal_on_board=goal_on_board,
+                    start_on_board=start_on_board,
+                    blended=blended,
+                    climb_first_m=climb_first_m,
+                )
+                cands.append((segs, float(z), climb_first_m))
             except ValueError as exc:  # Ruckig refused this layer's plan: try the others
                 s.event(i, EventKind.NO_PLAN, f"no plan at layer {float(z):.2f} m ({exc})")
         if not cands:
             return False
         earliest_s = now_s
-        if mission == MISSION_CELL:
+        plans: dict[int, PlannedFlight] = {}
+        if to_cell:
             warned_s = now_s if warned_ns is None else min(now_s, warned_ns * 1e-9)
             earliest_s = max(now_s, warned_s + TAKEOFF_WARNING_S)
-        found = first_clear_start(
-            [c[1] for c in cands],
-            self._others(i),
-            self._static_positions(i),
-            *self.plan_sep(),
-            now_s=earliest_s,
-        )
+            # Quickest first (stable: lower layers first at equal duration), each sampled only
+            # if it has to be checked.
+            durations = [plan_duration_s(start, c[0]) for c in cands]
+            order = sorted(range(len(cands)), key=lambda k: durations[k])
+            cands = [cands[k] for k in order]
+
+            def sampled(k: int) -> PlannedFlight:
+                plans[k] = self.planned(i, start, cands[k][0], cands[k][1], earliest_s)
+                return plans[k]
+
+            found = soonest_clear_end(
+                [durations[k] for k in order],
+                self._others(i),
+                self._static_positions(i),
+                *self.plan_sep(),
+                plan=sampled,
+                now_s=earliest_s,
+            )
+        else:
+            plans = {k: self.planned(i, start, c[0], c[1], now_s) for k, c in enumerate(cands)}
+            found = first_clear_start(
+                list(plans.values()),
+                self._others(i),
+                self._static_positions(i),
+                *self.plan_sep(),
+                now_s=earliest_s,
+            )
         if found is None:
             s.event(i, EventKind.NO_CLEAR_START, "no clear start found")
             return False
         k, t0 = found
-        segs, plan = cands[k]
+        segs, _, climb_first_m = cands[k]
+        plan = plans[k]
         s.plans[i] = plan
         self._checked_at[i] = self.plans_version
+        self._scheduled += 1
+        self._order[i] = self._scheduled
         s.segs[i] = list(segs)
         s.final_segs[i] = [seg for seg in segs if seg.kind in (SegmentKind.DESCENT, SegmentKind.TOUCHDOWN)]
         s.mission[i] = mission
@@ -151,7 +193,8 @@ class Scheduler:
             plan.layer_z_m,
             goal_on_board=goal_on_board,
             touchdown_depth_m=0.0,
-            blended=segs[0].blended,
+            blended=segs[0].blended or climb_first_m > 0.0,
+            climb_first_m=climb_first_m,
         )
         try:
             s.planned_duration_s[i] = plan_duration_s(start, exact)
@@ -178,7 +221,7 @@ class Scheduler:
         if slipped or self._checked_at[i] != self.plans_version:
             found = first_clear_start(
                 [plan],
-                self._others(i),
+                self._ahead_of(i),
                 self._static_positions(i),
                 *self.plan_sep(),
                 now_s=now_s,
@@ -211,6 +254,21 @@ class Scheduler:
         """Separations the plans keep: the configured ones plus a margin for tracking error."""
         a = self.s.arena
         return a.separation_horizontal_m + PLAN_MARGIN_H_M, a.separation_vertical_m + PLAN_MARGIN_V_M
+
+    def _ahead_of(self, i: int) -> list[PlannedFlight]:
+        """The plans drone i's slipped take-off must keep clear of: every flight in the air and
+        every one waiting that was scheduled before it. One scheduled after it checks itself against
+        i again at its own take-off (its check is older than i's new start); were each waiting
+        flight checked against all the others, flights held together and released together
+        could push each other's starts on for ever, each retried clear of the others' last retry."""
+        s = self.s
+        return [
+            p
+            for j, p in enumerate(s.plans)
+            if p is not None
+            and j != i
+            and not (s.phase[j] is DronePhase.WAITING and self._order[j] > self._order[i])
+        ]
 
     def _others(self, i: int) -> list[PlannedFlight]:
         return [p for j, p in enumerate(self.s.plans) if p is not None and j != i]

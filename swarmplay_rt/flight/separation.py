@@ -10,6 +10,7 @@ returns the first clear combination.
 
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -153,3 +154,45 @@ def first_clear_start(
             if not _conflicts_packed(cand, packed, crossing[ci], statics_m, h_sep_m=h_sep_m, v_sep_m=v_sep_m):
                 return ci, t0
     return None
+
+
+def soonest_clear_end(
+    durations_s: Sequence[float],
+    others: list[PlannedFlight],
+    statics_m: np.ndarray,
+    h_sep_m: float,
+    v_sep_m: float,
+    *,
+    plan: Callable[[int], PlannedFlight],
+    now_s: float,
+    delay_step_s: float = 0.25,
+    max_delay_s: float = 40.0,
+) -> tuple[int, float] | None:
+    """(index of the candidate, start time) of the clear start that ends soonest (start plus the
+    candidate's duration), earlier candidates first at equal end; None if nothing is clear within
+    max_delay_s. plan(k) builds candidate k's PlannedFlight (sampled only when it has to be
+    checked: a candidate that cannot end sooner than the best so far is never looked at, so
+    candidates in order of duration cost a check or two). The chosen one's t0_s is its start."""
+    packed = _Packed(others)
+    built: dict[int, tuple[PlannedFlight, np.ndarray]] = {}
+    n_steps = int(max_delay_s / delay_step_s) + 1
+    best: tuple[float, int, float] | None = None  # (end, candidate, start)
+    quickest = min(durations_s) if len(durations_s) else 0.0
+    for s in range(n_steps):
+        t0 = now_s + s * delay_step_s
+        if best is not None and t0 + quickest >= best[0] - 1e-9:
+            break  # no later start can end sooner
+        for ci, duration in enumerate(durations_s):
+            if best is not None and t0 + duration >= best[0] - 1e-9:
+                continue
+            if ci not in built:
+                cand = plan(ci)
+                built[ci] = cand, _crossing_blocked(cand, packed, v_sep_m, h_sep_m)
+            cand, crossing = built[ci]
+            cand.t0_s = t0
+            if not _conflicts_packed(cand, packed, crossing, statics_m, h_sep_m=h_sep_m, v_sep_m=v_sep_m):
+                best = (t0 + duration, ci, t0)
+    if best is None:
+        return None
+    built[best[1]][0].t0_s = best[2]
+    return best[1], best[2]

@@ -106,9 +106,13 @@ def landing_plan(
     start_on_board: bool = False,
     touchdown_depth_m: float = TOUCHDOWN_DEPTH_M,
     blended: bool = False,
+    climb_first_m: float = 0.0,
 ) -> list[Segment]:
     """Climb from start to transit_z, transit over the goal, descend, touch down on the goal
-    (blended: climb and transit in one segment, the descent taken over while it moves).
+    (blended: climb and transit in one segment, the descent taken over while it moves; with
+    climb_first_m > 0 the blended flight first climbs straight up that far and sets off over the
+    ground still climbing: clear of drones resting near its start that the climb at once would
+    pass too low).
 
     The descent does not stop: it ends just above the touchdown height moving down at the
     touchdown speed and flows into the touchdown, which the mission machine starts only with the
@@ -141,8 +145,27 @@ def landing_plan(
         climb = Segment(
             SegmentKind.CLIMB, (gx, gy, transit_z_m), v, a, j, onto_board=start_on_board, blended=True
         )
-        descent, handoff_s = _blended_descent(start_m, climb, replace(descent, blended=True))
-        flight = [replace(climb, handoff_s=handoff_s)]
+        flight = []
+        state: _State = (list(map(float, start_m)), [0.0, 0.0, 0.0], [0.0, 0.0, 0.0])
+        if climb_first_m > 0.0:
+            # It ends at its height moving up with no acceleration (the next takes over from
+            # there): handed over in the middle of its own profile, at the acceleration limit, the
+            # climb after it differed between the offline plan and the online follower by rounding
+            # (Ruckig chose another profile: 0.4 m off the plan).
+            up_z = float(start_m[2]) + climb_first_m
+            up = Segment(
+                SegmentKind.CLIMB,
+                (sx, sy, up_z),
+                v,
+                a,
+                j,
+                onto_board=start_on_board,
+                end_velocity_m_s=(0.0, 0.0, _climb_speed_m_s(climb_first_m, v[2], a[2], j[2])),
+            )
+            state = (list(up.target_m), list(up.end_velocity_m_s), [0.0, 0.0, 0.0])
+            flight.append(up)
+        descent, handoff_s = _blended_descent(state, climb, replace(descent, blended=True))
+        flight.append(replace(climb, handoff_s=handoff_s))
     else:
         flight = [
             Segment(SegmentKind.CLIMB, (sx, sy, transit_z_m), v, a, j, onto_board=start_on_board),
@@ -160,9 +183,23 @@ def landing_plan(
     return segs
 
 
-def _blended_descent(start_m: np.ndarray, climb: Segment, descent: Segment) -> tuple[Segment, float]:
+_State = tuple[list[float], list[float], list[float]]
+
+
+def _climb_speed_m_s(height_m: float, max_v: float, max_a: float, max_j: float) -> float:
+    """The speed a straight climb of height_m from rest ends with: about the most it can reach
+    there, accelerating all the way (the jerk-limited profile, as `stopping_distance_m`, within
+    0.9 of the height), at most 0.9 max_v (a state at a limit is left to rounding), in steps of
+    0.05 m/s."""
+    speed = 0.9 * max_v
+    while speed > 0.05 and stopping_distance_m(speed, max_a, max_j) > 0.9 * height_m:
+        speed -= 0.05
+    return round(speed, 2)
+
+
+def _blended_descent(start: _State, climb: Segment, descent: Segment) -> tuple[Segment, float]:
     """The descent of a blended flight and when the climb hands over to it (seconds from the
-    climb's start, whole periods).
+    climb's start, whole periods); start: the climb's initial position, velocity, acceleration.
 
     The descent reaches its end XY_LEAD_S after the horizontal axes have arrived over the goal,
     and is as slow as that leaves room for (down to the touchdown speed, from the climb's end at
@@ -172,7 +209,7 @@ def _blended_descent(start_m: np.ndarray, climb: Segment, descent: Segment) -> t
     otg = Ruckig(3)
     inp = InputParameter(3)
     zero = [0.0, 0.0, 0.0]
-    _input(climb, list(map(float, start_m)), zero, zero, inp)
+    _input(climb, *start, inp)
     tr = Trajectory(3)
     if otg.calculate(inp, tr) not in (Result.Working, Result.Finished):
         raise ValueError(f"Ruckig cannot plan the climb to {climb.target_m}")
