@@ -149,8 +149,9 @@ def test_a_3_s_link_loss_in_flight_is_survived():
     """Silent for 3 s in flight: the firmware's 2 s watchdog cuts the drone's motors and locks it
     (sim.firmware, as crazyflie-firmware supervisor.c does); the flight stack takes it to be locked,
     sets it down once mocap shows it resting and restarts it over the radio; it flies home, or the
-    attendant carries it when it came down outside the geofence (here); a spare flies the move and
-    the games go on."""
+    attendant carries it when it came down outside the geofence; a spare flies the move and the
+    games go on. (Here it comes down on the board, beside the cell it was flying to: the spare's
+    move waits until it has been restarted and has flown home, since no flight can land next to it.)"""
     import numpy as np
 
     from swarmplay_rt.app import SimOptions
@@ -195,7 +196,7 @@ def test_a_3_s_link_loss_in_flight_is_survived():
     assert summary["games"] == 3 and not summary["out_of_service"]
     assert summary["collisions"] == 0
     # The silent drone flies its last setpoint for 0.5 s, then level on its last thrust until the
-    # cut at 2 s: it may leave the geofence (here it does), and nothing sent from the ground can
+    # cut at 2 s: it may leave the geofence, and nothing sent from the ground can
     # stop it. No other drone does.
     assert summary["geofence_violations"] <= 1
     assert flight.phase(d) is DronePhase.ON_PAD

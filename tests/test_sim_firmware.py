@@ -208,3 +208,27 @@ def test_a_link_lost_in_flight_levels_the_drone_at_500_ms_and_drops_it_at_2_s():
     run.sim.radio.link_up[0] = True  # the link back: zero-thrust and flying setpoints do not unlock it
     run.run_s(1.0)
     assert phys.estopped[0] and not phys.motors_on()[0]
+
+
+def test_a_restarted_drone_answers_again_once_its_restart_is_over():
+    # cflib's PowerSwitch.stm_power_cycle: no link while the STM32 reboots, then a fresh firmware.
+    from swarmplay_rt.sim.firmware import RESTART_NS
+
+    clock = SimClock()
+    sim = SwarmSim(load_arena(), 2, np.random.default_rng(1))
+    clock.add_listener(sim.advance_to)
+    sp = SetpointBatch.zeros(2)
+
+    def send(seconds: float) -> list[bool]:
+        for _ in range(round(seconds * 100)):
+            sim.radio.submit(clock.now_ns(), sp)
+            clock.sleep_until(clock.now_ns() + 10_000_000)
+        return sim.radio.link_status().link_ok.tolist()
+
+    sp.mode[:] = SetpointMode.MOTORS_OFF
+    assert send(0.1) == [True, True]
+    sp.mode[0] = SetpointMode.RESTART
+    assert send(0.1) == [False, True]  # rebooting
+    sp.mode[0] = SetpointMode.MOTORS_OFF
+    assert send(RESTART_NS / 1e9 - 0.3) == [False, True]
+    assert send(0.3) == [True, True]  # booted: answering again

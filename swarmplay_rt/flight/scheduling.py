@@ -56,6 +56,7 @@ class Scheduler:
         self._checked_at = [0] * state.n
         # The order flights were scheduled in (see `clear_to_start`).
         self._order = [0] * state.n
+        self._no_start_told = [False] * state.n
         self._scheduled = 0
         self.layers_m = state.arena.cruise_layers_m()
         # Flights to a cell also try the low transit altitude first: it is clear
@@ -170,8 +171,11 @@ class Scheduler:
                 now_s=earliest_s,
             )
         if found is None:
-            s.event(i, EventKind.NO_CLEAR_START, "no clear start found")
+            if not self._no_start_told[i]:  # a flight asked for again every tick is told once
+                self._no_start_told[i] = True
+                s.event(i, EventKind.NO_CLEAR_START, "no clear start found")
             return False
+        self._no_start_told[i] = False
         k, t0 = found
         segs, _, climb_first_m = cands[k]
         plan = plans[k]

@@ -76,6 +76,19 @@ def _crossing_blocked(cand: PlannedFlight, packed: _Packed, v_sep_m: float, h_se
     return out
 
 
+def _blocked_by_statics(cand: PlannedFlight, statics_m: np.ndarray, h_sep_m: float, v_sep_m: float) -> bool:
+    """The candidate comes inside both separations of a resting drone (at any start time)."""
+    if not statics_m.size:
+        return False
+    d = cand.samples_m[:, None, :] - statics_m[None, :, :]
+    h = np.hypot(d[..., 0], d[..., 1])
+    close = (h < h_sep_m) & (np.abs(d[..., 2]) < v_sep_m)
+    # A drone that came down too close to a resting one can only leave: it may, as long as it
+    # never comes closer to it than where it starts (waiting would never clear that start).
+    close &= ~(close[0][None, :] & (h >= h[0][None, :] - 1e-9))
+    return bool(np.any(close))
+
+
 def _conflicts_packed(
     cand: PlannedFlight,
     packed: _Packed,
@@ -87,15 +100,8 @@ def _conflicts_packed(
 ) -> bool:
     k = len(cand.samples_m)
     c = cand.samples_m
-    if statics_m.size:
-        d = c[:, None, :] - statics_m[None, :, :]
-        h = np.hypot(d[..., 0], d[..., 1])
-        close = (h < h_sep_m) & (np.abs(d[..., 2]) < v_sep_m)
-        # A drone that came down too close to a resting one can only leave: it may, as long as it
-        # never comes closer to it than where it starts (waiting would never clear that start).
-        close &= ~(close[0][None, :] & (h >= h[0][None, :] - 1e-9))
-        if np.any(close):
-            return True
+    if _blocked_by_statics(cand, statics_m, h_sep_m, v_sep_m):
+        return True
     if not len(packed.others):
         return False
     mine = packed.drones != cand.drone
@@ -146,12 +152,19 @@ def first_clear_start(
     equal delay; None if nothing is clear within max_delay_s. Candidates' t0_s are overwritten."""
     packed = _Packed(others)
     crossing = [_crossing_blocked(c, packed, v_sep_m, h_sep_m) for c in candidates]
+    # A resting drone in the way blocks a candidate at every start: it is left out of the search.
+    free = [not _blocked_by_statics(c, statics_m, h_sep_m, v_sep_m) for c in candidates]
+    if not any(free):
+        return None
+    none = np.zeros((0, 3))
     n_steps = int(max_delay_s / delay_step_s) + 1
     for s in range(n_steps):
         t0 = now_s + s * delay_step_s
         for ci, cand in enumerate(candidates):
+            if not free[ci]:
+                continue
             cand.t0_s = t0
-            if not _conflicts_packed(cand, packed, crossing[ci], statics_m, h_sep_m=h_sep_m, v_sep_m=v_sep_m):
+            if not _conflicts_packed(cand, packed, crossing[ci], none, h_sep_m=h_sep_m, v_sep_m=v_sep_m):
                 return ci, t0
     return None
 
@@ -174,7 +187,8 @@ def soonest_clear_end(
     checked: a candidate that cannot end sooner than the best so far is never looked at, so
     candidates in order of duration cost a check or two). The chosen one's t0_s is its start."""
     packed = _Packed(others)
-    built: dict[int, tuple[PlannedFlight, np.ndarray]] = {}
+    built: dict[int, tuple[PlannedFlight, np.ndarray] | None] = {}  # None: a resting drone in the way
+    none = np.zeros((0, 3))
     n_steps = int(max_delay_s / delay_step_s) + 1
     best: tuple[float, int, float] | None = None  # (end, candidate, start)
     quickest = min(durations_s) if len(durations_s) else 0.0
@@ -187,12 +201,20 @@ def soonest_clear_end(
                 continue
             if ci not in built:
                 cand = plan(ci)
-                built[ci] = cand, _crossing_blocked(cand, packed, v_sep_m, h_sep_m)
-            cand, crossing = built[ci]
+                blocked = _blocked_by_statics(cand, statics_m, h_sep_m, v_sep_m)
+                built[ci] = None if blocked else (cand, _crossing_blocked(cand, packed, v_sep_m, h_sep_m))
+            entry = built[ci]
+            if entry is None:
+                continue
+            cand, crossing = entry
             cand.t0_s = t0
-            if not _conflicts_packed(cand, packed, crossing, statics_m, h_sep_m=h_sep_m, v_sep_m=v_sep_m):
+            if not _conflicts_packed(cand, packed, crossing, none, h_sep_m=h_sep_m, v_sep_m=v_sep_m):
                 best = (t0 + duration, ci, t0)
+        if best is None and len(built) == len(durations_s) and all(e is None for e in built.values()):
+            return None  # every candidate has a resting drone in its way
     if best is None:
         return None
-    built[best[1]][0].t0_s = best[2]
+    chosen = built[best[1]]
+    assert chosen is not None
+    chosen[0].t0_s = best[2]
     return best[1], best[2]

@@ -7,7 +7,7 @@ from __future__ import annotations
 from collections import deque
 
 from swarmplay_rt.events import Event, EventKind
-from swarmplay_rt.match.flight_port import FlightPort
+from swarmplay_rt.match.flight_port import DronePhase, FlightPort
 from swarmplay_rt.units import NS_PER_S
 
 
@@ -21,13 +21,27 @@ class BenchedDrones:
         self._events = events
         self.drones: set[int] = set()
         self._homeward: dict[int, int] = {}  # benched drones still to be sent home -> since (ns)
+        self._benched_ns: dict[int, int] = {}  # when each was benched
         self._next_ns = 0
 
     def bench(self, drone: int, t_ns: int, *, fly_home: bool) -> None:
         """Bench `drone` for the rest of the game; fly_home: send it home (now, or once it can)."""
         self.drones.add(drone)
+        self._benched_ns[drone] = t_ns
         if fly_home and not self._flight.return_to_pad(drone):
             self._homeward[drone] = t_ns  # no clear flight home now (a spare about to fly): retried
+
+    def leaving(self, t_ns: int) -> bool:
+        """A drone benched less than home_by_hand_after_ns ago is still on its way home by itself
+        (being restarted, waiting for a clear flight, or flying home; not one a person was asked to
+        carry): a spare's move may wait for it, since a drone down beside the cell it was to land
+        on blocks every flight there."""
+        return any(
+            self._flight.phase(d) is not DronePhase.ON_PAD
+            and self._homeward.get(d, 0) >= 0
+            and t_ns - self._benched_ns[d] < self._home_by_hand_after_ns
+            for d in self.drones
+        )
 
     def tick(self, t_ns: int) -> None:
         """Retry the flights home, once a second."""

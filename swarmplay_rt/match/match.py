@@ -381,7 +381,7 @@ class Match:
             refused = f"drone {drone + 1} could not start for cell {cell}"
             if not self.faults or self.faults[-1].detail != refused:  # retried every tick: told once
                 self._fault(t_ns, "flight", refused)
-        if t_ns - self._decided_ns > self.config.assign_timeout_ns:
+        if t_ns - self._decided_ns > self.config.assign_timeout_ns and not self._benched.leaving(t_ns):
             self.out_of_service(t_ns, "no drone is ready to fly")
 
     def _tick_drone_turn(self, t_ns: int) -> None:

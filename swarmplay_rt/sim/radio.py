@@ -147,7 +147,9 @@ class SimRadio:
         key = (self.link_up.tobytes(), self.battery_v.tobytes(), self.loss_prob)
         if key == self._status_key and not any(self._restart_until_ns):
             return s
-        self._status_key = key
+        # While a restart runs, the status changes with time alone: it is made again at every call
+        # until the restart has ended (else the link stayed down once the restart was over).
+        self._status_key = None if any(self._restart_until_ns) else key
         up = self._up
         np.copyto(up, self.link_up)
         if any(self._restart_until_ns):
