@@ -234,3 +234,43 @@ def test_full_filtering_with_kept_covariances_is_filterpys_own_predict_and_updat
             assert est.filters[i].K.tobytes() == kf.K.tobytes()
     assert compared > 200
     assert est._covariances.hits > 100
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_the_steady_step_in_floats_gives_the_bits_of_the_matrix_form(seed, monkeypatch):
+    """Drones with block-diagonal gains take the plain-float steady step (flight/steady_floats);
+    with the floats refused every drone takes the matrix form instead, and every estimate,
+    innovation and verdict must come out the same, bit for bit, through dropouts, outliers,
+    commanded accelerations and capture-time jitter."""
+    import swarmplay_rt.flight.estimation as estimation
+
+    def play(floats: bool) -> list[bytes]:
+        if not floats:
+            monkeypatch.setattr(estimation, "diagonal_gains", lambda K, SI: None)
+        rng = np.random.default_rng(seed)
+        n = 4
+        est = SwarmEstimator(n)
+        pos = rng.uniform(-1.0, 1.0, (n, 3))
+        out = []
+        t_ns = 0
+        steady_ticks = 0
+        for k in range(300):
+            acc = rng.normal(0.0, 2.0, (n, 3)) if k % 3 else None
+            pos = pos + rng.normal(0.0, 0.002, (n, 3))
+            z = pos + rng.normal(0.0, 0.0005, (n, 3))
+            seen = rng.random(n) > 0.02
+            if k % 50 == 49:
+                z[k % n] += 0.2  # an outlier
+            t_ns += P + int(rng.integers(-200_000, 200_000))
+            f = frame(k, z, seen)
+            f = MocapFrame(t_ns, k, f.positions_m, f.quaternions_xyzw, f.seen)
+            est.step(t_ns + P, f, acc, acc)
+            out.append(est.pos_m.tobytes() + est.vel_m_s.tobytes() + est.health.tobytes())
+            out.append(repr((est._innov_sq, est.innov_ms, est.rejects_in_row.tolist())).encode())
+            steady_ticks += sum(est.steady)
+            if any(est.steady):
+                assert (est._steady_rows() and est._steady_float_gains is not None) == floats
+        assert steady_ticks > 300 and est.outliers_rejected >= 3
+        return out
+
+    assert play(True) == play(False)

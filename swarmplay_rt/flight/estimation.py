@@ -25,12 +25,14 @@ from __future__ import annotations
 
 import math
 from enum import IntEnum
+from typing import cast
 
 import numpy as np
 from filterpy.kalman import KalmanFilter
 from numpy import dot
 
 from swarmplay_rt.flight.covariance import CovarianceSteps
+from swarmplay_rt.flight.steady_floats import FloatGains, diagonal_gains, steady_updates
 from swarmplay_rt.ports import MocapFrame
 
 # Chi-square gate on the squared Mahalanobis distance of a 3-D innovation: its 1 - 1e-5 quantile
@@ -82,6 +84,7 @@ class SwarmEstimator:
         # Per drone: the measurement variance in use (per axis, m^2), the innovations' running
         # mean square (per axis) and the filter's own innovation variance (per axis) to compare.
         self.meas_var_m2 = np.full(n_drones, self.meas_var)
+        self._meas_var_list = self.meas_var_m2.tolist()
         self.innov_ms = [math.nan] * n
         self._s_axis = [math.nan] * n
         self._innov_sq = [math.nan] * n
@@ -97,6 +100,7 @@ class SwarmEstimator:
         self._B = np.zeros((6, 3))
         self._u0 = np.zeros((3, 1))
         self._dt_s = -1.0
+        self._half_dt2 = 0.0
         self._set_dt(period_ns * 1e-9)
         H = np.zeros((3, 6))
         H[:, :3] = np.eye(3)
@@ -134,6 +138,10 @@ class SwarmEstimator:
         self._steady_key = -1
         self._steady_rows_list: list[int] = []
         self._steady_cache: tuple[np.ndarray, np.ndarray, np.ndarray] = (np.zeros(0, dtype=np.int64),) * 3
+        # Per drone in steady state: its gains as floats when block-diagonal (steady_floats), and
+        # those of the gathered rows (None: some gain is not, the matrix form serves them all).
+        self._float_gains: list[FloatGains | None] = [None] * n
+        self._steady_float_gains: list[FloatGains] | None = []
         # Steady state: after `converge_updates` regular full updates the gain has converged (20 at
         # 100 Hz: within 1e-7 of its limit from the initial covariance or after any dropout) and a
         # drone is filtered with the equations of filterpy's predict_steadystate / update_steadystate
@@ -169,12 +177,13 @@ class SwarmEstimator:
     def _adapt_noise(self) -> None:
         """Compare the innovations' mean square with the filter's own innovation variance and
         move R by factors of two towards the mocap's real noise. Plain floats: for a swarm of a
-        few drones the same arithmetic costs a few microseconds here against tens as arrays."""
-        innov_ms, s_axis = self.innov_ms, self._s_axis
+        few drones the same arithmetic costs a few microseconds here against tens as arrays (a
+        float x is finite exactly when x - x == 0, which needs no call)."""
+        innov_ms, s_axis, variances = self.innov_ms, self._s_axis, self._meas_var_list
         changes = []
         for i, sq in enumerate(self._innov_sq):
             s = s_axis[i]
-            if not (math.isfinite(sq) and math.isfinite(s)):
+            if sq - sq != 0.0 or s - s != 0.0:  # not both finite
                 continue
             # A sample is clipped to a few times the expected size, so a single outlier moves little.
             clip = NOISE_SAMPLE_CLIP * s
@@ -185,13 +194,19 @@ class SwarmEstimator:
             ms = sample if math.isnan(ms) else ms + NOISE_EWMA_ALPHA * (sample - ms)
             innov_ms[i] = ms
             ratio = ms / s if s else (math.inf if ms > 0.0 else math.nan)
-            if ratio > NOISE_RATIO_UP or ratio < NOISE_RATIO_DOWN:
-                changes.append((i, ratio))
-        for i, r in changes:
-            var = float(self.meas_var_m2[i]) * (2.0 if r > 1.0 else 0.5)
-            var = min(max(var, MIN_MEAS_VAR_M2), MAX_MEAS_VAR_M2)
-            if var == self.meas_var_m2[i]:
+            if ratio > NOISE_RATIO_UP:
+                var = variances[i] * 2.0
+            elif ratio < NOISE_RATIO_DOWN:
+                var = variances[i] * 0.5
+            else:
                 continue
+            # min(max(var, MIN), MAX) without the calls; at a bound already, nothing changes
+            var = MIN_MEAS_VAR_M2 if var < MIN_MEAS_VAR_M2 else var
+            var = MAX_MEAS_VAR_M2 if var > MAX_MEAS_VAR_M2 else var
+            if var != variances[i]:
+                changes.append((i, var))
+        for i, var in changes:
+            variances[i] = var
             self.meas_var_m2[i] = var
             self.filters[i].R = np.eye(3) * var
             innov_ms[i] = math.nan
@@ -208,6 +223,7 @@ class SwarmEstimator:
             F[k, k + 3] = dt_s
             self._B[k, k] = 0.5 * dt_s * dt_s
             self._B[k + 3, k] = dt_s
+        self._half_dt2 = 0.5 * dt_s * dt_s  # B's position entries, as a float
         q = self.accel_var
         Q = self._Q
         for k in range(3):
@@ -245,6 +261,7 @@ class SwarmEstimator:
             kf = self.filters[i]
             self._K[i] = kf.K
             self._SI[i] = kf.SI
+            self._float_gains[i] = diagonal_gains(kf.K, kf.SI)
             self._s_axis[i] = float(np.trace(kf.S)) / 3.0
             self._X[:, i] = kf.x[:, 0]
             kf.x = self._X[:, i : i + 1]
@@ -266,6 +283,8 @@ class SwarmEstimator:
         target_ns: int,
         us: np.ndarray | None,
         zs: np.ndarray,
+        *,
+        zl: list[list[float]],
         seen: list[bool],
         fixed: np.ndarray,
     ) -> None:
@@ -274,39 +293,65 @@ class SwarmEstimator:
         drones in steady state at once, gated on the Mahalanobis distance sqrt(y' S^-1 y) like the
         per-drone path. Outliers and dropouts leave the steady state as there.
         us: (n, 3) control inputs or None; zs: (n, 3) measured positions; seen: per drone, seen with a
-        finite position."""
+        finite position; zl: zs as lists. Drones whose gains are block-diagonal (all of them, as
+        this filter is built) take flight/steady_floats.py's plain floats, the same bits."""
         rows, gains, s_inv = self._steady_rows()
         X = self._X
         every = rows.size == self.n
+        rows_list = self._steady_rows_list
         xs = self._F @ (X if every else X[:, rows])
-        if us is not None:
-            xs += self._B @ (us if every else us[rows]).T
-        y = (zs if every else zs[rows]) - xs[:3].T  # (k, 3) innovations
-        oks = seen if every else [seen[i] for i in self._steady_rows_list]  # seen, finite
-        if not all(oks):
-            y[~np.array(oks)] = 0.0
-        yc = y[:, :, None]
-        # The gate y' S^-1 y and the innovation's square in plain floats (the same products
-        # summed in the same order as numpy's reduction over three elements).
-        gate, sq, nan = self.gate_chi2, self._innov_sq, math.nan
-        accept = []
-        for k, ((y0, y1, y2), ((w0,), (w1,), (w2,)), i) in enumerate(
-            zip(y.tolist(), (s_inv @ yc).tolist(), self._steady_rows_list, strict=True)
-        ):
-            if oks[k]:
-                accept.append(y0 * w0 + y1 * w1 + y2 * w2 <= gate)
-                sq[i] = y0 * y0 + y1 * y1 + y2 * y2
+        oks = seen if every else [seen[i] for i in rows_list]  # seen, finite
+        sq = self._innov_sq
+        float_gains = self._steady_float_gains
+        if float_gains is not None:
+            # Every gain block-diagonal: the rest of the step in plain floats (the same bits).
+            ul = None if us is None else us.tolist()
+            new, accept, sqs = steady_updates(
+                xs.tolist(),
+                None if ul is None else (ul if every else [ul[i] for i in rows_list]),
+                zl if every else [zl[i] for i in rows_list],
+                oks,
+                float_gains,
+                half_dt2=self._half_dt2,
+                dt=self._dt_s,
+                gate=self.gate_chi2,
+            )
+            if every:
+                X[:] = new
+                self._innov_sq = sqs
             else:
-                accept.append(False)
-                sq[i] = nan
-        every_accepted = all(accept)
-        if not every_accepted:
-            yc = yc * np.array(accept)[:, None, None]
-        if every:
-            np.add(xs, (gains @ yc)[:, :, 0].T, out=X)
+                X[:, rows] = new
+                for k, i in enumerate(rows_list):
+                    sq[i] = sqs[k]
+            every_accepted = all(accept)
         else:
-            xs += (gains @ yc)[:, :, 0].T
-            X[:, rows] = xs
+            if us is not None:
+                xs += self._B @ (us if every else us[rows]).T
+            y = (zs if every else zs[rows]) - xs[:3].T  # (k, 3) innovations
+            if not all(oks):
+                y[~np.array(oks)] = 0.0
+            yc = y[:, :, None]
+            # The gate y' S^-1 y and the innovation's square in plain floats (the same products
+            # summed in the same order as numpy's reduction over three elements).
+            gate, nan = self.gate_chi2, math.nan
+            accept = []
+            for k, ((y0, y1, y2), ((w0,), (w1,), (w2,)), i) in enumerate(
+                zip(y.tolist(), (s_inv @ yc).tolist(), rows_list, strict=True)
+            ):
+                if oks[k]:
+                    accept.append(y0 * w0 + y1 * w1 + y2 * w2 <= gate)
+                    sq[i] = y0 * y0 + y1 * y1 + y2 * y2
+                else:
+                    accept.append(False)
+                    sq[i] = nan
+            every_accepted = all(accept)
+            if not every_accepted:
+                yc = yc * np.array(accept)[:, None, None]
+            if every:
+                np.add(xs, (gains @ yc)[:, :, 0].T, out=X)
+            else:
+                xs += (gains @ yc)[:, :, 0].T
+                X[:, rows] = xs
         if every_accepted:
             if every:
                 fixed.fill(True)
@@ -337,6 +382,8 @@ class SwarmEstimator:
             self._steady_rows_list = rows.tolist()
             self._steady_key = key
             self._steady_cache = (rows, self._K[rows], self._SI[rows])
+            floats = [self._float_gains[i] for i in self._steady_rows_list]
+            self._steady_float_gains = None if None in floats else cast(list[FloatGains], floats)
         return self._steady_cache
 
     def position_sigma_m(self, drone: int) -> float:
@@ -383,9 +430,10 @@ class SwarmEstimator:
         if fresh is not None:
             zs2 = np.asarray(fresh.positions_m[:n], dtype=float)  # (n, 3)
             isfinite = math.isfinite
+            zl = zs2.tolist()
             seen = [
                 bool(s) and isfinite(x) and isfinite(y) and isfinite(z)
-                for s, (x, y, z) in zip(fresh.seen[:n].tolist(), zs2.tolist(), strict=True)
+                for s, (x, y, z) in zip(fresh.seen[:n].tolist(), zl, strict=True)
             ]
         fixed = self._fixed
         steady = self.steady
@@ -402,7 +450,7 @@ class SwarmEstimator:
         if n_batched == n:
             # Every drone in steady state: one batched step covers them all (and sets `fixed`
             # and the innovations of each).
-            self._steady_step(target_ns, input_accel_m_s2, zs2, seen, fixed)
+            self._steady_step(target_ns, input_accel_m_s2, zs2, zl=zl, seen=seen, fixed=fixed)
         else:
             if new and self.adapt_noise:
                 self._innov_sq = [math.nan] * n
@@ -410,7 +458,7 @@ class SwarmEstimator:
             batched = [False] * n
             if n_batched:
                 batched = self._steady_mask.tolist()
-                self._steady_step(target_ns, input_accel_m_s2, zs2, seen, fixed)
+                self._steady_step(target_ns, input_accel_m_s2, zs2, zl=zl, seen=seen, fixed=fixed)
             if new:
                 zs = zs2[:, :, None]  # (n, 3, 1) for filterpy
             self._filter_each(
