@@ -84,6 +84,7 @@ class TickLoop:
         passed between the two calls are left out (a pause, not an overrun)."""
         clock, period, stats, meter = self.clock, self.period_ns, self.stats, self._meter
         fns = self._fns
+        stage_ns = [0] * len(fns)  # this tick's compute time per stage
         if self.t0_ns is None:
             self.t0_ns = clock.now_ns()
         t0 = self.t0_ns
@@ -107,8 +108,9 @@ class TickLoop:
                     if self._on_fault is not None:
                         self._on_fault(self._names[i], exc)
                 now = meter()
-                stats.record_stage(i, now - mark)
+                stage_ns[i] = now - mark
                 mark = now
+            stats.record_stages(stage_ns)
             stats.record_tick(mark - tick_begin, start - deadline)
             ran += 1
             k += 1

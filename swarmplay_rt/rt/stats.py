@@ -1,7 +1,8 @@
 """Loop statistics in preallocated arrays.
 
 Per-stage compute times and per-tick lateness go into fixed-size rings (the newest `capacity`
-ticks); maxima and counters cover the whole run. Recording a sample is a couple of array stores;
+ticks); maxima and counters cover the whole run. Recording a sample is a couple of stores into
+`array.array` buffers (a fraction of a numpy element store's cost) that numpy reads in place;
 percentiles are computed only when asked for, outside the loop.
 
 Percentiles are nearest-rank: p-th percentile = the smallest sample with at least p% of the
@@ -10,6 +11,7 @@ samples at or below it, so they are always a sample that was seen and easy to ch
 
 from __future__ import annotations
 
+from array import array
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -51,10 +53,15 @@ class LoopStats:
             raise ValueError("capacity must be at least one tick")
         self.stage_names = tuple(stage_names)
         self.capacity = capacity
-        self._stage_ns = np.zeros((len(self.stage_names), capacity), dtype=np.int64)
-        self._tick_ns = np.zeros(capacity, dtype=np.int64)
-        self._lateness_ns = np.zeros(capacity, dtype=np.int64)
-        self._stage_max_ns = np.zeros(len(self.stage_names), dtype=np.int64)
+        k = len(self.stage_names)
+        # The rings: flat int64 buffers written by index, and numpy views of the same memory.
+        self._stage_buf = array("q", bytes(8 * k * capacity))
+        self._tick_buf = array("q", bytes(8 * capacity))
+        self._lateness_buf = array("q", bytes(8 * capacity))
+        self._stage_ns = np.frombuffer(self._stage_buf, dtype=np.int64).reshape(k, capacity)
+        self._tick_ns = np.frombuffer(self._tick_buf, dtype=np.int64)
+        self._lateness_ns = np.frombuffer(self._lateness_buf, dtype=np.int64)
+        self._stage_max_ns = [0] * k
         self.tick_max_ns = 0
         self.lateness_max_ns = 0
         self.ticks = 0
@@ -65,14 +72,23 @@ class LoopStats:
     # -- recording (called by the loop, every tick) ------------------------------------------
 
     def record_stage(self, stage: int, compute_ns: int) -> None:
-        self._stage_ns[stage, self.ticks % self.capacity] = compute_ns
+        self._stage_buf[stage * self.capacity + self.ticks % self.capacity] = compute_ns
         if compute_ns > self._stage_max_ns[stage]:
             self._stage_max_ns[stage] = compute_ns
 
+    def record_stages(self, compute_ns: Sequence[int]) -> None:
+        """Every stage's compute time of this tick at once (record_stage for each, in one call)."""
+        cap, buf, peaks = self.capacity, self._stage_buf, self._stage_max_ns
+        slot = self.ticks % cap
+        for stage, ns in enumerate(compute_ns):
+            buf[stage * cap + slot] = ns
+            if ns > peaks[stage]:
+                peaks[stage] = ns
+
     def record_tick(self, compute_ns: int, lateness_ns: int) -> None:
         slot = self.ticks % self.capacity
-        self._tick_ns[slot] = compute_ns
-        self._lateness_ns[slot] = lateness_ns
+        self._tick_buf[slot] = compute_ns
+        self._lateness_buf[slot] = lateness_ns
         if compute_ns > self.tick_max_ns:
             self.tick_max_ns = compute_ns
         if lateness_ns > self.lateness_max_ns:
