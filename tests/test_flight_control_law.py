@@ -128,3 +128,24 @@ def test_the_float_law_is_the_array_law_bit_for_bit(seed: int, n: int, scale: fl
     assert ctrl.acc_cmd[other].tobytes() == acc0[other].tobytes()
     assert ctrl.att_model[other].tobytes() == att0[other].tobytes()
     assert (out["thrust"][other] == 7).all() and (out["roll_deg"][other] == 7.0).all()
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    st.floats(-3.0, 3.0),
+    st.floats(0.0, 2.0 * np.pi),
+    st.integers(-4, 4),
+    st.sampled_from([0.5, 0.25, 1.0, 0.0]),
+)
+def test_the_calm_test_in_floats_is_numpys_hypot_verdict(x, angle, ulps, limit):
+    """`_norm_below` decides on the square away from the limit and falls back on np.hypot near it:
+    its verdict must be np.hypot's everywhere, on the limit's circle to a few ulps included."""
+    from swarmplay_rt.flight.control import _norm_below
+
+    r = limit
+    for _ in range(abs(ulps)):
+        r = np.nextafter(r, np.inf if ulps > 0 else -np.inf)
+    points = [(x, x * 0.5), (float(r * np.cos(angle)), float(r * np.sin(angle))), (float(r), 0.0)]
+    for px, py in points:
+        assert _norm_below(px, py, limit) == bool(np.hypot(px, py) < limit)
+    assert _norm_below(float("nan"), 0.0, limit) is False

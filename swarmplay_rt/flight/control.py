@@ -39,7 +39,21 @@ def _clip(x: np.ndarray, lo: float, hi: float, out: np.ndarray | None = None) ->
     return clipped
 
 
+def _norm_below(x: float, y: float, limit: float) -> bool:
+    """np.hypot(x, y) < limit, the same verdict: hypot's result is within an ulp of the true norm and
+    x * x + y * y within a few ulps of its square, so outside a relative 1e-9 of the limit the
+    square decides, and only nearer the limit (or for a NaN) is numpy's hypot taken."""
+    sq, lim_sq = x * x + y * y, limit * limit
+    if sq < lim_sq * (1.0 - 1e-9):
+        return True
+    if sq > lim_sq * (1.0 + 1e-9):
+        return False
+    return bool(np.hypot(x, y) < limit)
+
+
 THRUST_FULL = 65535.0
+# Up to this many rows the results are stored a row at a time, beyond in one indexed assignment.
+ROW_STORES_MAX_ROWS = 8
 
 
 def attitude_response_step(wn_rad_s: float, zeta: float, dt_s: float) -> tuple[float, ...]:
@@ -221,7 +235,7 @@ class SwarmPositionController:
         ep_all, ev_all = est_p.tolist(), est_v.tolist()
         learn, yaws = integrate.tolist(), yaw_rad.tolist()
         hover, int_xy = self.hover.tolist(), self.int_xy.tolist()
-        calm = (np.hypot(ref_a[:, 0], ref_a[:, 1]) < g.integrate_xy_below_acc_m_s2).tolist()
+        calm_acc = g.integrate_xy_below_acc_m_s2
         slow2 = g.integrate_xy_below_speed_m_s * g.integrate_xy_below_speed_m_s
         limited = self.tilt_limited.tolist()
         acc_xy, fzs, ints = [], [], []
@@ -246,7 +260,8 @@ class SwarmPositionController:
             h = hover_lo if hover_lo > h else h
             hover[i] = hover_hi if hover_hi < h else h
             slow = vx * vx + vy * vy < slow2
-            w = (ki_xy * m) * (1.0 if calm[i] and slow and not limited[i] else 0.0)
+            calm = _norm_below(ax_, ay_, calm_acc)
+            w = (ki_xy * m) * (1.0 if calm and slow and not limited[i] else 0.0)
             ix, iy = int_xy[i]
             ix += w * ex
             iy += w * ey
@@ -302,12 +317,18 @@ class SwarmPositionController:
             c = -1.0 if c < -1.0 else c
             abys.append(1.0 if c > 1.0 else c)
             fs.append(f)
-        # One array assignment each for all rows (a row at a time costs a call per drone).
-        self.tilt_limited[rows] = [limited[i] for i in rows]
-        self.att_model[rows] = [att_all[i] for i in rows]
-        self.acc_expected[rows] = [
-            (att_all[i][0], att_all[i][1], fzs[k] - GRAVITY_M_S2) for k, i in enumerate(rows)
-        ]
+        if len(rows) <= ROW_STORES_MAX_ROWS:  # a few rows: one store each (a fraction of indexing's cost)
+            tilt_limited, att_model, acc_expected = self.tilt_limited, self.att_model, self.acc_expected
+            for k, i in enumerate(rows):
+                tilt_limited[i] = limited[i]
+                att = att_model[i] = att_all[i]
+                acc_expected[i] = (att[0], att[1], fzs[k] - GRAVITY_M_S2)
+        else:  # many: one indexed assignment each for all rows
+            self.tilt_limited[rows] = [limited[i] for i in rows]
+            self.att_model[rows] = [att_all[i] for i in rows]
+            self.acc_expected[rows] = [
+                (att_all[i][0], att_all[i][1], fzs[k] - GRAVITY_M_S2) for k, i in enumerate(rows)
+            ]
         pitch = np.arctan2(np.array(abxs), np.array(fzs)).tolist()
         roll = np.arcsin(np.array(abys)).tolist()
         degrees = math.degrees  # the same product as np.degrees

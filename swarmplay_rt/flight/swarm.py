@@ -112,6 +112,9 @@ class FlightStack:
         surfaces = [arena.board_surface_z_m, float(arena.pads_m[:, 2].max()), 0.0]
         self._integrate_above_z = max(surfaces) + arena.rest_offset_m + 0.03
         self._integrate = np.zeros(n, dtype=bool)
+        # The drones the controller has commanded since it last levelled them: every other drone's
+        # command and attitude model are at rest already (zero), and need no levelling again.
+        self._commanded = np.zeros(n, dtype=bool)
         self._acc_prev = np.zeros((n, 3))
         self._roll = np.zeros(n)
         self._pitch = np.zeros(n)
@@ -351,6 +354,7 @@ class FlightStack:
             self.internal_errors += 1
             self.ctrl.acc_cmd.fill(0.0)  # everything airborne lands blind: nothing commanded
             self.ctrl.level(np.ones(self.n, dtype=bool))
+            self._commanded.fill(False)
             self.events.append(
                 Event(int(t_ns), -1, EventKind.INTERNAL_ERROR, f"internal error {type(exc).__name__}: {exc}")
             )
@@ -375,6 +379,7 @@ class FlightStack:
             if np.count_nonzero(acc):
                 acc.fill(0.0)
                 self.ctrl.level(~self.flying_mask)
+                self._commanded.fill(False)
             self._output(flying, out)
             return
         closed = self.flying_mask & ~st.blind
@@ -426,9 +431,13 @@ class FlightStack:
     def _control(self, closed: np.ndarray) -> None:
         """The position PID for every drone flying on its pose; integrators only clear of surfaces."""
         rows = closed.nonzero()[0].tolist()
-        if len(rows) < self.n:  # the others are commanded nothing by the controller
-            self.ctrl.acc_cmd[~closed] = 0.0
-            self.ctrl.level(~closed)
+        # The others are commanded nothing by the controller: those it commanded until now are
+        # levelled (the rest are already).
+        stale = self._commanded & ~closed
+        if np.count_nonzero(stale):
+            self.ctrl.acc_cmd[stale] = 0.0
+            self.ctrl.level(stale)
+        np.copyto(self._commanded, closed)
         if not rows:
             return
         est = self.est
