@@ -153,6 +153,7 @@ class SwarmEstimator:
         self.regular_updates = [0] * n
         self._steady_dt_s = self._dt_s
         self._fixed = np.zeros(n, dtype=bool)
+        self._all_fixed = False  # the last batched step fixed every drone
         # The covariance recursion does not depend on the measurements: its steps are kept by
         # their inputs' bits and handed back (the same arrays the same products would give).
         self._covariances = CovarianceSteps(self._F, self._Q, self._dt_s)
@@ -352,6 +353,7 @@ class SwarmEstimator:
             else:
                 xs += (gains @ yc)[:, :, 0].T
                 X[:, rows] = xs
+        self._all_fixed = every and every_accepted
         if every_accepted:
             if every:
                 fixed.fill(True)
@@ -424,15 +426,17 @@ class SwarmEstimator:
             # loss of the steady state): within the tolerance the step counts as one period.
             if abs(dt_ns - self.period_ns) <= self.dt_tolerance_ns:
                 dt_ns = self.period_ns
-            self._set_dt(dt_ns * 1e-9)
-            self._covariances.dt_s = self._dt_s
+            dt_s = dt_ns * 1e-9
+            if dt_s != self._dt_s:
+                self._set_dt(dt_s)
+                self._covariances.dt_s = dt_s
             self.filter_t_ns = target_ns
         if fresh is not None:
             zs2 = np.asarray(fresh.positions_m[:n], dtype=float)  # (n, 3)
-            isfinite = math.isfinite
             zl = zs2.tolist()
+            # Seen with a finite position (a float x is finite exactly when x - x == 0).
             seen = [
-                bool(s) and isfinite(x) and isfinite(y) and isfinite(z)
+                bool(s) and x - x == 0.0 and y - y == 0.0 and z - z == 0.0
                 for s, (x, y, z) in zip(fresh.seen[:n].tolist(), zl, strict=True)
             ]
         fixed = self._fixed
@@ -472,7 +476,7 @@ class SwarmEstimator:
             )
         if new and self.adapt_noise:
             self._adapt_noise()
-        all_fixed = np.count_nonzero(fixed) == n
+        all_fixed = self._all_fixed if n_batched == n else np.count_nonzero(fixed) == n
         if all_fixed:
             self.last_fix_ns.fill(target_ns)
         else:
