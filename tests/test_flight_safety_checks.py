@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from swarmplay_rt.arena import load_arena
 from swarmplay_rt.flight.safety import (
@@ -16,6 +17,7 @@ from swarmplay_rt.flight.safety import (
     SafetyLimits,
     condition_flags,
     separation_yield,
+    separation_yield_floats,
 )
 
 
@@ -116,3 +118,32 @@ def test_condition_flags_agree_with_the_array_expressions_on_random_states():
             arena, limits, pos_m=pos, tilt_rad=tilt, link_ok=link, battery_v=batt, health=health
         )
         assert got.tolist() == want.tolist()
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_the_separation_guard_in_floats_gives_the_arrays_verdicts(seed):
+    """`separation_yield_floats` decides in plain floats for a few drones: wherever it decides
+    (not None), every verdict must be `separation_yield`'s, on random swarms packed near the
+    separations, with drones right on a limit (where it must leave the verdict to the arrays)."""
+    rng = np.random.default_rng(seed)
+    kw = {"h_sep_m": 0.29, "v_sep_m": 0.25, "lookahead_s": 0.3}
+    decided = 0
+    for _ in range(400):
+        k = int(rng.integers(2, 6))
+        ref = rng.uniform(-0.4, 0.4, (k, 3))
+        ref_v = rng.normal(0.0, 0.5, (k, 3))
+        if rng.random() < 0.3:  # a pair exactly one separation apart, looked ahead
+            ref_v[1] = ref_v[0]
+            ref[1] = ref[0] + (kw["h_sep_m"], 0.0, 0.0)
+        est = ref + rng.normal(0.0, 0.05, (k, 3))
+        est_v = ref_v + rng.normal(0.0, 0.3, (k, 3))
+        prio = rng.integers(0, 3, k)
+        for with_est in (False, True):
+            extra = {"est_pos_m": est, "est_vel_m_s": est_v} if with_est else {}
+            want = separation_yield(ref, ref_v, prio, **kw, **extra).tolist()
+            extra_l = {"est_pos_m": est.tolist(), "est_vel_m_s": est_v.tolist()} if with_est else {}
+            got = separation_yield_floats(ref.tolist(), ref_v.tolist(), prio.tolist(), **kw, **extra_l)
+            if got is not None:
+                decided += 1
+                assert got == want
+    assert decided > 400

@@ -171,3 +171,96 @@ def separation_yield(
         # Closing in: both stop; still near but no longer closing: the later one stays stopped.
         conflicts |= (near & (closing | later)).any(axis=1)
     return conflicts
+
+
+# Verdicts in plain floats that lie within this relative distance of their threshold are left to
+# the array form (its rounding may differ from the floats' by a few ulps there).
+_VERDICT_MARGIN = 1e-9
+
+
+def _below(sq: float, limit_sq: float) -> bool | None:
+    """sq < limit_sq where a few ulps of rounding cannot change it, else None."""
+    if sq < limit_sq * (1.0 - _VERDICT_MARGIN):
+        return True
+    if sq > limit_sq * (1.0 + _VERDICT_MARGIN):
+        return False
+    return None  # near the limit, or a NaN
+
+
+def separation_yield_floats(
+    ref_pos_m: list[list[float]],
+    ref_vel_m_s: list[list[float]],
+    priority: list[int],
+    *,
+    h_sep_m: float,
+    v_sep_m: float,
+    lookahead_s: float,
+    est_pos_m: list[list[float]] | None = None,
+    est_vel_m_s: list[list[float]] | None = None,
+) -> list[bool] | None:
+    """`separation_yield` on lists for a few drones, the same verdicts: None where one of them
+    lies too near its threshold for plain floats to decide it as the arrays do (a norm or dot
+    product within a relative 1e-9 of its limit; then call `separation_yield`)."""
+    k = len(ref_pos_m)
+    if k < 2:
+        return [False] * k
+    ahead = [
+        (px + lookahead_s * vx, py + lookahead_s * vy, pz + lookahead_s * vz)
+        for (px, py, pz), (vx, vy, vz) in zip(ref_pos_m, ref_vel_m_s, strict=True)
+    ]
+    h_sq = h_sep_m * h_sep_m
+    later = [
+        [priority[i] > priority[j] or (priority[i] == priority[j] and i > j) for j in range(k)]
+        for i in range(k)
+    ]
+    conflicts = [False] * k
+    for i in range(k):
+        ax, ay, az = ahead[i]
+        for j in range(k):
+            if not later[i][j]:
+                continue  # only a conflict with precedence counts here (the diagonal never)
+            bx, by, bz = ahead[j]
+            dx, dy = ax - bx, ay - by
+            close = _below(dx * dx + dy * dy, h_sq)
+            if close is None:
+                return None
+            if close and abs(az - bz) < v_sep_m:
+                conflicts[i] = True
+    if est_pos_m is None or est_vel_m_s is None:
+        return conflicts
+    e = [
+        (px + lookahead_s * vx, py + lookahead_s * vy, pz + lookahead_s * vz)
+        for (px, py, pz), (vx, vy, vz) in zip(est_pos_m, est_vel_m_s, strict=True)
+    ]
+    check_sq = ESTIMATE_CHECK_FROM_M**2
+    all_on_reference = True
+    for (ex, ey, ez), (ax, ay, az) in zip(e, ahead, strict=True):
+        ox, oy, oz = ex - ax, ey - ay, ez - az
+        on = _below(ox * ox + oy * oy + oz * oz, check_sq)
+        if on is None:
+            return None
+        all_on_reference = all_on_reference and on
+    if all_on_reference:
+        return conflicts
+    near_pairs = []
+    for i in range(k):
+        for j in range(k):
+            if i == j:
+                continue
+            dx, dy = e[i][0] - e[j][0], e[i][1] - e[j][1]
+            near = _below(dx * dx + dy * dy, h_sq)
+            if near is None:
+                return None
+            if near and abs(e[i][2] - e[j][2]) < v_sep_m:
+                near_pairs.append((i, j))
+    for i, j in near_pairs:
+        (pix, piy, piz), (pjx, pjy, pjz) = est_pos_m[i], est_pos_m[j]
+        (vix, viy, viz), (vjx, vjy, vjz) = est_vel_m_s[i], est_vel_m_s[j]
+        terms = ((pix - pjx) * (vix - vjx), (piy - pjy) * (viy - vjy), (piz - pjz) * (viz - vjz))
+        dot = terms[0] + terms[1] + terms[2]
+        # The sign of a sum of three products is certain beyond its rounding bound.
+        if not abs(dot) > _VERDICT_MARGIN * (abs(terms[0]) + abs(terms[1]) + abs(terms[2])):
+            return None
+        if dot < 0.0 or later[i][j]:
+            conflicts[i] = True
+    return conflicts

@@ -39,6 +39,7 @@ from swarmplay_rt.flight.safety import (
     SafetyLimits,
     condition_flag_list,
     separation_yield,
+    separation_yield_floats,
 )
 from swarmplay_rt.flight.state import (
     GROUNDED,
@@ -57,6 +58,8 @@ from swarmplay_rt.ports import SetpointBatch, SetpointMode
 # Blind landing: this fraction of the learned hover thrust sinks the drone at about
 # BLIND_SINK_M_S2; the motors stop after the fall from the last known height plus a margin.
 BLIND_THRUST_OF_HOVER = 0.97
+# Up to this many drones flying on their pose, the separation guard runs in plain floats.
+SEPARATION_IN_FLOATS_MAX_DRONES = 8
 BLIND_SINK_M_S2 = 0.3
 BLIND_MARGIN_S = 0.7
 # If even the fail-safe fails: level, about hover thrust of a light drone.
@@ -288,18 +291,35 @@ class Supervisor:
             for i in idx.tolist():
                 held[i] &= ~HOLD_SEPARATION
             return
-        want = separation_yield(
-            s.ref_pos[idx],
-            s.ref_vel[idx],
-            s.mission_start_ns[idx],
-            h_sep_m=s.arena.separation_horizontal_m,
-            v_sep_m=s.arena.separation_vertical_m,
-            lookahead_s=self.limits.lookahead_s,
-            est_pos_m=self.est.pos_m[idx],
-            est_vel_m_s=self.est.vel_m_s[idx],
-        )
+        geometry = {
+            "h_sep_m": s.arena.separation_horizontal_m,
+            "v_sep_m": s.arena.separation_vertical_m,
+            "lookahead_s": self.limits.lookahead_s,
+        }
+        want: list[bool] | np.ndarray | None = None
+        rows = idx.tolist()
+        if len(rows) <= SEPARATION_IN_FLOATS_MAX_DRONES:
+            ref_all, vel_all, est_all = s.ref_pos.tolist(), s.ref_vel.tolist(), self.est.pos_m.tolist()
+            est_vel_all, start_all = self.est.vel_m_s.tolist(), s.mission_start_ns.tolist()
+            want = separation_yield_floats(
+                [ref_all[i] for i in rows],
+                [vel_all[i] for i in rows],
+                [start_all[i] for i in rows],
+                est_pos_m=[est_all[i] for i in rows],
+                est_vel_m_s=[est_vel_all[i] for i in rows],
+                **geometry,
+            )
+        if want is None:  # many drones, or a verdict too near its threshold for the floats
+            want = separation_yield(
+                s.ref_pos[idx],
+                s.ref_vel[idx],
+                s.mission_start_ns[idx],
+                est_pos_m=self.est.pos_m[idx],
+                est_vel_m_s=self.est.vel_m_s[idx],
+                **geometry,
+            )
         recovering = self.missions.recovering
-        for k, i in enumerate(idx.tolist()):
+        for k, i in enumerate(rows):
             has = bool(held[i] & HOLD_SEPARATION)
             if recovering[i]:  # pushed off low: its climb clear is what keeps it apart
                 want[k] = False
