@@ -72,6 +72,6 @@ class WallClock:
             pass
 
 
-def cpu_meter_ns() -> int:
-    """The monotonic counter used to measure how long each stage of a tick computes."""
-    return time.perf_counter_ns()
+# The monotonic counter used to measure how long each stage of a tick computes: perf_counter_ns
+# itself (a wrapper around it would add a Python call to every stage of every tick).
+cpu_meter_ns: Callable[[], int] = time.perf_counter_ns

@@ -62,7 +62,8 @@ class SimRadio:
         self._restart_until_ns = [0] * n
         self._restart_asked = [False] * n
         self._up = np.ones(n, dtype=bool)
-        self._status_key: tuple[bytes, bytes, float] | None = None
+        self._status_key: tuple[bytes, float] | None = None
+        self._battery_key = b""
         self._status = LinkStatus(
             link_ok=np.ones(n, dtype=bool), link_quality=np.ones(n), battery_v=np.full(n, np.nan)
         )
@@ -143,18 +144,24 @@ class SimRadio:
 
     def link_status(self) -> LinkStatus:
         s = self._status
-        # Links, loss and batteries as at the last call: the status already says so.
-        key = (self.link_up.tobytes(), self.battery_v.tobytes(), self.loss_prob)
-        if key == self._status_key and not any(self._restart_until_ns):
-            return s
-        self._status_key = key
-        up = self._up
-        np.copyto(up, self.link_up)
-        if any(self._restart_until_ns):
-            up &= np.array(self._restart_until_ns) == 0
-        np.copyto(s.link_ok, up)
-        np.multiply(up, 1.0 - self.loss_prob, out=s.link_quality)
-        np.copyto(s.battery_v, self.battery_v)
+        # Links and loss as at the last call: the status already says so (the batteries, which
+        # change in every period a drone flies, are refreshed on their own).
+        restarting = any(self._restart_until_ns)
+        key = (self.link_up.tobytes(), self.loss_prob)
+        if key != self._status_key or restarting:
+            # While a restart is under way the links are worked out at every call, and once more
+            # after it ends.
+            self._status_key = None if restarting else key
+            up = self._up
+            np.copyto(up, self.link_up)
+            if restarting:
+                up &= np.array(self._restart_until_ns) == 0
+            np.copyto(s.link_ok, up)
+            np.multiply(up, 1.0 - self.loss_prob, out=s.link_quality)
+        battery = self.battery_v.tobytes()
+        if battery != self._battery_key:
+            self._battery_key = battery
+            np.copyto(s.battery_v, self.battery_v)
         return s
 
     def emergency_stop(self, drone: int) -> None:
