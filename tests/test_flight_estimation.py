@@ -242,7 +242,7 @@ def test_the_steady_step_in_floats_gives_the_bits_of_the_matrix_form(seed, monke
     with the floats refused every drone takes the matrix form instead, and every estimate,
     innovation and verdict must come out the same, bit for bit, through dropouts, outliers,
     commanded accelerations and capture-time jitter."""
-    import swarmplay_rt.flight.estimation as estimation
+    from swarmplay_rt.flight import estimation
 
     def play(floats: bool) -> list[bytes]:
         if not floats:
