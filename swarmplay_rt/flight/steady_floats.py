@@ -8,6 +8,8 @@ diagonals), every product of the matrix form has one non-zero term. Its result i
 product in plain floats, bit for bit, whatever order and fused multiply-adds the matrix product
 takes (a sum with exact zeros is exact). Only F x, the position plus dt times the velocity, has
 two terms, and stays one matrix product for all drones (BLAS may fuse it into one rounding).
+(The one way the two could part is the sign of an exact zero, a state or input of exactly 0.0
+against a sum of signed zeros: estimates of noisy measurements are never exactly zero.)
 `diagonal_gains` tells whether a filter's gain has that structure; the estimator takes this path
 only for drones whose gain has it.
 """
