@@ -48,6 +48,9 @@ NOISE_RATIO_UP = 2.0
 NOISE_RATIO_DOWN = 0.4
 MIN_MEAS_VAR_M2 = 0.001**2
 MAX_MEAS_VAR_M2 = 0.03**2
+# Up to this many drones in steady state, their step runs in plain floats (steady_floats); more, as
+# matrices (where a loop over drones would cost more than the array calls it saves).
+STEADY_IN_FLOATS_MAX_DRONES = 8
 
 
 class Health(IntEnum):
@@ -385,7 +388,8 @@ class SwarmEstimator:
             self._steady_key = key
             self._steady_cache = (rows, self._K[rows], self._SI[rows])
             floats = [self._float_gains[i] for i in self._steady_rows_list]
-            self._steady_float_gains = None if None in floats else cast(list[FloatGains], floats)
+            in_floats = None not in floats and len(floats) <= STEADY_IN_FLOATS_MAX_DRONES
+            self._steady_float_gains = cast(list[FloatGains], floats) if in_floats else None
         return self._steady_cache
 
     def position_sigma_m(self, drone: int) -> float:
