@@ -33,7 +33,7 @@ import cv2
 import numpy as np
 
 from swarmplay_rt.ports import BoardReading, CellState
-from swarmplay_rt.vision import hands, held_card, marks, neighbour_card
+from swarmplay_rt.vision import hands, held_card, line_ends, marks, neighbour_card, neighbour_ring
 from swarmplay_rt.vision.arrays import any_of, labels_on_ring, percentile
 from swarmplay_rt.vision.calibration import CameraCalibration
 from swarmplay_rt.vision.canonical import (
@@ -246,7 +246,7 @@ class BoardReader:
         )  # 16-bit labels: less than half the time of 32-bit ones, and enough for any view
         owner = self._owners(stats, centroids, labels, lines)
         self._bare_cells = sum(1 for blobs_of in owner if not blobs_of)  # likely empty: the skin test's
-        self._owner, self._centroids = owner, centroids
+        self._owner, self._centroids, self._labels = owner, centroids, labels
         self._stat_rows = stats.tolist()
         # a dark arm from beyond the board, under the envelope (the board's white fills a wide sleeve)
         dark &= off_lines
@@ -404,6 +404,10 @@ class BoardReader:
             tinted = top.ndim == 3 and np.count_nonzero(colourful(top[y0:y1, x0:x1])) > 0.1 * crop.size
             return (CellState.UNKNOWN, 0.0) if tinted else (CellState.DRONE, 0.8)
         state, conf = self._partly_hidden_o(xs + x0, ys + y0, cell)
+        if state is CellState.UNKNOWN and len(blobs) == 1:  # the short end of a line joined to it
+            off = line_ends.off_line_bands(xs + x0, ys + y0, self._bands)
+            if least <= off[0].size < xs.size:
+                state, conf = self._partly_hidden_o(*off, cell)
         if state is CellState.UNKNOWN and shape.reach <= marks.DRONE_RADIUS[1]:
             state, conf = faint_drone_looks(self._view, (x0, y0, x1, y1), cell)
         return state, conf
@@ -425,9 +429,11 @@ class BoardReader:
         return tints[0] > TINTED_EMPTY * tints[1]
 
     def _stray_ink(self, blobs: np.ndarray, cell: int) -> bool:
-        """Ink well inside the cell (away from its lines) that no blob of this cell accounts for."""
+        """Ink well inside the cell that no blob of its own, nor a neighbour's O (`neighbour_ring`), is."""
         x0, y0, x1, y1 = self.geometry.cell_box(cell, STRAY_INSET)
-        return np.count_nonzero(blobs[y0:y1, x0:x1]) >= marks.MIN_INK_SHARE * self._cell_px**2
+        stray = np.count_nonzero(blobs[y0:y1, x0:x1]) >= marks.MIN_INK_SHARE * self._cell_px**2
+        view = (self._labels, self._stat_rows, self._owner, self._cell_px, self.calibration.card)
+        return stray and not neighbour_ring.only_neighbours_o(view, self._held, blobs, (x0, y0, x1, y1), cell)
 
     def _partly_hidden_o(self, xs: np.ndarray, ys: np.ndarray, cell: int) -> tuple[CellState, float]:
         """An O card partly under a neighbour's card, or its ring cut where a line runs: most of
