@@ -13,6 +13,7 @@ from swarmplay_rt.events import EventKind
 from swarmplay_rt.flight import DronePhase
 from swarmplay_rt.flight.control import SwarmPositionController
 from swarmplay_rt.flight.estimation import SwarmEstimator
+from swarmplay_rt.flight.state import HOLD_SEPARATION
 from swarmplay_rt.ports import MocapFrame
 from swarmplay_rt.sim.disturbances import Disturbances
 from swarmplay_rt.sim.runner import FlightRun
@@ -165,3 +166,44 @@ def test_a_drone_pushed_off_its_descent_climbs_clear_of_the_drones_it_was_pushed
     assert EventKind.PUSHED_OFF in [e.kind for e in s.events if e.drone == 2]
     assert run.sim.min_separation_m > 0.11
     assert np.hypot(*(run.sim.positions_m[2, :2] - pad[:2])) < 0.01
+
+
+def test_only_the_climb_after_a_push_is_exempt_from_the_separation_guard(arena):
+    # Drone 2, pushed off its descent onto pad 3, climbs straight up where it is: exempt from the
+    # guard. Coming back over its spot it is held like any drone by a neighbour close to it (a
+    # drone pushed there is not on its reference: exempt all the way down, a gust blew one into a
+    # neighbour held in its touchdown, 0.35 m pad to pad).
+    run = FlightRun(arena, 3, seed=3)
+    run.run_s(0.3)
+    s = run.stack
+    st, est = s.state, s.est
+    assert s.fly_to_cell(2, 8)
+    assert run.until(lambda: s.phase(2) is DronePhase.LANDED, timeout_s=20)
+    assert s.return_to_pad(2)
+    pad = arena.pads_m[2]
+    p = run.sim.positions_m
+    assert run.until(lambda: np.hypot(*(p[2, :2] - pad[:2])) < 0.03 and p[2, 2] < pad[2] + 0.12, timeout_s=20)
+    toward = arena.pads_m[1, :2] - pad[:2]
+    run.sim.physics.vel_m_s[2, :2] += 1.0 * toward / np.linalg.norm(toward)  # a 1 m/s gust
+    assert run.until(lambda: EventKind.PUSHED_OFF in [e.kind for e in s.events if e.drone == 2], timeout_s=5)
+    assert st.mission_start_ns[1] < st.mission_start_ns[2]  # drone 1 has precedence
+
+    def held_by_a_neighbour_beside_it() -> bool:
+        """Drone 1's estimate put 0.15 m beside drone 2, moving with it (near, not closing in):
+        the guard's verdict on drone 2. Drone 1 keeps its way (it has precedence)."""
+        saved_pos, saved_vel = est.pos_m.copy(), est.vel_m_s.copy()
+        est.pos_m[1] = est.pos_m[2] + np.array([0.0, 0.15, 0.0])
+        est.vel_m_s[1] = est.vel_m_s[2]
+        closed = np.zeros(st.n, dtype=bool)
+        closed[[1, 2]] = True
+        s.supervisor.keep_apart(closed)
+        est.pos_m[:], est.vel_m_s[:] = saved_pos, saved_vel
+        assert not st.hold[1] & HOLD_SEPARATION
+        return bool(st.hold[2] & HOLD_SEPARATION)
+
+    run.tick()
+    assert st.ref_vel[2, 2] > 0.0 and np.hypot(*st.ref_vel[2, :2]) < 1e-6  # straight up
+    assert not held_by_a_neighbour_beside_it()
+    # On to the end of the climb: the return over the spot is under the guard.
+    assert run.until(lambda: np.hypot(*st.ref_vel[2, :2]) > 0.05, timeout_s=5)
+    assert held_by_a_neighbour_beside_it()

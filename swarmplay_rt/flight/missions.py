@@ -119,7 +119,8 @@ class MissionMachine:
         self.scheduler = scheduler
         self.period_s = period_s
         self._realigns = [0] * state.n  # touchdowns started again in this flight
-        # Climbing clear after a push off its descent (PUSHED_OFF), until its touchdown starts.
+        # Climbing straight up after a push off its descent (PUSHED_OFF), until that climb ends:
+        # the lateral return and the descent after it are flown under the separation guard.
         self.recovering = [False] * state.n
         self._pushes = [0] * state.n  # climbs clear in this flight
         # The low-passed horizontal velocity of each descending drone (m/s; None: not descending).
@@ -226,6 +227,7 @@ class MissionMachine:
                 elif not self._aligned(i, nxt, t_ns):
                     return
             s.segs[i].pop(0)
+            self.recovering[i] = False  # the climb clear, if it was one, is over
             self.traj.start(i, nxt)
             s.phase[i] = self.phase_for(i, nxt)
             if nxt.kind is SegmentKind.DESCENT and s.descent_ns[i] == 0:
@@ -234,7 +236,6 @@ class MissionMachine:
                 s.touchdown_since_ns[i] = 0
                 if s.touchdown_start_ns[i] == 0:
                     s.touchdown_start_ns[i] = t_ns
-                self.recovering[i] = False
             return
         # Finished something that does not end on the ground (a hold with nothing after it).
         s.phase[i] = DronePhase.HOLDING
@@ -454,6 +455,7 @@ class MissionMachine:
             segs = segs[1:]  # already at the transit altitude: turn towards the new goal at once
         s.mission[i] = mission
         s.hold[i] = 0
+        self.recovering[i] = False
         first, rest = segs[0], segs[1:]
         s.segs[i] = list(rest)
         s.final_segs[i] = list(segs[-2:]) if len(segs) >= 2 else list(segs)

@@ -321,7 +321,11 @@ class Supervisor:
         recovering = self.missions.recovering
         for k, i in enumerate(rows):
             has = bool(held[i] & HOLD_SEPARATION)
-            if recovering[i]:  # pushed off low: its climb clear is what keeps it apart
+            if recovering[i]:
+                # Pushed off low, climbing straight up where it is: that climb is what keeps it
+                # apart. Only the climb: coming back over its spot and down again, it is held
+                # like any other drone (exempt all the way down, a gust blew it into a neighbour
+                # held in its touchdown 0.2 m away: the hold keeps a drone on its reference).
                 want[k] = False
             if want[k] and not has:
                 self.missions.hold(i, HOLD_SEPARATION)
