@@ -13,7 +13,6 @@ from swarmplay_rt.events import EventKind
 from swarmplay_rt.flight import DronePhase
 from swarmplay_rt.flight.control import SwarmPositionController
 from swarmplay_rt.flight.estimation import SwarmEstimator
-from swarmplay_rt.flight.state import HOLD_SEPARATION
 from swarmplay_rt.ports import MocapFrame
 from swarmplay_rt.sim.disturbances import Disturbances
 from swarmplay_rt.sim.runner import FlightRun
@@ -170,9 +169,9 @@ def test_a_drone_pushed_off_its_descent_climbs_clear_of_the_drones_it_was_pushed
 
 def test_only_the_climb_after_a_push_is_exempt_from_the_separation_guard(arena):
     # Drone 2, pushed off its descent onto pad 3, climbs straight up where it is: exempt from the
-    # guard. Coming back over its spot it is held like any drone by a neighbour close to it (a
-    # drone pushed there is not on its reference: exempt all the way down, a gust blew one into a
-    # neighbour held in its touchdown, 0.35 m pad to pad).
+    # guard. Coming back over its spot it is held while it and a neighbour close in (exempt all
+    # the way down, a gust blew one into a neighbour held in its touchdown, 0.35 m pad to pad),
+    # but not kept stopped beside one that does not close in (it is going home, away from it).
     run = FlightRun(arena, 3, seed=3)
     run.run_s(0.3)
     s = run.stack
@@ -186,24 +185,28 @@ def test_only_the_climb_after_a_push_is_exempt_from_the_separation_guard(arena):
     toward = arena.pads_m[1, :2] - pad[:2]
     run.sim.physics.vel_m_s[2, :2] += 1.0 * toward / np.linalg.norm(toward)  # a 1 m/s gust
     assert run.until(lambda: EventKind.PUSHED_OFF in [e.kind for e in s.events if e.drone == 2], timeout_s=5)
-    assert st.mission_start_ns[1] < st.mission_start_ns[2]  # drone 1 has precedence
 
-    def held_by_a_neighbour_beside_it() -> bool:
-        """Drone 1's estimate put 0.15 m beside drone 2, moving with it (near, not closing in):
-        the guard's verdict on drone 2. Drone 1 keeps its way (it has precedence)."""
+    def held_beside(closing_m_s: float) -> bool:
+        """The guard's verdict on drone 2 with drone 1's estimate put 0.15 m beside it, moving with
+        it and towards it at closing_m_s (the verdict only: nothing is held)."""
         saved_pos, saved_vel = est.pos_m.copy(), est.vel_m_s.copy()
         est.pos_m[1] = est.pos_m[2] + np.array([0.0, 0.15, 0.0])
-        est.vel_m_s[1] = est.vel_m_s[2]
+        est.vel_m_s[1] = est.vel_m_s[2] + np.array([0.0, -closing_m_s, 0.0])
         closed = np.zeros(st.n, dtype=bool)
         closed[[1, 2]] = True
-        s.supervisor.keep_apart(closed)
-        est.pos_m[:], est.vel_m_s[:] = saved_pos, saved_vel
-        assert not st.hold[1] & HOLD_SEPARATION
-        return bool(st.hold[2] & HOLD_SEPARATION)
+        held: list[int] = []
+        hold, s.missions.hold = s.missions.hold, lambda i, reason: held.append(i)
+        try:
+            s.supervisor.keep_apart(closed)
+        finally:
+            s.missions.hold = hold
+            est.pos_m[:], est.vel_m_s[:] = saved_pos, saved_vel
+        return 2 in held
 
     run.tick()
     assert st.ref_vel[2, 2] > 0.0 and np.hypot(*st.ref_vel[2, :2]) < 1e-6  # straight up
-    assert not held_by_a_neighbour_beside_it()
+    assert not held_beside(0.3)
     # On to the end of the climb: the return over the spot is under the guard.
     assert run.until(lambda: np.hypot(*st.ref_vel[2, :2]) > 0.05, timeout_s=5)
-    assert held_by_a_neighbour_beside_it()
+    assert held_beside(0.3)
+    assert not held_beside(0.0)

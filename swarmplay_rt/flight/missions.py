@@ -122,6 +122,8 @@ class MissionMachine:
         # Climbing straight up after a push off its descent (PUSHED_OFF), until that climb ends:
         # the lateral return and the descent after it are flown under the separation guard.
         self.recovering = [False] * state.n
+        # Coming back over its spot and down after that climb, until its touchdown starts.
+        self.coming_back = [False] * state.n
         self._pushes = [0] * state.n  # climbs clear in this flight
         # The low-passed horizontal velocity of each descending drone (m/s; None: not descending).
         self._vxy: list[tuple[float, float] | None] = [None] * state.n
@@ -162,7 +164,7 @@ class MissionMachine:
         s.descent_ns[i] = s.over_goal_ns[i] = s.touchdown_start_ns[i] = 0
         self._realigns[i] = 0
         self._pushes[i] = 0
-        self.recovering[i] = False
+        self.recovering[i] = self.coming_back[i] = False
         s.event(i, EventKind.TAKE_OFF, "take-off")
 
     def _first_fix(self, i: int) -> None:
@@ -227,7 +229,8 @@ class MissionMachine:
                 elif not self._aligned(i, nxt, t_ns):
                     return
             s.segs[i].pop(0)
-            self.recovering[i] = False  # the climb clear, if it was one, is over
+            if self.recovering[i]:  # the climb clear is over: on to the way back
+                self.recovering[i], self.coming_back[i] = False, True
             self.traj.start(i, nxt)
             s.phase[i] = self.phase_for(i, nxt)
             if nxt.kind is SegmentKind.DESCENT and s.descent_ns[i] == 0:
@@ -236,6 +239,7 @@ class MissionMachine:
                 s.touchdown_since_ns[i] = 0
                 if s.touchdown_start_ns[i] == 0:
                     s.touchdown_start_ns[i] = t_ns
+                self.coming_back[i] = False
             return
         # Finished something that does not end on the ground (a hold with nothing after it).
         s.phase[i] = DronePhase.HOLDING
@@ -350,7 +354,7 @@ class MissionMachine:
         s.confirm[i] = 0
         self._pushes[i] += 1
         self._realigns[i] = 0  # a new approach: the touchdown may stop and align again
-        self.recovering[i] = True
+        self.recovering[i], self.coming_back[i] = True, False
         s.event(i, EventKind.PUSHED_OFF, "pushed off its descent: climbing clear before it comes back")
         return True
 
@@ -455,7 +459,7 @@ class MissionMachine:
             segs = segs[1:]  # already at the transit altitude: turn towards the new goal at once
         s.mission[i] = mission
         s.hold[i] = 0
-        self.recovering[i] = False
+        self.recovering[i] = self.coming_back[i] = False
         first, rest = segs[0], segs[1:]
         s.segs[i] = list(rest)
         s.final_segs[i] = list(segs[-2:]) if len(segs) >= 2 else list(segs)

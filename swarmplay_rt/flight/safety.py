@@ -173,6 +173,25 @@ def separation_yield(
     return conflicts
 
 
+def closing_in_on_a_neighbour(
+    k: int,
+    est_pos_m: np.ndarray,
+    est_vel_m_s: np.ndarray,
+    *,
+    h_sep_m: float,
+    v_sep_m: float,
+    lookahead_s: float,
+) -> bool:
+    """Whether drone row k's estimate, looked `lookahead_s` ahead, comes inside both separations
+    of another row's while the two close in (the estimates' part of `separation_yield`, for one)."""
+    e = est_pos_m + lookahead_s * est_vel_m_s
+    d = e - e[k]
+    near = (np.hypot(d[:, 0], d[:, 1]) < h_sep_m) & (np.abs(d[:, 2]) < v_sep_m)
+    near[k] = False
+    closing = ((est_pos_m - est_pos_m[k]) * (est_vel_m_s - est_vel_m_s[k])).sum(axis=1) < 0.0
+    return bool((near & closing).any())
+
+
 # Verdicts in plain floats that lie within this relative distance of their threshold are left to
 # the array form (its rounding may differ from the floats' by a few ulps there).
 _VERDICT_MARGIN = 1e-9

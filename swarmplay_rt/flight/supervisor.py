@@ -37,6 +37,7 @@ from swarmplay_rt.flight.safety import (
     TAKE_OVER,
     TUMBLE,
     SafetyLimits,
+    closing_in_on_a_neighbour,
     condition_flag_list,
     separation_yield,
     separation_yield_floats,
@@ -318,15 +319,18 @@ class Supervisor:
                 est_vel_m_s=self.est.vel_m_s[idx],
                 **geometry,
             )
-        recovering = self.missions.recovering
+        recovering, coming_back = self.missions.recovering, self.missions.coming_back
         for k, i in enumerate(rows):
             has = bool(held[i] & HOLD_SEPARATION)
-            if recovering[i]:
-                # Pushed off low, climbing straight up where it is: that climb is what keeps it
-                # apart. Only the climb: coming back over its spot and down again, it is held
-                # like any other drone (exempt all the way down, a gust blew it into a neighbour
-                # held in its touchdown 0.2 m away: the hold keeps a drone on its reference).
+            if recovering[i]:  # pushed off low: its straight climb where it is keeps it apart
                 want[k] = False
+            elif want[k] and coming_back[i]:
+                # Back over its spot and down after that climb: held while it and a neighbour
+                # close in (exempt there, a gust blew it into a neighbour held in its touchdown,
+                # pad beside pad; a held drone keeps its reference over its own spot), not kept
+                # stopped beside one that does not (it is going home, away from it).
+                e_pos, e_vel = self.est.pos_m[idx], self.est.vel_m_s[idx]
+                want[k] = closing_in_on_a_neighbour(k, e_pos, e_vel, **geometry)
             if want[k] and not has:
                 self.missions.hold(i, HOLD_SEPARATION)
             elif has and not want[k]:
