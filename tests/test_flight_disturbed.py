@@ -165,3 +165,48 @@ def test_a_drone_pushed_off_its_descent_climbs_clear_of_the_drones_it_was_pushed
     assert EventKind.PUSHED_OFF in [e.kind for e in s.events if e.drone == 2]
     assert run.sim.min_separation_m > 0.11
     assert np.hypot(*(run.sim.positions_m[2, :2] - pad[:2])) < 0.01
+
+
+def test_only_the_climb_after_a_push_is_exempt_from_the_separation_guard(arena):
+    # Drone 2, pushed off its descent onto pad 3, climbs straight up where it is: exempt from the
+    # guard. Coming back over its spot it is held while it and a neighbour close in (exempt all
+    # the way down, a gust blew one into a neighbour held in its touchdown, 0.35 m pad to pad),
+    # but not kept stopped beside one that does not close in (it is going home, away from it).
+    run = FlightRun(arena, 3, seed=3)
+    run.run_s(0.3)
+    s = run.stack
+    st, est = s.state, s.est
+    assert s.fly_to_cell(2, 8)
+    assert run.until(lambda: s.phase(2) is DronePhase.LANDED, timeout_s=20)
+    assert s.return_to_pad(2)
+    pad = arena.pads_m[2]
+    p = run.sim.positions_m
+    assert run.until(lambda: np.hypot(*(p[2, :2] - pad[:2])) < 0.03 and p[2, 2] < pad[2] + 0.12, timeout_s=20)
+    toward = arena.pads_m[1, :2] - pad[:2]
+    run.sim.physics.vel_m_s[2, :2] += 1.0 * toward / np.linalg.norm(toward)  # a 1 m/s gust
+    assert run.until(lambda: EventKind.PUSHED_OFF in [e.kind for e in s.events if e.drone == 2], timeout_s=5)
+
+    def held_beside(closing_m_s: float) -> bool:
+        """The guard's verdict on drone 2 with drone 1's estimate put 0.15 m beside it, moving with
+        it and towards it at closing_m_s (the verdict only: nothing is held)."""
+        saved_pos, saved_vel = est.pos_m.copy(), est.vel_m_s.copy()
+        est.pos_m[1] = est.pos_m[2] + np.array([0.0, 0.15, 0.0])
+        est.vel_m_s[1] = est.vel_m_s[2] + np.array([0.0, -closing_m_s, 0.0])
+        closed = np.zeros(st.n, dtype=bool)
+        closed[[1, 2]] = True
+        held: list[int] = []
+        hold, s.missions.hold = s.missions.hold, lambda i, reason: held.append(i)
+        try:
+            s.supervisor.keep_apart(closed)
+        finally:
+            s.missions.hold = hold
+            est.pos_m[:], est.vel_m_s[:] = saved_pos, saved_vel
+        return 2 in held
+
+    run.tick()
+    assert st.ref_vel[2, 2] > 0.0 and np.hypot(*st.ref_vel[2, :2]) < 1e-6  # straight up
+    assert not held_beside(0.3)
+    # On to the end of the climb: the return over the spot is under the guard.
+    assert run.until(lambda: np.hypot(*st.ref_vel[2, :2]) > 0.05, timeout_s=5)
+    assert held_beside(0.3)
+    assert not held_beside(0.0)
