@@ -149,21 +149,7 @@ def test_the_follower_flies_the_plan_the_separation_check_saw(arena):
     # rest, once the drone is over its spot).
     segs = landing_plan(arena, start, goal, 0.3, goal_on_board=True, blended=True)[:2]
     planned = sample_plan(start, segs, DT_S)
-    n = 1
-    arrays = {k: np.zeros((n, 3)) for k in ("ref_pos", "ref_vel", "ref_acc", "ref_jerk")}
-    follower = TrajectoryFollower(n, PERIOD_S, **arrays)
-    pending = list(segs)
-    follower.start(0, pending.pop(0), from_rest_at=start)
-    flown = [start.copy()]
-    for _ in range(2000):
-        done = follower.step(0)
-        flown.append(arrays["ref_pos"][0].copy())
-        if pending and (done or follower.handoff_due(0)):
-            follower.start(0, pending.pop(0))  # from the moving reference
-        elif done:
-            break
-    every = round(DT_S / PERIOD_S)
-    flown_at_samples = np.array(flown[::every])
+    flown_at_samples = _fly(segs, start)
     assert abs(len(flown_at_samples) - len(planned)) <= 1
     k = min(len(flown_at_samples), len(planned)) - 1  # the last sample is the end, off the grid
     assert np.abs(flown_at_samples[:k] - planned[:k]).max() < 1e-3

@@ -145,9 +145,9 @@ def test_a_bump_is_re_acquired_with_its_velocity():
     assert est.health[0] == 0
 
 
-def test_a_drone_pushed_off_its_descent_climbs_clear_of_the_drones_it_was_pushed_over(arena):
-    # Drone 2 comes home; low in its descent onto pad 3 a gust throws it towards pad 2, where
-    # drone 1 rests. It must not fly back at that height over drone 1.
+def _gust_low_in_descent_home(arena):
+    """Drone 2 comes home from cell 8; low in its descent onto pad 3 a 1 m/s gust throws it
+    towards pad 2, where drone 1 rests. The run and drone 2's pad."""
     run = FlightRun(arena, 3, seed=3)
     run.run_s(0.3)
     s = run.stack
@@ -160,6 +160,14 @@ def test_a_drone_pushed_off_its_descent_climbs_clear_of_the_drones_it_was_pushed
     assert s.phase(2) is DronePhase.RETURNING
     toward = arena.pads_m[1, :2] - pad[:2]
     run.sim.physics.vel_m_s[2, :2] += 1.0 * toward / np.linalg.norm(toward)  # a 1 m/s gust
+    return run, pad
+
+
+def test_a_drone_pushed_off_its_descent_climbs_clear_of_the_drones_it_was_pushed_over(arena):
+    # Drone 2 comes home; low in its descent onto pad 3 a gust throws it towards pad 2, where
+    # drone 1 rests. It must not fly back at that height over drone 1.
+    run, pad = _gust_low_in_descent_home(arena)
+    s = run.stack
     assert run.until(lambda: s.phase(2) is DronePhase.ON_PAD, timeout_s=20)
     assert run.sim.collisions == 0
     assert EventKind.PUSHED_OFF in [e.kind for e in s.events if e.drone == 2]
@@ -172,18 +180,9 @@ def test_only_the_climb_after_a_push_is_exempt_from_the_separation_guard(arena):
     # guard. Coming back over its spot it is held while it and a neighbour close in (exempt all
     # the way down, a gust blew one into a neighbour held in its touchdown, 0.35 m pad to pad),
     # but not kept stopped beside one that does not close in (it is going home, away from it).
-    run = FlightRun(arena, 3, seed=3)
-    run.run_s(0.3)
+    run, _ = _gust_low_in_descent_home(arena)
     s = run.stack
     st, est = s.state, s.est
-    assert s.fly_to_cell(2, 8)
-    assert run.until(lambda: s.phase(2) is DronePhase.LANDED, timeout_s=20)
-    assert s.return_to_pad(2)
-    pad = arena.pads_m[2]
-    p = run.sim.positions_m
-    assert run.until(lambda: np.hypot(*(p[2, :2] - pad[:2])) < 0.03 and p[2, 2] < pad[2] + 0.12, timeout_s=20)
-    toward = arena.pads_m[1, :2] - pad[:2]
-    run.sim.physics.vel_m_s[2, :2] += 1.0 * toward / np.linalg.norm(toward)  # a 1 m/s gust
     assert run.until(lambda: EventKind.PUSHED_OFF in [e.kind for e in s.events if e.drone == 2], timeout_s=5)
 
     def held_beside(closing_m_s: float) -> bool:
