@@ -160,14 +160,10 @@ def separation_yield(
             # Every drone within 2 cm of its reference, looked ahead: two of them are together
             # within the plans' 4 cm margin, and the references above stand for the estimates.
             return conflicts
-        de = e[:, None, :] - e[None, :, :]
-        near = (np.hypot(de[..., 0], de[..., 1]) < h_sep_m) & (np.abs(de[..., 2]) < v_sep_m)
-        np.fill_diagonal(near, False)
+        near = _near_pairs(e, h_sep_m, v_sep_m)
         if not near.any():
             return conflicts  # no pair near: whether they close in does not matter (the usual case)
-        dp = est_pos_m[:, None, :] - est_pos_m[None, :, :]
-        dv = est_vel_m_s[:, None, :] - est_vel_m_s[None, :, :]
-        closing = (dp * dv).sum(axis=2) < 0.0
+        closing = _closing_pairs(est_pos_m, est_vel_m_s)
         # Closing in: both stop; still near but no longer closing: the later one stays stopped.
         conflicts |= (near & (closing | later)).any(axis=1)
     return conflicts
@@ -184,12 +180,24 @@ def closing_in_on_a_neighbour(
 ) -> bool:
     """Whether drone row k's estimate, looked `lookahead_s` ahead, comes inside both separations
     of another row's while the two close in (the estimates' part of `separation_yield`, for one)."""
-    e = est_pos_m + lookahead_s * est_vel_m_s
-    d = e - e[k]
-    near = (np.hypot(d[:, 0], d[:, 1]) < h_sep_m) & (np.abs(d[:, 2]) < v_sep_m)
-    near[k] = False
-    closing = ((est_pos_m - est_pos_m[k]) * (est_vel_m_s - est_vel_m_s[k])).sum(axis=1) < 0.0
-    return bool((near & closing).any())
+    near = _near_pairs(est_pos_m + lookahead_s * est_vel_m_s, h_sep_m, v_sep_m)[k]
+    return bool((near & _closing_pairs(est_pos_m, est_vel_m_s)[k]).any())
+
+
+def _near_pairs(pos_m: np.ndarray, h_sep_m: float, v_sep_m: float) -> np.ndarray:
+    """(k, k): rows i, j (i != j) inside both separations of each other."""
+    d = pos_m[:, None, :] - pos_m[None, :, :]
+    near: np.ndarray = (np.hypot(d[..., 0], d[..., 1]) < h_sep_m) & (np.abs(d[..., 2]) < v_sep_m)
+    np.fill_diagonal(near, False)
+    return near
+
+
+def _closing_pairs(pos_m: np.ndarray, vel_m_s: np.ndarray) -> np.ndarray:
+    """(k, k): rows i, j closing in on each other (their distance shrinking)."""
+    dp = pos_m[:, None, :] - pos_m[None, :, :]
+    dv = vel_m_s[:, None, :] - vel_m_s[None, :, :]
+    closing: np.ndarray = (dp * dv).sum(axis=2) < 0.0
+    return closing
 
 
 # Verdicts in plain floats that lie within this relative distance of their threshold are left to
